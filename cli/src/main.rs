@@ -1,0 +1,2 @@
+//! The `tsov` command line.
+fn main() {}

@@ -1,0 +1,1 @@
+//! The tsov compiler.

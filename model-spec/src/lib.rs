@@ -1,0 +1,2 @@
+//! The tsov model-spec language.
+pub mod spec;

@@ -1,0 +1,3 @@
+//! tsov runtime.
+#![no_std]
+pub mod model;

@@ -1,0 +1,128 @@
+//! The model trait every generated controller implements.
+//!
+//! Dimensions are const generics so the solver's workspace is plain fixed-size arrays:
+//! `NX` states, `NU` inputs, `NP` runtime parameters, `NY` outputs (error states), `NH`
+//! path constraints. Everything here is evaluated on the hot path, so every method writes into
+//! caller-owned arrays and returns nothing.
+//!
+//! Matrices are row-major nested arrays: `jx[i][j] = ∂f_i/∂x_j`.
+//! Jacobian kernels write only their structural non-zeros: the caller passes a matrix that is
+//! zero, or was last written by the same kernel (the sparsity pattern is fixed), and the
+//! structural zeros stay zero.
+
+/// A soft or hard path constraint `lo <= h(x, p) <= hi`, evaluated at stages `k = 1..=N`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ConstraintInfo {
+    /// The constraint's name in the spec.
+    pub name: &'static str,
+    /// Lower bound (`f64::NEG_INFINITY` when absent).
+    pub lo: f64,
+    /// Upper bound (`f64::INFINITY` when absent).
+    pub hi: f64,
+    /// `None` for a hard constraint; for a soft one the penalty `l1 * s + l2 * s²` on the
+    /// violation `s >= 0`.
+    pub soft: Option<SoftPenalty>,
+}
+
+/// The penalty of a soft constraint on its violation `s >= 0`: `l1 * s + l2 * s²`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SoftPenalty {
+    /// Linear (exact-penalty) weight.
+    pub l1: f64,
+    /// Quadratic weight.
+    pub l2: f64,
+}
+
+/// A controller declared in the spec: a set of modes, the one it starts in, and its switches.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ControllerInfo {
+    /// The controller's name in the spec (`tsov`, `hov`, ...).
+    pub name: &'static str,
+    /// Index of the mode it starts in (into `Model::MODE_NAMES`).
+    pub initial_mode: usize,
+}
+
+/// The integrator named by the spec's horizon.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Integrator {
+    /// Classical fourth-order Runge–Kutta.
+    Rk4,
+}
+
+/// A model generated from a spec: dynamics, outputs, constraints, their Jacobians, costs per
+/// mode and the mode switches. Implemented by a zero-sized type per spec in `tsov-generated`.
+pub trait Model<const NX: usize, const NU: usize, const NP: usize, const NY: usize, const NH: usize>
+{
+    /// Spec name (`robotic_fish`).
+    const NAME: &'static str;
+    /// State names in order.
+    const STATE_NAMES: [&'static str; NX];
+    /// Input names in order.
+    const INPUT_NAMES: [&'static str; NU];
+    /// Parameter names in order.
+    const PARAM_NAMES: [&'static str; NP];
+    /// Output names in order.
+    const OUTPUT_NAMES: [&'static str; NY];
+    /// Parameter defaults from the spec.
+    const DEFAULT_PARAMS: [f64; NP];
+    /// Input lower bounds.
+    const U_LO: [f64; NU];
+    /// Input upper bounds.
+    const U_HI: [f64; NU];
+    /// Path constraints, one per row of `constraints`.
+    const CONSTRAINTS: [ConstraintInfo; NH];
+    /// Number of prediction intervals `N`.
+    const N: usize;
+    /// Number of free control moves `Tc` (inputs `k >= Tc - 1` equal move `Tc - 1`).
+    const TC: usize;
+    /// Length of one prediction interval (s); also the control period.
+    const DT: f64;
+    /// Integrator.
+    const INTEGRATOR: Integrator;
+    /// Integrator substeps per interval.
+    const SUBSTEPS: usize;
+    /// Mode names (index = mode id).
+    const MODE_NAMES: &'static [&'static str];
+    /// Controllers declared in the spec; the first is the default.
+    const CONTROLLERS: &'static [ControllerInfo];
+    /// Indices of the target-position parameters `(x, y)` when the spec names them
+    /// (`target X_T, Y_T;`), so embedders get `set_target`.
+    const TARGET: Option<(usize, usize)>;
+
+    /// `xdot = f(x, u, p)`.
+    fn dynamics(&self, x: &[f64; NX], u: &[f64; NU], p: &[f64; NP], xdot: &mut [f64; NX]);
+
+    /// `xdot = f(x, u, p)`, `jx = ∂f/∂x`, `ju = ∂f/∂u` (structural non-zeros only).
+    fn dynamics_jacobian(
+        &self,
+        x: &[f64; NX],
+        u: &[f64; NU],
+        p: &[f64; NP],
+        xdot: &mut [f64; NX],
+        jx: &mut [[f64; NX]; NX],
+        ju: &mut [[f64; NU]; NX],
+    );
+
+    /// `y = g(x, p)`: the error outputs that the cost weighs.
+    fn outputs(&self, x: &[f64; NX], p: &[f64; NP], y: &mut [f64; NY]);
+
+    /// `y = g(x, p)` and `jy = ∂g/∂x` (structural non-zeros only).
+    fn outputs_jacobian(&self, x: &[f64; NX], p: &[f64; NP], y: &mut [f64; NY], jy: &mut [[f64; NX]; NY]);
+
+    /// `h = h(x, p)`: path-constraint expressions (bounds in `CONSTRAINTS`).
+    fn constraints(&self, x: &[f64; NX], p: &[f64; NP], h: &mut [f64; NH]);
+
+    /// `h = h(x, p)` and `jh = ∂h/∂x` (structural non-zeros only).
+    fn constraints_jacobian(&self, x: &[f64; NX], p: &[f64; NP], h: &mut [f64; NH], jh: &mut [[f64; NX]; NH]);
+
+    /// Cost weights of `mode`: stage output weights `q` (k = 1..=N), input weights `r`
+    /// (k = 0..N-1) and terminal output weights `q_terminal` (added at k = N). Weights may
+    /// depend on parameters. Cost is `Σ q_i y_i² + Σ r_j u_j²` (no factor ½).
+    /// Unknown `mode` writes zeros.
+    fn weights(&self, mode: usize, p: &[f64; NP], q: &mut [f64; NY], r: &mut [f64; NU], q_terminal: &mut [f64; NY]);
+
+    /// The mode controller `controller` should be in at measured state `x`, given it is in
+    /// `mode` now: evaluates the spec's guards (and un-switches non-latching switches whose
+    /// guard no longer holds). Unknown `controller` or `mode` returns `mode` unchanged.
+    fn next_mode(&self, controller: usize, mode: usize, x: &[f64; NX], p: &[f64; NP]) -> usize;
+}
