@@ -107,19 +107,38 @@ pub trait Model<const NX: usize, const NU: usize, const NP: usize, const NY: usi
     fn outputs(&self, x: &[f64; NX], p: &[f64; NP], y: &mut [f64; NY]);
 
     /// `y = g(x, p)` and `jy = ∂g/∂x` (structural non-zeros only).
-    fn outputs_jacobian(&self, x: &[f64; NX], p: &[f64; NP], y: &mut [f64; NY], jy: &mut [[f64; NX]; NY]);
+    fn outputs_jacobian(
+        &self,
+        x: &[f64; NX],
+        p: &[f64; NP],
+        y: &mut [f64; NY],
+        jy: &mut [[f64; NX]; NY],
+    );
 
     /// `h = h(x, p)`: path-constraint expressions (bounds in `CONSTRAINTS`).
     fn constraints(&self, x: &[f64; NX], p: &[f64; NP], h: &mut [f64; NH]);
 
     /// `h = h(x, p)` and `jh = ∂h/∂x` (structural non-zeros only).
-    fn constraints_jacobian(&self, x: &[f64; NX], p: &[f64; NP], h: &mut [f64; NH], jh: &mut [[f64; NX]; NH]);
+    fn constraints_jacobian(
+        &self,
+        x: &[f64; NX],
+        p: &[f64; NP],
+        h: &mut [f64; NH],
+        jh: &mut [[f64; NX]; NH],
+    );
 
     /// Cost weights of `mode`: stage output weights `q` (k = 1..=N), input weights `r`
     /// (k = 0..N-1) and terminal output weights `q_terminal` (added at k = N). Weights may
     /// depend on parameters. Cost is `Σ q_i y_i² + Σ r_j u_j²` (no factor ½).
     /// Unknown `mode` writes zeros.
-    fn weights(&self, mode: usize, p: &[f64; NP], q: &mut [f64; NY], r: &mut [f64; NU], q_terminal: &mut [f64; NY]);
+    fn weights(
+        &self,
+        mode: usize,
+        p: &[f64; NP],
+        q: &mut [f64; NY],
+        r: &mut [f64; NU],
+        q_terminal: &mut [f64; NY],
+    );
 
     /// The mode controller `controller` should be in at measured state `x`, given it is in
     /// `mode` now: evaluates the spec's guards (and un-switches non-latching switches whose

@@ -1,0 +1,626 @@
+//! The commands other than `bench`: argument types, parsing helpers and their handlers.
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use clap::Args;
+use serde_json::{Value, json};
+use tsov_generated::robotic_fish::{self as fish, NH, NP, NU, NW, NX, NY};
+use tsov_runtime::Model;
+use tsov_runtime::reference::{self, ReferenceSettings};
+use tsov_sim::experiments::{PlantKind, SweepConfig};
+use tsov_sim::nmpc::{self, ALL_CONTROLLERS, Config, FishController, workspace_root};
+use tsov_sim::spec_ocp::SpecOcp;
+use tsov_sim::{WaterCurrent, run_closed_loop};
+
+/// A command's failure: bad arguments (exit code 2) or a run that failed (exit code 1).
+#[derive(Debug)]
+pub enum CliError {
+    /// The arguments are wrong; the message says which and why.
+    Usage(String),
+    /// The command ran and failed.
+    Run(String),
+}
+
+impl CliError {
+    /// The process exit code.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            CliError::Usage(_) => 2,
+            CliError::Run(_) => 1,
+        }
+    }
+}
+
+impl fmt::Display for CliError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            CliError::Usage(m) | CliError::Run(m) => f.write_str(m),
+        }
+    }
+}
+
+fn run_err(e: impl fmt::Display) -> CliError {
+    CliError::Run(e.to_string())
+}
+
+fn usage(e: impl fmt::Display) -> CliError {
+    CliError::Usage(e.to_string())
+}
+
+/// Parses `a,b,c` into exactly `n` finite numbers, naming the option in every message.
+pub fn parse_list(option: &str, text: &str, n: usize) -> Result<Vec<f64>, CliError> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    if parts.len() != n {
+        return Err(CliError::Usage(format!(
+            "{option}: expected {n} comma-separated numbers, got {} in `{text}`",
+            parts.len()
+        )));
+    }
+    parts
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let v: f64 = p.parse().map_err(|_| {
+                CliError::Usage(format!("{option}: item {} `{p}` is not a number", i + 1))
+            })?;
+            if v.is_finite() {
+                Ok(v)
+            } else {
+                Err(CliError::Usage(format!(
+                    "{option}: item {} `{p}` is not finite",
+                    i + 1
+                )))
+            }
+        })
+        .collect()
+}
+
+fn array<const K: usize>(option: &str, text: &str) -> Result<[f64; K], CliError> {
+    let v = parse_list(option, text, K)?;
+    let mut out = [0.0; K];
+    out.copy_from_slice(&v);
+    Ok(out)
+}
+
+/// Which solver answers `solve` and `eval`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum SolverKind {
+    /// The generated, allocation-free controller.
+    Generated,
+    /// The reference solver (interpreter, dual numbers, clarabel).
+    Reference,
+}
+
+/// `--config paper|default`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ConfigArg {
+    /// The paper-faithful problem.
+    Paper,
+    /// The configuration a user gets without asking.
+    Default,
+}
+
+impl From<ConfigArg> for Config {
+    fn from(c: ConfigArg) -> Self {
+        match c {
+            ConfigArg::Paper => Config::Paper,
+            ConfigArg::Default => Config::Default,
+        }
+    }
+}
+
+/// `--plant averaged|periodic`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum PlantArg {
+    /// The averaged model (1) + (4), RK4 at 0.01 s.
+    Averaged,
+    /// The periodic tail-beat model (3).
+    Periodic,
+}
+
+impl From<PlantArg> for PlantKind {
+    fn from(p: PlantArg) -> Self {
+        match p {
+            PlantArg::Averaged => PlantKind::Averaged,
+            PlantArg::Periodic => PlantKind::Periodic,
+        }
+    }
+}
+
+/// Arguments of `tsov gen`.
+#[derive(Args, Debug)]
+pub struct GenArgs {
+    /// The spec file.
+    #[arg(long, default_value = "model-spec/specs/robotic_fish.nmpc")]
+    pub spec: PathBuf,
+    /// Write the generated module here instead of printing it.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print operation counts before/after simplification and CSE instead of the code.
+    #[arg(long)]
+    pub stats: bool,
+}
+
+/// Arguments shared by `solve` and `eval`.
+#[derive(Args, Debug)]
+pub struct ProblemArgs {
+    /// Measured state `X,Y,psi,u,v,omega`.
+    #[arg(long, allow_hyphen_values = true)]
+    pub state: String,
+    /// Target `XT,YT`.
+    #[arg(long, allow_hyphen_values = true)]
+    pub target: String,
+    /// Spec (generated module) name.
+    #[arg(long, default_value = "robotic_fish")]
+    pub spec: String,
+    /// Problem configuration.
+    #[arg(long, value_enum, default_value = "default")]
+    pub config: ConfigArg,
+    /// Controller of the spec whose supervisor picks the mode when `--mode` is absent.
+    #[arg(long, default_value = "tsov")]
+    pub controller: String,
+    /// Force a mode (`stage1`, `stage2`, `hov`, ...); default: the supervisor's choice at the
+    /// state, starting from the controller's initial mode.
+    #[arg(long)]
+    pub mode: Option<String>,
+    /// Solver.
+    #[arg(long, value_enum, default_value = "generated")]
+    pub solver: SolverKind,
+    /// Print JSON (the default output is JSON too; the flag is accepted for scripts).
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Arguments of `tsov solve`.
+#[derive(Args, Debug)]
+pub struct SolveArgs {
+    #[command(flatten)]
+    pub problem: ProblemArgs,
+}
+
+/// Arguments of `tsov eval`.
+#[derive(Args, Debug)]
+pub struct EvalArgs {
+    #[command(flatten)]
+    pub problem: ProblemArgs,
+    /// The free moves `u1_0,u2_0,...,u1_4,u2_4`.
+    #[arg(long, allow_hyphen_values = true)]
+    pub controls: String,
+}
+
+/// Arguments of `tsov sim`.
+#[derive(Args, Debug)]
+pub struct SimArgs {
+    /// `tsov`, `hov`, `vov`, `pe`, `pcpe` or `hov-pid`.
+    #[arg(long, default_value = "tsov")]
+    pub controller: String,
+    /// Target `X,Y`.
+    #[arg(long, allow_hyphen_values = true)]
+    pub target: String,
+    /// Start pose `X,Y,psi` (at rest).
+    #[arg(long, allow_hyphen_values = true, default_value = "0,0,0")]
+    pub start: String,
+    /// Problem configuration of the NMPC controllers.
+    #[arg(long, value_enum, default_value = "default")]
+    pub config: ConfigArg,
+    /// Plant.
+    #[arg(long, value_enum, default_value = "averaged")]
+    pub plant: PlantArg,
+    /// Simulated time (s).
+    #[arg(long, default_value_t = 100.0)]
+    pub duration: f64,
+    /// Measurement-noise standard deviation (m and rad; velocities get a tenth).
+    #[arg(long, default_value_t = 0.0)]
+    pub noise: f64,
+    /// Constant water current `VX,VY` (m/s).
+    #[arg(long, allow_hyphen_values = true)]
+    pub current: Option<String>,
+    /// Seed of the measurement noise.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Write the record, the trajectory CSV and figures here.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print the run's record as JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Arguments of `tsov paper`.
+#[derive(Args, Debug)]
+pub struct PaperArgs {
+    /// Output directory.
+    #[arg(long, default_value = "out/paper")]
+    pub out: PathBuf,
+    /// Problem configuration of the NMPC controllers.
+    #[arg(long, value_enum, default_value = "paper")]
+    pub config: ConfigArg,
+    /// Simulated time per run (s).
+    #[arg(long, default_value_t = 100.0)]
+    pub duration: f64,
+}
+
+/// Arguments of `tsov deploy`.
+#[derive(Args, Debug)]
+pub struct DeployArgs {
+    /// Number of sensors.
+    #[arg(long, default_value_t = 6)]
+    pub sensors: usize,
+    /// Seed of the sensor positions and the GA.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Output directory.
+    #[arg(long, default_value = "out/deploy")]
+    pub out: PathBuf,
+    /// Problem configuration of the TSOV controller.
+    #[arg(long, value_enum, default_value = "default")]
+    pub config: ConfigArg,
+}
+
+/// `tsov gen`.
+pub fn gen_cmd(a: &GenArgs) -> Result<(), CliError> {
+    let source = std::fs::read_to_string(&a.spec)
+        .map_err(|e| usage(format!("{}: {e}", a.spec.display())))?;
+    let spec = tsov_model_spec::parse_str(&source, &a.spec.display().to_string()).map_err(usage)?;
+    let rel = relative_to_root(&a.spec);
+    let generated = tsov_codegen::generate(&spec, &rel, &source).map_err(run_err)?;
+    if a.stats {
+        return print_out(generated.stats.to_string().trim_end());
+    }
+    match &a.out {
+        Some(path) => {
+            tsov_codegen::write_if_changed(path, &generated.code).map_err(run_err)?;
+            eprintln!("wrote {} ({} bytes)", path.display(), generated.code.len());
+        }
+        None => return print_out(generated.code.trim_end()),
+    }
+    Ok(())
+}
+
+/// The spec path as the generated header names it: relative to the workspace root when it is
+/// inside it.
+fn relative_to_root(path: &Path) -> String {
+    let root = workspace_root();
+    let abs = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
+    let root = std::fs::canonicalize(&root).unwrap_or(root);
+    abs.strip_prefix(&root)
+        .map(|p| p.display().to_string())
+        .unwrap_or_else(|_| path.display().to_string())
+}
+
+/// The generated fish model.
+type FishModel = fish::Model;
+
+/// The state, target and controller of a `solve`/`eval` call, checked.
+struct Problem {
+    x0: [f64; 6],
+    target: [f64; 2],
+    config: Config,
+}
+
+fn problem(a: &ProblemArgs) -> Result<Problem, CliError> {
+    if a.spec != "robotic_fish" {
+        return Err(CliError::Usage(format!(
+            "--spec: unknown spec `{}` (generated specs: robotic_fish)",
+            a.spec
+        )));
+    }
+    Ok(Problem {
+        x0: array::<6>("--state", &a.state)?,
+        target: array::<2>("--target", &a.target)?,
+        config: a.config.into(),
+    })
+}
+
+/// A generated controller set up for `a`: target set, mode chosen.
+fn generated_for(a: &ProblemArgs, p: &Problem) -> Result<FishController, CliError> {
+    let mut c = nmpc::build_generated(&a.controller, p.config).map_err(usage)?;
+    c.set_target(p.target[0], p.target[1]).map_err(usage)?;
+    match &a.mode {
+        Some(m) => c.set_mode_named(m).map_err(|_| {
+            usage(format!(
+                "--mode: unknown mode `{m}` (modes: {})",
+                <FishModel as Model<NX, NU, NP, NY, NH>>::MODE_NAMES.join(", ")
+            ))
+        })?,
+        None => {
+            let mode = c
+                .model()
+                .next_mode(c.controller_index(), c.mode(), &p.x0, c.params());
+            c.set_mode(mode).map_err(usage)?;
+        }
+    }
+    Ok(c)
+}
+
+/// The reference problem for `a`: the interpreter on the configuration's spec.
+struct ReferenceProblem {
+    ocp: SpecOcp,
+    params: Vec<f64>,
+    mode: usize,
+}
+
+fn reference_for(a: &ProblemArgs, p: &Problem) -> Result<ReferenceProblem, CliError> {
+    let path = workspace_root().join(p.config.spec_path());
+    let ocp = SpecOcp::load(&path).map_err(run_err)?;
+    let params = ocp.params_with_target(p.target[0], p.target[1]);
+    let spec = ocp.spec();
+    let ctrl = spec
+        .controllers
+        .iter()
+        .position(|c| c.name == a.controller)
+        .ok_or_else(|| {
+            usage(format!(
+                "--controller: unknown controller `{}`",
+                a.controller
+            ))
+        })?;
+    let mode = match &a.mode {
+        Some(m) => ocp
+            .mode_index(m)
+            .ok_or_else(|| usage(format!("--mode: unknown mode `{m}`")))?,
+        None => ocp
+            .evaluator()
+            .next_mode(ctrl, spec.controllers[ctrl].initial, &p.x0, &params),
+    };
+    Ok(ReferenceProblem { ocp, params, mode })
+}
+
+fn cost_parts_json(outputs: f64, inputs: f64, soft: f64, terminal: f64) -> Value {
+    json!({ "outputs": outputs, "inputs": inputs, "soft": soft, "terminal": terminal })
+}
+
+/// `tsov solve`.
+pub fn solve_cmd(a: &SolveArgs) -> Result<(), CliError> {
+    let a = &a.problem;
+    let p = problem(a)?;
+    let out = match a.solver {
+        SolverKind::Generated => {
+            let mut c = generated_for(a, &p)?;
+            let start = Instant::now();
+            let info = c.solve_ocp(&p.x0);
+            let solve_us = start.elapsed().as_secs_f64() * 1e6;
+            let (traj, outs) = generated_trajectory(&c);
+            json!({
+                "solver": "generated",
+                "config": p.config.name(),
+                "mode": c.mode_name(),
+                "controls": c.controls().to_vec(),
+                "cost": info.cost.total,
+                "cost_parts": cost_parts_json(info.cost.outputs, info.cost.inputs, info.cost.soft, info.cost.terminal),
+                "status": info.status.as_str(),
+                "iterations": info.iterations,
+                "qp_iterations": info.qp_iterations,
+                "res_stat": info.res_stat,
+                "solve_us": solve_us,
+                "trajectory": traj,
+                "outputs": outs,
+                "output_names": output_names(),
+            })
+        }
+        SolverKind::Reference => {
+            let r = reference_for(a, &p)?;
+            let nw = r.ocp.spec().inputs.len() * r.ocp.spec().horizon.tc;
+            let w0: Vec<f64> = (0..nw)
+                .map(|i| {
+                    let inp = &r.ocp.spec().inputs[i % r.ocp.spec().inputs.len()];
+                    0.0f64.clamp(inp.lo, inp.hi)
+                })
+                .collect();
+            let start = Instant::now();
+            let sol = reference::solve(
+                &r.ocp,
+                &p.x0,
+                &r.params,
+                r.mode,
+                &w0,
+                &ReferenceSettings::default(),
+            );
+            let solve_us = start.elapsed().as_secs_f64() * 1e6;
+            let cp = &sol.cost_parts;
+            json!({
+                "solver": "reference",
+                "config": p.config.name(),
+                "mode": r.ocp.spec().modes[r.mode].name,
+                "controls": sol.w,
+                "cost": sol.cost,
+                "cost_parts": cost_parts_json(cp.outputs.iter().sum(), cp.inputs.iter().sum(), cp.soft.iter().sum(), cp.terminal.iter().sum()),
+                "status": format!("{:?}", sol.status).to_lowercase(),
+                "iterations": sol.iterations,
+                "qp_iterations": sol.qp_iterations,
+                "solve_us": solve_us,
+                "trajectory": sol.trajectory,
+                "outputs": sol.outputs,
+                "output_names": output_names(),
+            })
+        }
+    };
+    print_json(&out)
+}
+
+/// `tsov eval`.
+pub fn eval_cmd(a: &EvalArgs) -> Result<(), CliError> {
+    let controls = parse_list("--controls", &a.controls, NW)?;
+    let a_p = &a.problem;
+    let p = problem(a_p)?;
+    let out = match a_p.solver {
+        SolverKind::Generated => {
+            let mut c = generated_for(a_p, &p)?;
+            let mut w = [0.0; NW];
+            w.copy_from_slice(&controls);
+            let cost = c.evaluate(&p.x0, &w);
+            let (traj, outs) = generated_trajectory(&c);
+            json!({
+                "solver": "generated",
+                "config": p.config.name(),
+                "mode": c.mode_name(),
+                "controls": controls,
+                "cost": cost.total,
+                "cost_parts": cost_parts_json(cost.outputs, cost.inputs, cost.soft, cost.terminal),
+                "trajectory": traj,
+                "outputs": outs,
+                "output_names": output_names(),
+            })
+        }
+        SolverKind::Reference => {
+            let r = reference_for(a_p, &p)?;
+            let ev = reference::evaluate(&r.ocp, &p.x0, &r.params, r.mode, &controls);
+            let cp = &ev.parts;
+            json!({
+                "solver": "reference",
+                "config": p.config.name(),
+                "mode": r.ocp.spec().modes[r.mode].name,
+                "controls": controls,
+                "cost": ev.cost,
+                "cost_parts": cost_parts_json(cp.outputs.iter().sum(), cp.inputs.iter().sum(), cp.soft.iter().sum(), cp.terminal.iter().sum()),
+                "trajectory": ev.trajectory,
+                "outputs": ev.outputs,
+                "output_names": output_names(),
+            })
+        }
+    };
+    print_json(&out)
+}
+
+fn output_names() -> Vec<&'static str> {
+    <FishModel as Model<NX, NU, NP, NY, NH>>::OUTPUT_NAMES.to_vec()
+}
+
+/// `x_0..x_N` and `y(x_0)..y(x_N)` of the controller's last solve or evaluation.
+fn generated_trajectory(c: &FishController) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
+    let mut traj = vec![c.initial_state().to_vec()];
+    traj.extend(c.predicted_states().iter().map(|x| x.to_vec()));
+    let mut y0 = [0.0; NY];
+    c.model().outputs(c.initial_state(), c.params(), &mut y0);
+    let mut outs = vec![y0.to_vec()];
+    outs.extend(c.predicted_outputs().iter().map(|y| y.to_vec()));
+    (traj, outs)
+}
+
+fn print_json(v: &Value) -> Result<(), CliError> {
+    let text = serde_json::to_string_pretty(v).map_err(run_err)?;
+    print_out(&text)
+}
+
+/// Prints `text` and a newline on stdout; a closed pipe (`tsov ... | head`) is not an error.
+pub fn print_out(text: &str) -> Result<(), CliError> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match writeln!(out, "{text}").and_then(|()| out.flush()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(run_err(e)),
+        _ => Ok(()),
+    }
+}
+
+/// `tsov sim`.
+pub fn sim_cmd(a: &SimArgs) -> Result<(), CliError> {
+    if !ALL_CONTROLLERS.contains(&a.controller.as_str()) {
+        return Err(CliError::Usage(format!(
+            "--controller: unknown controller `{}` (expected one of {})",
+            a.controller,
+            ALL_CONTROLLERS.join(", ")
+        )));
+    }
+    let target = array::<2>("--target", &a.target)?;
+    let pose = array::<3>("--start", &a.start)?;
+    let current = match &a.current {
+        Some(text) => {
+            let c = array::<2>("--current", text)?;
+            WaterCurrent { vx: c[0], vy: c[1] }
+        }
+        None => WaterCurrent::default(),
+    };
+    if !(a.duration.is_finite() && a.duration > 0.0) {
+        return Err(usage("--duration: must be a positive number of seconds"));
+    }
+    if !(a.noise.is_finite() && a.noise >= 0.0) {
+        return Err(usage("--noise: must be a non-negative number"));
+    }
+    let factory = nmpc::factory(&a.controller, a.config.into()).map_err(usage)?;
+    let mut controller = factory.build();
+    let mut plant = PlantKind::from(a.plant).make(current);
+    let start = [pose[0], pose[1], pose[2], 0.0, 0.0, 0.0];
+    let record = run_closed_loop(
+        controller.as_mut(),
+        plant.as_mut(),
+        target,
+        start,
+        a.duration,
+        1.0,
+        a.noise,
+        a.seed,
+    );
+    if let Some(dir) = &a.out {
+        tsov_sim::ensure_dir(dir).map_err(run_err)?;
+        let stem = tsov_sim::experiments::run_stem(&a.controller, target);
+        tsov_sim::write_json(&dir.join(format!("{stem}.json")), &record.summary)
+            .map_err(run_err)?;
+        record
+            .write_csv(&dir.join(format!("{stem}.csv")))
+            .map_err(run_err)?;
+        tsov_sim::report::run_figures(&record, dir, &stem).map_err(run_err)?;
+        eprintln!("wrote {}", dir.display());
+    }
+    if a.json || a.out.is_none() {
+        let text = serde_json::to_string_pretty(&record.summary).map_err(run_err)?;
+        print_out(&text)?;
+    }
+    Ok(())
+}
+
+/// `tsov paper`.
+pub fn paper_cmd(a: &PaperArgs) -> Result<(), CliError> {
+    if !(a.duration.is_finite() && a.duration > 0.0) {
+        return Err(usage("--duration: must be a positive number of seconds"));
+    }
+    let config: Config = a.config.into();
+    let factories = nmpc::paper_factories(config);
+    let mut sweep = SweepConfig::paper();
+    sweep.duration_s = a.duration;
+    let results = tsov_sim::paper_sweep(&factories, &tsov_sim::experiments::PAPER_TARGETS, &sweep);
+    let written = tsov_sim::report::write_paper(&results, config, &a.out).map_err(run_err)?;
+    eprintln!("wrote {} files under {}", written.len(), a.out.display());
+    print_out(&results.terminal_error_table())
+}
+
+/// `tsov deploy`.
+pub fn deploy_cmd(a: &DeployArgs) -> Result<(), CliError> {
+    if a.sensors == 0 || a.sensors > 12 {
+        return Err(usage("--sensors: must be between 1 and 12"));
+    }
+    let factory = nmpc::factory("tsov", a.config.into()).map_err(usage)?;
+    let cfg = tsov_sim::deploy::DeployConfig::new(a.sensors, a.seed);
+    let results = tsov_sim::deploy::deploy_mission(&factory, &cfg);
+    let mut written = results.write(&a.out).map_err(run_err)?;
+    written.extend(tsov_sim::figures::deploy_figures(&results, &a.out).map_err(run_err)?);
+    eprintln!("wrote {} files under {}", written.len(), a.out.display());
+    let text = serde_json::to_string_pretty(&json!({
+        "order": results.order,
+        "tour_length_m": results.tour_length_m,
+        "optimal_tour_length_m": results.optimal_tour_length_m,
+        "ga_gap": results.ga_gap,
+        "total_time_s": results.total_time_s,
+    }))
+    .map_err(run_err)?;
+    print_out(&text)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lists_are_checked() {
+        assert_eq!(parse_list("--t", "1, -2", 2).unwrap(), vec![1.0, -2.0]);
+        let e = parse_list("--t", "1", 2).unwrap_err().to_string();
+        assert_eq!(e, "--t: expected 2 comma-separated numbers, got 1 in `1`");
+        let e = parse_list("--t", "1,x", 2).unwrap_err().to_string();
+        assert_eq!(e, "--t: item 2 `x` is not a number");
+        let e = parse_list("--t", "1,inf", 2).unwrap_err().to_string();
+        assert_eq!(e, "--t: item 2 `inf` is not finite");
+        let e = parse_list("--t", "NaN,1", 2).unwrap_err().to_string();
+        assert_eq!(e, "--t: item 1 `NaN` is not finite");
+    }
+}

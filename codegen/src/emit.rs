@@ -1,0 +1,1234 @@
+//! Emission: kernels of the [`ExprGraph`] to Rust tokens (`quote`).
+//!
+//! A kernel becomes straight-line code: the state, input and parameter arrays destructured
+//! into the spec's names, one `let` per node that is used more than once (or that a spec
+//! `let`/`output` names, which keeps its spec name), every single-use node inlined into its
+//! parent, and one assignment per root (Jacobian entries one per line, structural zeros
+//! never written).
+
+use std::collections::{BTreeMap, BTreeSet};
+
+use proc_macro2::{Ident, TokenStream};
+use quote::{ToTokens, format_ident, quote};
+use tsov_model_spec::spec::{CmpOp, Expr, Func, Guard, IntegratorKind, ModelSpec, Weight};
+
+use crate::CodegenError;
+use crate::graph::{Id, Node, Var};
+use crate::literal::{doc, f64_is_negated, f64_tokens, ident, usize_tokens};
+use crate::lower::{Kernel, Lowered, Target, const_expr_is_const_evaluable};
+use crate::text::{expr_text, guard_text};
+
+/// Item names the generated module defines itself; no spec name may take them.
+const RESERVED: [&str; 15] = [
+    "NX",
+    "NU",
+    "NP",
+    "NY",
+    "NH",
+    "N",
+    "TC",
+    "NW",
+    "NZ",
+    "NG",
+    "DT",
+    "SPEC_PATH",
+    "SPEC_SHA256",
+    "Model",
+    "Controller",
+];
+
+fn upper(name: &str) -> String {
+    name.to_uppercase()
+}
+
+/// Which arrays a kernel body reads.
+#[derive(Clone, Copy, Debug, Default)]
+struct Reads {
+    x: bool,
+    u: bool,
+    p: bool,
+}
+
+/// A kernel body: destructuring, shared `let`s, and the token of every root.
+struct Body {
+    stmts: TokenStream,
+    roots: Vec<TokenStream>,
+    reads: Reads,
+}
+
+/// Emits one lowered spec.
+pub struct Emitter<'a> {
+    spec: &'a ModelSpec,
+    low: &'a Lowered,
+    consts: Vec<Ident>,
+    arg: BTreeMap<&'static str, Ident>,
+    temp_prefix: &'static str,
+}
+
+/// A Markdown list item: `- ` then `text`, continuation lines indented.
+fn bullet(text: &str) -> String {
+    let mut out = String::from("- ");
+    out.push_str(&text.trim_end().replace('\n', "\n  "));
+    out.push('\n');
+    out
+}
+
+fn paren(ts: TokenStream, prec: u8, min: u8) -> TokenStream {
+    if prec < min { quote!((#ts)) } else { ts }
+}
+
+impl<'a> Emitter<'a> {
+    /// Checks names and picks argument names that no spec name shadows.
+    pub fn new(spec: &'a ModelSpec, low: &'a Lowered) -> Result<Self, CodegenError> {
+        let locals: BTreeSet<String> = spec
+            .states
+            .iter()
+            .map(|s| s.name.clone())
+            .chain(spec.inputs.iter().map(|s| s.name.clone()))
+            .chain(spec.params.iter().map(|s| s.name.clone()))
+            .chain(spec.lets.iter().map(|s| s.name.clone()))
+            .chain(spec.outputs.iter().map(|s| s.name.clone()))
+            .collect();
+        let mut globals: BTreeMap<String, String> = RESERVED
+            .iter()
+            .map(|r| (r.to_string(), format!("the generated item `{r}`")))
+            .collect();
+        for c in &spec.consts {
+            let u = upper(&c.name);
+            if let Some(other) = globals.get(&u) {
+                return Err(CodegenError::NameClash(format!(
+                    "constant `{}` becomes `{u}`, which is already {other}",
+                    c.name
+                )));
+            }
+            globals.insert(u, format!("the constant `{}`", c.name));
+        }
+        for l in &locals {
+            if let Some(other) = globals.get(l) {
+                return Err(CodegenError::NameClash(format!(
+                    "`{l}` would be shadowed by {other} in the generated code (a local binding \
+                     named like a constant is a constant pattern in Rust)"
+                )));
+            }
+        }
+        for (what, names) in [
+            (
+                "state",
+                spec.states.iter().map(|s| &s.name).collect::<Vec<_>>(),
+            ),
+            ("input", spec.inputs.iter().map(|s| &s.name).collect()),
+            ("param", spec.params.iter().map(|s| &s.name).collect()),
+            ("output", spec.outputs.iter().map(|s| &s.name).collect()),
+            (
+                "constraint",
+                spec.constraints.iter().map(|s| &s.name).collect(),
+            ),
+            ("mode", spec.modes.iter().map(|s| &s.name).collect()),
+            (
+                "controller",
+                spec.controllers.iter().map(|s| &s.name).collect(),
+            ),
+        ] {
+            let mut seen = BTreeSet::new();
+            for n in names {
+                if !seen.insert(upper(n)) {
+                    return Err(CodegenError::NameClash(format!(
+                        "two {what} names become `{what}::{}` in the generated code",
+                        upper(n)
+                    )));
+                }
+            }
+        }
+        let pick = |cands: &[&str]| -> Ident {
+            let mut name = cands
+                .iter()
+                .find(|c| !locals.contains(**c))
+                .map_or(cands[0].to_string(), |c| c.to_string());
+            while locals.contains(&name) {
+                name.push('_');
+            }
+            ident(&name)
+        };
+        let mut arg = BTreeMap::new();
+        arg.insert("x", pick(&["x", "state", "x_arg"]));
+        arg.insert("u", pick(&["u", "input", "u_arg"]));
+        arg.insert("p", pick(&["p", "param", "p_arg"]));
+        for a in [
+            "xdot",
+            "jx",
+            "ju",
+            "y",
+            "jy",
+            "h",
+            "jh",
+            "ydot",
+            "q",
+            "r",
+            "q_terminal",
+            "mode",
+            "controller",
+        ] {
+            arg.insert(a, pick(&[a, &format!("{a}_out")]));
+        }
+        let temp_prefix = if locals
+            .iter()
+            .any(|n| n.starts_with('t') && n[1..].chars().all(|c| c.is_ascii_digit()))
+        {
+            "tmp"
+        } else {
+            "t"
+        };
+        Ok(Emitter {
+            spec,
+            low,
+            consts: spec.consts.iter().map(|c| ident(&upper(&c.name))).collect(),
+            arg,
+            temp_prefix,
+        })
+    }
+
+    fn a(&self, name: &str) -> &Ident {
+        &self.arg[name]
+    }
+
+    /// The argument ident, `_`-prefixed when the body does not read it.
+    fn arg_used(&self, name: &str, used: bool) -> Ident {
+        if used {
+            self.a(name).clone()
+        } else {
+            format_ident!("_{}", self.a(name))
+        }
+    }
+
+    fn var(&self, v: Var) -> TokenStream {
+        match v {
+            Var::Const(i) => {
+                let c = &self.consts[i];
+                quote!(#c)
+            }
+            Var::Param(i) => ident(&self.spec.params[i].name).into_token_stream(),
+            Var::State(i) => ident(&self.spec.states[i].name).into_token_stream(),
+            Var::Input(i) => ident(&self.spec.inputs[i].name).into_token_stream(),
+        }
+    }
+
+    fn reference(&self, id: Id, bound: &[Option<Ident>]) -> (TokenStream, u8) {
+        match &bound[id.index()] {
+            Some(name) => (quote!(#name), 4),
+            None => self.render(id, bound),
+        }
+    }
+
+    /// Tokens of node `id` and their precedence (0 `if`, 1 additive, 2 multiplicative,
+    /// 3 unary, 4 atom).
+    fn render(&self, id: Id, bound: &[Option<Ident>]) -> (TokenStream, u8) {
+        let r = |c: Id, min: u8| {
+            let (t, p) = self.reference(c, bound);
+            paren(t, p, min)
+        };
+        match self.low.graph.node(id) {
+            Node::Num(b) => {
+                let v = f64::from_bits(b);
+                (f64_tokens(v), if f64_is_negated(v) { 3 } else { 4 })
+            }
+            Node::Var(v) => (self.var(v), 4),
+            Node::Neg(a) => {
+                let a = r(a, 4);
+                (quote!(-#a), 3)
+            }
+            Node::Add(a, b) => {
+                let (a, b) = (r(a, 1), r(b, 2));
+                (quote!(#a + #b), 1)
+            }
+            Node::Sub(a, b) => {
+                let (a, b) = (r(a, 1), r(b, 2));
+                (quote!(#a - #b), 1)
+            }
+            Node::Mul(a, b) => {
+                let (a, b) = (r(a, 2), r(b, 3));
+                (quote!(#a * #b), 2)
+            }
+            Node::Div(a, b) => {
+                let (a, b) = (r(a, 2), r(b, 3));
+                (quote!(#a / #b), 2)
+            }
+            Node::SafeDiv(a, b) => {
+                let (a, b) = (r(a, 2), r(b, 4));
+                (quote!(if #b == 0.0 { 0.0 } else { #a / #b }), 0)
+            }
+            Node::Powi(a, n) => {
+                let a = r(a, 4);
+                let m = n.unsigned_abs();
+                if (1..=4).contains(&m) {
+                    let mut prod = a.clone();
+                    for _ in 1..m {
+                        prod = quote!(#prod * #a);
+                    }
+                    let pp = if m == 1 { 4 } else { 2 };
+                    if n > 0 {
+                        (prod, pp)
+                    } else {
+                        let prod = paren(prod, pp, 3);
+                        (quote!(1.0 / #prod), 2)
+                    }
+                } else {
+                    let e = f64_tokens(f64::from(n));
+                    (quote!(libm::pow(#a, #e)), 4)
+                }
+            }
+            Node::Call1(f, a) => {
+                let a0 = r(a, 0);
+                match f {
+                    Func::Wrap => (quote!(libm::atan2(libm::sin(#a0), libm::cos(#a0))), 4),
+                    Func::Sign => {
+                        let a = r(a, 1);
+                        (
+                            quote!(if #a > 0.0 { 1.0 } else if #a < 0.0 { -1.0 } else { 0.0 }),
+                            0,
+                        )
+                    }
+                    _ => {
+                        let name = libm_name(f);
+                        (quote!(libm::#name(#a0)), 4)
+                    }
+                }
+            }
+            Node::Call2(f, a, b) => {
+                let (a, b) = (r(a, 0), r(b, 0));
+                let name = libm_name(f);
+                (quote!(libm::#name(#a, #b)), 4)
+            }
+            Node::Select { a, b, t, e } => {
+                let (a, b, t, e) = (r(a, 1), r(b, 1), r(t, 0), r(e, 0));
+                (quote!(if #a <= #b { #t } else { #e }), 0)
+            }
+        }
+    }
+
+    /// Straight-line code for `kernel`, reading inputs only when `inputs` is true.
+    fn body(&self, kernel: &Kernel) -> Body {
+        let g = &self.low.graph;
+        let ids = kernel.ids();
+        let reach = g.reachable(&ids);
+        let n = g.len();
+        let mut uses = vec![0u32; n];
+        let mut forced = vec![false; n];
+        let mut vars = BTreeSet::new();
+        for (i, node) in g.nodes().iter().enumerate() {
+            if !reach[i] {
+                continue;
+            }
+            if let Node::Var(v) = node {
+                vars.insert(*v);
+            }
+            for c in node.children() {
+                uses[c.index()] += 1;
+            }
+            match *node {
+                Node::Powi(a, m) if m.unsigned_abs() >= 2 => forced[a.index()] = true,
+                Node::Call1(Func::Wrap | Func::Sign, a) | Node::SafeDiv(_, a) => {
+                    forced[a.index()] = true
+                }
+                _ => {}
+            }
+        }
+        for id in &ids {
+            uses[id.index()] += 1;
+        }
+        let mut stmts = TokenStream::new();
+        let reads = Reads {
+            x: vars.iter().any(|v| matches!(v, Var::State(_))),
+            u: vars.iter().any(|v| matches!(v, Var::Input(_))),
+            p: vars.iter().any(|v| matches!(v, Var::Param(_))),
+        };
+        let destructure = |names: Vec<&String>, var: fn(usize) -> Var, arg: &Ident| {
+            let pats = names.iter().enumerate().map(|(i, name)| {
+                if vars.contains(&var(i)) {
+                    ident(name).into_token_stream()
+                } else {
+                    quote!(_)
+                }
+            });
+            quote!(let [#(#pats),*] = *#arg;)
+        };
+        if reads.u {
+            stmts.extend(destructure(
+                self.spec.inputs.iter().map(|s| &s.name).collect(),
+                Var::Input,
+                self.a("u"),
+            ));
+        }
+        if reads.x {
+            stmts.extend(destructure(
+                self.spec.states.iter().map(|s| &s.name).collect(),
+                Var::State,
+                self.a("x"),
+            ));
+        }
+        if reads.p {
+            stmts.extend(destructure(
+                self.spec.params.iter().map(|s| &s.name).collect(),
+                Var::Param,
+                self.a("p"),
+            ));
+        }
+        let mut bound: Vec<Option<Ident>> = vec![None; n];
+        let mut k = 0usize;
+        for i in 0..n {
+            if !reach[i] || g.nodes()[i].is_leaf() {
+                continue;
+            }
+            let id = Id::from_index(i);
+            let named = self.low.names.get(&id);
+            if uses[i] > 1 || named.is_some() || forced[i] {
+                let (e, _) = self.render(id, &bound);
+                let name = match named {
+                    Some(s) => ident(s),
+                    None => {
+                        k += 1;
+                        format_ident!("{}{}", self.temp_prefix, k - 1)
+                    }
+                };
+                stmts.extend(quote!(let #name = #e;));
+                bound[i] = Some(name);
+            }
+        }
+        let roots = ids.iter().map(|&id| self.reference(id, &bound).0).collect();
+        Body {
+            stmts,
+            roots,
+            reads,
+        }
+    }
+
+    fn index(&self, module: &str, name: &str) -> TokenStream {
+        let m = ident(module);
+        let c = ident(&upper(name));
+        quote!(#m::#c)
+    }
+
+    fn target(&self, t: Target) -> TokenStream {
+        let s = self.spec;
+        let st = |i: usize| self.index("state", &s.states[i].name);
+        let inp = |i: usize| self.index("input", &s.inputs[i].name);
+        let out = |i: usize| self.index("output", &s.outputs[i].name);
+        let con = |i: usize| self.index("constraint", &s.constraints[i].name);
+        match t {
+            Target::Xdot(i) => {
+                let (a, i) = (self.a("xdot"), st(i));
+                quote!(#a[#i])
+            }
+            Target::Jx(i, j) => {
+                let (a, i, j) = (self.a("jx"), st(i), st(j));
+                quote!(#a[#i][#j])
+            }
+            Target::Ju(i, j) => {
+                let (a, i, j) = (self.a("ju"), st(i), inp(j));
+                quote!(#a[#i][#j])
+            }
+            Target::Y(i) => {
+                let (a, i) = (self.a("y"), out(i));
+                quote!(#a[#i])
+            }
+            Target::Jy(i, j) => {
+                let (a, i, j) = (self.a("jy"), out(i), st(j));
+                quote!(#a[#i][#j])
+            }
+            Target::H(i) => {
+                let (a, i) = (self.a("h"), con(i));
+                quote!(#a[#i])
+            }
+            Target::Jh(i, j) => {
+                let (a, i, j) = (self.a("jh"), con(i), st(j));
+                quote!(#a[#i][#j])
+            }
+            Target::Ydot(i) => {
+                let (a, i) = (self.a("ydot"), out(i));
+                quote!(#a[#i])
+            }
+            Target::GuardOperand(_) => unreachable!("guard operands are not assigned"),
+        }
+    }
+
+    /// The argument ident for the output array `name` of `kernel`, `_`-prefixed when the
+    /// kernel writes nothing into it (no rows, or a Jacobian without structural non-zeros).
+    fn out_arg(&self, kernel: &Kernel, name: &str, is: fn(&Target) -> bool) -> Ident {
+        self.arg_used(name, kernel.roots.iter().any(|(t, _)| is(t)))
+    }
+
+    /// The body of a kernel that assigns its roots.
+    fn assigning_body(&self, kernel: &Kernel) -> (TokenStream, Reads) {
+        let body = self.body(kernel);
+        let mut ts = body.stmts;
+        for ((t, _), e) in kernel.roots.iter().zip(body.roots) {
+            let t = self.target(*t);
+            ts.extend(quote!(#t = #e;));
+        }
+        (ts, body.reads)
+    }
+
+    fn state_list_doc(&self) -> String {
+        let mut s = String::new();
+        for st in &self.spec.states {
+            s.push_str(&bullet(&format!(
+                "`d{}/dt = {}`{}",
+                st.name,
+                expr_text(self.spec, &st.der),
+                if st.doc.is_empty() {
+                    String::new()
+                } else {
+                    format!(" — {}", st.doc.trim())
+                }
+            )));
+        }
+        s
+    }
+
+    fn output_list_doc(&self) -> String {
+        let mut s = String::new();
+        for o in &self.spec.outputs {
+            s.push_str(&bullet(&format!(
+                "`{} = {}`{}",
+                o.name,
+                expr_text(self.spec, &o.expr),
+                if o.doc.is_empty() {
+                    String::new()
+                } else {
+                    format!(" — {}", o.doc.trim())
+                }
+            )));
+        }
+        s
+    }
+
+    fn constraint_list_doc(&self) -> String {
+        let mut s = String::new();
+        for c in &self.spec.constraints {
+            s.push_str(&bullet(&format!(
+                "`{}`: `{} <= {} <= {}`{}",
+                c.name,
+                c.lo,
+                expr_text(self.spec, &c.expr),
+                c.hi,
+                if c.doc.is_empty() {
+                    String::new()
+                } else {
+                    format!(" — {}", c.doc.trim())
+                }
+            )));
+        }
+        s
+    }
+
+    /// The trait impl.
+    fn model_impl(&self) -> TokenStream {
+        let s = self.spec;
+        let strs = |v: Vec<&String>| quote!([#(#v),*]);
+        let name = &s.name;
+        let state_names = strs(s.states.iter().map(|x| &x.name).collect());
+        let input_names = strs(s.inputs.iter().map(|x| &x.name).collect());
+        let param_names = strs(s.params.iter().map(|x| &x.name).collect());
+        let output_names = strs(s.outputs.iter().map(|x| &x.name).collect());
+        let defaults = s.params.iter().map(|p| f64_tokens(p.default));
+        let u_lo = s.inputs.iter().map(|i| f64_tokens(i.lo));
+        let u_hi = s.inputs.iter().map(|i| f64_tokens(i.hi));
+        let constraints = s.constraints.iter().map(|c| {
+            let (n, lo, hi) = (&c.name, f64_tokens(c.lo), f64_tokens(c.hi));
+            let soft = match c.soft {
+                Some((l1, l2)) => {
+                    let (l1, l2) = (f64_tokens(l1), f64_tokens(l2));
+                    quote!(Some(tsov_runtime::model::SoftPenalty { l1: #l1, l2: #l2 }))
+                }
+                None => quote!(None),
+            };
+            quote!(tsov_runtime::model::ConstraintInfo { name: #n, lo: #lo, hi: #hi, soft: #soft })
+        });
+        let integrator = match s.horizon.integrator {
+            IntegratorKind::Rk4 => quote!(tsov_runtime::model::Integrator::Rk4),
+        };
+        let substeps = usize_tokens(s.horizon.substeps);
+        let mode_names = s.modes.iter().map(|m| &m.name);
+        let controllers = s.controllers.iter().map(|c| {
+            let n = &c.name;
+            let m = self.index("mode", &s.modes[c.initial].name);
+            quote!(tsov_runtime::model::ControllerInfo { name: #n, initial_mode: #m })
+        });
+        let target = match s.target {
+            Some((a, b)) => {
+                let (a, b) = (
+                    self.index("param", &s.params[a].name),
+                    self.index("param", &s.params[b].name),
+                );
+                quote!(Some((#a, #b)))
+            }
+            None => quote!(None),
+        };
+
+        let (x, u, p) = ("x", "u", "p");
+        let (dyn_body, r) = self.assigning_body(&self.low.dynamics);
+        let (xa, ua, pa) = (
+            self.arg_used(x, r.x),
+            self.arg_used(u, r.u),
+            self.arg_used(p, r.p),
+        );
+        let xdot = &self.out_arg(&self.low.dynamics, "xdot", |t| matches!(t, Target::Xdot(_)));
+        let dynamics_doc = doc(&format!(
+            "The dynamics `{} = f(x, u, p)`, one row per state:\n\n{}",
+            self.a("xdot"),
+            self.state_list_doc()
+        ));
+        let dynamics = quote! {
+            #dynamics_doc
+            fn dynamics(&self, #xa: &[f64; NX], #ua: &[f64; NU], #pa: &[f64; NP], #xdot: &mut [f64; NX]) {
+                #dyn_body
+            }
+        };
+
+        let (dj_body, r) = self.assigning_body(&self.low.dynamics_jacobian);
+        let dj = &self.low.dynamics_jacobian;
+        let (xa, ua, pa) = (
+            self.arg_used(x, r.x),
+            self.arg_used(u, r.u),
+            self.arg_used(p, r.p),
+        );
+        let xdot = &self.out_arg(dj, "xdot", |t| matches!(t, Target::Xdot(_)));
+        let jx = &self.out_arg(dj, "jx", |t| matches!(t, Target::Jx(..)));
+        let ju = &self.out_arg(dj, "ju", |t| matches!(t, Target::Ju(..)));
+        let nnz_x = self
+            .low
+            .dynamics_jacobian
+            .roots
+            .iter()
+            .filter(|(t, _)| matches!(t, Target::Jx(..)))
+            .count();
+        let nnz_u = self
+            .low
+            .dynamics_jacobian
+            .roots
+            .iter()
+            .filter(|(t, _)| matches!(t, Target::Ju(..)))
+            .count();
+        let dj_doc = doc(&format!(
+            "`f` with its Jacobians `{jx} = ∂f/∂x` ({nnz_x} structural non-zeros of {}) and \
+             `{ju} = ∂f/∂u` ({nnz_u} of {}), differentiated symbolically from the rows of \
+             [`Model::dynamics`](tsov_runtime::model::Model::dynamics); entries not written are \
+             structurally zero.",
+            s.states.len() * s.states.len(),
+            s.states.len() * s.inputs.len()
+        ));
+        let dynamics_jacobian = quote! {
+            #dj_doc
+            fn dynamics_jacobian(
+                &self,
+                #xa: &[f64; NX],
+                #ua: &[f64; NU],
+                #pa: &[f64; NP],
+                #xdot: &mut [f64; NX],
+                #jx: &mut [[f64; NX]; NX],
+                #ju: &mut [[f64; NU]; NX],
+            ) {
+                #dj_body
+            }
+        };
+
+        let xp_kernel = |kernel: &Kernel,
+                         method: &str,
+                         out: &str,
+                         jac: Option<&str>,
+                         rows: &str,
+                         docs: String| {
+            let (b, r) = self.assigning_body(kernel);
+            let (xa, pa) = (self.arg_used(x, r.x), self.arg_used(p, r.p));
+            let m = format_ident!("{method}");
+            let o = self.arg_used(
+                out,
+                kernel
+                    .roots
+                    .iter()
+                    .any(|(t, _)| matches!(t, Target::Y(_) | Target::H(_))),
+            );
+            let d = doc(&docs);
+            let rows = ident(rows);
+            match jac {
+                None => quote! {
+                    #d
+                    fn #m(&self, #xa: &[f64; NX], #pa: &[f64; NP], #o: &mut [f64; #rows]) { #b }
+                },
+                Some(j) => {
+                    let j = self.arg_used(
+                        j,
+                        kernel
+                            .roots
+                            .iter()
+                            .any(|(t, _)| matches!(t, Target::Jy(..) | Target::Jh(..))),
+                    );
+                    quote! {
+                        #d
+                        fn #m(&self, #xa: &[f64; NX], #pa: &[f64; NP], #o: &mut [f64; #rows], #j: &mut [[f64; NX]; #rows]) { #b }
+                    }
+                }
+            }
+        };
+        let outputs_doc = format!(
+            "The error outputs `y = g(x, p)` the cost weighs:\n\n{}",
+            self.output_list_doc()
+        );
+        let outputs = xp_kernel(&self.low.outputs, "outputs", "y", None, "NY", outputs_doc);
+        let oj_nnz = self
+            .low
+            .outputs_jacobian
+            .roots
+            .iter()
+            .filter(|(t, _)| matches!(t, Target::Jy(..)))
+            .count();
+        let outputs_jacobian = xp_kernel(
+            &self.low.outputs_jacobian,
+            "outputs_jacobian",
+            "y",
+            Some("jy"),
+            "NY",
+            format!(
+                "`y` and `jy = ∂g/∂x` ({oj_nnz} structural non-zeros of {}), differentiated symbolically.",
+                s.outputs.len() * s.states.len()
+            ),
+        );
+        let constraints_doc = format!(
+            "The path-constraint expressions `h(x, p)` (bounds in `CONSTRAINTS`):\n\n{}",
+            self.constraint_list_doc()
+        );
+        let constraints_fn = xp_kernel(
+            &self.low.constraints,
+            "constraints",
+            "h",
+            None,
+            "NH",
+            constraints_doc,
+        );
+        let cj_nnz = self
+            .low
+            .constraints_jacobian
+            .roots
+            .iter()
+            .filter(|(t, _)| matches!(t, Target::Jh(..)))
+            .count();
+        let constraints_jacobian = xp_kernel(
+            &self.low.constraints_jacobian,
+            "constraints_jacobian",
+            "h",
+            Some("jh"),
+            "NH",
+            format!(
+                "`h` and `jh = ∂h/∂x` ({cj_nnz} structural non-zeros of {}), differentiated symbolically.",
+                s.constraints.len() * s.states.len()
+            ),
+        );
+
+        let weights = self.weights_fn();
+        let next_mode = self.next_mode_fn();
+        quote! {
+            impl tsov_runtime::model::Model<NX, NU, NP, NY, NH> for Model {
+                const NAME: &'static str = #name;
+                const STATE_NAMES: [&'static str; NX] = #state_names;
+                const INPUT_NAMES: [&'static str; NU] = #input_names;
+                const PARAM_NAMES: [&'static str; NP] = #param_names;
+                const OUTPUT_NAMES: [&'static str; NY] = #output_names;
+                const DEFAULT_PARAMS: [f64; NP] = [#(#defaults),*];
+                const U_LO: [f64; NU] = [#(#u_lo),*];
+                const U_HI: [f64; NU] = [#(#u_hi),*];
+                const CONSTRAINTS: [tsov_runtime::model::ConstraintInfo; NH] = [#(#constraints),*];
+                const N: usize = N;
+                const TC: usize = TC;
+                const DT: f64 = DT;
+                const INTEGRATOR: tsov_runtime::model::Integrator = #integrator;
+                const SUBSTEPS: usize = #substeps;
+                const MODE_NAMES: &'static [&'static str] = &[#(#mode_names),*];
+                const CONTROLLERS: &'static [tsov_runtime::model::ControllerInfo] = &[#(#controllers),*];
+                const TARGET: Option<(usize, usize)> = #target;
+
+                #dynamics
+                #dynamics_jacobian
+                #outputs
+                #outputs_jacobian
+                #constraints_fn
+                #constraints_jacobian
+                #weights
+                #next_mode
+            }
+        }
+    }
+
+    fn weight(&self, w: &Weight) -> (TokenStream, bool) {
+        match w {
+            Weight::Value(v) => (f64_tokens(*v), false),
+            Weight::Param(i) => {
+                let (p, i) = (self.a("p"), self.index("param", &self.spec.params[*i].name));
+                (quote!(#p[#i]), true)
+            }
+        }
+    }
+
+    fn weights_fn(&self) -> TokenStream {
+        let s = self.spec;
+        let (q, r, qt) = (self.a("q"), self.a("r"), self.a("q_terminal"));
+        let mut uses_p = false;
+        let mut arms = Vec::new();
+        for m in &s.modes {
+            let mut set = TokenStream::new();
+            for (arr, ws, module, names) in [
+                (
+                    q,
+                    &m.output_weights,
+                    "output",
+                    s.outputs.iter().map(|o| &o.name).collect::<Vec<_>>(),
+                ),
+                (
+                    r,
+                    &m.input_weights,
+                    "input",
+                    s.inputs.iter().map(|o| &o.name).collect(),
+                ),
+                (
+                    qt,
+                    &m.terminal_weights,
+                    "output",
+                    s.outputs.iter().map(|o| &o.name).collect(),
+                ),
+            ] {
+                for (i, w) in ws {
+                    let (w, up) = self.weight(w);
+                    uses_p |= up;
+                    let idx = self.index(module, names[*i]);
+                    set.extend(quote!(#arr[#idx] = #w;));
+                }
+            }
+            let m = self.index("mode", &m.name);
+            arms.push((m, set));
+        }
+        let mode_arg = self.arg_used("mode", !arms.is_empty());
+        let mut chain = TokenStream::new();
+        for (k, (m, set)) in arms.iter().enumerate() {
+            if k > 0 {
+                chain.extend(quote!(else));
+            }
+            chain.extend(quote!(if #mode_arg == #m { #set }));
+        }
+        let pa = self.arg_used("p", uses_p);
+        let mut d = String::from(
+            "Cost weights per mode (`Σ q_i y_i² + Σ r_j u_j²`, terminal `q_terminal` added at k = N):\n\n",
+        );
+        for m in &s.modes {
+            let list = |ws: &Vec<(usize, Weight)>, names: &dyn Fn(usize) -> String| -> String {
+                let v: Vec<String> = ws
+                    .iter()
+                    .map(|(i, w)| match w {
+                        Weight::Value(v) => format!("{}: {v}", names(*i)),
+                        Weight::Param(p) => format!("{}: {}", names(*i), s.params[*p].name),
+                    })
+                    .collect();
+                if v.is_empty() {
+                    "none".to_string()
+                } else {
+                    v.join(", ")
+                }
+            };
+            let on = |i: usize| s.outputs[i].name.clone();
+            let inn = |i: usize| s.inputs[i].name.clone();
+            d.push_str(&bullet(&format!(
+                "`{}` (spec line {}): outputs {{{}}}, inputs {{{}}}, terminal {{{}}}{}",
+                m.name,
+                m.pos.line,
+                list(&m.output_weights, &on),
+                list(&m.input_weights, &inn),
+                list(&m.terminal_weights, &on),
+                if m.doc.is_empty() {
+                    String::new()
+                } else {
+                    format!(" — {}", m.doc.trim())
+                }
+            )));
+        }
+        let d = doc(&d);
+        quote! {
+            #d
+            fn weights(&self, #mode_arg: usize, #pa: &[f64; NP], #q: &mut [f64; NY], #r: &mut [f64; NU], #qt: &mut [f64; NY]) {
+                *#q = [0.0; NY];
+                *#r = [0.0; NU];
+                *#qt = [0.0; NY];
+                #chain
+            }
+        }
+    }
+
+    fn guard_fn_name(&self, c: usize, k: usize) -> Ident {
+        format_ident!("guard_{}_{}", self.spec.controllers[c].name, k)
+    }
+
+    fn next_mode_fn(&self) -> TokenStream {
+        let s = self.spec;
+        let (x, p) = (self.a("x"), self.a("p"));
+        let mode = self.a("mode");
+        let controller = self.a("controller");
+        let mut blocks = TokenStream::new();
+        let mut any = false;
+        for (ci, c) in s.controllers.iter().enumerate() {
+            if c.switches.is_empty() {
+                continue;
+            }
+            any = true;
+            let cid = self.index("controller", &c.name);
+            for (k, sw) in c.switches.iter().enumerate() {
+                let f = self.guard_fn_name(ci, k);
+                let (from, to) = (
+                    self.index("mode", &s.modes[sw.from].name),
+                    self.index("mode", &s.modes[sw.to].name),
+                );
+                blocks.extend(quote! {
+                    if #controller == #cid && #mode == #from && #f(#x, #p) { return #to; }
+                });
+            }
+            for (k, sw) in c.switches.iter().enumerate().filter(|(_, sw)| !sw.latch) {
+                let f = self.guard_fn_name(ci, k);
+                let (from, to) = (
+                    self.index("mode", &s.modes[sw.from].name),
+                    self.index("mode", &s.modes[sw.to].name),
+                );
+                blocks.extend(quote! {
+                    if #controller == #cid && #mode == #to && !#f(#x, #p) { return #from; }
+                });
+            }
+        }
+        let (ca, xa, pa) = (
+            self.arg_used("controller", any),
+            self.arg_used("x", any),
+            self.arg_used("p", any),
+        );
+        let d = doc(
+            "The mode the controller should be in at measured state `x`, given it is in `mode` now. \
+             The switches of the controller whose `from` is `mode` are tried in spec order and the \
+             first whose guard holds wins; then a non-latching switch whose `to` is `mode` returns \
+             to its `from` when its guard no longer holds. Otherwise (also for an unknown \
+             controller or mode) `mode` is returned unchanged.",
+        );
+        quote! {
+            #d
+            fn next_mode(&self, #ca: usize, #mode: usize, #xa: &[f64; NX], #pa: &[f64; NP]) -> usize {
+                #blocks
+                #mode
+            }
+        }
+    }
+
+    fn guard_expr(
+        &self,
+        g: &Guard,
+        ops: &mut std::vec::IntoIter<TokenStream>,
+    ) -> (TokenStream, u8) {
+        match g {
+            Guard::Cmp(op, _, _) => {
+                let a = ops.next().unwrap_or_default();
+                let b = ops.next().unwrap_or_default();
+                let t = match op {
+                    CmpOp::Lt => quote!(#a < #b),
+                    CmpOp::Le => quote!(#a <= #b),
+                    CmpOp::Gt => quote!(#a > #b),
+                    CmpOp::Ge => quote!(#a >= #b),
+                };
+                (t, 3)
+            }
+            Guard::And(a, b) => {
+                let (a, pa) = self.guard_expr(a, ops);
+                let (b, pb) = self.guard_expr(b, ops);
+                let (a, b) = (paren(a, pa, 2), paren(b, pb, 2));
+                (quote!(#a && #b), 2)
+            }
+            Guard::Or(a, b) => {
+                let (a, pa) = self.guard_expr(a, ops);
+                let (b, pb) = self.guard_expr(b, ops);
+                let (a, b) = (paren(a, pa, 1), paren(b, pb, 1));
+                (quote!(#a || #b), 1)
+            }
+            Guard::Not(a) => {
+                let (a, _) = self.guard_expr(a, ops);
+                (quote!(!(#a)), 4)
+            }
+        }
+    }
+
+    fn guard_fns(&self) -> TokenStream {
+        let s = self.spec;
+        let mut out = TokenStream::new();
+        let mut k_all = 0;
+        for (ci, c) in s.controllers.iter().enumerate() {
+            for (k, sw) in c.switches.iter().enumerate() {
+                let kernel = &self.low.guards[k_all];
+                k_all += 1;
+                let body = self.body(kernel);
+                let stmts = body.stmts;
+                let mut ops = body.roots.into_iter();
+                let (e, _) = self.guard_expr(&sw.guard, &mut ops);
+                let (xa, pa) = (
+                    self.arg_used("x", body.reads.x),
+                    self.arg_used("p", body.reads.p),
+                );
+                let f = self.guard_fn_name(ci, k);
+                let d = doc(&format!(
+                    "Guard of controller `{}`'s switch `{} -> {}` (spec line {}{}): `{}`.",
+                    c.name,
+                    s.modes[sw.from].name,
+                    s.modes[sw.to].name,
+                    sw.pos.line,
+                    if sw.latch { ", latched" } else { "" },
+                    guard_text(s, &sw.guard)
+                ));
+                out.extend(quote! {
+                    #d
+                    fn #f(#xa: &[f64; NX], #pa: &[f64; NP]) -> bool {
+                        #stmts
+                        #e
+                    }
+                });
+            }
+        }
+        out
+    }
+
+    fn output_rates_fn(&self) -> TokenStream {
+        let (b, r) = self.assigning_body(&self.low.output_rates);
+        let (xa, ua, pa) = (
+            self.arg_used("x", r.x),
+            self.arg_used("u", r.u),
+            self.arg_used("p", r.p),
+        );
+        let ydot = &self.out_arg(&self.low.output_rates, "ydot", |t| {
+            matches!(t, Target::Ydot(_))
+        });
+        let d = doc(&format!(
+            "The output rates `ydot = dy/dt = ∂g/∂x · f(x, u, p)` (chain rule over the structural \
+             non-zeros of `∂g/∂x`); for the fish's `V_e`, `alpha_h`, `alpha_v` these are the paper's \
+             hand-derived eq. (22), here exact for the regularised outputs:\n\n{}",
+            self.output_list_doc()
+        ));
+        quote! {
+            impl Model {
+                #d
+                pub fn output_rates(&self, #xa: &[f64; NX], #ua: &[f64; NU], #pa: &[f64; NP], #ydot: &mut [f64; NY]) {
+                    #b
+                }
+            }
+        }
+    }
+
+    fn const_items(&self) -> TokenStream {
+        let mut out = TokenStream::new();
+        for (i, c) in self.spec.consts.iter().enumerate() {
+            let name = &self.consts[i];
+            let text = expr_text(self.spec, &c.expr);
+            let value = f64_tokens(c.value);
+            let init = if matches!(c.expr, Expr::Num(_)) || !const_expr_is_const_evaluable(&c.expr)
+            {
+                value
+            } else {
+                self.const_expr(&c.expr).0
+            };
+            let mut d = format!("`{}`", c.name);
+            if !matches!(c.expr, Expr::Num(_)) {
+                d.push_str(&format!(" = `{text}`"));
+            }
+            d.push_str(&format!(" = {} (spec line {})", c.value, c.pos.line));
+            if !c.doc.is_empty() {
+                d.push_str(&format!(": {}", c.doc.trim()));
+            }
+            let d = doc(&d);
+            out.extend(quote!(#d pub const #name: f64 = #init;));
+        }
+        out
+    }
+
+    fn const_expr(&self, e: &Expr) -> (TokenStream, u8) {
+        use tsov_model_spec::spec::BinOp;
+        let r = |e: &Expr, min: u8| {
+            let (t, p) = self.const_expr(e);
+            paren(t, p, min)
+        };
+        match e {
+            Expr::Num(v) => (f64_tokens(*v), if f64_is_negated(*v) { 3 } else { 4 }),
+            Expr::Const(i) => {
+                let c = &self.consts[*i];
+                (quote!(#c), 4)
+            }
+            Expr::Unary(_, a) => {
+                let a = r(a, 4);
+                (quote!(-#a), 3)
+            }
+            Expr::Binary(op, a, b) => {
+                let (p, sym) = match op {
+                    BinOp::Add => (1, quote!(+)),
+                    BinOp::Sub => (1, quote!(-)),
+                    BinOp::Mul => (2, quote!(*)),
+                    BinOp::Div => (2, quote!(/)),
+                };
+                let (a, b) = (r(a, p), r(b, p + 1));
+                (quote!(#a #sym #b), p)
+            }
+            Expr::Powi(a, n) => {
+                let a = r(a, 4);
+                let mut prod = a.clone();
+                for _ in 1..*n {
+                    prod = quote!(#prod * #a);
+                }
+                (prod, if *n == 1 { 4 } else { 2 })
+            }
+            // Not reached: `const_items` only calls this for const-evaluable expressions.
+            _ => (quote!(f64::NAN), 4),
+        }
+    }
+
+    fn index_modules(&self) -> TokenStream {
+        let s = self.spec;
+        let module = |name: &str, what: &str, items: Vec<(&String, &String)>| {
+            let m = ident(name);
+            let consts = items.iter().enumerate().map(|(i, (n, d))| {
+                let c = ident(&upper(n));
+                let i = usize_tokens(i);
+                let d = doc(&if d.is_empty() {
+                    format!("Index of {what} `{n}`.")
+                } else {
+                    format!("Index of {what} `{n}`: {}", d.trim())
+                });
+                quote!(#d pub const #c: usize = #i;)
+            });
+            let d = doc(&format!("Indices of the {what}s, in spec order."));
+            quote!(#d pub mod #m { #(#consts)* })
+        };
+        let mut out = TokenStream::new();
+        out.extend(module(
+            "state",
+            "state",
+            s.states.iter().map(|x| (&x.name, &x.doc)).collect(),
+        ));
+        out.extend(module(
+            "input",
+            "input",
+            s.inputs.iter().map(|x| (&x.name, &x.doc)).collect(),
+        ));
+        out.extend(module(
+            "param",
+            "parameter",
+            s.params.iter().map(|x| (&x.name, &x.doc)).collect(),
+        ));
+        out.extend(module(
+            "output",
+            "output",
+            s.outputs.iter().map(|x| (&x.name, &x.doc)).collect(),
+        ));
+        out.extend(module(
+            "constraint",
+            "path constraint",
+            s.constraints.iter().map(|x| (&x.name, &x.doc)).collect(),
+        ));
+        out.extend(module(
+            "mode",
+            "mode",
+            s.modes.iter().map(|x| (&x.name, &x.doc)).collect(),
+        ));
+        out.extend(module(
+            "controller",
+            "controller",
+            s.controllers.iter().map(|x| (&x.name, &x.doc)).collect(),
+        ));
+        out
+    }
+
+    /// The whole module: `#[doc]`s, `#[allow]`s and `pub mod <name> { ... }`.
+    pub fn module(&self, module_doc: &str, rel_path: &str, sha: &str) -> TokenStream {
+        let s = self.spec;
+        let h = &s.horizon;
+        let dims = [
+            ("NX", s.states.len(), "Number of states `x`."),
+            ("NU", s.inputs.len(), "Number of inputs `u`."),
+            ("NP", s.params.len(), "Number of runtime parameters `p`."),
+            (
+                "NY",
+                s.outputs.len(),
+                "Number of outputs `y` (error states).",
+            ),
+            ("NH", s.constraints.len(), "Number of path constraints `h`."),
+            ("N", h.n, "Prediction intervals `N`."),
+            (
+                "TC",
+                h.tc,
+                "Free control moves `Tc` (inputs from move `Tc - 1` on are held).",
+            ),
+        ];
+        let dims = dims.iter().map(|(n, v, d)| {
+            let (n, v, d) = (ident(n), usize_tokens(*v), doc(d));
+            quote!(#d pub const #n: usize = #v;)
+        });
+        let dt = f64_tokens(h.dt);
+        let consts = self.const_items();
+        let indices = self.index_modules();
+        let model_impl = self.model_impl();
+        let output_rates = self.output_rates_fn();
+        let guards = self.guard_fns();
+        let m = ident(&s.name);
+        let mdoc = doc(module_doc);
+        let spec_doc =
+            doc("The spec this module was generated from, relative to the workspace root.");
+        let sha_doc = doc("SHA-256 of the spec's text (hex).");
+        let model_doc = doc(&format!(
+            "The `{}` model: implements [`tsov_runtime::model::Model`] with the kernels generated \
+             from `{rel_path}`.",
+            s.name
+        ));
+        quote! {
+            #mdoc
+            #[allow(non_snake_case, clippy::neg_cmp_op_on_partial_ord, clippy::excessive_precision)]
+            pub mod #m {
+                #(#dims)*
+                /// Decision variables of the condensed problem: `NU * TC` free inputs.
+                pub const NW: usize = NU * TC;
+                /// Decision variables including one slack per path constraint and stage.
+                pub const NZ: usize = NW + N * NH;
+                /// Inequality rows of the slack formulation (two per constraint and stage).
+                pub const NG: usize = 2 * N * NH;
+                /// Length of one prediction interval (s), also the control period.
+                pub const DT: f64 = #dt;
+                #consts
+                #indices
+                #spec_doc
+                pub const SPEC_PATH: &str = #rel_path;
+                #sha_doc
+                pub const SPEC_SHA256: &str = #sha;
+                #model_doc
+                #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+                pub struct Model;
+                #model_impl
+                #output_rates
+                #guards
+                /// The NMPC controller for this model (SQP over the condensed problem).
+                pub type Controller = tsov_runtime::Controller<Model, NX, NU, NP, NY, NH, N, TC, NW, NZ, NG>;
+            }
+        }
+    }
+}
+
+fn libm_name(f: Func) -> Ident {
+    let n = match f {
+        Func::Sqrt => "sqrt",
+        Func::Exp => "exp",
+        Func::Ln => "log",
+        Func::Sin => "sin",
+        Func::Cos => "cos",
+        Func::Tan => "tan",
+        Func::Tanh => "tanh",
+        Func::Atan => "atan",
+        Func::Abs => "fabs",
+        Func::Atan2 => "atan2",
+        Func::Hypot => "hypot",
+        Func::Min => "fmin",
+        Func::Max => "fmax",
+        Func::Powi => "pow",
+        Func::Sign | Func::Wrap => unreachable!("emitted inline"),
+    };
+    ident(n)
+}

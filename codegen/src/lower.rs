@@ -1,0 +1,292 @@
+//! Lowering a validated [`ModelSpec`] into one [`ExprGraph`], and building the kernels
+//! (sets of root expressions) the emitter turns into functions.
+
+use std::collections::BTreeMap;
+
+use tsov_model_spec::spec::{BinOp, Expr, Guard, ModelSpec, UnOp};
+
+use crate::diff::Differentiator;
+use crate::graph::{ExprGraph, Id, Var};
+
+/// Where a kernel writes one root.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Target {
+    /// `xdot[i]`
+    Xdot(usize),
+    /// `jx[i][j] = ∂f_i/∂x_j`
+    Jx(usize, usize),
+    /// `ju[i][j] = ∂f_i/∂u_j`
+    Ju(usize, usize),
+    /// `y[i]`
+    Y(usize),
+    /// `jy[i][j]`
+    Jy(usize, usize),
+    /// `h[i]`
+    H(usize),
+    /// `jh[i][j]`
+    Jh(usize, usize),
+    /// `ydot[i]`
+    Ydot(usize),
+    /// An operand of a guard comparison (the `k`-th, in guard order).
+    GuardOperand(usize),
+}
+
+/// A kernel: named roots that one generated function computes, sharing subexpressions.
+#[derive(Clone, Debug)]
+pub struct Kernel {
+    /// Roots in emission order. Structural zeros of Jacobians are already left out.
+    pub roots: Vec<(Target, Id)>,
+}
+
+impl Kernel {
+    /// The root ids.
+    pub fn ids(&self) -> Vec<Id> {
+        self.roots.iter().map(|(_, id)| *id).collect()
+    }
+}
+
+/// The lowered model: one graph holding every expression, the spec names of nodes that
+/// came from `let`s and `output`s, and the kernels.
+#[derive(Debug)]
+pub struct Lowered {
+    /// The graph.
+    pub graph: ExprGraph,
+    /// Spec names of let/output nodes (the first name given to a node wins).
+    pub names: BTreeMap<Id, String>,
+    /// `f`.
+    pub dynamics: Kernel,
+    /// `f`, `∂f/∂x`, `∂f/∂u`.
+    pub dynamics_jacobian: Kernel,
+    /// `y`.
+    pub outputs: Kernel,
+    /// `y`, `∂y/∂x`.
+    pub outputs_jacobian: Kernel,
+    /// `h`.
+    pub constraints: Kernel,
+    /// `h`, `∂h/∂x`.
+    pub constraints_jacobian: Kernel,
+    /// `dy/dt = ∂y/∂x · f`.
+    pub output_rates: Kernel,
+    /// One kernel per controller switch (controller order, then switch order): the
+    /// operands of the guard's comparisons.
+    pub guards: Vec<Kernel>,
+}
+
+struct Lowerer<'a> {
+    spec: &'a ModelSpec,
+    g: ExprGraph,
+    lets: Vec<Option<Id>>,
+    outputs: Vec<Option<Id>>,
+    names: BTreeMap<Id, String>,
+}
+
+impl Lowerer<'_> {
+    fn name(&mut self, id: Id, name: &str) {
+        if !self.g.node(id).is_leaf() {
+            self.names.entry(id).or_insert_with(|| name.to_string());
+        }
+    }
+
+    fn let_id(&mut self, i: usize) -> Id {
+        if let Some(id) = self.lets[i] {
+            return id;
+        }
+        let spec = self.spec;
+        let id = self.expr(&spec.lets[i].expr);
+        self.lets[i] = Some(id);
+        self.name(id, &spec.lets[i].name);
+        id
+    }
+
+    fn output_id(&mut self, i: usize) -> Id {
+        if let Some(id) = self.outputs[i] {
+            return id;
+        }
+        let spec = self.spec;
+        let id = self.expr(&spec.outputs[i].expr);
+        self.outputs[i] = Some(id);
+        self.name(id, &spec.outputs[i].name);
+        id
+    }
+
+    fn expr(&mut self, e: &Expr) -> Id {
+        match e {
+            Expr::Num(v) => self.g.num(*v),
+            Expr::Const(i) => self.g.var(Var::Const(*i)),
+            Expr::Param(i) => self.g.var(Var::Param(*i)),
+            Expr::State(i) => self.g.var(Var::State(*i)),
+            Expr::Input(i) => self.g.var(Var::Input(*i)),
+            Expr::Let(i) => self.let_id(*i),
+            Expr::Output(i) => self.output_id(*i),
+            Expr::Unary(UnOp::Neg, a) => {
+                let a = self.expr(a);
+                self.g.neg(a)
+            }
+            Expr::Binary(op, a, b) => {
+                let (a, b) = (self.expr(a), self.expr(b));
+                match op {
+                    BinOp::Add => self.g.add(a, b),
+                    BinOp::Sub => self.g.sub(a, b),
+                    BinOp::Mul => self.g.mul(a, b),
+                    BinOp::Div => self.g.div(a, b),
+                }
+            }
+            Expr::Call(f, args) => {
+                let ids: Vec<Id> = args.iter().map(|a| self.expr(a)).collect();
+                match (f.arity(), ids.as_slice()) {
+                    (1, [a]) => self.g.call1(*f, *a),
+                    (2, [a, b]) => self.g.call2(*f, *a, *b),
+                    _ => unreachable!("validated spec: {} has arity {}", f.name(), f.arity()),
+                }
+            }
+            Expr::Powi(a, n) => {
+                let a = self.expr(a);
+                self.g.powi(a, *n)
+            }
+        }
+    }
+
+    fn guard_operands(&mut self, guard: &Guard, out: &mut Vec<Id>) {
+        match guard {
+            Guard::Cmp(_, a, b) => {
+                let (a, b) = (self.expr(a), self.expr(b));
+                out.push(a);
+                out.push(b);
+            }
+            Guard::And(a, b) | Guard::Or(a, b) => {
+                self.guard_operands(a, out);
+                self.guard_operands(b, out);
+            }
+            Guard::Not(a) => self.guard_operands(a, out),
+        }
+    }
+}
+
+/// Jacobian rows: `(row, col, entry)` for every entry that is not a structural zero (all
+/// entries when `keep_zeros`, for the naive count).
+fn jacobian(
+    g: &mut ExprGraph,
+    d: &mut Differentiator,
+    rows: &[Id],
+    vars: &[Var],
+    keep_zeros: bool,
+) -> Vec<(usize, usize, Id)> {
+    let mut out = Vec::new();
+    for (i, &r) in rows.iter().enumerate() {
+        for (j, &v) in vars.iter().enumerate() {
+            let e = d.diff(g, r, v);
+            if keep_zeros || !g.is_zero(e) {
+                out.push((i, j, e));
+            }
+        }
+    }
+    out
+}
+
+/// Lowers `spec` and builds every kernel. `simplify = false` gives the naive baseline
+/// (raw graph, unpruned derivatives, all Jacobian entries kept) used only for counting.
+pub fn lower(spec: &ModelSpec, simplify: bool) -> Lowered {
+    let mut l = Lowerer {
+        spec,
+        g: if simplify {
+            ExprGraph::new()
+        } else {
+            ExprGraph::raw()
+        },
+        lets: vec![None; spec.lets.len()],
+        outputs: vec![None; spec.outputs.len()],
+        names: BTreeMap::new(),
+    };
+    let f: Vec<Id> = spec.states.iter().map(|s| l.expr(&s.der)).collect();
+    let y: Vec<Id> = (0..spec.outputs.len()).map(|i| l.output_id(i)).collect();
+    let h: Vec<Id> = spec.constraints.iter().map(|c| l.expr(&c.expr)).collect();
+    let mut guards = Vec::new();
+    for c in &spec.controllers {
+        for s in &c.switches {
+            let mut ops = Vec::new();
+            l.guard_operands(&s.guard, &mut ops);
+            guards.push(Kernel {
+                roots: ops
+                    .into_iter()
+                    .enumerate()
+                    .map(|(k, id)| (Target::GuardOperand(k), id))
+                    .collect(),
+            });
+        }
+    }
+    let xs: Vec<Var> = (0..spec.states.len()).map(Var::State).collect();
+    let us: Vec<Var> = (0..spec.inputs.len()).map(Var::Input).collect();
+    let mut d = if simplify {
+        Differentiator::new()
+    } else {
+        Differentiator::naive()
+    };
+    let keep = !simplify;
+    let mut g = l.g;
+    let jx = jacobian(&mut g, &mut d, &f, &xs, keep);
+    let ju = jacobian(&mut g, &mut d, &f, &us, keep);
+    let jy = jacobian(&mut g, &mut d, &y, &xs, keep);
+    let jh = jacobian(&mut g, &mut d, &h, &xs, keep);
+
+    // dy_i/dt = Σ_j ∂y_i/∂x_j f_j, over the structural non-zeros of ∂y/∂x.
+    let mut ydot = Vec::new();
+    for i in 0..y.len() {
+        let mut acc = g.num(0.0);
+        for &(_, j, e) in jy.iter().filter(|(r, _, _)| *r == i) {
+            let t = g.mul(e, f[j]);
+            acc = g.add(acc, t);
+        }
+        ydot.push(acc);
+    }
+
+    let values = |t: fn(usize) -> Target, v: &[Id]| -> Vec<(Target, Id)> {
+        v.iter().enumerate().map(|(i, &id)| (t(i), id)).collect()
+    };
+    let entries = |t: fn(usize, usize) -> Target, v: &[(usize, usize, Id)]| -> Vec<(Target, Id)> {
+        v.iter().map(|&(i, j, id)| (t(i, j), id)).collect()
+    };
+    let dynamics = Kernel {
+        roots: values(Target::Xdot, &f),
+    };
+    let mut dj = dynamics.roots.clone();
+    dj.extend(entries(Target::Jx, &jx));
+    dj.extend(entries(Target::Ju, &ju));
+    let outputs = Kernel {
+        roots: values(Target::Y, &y),
+    };
+    let mut oj = outputs.roots.clone();
+    oj.extend(entries(Target::Jy, &jy));
+    let constraints = Kernel {
+        roots: values(Target::H, &h),
+    };
+    let mut cj = constraints.roots.clone();
+    cj.extend(entries(Target::Jh, &jh));
+    Lowered {
+        graph: g,
+        names: l.names,
+        dynamics,
+        dynamics_jacobian: Kernel { roots: dj },
+        outputs,
+        outputs_jacobian: Kernel { roots: oj },
+        constraints,
+        constraints_jacobian: Kernel { roots: cj },
+        output_rates: Kernel {
+            roots: values(Target::Ydot, &ydot),
+        },
+        guards,
+    }
+}
+
+/// Whether a constant's spec expression can be written as a Rust `const` initialiser
+/// (arithmetic, negation, small `powi`, other constants) rather than its folded value.
+pub fn const_expr_is_const_evaluable(e: &Expr) -> bool {
+    match e {
+        Expr::Num(_) | Expr::Const(_) => true,
+        Expr::Unary(_, a) => const_expr_is_const_evaluable(a),
+        Expr::Binary(_, a, b) => {
+            const_expr_is_const_evaluable(a) && const_expr_is_const_evaluable(b)
+        }
+        Expr::Powi(a, n) => (1..=4).contains(n) && const_expr_is_const_evaluable(a),
+        _ => false,
+    }
+}

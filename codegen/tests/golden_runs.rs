@@ -1,0 +1,178 @@
+//! The golden pendulum module compiles (it is `include!`d here, as `tsov-generated` does
+//! with the real specs) and computes what the interpreter computes; its Jacobians agree
+//! with central differences. This exercises the code paths the fish does not use: `wrap`,
+//! `min`/`max` (select), `hypot`, a hard and a soft constraint, a non-latching switch.
+//!
+//! Tolerances: values `1e-12 (1 + |y|)` (same expressions; only libm vs std ulps differ);
+//! central differences with step 1e-6 and tolerance `1e-6 (1 + |J|)`: truncation
+//! `h² |f'''| / 6 ≤ 1e-12 · 1e3` (the sqrt regularisation 1e-6 of `speed` has curvature
+//! scale 1e3 at ω ≈ 0) plus rounding `ε |f| / h ≈ 1e-10`; the saturation kinks of `rate`
+//! (ω = ±1) are avoided by skipping points within 1e-5 of them.
+
+include!("golden/pendulum.rs");
+// Compiled (and so checked by `cargo clippy --all-targets -D warnings`) for its edge cases:
+// no parameters, no constraints, an all-zero ∂f/∂x.
+include!("golden/minimal.rs");
+
+use pendulum::{Model, NH, NU, NX, NY};
+use tsov_runtime::model::Model as _;
+
+fn spec() -> tsov_model_spec::ModelSpec {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/pendulum.nmpc");
+    tsov_model_spec::parse_file(std::path::Path::new(path)).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// A small deterministic generator (xorshift64*), enough for test points.
+struct Rng(u64);
+impl Rng {
+    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        let r = (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64;
+        lo + (hi - lo) * r
+    }
+}
+
+#[test]
+fn golden_pendulum_matches_interpreter() {
+    let spec = spec();
+    let ev = tsov_model_spec::Evaluator::new(&spec);
+    let seed = 0x9e37_79b9_7f4a_7c15;
+    let mut rng = Rng(seed);
+    let mut compared = 0usize;
+    for k in 0..500 {
+        let x = [
+            rng.uniform(-7.0, 7.0),
+            if k % 5 == 0 {
+                0.0
+            } else {
+                rng.uniform(-3.0, 3.0)
+            },
+        ];
+        let u = [rng.uniform(-2.0, 2.0)];
+        let p = [rng.uniform(-3.0, 3.0), 50.0];
+        let close = |what: &str, a: f64, b: f64, tol: f64| {
+            assert!(
+                (a - b).abs() <= tol,
+                "seed {seed:#x} point #{k} x = {x:?} u = {u:?} p = {p:?}: {what}: generated {a:e} vs oracle {b:e} (tol {tol:e})"
+            );
+        };
+        let (mut f, mut jx, mut ju) = ([0.0; NX], [[0.0; NX]; NX], [[0.0; NU]; NX]);
+        Model.dynamics_jacobian(&x, &u, &p, &mut f, &mut jx, &mut ju);
+        let (mut y, mut jy) = ([0.0; NY], [[0.0; NX]; NY]);
+        Model.outputs_jacobian(&x, &p, &mut y, &mut jy);
+        let (mut h, mut jh) = ([0.0; NH], [[0.0; NX]; NH]);
+        Model.constraints_jacobian(&x, &p, &mut h, &mut jh);
+        let (fi, yi, hi) = (
+            ev.dynamics(&x, &u, &p),
+            ev.outputs(&x, &p),
+            ev.constraints(&x, &p),
+        );
+        for i in 0..NX {
+            close(&format!("f[{i}]"), f[i], fi[i], 1e-12 * (1.0 + fi[i].abs()));
+        }
+        for i in 0..NY {
+            close(&format!("y[{i}]"), y[i], yi[i], 1e-12 * (1.0 + yi[i].abs()));
+        }
+        for i in 0..NH {
+            close(&format!("h[{i}]"), h[i], hi[i], 1e-12 * (1.0 + hi[i].abs()));
+        }
+        let step = 1e-6;
+        let near_kink = (x[1].abs() - 1.0).abs() < 1e-5;
+        let at_wrap = |th: f64| ((th - p[0]) / std::f64::consts::PI).rem_euclid(2.0) - 1.0;
+        for j in 0..NX {
+            let (mut xp, mut xm) = (x, x);
+            xp[j] += step;
+            xm[j] -= step;
+            let (fp, fm) = (ev.dynamics(&xp, &u, &p), ev.dynamics(&xm, &u, &p));
+            for i in 0..NX {
+                let fd = (fp[i] - fm[i]) / (2.0 * step);
+                close(
+                    &format!("jx[{i}][{j}]"),
+                    jx[i][j],
+                    fd,
+                    1e-6 * (1.0 + fd.abs()),
+                );
+            }
+            let (yp, ym) = (ev.outputs(&xp, &p), ev.outputs(&xm, &p));
+            for i in 0..NY {
+                if (i == pendulum::output::RATE && near_kink)
+                    || (i == pendulum::output::E_THETA && at_wrap(x[0]).abs() < 1e-5)
+                {
+                    continue;
+                }
+                let fd = (yp[i] - ym[i]) / (2.0 * step);
+                close(
+                    &format!("jy[{i}][{j}]"),
+                    jy[i][j],
+                    fd,
+                    1e-6 * (1.0 + fd.abs()),
+                );
+                compared += 1;
+            }
+            let (hp, hm) = (ev.constraints(&xp, &p), ev.constraints(&xm, &p));
+            for i in 0..NH {
+                let fd = (hp[i] - hm[i]) / (2.0 * step);
+                close(
+                    &format!("jh[{i}][{j}]"),
+                    jh[i][j],
+                    fd,
+                    1e-6 * (1.0 + fd.abs()),
+                );
+            }
+        }
+        let fd = {
+            let (fp, fm) = (
+                ev.dynamics(&x, &[u[0] + step], &p),
+                ev.dynamics(&x, &[u[0] - step], &p),
+            );
+            (fp[1] - fm[1]) / (2.0 * step)
+        };
+        close("ju[1][0]", ju[1][0], fd, 1e-6 * (1.0 + fd.abs()));
+        for mode in 0..2 {
+            assert_eq!(
+                Model.next_mode(0, mode, &x, &p),
+                ev.next_mode(0, mode, &x, &p),
+                "next_mode at point #{k}"
+            );
+        }
+        compared += 1;
+    }
+    assert!(compared >= 500 * NX * NY, "only {compared} comparisons");
+}
+
+#[test]
+fn minimal_module_runs() {
+    let (mut f, mut jx, mut ju) = ([9.0; 1], [[9.0; 1]; 1], [[9.0; 1]; 1]);
+    minimal::Model.dynamics_jacobian(&[0.5], &[0.25], &[], &mut f, &mut jx, &mut ju);
+    assert_eq!(
+        (f, jx, ju),
+        ([0.25], [[9.0]], [[1.0]]),
+        "structural zeros are left untouched"
+    );
+}
+
+#[test]
+fn non_latching_switch_returns() {
+    let p = Model::DEFAULT_PARAMS;
+    let up = [p[0], 0.0];
+    let away = [p[0] + 1.0, 0.0];
+    assert_eq!(
+        Model.next_mode(0, pendulum::mode::SWING, &up, &p),
+        pendulum::mode::HOLD
+    );
+    assert_eq!(
+        Model.next_mode(0, pendulum::mode::HOLD, &up, &p),
+        pendulum::mode::HOLD
+    );
+    assert_eq!(
+        Model.next_mode(0, pendulum::mode::HOLD, &away, &p),
+        pendulum::mode::SWING
+    );
+    assert_eq!(
+        Model.next_mode(7, pendulum::mode::HOLD, &away, &p),
+        pendulum::mode::HOLD,
+        "unknown controller"
+    );
+}

@@ -1,0 +1,1058 @@
+//! The embedding API: a Gauss–Newton SQP controller over a generated [`Model`], with the TSOV
+//! mode supervisor.
+//!
+//! **Condensing.** With move blocking the OCP has only `NW = NU·TC` free inputs (10 for the
+//! fish) against `N·NX = 90` states, so the states are eliminated: the forward sensitivities
+//! `S_k = ∂x_k/∂w` are accumulated as `S_{k+1} = A_k S_k + B_k E_k` (`E_k` selects move
+//! `min(k, TC−1)`), and the QP is dense in `w` plus one slack per soft constraint. Multiple
+//! shooting would give a 100-variable sparse QP with 90 equality rows for the same problem and
+//! buy robustness only on unstable dynamics over long horizons, which the fish is not (its
+//! modes are damped).
+//!
+//! **Globalisation.** Backtracking Armijo line search on the exact merit `J(w)` (the true soft
+//! penalty, plus an exact `ν·violation` penalty for hard constraints), with the QP model's
+//! predicted decrease; Levenberg regularisation `μ I` on the Gauss–Newton Hessian, decreased
+//! after full steps and increased after backtracking or QP trouble. `μ` regularises the *step*
+//! only, so it does not move the converged point.
+#![allow(clippy::indexing_slicing)]
+// Matrix code reads best with explicit row/column counters.
+#![allow(clippy::needless_range_loop)]
+// Every index below is a loop counter over a const-length array or a move index
+// `m < TC` into `w` with `NW = NU·TC` asserted at compile time in `Controller::new`.
+
+use core::fmt;
+
+use crate::integrator::{Rk4, Sensitivities};
+use crate::linalg::norm_inf;
+use crate::model::Model;
+use crate::qp::{DenseQp, QpSettings, QpStatus};
+use crate::settings::{CostParts, Settings, SettingsError, SolveInfo, SqpStatus};
+
+/// The input applied for one control period, with what the solver did to get it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Step<const NU: usize> {
+    /// Input to apply; always within `M::U_LO ..= M::U_HI`.
+    pub u: [f64; NU],
+    /// SQP outcome of this step.
+    pub status: SqpStatus,
+    /// SQP iterations.
+    pub iterations: usize,
+    /// QP active-set changes, summed over the SQP iterations.
+    pub qp_iterations: usize,
+    /// Predicted cost `J(w)` of the returned solution.
+    pub cost: f64,
+    /// Mode used for this step (after the supervisor ran).
+    pub mode: usize,
+    /// `true` when the supervisor switched mode at this step.
+    pub mode_switched: bool,
+    /// Wall-clock seconds of the solve, when a clock is configured.
+    pub solve_time: Option<f64>,
+}
+
+/// Misuse of [`Controller::step`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StepError {
+    /// The measured state contains NaN or ±inf; nothing was changed.
+    NonFiniteState,
+}
+
+impl fmt::Display for StepError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::NonFiniteState => f.write_str("the measured state is not finite"),
+        }
+    }
+}
+
+/// A rejected parameter update.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ParamError {
+    /// No parameter with this index.
+    UnknownIndex(usize),
+    /// No parameter with this name.
+    UnknownName,
+    /// The value is NaN or ±inf.
+    NonFinite,
+    /// The spec declares no target parameters.
+    NoTarget,
+}
+
+impl fmt::Display for ParamError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::UnknownIndex(i) => write!(f, "no parameter with index {i}"),
+            Self::UnknownName => f.write_str("no parameter with this name"),
+            Self::NonFinite => f.write_str("parameter values must be finite"),
+            Self::NoTarget => f.write_str("the spec declares no target parameters"),
+        }
+    }
+}
+
+/// A rejected controller configuration.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ConfigError {
+    /// No controller with this index or name in `M::CONTROLLERS`.
+    UnknownController,
+    /// No mode with this index or name in `M::MODE_NAMES`.
+    UnknownMode,
+    /// Invalid settings.
+    Settings(SettingsError),
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::UnknownController => f.write_str("unknown controller"),
+            Self::UnknownMode => f.write_str("unknown mode"),
+            Self::Settings(e) => write!(f, "invalid settings: {e}"),
+        }
+    }
+}
+
+impl From<SettingsError> for ConfigError {
+    fn from(e: SettingsError) -> Self {
+        Self::Settings(e)
+    }
+}
+
+#[cfg(feature = "std")]
+impl std::error::Error for StepError {}
+#[cfg(feature = "std")]
+impl std::error::Error for ParamError {}
+#[cfg(feature = "std")]
+impl std::error::Error for ConfigError {}
+
+/// An NMPC controller for model `M`: Gauss–Newton SQP on the condensed, move-blocked OCP plus
+/// the TSOV mode supervisor. `NW = NU * TC` (free moves), `NZ = NW + N * NH` (QP variables:
+/// control steps and constraint slacks), `NG = 2 * N * NH` (QP general rows); stable Rust has
+/// no generic const expressions, hence the redundant dimensions (checked at compile time).
+///
+/// All memory is inside the struct: construct once, then [`Controller::step`] neither
+/// allocates nor panics.
+#[derive(Clone, Debug)]
+pub struct Controller<
+    M,
+    const NX: usize,
+    const NU: usize,
+    const NP: usize,
+    const NY: usize,
+    const NH: usize,
+    const N: usize,
+    const TC: usize,
+    const NW: usize,
+    const NZ: usize,
+    const NG: usize,
+> where
+    M: Model<NX, NU, NP, NY, NH>,
+{
+    model: M,
+    settings: Settings,
+    controller_index: usize,
+    mode: usize,
+    params: [f64; NP],
+    /// Current solution / warm start (always within the input bounds).
+    w: [f64; NW],
+    /// `w` came from a solve (so the next step may shift it).
+    has_solution: bool,
+    x0: [f64; NX],
+    xs: [[f64; NX]; N],
+    ys: [[f64; NY]; N],
+    hs: [[f64; NH]; N],
+    /// `S_k = ∂x_{k+1}/∂w` for the stored trajectory.
+    sx: [[[f64; NW]; NX]; N],
+    /// `∂h(x_{k+1})/∂w`.
+    gh: [[[f64; NW]; NH]; N],
+    rk4: Rk4<NX, NU>,
+    sens: Sensitivities<NX, NU>,
+    jy: [[f64; NX]; NY],
+    jh: [[f64; NX]; NH],
+    q: [f64; NY],
+    r: [f64; NU],
+    qt: [f64; NY],
+    grad: [f64; NW],
+    hess: [[f64; NW]; NW],
+    qp: DenseQp<NZ, NG>,
+    reg: f64,
+    hard_penalty: f64,
+    cost: CostParts,
+    info: SolveInfo,
+}
+
+/// Clamps every move of `w` into the input bounds; NaN becomes the bound-clamped zero.
+fn clamp_moves<const NU: usize, const NW: usize>(
+    w: &mut [f64; NW],
+    lo: &[f64; NU],
+    hi: &[f64; NU],
+) {
+    for (i, v) in w.iter_mut().enumerate() {
+        let j = i % NU;
+        *v = clamp_input(*v, lo[j], hi[j]);
+    }
+}
+
+/// `v` clamped into `[lo, hi]`; NaN maps to the point of `[lo, hi]` nearest zero (the
+/// documented safe input).
+fn clamp_input(v: f64, lo: f64, hi: f64) -> f64 {
+    let v = if v.is_nan() { 0.0 } else { v };
+    // `max` then `min` (not `clamp`, which panics on lo > hi or NaN bounds).
+    v.max(lo).min(hi)
+}
+
+/// Violation of `lo ≤ h ≤ hi` (0 when satisfied).
+fn violation(h: f64, lo: f64, hi: f64) -> f64 {
+    if h < lo {
+        lo - h
+    } else if h > hi {
+        h - hi
+    } else {
+        0.0
+    }
+}
+
+impl<
+    M,
+    const NX: usize,
+    const NU: usize,
+    const NP: usize,
+    const NY: usize,
+    const NH: usize,
+    const N: usize,
+    const TC: usize,
+    const NW: usize,
+    const NZ: usize,
+    const NG: usize,
+> Default for Controller<M, NX, NU, NP, NY, NH, N, TC, NW, NZ, NG>
+where
+    M: Model<NX, NU, NP, NY, NH> + Default,
+{
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<
+    M,
+    const NX: usize,
+    const NU: usize,
+    const NP: usize,
+    const NY: usize,
+    const NH: usize,
+    const N: usize,
+    const TC: usize,
+    const NW: usize,
+    const NZ: usize,
+    const NG: usize,
+> Controller<M, NX, NU, NP, NY, NH, N, TC, NW, NZ, NG>
+where
+    M: Model<NX, NU, NP, NY, NH> + Default,
+{
+    /// The spec's default controller (`M::CONTROLLERS[0]`) with default settings and
+    /// `M::DEFAULT_PARAMS`. Inconsistent dimensions are a compile-time error.
+    pub fn new() -> Self {
+        Self::from_model(M::default())
+    }
+}
+
+impl<
+    M,
+    const NX: usize,
+    const NU: usize,
+    const NP: usize,
+    const NY: usize,
+    const NH: usize,
+    const N: usize,
+    const TC: usize,
+    const NW: usize,
+    const NZ: usize,
+    const NG: usize,
+> Controller<M, NX, NU, NP, NY, NH, N, TC, NW, NZ, NG>
+where
+    M: Model<NX, NU, NP, NY, NH>,
+{
+    /// As [`Controller::new`] for an explicit model value.
+    pub fn from_model(model: M) -> Self {
+        const {
+            assert!(N == M::N, "const N differs from Model::N");
+            assert!(TC == M::TC, "const TC differs from Model::TC");
+            assert!(NU >= 1, "need at least one input");
+            assert!(TC >= 1 && TC <= N, "need 1 <= TC <= N");
+            assert!(NW == NU * TC, "need NW = NU * TC");
+            assert!(NZ == NW + N * NH, "need NZ = NW + N * NH");
+            assert!(NG == 2 * N * NH, "need NG = 2 * N * NH");
+        }
+        let (controller_index, mode) = match M::CONTROLLERS.first() {
+            Some(c) => (0, c.initial_mode),
+            None => (0, 0),
+        };
+        let mut ctl = Self {
+            model,
+            settings: Settings::default(),
+            controller_index,
+            mode,
+            params: M::DEFAULT_PARAMS,
+            w: [0.0; NW],
+            has_solution: false,
+            x0: [0.0; NX],
+            xs: [[0.0; NX]; N],
+            ys: [[0.0; NY]; N],
+            hs: [[0.0; NH]; N],
+            sx: [[[0.0; NW]; NX]; N],
+            gh: [[[0.0; NW]; NH]; N],
+            rk4: Rk4::default(),
+            sens: Sensitivities::default(),
+            jy: [[0.0; NX]; NY],
+            jh: [[0.0; NX]; NH],
+            q: [0.0; NY],
+            r: [0.0; NU],
+            qt: [0.0; NY],
+            grad: [0.0; NW],
+            hess: [[0.0; NW]; NW],
+            qp: DenseQp::new(),
+            reg: 0.0,
+            hard_penalty: 0.0,
+            cost: CostParts::default(),
+            info: SolveInfo::default(),
+        };
+        ctl.reset();
+        ctl
+    }
+
+    /// Selects controller `index` of `M::CONTROLLERS` and resets to its initial mode.
+    pub fn with_controller(mut self, index: usize) -> Result<Self, ConfigError> {
+        let info = M::CONTROLLERS
+            .get(index)
+            .ok_or(ConfigError::UnknownController)?;
+        self.controller_index = index;
+        self.mode = info.initial_mode;
+        self.reset();
+        Ok(self)
+    }
+
+    /// Selects the controller named `name` (`tsov`, `hov`, ...).
+    pub fn named(self, name: &str) -> Result<Self, ConfigError> {
+        let index = M::CONTROLLERS
+            .iter()
+            .position(|c| c.name == name)
+            .ok_or(ConfigError::UnknownController)?;
+        self.with_controller(index)
+    }
+
+    /// Replaces the settings after validating them.
+    pub fn with_settings(mut self, settings: Settings) -> Result<Self, ConfigError> {
+        self.set_settings(settings)?;
+        Ok(self)
+    }
+
+    /// Replaces the settings after validating them (unchanged on error).
+    pub fn set_settings(&mut self, settings: Settings) -> Result<(), SettingsError> {
+        settings.validate()?;
+        self.settings = settings;
+        Ok(())
+    }
+
+    /// The current settings.
+    pub fn settings(&self) -> &Settings {
+        &self.settings
+    }
+
+    /// The model value.
+    pub fn model(&self) -> &M {
+        &self.model
+    }
+
+    /// Index of the selected controller in `M::CONTROLLERS`.
+    pub fn controller_index(&self) -> usize {
+        self.controller_index
+    }
+
+    /// Sets parameter `index` (finite values only).
+    pub fn set_param(&mut self, index: usize, value: f64) -> Result<(), ParamError> {
+        if !value.is_finite() {
+            return Err(ParamError::NonFinite);
+        }
+        let slot = self
+            .params
+            .get_mut(index)
+            .ok_or(ParamError::UnknownIndex(index))?;
+        *slot = value;
+        Ok(())
+    }
+
+    /// Sets the parameter named `name` (finite values only).
+    pub fn set_param_named(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
+        let index = M::PARAM_NAMES
+            .iter()
+            .position(|&n| n == name)
+            .ok_or(ParamError::UnknownName)?;
+        self.set_param(index, value)
+    }
+
+    /// The current parameter vector.
+    pub fn params(&self) -> &[f64; NP] {
+        &self.params
+    }
+
+    /// Sets the target position `(x, y)` through `M::TARGET`.
+    pub fn set_target(&mut self, x: f64, y: f64) -> Result<(), ParamError> {
+        let (ix, iy) = M::TARGET.ok_or(ParamError::NoTarget)?;
+        if !x.is_finite() || !y.is_finite() {
+            return Err(ParamError::NonFinite);
+        }
+        self.set_param(ix, x)?;
+        self.set_param(iy, y)
+    }
+
+    /// Forces the supervisor into `mode` (an index into `M::MODE_NAMES`).
+    pub fn set_mode(&mut self, mode: usize) -> Result<(), ConfigError> {
+        if mode >= M::MODE_NAMES.len() {
+            return Err(ConfigError::UnknownMode);
+        }
+        self.mode = mode;
+        Ok(())
+    }
+
+    /// Forces the supervisor into the mode named `name`.
+    pub fn set_mode_named(&mut self, name: &str) -> Result<(), ConfigError> {
+        let mode = M::MODE_NAMES
+            .iter()
+            .position(|&n| n == name)
+            .ok_or(ConfigError::UnknownMode)?;
+        self.set_mode(mode)
+    }
+
+    /// The current mode (index into `M::MODE_NAMES`).
+    pub fn mode(&self) -> usize {
+        self.mode
+    }
+
+    /// The current mode's name (`""` if the spec declares no modes).
+    pub fn mode_name(&self) -> &'static str {
+        M::MODE_NAMES.get(self.mode).copied().unwrap_or("")
+    }
+
+    /// Back to the controller's initial mode and the cold-start guess (every move at the
+    /// input nearest zero); parameters and settings are kept.
+    pub fn reset(&mut self) {
+        if let Some(c) = M::CONTROLLERS.get(self.controller_index) {
+            self.mode = c.initial_mode;
+        }
+        self.w = [0.0; NW];
+        clamp_moves(&mut self.w, &M::U_LO, &M::U_HI);
+        self.has_solution = false;
+        self.qp.cold_start();
+        self.info = SolveInfo::default();
+        self.reg = self.settings.reg_min;
+    }
+
+    /// The current solution (or warm start): moves `[u_0, …, u_{TC−1}]`, `NU` entries each.
+    pub fn controls(&self) -> &[f64; NW] {
+        &self.w
+    }
+
+    /// Seeds the next solve with `w` (clamped into the input bounds; NaN entries become the
+    /// safe input) and uses it unshifted at the next `step`.
+    pub fn set_controls(&mut self, w: &[f64; NW]) {
+        self.w = *w;
+        clamp_moves(&mut self.w, &M::U_LO, &M::U_HI);
+        self.has_solution = false;
+        self.qp.cold_start();
+    }
+
+    /// Initial state `x_0` of the stored prediction.
+    pub fn initial_state(&self) -> &[f64; NX] {
+        &self.x0
+    }
+
+    /// Predicted states `x_1 … x_N` of the stored prediction.
+    pub fn predicted_states(&self) -> &[[f64; NX]; N] {
+        &self.xs
+    }
+
+    /// Predicted state `x_k`, `k = 0..=N` (`None` beyond `N`).
+    pub fn state_at(&self, k: usize) -> Option<&[f64; NX]> {
+        if k == 0 {
+            Some(&self.x0)
+        } else {
+            self.xs.get(k - 1)
+        }
+    }
+
+    /// Outputs `y(x_1) … y(x_N)` of the stored prediction.
+    pub fn predicted_outputs(&self) -> &[[f64; NY]; N] {
+        &self.ys
+    }
+
+    /// Outputs `y(x_k)`, `k = 0..=N` (`None` beyond `N`); `k = 0` is evaluated on demand.
+    pub fn outputs_at(&self, k: usize) -> Option<[f64; NY]> {
+        if k == 0 {
+            let mut y = [0.0; NY];
+            self.model.outputs(&self.x0, &self.params, &mut y);
+            Some(y)
+        } else {
+            self.ys.get(k - 1).copied()
+        }
+    }
+
+    /// Constraint values `h(x_1) … h(x_N)` of the stored prediction.
+    pub fn predicted_constraints(&self) -> &[[f64; NH]; N] {
+        &self.hs
+    }
+
+    /// Information about the last solve.
+    pub fn info(&self) -> &SolveInfo {
+        &self.info
+    }
+
+    /// Cost of the stored prediction.
+    pub fn cost(&self) -> &CostParts {
+        &self.cost
+    }
+
+    /// Shifts the solution by one move (`u_k ← u_{k+1}`, the last repeated): the warm start
+    /// for the next control period.
+    pub fn shift_warm_start(&mut self) {
+        if TC > 1 {
+            self.w.copy_within(NU.., 0);
+        }
+    }
+
+    /// One control period: the supervisor picks the mode from the measured state, the
+    /// solution is shifted, the OCP solved, and the first move returned (always within the
+    /// input bounds, whatever the status). A non-finite `x` returns an error and changes
+    /// nothing.
+    pub fn step(&mut self, x: &[f64; NX]) -> Result<Step<NU>, StepError> {
+        if !x.iter().all(|v| v.is_finite()) {
+            return Err(StepError::NonFiniteState);
+        }
+        let previous = self.mode;
+        self.mode = self
+            .model
+            .next_mode(self.controller_index, self.mode, x, &self.params);
+        if self.mode >= M::MODE_NAMES.len() && !M::MODE_NAMES.is_empty() {
+            // A generated guard never does this; keep a mode whose weights exist.
+            self.mode = previous;
+        }
+        if self.has_solution && self.settings.warm_start {
+            self.shift_warm_start();
+        } else if !self.settings.warm_start {
+            self.w = [0.0; NW];
+            clamp_moves(&mut self.w, &M::U_LO, &M::U_HI);
+        }
+        let info = self.solve_ocp(x);
+        let mut u = [0.0; NU];
+        for (j, uj) in u.iter_mut().enumerate() {
+            *uj = clamp_input(self.w[j], M::U_LO[j], M::U_HI[j]);
+        }
+        Ok(Step {
+            u,
+            status: info.status,
+            iterations: info.iterations,
+            qp_iterations: info.qp_iterations,
+            cost: info.cost.total,
+            mode: self.mode,
+            mode_switched: self.mode != previous,
+            solve_time: info.solve_time,
+        })
+    }
+
+    /// Cost parts of controls `w` from `x0` in the current mode, with no optimisation; the
+    /// stored prediction (trajectory, outputs) and the solution become `w` as given.
+    pub fn evaluate(&mut self, x0: &[f64; NX], w: &[f64; NW]) -> CostParts {
+        self.load_weights();
+        self.x0 = *x0;
+        self.w = *w;
+        self.has_solution = false;
+        self.qp.cold_start();
+        let (cost, _) = self.linearize();
+        self.cost = cost;
+        cost
+    }
+
+    /// Cost parts of the stored prediction's controls, recomputed from a forward simulation
+    /// without sensitivities (used by the line search).
+    fn merit_of(&mut self, w: &[f64; NW]) -> (CostParts, f64) {
+        let mut x = self.x0;
+        let mut cost = CostParts::default();
+        let mut hard = 0.0;
+        let mut y = [0.0; NY];
+        let mut h = [0.0; NH];
+        for k in 0..N {
+            let m = k.min(TC - 1);
+            let mut u = [0.0; NU];
+            u.copy_from_slice(&w[m * NU..(m + 1) * NU]);
+            for j in 0..NU {
+                cost.inputs += self.r[j] * u[j] * u[j];
+            }
+            Rk4::integrate(&self.model, &mut x, &u, &self.params, M::DT, M::SUBSTEPS);
+            self.model.outputs(&x, &self.params, &mut y);
+            for i in 0..NY {
+                cost.outputs += self.q[i] * y[i] * y[i];
+                if k == N - 1 {
+                    cost.terminal += self.qt[i] * y[i] * y[i];
+                }
+            }
+            self.model.constraints(&x, &self.params, &mut h);
+            for (c, &hi) in M::CONSTRAINTS.iter().zip(h.iter()) {
+                let s = violation(hi, c.lo, c.hi);
+                match c.soft {
+                    Some(p) => cost.soft += p.l1 * s + p.l2 * s * s,
+                    None => hard += s,
+                }
+            }
+        }
+        cost.total = cost.outputs + cost.inputs + cost.soft + cost.terminal;
+        (cost, hard)
+    }
+
+    /// Simulates `self.w` from `self.x0` with sensitivities and builds the Gauss–Newton
+    /// Hessian, the exact gradient of the smooth cost, and `∂h/∂w`. Returns the cost parts and
+    /// the total hard-constraint violation.
+    fn linearize(&mut self) -> (CostParts, f64) {
+        let mut x = self.x0;
+        let mut s = [[0.0; NW]; NX];
+        let mut cost = CostParts::default();
+        let mut hard = 0.0;
+        self.grad = [0.0; NW];
+        self.hess = [[0.0; NW]; NW];
+        for k in 0..N {
+            let m = k.min(TC - 1);
+            let off = m * NU;
+            let mut u = [0.0; NU];
+            u.copy_from_slice(&self.w[off..off + NU]);
+            for j in 0..NU {
+                cost.inputs += self.r[j] * u[j] * u[j];
+                self.grad[off + j] += 2.0 * self.r[j] * u[j];
+                self.hess[off + j][off + j] += 2.0 * self.r[j];
+            }
+            self.rk4.integrate_with_sensitivities(
+                &self.model,
+                &mut x,
+                &u,
+                &self.params,
+                M::DT,
+                M::SUBSTEPS,
+                &mut self.sens,
+            );
+            // S ← A S + B E_m. Columns beyond the moves used so far stay zero.
+            let ncols = (m + 1) * NU;
+            let mut sn = [[0.0; NW]; NX];
+            for i in 0..NX {
+                for (l, &a) in self.sens.a[i].iter().enumerate() {
+                    if a != 0.0 {
+                        for c in 0..ncols {
+                            sn[i][c] += a * s[l][c];
+                        }
+                    }
+                }
+                for j in 0..NU {
+                    sn[i][off + j] += self.sens.b[i][j];
+                }
+            }
+            s = sn;
+            self.sx[k] = s;
+            self.xs[k] = x;
+
+            // Outputs: residual rows J_i = ∂y_i/∂w = jy_i S.
+            let mut y = [0.0; NY];
+            self.model
+                .outputs_jacobian(&x, &self.params, &mut y, &mut self.jy);
+            self.ys[k] = y;
+            for i in 0..NY {
+                let terminal = if k == N - 1 { self.qt[i] } else { 0.0 };
+                cost.outputs += self.q[i] * y[i] * y[i];
+                cost.terminal += terminal * y[i] * y[i];
+                let weight = self.q[i] + terminal;
+                if weight == 0.0 {
+                    continue;
+                }
+                let mut row = [0.0; NW];
+                for (l, &d) in self.jy[i].iter().enumerate() {
+                    if d != 0.0 {
+                        for c in 0..ncols {
+                            row[c] += d * s[l][c];
+                        }
+                    }
+                }
+                let two_w = 2.0 * weight;
+                for a in 0..ncols {
+                    self.grad[a] += two_w * y[i] * row[a];
+                    let ra = two_w * row[a];
+                    if ra != 0.0 {
+                        for b in 0..=a {
+                            self.hess[a][b] += ra * row[b];
+                        }
+                    }
+                }
+            }
+
+            // Constraints: value and ∂h/∂w.
+            let mut h = [0.0; NH];
+            self.model
+                .constraints_jacobian(&x, &self.params, &mut h, &mut self.jh);
+            self.hs[k] = h;
+            for i in 0..NH {
+                let mut row = [0.0; NW];
+                for (l, &d) in self.jh[i].iter().enumerate() {
+                    if d != 0.0 {
+                        for c in 0..ncols {
+                            row[c] += d * s[l][c];
+                        }
+                    }
+                }
+                self.gh[k][i] = row;
+                if let Some(c) = M::CONSTRAINTS.get(i) {
+                    let v = violation(h[i], c.lo, c.hi);
+                    match c.soft {
+                        Some(p) => cost.soft += p.l1 * v + p.l2 * v * v,
+                        None => hard += v,
+                    }
+                }
+            }
+        }
+        // Symmetrise (only the lower triangle was accumulated).
+        for a in 0..NW {
+            for b in 0..a {
+                self.hess[b][a] = self.hess[a][b];
+            }
+        }
+        cost.total = cost.outputs + cost.inputs + cost.soft + cost.terminal;
+        (cost, hard)
+    }
+
+    /// Fills the QP in `z = [dw, s]` at the stored linearisation.
+    fn build_qp(&mut self) {
+        let d = &mut self.qp.data;
+        for a in 0..NZ {
+            for b in 0..NZ {
+                d.h[a][b] = 0.0;
+            }
+        }
+        for a in 0..NW {
+            for b in 0..NW {
+                d.h[a][b] = self.hess[a][b];
+            }
+            d.h[a][a] += self.reg;
+            d.g[a] = self.grad[a];
+            let j = a % NU;
+            d.lb[a] = M::U_LO[j] - self.w[a];
+            d.ub[a] = M::U_HI[j] - self.w[a];
+        }
+        for row in d.a.iter_mut() {
+            *row = [0.0; NZ];
+        }
+        for k in 0..N {
+            for (i, c) in M::CONSTRAINTS.iter().enumerate() {
+                let sidx = NW + k * NH + i;
+                let (lo_row, hi_row) = (2 * (k * NH + i), 2 * (k * NH + i) + 1);
+                match c.soft {
+                    // The slack's own term l1 s + l2 s²; l2 = 0 gets a tiny curvature so H
+                    // stays SPD (s is then still the exact violation: its objective increases).
+                    Some(p) => {
+                        d.h[sidx][sidx] = (2.0 * p.l2).max(1e-9);
+                        d.g[sidx] = p.l1;
+                        d.lb[sidx] = 0.0;
+                        d.ub[sidx] = f64::INFINITY;
+                    }
+                    None => {
+                        d.h[sidx][sidx] = 1.0;
+                        d.g[sidx] = 0.0;
+                        d.lb[sidx] = 0.0;
+                        d.ub[sidx] = 0.0;
+                    }
+                }
+                let h = self.hs[k][i];
+                // lo ≤ h + ∇h·dw + s.
+                d.a[lo_row][..NW].copy_from_slice(&self.gh[k][i]);
+                d.a[lo_row][sidx] = 1.0;
+                d.al[lo_row] = if c.lo == f64::NEG_INFINITY {
+                    f64::NEG_INFINITY
+                } else {
+                    c.lo - h
+                };
+                d.au[lo_row] = f64::INFINITY;
+                // h + ∇h·dw − s ≤ hi.
+                d.a[hi_row][..NW].copy_from_slice(&self.gh[k][i]);
+                d.a[hi_row][sidx] = -1.0;
+                d.al[hi_row] = f64::NEG_INFINITY;
+                d.au[hi_row] = if c.hi == f64::INFINITY {
+                    f64::INFINITY
+                } else {
+                    c.hi - h
+                };
+            }
+        }
+    }
+
+    fn load_weights(&mut self) {
+        self.model.weights(
+            self.mode,
+            &self.params,
+            &mut self.q,
+            &mut self.r,
+            &mut self.qt,
+        );
+    }
+
+    fn now(&self) -> Option<f64> {
+        self.settings.clock.map(|c| c())
+    }
+
+    /// `∇_w L = ∇J − Σ λ_r ∇(h-row r)` at the stored linearisation for row multipliers `lam`
+    /// (the box bounds are linear and carry no curvature).
+    fn lagrangian_gradient(&self, lam: &[f64; NG]) -> [f64; NW] {
+        let mut g = self.grad;
+        for k in 0..N {
+            for i in 0..NH {
+                let r = 2 * (k * NH + i);
+                let l = lam[r] + lam[r + 1];
+                if l != 0.0 {
+                    for a in 0..NW {
+                        g[a] -= l * self.gh[k][i][a];
+                    }
+                }
+            }
+        }
+        g
+    }
+
+    /// Replaces the Gauss–Newton Hessian by the Lagrangian Hessian from forward differences of
+    /// the exact (sensitivity-based) gradient, then restores the linearisation at `self.w`.
+    /// Used only when Gauss–Newton stops contracting (large residuals), where its linear rate
+    /// would need hundreds of iterations to reach `tol_step`. Forward differences cost `NW`
+    /// linearisations (central: `2·NW`); their ~1e-8 relative error only slows Newton's
+    /// quadratic convergence to a linear rate of that order.
+    ///
+    /// Coordinates held at a bound by the last QP (`lam_box ≠ 0`) are decoupled (their rows
+    /// and columns replaced by the Gauss–Newton diagonal): second-order conditions only make
+    /// the Hessian positive on the free coordinates, and the QP needs it positive definite.
+    /// While the active set holds this leaves the step unchanged.
+    fn difference_hessian(&mut self, lam: &[f64; NG], lam_box: &[f64; NZ]) {
+        let w0 = self.w;
+        let g0 = self.lagrangian_gradient(lam);
+        let mut hn = [[0.0; NW]; NW];
+        for i in 0..NW {
+            // δ ≈ √ε: balances the O(δ) truncation against the O(ε/δ) rounding.
+            let delta = 1.5e-8 * (1.0 + w0[i].abs());
+            self.w[i] = w0[i] + delta;
+            self.linearize();
+            let gp = self.lagrangian_gradient(lam);
+            self.w[i] = w0[i];
+            for a in 0..NW {
+                hn[a][i] = (gp[a] - g0[a]) / delta;
+            }
+        }
+        self.linearize();
+        for a in 0..NW {
+            for b in 0..=a {
+                let fixed = lam_box[a] != 0.0 || lam_box[b] != 0.0;
+                let s = if a == b && fixed {
+                    self.hess[a][a]
+                } else if fixed {
+                    0.0
+                } else {
+                    0.5 * (hn[a][b] + hn[b][a])
+                };
+                self.hess[a][b] = s;
+                self.hess[b][a] = s;
+            }
+        }
+    }
+
+    /// Largest absolute diagonal entry of the Hessian (at least 1): the scale for relative
+    /// regularisation.
+    fn hessian_scale(&self) -> f64 {
+        (0..NW).map(|a| self.hess[a][a].abs()).fold(1.0, f64::max)
+    }
+
+    /// One OCP solve from `x0` in the current mode, starting from the current controls (no
+    /// supervisor, no shift). The controls stay within the input bounds whatever happens.
+    pub fn solve_ocp(&mut self, x0: &[f64; NX]) -> SolveInfo {
+        let t0 = self.now();
+        self.x0 = *x0;
+        self.load_weights();
+        clamp_moves(&mut self.w, &M::U_LO, &M::U_HI);
+        let mut info = SolveInfo {
+            mode: self.mode,
+            res_stat: f64::NAN,
+            step_norm: f64::NAN,
+            ..SolveInfo::default()
+        };
+        let qp_settings = QpSettings {
+            max_iter: self.settings.max_iter_qp,
+            tol_feas: self.settings.tol_qp,
+        };
+        self.reg = self.settings.reg_min;
+        self.hard_penalty = 1.0;
+        let mut newton = false;
+        let mut prev_step = f64::INFINITY;
+        let mut lam = [0.0; NG];
+
+        let params_ok = self.params.iter().all(|v| v.is_finite());
+        let weights_ok = self
+            .q
+            .iter()
+            .chain(&self.r)
+            .chain(&self.qt)
+            .all(|v| v.is_finite());
+        let (mut cost, mut hard) = self.linearize();
+        info.status = SqpStatus::MaxIterations;
+        if !params_ok
+            || !weights_ok
+            || !cost.total.is_finite()
+            || !hard.is_finite()
+            || !self.grad.iter().all(|v| v.is_finite())
+        {
+            info.status = SqpStatus::NonFiniteInput;
+        } else {
+            for iter in 0..self.settings.max_iter {
+                if newton {
+                    let lam_box = self.qp.lam_box;
+                    self.difference_hessian(&lam, &lam_box);
+                    // The line search globalises; μ only has to make H definite.
+                    self.reg = self.settings.reg_min;
+                }
+                // QP, with growing regularisation if it fails (an indefinite difference
+                // Hessian, or rounding in a badly scaled Gauss–Newton one).
+                self.build_qp();
+                let mut qp_status = self.qp.solve(&qp_settings);
+                info.qp_iterations += self.qp.iterations;
+                let mut retries = 0;
+                while !qp_status.is_solved() && qp_status != QpStatus::Infeasible && retries < 10 {
+                    // Relative to the Hessian's scale: near the target the output Jacobians
+                    // reach 1e6 and an absolute μ would be lost in rounding.
+                    let scale = self.hessian_scale();
+                    self.reg = (self.reg * 10.0)
+                        .max(1e-10 * scale)
+                        .min(self.settings.reg_max.max(1e-2 * scale));
+                    if retries == 9 && newton {
+                        // Give up on the difference Hessian for this iteration.
+                        self.linearize();
+                    }
+                    self.qp.cold_start();
+                    self.build_qp();
+                    qp_status = self.qp.solve(&qp_settings);
+                    info.qp_iterations += self.qp.iterations;
+                    retries += 1;
+                }
+                info.qp_status = qp_status;
+                if !qp_status.is_solved() {
+                    info.status = SqpStatus::QpFailure;
+                    break;
+                }
+                info.iterations = iter + 1;
+                lam = self.qp.lam_rows;
+                let mut dw = [0.0; NW];
+                dw.copy_from_slice(&self.qp.z[..NW]);
+                let step_norm = norm_inf(&dw);
+                // Stationarity at w with the QP's multipliers: ∇_w L − λ_box.
+                let mut stat = self.lagrangian_gradient(&lam);
+                for a in 0..NW {
+                    stat[a] -= self.qp.lam_box[a];
+                }
+                info.res_stat = norm_inf(&stat);
+                info.step_norm = step_norm;
+                info.res_ineq = hard;
+                if !(step_norm.is_finite() && info.res_stat.is_finite()) {
+                    info.status = SqpStatus::NonFiniteInput;
+                    break;
+                }
+                // A small step only certifies a fixed point when μ did not shrink it.
+                let undamped = self.reg <= 1e-8 * self.hessian_scale();
+                if ((undamped && step_norm <= self.settings.tol_step)
+                    || info.res_stat <= self.settings.tol_stat)
+                    && hard <= self.settings.tol_ineq
+                {
+                    info.status = SqpStatus::Solved;
+                    break;
+                }
+                // Exact penalty for hard constraints: above the largest hard multiplier.
+                for (r, l) in lam.iter().enumerate() {
+                    let i = (r / 2) % NH.max(1);
+                    if M::CONSTRAINTS.get(i).is_some_and(|c| c.soft.is_none()) {
+                        self.hard_penalty = self.hard_penalty.max(2.0 * l.abs());
+                    }
+                }
+                // Predicted change of the merit: the QP model (without the Levenberg term) at
+                // dz minus its value at 0.
+                let merit = cost.total + self.hard_penalty * hard;
+                let model_dz = self.qp.objective - 0.5 * self.reg * crate::linalg::dot(&dw, &dw);
+                let predicted = (model_dz - (cost.soft + self.hard_penalty * hard)).min(0.0);
+                // Below this the merit's own rounding (a few ulp of |J| per stage) hides the
+                // decrease, so a line search would only measure noise.
+                let noise = 1e-13 * (1.0 + merit.abs());
+                let mut alpha = 1.0;
+                let mut accepted = false;
+                let mut w_trial = self.w;
+                for _ in 0..self.settings.max_iter_ls {
+                    for a in 0..NW {
+                        w_trial[a] = self.w[a] + alpha * dw[a];
+                    }
+                    clamp_moves(&mut w_trial, &M::U_LO, &M::U_HI);
+                    let (c_trial, h_trial) = self.merit_of(&w_trial);
+                    let m_trial = c_trial.total + self.hard_penalty * h_trial;
+                    let armijo = m_trial <= merit + self.settings.ls_armijo * alpha * predicted;
+                    let in_noise = -predicted <= noise && m_trial <= merit + noise;
+                    if armijo || in_noise {
+                        accepted = true;
+                        break;
+                    }
+                    alpha *= self.settings.ls_backtrack;
+                    if alpha < self.settings.tol_min_step {
+                        break;
+                    }
+                }
+                if !accepted {
+                    info.status = SqpStatus::MinStep;
+                    break;
+                }
+                // Levenberg update: trust the model more after a full step.
+                self.reg = if alpha == 1.0 {
+                    (self.reg * 0.1).max(self.settings.reg_min)
+                } else {
+                    (self.reg * 10.0).min(self.settings.reg_max)
+                };
+                // Gauss–Newton contracts too slowly in the local regime: switch to the
+                // difference Hessian for the rest of this solve.
+                if self.settings.newton_fallback
+                    && !newton
+                    && iter >= 1
+                    && step_norm < self.settings.tol_newton_switch
+                    && step_norm > 0.3 * prev_step
+                {
+                    newton = true;
+                    self.reg = self.settings.reg_min;
+                }
+                prev_step = step_norm;
+                self.w = w_trial;
+                (cost, hard) = self.linearize();
+                // Stagnation: the accepted move is below the step tolerance although the full
+                // step was not (μ or the line search shrank it). This happens where the problem
+                // is nearly non-smooth (alpha_v near zero speed makes the Jacobians blow up to
+                // 1e9): iterating further only measures rounding.
+                if alpha * step_norm <= self.settings.tol_step {
+                    info.status = SqpStatus::MinStep;
+                    break;
+                }
+                if !cost.total.is_finite() {
+                    info.status = SqpStatus::NonFiniteInput;
+                    break;
+                }
+                if let (Some(start), Some(now)) = (t0, self.now())
+                    && now - start > self.settings.max_time
+                {
+                    info.status = SqpStatus::TimeBudget;
+                    break;
+                }
+            }
+        }
+        info.cost = cost;
+        info.res_ineq = hard;
+        self.cost = cost;
+        self.has_solution = true;
+        if let (Some(start), Some(now)) = (t0, self.now()) {
+            info.solve_time = Some(now - start);
+        }
+        self.info = info;
+        info
+    }
+}

@@ -1,0 +1,526 @@
+//! A small dense convex QP solver with static dimensions: the Goldfarb–Idnani dual active-set
+//! method.
+//!
+//! ```text
+//! minimise ½ zᵀ H z + gᵀ z   subject to   lb ≤ z ≤ ub,   al ≤ A z ≤ au
+//! ```
+//! with `H` symmetric positive definite, `z ∈ ℝᴺ`, `A ∈ ℝᴹˣᴺ`; infinite bounds are absent
+//! constraints.
+//!
+//! Why a dual active-set method: the SQP needs QP solutions exact to rounding (it converges to
+//! ~1e-10 in step norm, which an interior-point method reaches only with many extra
+//! iterations), the problems are tiny and dense (25 variables for the fish), `H` is SPD by
+//! construction, and Goldfarb–Idnani needs no feasible starting point (it starts at the
+//! unconstrained minimiser and adds violated constraints), so there is no phase 1 to get wrong.
+//! Warm start: the caller's previous active set is tried first whenever one of its constraints
+//! is violated, which keeps the method's guarantees (any violated constraint may be chosen) and
+//! usually reproduces the previous working set in `|active|` iterations.
+//!
+//! The factorisation follows Goldfarb & Idnani (1983) and `quadprog`: with `H = L Lᵀ`,
+//! `J = L⁻ᵀ Q` and `Jᵀ N_A = [R; 0]` for the active normals `N_A`, updated by Givens rotations
+//! on each add/drop (O(N²) each).
+//!
+//! Constraint ids: `i < N` is `z_i ≥ lb_i`; `N + i` is `z_i ≤ ub_i`; `2N + r` is
+//! `a_r z ≥ al_r`; `2N + M + r` is `a_r z ≤ au_r`.
+#![allow(clippy::indexing_slicing)]
+// all indices are loop counters or ids checked against N, M
+// Matrix code reads best with explicit row/column counters.
+#![allow(clippy::needless_range_loop)]
+
+use crate::linalg::{cholesky_in_place, dot, solve_lower_in_place, solve_lower_transpose_in_place};
+
+/// Outcome of a QP solve.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum QpStatus {
+    /// Not solved yet.
+    #[default]
+    Unsolved,
+    /// Optimal to the feasibility tolerance; multipliers are dual feasible.
+    Solved,
+    /// The constraints are inconsistent (a violated constraint cannot be satisfied).
+    Infeasible,
+    /// `H` is not numerically positive definite (Cholesky failed).
+    NotConvex,
+    /// Non-finite data (NaN or ±inf where a finite number is required).
+    NonFinite,
+    /// The iteration limit was reached; the iterate is not optimal.
+    MaxIterations,
+}
+
+impl QpStatus {
+    /// `true` for [`QpStatus::Solved`].
+    pub fn is_solved(self) -> bool {
+        self == QpStatus::Solved
+    }
+}
+
+/// Problem data of a dense QP with `N` variables and `M` general rows (see the module docs).
+#[derive(Clone, Debug)]
+pub struct QpData<const N: usize, const M: usize> {
+    /// Hessian (symmetric; only the lower triangle is read).
+    pub h: [[f64; N]; N],
+    /// Linear term.
+    pub g: [f64; N],
+    /// Variable lower bounds (`-inf` when absent).
+    pub lb: [f64; N],
+    /// Variable upper bounds (`+inf` when absent).
+    pub ub: [f64; N],
+    /// General constraint rows.
+    pub a: [[f64; N]; M],
+    /// Row lower bounds (`-inf` when absent).
+    pub al: [f64; M],
+    /// Row upper bounds (`+inf` when absent).
+    pub au: [f64; M],
+}
+
+impl<const N: usize, const M: usize> Default for QpData<N, M> {
+    fn default() -> Self {
+        Self {
+            h: [[0.0; N]; N],
+            g: [0.0; N],
+            lb: [f64::NEG_INFINITY; N],
+            ub: [f64::INFINITY; N],
+            a: [[0.0; N]; M],
+            al: [f64::NEG_INFINITY; M],
+            au: [f64::INFINITY; M],
+        }
+    }
+}
+
+/// Settings of the QP solver.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct QpSettings {
+    /// Maximum number of active-set changes (adds + drops).
+    pub max_iter: usize,
+    /// A constraint counts as violated when it is violated by more than
+    /// `tol_feas * (1 + |bound|)`.
+    pub tol_feas: f64,
+}
+
+impl Default for QpSettings {
+    fn default() -> Self {
+        // 1e-12 relative: well above the rounding of a 25-term dot product (~1e-15) and far
+        // below the SQP's 1e-10 step tolerance.
+        Self {
+            max_iter: 500,
+            tol_feas: 1e-12,
+        }
+    }
+}
+
+/// Solver workspace and solution: allocate once, reuse for every solve.
+#[derive(Clone, Debug)]
+pub struct DenseQp<const N: usize, const M: usize> {
+    /// The problem data; fill it, then call [`DenseQp::solve`].
+    pub data: QpData<N, M>,
+    /// Primal solution.
+    pub z: [f64; N],
+    /// Signed bound multipliers: `> 0` lower bound active, `< 0` upper bound active, so that
+    /// `H z + g = lam_box + Aᵀ lam_rows` at the solution.
+    pub lam_box: [f64; N],
+    /// Signed row multipliers (same sign convention).
+    pub lam_rows: [f64; M],
+    /// Objective value `½ zᵀ H z + gᵀ z` at the solution.
+    pub objective: f64,
+    /// Active-set changes in the last solve.
+    pub iterations: usize,
+    /// Status of the last solve.
+    pub status: QpStatus,
+    // Factorisation workspace.
+    l: [[f64; N]; N],
+    j: [[f64; N]; N],
+    r: [[f64; N]; N],
+    active: [usize; N],
+    u: [f64; N],
+    nact: usize,
+    // Previous active set for the warm start.
+    prev_active: [usize; N],
+    prev_nact: usize,
+    d: [f64; N],
+    step: [f64; N],
+    rdual: [f64; N],
+}
+
+impl<const N: usize, const M: usize> Default for DenseQp<N, M> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<const N: usize, const M: usize> DenseQp<N, M> {
+    /// An empty solver (all bounds absent, zero data).
+    pub fn new() -> Self {
+        Self {
+            data: QpData::default(),
+            z: [0.0; N],
+            lam_box: [0.0; N],
+            lam_rows: [0.0; M],
+            objective: 0.0,
+            iterations: 0,
+            status: QpStatus::Unsolved,
+            l: [[0.0; N]; N],
+            j: [[0.0; N]; N],
+            r: [[0.0; N]; N],
+            active: [0; N],
+            u: [0.0; N],
+            nact: 0,
+            prev_active: [0; N],
+            prev_nact: 0,
+            d: [0.0; N],
+            step: [0.0; N],
+            rdual: [0.0; N],
+        }
+    }
+
+    /// Forgets the warm-start active set.
+    pub fn cold_start(&mut self) {
+        self.prev_nact = 0;
+    }
+
+    /// Number of constraints in the active set of the last solve.
+    pub fn active_count(&self) -> usize {
+        self.nact
+    }
+
+    /// Bound of constraint `id` as `nᵀ z ≥ b` (`None` when the constraint is absent).
+    fn bound(&self, id: usize) -> Option<f64> {
+        let d = &self.data;
+        let b = if id < N {
+            d.lb[id]
+        } else if id < 2 * N {
+            -d.ub[id - N]
+        } else if id < 2 * N + M {
+            d.al[id - 2 * N]
+        } else if id < 2 * N + 2 * M {
+            -d.au[id - 2 * N - M]
+        } else {
+            return None;
+        };
+        if b == f64::NEG_INFINITY {
+            None
+        } else {
+            Some(b)
+        }
+    }
+
+    /// `nᵀ v` for the normal of constraint `id`.
+    fn normal_dot(&self, id: usize, v: &[f64; N]) -> f64 {
+        if id < N {
+            v[id]
+        } else if id < 2 * N {
+            -v[id - N]
+        } else if id < 2 * N + M {
+            dot(&self.data.a[id - 2 * N], v)
+        } else if id < 2 * N + 2 * M {
+            -dot(&self.data.a[id - 2 * N - M], v)
+        } else {
+            0.0
+        }
+    }
+
+    /// `d ← Jᵀ n_id`.
+    fn compute_d(&mut self, id: usize) {
+        if id < 2 * N {
+            let (i, s) = if id < N { (id, 1.0) } else { (id - N, -1.0) };
+            for (dk, jk) in self.d.iter_mut().zip(self.j[i].iter()) {
+                *dk = s * jk;
+            }
+        } else {
+            let (row, s) = if id < 2 * N + M {
+                (id - 2 * N, 1.0)
+            } else {
+                (id - 2 * N - M, -1.0)
+            };
+            let a = &self.data.a[row];
+            for k in 0..N {
+                let mut acc = 0.0;
+                for i in 0..N {
+                    acc += self.j[i][k] * a[i];
+                }
+                self.d[k] = s * acc;
+            }
+        }
+    }
+
+    /// Solves the QP in `self.data`, warm-started from the previous active set unless
+    /// [`DenseQp::cold_start`] was called. Never panics; the outcome is `self.status`.
+    pub fn solve(&mut self, settings: &QpSettings) -> QpStatus {
+        self.iterations = 0;
+        self.nact = 0;
+        self.lam_box = [0.0; N];
+        self.lam_rows = [0.0; M];
+        self.status = self.solve_inner(settings);
+        if self.status == QpStatus::Solved {
+            self.prev_active = self.active;
+            self.prev_nact = self.nact;
+            for a in 0..self.nact {
+                let id = self.active[a];
+                let u = self.u[a];
+                if id < N {
+                    self.lam_box[id] += u;
+                } else if id < 2 * N {
+                    self.lam_box[id - N] -= u;
+                } else if id < 2 * N + M {
+                    self.lam_rows[id - 2 * N] += u;
+                } else {
+                    self.lam_rows[id - 2 * N - M] -= u;
+                }
+            }
+        } else {
+            self.prev_nact = 0;
+        }
+        let mut hz = [0.0; N];
+        for i in 0..N {
+            for k in 0..N {
+                let hik = if k <= i {
+                    self.data.h[i][k]
+                } else {
+                    self.data.h[k][i]
+                };
+                hz[i] += hik * self.z[k];
+            }
+        }
+        self.objective = 0.5 * dot(&hz, &self.z) + dot(&self.data.g, &self.z);
+        self.status
+    }
+
+    fn solve_inner(&mut self, settings: &QpSettings) -> QpStatus {
+        let data = &self.data;
+        let finite_h = data
+            .h
+            .iter()
+            .enumerate()
+            .all(|(i, row)| row.iter().take(i + 1).all(|v| v.is_finite()));
+        let finite_g = data
+            .g
+            .iter()
+            .chain(data.a.iter().flatten())
+            .all(|v| v.is_finite());
+        let nan_bounds = data
+            .lb
+            .iter()
+            .chain(&data.ub)
+            .chain(&data.al)
+            .chain(&data.au)
+            .any(|v| v.is_nan());
+        if !finite_h || !finite_g || nan_bounds {
+            self.z = [0.0; N];
+            return QpStatus::NonFinite;
+        }
+        // Absent-but-inverted bounds are an inconsistent problem.
+        if data.lb.iter().zip(&data.ub).any(|(l, u)| l > u)
+            || data.al.iter().zip(&data.au).any(|(l, u)| l > u)
+        {
+            self.z = [0.0; N];
+            return QpStatus::Infeasible;
+        }
+        // H = L Lᵀ, J = L⁻ᵀ (columns of J: L⁻ᵀ e_k), z = −H⁻¹ g.
+        for i in 0..N {
+            for k in 0..N {
+                self.l[i][k] = if k <= i { data.h[i][k] } else { 0.0 };
+            }
+        }
+        if !cholesky_in_place(&mut self.l) {
+            self.z = [0.0; N];
+            return QpStatus::NotConvex;
+        }
+        for k in 0..N {
+            let mut e = [0.0; N];
+            e[k] = 1.0;
+            solve_lower_transpose_in_place(&self.l, &mut e);
+            for i in 0..N {
+                self.j[i][k] = e[i];
+            }
+        }
+        let mut z = self.data.g;
+        solve_lower_in_place(&self.l, &mut z);
+        solve_lower_transpose_in_place(&self.l, &mut z);
+        for v in z.iter_mut() {
+            *v = -*v;
+        }
+        self.z = z;
+        self.r = [[0.0; N]; N];
+        self.nact = 0;
+
+        let n_cons = 2 * N + 2 * M;
+        loop {
+            // Step 1: choose a violated constraint, previous active set first.
+            let mut p = usize::MAX;
+            let mut worst = 0.0;
+            for pass in 0..2 {
+                let count = if pass == 0 {
+                    self.prev_nact.min(N)
+                } else {
+                    n_cons
+                };
+                for c in 0..count {
+                    let id = if pass == 0 { self.prev_active[c] } else { c };
+                    if self.is_active(id) {
+                        continue;
+                    }
+                    let Some(b) = self.bound(id) else { continue };
+                    let viol = b - self.normal_dot(id, &self.z);
+                    if viol > settings.tol_feas * (1.0 + b.abs()) && viol > worst {
+                        worst = viol;
+                        p = id;
+                    }
+                }
+                if p != usize::MAX {
+                    break;
+                }
+            }
+            if p == usize::MAX {
+                return if self.z.iter().all(|v| v.is_finite()) {
+                    QpStatus::Solved
+                } else {
+                    QpStatus::NonFinite
+                };
+            }
+            let Some(bp) = self.bound(p) else {
+                return QpStatus::NonFinite;
+            };
+            let mut u_plus = 0.0;
+            // Step 2: move towards satisfying constraint p, dropping blocking constraints.
+            loop {
+                if self.iterations >= settings.max_iter {
+                    return QpStatus::MaxIterations;
+                }
+                self.compute_d(p);
+                let q = self.nact;
+                // Primal direction z = J₂ d₂ (columns q.. of J).
+                for i in 0..N {
+                    let mut acc = 0.0;
+                    for k in q..N {
+                        acc += self.j[i][k] * self.d[k];
+                    }
+                    self.step[i] = acc;
+                }
+                // Dual direction r = R⁻¹ d₁.
+                for a in (0..q).rev() {
+                    let mut s = self.d[a];
+                    for k in (a + 1)..q {
+                        s -= self.r[a][k] * self.rdual[k];
+                    }
+                    self.rdual[a] = s / self.r[a][a];
+                }
+                // Partial step: largest dual step keeping active multipliers ≥ 0.
+                let mut t1 = f64::INFINITY;
+                let mut drop_at = usize::MAX;
+                for a in 0..q {
+                    if self.rdual[a] > 0.0 {
+                        let ratio = self.u[a] / self.rdual[a];
+                        if ratio < t1 {
+                            t1 = ratio;
+                            drop_at = a;
+                        }
+                    }
+                }
+                // Full step: makes constraint p active. nᵀ step = ‖d₂‖².
+                let zn: f64 = self.d.iter().skip(q).map(|v| v * v).sum();
+                let dn: f64 = self.d.iter().map(|v| v * v).sum();
+                let slack = self.normal_dot(p, &self.z) - bp;
+                let t2 = if zn > 1e-14 * dn && zn > 0.0 {
+                    -slack / zn
+                } else {
+                    f64::INFINITY
+                };
+                let t = t1.min(t2);
+                if !t.is_finite() {
+                    // No primal direction and no multiplier limits the dual step.
+                    return if t.is_nan() {
+                        QpStatus::NonFinite
+                    } else {
+                        QpStatus::Infeasible
+                    };
+                }
+                self.iterations += 1;
+                if t2.is_finite() {
+                    for (zi, si) in self.z.iter_mut().zip(self.step.iter()) {
+                        *zi += t * si;
+                    }
+                }
+                for a in 0..q {
+                    self.u[a] -= t * self.rdual[a];
+                }
+                u_plus += t;
+                if t == t2 {
+                    self.add_constraint(p, u_plus);
+                    break;
+                }
+                self.drop_constraint(drop_at);
+            }
+        }
+    }
+
+    fn is_active(&self, id: usize) -> bool {
+        self.active.iter().take(self.nact).any(|&a| a == id)
+    }
+
+    /// Adds constraint `id` (whose `d = Jᵀ n` is in `self.d`) with multiplier `u`.
+    fn add_constraint(&mut self, id: usize, u: f64) {
+        let q = self.nact;
+        if q >= N {
+            return;
+        }
+        // Rotate d[q+1..] into d[q], applying the same rotations to the columns of J.
+        for k in ((q + 1)..N).rev() {
+            let (a, b) = (self.d[k - 1], self.d[k]);
+            if b == 0.0 {
+                continue;
+            }
+            let h = libm::hypot(a, b);
+            let (c, s) = (a / h, b / h);
+            self.d[k - 1] = h;
+            self.d[k] = 0.0;
+            for i in 0..N {
+                let (x, y) = (self.j[i][k - 1], self.j[i][k]);
+                self.j[i][k - 1] = c * x + s * y;
+                self.j[i][k] = -s * x + c * y;
+            }
+        }
+        for a in 0..=q {
+            self.r[a][q] = self.d[a];
+        }
+        self.active[q] = id;
+        self.u[q] = u;
+        self.nact = q + 1;
+    }
+
+    /// Drops the active constraint at position `at`, restoring the triangular `R`.
+    fn drop_constraint(&mut self, at: usize) {
+        let q = self.nact;
+        if at >= q {
+            return;
+        }
+        for c in at..(q - 1) {
+            for a in 0..N {
+                self.r[a][c] = self.r[a][c + 1];
+            }
+            self.active[c] = self.active[c + 1];
+            self.u[c] = self.u[c + 1];
+        }
+        for a in 0..N {
+            self.r[a][q - 1] = 0.0;
+        }
+        // Columns at..q-2 now have one sub-diagonal entry: rotate rows (c, c+1) to remove it.
+        for c in at..(q - 1) {
+            let (a, b) = (self.r[c][c], self.r[c + 1][c]);
+            if b == 0.0 {
+                continue;
+            }
+            let h = libm::hypot(a, b);
+            let (cs, sn) = (a / h, b / h);
+            for col in c..(q - 1) {
+                let (x, y) = (self.r[c][col], self.r[c + 1][col]);
+                self.r[c][col] = cs * x + sn * y;
+                self.r[c + 1][col] = -sn * x + cs * y;
+            }
+            for i in 0..N {
+                let (x, y) = (self.j[i][c], self.j[i][c + 1]);
+                self.j[i][c] = cs * x + sn * y;
+                self.j[i][c + 1] = -sn * x + cs * y;
+            }
+        }
+        self.nact = q - 1;
+    }
+}

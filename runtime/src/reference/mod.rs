@@ -1,0 +1,255 @@
+//! The reference solver: plain, slow, dynamic-dimension, obviously right.
+//!
+//! It solves the condensed, move-blocked optimal control problem of
+//! `shared/paper/faithful-problem.md` for any model behind the small [`ReferenceOcp`] trait
+//! (slices in, `Vec`/`DMatrix` out). It knows no spec and shares no code with the generated
+//! solver in the rest of this crate: its own RK4 with forward sensitivities by the chain rule on
+//! the supplied Jacobians, its own condensing, a Gauss–Newton SQP whose QP subproblems (with
+//! explicit slacks for the soft constraints) are solved by `clarabel`, and a backtracking line
+//! search on the exact cost.
+//!
+//! # The problem
+//!
+//! Decision variables `w = [u_0, …, u_{Tc−1}]` (`nu · Tc` numbers); the input applied on
+//! interval `k` is `u_k = w[min(k, Tc−1)]`. From the fixed `x_0`, `x_{k+1}` is `substeps`
+//! classical RK4 steps of length `dt / substeps` with `u_k` held. The cost is
+//!
+//! ```text
+//! J(w) = Σ_{k=1..N} [ Σ_i q_i y_i(x_k)² + Σ_c (l1_c s_{k,c} + l2_c s_{k,c}²) ]
+//!      + Σ_{k=0..N−1} Σ_j r_j u_{k,j}²  +  Σ_i qT_i y_i(x_N)²
+//! ```
+//!
+//! with `s_{k,c} = max(0, lo_c − h_c(x_k), h_c(x_k) − hi_c)` for each soft constraint (no ½,
+//! `x_0` not costed). Hard constraints `lo_c ≤ h_c(x_k) ≤ hi_c` (k = 1..N) are constraints of
+//! the problem; the input bounds are a box on `w`.
+// The reference solver is std-only test tooling, not the hot path: the crate-level no-panic
+// lints (meant for the allocation-free runtime) do not apply, and indexing is the plain way to
+// write dense linear algebra. Misuse is still reported as a status, not a panic, by `solve`.
+#![allow(
+    clippy::indexing_slicing,
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic
+)]
+
+mod qp;
+mod solver;
+#[cfg(test)]
+mod tests;
+
+/// The matrix and vector types of the trait, re-exported so implementers need no nalgebra
+/// dependency of their own.
+pub use nalgebra::{DMatrix, DVector};
+
+pub use solver::{evaluate, solve};
+
+/// Prediction horizon and integrator of a [`ReferenceOcp`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Horizon {
+    /// Number of prediction intervals `N` (≥ 1).
+    pub n: usize,
+    /// Number of free control moves `Tc` (`1 ≤ Tc ≤ N`).
+    pub tc: usize,
+    /// Interval length (s).
+    pub dt: f64,
+    /// RK4 substeps per interval (≥ 1).
+    pub substeps: usize,
+}
+
+/// Bounds of one path constraint `lo ≤ h(x) ≤ hi`, evaluated at `x_1..x_N`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ConstraintBound {
+    /// Lower bound (`f64::NEG_INFINITY` when absent).
+    pub lo: f64,
+    /// Upper bound (`f64::INFINITY` when absent).
+    pub hi: f64,
+    /// `Some((l1, l2))`: soft, penalty `l1 s + l2 s²` on the violation `s`; `None`: hard.
+    pub soft: Option<(f64, f64)>,
+}
+
+/// Cost weights of one mode (all must be ≥ 0).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Weights {
+    /// Stage weights on the outputs, `ny` numbers, applied at `k = 1..N`.
+    pub q: Vec<f64>,
+    /// Weights on the inputs, `nu` numbers, applied at `k = 0..N−1`.
+    pub r: Vec<f64>,
+    /// Terminal weights on the outputs, `ny` numbers, added at `k = N`.
+    pub q_terminal: Vec<f64>,
+}
+
+/// A model and its optimal control problem, seen by the reference solver.
+///
+/// Every method takes slices (`x`: `nx`, `u`: `nu`, `p`: the runtime parameters) and returns
+/// owned values. Jacobians are `rows × columns` with `J[(i, j)] = ∂f_i/∂x_j`.
+pub trait ReferenceOcp {
+    /// Number of states.
+    fn nx(&self) -> usize;
+    /// Number of inputs.
+    fn nu(&self) -> usize;
+    /// Number of outputs (the least-squares residuals the weights `q` apply to).
+    fn ny(&self) -> usize;
+    /// Number of path constraints.
+    fn nh(&self) -> usize;
+    /// Horizon and integrator.
+    fn horizon(&self) -> Horizon;
+    /// Input bounds `(lo, hi)`, `nu` numbers each (infinite allowed).
+    fn u_bounds(&self) -> (Vec<f64>, Vec<f64>);
+    /// Bounds and softness of each path constraint, `nh` entries.
+    fn constraint_bounds(&self) -> Vec<ConstraintBound>;
+    /// The ODE right-hand side `f(x, u, p)`, `nx` numbers.
+    fn dynamics(&self, x: &[f64], u: &[f64], p: &[f64]) -> Vec<f64>;
+    /// `(∂f/∂x, ∂f/∂u)`: `nx × nx` and `nx × nu`.
+    fn dynamics_jacobians(&self, x: &[f64], u: &[f64], p: &[f64]) -> (DMatrix<f64>, DMatrix<f64>);
+    /// The outputs `y(x, p)`, `ny` numbers.
+    fn outputs(&self, x: &[f64], p: &[f64]) -> Vec<f64>;
+    /// `∂y/∂x`: `ny × nx`.
+    fn outputs_jacobian(&self, x: &[f64], p: &[f64]) -> DMatrix<f64>;
+    /// The path constraint functions `h(x, p)`, `nh` numbers.
+    fn constraints(&self, x: &[f64], p: &[f64]) -> Vec<f64>;
+    /// `∂h/∂x`: `nh × nx`.
+    fn constraints_jacobian(&self, x: &[f64], p: &[f64]) -> DMatrix<f64>;
+    /// The cost weights of `mode` (may depend on the parameters).
+    fn weights(&self, mode: usize, p: &[f64]) -> Weights;
+}
+
+/// Settings of [`solve`]. The defaults are tight: the reference is an oracle, not a controller.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReferenceSettings {
+    /// SQP iteration limit.
+    pub max_iterations: usize,
+    /// Converged when a full step has `‖Δw‖∞ ≤ step_tol`. Default `1e-10`: the differential
+    /// tests compare controls to `1e-5`, and Gauss–Newton converges linearly, so the step bounds
+    /// the distance to the optimum up to a factor `1/(1 − rate)`.
+    pub step_tol: f64,
+    /// Switch from Gauss–Newton to the (safeguarded) exact Lagrangian Hessian once an accepted
+    /// step has `‖Δw‖∞ ≤ newton_switch`, or after `newton_after` iterations, and stay there
+    /// (Gauss–Newton remains the per-iteration fallback if the exact QP fails). Default `1e-3`.
+    /// Gauss–Newton alone converges only linearly, and on the fish (stage 2, heading straight
+    /// at the target) its rate is ~0.99: 1000 iterations leave steps of ~1e-7. Near the
+    /// solution the exact Hessian makes the convergence quadratic up to the `~1e-6` relative
+    /// error of its finite-difference approximation.
+    pub newton_switch: f64,
+    /// See `newton_switch`; default 10 (`usize::MAX` with a negative `newton_switch`: pure
+    /// Gauss–Newton).
+    pub newton_after: usize,
+    /// Central-difference step on `w` for the exact Hessian (differences of the exact,
+    /// sensitivity-based gradient). Default `1e-6`: rounding `~1e-13 / 1e-6` and truncation
+    /// `~h²` both stay below `1e-6` relative.
+    pub hessian_fd_step: f64,
+    /// Levenberg term `μ I` added to the Gauss–Newton Hessian of the QP (does not move the
+    /// fixed point: at `Δw = 0` it vanishes). Multiplied by 100 on a QP failure, up to 3 times.
+    pub levenberg: f64,
+    /// Armijo constant of the backtracking line search.
+    pub armijo: f64,
+    /// Backtracking factor of the line search.
+    pub backtrack: f64,
+    /// Smallest step length tried before the line search gives up.
+    pub min_step_length: f64,
+    /// Clarabel's gap and feasibility tolerances for the QP subproblems.
+    pub qp_tol: f64,
+    /// Clarabel's iteration limit.
+    pub qp_max_iterations: u32,
+}
+
+impl Default for ReferenceSettings {
+    fn default() -> Self {
+        Self {
+            max_iterations: 1000,
+            step_tol: 1e-10,
+            newton_switch: 1e-3,
+            newton_after: 10,
+            hessian_fd_step: 1e-6,
+            levenberg: 1e-12,
+            armijo: 1e-4,
+            backtrack: 0.5,
+            min_step_length: 1e-12,
+            qp_tol: 1e-12,
+            qp_max_iterations: 400,
+        }
+    }
+}
+
+/// How [`solve`] ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ReferenceStatus {
+    /// A full step with `‖Δw‖∞ ≤ step_tol` was taken (or the QP step was that small).
+    Solved,
+    /// `max_iterations` reached.
+    MaxIterations,
+    /// Clarabel failed on a QP subproblem even after raising the Levenberg term.
+    QpFailure,
+    /// The line search found no acceptable step down to `min_step_length`.
+    LineSearchFailure,
+    /// The model returned a non-finite value at an iterate.
+    NonFinite,
+    /// Dimensions, non-finite inputs or negative weights.
+    InvalidInput,
+}
+
+/// The cost split by term (each entry summed over the horizon); their sum is the cost.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct CostParts {
+    /// `Σ_{k=1..N} q_i y_i(x_k)²` per output `i`.
+    pub outputs: Vec<f64>,
+    /// `Σ_{k=0..N−1} r_j u_{k,j}²` per input `j`.
+    pub inputs: Vec<f64>,
+    /// `qT_i y_i(x_N)²` per output `i`.
+    pub terminal: Vec<f64>,
+    /// `Σ_{k=1..N} (l1 s_k + l2 s_k²)` per constraint (0 for hard ones).
+    pub soft: Vec<f64>,
+}
+
+impl CostParts {
+    /// The total cost: the sum of every part.
+    pub fn total(&self) -> f64 {
+        self.outputs.iter().sum::<f64>()
+            + self.inputs.iter().sum::<f64>()
+            + self.terminal.iter().sum::<f64>()
+            + self.soft.iter().sum::<f64>()
+    }
+}
+
+/// The value of one control sequence (see [`evaluate`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Evaluation {
+    /// The cost `J(w)`.
+    pub cost: f64,
+    /// The cost by term.
+    pub parts: CostParts,
+    /// `x_0..x_N` (`N + 1` states).
+    pub trajectory: Vec<Vec<f64>>,
+    /// `y(x_0)..y(x_N)` (`N + 1` output vectors; `y(x_0)` is reported, not costed).
+    pub outputs: Vec<Vec<f64>>,
+    /// `h(x_1)..h(x_N)` (`N` vectors).
+    pub constraints: Vec<Vec<f64>>,
+    /// Violation `max(0, lo − h, h − hi)` of every constraint at `x_1..x_N` (`N` vectors).
+    pub violations: Vec<Vec<f64>>,
+    /// Largest violation of a hard constraint (0 when there is none).
+    pub hard_violation: f64,
+}
+
+/// The result of [`solve`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReferenceSolution {
+    /// The free moves `[u_0, …, u_{Tc−1}]`, flattened (`nu · Tc` numbers), within the bounds.
+    pub w: Vec<f64>,
+    /// `J(w)`.
+    pub cost: f64,
+    /// The cost by term.
+    pub cost_parts: CostParts,
+    /// How the solve ended.
+    pub status: ReferenceStatus,
+    /// SQP iterations (QP subproblems solved).
+    pub iterations: usize,
+    /// Clarabel iterations, summed.
+    pub qp_iterations: usize,
+    /// Of `iterations`, how many used the exact Hessian (the rest: Gauss–Newton).
+    pub newton_iterations: usize,
+    /// `‖Δw‖∞` of the last step computed.
+    pub last_step: f64,
+    /// `x_0..x_N`.
+    pub trajectory: Vec<Vec<f64>>,
+    /// `y(x_0)..y(x_N)`.
+    pub outputs: Vec<Vec<f64>>,
+}

@@ -1,0 +1,272 @@
+//! Solver settings, statuses and per-solve information.
+
+use core::fmt;
+
+/// SQP settings: one flat struct of documented fields (`tol_*` tolerances, `max_*` limits).
+#[derive(Clone, Copy, Debug)]
+pub struct Settings {
+    /// Maximum SQP iterations per OCP solve (each: linearise, QP, line search).
+    pub max_iter: usize,
+    /// Maximum active-set changes per QP.
+    pub max_iter_qp: usize,
+    /// Maximum backtracking steps per line search.
+    pub max_iter_ls: usize,
+    /// Converged when the QP step satisfies `‖dw‖∞ ≤ tol_step` (and `tol_ineq` holds). The QP
+    /// is solved exactly, so a small step means a fixed point of the SQP map, i.e. a KKT point.
+    pub tol_step: f64,
+    /// Also converged when the Lagrangian gradient `‖∇_w L‖∞ ≤ tol_stat` (absolute, with the QP
+    /// multipliers) and `tol_ineq` holds.
+    pub tol_stat: f64,
+    /// Largest hard-constraint violation accepted at convergence.
+    pub tol_ineq: f64,
+    /// QP feasibility tolerance (relative to `1 + |bound|`).
+    pub tol_qp: f64,
+    /// Armijo sufficient-decrease fraction of the predicted merit decrease, in `(0, 0.5)`.
+    pub ls_armijo: f64,
+    /// Backtracking factor, in `(0, 1)`.
+    pub ls_backtrack: f64,
+    /// Smallest line-search step length before giving up with `MinStep`.
+    pub tol_min_step: f64,
+    /// Initial and smallest Levenberg regularisation `μ` added to the Gauss–Newton Hessian.
+    pub reg_min: f64,
+    /// Largest Levenberg regularisation.
+    pub reg_max: f64,
+    /// When Gauss–Newton stops contracting (a step `> 0.3×` the previous one while below
+    /// `tol_newton_switch`), switch to the Lagrangian Hessian from central differences of the
+    /// exact gradient for the rest of the solve (costs `2·NW` extra linearisations per
+    /// iteration; large-residual problems otherwise crawl at Gauss–Newton's linear rate).
+    pub newton_fallback: bool,
+    /// Step norm below which the Newton fallback may engage.
+    pub tol_newton_switch: f64,
+    /// Wall-clock budget per OCP solve in seconds (`f64::INFINITY`: none). Needs `clock`.
+    pub max_time: f64,
+    /// A monotonic clock in seconds. `None` in `no_std` builds unless the embedder supplies
+    /// one; with feature `std` the default is an `Instant`-based clock.
+    pub clock: Option<fn() -> f64>,
+    /// Start each control step from the previous solution shifted by one move (otherwise from
+    /// the cold-start guess, every move at the input nearest zero).
+    pub warm_start: bool,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Self {
+            max_iter: 100,
+            max_iter_qp: 500,
+            max_iter_ls: 40,
+            // 1e-10 on inputs of magnitude ≤ 0.5: far enough below the 1e-5 control agreement
+            // with the reference that the linear Gauss–Newton tail cannot matter.
+            tol_step: 1e-10,
+            tol_stat: 1e-9,
+            tol_ineq: 1e-8,
+            tol_qp: 1e-12,
+            ls_armijo: 1e-4,
+            ls_backtrack: 0.5,
+            tol_min_step: 1e-10,
+            reg_min: 1e-10,
+            reg_max: 1e8,
+            newton_fallback: true,
+            tol_newton_switch: 1e-2,
+            max_time: f64::INFINITY,
+            clock: default_clock(),
+            warm_start: true,
+        }
+    }
+}
+
+#[cfg(feature = "std")]
+fn default_clock() -> Option<fn() -> f64> {
+    Some(std_clock)
+}
+
+#[cfg(not(feature = "std"))]
+fn default_clock() -> Option<fn() -> f64> {
+    None
+}
+
+/// Seconds since the first call, from `std::time::Instant`.
+#[cfg(feature = "std")]
+pub fn std_clock() -> f64 {
+    use std::sync::OnceLock;
+    use std::time::Instant;
+    static START: OnceLock<Instant> = OnceLock::new();
+    START.get_or_init(Instant::now).elapsed().as_secs_f64()
+}
+
+/// A setting outside its valid range.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SettingsError {
+    /// An iteration limit is zero.
+    ZeroIterationLimit(&'static str),
+    /// A tolerance is not a finite positive number.
+    BadTolerance(&'static str),
+    /// A line-search parameter is outside its open interval.
+    BadLineSearch(&'static str),
+    /// The regularisation bounds are not `0 < reg_min ≤ reg_max < inf`.
+    BadRegularisation,
+    /// `max_time` is NaN or not positive.
+    BadTimeBudget,
+    /// A finite `max_time` was given without a `clock`.
+    TimeBudgetWithoutClock,
+}
+
+impl fmt::Display for SettingsError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::ZeroIterationLimit(name) => write!(f, "setting `{name}` must be at least 1"),
+            Self::BadTolerance(name) => write!(f, "setting `{name}` must be finite and positive"),
+            Self::BadLineSearch(name) => write!(f, "line-search setting `{name}` out of range"),
+            Self::BadRegularisation => write!(f, "need 0 < reg_min <= reg_max < inf"),
+            Self::BadTimeBudget => write!(f, "max_time must be positive (inf for none)"),
+            Self::TimeBudgetWithoutClock => write!(f, "a finite max_time needs a clock"),
+        }
+    }
+}
+
+#[cfg(feature = "std")]
+impl std::error::Error for SettingsError {}
+
+fn positive(v: f64) -> bool {
+    v.is_finite() && v > 0.0
+}
+
+impl Settings {
+    /// Checks every field; a controller only ever holds validated settings.
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        for (v, name) in [
+            (self.max_iter, "max_iter"),
+            (self.max_iter_qp, "max_iter_qp"),
+            (self.max_iter_ls, "max_iter_ls"),
+        ] {
+            if v == 0 {
+                return Err(SettingsError::ZeroIterationLimit(name));
+            }
+        }
+        for (v, name) in [
+            (self.tol_step, "tol_step"),
+            (self.tol_stat, "tol_stat"),
+            (self.tol_ineq, "tol_ineq"),
+            (self.tol_qp, "tol_qp"),
+            (self.tol_min_step, "tol_min_step"),
+            (self.tol_newton_switch, "tol_newton_switch"),
+        ] {
+            if !positive(v) {
+                return Err(SettingsError::BadTolerance(name));
+            }
+        }
+        if !(self.ls_armijo > 0.0 && self.ls_armijo < 0.5) {
+            return Err(SettingsError::BadLineSearch("ls_armijo"));
+        }
+        if !(self.ls_backtrack > 0.0 && self.ls_backtrack < 1.0) {
+            return Err(SettingsError::BadLineSearch("ls_backtrack"));
+        }
+        if !(positive(self.reg_min) && positive(self.reg_max) && self.reg_min <= self.reg_max) {
+            return Err(SettingsError::BadRegularisation);
+        }
+        if self.max_time.is_nan() || self.max_time <= 0.0 {
+            return Err(SettingsError::BadTimeBudget);
+        }
+        if self.max_time.is_finite() && self.clock.is_none() {
+            return Err(SettingsError::TimeBudgetWithoutClock);
+        }
+        Ok(())
+    }
+}
+
+/// Outcome of one OCP solve. Every status still leaves a usable, in-bounds iterate.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum SqpStatus {
+    /// No solve has run yet.
+    #[default]
+    Unsolved,
+    /// Converged: step and constraint-violation tolerances met.
+    Solved,
+    /// `max_iter` SQP iterations without convergence; the iterate decreased the merit.
+    MaxIterations,
+    /// The line search found no acceptable step above `tol_min_step`.
+    MinStep,
+    /// The QP subproblem failed (infeasible hard constraints or no convergence).
+    QpFailure,
+    /// The time budget `max_time` ran out.
+    TimeBudget,
+    /// The model, parameters or state produced non-finite values.
+    NonFiniteInput,
+}
+
+impl SqpStatus {
+    /// `true` when the solve converged to the tolerances.
+    pub fn is_converged(self) -> bool {
+        self == Self::Solved
+    }
+
+    /// `true` when the solve stopped early on a limit (iterations, step length, time) with a
+    /// merit-decreasing iterate.
+    pub fn is_inexact(self) -> bool {
+        matches!(self, Self::MaxIterations | Self::MinStep | Self::TimeBudget)
+    }
+
+    /// `true` when the solve failed (QP failure, non-finite values); the iterate is the warm
+    /// start or the last accepted one.
+    pub fn is_failed(self) -> bool {
+        matches!(self, Self::QpFailure | Self::NonFiniteInput)
+    }
+
+    /// Short lowercase name (`solved`, `max_iterations`, ...) for reports and JSON.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Unsolved => "unsolved",
+            Self::Solved => "solved",
+            Self::MaxIterations => "max_iterations",
+            Self::MinStep => "min_step",
+            Self::QpFailure => "qp_failure",
+            Self::TimeBudget => "time_budget",
+            Self::NonFiniteInput => "non_finite_input",
+        }
+    }
+}
+
+impl fmt::Display for SqpStatus {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// The cost `J(w)` split into its terms (faithful-problem.md: no factor ½, `x_0` not costed).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CostParts {
+    /// `Σ_{k=1..N} Σ_i q_i y_i(x_k)²`.
+    pub outputs: f64,
+    /// `Σ_{k=0..N-1} Σ_j r_j u_{k,j}²`.
+    pub inputs: f64,
+    /// `Σ_{k=1..N} Σ_soft (l1 s + l2 s²)`, `s` the violation of `lo ≤ h(x_k) ≤ hi`.
+    pub soft: f64,
+    /// `Σ_i qT_i y_i(x_N)²`.
+    pub terminal: f64,
+    /// The sum of the four terms.
+    pub total: f64,
+}
+
+/// Information about one OCP solve.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SolveInfo {
+    /// Outcome.
+    pub status: SqpStatus,
+    /// SQP iterations (QPs solved and steps taken).
+    pub iterations: usize,
+    /// Total QP active-set changes.
+    pub qp_iterations: usize,
+    /// `‖∇_w L‖∞` at the returned iterate with the last QP's multipliers.
+    pub res_stat: f64,
+    /// Largest hard-constraint violation at the returned iterate.
+    pub res_ineq: f64,
+    /// `‖dw‖∞` of the last QP step.
+    pub step_norm: f64,
+    /// Cost at the returned iterate.
+    pub cost: CostParts,
+    /// Status of the last QP subproblem.
+    pub qp_status: crate::qp::QpStatus,
+    /// Mode whose weights were used.
+    pub mode: usize,
+    /// Wall-clock seconds, when a clock is configured.
+    pub solve_time: Option<f64>,
+}

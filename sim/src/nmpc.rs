@@ -1,0 +1,310 @@
+//! The NMPC controllers as [`FeedbackController`]s: the generated fast controllers
+//! (`tsov_generated::robotic_fish`) and, for differential closed loops, the reference solver
+//! driven by the spec interpreter.
+//!
+//! A *configuration* names a problem formulation: `paper` is the paper-faithful problem of
+//! `shared/paper/faithful-problem.md` (the spec `model-spec/specs/robotic_fish.nmpc`, unchanged
+//! for comparison); `default` is what a user gets without asking.
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use serde::Serialize;
+use tsov_generated::robotic_fish as fish;
+use tsov_runtime::reference::{self, ReferenceSettings, ReferenceStatus};
+
+use crate::closed_loop::{ControlDecision, FeedbackController};
+use crate::experiments::ControllerFactory;
+use crate::spec_ocp::SpecOcp;
+
+/// The generated paper-faithful fish controller.
+pub type FishController = fish::Controller;
+
+/// Names of the NMPC controllers of the paper (Sect. 4.1), as declared in the fish spec.
+pub const NMPC_CONTROLLERS: [&str; 5] = ["tsov", "hov", "vov", "pe", "pcpe"];
+
+/// Every controller of the paper's comparison, the HOV-PID last.
+pub const ALL_CONTROLLERS: [&str; 6] = ["tsov", "hov", "vov", "pe", "pcpe", "hov-pid"];
+
+/// A problem formulation.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Config {
+    /// The paper-faithful problem (faithful-problem.md), kept unchanged for comparison.
+    Paper,
+    /// The configuration a user gets without asking.
+    #[default]
+    Default,
+}
+
+impl Config {
+    /// `paper` or `default`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Config::Paper => "paper",
+            Config::Default => "default",
+        }
+    }
+
+    /// Parses `paper` or `default`.
+    pub fn parse(s: &str) -> Result<Self, NmpcError> {
+        match s {
+            "paper" => Ok(Config::Paper),
+            "default" => Ok(Config::Default),
+            other => Err(NmpcError(format!(
+                "unknown configuration `{other}` (expected `paper` or `default`)"
+            ))),
+        }
+    }
+
+    /// The spec file of this configuration, relative to the workspace root.
+    pub fn spec_path(self) -> &'static str {
+        // The default is the paper's formulation until a better one is measured (issue 5).
+        fish::SPEC_PATH
+    }
+}
+
+/// The workspace root (where `model-spec/` lives), for loading specs at run time.
+pub fn workspace_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| PathBuf::from("."))
+}
+
+/// A misuse of the NMPC adapters: unknown controller, mode or parameter.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct NmpcError(pub String);
+
+impl fmt::Display for NmpcError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for NmpcError {}
+
+/// Builds the generated controller `name` (`tsov`, `hov`, `vov`, `pe`, `pcpe`) of `config`.
+pub fn build_generated(name: &str, config: Config) -> Result<FishController, NmpcError> {
+    let _ = config; // one formulation today; see `Config::spec_path`
+    FishController::new().named(name).map_err(|_| {
+        NmpcError(format!(
+            "unknown controller `{name}` (expected one of {})",
+            NMPC_CONTROLLERS.join(", ")
+        ))
+    })
+}
+
+/// A generated NMPC controller in the closed loop.
+pub struct GeneratedNmpc {
+    name: String,
+    inner: Box<FishController>,
+}
+
+impl GeneratedNmpc {
+    /// Controller `name` of `config`, targeting the spec's default target until told otherwise.
+    pub fn new(name: &str, config: Config) -> Result<Self, NmpcError> {
+        Ok(Self {
+            name: name.to_owned(),
+            inner: Box::new(build_generated(name, config)?),
+        })
+    }
+
+    /// The wrapped controller.
+    pub fn inner(&self) -> &FishController {
+        &self.inner
+    }
+}
+
+impl FeedbackController for GeneratedNmpc {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn reset(&mut self) {
+        self.inner.reset();
+    }
+
+    fn set_target(&mut self, x: f64, y: f64) {
+        // The fish spec declares its target; a non-finite target is the caller's bug and
+        // leaves the previous one in place.
+        let _ = self.inner.set_target(x, y);
+    }
+
+    fn control(&mut self, _t: f64, x: &[f64; 6]) -> ControlDecision {
+        let start = Instant::now();
+        let result = self.inner.step(x);
+        let solve_us = start.elapsed().as_secs_f64() * 1e6;
+        match result {
+            Ok(step) => ControlDecision {
+                u: step.u,
+                status: format!("{:?}", step.status),
+                converged: step.status.is_converged(),
+                mode: self.inner.mode_name().to_owned(),
+                solve_us,
+                iterations: u32::try_from(step.iterations).unwrap_or(u32::MAX),
+            },
+            // Non-finite measurement: hold a safe input (no thrust, no steering) and say so.
+            Err(e) => ControlDecision {
+                u: [0.0, 0.0],
+                status: format!("{e}"),
+                converged: false,
+                mode: self.inner.mode_name().to_owned(),
+                solve_us,
+                iterations: 0,
+            },
+        }
+    }
+}
+
+/// A factory of generated NMPC controllers (`tsov`, ...) or the HOV-PID (`hov-pid`).
+pub fn factory(name: &str, config: Config) -> Result<ControllerFactory, NmpcError> {
+    if name == "hov-pid" {
+        return Ok(ControllerFactory::pid());
+    }
+    // Validate once, so the factory closure cannot fail later.
+    GeneratedNmpc::new(name, config)?;
+    let owned = name.to_owned();
+    Ok(ControllerFactory::new(name, move || {
+        match GeneratedNmpc::new(&owned, config) {
+            Ok(c) => Box::new(c) as Box<dyn FeedbackController + Send>,
+            // Unreachable: validated above; fall back to the baseline rather than panic.
+            Err(_) => Box::new(crate::PidController::new()),
+        }
+    }))
+}
+
+/// The six controllers of the paper's comparison, in [`ALL_CONTROLLERS`] order.
+pub fn paper_factories(config: Config) -> Vec<ControllerFactory> {
+    ALL_CONTROLLERS
+        .iter()
+        .filter_map(|n| factory(n, config).ok())
+        .collect()
+}
+
+/// The reference solver in the closed loop: the spec interpreter with dual-number Jacobians,
+/// clarabel QPs, and the supervisor evaluated by the interpreter. Slow and plain: it exists to
+/// check the generated controller's closed loop.
+pub struct ReferenceNmpc {
+    name: String,
+    ocp: SpecOcp,
+    controller: usize,
+    mode: usize,
+    params: Vec<f64>,
+    w: Vec<f64>,
+    settings: ReferenceSettings,
+    /// Status of the last solve.
+    pub last_status: Option<ReferenceStatus>,
+}
+
+impl ReferenceNmpc {
+    /// Controller `name` of the spec of `config`, loaded from the workspace.
+    pub fn new(name: &str, config: Config) -> Result<Self, NmpcError> {
+        let path = workspace_root().join(config.spec_path());
+        let ocp = SpecOcp::load(&path).map_err(|e| NmpcError(e.to_string()))?;
+        Self::from_ocp(name, ocp)
+    }
+
+    /// Controller `name` of an already loaded spec.
+    pub fn from_ocp(name: &str, ocp: SpecOcp) -> Result<Self, NmpcError> {
+        let spec = ocp.spec();
+        let controller = spec
+            .controllers
+            .iter()
+            .position(|c| c.name == name)
+            .ok_or_else(|| NmpcError(format!("unknown controller `{name}`")))?;
+        let mode = spec.controllers[controller].initial;
+        let params = ocp.default_params();
+        let nw = spec.inputs.len() * spec.horizon.tc;
+        let w = initial_guess(&ocp, nw);
+        Ok(Self {
+            name: name.to_owned(),
+            ocp,
+            controller,
+            mode,
+            params,
+            w,
+            settings: ReferenceSettings::default(),
+            last_status: None,
+        })
+    }
+
+    /// The current mode index.
+    pub fn mode(&self) -> usize {
+        self.mode
+    }
+
+    /// The current free moves.
+    pub fn controls(&self) -> &[f64] {
+        &self.w
+    }
+}
+
+/// Every move at the input nearest zero within its bounds (the generated controller's cold
+/// start too, so both start from the same point).
+fn initial_guess(ocp: &SpecOcp, nw: usize) -> Vec<f64> {
+    let spec = ocp.spec();
+    let nu = spec.inputs.len();
+    (0..nw)
+        .map(|i| {
+            let inp = &spec.inputs[i % nu];
+            0.0f64.clamp(inp.lo, inp.hi)
+        })
+        .collect()
+}
+
+impl FeedbackController for ReferenceNmpc {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn reset(&mut self) {
+        self.mode = self.ocp.spec().controllers[self.controller].initial;
+        self.w = initial_guess(&self.ocp, self.w.len());
+        self.last_status = None;
+    }
+
+    fn set_target(&mut self, x: f64, y: f64) {
+        if let Some((ix, iy)) = self.ocp.spec().target {
+            self.params[ix] = x;
+            self.params[iy] = y;
+        }
+    }
+
+    fn control(&mut self, _t: f64, x: &[f64; 6]) -> ControlDecision {
+        let start = Instant::now();
+        self.mode = self
+            .ocp
+            .evaluator()
+            .next_mode(self.controller, self.mode, x, &self.params);
+        let sol = reference::solve(
+            &self.ocp,
+            x,
+            &self.params,
+            self.mode,
+            &self.w,
+            &self.settings,
+        );
+        let nu = self.ocp.spec().inputs.len();
+        let u = [sol.w[0], sol.w[1.min(nu - 1)]];
+        // Warm start: shift by one move, repeat the last.
+        let mut w = sol.w.clone();
+        if w.len() > nu {
+            w.rotate_left(nu);
+            let n = w.len();
+            let last: Vec<f64> = w[n - 2 * nu..n - nu].to_vec();
+            w[n - nu..].copy_from_slice(&last);
+        }
+        self.w = w;
+        self.last_status = Some(sol.status);
+        ControlDecision {
+            u,
+            status: format!("{:?}", sol.status),
+            converged: sol.status == ReferenceStatus::Solved,
+            mode: self.ocp.spec().modes[self.mode].name.clone(),
+            solve_us: start.elapsed().as_secs_f64() * 1e6,
+            iterations: u32::try_from(sol.iterations).unwrap_or(u32::MAX),
+        }
+    }
+}

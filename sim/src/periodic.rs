@@ -1,0 +1,430 @@
+//! The periodic tail-beat plant: model (3) driven by `α(t) = α0 + αA sin(ωα t)`.
+//!
+//! # From the controller's `(u1, u2)` to a tail beat
+//!
+//! The averaged model (4) is written in `u1 = αA²ωα²(1 − α0²/2 − αA²/8)` and
+//! `u2 = ωα²αA²α0`. [`TailBeatMap`] inverts these with this rule:
+//!
+//! - the beat frequency is fixed, `ωα = 2π rad/s` (1 Hz, one beat per 1 s control period, so
+//!   each held input acts over whole beats);
+//! - the phase: the plant uses `α(t) = α0 + αA sin(ωα t + π/2)`, i.e. eq. (2) with its time
+//!   origin a quarter beat earlier, so that `α̇ = 0` at every control instant. The body
+//!   then starts, and every change of `(α0, αA)` happens, with the tail momentarily at rest.
+//!   With `sin(ωα t)` from `t = 0` the tail would start at full speed and (3) — which has no
+//!   `α̇` term — would leave the body with a mean sway velocity and yaw rate as large as
+//!   their oscillation amplitudes (≈ 0.5 rad/s of yaw rate at full thrust), a start-up
+//!   artefact rather than swimming. The price of the quarter-beat phase is a one-off shift of
+//!   the mean heading by ≈ 0.76 ΔαA rad whenever the amplitude changes by ΔαA (≈ 0.09 rad
+//!   when full thrust starts from rest), a rotation rather than a drift;
+//! - with `P = αA²ωα²` the two equations give `α0 = u2 / P` and
+//!   `g(P) = P − u2² / (2P) − P² / (8ωα²) − u1 = 0`. `g` is increasing on `(0, 4ωα²)` and
+//!   changes sign there for every `u1 >= 0`, so the root is unique; it is found by bisection
+//!   to machine precision (60 halvings); `u1 = u2 = 0` gives no beat (`αA = 0`);
+//! - actuator limits: `|α0| <= 1.0 rad` and `αA <= 0.5 rad` (so `|α| <= 1.5 rad < π/2`).
+//!   The corner `u1 = 0.5, |u2| = 0.2` needs `α0 = 0.37 rad, αA = 0.117 rad`, well inside.
+//!   What is *not* reachable is steering without thrust: as `u1 → 0` with `u2 ≠ 0` the
+//!   inversion needs `α0 → √2 rad`. When the solved `|α0|` exceeds its limit, steering has
+//!   priority: `α0 = ±1.0 rad` and `P = |u2| / 1.0`, so `u2` is kept exactly and the thrust is
+//!   the smallest the tail can give with that side force (`u1 ≈ 0.5 |u2|`). If `αA` would
+//!   exceed 0.5 rad it is clamped (this needs `u1` far above 0.5 and never happens with the
+//!   paper's input box).
+//!
+//! # Scaling of the tail forces
+//!
+//! Model (3) has no `K_force`/`K_moment`, while (4) has: (4) is the *scaled* average of (3)
+//! (paper Sect. 2, ref. 29). Averaging (3) over one beat with the expansion the paper uses
+//! gives the tail's mean surge force `K_t u1 / 2`, sway force `K_t u2 / 2` and yaw moment
+//! `K_t r_bt u2 / 2`, while (4a)–(4c) have `K_force K_t u1 / 2`, `K_force K_t u2 / 2` and
+//! `−K_moment K_t r_bt u2 / 2`. So this plant multiplies the tail *force* terms of (3) by
+//! `K_force = 40` and the whole tail *moment* term (the `r_bt` part and the `2L/3` part, whose
+//! mean is zero) by `−K_moment = 10`. Then the beat-averaged forces match (4) to second order
+//! in the tail angles, and everything else that differs is what averaging neglects: the
+//! within-beat oscillation of `v` and `ω`, the mean effect of the coupling terms `vω`, `uω`
+//! and of the quadratic damping on the oscillating velocities, and the higher-order terms of
+//! `sin α`/`cos α` (the exact means use Bessel `J1(αA)` and `cos α0`, `sin α0`).
+//!
+//! These neglected effects are large with Table 1 (measured in the tests and by
+//! [`crate::open_loop::compare_open_loop`]): the sway force and yaw moment of the tail
+//! oscillate in opposite directions, so `vω` has a negative mean that eats about 70 % of the
+//! mean thrust at `u1 = 0.5` (cruise 0.09 m/s instead of 0.16 m/s); and the yaw rate
+//! oscillates by ≈ ±0.5 rad/s within a beat, so the quadratic yaw damping acts on the mean yaw
+//! rate as a strong linear damping and steady turns are ≈ 6 times slower than in (4). Both
+//! effects scale with the tail forces in the same way, so no choice of the scaling removes
+//! them. The plant is therefore a hard robustness test, not a replica of (4).
+//!
+//! Integration: classical RK4 with the explicit time dependence of `α̈`, step
+//! `h = T_beat / 200 = 0.005 s` (the brief asks for at most `T_beat / 50`).
+
+use std::f64::consts::PI;
+
+use crate::fish::{K_FORCE, K_MOMENT, K_T, LAMBDA_Z, M_X, M_Y, R_BT, TAIL_LENGTH, clamp_input};
+use crate::plant::{Plant, WaterCurrent, body_dynamics, kinematics, rk4_step, step_count};
+
+/// One tail beat `α(t) = α0 + αA sin(ωα t + φ0)`, eq. (2) with the phase `φ0` of
+/// [`TailBeatMap::phase`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct TailBeat {
+    /// Bias `α0` (rad).
+    pub alpha0: f64,
+    /// Amplitude `αA >= 0` (rad).
+    pub amplitude: f64,
+    /// Angular frequency `ωα` (rad/s).
+    pub omega: f64,
+    /// Phase `φ0` at `t = 0` (rad).
+    pub phase: f64,
+}
+
+impl TailBeat {
+    /// The averaged inputs this beat realises by the paper's formulas below (4):
+    /// `[αA²ωα²(1 − α0²/2 − αA²/8), ωα²αA²α0]`.
+    pub fn averaged_inputs(&self) -> [f64; 2] {
+        let p = self.amplitude * self.amplitude * self.omega * self.omega;
+        let a0 = self.alpha0;
+        [
+            p * (1.0 - 0.5 * a0 * a0 - self.amplitude * self.amplitude / 8.0),
+            p * a0,
+        ]
+    }
+
+    /// The tail angle and its second derivative at time `t`: `(α, α̈)`.
+    pub fn angle_and_acceleration(&self, t: f64) -> (f64, f64) {
+        let s = (self.omega * t + self.phase).sin();
+        (
+            self.alpha0 + self.amplitude * s,
+            -self.amplitude * self.omega * self.omega * s,
+        )
+    }
+}
+
+/// The rule that maps `(u1, u2)` to a [`TailBeat`]; see the module docs.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct TailBeatMap {
+    /// Fixed beat frequency `ωα` (rad/s).
+    pub omega: f64,
+    /// Actuator limit on the bias `|α0|` (rad).
+    pub alpha0_max: f64,
+    /// Actuator limit on the amplitude `αA` (rad).
+    pub amplitude_max: f64,
+    /// Phase `φ0` of the beat at `t = 0` (rad); see the module docs.
+    pub phase: f64,
+}
+
+impl Default for TailBeatMap {
+    fn default() -> Self {
+        TailBeatMap {
+            omega: 2.0 * PI,
+            alpha0_max: 1.0,
+            amplitude_max: 0.5,
+            phase: 0.5 * PI,
+        }
+    }
+}
+
+impl TailBeatMap {
+    /// The beat for the input `u` (first clamped to the paper's input box).
+    pub fn beat(&self, u: [f64; 2]) -> TailBeat {
+        let [u1, u2] = clamp_input(u);
+        let w2 = self.omega * self.omega;
+        if u1 == 0.0 && u2 == 0.0 {
+            return TailBeat {
+                alpha0: 0.0,
+                amplitude: 0.0,
+                omega: self.omega,
+                phase: self.phase,
+            };
+        }
+        let g = |p: f64| p - u2 * u2 / (2.0 * p) - p * p / (8.0 * w2) - u1;
+        // g(0+) = −u1 − ∞·u2² < 0 (or −u1 <= 0), g(4ω²) = 2ω² − u2²/(8ω²) − u1 > 0.
+        let (mut lo, mut hi) = (0.0_f64, 4.0 * w2);
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            let gm = if mid > 0.0 { g(mid) } else { f64::NEG_INFINITY };
+            if gm < 0.0 { lo = mid } else { hi = mid }
+        }
+        let mut p = 0.5 * (lo + hi);
+        let mut alpha0 = u2 / p;
+        if alpha0.abs() > self.alpha0_max {
+            // Steering priority: keep u2, accept the least thrust that comes with it.
+            alpha0 = self.alpha0_max.copysign(u2);
+            p = u2.abs() / self.alpha0_max;
+        }
+        let mut amplitude = p.sqrt() / self.omega;
+        if amplitude > self.amplitude_max {
+            amplitude = self.amplitude_max;
+        }
+        TailBeat {
+            alpha0,
+            amplitude,
+            omega: self.omega,
+            phase: self.phase,
+        }
+    }
+}
+
+/// The periodic model (3), with the tail forces scaled to match (4) (module docs), driven by
+/// the beat [`TailBeatMap::beat`] of the held input, integrated with RK4 at
+/// [`PeriodicPlant::STEPS_PER_BEAT`] steps per beat.
+#[derive(Clone, Debug)]
+pub struct PeriodicPlant {
+    x: [f64; 6],
+    t: f64,
+    map: TailBeatMap,
+    beat: TailBeat,
+    current: WaterCurrent,
+}
+
+impl PeriodicPlant {
+    /// RK4 steps per beat period (200, i.e. `h = 0.005 s` at 1 Hz).
+    pub const STEPS_PER_BEAT: f64 = 200.0;
+
+    /// A plant at rest at the origin with the default [`TailBeatMap`], no current.
+    pub fn new() -> Self {
+        PeriodicPlant {
+            x: [0.0; 6],
+            t: 0.0,
+            map: TailBeatMap::default(),
+            beat: TailBeat {
+                omega: TailBeatMap::default().omega,
+                ..TailBeat::default()
+            },
+            current: WaterCurrent::default(),
+        }
+    }
+
+    /// The same plant with a constant water current.
+    pub fn with_current(mut self, current: WaterCurrent) -> Self {
+        self.current = current;
+        self
+    }
+
+    /// The same plant with another input-to-beat rule.
+    pub fn with_map(mut self, map: TailBeatMap) -> Self {
+        self.map = map;
+        self
+    }
+
+    /// The input-to-beat rule.
+    pub fn map(&self) -> &TailBeatMap {
+        &self.map
+    }
+
+    /// The beat applied during the last `advance`.
+    pub fn beat(&self) -> TailBeat {
+        self.beat
+    }
+
+    /// The integration step (s).
+    pub fn step(&self) -> f64 {
+        2.0 * PI / self.map.omega / Self::STEPS_PER_BEAT
+    }
+
+    /// The right-hand side of (1) + scaled (3) at time `t` for the beat `beat`.
+    pub fn rhs(t: f64, x: &[f64; 6], beat: &TailBeat, current: WaterCurrent) -> [f64; 6] {
+        let [xd, yd, psid] = kinematics(x, current);
+        let [ud, vd, wd] = body_dynamics(x);
+        let (alpha, alpha_dd) = beat.angle_and_acceleration(t);
+        let (sa, ca) = alpha.sin_cos();
+        let moment_scale = -K_MOMENT;
+        [
+            xd,
+            yd,
+            psid,
+            ud - K_FORCE * K_T / M_X * alpha_dd * sa,
+            vd + K_FORCE * K_T / M_Y * alpha_dd * ca,
+            wd - moment_scale * K_T / LAMBDA_Z
+                * (-R_BT * alpha_dd * ca + 2.0 / 3.0 * TAIL_LENGTH * alpha_dd),
+        ]
+    }
+}
+
+impl Default for PeriodicPlant {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Plant for PeriodicPlant {
+    fn name(&self) -> &str {
+        "periodic"
+    }
+
+    fn state(&self) -> [f64; 6] {
+        self.x
+    }
+
+    fn time(&self) -> f64 {
+        self.t
+    }
+
+    fn reset(&mut self, state: [f64; 6]) {
+        self.x = state;
+        self.t = 0.0;
+        self.beat = TailBeat {
+            omega: self.map.omega,
+            ..TailBeat::default()
+        };
+    }
+
+    fn advance(&mut self, u: [f64; 2], duration: f64) {
+        self.beat = self.map.beat(u);
+        let n = step_count(duration, self.step());
+        if n == 0 {
+            return;
+        }
+        let h = duration / n as f64;
+        let (beat, current) = (self.beat, self.current);
+        for _ in 0..n {
+            self.x = rk4_step(|t, x| Self::rhs(t, x, &beat, current), self.t, &self.x, h);
+            self.t += h;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn map_inverts_the_paper_formulas_where_reachable() {
+        let map = TailBeatMap::default();
+        for &u in &[
+            [0.5, 0.2],
+            [0.5, -0.2],
+            [0.3, 0.05],
+            [0.1, 0.0],
+            [0.5, 0.0],
+            [0.2, -0.1],
+            [1e-4, 0.0],
+        ] {
+            let b = map.beat(u);
+            let back = b.averaged_inputs();
+            assert!(
+                (back[0] - u[0]).abs() < 1e-12 && (back[1] - u[1]).abs() < 1e-12,
+                "u {u:?} → {b:?} → {back:?}"
+            );
+            assert!(b.alpha0.abs() <= map.alpha0_max && b.amplitude <= map.amplitude_max);
+        }
+        let corner = map.beat([0.5, 0.2]);
+        assert!(corner.alpha0 < 0.4 && corner.amplitude < 0.12, "{corner:?}");
+    }
+
+    #[test]
+    fn map_no_beat_and_steering_priority() {
+        let map = TailBeatMap::default();
+        assert_eq!(map.beat([0.0, 0.0]).amplitude, 0.0);
+        // Steering without thrust is not reachable: u2 is kept, thrust is the least possible.
+        let b = map.beat([0.0, 0.2]);
+        let back = b.averaged_inputs();
+        assert_eq!(b.alpha0, 1.0);
+        assert!((back[1] - 0.2).abs() < 1e-12, "{back:?}");
+        assert!(
+            back[0] > 0.09 && back[0] < 0.11,
+            "least thrust with |u2| = 0.2: {}",
+            back[0]
+        );
+    }
+
+    #[test]
+    fn rest_stays_at_rest_without_beat() {
+        let mut p = PeriodicPlant::new();
+        p.advance([0.0, 0.0], 10.0);
+        assert_eq!(p.state(), [0.0; 6]);
+        assert!((p.time() - 10.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn beat_averaged_tail_forces_match_the_averaged_model() {
+        // At the zero state the right-hand side is the tail term alone; its mean over one beat
+        // must be (4)'s input term, up to the Taylor error of the paper's u1/u2 formulas
+        // (sin α0 vs α0: 2.3 % at the corner α0 = 0.37 rad).
+        let map = TailBeatMap::default();
+        for &u in &[[0.5, 0.0], [0.3, 0.05], [0.5, -0.2], [0.1, 0.02]] {
+            let beat = map.beat(u);
+            let n = 2000;
+            let mut mean = [0.0; 6];
+            for k in 0..n {
+                let t = (f64::from(k) + 0.5) / f64::from(n) * 2.0 * PI / beat.omega;
+                let f = PeriodicPlant::rhs(t, &[0.0; 6], &beat, WaterCurrent::default());
+                for i in 0..6 {
+                    mean[i] += f[i] / f64::from(n);
+                }
+            }
+            let avg = crate::plant::AveragedPlant::rhs(&[0.0; 6], u, WaterCurrent::default());
+            for i in 3..6 {
+                let tol = 0.03 * avg[i].abs() + 1e-9;
+                assert!(
+                    (mean[i] - avg[i]).abs() <= tol,
+                    "u {u:?}, component {i}: beat mean {} vs (4) {}",
+                    mean[i],
+                    avg[i]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn cruise_is_slowed_by_the_mean_of_v_omega() {
+        // Straight cruise (α0 = 0): the tail's sway force and yaw moment oscillate in
+        // opposite directions, so v·ω has a negative mean that (4a) neglects. In the
+        // periodic steady state the mean of u̇ is zero: thrust + mean(vω) = drag.
+        let mut p = PeriodicPlant::new();
+        p.advance([0.5, 0.0], 60.0);
+        let (mut u_mean, mut vw, mut drag) = (0.0, 0.0, 0.0);
+        let n = 400;
+        for _ in 0..n {
+            p.advance([0.5, 0.0], 0.005);
+            let s = p.state();
+            u_mean += s[3] / f64::from(n);
+            vw += s[4] * s[5] / f64::from(n);
+            drag += crate::fish::K_X / M_X * s[3].abs() * s[3] / f64::from(n);
+        }
+        let averaged = (K_FORCE * K_T * 0.5 / (2.0 * crate::fish::K_X)).sqrt();
+        let thrust = K_FORCE * K_T / (2.0 * M_X) * 0.5;
+        println!(
+            "cruise u1 = 0.5: periodic mean u {u_mean:.4} m/s, averaged {averaged:.4} m/s; thrust {thrust:.5}, mean vω {vw:.5}, drag {drag:.5}"
+        );
+        assert!(
+            vw < -0.3 * thrust,
+            "mean vω = {vw} should take a large share of the thrust {thrust}"
+        );
+        assert!(
+            (thrust + vw - drag).abs() < 0.05 * thrust,
+            "steady balance: {thrust} + {vw} vs {drag}"
+        );
+        assert!(
+            u_mean > 0.3 * averaged && u_mean < averaged,
+            "{u_mean} vs {averaged}"
+        );
+    }
+
+    #[test]
+    fn steady_turn_has_the_averaged_sign_and_is_symmetric() {
+        // u2 > 0 turns clockwise in (4c); the periodic plant must agree in sign and be mirror
+        // symmetric once the start-up transient (a one-off heading offset) is over. It turns
+        // several times slower: the yaw damping K_τ|ω|ω acts on the within-beat yaw
+        // oscillation and so damps the mean yaw rate linearly and strongly.
+        let rate = |u: [f64; 2]| {
+            let mut p = PeriodicPlant::new();
+            p.advance(u, 5.0);
+            let psi0 = p.state()[2];
+            p.advance(u, 25.0);
+            (p.state()[2] - psi0) / 25.0
+        };
+        let mut a = crate::plant::AveragedPlant::new();
+        a.advance([0.5, 0.2], 30.0);
+        let averaged_rate = a.state()[5];
+        let (cw, ccw) = (rate([0.5, 0.2]), rate([0.5, -0.2]));
+        println!(
+            "steady turn at u = (0.5, ±0.2): periodic {cw:.4} / {ccw:.4} rad/s, averaged {averaged_rate:.4} rad/s"
+        );
+        assert!(cw < 0.0 && ccw > 0.0, "{cw} {ccw}");
+        assert!(
+            (cw + ccw).abs() < 0.05 * ccw,
+            "mirror symmetric: {cw} vs {ccw}"
+        );
+        assert!(
+            cw.abs() < averaged_rate.abs(),
+            "{cw} vs averaged {averaged_rate}"
+        );
+    }
+}

@@ -1,0 +1,565 @@
+//! Differential test of the generated kernels: at seeded random points, the generated
+//! `f`, outputs, constraints and every Jacobian agree with the spec interpreter
+//! (`tsov_model_spec::eval`) and with two independent derivatives of the interpreter:
+//! forward-mode dual numbers (exact up to rounding) and central differences.
+//!
+//! Points: a quarter anywhere in a wide box, a quarter near rest (|u|, |v|, |ω| ≤ 1e-3,
+//! some exactly 0), a quarter near the target (distance log-uniform in [1e-4, 1e-1], some
+//! exactly at it) and a quarter near rest *and* near the target, which is where the
+//! regularisation of r, |V| and α_v matters.
+//!
+//! Set `TSOV_SEED` to replay a failure; every failure message prints the seed and point.
+//!
+//! Tolerances (`|a − b| <= tol · (1 + scale)`):
+//! - generated vs interpreter values, and generated Jacobians vs dual numbers: `1e-9`,
+//!   relative to the magnitude of the value (`scale = |a| + |b|`). Both sides evaluate the
+//!   same expressions; they differ only by the `libm` crate (generated) vs the platform
+//!   libm (`std`, interpreter) in `sin/cos/exp/atan2/sqrt`, ≤ 1 ulp each, amplified by the
+//!   conditioning of the few dozen operations (V_e subtracts two O(1..1e6) terms); the
+//!   observed worst case is ~1e-13, so 1e-9 leaves a wide margin while any wrong term is
+//!   off by O(1).
+//! - generated Jacobians vs central differences: step
+//!   `h = max(1e-9, 1e-6 · min(1, 100 d, 100 s, 100 k))` with `d` the distance to the
+//!   target, `s = hypot(u + ε, v)` the scale of the regularised velocity angle, and `k` the
+//!   smallest of |u|, |v|, |ω| (the kinks of `|u| u`; 0.01 when one is exactly 0), and
+//!   tolerance `1e-5` relative to `1 + |J| + |f|` (`f` the value of the differenced
+//!   function). Truncation error is `h² |f'''| / 6`: away from the singular points
+//!   `|f'''| = O(1e6)` at worst (the ε = 1e-3 regularisation of |V| has curvature scale
+//!   1/ε), giving ≤ 2e-7; near the target α_h, α_v have `|f'''| ~ 1/d³` (and α_v
+//!   `~ 1/s³` near ũ = v = 0), and the step shrinking with `d` and `s` keeps the error
+//!   ≤ 1e-8 relative to `|J| ~ 1/d`. Across a kink of `|v| v` the central difference is
+//!   off by at most `h K_y / M_y ≤ 6.7 h`, which `h ≤ 1e-4 k` (or 1e-8 at k = 0) keeps
+//!   ≤ 7e-8. Rounding error is `ε |f| / h ≤ 2.2e-16 |f| / 1e-9 ≈ 2.2e-7 |f|`. So 1e-5 bounds
+//!   every error term by a wide margin (the worst ratio seen is printed) while a wrong
+//!   derivative is off by O(|J|).
+//!   Rows of α_h and α_v exactly at the target (where atan2(0, 0) is not differentiable and
+//!   the generated code returns the conventional 0) are compared with the dual numbers
+//!   only, which follow the same convention.
+
+// Index loops over (row, column) read as the matrix formulas they check.
+#![allow(clippy::needless_range_loop)]
+
+use std::ops::{Add, Div, Mul, Neg, Sub};
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use tsov_generated::robotic_fish as fish;
+use tsov_model_spec::eval::{Evaluator, Real};
+use tsov_model_spec::spec::ModelSpec;
+use tsov_runtime::model::Model;
+
+/// A forward-mode dual number `value + der·ε`, the exact-derivative oracle.
+#[derive(Clone, Copy, Debug)]
+struct Dual(f64, f64);
+
+impl Add for Dual {
+    type Output = Dual;
+    fn add(self, o: Dual) -> Dual {
+        Dual(self.0 + o.0, self.1 + o.1)
+    }
+}
+impl Sub for Dual {
+    type Output = Dual;
+    fn sub(self, o: Dual) -> Dual {
+        Dual(self.0 - o.0, self.1 - o.1)
+    }
+}
+impl Mul for Dual {
+    type Output = Dual;
+    fn mul(self, o: Dual) -> Dual {
+        Dual(self.0 * o.0, self.0 * o.1 + self.1 * o.0)
+    }
+}
+impl Div for Dual {
+    type Output = Dual;
+    fn div(self, o: Dual) -> Dual {
+        let q = self.0 / o.0;
+        Dual(q, (self.1 - q * o.1) / o.0)
+    }
+}
+impl Neg for Dual {
+    type Output = Dual;
+    fn neg(self) -> Dual {
+        Dual(-self.0, -self.1)
+    }
+}
+impl Real for Dual {
+    fn from_f64(v: f64) -> Self {
+        Dual(v, 0.0)
+    }
+    fn value(self) -> f64 {
+        self.0
+    }
+    fn sqrt(self) -> Self {
+        let s = self.0.sqrt();
+        Dual(s, if s == 0.0 { 0.0 } else { self.1 / (2.0 * s) })
+    }
+    fn exp(self) -> Self {
+        let e = self.0.exp();
+        Dual(e, e * self.1)
+    }
+    fn ln(self) -> Self {
+        Dual(self.0.ln(), self.1 / self.0)
+    }
+    fn sin(self) -> Self {
+        Dual(self.0.sin(), self.0.cos() * self.1)
+    }
+    fn cos(self) -> Self {
+        Dual(self.0.cos(), -self.0.sin() * self.1)
+    }
+    fn tanh(self) -> Self {
+        let t = self.0.tanh();
+        Dual(t, (1.0 - t * t) * self.1)
+    }
+    fn atan(self) -> Self {
+        Dual(self.0.atan(), self.1 / (1.0 + self.0 * self.0))
+    }
+    fn atan2(self, x: Self) -> Self {
+        let d = x.0 * x.0 + self.0 * self.0;
+        let der = if d == 0.0 {
+            0.0
+        } else {
+            (x.0 * self.1 - self.0 * x.1) / d
+        };
+        Dual(self.0.atan2(x.0), der)
+    }
+}
+
+/// Which region a point was drawn from (for messages and for skipping the central
+/// difference of non-differentiable rows).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Region {
+    Wide,
+    NearRest,
+    NearTarget,
+    NearRestAndTarget,
+}
+
+struct Point {
+    x: [f64; fish::NX],
+    u: [f64; fish::NU],
+    p: [f64; fish::NP],
+    region: Region,
+    /// Distance to the target.
+    d: f64,
+    /// Length scale of the regularised velocity, `hypot(u + ε, v)`.
+    s: f64,
+}
+
+fn sample(rng: &mut ChaCha8Rng, k: usize) -> Point {
+    use std::f64::consts::PI;
+    let region = match k % 4 {
+        0 => Region::Wide,
+        1 => Region::NearRest,
+        2 => Region::NearTarget,
+        _ => Region::NearRestAndTarget,
+    };
+    let exact = (k / 4).is_multiple_of(4);
+    let mut p = fish::Model::DEFAULT_PARAMS;
+    let (xt, yt) = (rng.random_range(-10.0..10.0), rng.random_range(-10.0..10.0));
+    p[fish::param::X_T] = xt;
+    p[fish::param::Y_T] = yt;
+    let mut x = [
+        rng.random_range(-10.0..10.0),
+        rng.random_range(-10.0..10.0),
+        rng.random_range(-PI..PI),
+        rng.random_range(-1.0..1.0),
+        rng.random_range(-0.5..0.5),
+        rng.random_range(-2.0..2.0),
+    ];
+    if matches!(region, Region::NearRest | Region::NearRestAndTarget) {
+        for i in [fish::state::U, fish::state::V, fish::state::OMEGA] {
+            x[i] = if exact {
+                0.0
+            } else {
+                rng.random_range(-1e-3..1e-3)
+            };
+        }
+    }
+    if matches!(region, Region::NearTarget | Region::NearRestAndTarget) {
+        if exact {
+            x[fish::state::X] = xt;
+            x[fish::state::Y] = yt;
+        } else {
+            let d = 10f64.powf(rng.random_range(-4.0..-1.0));
+            let theta = rng.random_range(-PI..PI);
+            x[fish::state::X] = xt - d * theta.cos();
+            x[fish::state::Y] = yt - d * theta.sin();
+        }
+    }
+    let lo = fish::Model::U_LO;
+    let hi = fish::Model::U_HI;
+    let u = [
+        rng.random_range(lo[0]..=hi[0]),
+        rng.random_range(lo[1]..=hi[1]),
+    ];
+    let d = (xt - x[fish::state::X]).hypot(yt - x[fish::state::Y]);
+    let s = (x[fish::state::U] + fish::EPS).hypot(x[fish::state::V]);
+    Point {
+        x,
+        u,
+        p,
+        region,
+        d,
+        s,
+    }
+}
+
+struct Checker {
+    seed: u64,
+    compared: usize,
+    /// Largest `|diff| / bound` seen per tolerance class, with what it was.
+    worst: std::collections::BTreeMap<String, (f64, String)>,
+}
+
+impl Checker {
+    /// Fails unless `|a - b| <= tol * (1 + scale)`, naming the quantity, both values, the
+    /// tolerance, the seed and the point.
+    #[allow(clippy::too_many_arguments)]
+    fn close(&mut self, what: &str, k: usize, pt: &Point, a: f64, b: f64, tol: f64, scale: f64) {
+        self.compared += 1;
+        let err = (a - b).abs();
+        let bound = tol * (1.0 + scale);
+        let class = format!("tol {tol:e}");
+        let ratio = err / bound;
+        let entry = self.worst.entry(class).or_insert((0.0, String::new()));
+        if ratio > entry.0 {
+            *entry = (ratio, format!("{what} at point #{k} ({:?})", pt.region));
+        }
+        assert!(
+            a.is_finite() && err <= bound,
+            "seed {} point #{k} ({:?}, d = {:e}): {what}: generated {a:e} vs oracle {b:e}, \
+             |diff| = {err:e} > {bound:e} (tol {tol:e})\n  x = {:?}\n  u = {:?}\n  p = {:?}",
+            self.seed,
+            pt.region,
+            pt.d,
+            pt.x,
+            pt.u,
+            pt.p
+        );
+    }
+}
+
+const TOL_VALUE: f64 = 1e-9;
+const TOL_FD: f64 = 1e-5;
+const POINTS: usize = 2000;
+
+fn is_angle(name: &str) -> bool {
+    name.starts_with("alpha")
+}
+
+fn wrap(a: f64) -> f64 {
+    a.sin().atan2(a.cos())
+}
+
+fn seed() -> u64 {
+    std::env::var("TSOV_SEED")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(0x7507_f15e)
+}
+
+fn fish_spec() -> ModelSpec {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../",
+        "model-spec/specs/robotic_fish.nmpc"
+    );
+    tsov_model_spec::parse_file(std::path::Path::new(path)).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Duals with a unit tangent in entry `j` (or none for `j = usize::MAX`).
+fn seeded<const N: usize>(v: &[f64; N], j: usize) -> Vec<Dual> {
+    v.iter()
+        .enumerate()
+        .map(|(i, &a)| Dual(a, if i == j { 1.0 } else { 0.0 }))
+        .collect()
+}
+
+#[test]
+fn generated_kernels_match_interpreter_and_derivatives() {
+    let spec = fish_spec();
+    let ev = Evaluator::new(&spec);
+    let model = fish::Model;
+    let seed = seed();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut c = Checker {
+        seed,
+        compared: 0,
+        worst: Default::default(),
+    };
+    let names = fish::Model::OUTPUT_NAMES;
+    for k in 0..POINTS {
+        let pt = sample(&mut rng, k);
+        let (x, u, p) = (&pt.x, &pt.u, &pt.p);
+
+        // Values: generated vs interpreter, and each value kernel vs its Jacobian kernel.
+        let mut f = [0.0; fish::NX];
+        model.dynamics(x, u, p, &mut f);
+        let (mut f2, mut jx, mut ju) = (
+            [0.0; fish::NX],
+            [[0.0; fish::NX]; fish::NX],
+            [[0.0; fish::NU]; fish::NX],
+        );
+        model.dynamics_jacobian(x, u, p, &mut f2, &mut jx, &mut ju);
+        let fi = ev.dynamics(x, u, p);
+        let mut y = [0.0; fish::NY];
+        model.outputs(x, p, &mut y);
+        let (mut y2, mut jy) = ([0.0; fish::NY], [[0.0; fish::NX]; fish::NY]);
+        model.outputs_jacobian(x, p, &mut y2, &mut jy);
+        let yi = ev.outputs(x, p);
+        let mut h = [0.0; fish::NH];
+        model.constraints(x, p, &mut h);
+        let (mut h2, mut jh) = ([0.0; fish::NH], [[0.0; fish::NX]; fish::NH]);
+        model.constraints_jacobian(x, p, &mut h2, &mut jh);
+        let hi = ev.constraints(x, p);
+        assert_eq!(
+            f, f2,
+            "seed {seed} point #{k}: dynamics and dynamics_jacobian disagree"
+        );
+        assert_eq!(
+            y, y2,
+            "seed {seed} point #{k}: outputs and outputs_jacobian disagree"
+        );
+        assert_eq!(
+            h, h2,
+            "seed {seed} point #{k}: constraints and constraints_jacobian disagree"
+        );
+        for i in 0..fish::NX {
+            c.close(
+                &format!("f[{i}]"),
+                k,
+                &pt,
+                f[i],
+                fi[i],
+                TOL_VALUE,
+                f[i].abs() + fi[i].abs(),
+            );
+        }
+        for i in 0..fish::NY {
+            c.close(
+                &format!("y[{}]", names[i]),
+                k,
+                &pt,
+                y[i],
+                yi[i],
+                TOL_VALUE,
+                y[i].abs() + yi[i].abs(),
+            );
+        }
+        for i in 0..fish::NH {
+            c.close(
+                &format!("h[{i}]"),
+                k,
+                &pt,
+                h[i],
+                hi[i],
+                TOL_VALUE,
+                h[i].abs() + hi[i].abs(),
+            );
+        }
+
+        // Exact derivatives: dual numbers through the interpreter.
+        let pd = seeded(p, usize::MAX);
+        for j in 0..fish::NX {
+            let (xd, ud) = (seeded(x, j), seeded(u, usize::MAX));
+            let fd = ev.dynamics(&xd, &ud, &pd);
+            for i in 0..fish::NX {
+                let what = format!("jx[{i}][{j}] vs dual");
+                c.close(
+                    &what,
+                    k,
+                    &pt,
+                    jx[i][j],
+                    fd[i].1,
+                    TOL_VALUE,
+                    jx[i][j].abs() + fd[i].1.abs(),
+                );
+            }
+            let yd = ev.outputs(&xd, &pd);
+            for i in 0..fish::NY {
+                let what = format!("jy[{}][{j}] vs dual", names[i]);
+                c.close(
+                    &what,
+                    k,
+                    &pt,
+                    jy[i][j],
+                    yd[i].1,
+                    TOL_VALUE,
+                    jy[i][j].abs() + yd[i].1.abs(),
+                );
+            }
+            let hd = ev.constraints(&xd, &pd);
+            for i in 0..fish::NH {
+                let what = format!("jh[{i}][{j}] vs dual");
+                c.close(
+                    &what,
+                    k,
+                    &pt,
+                    jh[i][j],
+                    hd[i].1,
+                    TOL_VALUE,
+                    jh[i][j].abs() + hd[i].1.abs(),
+                );
+            }
+        }
+        for j in 0..fish::NU {
+            let (xd, ud) = (seeded(x, usize::MAX), seeded(u, j));
+            let fd = ev.dynamics(&xd, &ud, &pd);
+            for i in 0..fish::NX {
+                let what = format!("ju[{i}][{j}] vs dual");
+                c.close(
+                    &what,
+                    k,
+                    &pt,
+                    ju[i][j],
+                    fd[i].1,
+                    TOL_VALUE,
+                    ju[i][j].abs() + fd[i].1.abs(),
+                );
+            }
+        }
+
+        // Central differences on the interpreter (see the module docs for the step).
+        let at_target = pt.d == 0.0;
+        let kink = [fish::state::U, fish::state::V, fish::state::OMEGA]
+            .iter()
+            .map(|&i| x[i].abs())
+            .fold(f64::INFINITY, f64::min);
+        let kink_scale = if kink == 0.0 { 0.01 } else { 100.0 * kink };
+        let d_scale = if at_target { 1.0 } else { 100.0 * pt.d };
+        let step = (1e-6 * d_scale.min(100.0 * pt.s).min(kink_scale).min(1.0)).max(1e-9);
+        for j in 0..fish::NX + fish::NU {
+            let (mut xp, mut xm, mut up, mut um) = (*x, *x, *u, *u);
+            if j < fish::NX {
+                xp[j] += step;
+                xm[j] -= step;
+            } else {
+                up[j - fish::NX] += step;
+                um[j - fish::NX] -= step;
+            }
+            let (fp, fm) = (ev.dynamics(&xp, &up, p), ev.dynamics(&xm, &um, p));
+            for i in 0..fish::NX {
+                let fd = (fp[i] - fm[i]) / (2.0 * step);
+                let (jac, what) = if j < fish::NX {
+                    (jx[i][j], format!("jx[{i}][{j}] vs central difference"))
+                } else {
+                    (
+                        ju[i][j - fish::NX],
+                        format!("ju[{i}][{}] vs central difference", j - fish::NX),
+                    )
+                };
+                c.close(&what, k, &pt, jac, fd, TOL_FD, jac.abs() + f[i].abs());
+            }
+            if j >= fish::NX {
+                continue;
+            }
+            let (yp, ym) = (ev.outputs(&xp, p), ev.outputs(&xm, p));
+            for i in 0..fish::NY {
+                if at_target && is_angle(names[i]) {
+                    continue;
+                }
+                let diff = if is_angle(names[i]) {
+                    wrap(yp[i] - ym[i])
+                } else {
+                    yp[i] - ym[i]
+                };
+                let fd = diff / (2.0 * step);
+                let what = format!("jy[{}][{j}] vs central difference", names[i]);
+                c.close(
+                    &what,
+                    k,
+                    &pt,
+                    jy[i][j],
+                    fd,
+                    TOL_FD,
+                    jy[i][j].abs() + y[i].abs(),
+                );
+            }
+            let (hp, hm) = (ev.constraints(&xp, p), ev.constraints(&xm, p));
+            for i in 0..fish::NH {
+                let fd = (hp[i] - hm[i]) / (2.0 * step);
+                c.close(
+                    &format!("jh[{i}][{j}] vs central difference"),
+                    k,
+                    &pt,
+                    jh[i][j],
+                    fd,
+                    TOL_FD,
+                    jh[i][j].abs() + h[i].abs(),
+                );
+            }
+        }
+
+        // Modes and weights: generated vs interpreter, exactly.
+        for ctl in 0..spec.controllers.len() {
+            for mode in 0..spec.modes.len() {
+                assert_eq!(
+                    model.next_mode(ctl, mode, x, p),
+                    ev.next_mode(ctl, mode, x, p),
+                    "seed {seed} point #{k}: next_mode({ctl}, {mode})"
+                );
+                c.compared += 1;
+            }
+        }
+        if k == 0 {
+            for mode in 0..spec.modes.len() {
+                let (mut q, mut r, mut qt) = ([1.0; fish::NY], [1.0; fish::NU], [1.0; fish::NY]);
+                model.weights(mode, p, &mut q, &mut r, &mut qt);
+                let (qi, ri, qti) = ev.weights(mode, p);
+                assert_eq!(
+                    (q.to_vec(), r.to_vec(), qt.to_vec()),
+                    (qi, ri, qti),
+                    "weights of mode {mode}"
+                );
+            }
+        }
+    }
+    // The guard against a vacuous pass: every point compared every entry.
+    let per_point = fish::NX + fish::NY + fish::NH // values
+        + fish::NX * (fish::NX + fish::NY + fish::NH) + fish::NU * fish::NX; // duals
+    assert!(
+        c.compared >= POINTS * per_point,
+        "only {} comparisons made",
+        c.compared
+    );
+    println!("seed {seed}: {} comparisons at {POINTS} points", c.compared);
+    for (class, (ratio, what)) in &c.worst {
+        println!("  {class}: worst |diff|/bound = {ratio:.2e} ({what})");
+    }
+}
+
+/// The switch guard flips where the interpreter says it does: points on both sides of
+/// |α_h| = η give the same next mode.
+#[test]
+fn switch_follows_interpreter_across_the_threshold() {
+    let spec = fish_spec();
+    let ev = Evaluator::new(&spec);
+    let mut p = fish::Model::DEFAULT_PARAMS;
+    p[fish::param::X_T] = 4.0;
+    p[fish::param::Y_T] = 0.0;
+    let eta = p[fish::param::ETA];
+    let mut compared = 0;
+    for k in -50..=50 {
+        // Heading psi such that alpha_h = -psi (target straight ahead along +X).
+        let psi = eta * (1.0 + f64::from(k) * 1e-3);
+        let x = [0.0, 0.0, psi, 0.0, 0.0, 0.0];
+        let m = fish::Model.next_mode(fish::controller::TSOV, fish::mode::STAGE1, &x, &p);
+        assert_eq!(
+            m,
+            ev.next_mode(fish::controller::TSOV, fish::mode::STAGE1, &x, &p),
+            "psi = {psi}"
+        );
+        // Exactly at the threshold (k = 0) rounding in atan2 decides; both sides agree above.
+        if k != 0 {
+            let expected = if psi.abs() < eta {
+                fish::mode::STAGE2
+            } else {
+                fish::mode::STAGE1
+            };
+            assert_eq!(m, expected, "psi = {psi}");
+        }
+        compared += 1;
+    }
+    assert!(compared > 0);
+}
