@@ -158,8 +158,6 @@ pub struct Controller<
     xs: [[f64; NX]; N],
     ys: [[f64; NY]; N],
     hs: [[f64; NH]; N],
-    /// `S_k = ∂x_{k+1}/∂w` for the stored trajectory.
-    sx: [[[f64; NW]; NX]; N],
     /// `∂h(x_{k+1})/∂w`.
     gh: [[[f64; NW]; NH]; N],
     rk4: Rk4<NX, NU>,
@@ -296,7 +294,6 @@ where
             xs: [[0.0; NX]; N],
             ys: [[0.0; NY]; N],
             hs: [[0.0; NH]; N],
-            sx: [[[0.0; NW]; NX]; N],
             gh: [[[0.0; NW]; NH]; N],
             rk4: Rk4::default(),
             sens: Sensitivities::default(),
@@ -649,7 +646,6 @@ where
                 }
             }
             s = sn;
-            self.sx[k] = s;
             self.xs[k] = x;
 
             // Outputs: residual rows J_i = ∂y_i/∂w = jy_i S.
@@ -815,12 +811,12 @@ where
         g
     }
 
-    /// Replaces the Gauss–Newton Hessian by the Lagrangian Hessian from forward differences of
+    /// Replaces the Gauss–Newton Hessian by the Lagrangian Hessian from central differences of
     /// the exact (sensitivity-based) gradient, then restores the linearisation at `self.w`.
     /// Used only when Gauss–Newton stops contracting (large residuals), where its linear rate
-    /// would need hundreds of iterations to reach `tol_step`. Forward differences cost `NW`
-    /// linearisations (central: `2·NW`); their ~1e-8 relative error only slows Newton's
-    /// quadratic convergence to a linear rate of that order.
+    /// would need hundreds of iterations to reach `tol_step`. Central rather than forward
+    /// differences (`2·NW` linearisations instead of `NW`): on the fish closed loop forward
+    /// differences ended three steps in `MinStep` instead of one.
     ///
     /// Coordinates held at a bound by the last QP (`lam_box ≠ 0`) are decoupled (their rows
     /// and columns replaced by the Gauss–Newton diagonal): second-order conditions only make
@@ -828,17 +824,19 @@ where
     /// While the active set holds this leaves the step unchanged.
     fn difference_hessian(&mut self, lam: &[f64; NG], lam_box: &[f64; NZ]) {
         let w0 = self.w;
-        let g0 = self.lagrangian_gradient(lam);
         let mut hn = [[0.0; NW]; NW];
         for i in 0..NW {
-            // δ ≈ √ε: balances the O(δ) truncation against the O(ε/δ) rounding.
-            let delta = 1.5e-8 * (1.0 + w0[i].abs());
+            // δ ≈ ε^{1/3}: balances the O(δ²) truncation against the O(ε/δ) rounding.
+            let delta = 6e-6 * (1.0 + w0[i].abs());
             self.w[i] = w0[i] + delta;
             self.linearize();
             let gp = self.lagrangian_gradient(lam);
+            self.w[i] = w0[i] - delta;
+            self.linearize();
+            let gm = self.lagrangian_gradient(lam);
             self.w[i] = w0[i];
             for a in 0..NW {
-                hn[a][i] = (gp[a] - g0[a]) / delta;
+                hn[a][i] = (gp[a] - gm[a]) / (2.0 * delta);
             }
         }
         self.linearize();

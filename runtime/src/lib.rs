@@ -1,8 +1,23 @@
 //! tsov runtime: the allocation-free, panic-free NMPC solver every generated controller runs on.
 //!
-//! The crate is `#![no_std]` so the same controller runs on a microcontroller and on the host;
-//! every dimension is a const generic, so the whole solver workspace is plain fixed-size arrays
-//! owned by [`Controller`] and nothing on the hot path allocates.
+//! The crate is `#![no_std]` (feature `std` adds an `Instant` clock and `Error` impls) so the
+//! same controller runs on a microcontroller and on the host; every dimension is a const
+//! generic, so the whole solver workspace is plain fixed-size arrays owned by [`Controller`]
+//! and nothing on the hot path allocates.
+//!
+//! One control step ([`Controller::step`]):
+//! 1. the TSOV supervisor asks the model for the mode (`Model::next_mode`: the spec's guards
+//!    and latching) and loads that mode's weights;
+//! 2. the previous solution is shifted by one move (warm start);
+//! 3. Gauss–Newton SQP on the condensed, move-blocked OCP ([`integrator`]: RK4 with exact
+//!    forward sensitivities; condensing in `controller`; [`qp`]: a dense Goldfarb–Idnani
+//!    QP with one slack per soft constraint), globalised by an Armijo line search on the exact
+//!    merit, with Levenberg regularisation and, where Gauss–Newton stalls on large residuals,
+//!    a Newton fallback;
+//! 4. the first move, clamped into the input bounds whatever the status, is returned.
+//!
+//! Outcomes are statuses ([`SqpStatus`]), never panics; `Result` is for misuse (a
+//! non-finite state, bad settings or parameters).
 #![cfg_attr(not(any(test, feature = "std")), no_std)]
 #![forbid(unsafe_code)]
 #![cfg_attr(
