@@ -1,19 +1,30 @@
-//! `tsov bench`: closed-loop step timings of the generated controller and the reference
-//! solver on the same states, with heap allocations counted around every generated `step()`.
+//! `tsov bench`: closed-loop step timings of the generated controller (converged SQP and RTI),
+//! the reference solver and OpEn's PANOC on the same states, with heap allocations counted
+//! around every generated `step()`.
 //!
-//! For each of the paper's 8 targets, the generated TSOV controller flies a closed loop on
-//! the averaged plant; every state it measures is then replayed through the reference
-//! controller (its own supervisor and warm start), so both solvers are timed on the same
-//! steps. Times are wall clock on a shared machine: quote medians, not single runs.
+//! For each of the paper's 8 targets, the generated TSOV controller (converged SQP) flies a
+//! closed loop on the averaged plant; every state it measures is then replayed through the
+//! reference controller (its own supervisor and warm start) and through PANOC
+//! (`optimization_engine`, on the same OCP: the same generated cost and its gradient from the
+//! generated sensitivities, the same input bounds, the mode the SQP's supervisor chose, warm
+//! started from its own previous solution shifted), so all three are timed on the same steps.
+//! The RTI controller flies its own closed loop (its trajectory differs), reported with its
+//! closed-loop result. Times are wall clock on a shared machine: quote medians, not single
+//! runs; instruction counts come from callgrind (`PERFORMANCE.md`), not from this command.
 
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::RefCell;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Instant;
 
 use clap::Args;
+use optimization_engine::constraints::Rectangle;
+use optimization_engine::panoc::{PANOCCache, PANOCOptimizer};
+use optimization_engine::{Problem, SolverError};
 use serde_json::json;
+use tsov_runtime::{Controller, Model, Settings, Step, StepError};
 use tsov_sim::experiments::{PAPER_TARGETS, PlantKind};
-use tsov_sim::nmpc::{self, Config, ReferenceNmpc};
+use tsov_sim::nmpc::{Config, ReferenceNmpc};
 use tsov_sim::{FeedbackController, WaterCurrent};
 
 use crate::commands::{CliError, ConfigArg};
@@ -69,6 +80,16 @@ pub struct BenchArgs {
     /// (the reference takes ~0.1–1 s per step); 0 skips it.
     #[arg(long, default_value_t = 8)]
     pub reference_targets: usize,
+    /// Replay the states through OpEn's PANOC on only the first `K` targets; 0 skips it.
+    #[arg(long, default_value_t = 8)]
+    pub panoc_targets: usize,
+    /// PANOC tolerance on `‖u − T_γ(u)‖` (its fixed-point residual, in input units: the
+    /// same quantity and value as the SQP's `tol_step`).
+    #[arg(long, default_value_t = 1e-10)]
+    pub panoc_tol: f64,
+    /// PANOC iteration limit per step.
+    #[arg(long, default_value_t = 20_000)]
+    pub panoc_max_iter: usize,
 }
 
 /// Median, p99 and max of `v` (µs), nearest-rank percentiles.
@@ -84,99 +105,354 @@ fn percentiles(v: &mut [f64]) -> (f64, f64, f64) {
     (rank(0.5), rank(0.99), v[v.len() - 1])
 }
 
+/// What the bench needs from a generated fish controller of any spec (6 states, 2 inputs).
+trait BenchController {
+    fn step(&mut self, x: &[f64; 6]) -> Result<Step<2>, StepError>;
+    fn set_target(&mut self, x: f64, y: f64) -> Result<(), CliError>;
+    fn set_settings(&mut self, s: Settings) -> Result<(), CliError>;
+    fn mode(&self) -> usize;
+    fn set_mode(&mut self, mode: usize) -> Result<(), CliError>;
+    fn controls_vec(&self) -> Vec<f64>;
+    fn u_bounds(&self) -> (Vec<f64>, Vec<f64>);
+    fn cost_at(&mut self, x0: &[f64; 6], w: &[f64]) -> f64;
+    fn grad_at(&mut self, x0: &[f64; 6], w: &[f64], g: &mut [f64]);
+    fn workspace_bytes(&self) -> usize;
+}
+
+impl<
+    M,
+    const NP: usize,
+    const NY: usize,
+    const NH: usize,
+    const N: usize,
+    const TC: usize,
+    const NW: usize,
+    const NZ: usize,
+    const NG: usize,
+> BenchController for Controller<M, 6, 2, NP, NY, NH, N, TC, NW, NZ, NG>
+where
+    M: Model<6, 2, NP, NY, NH>,
+{
+    fn step(&mut self, x: &[f64; 6]) -> Result<Step<2>, StepError> {
+        Controller::step(self, x)
+    }
+    fn set_target(&mut self, x: f64, y: f64) -> Result<(), CliError> {
+        Controller::set_target(self, x, y).map_err(|e| CliError::Run(e.to_string()))
+    }
+    fn set_settings(&mut self, s: Settings) -> Result<(), CliError> {
+        Controller::set_settings(self, s).map_err(|e| CliError::Run(e.to_string()))
+    }
+    fn mode(&self) -> usize {
+        Controller::mode(self)
+    }
+    fn set_mode(&mut self, mode: usize) -> Result<(), CliError> {
+        Controller::set_mode(self, mode).map_err(|e| CliError::Run(e.to_string()))
+    }
+    fn controls_vec(&self) -> Vec<f64> {
+        self.controls().to_vec()
+    }
+    fn u_bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        let lo = (0..NW).map(|i| M::U_LO[i % 2]).collect();
+        let hi = (0..NW).map(|i| M::U_HI[i % 2]).collect();
+        (lo, hi)
+    }
+    fn cost_at(&mut self, x0: &[f64; 6], w: &[f64]) -> f64 {
+        let mut a = [0.0; NW];
+        a.copy_from_slice(w);
+        self.cost_only(x0, &a)
+    }
+    fn grad_at(&mut self, x0: &[f64; 6], w: &[f64], g: &mut [f64]) {
+        let mut a = [0.0; NW];
+        a.copy_from_slice(w);
+        let (_, gr) = self.cost_and_gradient(x0, &a);
+        g.copy_from_slice(&gr);
+    }
+    fn workspace_bytes(&self) -> usize {
+        std::mem::size_of::<Self>()
+    }
+}
+
+/// A generated TSOV controller of `config` (boxed behind [`BenchController`]).
+fn make_controller(config: Config) -> Result<Box<dyn BenchController>, CliError> {
+    let name = "tsov";
+    let unknown = |_| CliError::Usage(format!("unknown controller `{name}`"));
+    Ok(match config {
+        Config::Paper => Box::new(
+            tsov_generated::robotic_fish::Controller::new()
+                .named(name)
+                .map_err(unknown)?,
+        ),
+        Config::Default => Box::new(
+            tsov_generated::robotic_fish_default::Controller::new()
+                .named(name)
+                .map_err(unknown)?,
+        ),
+    })
+}
+
+/// One generated closed loop toward `target`.
+struct LoopRun {
+    us: Vec<f64>,
+    converged: usize,
+    iterations: usize,
+    allocations: u64,
+    states: Vec<[f64; 6]>,
+    modes: Vec<usize>,
+    solutions: Vec<(Vec<f64>, f64)>,
+    final_distance: f64,
+}
+
+fn closed_loop(
+    config: Config,
+    settings: Settings,
+    target: [f64; 2],
+    steps: usize,
+) -> Result<LoopRun, CliError> {
+    let mut ctl = make_controller(config)?;
+    ctl.set_settings(settings)?;
+    ctl.set_target(target[0], target[1])?;
+    let mut plant = PlantKind::Averaged.make(WaterCurrent::default());
+    plant.reset([0.0; 6]);
+    let mut run = LoopRun {
+        us: Vec::with_capacity(steps),
+        converged: 0,
+        iterations: 0,
+        allocations: 0,
+        states: Vec::with_capacity(steps),
+        modes: Vec::with_capacity(steps),
+        solutions: Vec::with_capacity(steps),
+        final_distance: f64::NAN,
+    };
+    for _ in 0..steps {
+        let x = plant.state();
+        run.states.push(x);
+        let before = ALLOCATIONS.load(Ordering::Relaxed);
+        COUNTING.store(true, Ordering::Relaxed);
+        let t0 = Instant::now();
+        let step = ctl.step(&x);
+        let dt = t0.elapsed().as_secs_f64() * 1e6;
+        COUNTING.store(false, Ordering::Relaxed);
+        run.allocations += ALLOCATIONS.load(Ordering::Relaxed) - before;
+        let step = step.map_err(|e| CliError::Run(format!("step failed: {e}")))?;
+        run.converged += usize::from(step.status.is_converged());
+        run.iterations += step.iterations;
+        run.modes.push(ctl.mode());
+        run.solutions.push((ctl.controls_vec(), step.cost));
+        run.us.push(dt);
+        plant.advance(step.u, 1.0);
+    }
+    let x = plant.state();
+    run.final_distance = (x[0] - target[0]).hypot(x[1] - target[1]);
+    Ok(run)
+}
+
+/// PANOC on the states of `run`, in the modes the SQP's supervisor chose.
+struct PanocRun {
+    us: Vec<f64>,
+    converged: usize,
+    iterations: Vec<f64>,
+    /// `max |w_panoc − w_sqp|` per step.
+    control_diff: Vec<f64>,
+    /// `J_panoc / J_sqp − 1` per step.
+    cost_rel: Vec<f64>,
+}
+
+fn panoc_replay(
+    config: Config,
+    target: [f64; 2],
+    run: &LoopRun,
+    tol: f64,
+    max_iter: usize,
+) -> Result<PanocRun, CliError> {
+    let mut oracle = make_controller(config)?;
+    oracle.set_target(target[0], target[1])?;
+    let (lo, hi) = oracle.u_bounds();
+    let nw = lo.len();
+    let oracle = RefCell::new(oracle);
+    let mut cache = PANOCCache::new(nw, tol, 10);
+    let mut u: Vec<f64> = lo.iter().zip(&hi).map(|(l, h)| 0.0f64.max(*l).min(*h)).collect();
+    let mut out = PanocRun {
+        us: Vec::new(),
+        converged: 0,
+        iterations: Vec::new(),
+        control_diff: Vec::new(),
+        cost_rel: Vec::new(),
+    };
+    let bounds = Rectangle::new(Some(&lo), Some(&hi));
+    for (k, x) in run.states.iter().enumerate() {
+        oracle.borrow_mut().set_mode(run.modes[k])?;
+        if k > 0 {
+            // Its own warm start: the previous solution shifted by one move.
+            u.copy_within(2.., 0);
+        }
+        let f = |w: &[f64], c: &mut f64| -> Result<(), SolverError> {
+            *c = oracle.borrow_mut().cost_at(x, w);
+            Ok(())
+        };
+        let df = |w: &[f64], g: &mut [f64]| -> Result<(), SolverError> {
+            oracle.borrow_mut().grad_at(x, w, g);
+            Ok(())
+        };
+        let problem = Problem::new(&bounds, df, f);
+        let mut opt = PANOCOptimizer::new(problem, &mut cache).with_max_iter(max_iter);
+        let t0 = Instant::now();
+        let status = opt.solve(&mut u);
+        let dt = t0.elapsed().as_secs_f64() * 1e6;
+        out.us.push(dt);
+        if let Ok(s) = status {
+            out.converged += usize::from(s.has_converged());
+            out.iterations.push(s.iterations() as f64);
+        }
+        let (w_sqp, j_sqp) = &run.solutions[k];
+        let diff = u
+            .iter()
+            .zip(w_sqp)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        out.control_diff.push(diff);
+        let j = oracle.borrow_mut().cost_at(x, &u);
+        out.cost_rel.push(j / j_sqp - 1.0);
+    }
+    Ok(out)
+}
+
 /// `tsov bench`.
 pub fn bench_cmd(a: &BenchArgs) -> Result<(), CliError> {
     let config: Config = a.config.into();
-    let mut gen_us = Vec::new();
-    let mut gen_converged = 0usize;
-    let mut ref_us = Vec::new();
-    let mut ref_converged = 0usize;
-    let mut allocations = 0u64;
-    let mut steps_counted = 0u64;
-    // Reference vs generated on the same states, for the ratio.
-    let mut paired_gen = Vec::new();
-    let mut paired_ref = Vec::new();
+    let sqp = Settings::default();
+    let rti = Settings {
+        rti: true,
+        ..Settings::default()
+    };
+    let workspace = make_controller(config)?.workspace_bytes();
+    let (mut gen_us, mut rti_us, mut ref_us, mut pan_us) = (vec![], vec![], vec![], vec![]);
+    let (mut gen_conv, mut rti_conv, mut ref_conv, mut pan_conv) = (0, 0, 0, 0);
+    let (mut gen_iters, mut allocations, mut steps_counted) = (0usize, 0u64, 0u64);
+    let (mut gen_dist, mut rti_dist) = (vec![], vec![]);
+    let (mut pan_iters, mut pan_diff, mut pan_cost) = (vec![], vec![], vec![]);
+    // Same-step pairs for the ratios.
+    let (mut paired_gen_ref, mut paired_ref) = (vec![], vec![]);
+    let (mut paired_gen_pan, mut paired_pan) = (vec![], vec![]);
 
     for (ti, &target) in PAPER_TARGETS.iter().enumerate() {
-        let mut ctl = nmpc::build_generated("tsov", config).map_err(|e| CliError::Usage(e.0))?;
-        ctl.set_target(target[0], target[1])
-            .map_err(|e| CliError::Run(e.to_string()))?;
-        let mut plant = PlantKind::Averaged.make(WaterCurrent::default());
-        plant.reset([0.0; 6]);
-        let mut states = Vec::with_capacity(a.steps);
-        let mut times = Vec::with_capacity(a.steps);
-        for _ in 0..a.steps {
-            let x = plant.state();
-            states.push(x);
-            let before = ALLOCATIONS.load(Ordering::Relaxed);
-            COUNTING.store(true, Ordering::Relaxed);
-            let t0 = Instant::now();
-            let step = ctl.step(&x);
-            let dt = t0.elapsed().as_secs_f64() * 1e6;
-            COUNTING.store(false, Ordering::Relaxed);
-            allocations += ALLOCATIONS.load(Ordering::Relaxed) - before;
-            steps_counted += 1;
-            let step = step.map_err(|e| CliError::Run(format!("step failed: {e}")))?;
-            if step.status.is_converged() {
-                gen_converged += 1;
-            }
-            times.push(dt);
-            plant.advance(step.u, 1.0);
-        }
+        let run = closed_loop(config, sqp, target, a.steps)?;
+        let run_rti = closed_loop(config, rti, target, a.steps)?;
+        allocations += run.allocations + run_rti.allocations;
+        steps_counted += (run.us.len() + run_rti.us.len()) as u64;
+        gen_conv += run.converged;
+        gen_iters += run.iterations;
+        rti_conv += run_rti.converged;
+        gen_dist.push(run.final_distance);
+        rti_dist.push(run_rti.final_distance);
+        rti_us.extend(&run_rti.us);
         if ti < a.reference_targets {
             let mut reference =
                 ReferenceNmpc::new("tsov", config).map_err(|e| CliError::Run(e.0))?;
             reference.set_target(target[0], target[1]);
-            for (k, x) in states.iter().enumerate() {
+            for (k, x) in run.states.iter().enumerate() {
                 let d = reference.control(k as f64, x);
-                if d.converged {
-                    ref_converged += 1;
-                }
+                ref_conv += usize::from(d.converged);
                 ref_us.push(d.solve_us);
                 paired_ref.push(d.solve_us);
-                paired_gen.push(times[k]);
+                paired_gen_ref.push(run.us[k]);
             }
         }
-        gen_us.extend(times);
+        if ti < a.panoc_targets {
+            let p = panoc_replay(config, target, &run, a.panoc_tol, a.panoc_max_iter)?;
+            pan_conv += p.converged;
+            paired_pan.extend(&p.us);
+            paired_gen_pan.extend(&run.us);
+            pan_us.extend(p.us);
+            pan_iters.extend(p.iterations);
+            pan_diff.extend(p.control_diff);
+            pan_cost.extend(p.cost_rel);
+        }
+        gen_us.extend(run.us);
     }
 
-    let n_gen = gen_us.len();
-    let n_ref = ref_us.len();
+    let frac = |c: usize, n: usize| {
+        if n == 0 {
+            f64::NAN
+        } else {
+            c as f64 / n as f64
+        }
+    };
+    let (n_gen, n_rti, n_ref, n_pan) = (gen_us.len(), rti_us.len(), ref_us.len(), pan_us.len());
     let (g50, g99, gmax) = percentiles(&mut gen_us);
+    let (t50, t99, tmax) = percentiles(&mut rti_us);
     let (r50, r99, rmax) = percentiles(&mut ref_us);
-    let (pg50, _, _) = percentiles(&mut paired_gen);
-    let (pr50, _, _) = percentiles(&mut paired_ref);
+    let (p50, p99, pmax) = percentiles(&mut pan_us);
+    let (pgr, _, _) = percentiles(&mut paired_gen_ref);
+    let (prr, _, _) = percentiles(&mut paired_ref);
+    let (pgp, _, _) = percentiles(&mut paired_gen_pan);
+    let (ppp, _, _) = percentiles(&mut paired_pan);
+    let (pi50, _, pimax) = percentiles(&mut pan_iters);
+    let (_, pd99, pdmax) = percentiles(&mut pan_diff);
+    let (pc50, _, pcmax) = percentiles(&mut pan_cost);
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
     let out = json!({
         "config": config.name(),
         "targets": PAPER_TARGETS.len(),
         "steps_per_target": a.steps,
         "generated": {
             "median_us": g50, "p99_us": g99, "max_us": gmax,
-            "converged_fraction": gen_converged as f64 / n_gen.max(1) as f64,
+            "converged_fraction": frac(gen_conv, n_gen),
+            "iterations_per_step": gen_iters as f64 / n_gen.max(1) as f64,
+            "mean_final_distance_m": mean(&gen_dist),
             "steps": n_gen,
+        },
+        "generated_rti": {
+            "median_us": t50, "p99_us": t99, "max_us": tmax,
+            "converged_fraction": frac(rti_conv, n_rti),
+            "mean_final_distance_m": mean(&rti_dist),
+            "final_distance_m": rti_dist,
+            "steps": n_rti,
+            "note": "own closed loop: one SQP iteration (linearise, QP, full step) per step",
         },
         "reference": {
             "median_us": r50, "p99_us": r99, "max_us": rmax,
-            "converged_fraction": if n_ref == 0 { f64::NAN } else { ref_converged as f64 / n_ref as f64 },
+            "converged_fraction": frac(ref_conv, n_ref),
             "steps": n_ref,
         },
-        "ratio_reference_over_generated": pr50 / pg50,
+        "panoc": {
+            "median_us": p50, "p99_us": p99, "max_us": pmax,
+            "converged_fraction": frac(pan_conv, n_pan),
+            "tolerance": a.panoc_tol,
+            "max_iter": a.panoc_max_iter,
+            "median_iterations": pi50, "max_iterations": pimax,
+            "p99_max_abs_control_diff_vs_sqp": pd99,
+            "max_abs_control_diff_vs_sqp": pdmax,
+            "median_cost_rel_diff_vs_sqp": pc50,
+            "max_cost_rel_diff_vs_sqp": pcmax,
+            "steps": n_pan,
+            "note": "optimization_engine PANOC, L-BFGS memory 10, same generated cost and sensitivity gradient, same states and modes as the SQP, warm-started from its own shifted solution",
+        },
+        "ratio_reference_over_generated": prr / pgr,
+        "ratio_panoc_over_generated": ppp / pgp,
         "allocations_per_step": allocations as f64 / steps_counted.max(1) as f64,
-        "workspace_bytes": std::mem::size_of::<nmpc::FishController>(),
+        "workspace_bytes": workspace,
+        "instruction_counts": "callgrind, not measured here: see PERFORMANCE.md (runtime/examples/profile_fish.rs)",
     });
     if a.json {
         let text = serde_json::to_string_pretty(&out).map_err(|e| CliError::Run(e.to_string()))?;
         crate::commands::print_out(&text)?;
     } else {
         println!(
-            "generated: median {g50:.1} µs, p99 {g99:.1} µs, max {gmax:.1} µs over {n_gen} steps"
+            "generated SQP: median {g50:.1} µs, p99 {g99:.1} µs, max {gmax:.1} µs over {n_gen} steps"
         );
         println!(
-            "reference: median {r50:.1} µs, p99 {r99:.1} µs, max {rmax:.1} µs over {n_ref} steps"
+            "generated RTI: median {t50:.1} µs, p99 {t99:.1} µs, max {tmax:.1} µs over {n_rti} steps"
         );
         println!(
-            "ratio (median, same steps): {:.0}x; allocations per step: {}",
-            pr50 / pg50,
+            "reference:     median {r50:.1} µs, p99 {r99:.1} µs, max {rmax:.1} µs over {n_ref} steps"
+        );
+        println!(
+            "PANOC:         median {p50:.1} µs, p99 {p99:.1} µs, max {pmax:.1} µs over {n_pan} steps"
+        );
+        println!(
+            "ratios (median, same steps): reference {:.0}x, PANOC {:.1}x; allocations per step: {}; workspace {workspace} B",
+            prr / pgr,
+            ppp / pgp,
             allocations as f64 / steps_counted.max(1) as f64
         );
     }

@@ -6,11 +6,10 @@ use std::time::Instant;
 
 use clap::Args;
 use serde_json::{Value, json};
-use tsov_generated::robotic_fish::{self as fish, NH, NP, NU, NW, NX, NY};
-use tsov_runtime::Model;
+use tsov_runtime::{Controller, Model};
 use tsov_runtime::reference::{self, ReferenceSettings};
 use tsov_sim::experiments::{PlantKind, SweepConfig};
-use tsov_sim::nmpc::{self, ALL_CONTROLLERS, Config, FishController, workspace_root};
+use tsov_sim::nmpc::{self, ALL_CONTROLLERS, Config, workspace_root};
 use tsov_sim::spec_ocp::SpecOcp;
 use tsov_sim::{WaterCurrent, run_closed_loop};
 
@@ -178,6 +177,10 @@ pub struct ProblemArgs {
 pub struct SolveArgs {
     #[command(flatten)]
     pub problem: ProblemArgs,
+    /// Initial guess of the free moves `u1_0,u2_0,...` (default: every move at the input
+    /// nearest zero); for multi-start studies of local optima.
+    #[arg(long, allow_hyphen_values = true)]
+    pub init: Option<String>,
 }
 
 /// Arguments of `tsov eval`.
@@ -226,6 +229,9 @@ pub struct SimArgs {
     /// Print the run's record as JSON on stdout.
     #[arg(long)]
     pub json: bool,
+    /// Override a spec parameter, `NAME=VALUE` (repeatable; for tuning experiments).
+    #[arg(long = "param", value_name = "NAME=VALUE")]
+    pub params: Vec<String>,
 }
 
 /// Arguments of `tsov paper`.
@@ -290,9 +296,6 @@ fn relative_to_root(path: &Path) -> String {
         .unwrap_or_else(|_| path.display().to_string())
 }
 
-/// The generated fish model.
-type FishModel = fish::Model;
-
 /// The state, target and controller of a `solve`/`eval` call, checked.
 struct Problem {
     x0: [f64; 6],
@@ -303,7 +306,8 @@ struct Problem {
 fn problem(a: &ProblemArgs) -> Result<Problem, CliError> {
     if a.spec != "robotic_fish" {
         return Err(CliError::Usage(format!(
-            "--spec: unknown spec `{}` (generated specs: robotic_fish)",
+            "--spec: unknown spec `{}` (generated specs: robotic_fish; the configuration \
+             picks robotic_fish_default with --config default)",
             a.spec
         )));
     }
@@ -314,15 +318,39 @@ fn problem(a: &ProblemArgs) -> Result<Problem, CliError> {
     })
 }
 
-/// A generated controller set up for `a`: target set, mode chosen.
-fn generated_for(a: &ProblemArgs, p: &Problem) -> Result<FishController, CliError> {
-    let mut c = nmpc::build_generated(&a.controller, p.config).map_err(usage)?;
+/// Whether `a`'s controller comes from the default spec (`robotic_fish_default`).
+fn uses_default_spec(a: &ProblemArgs, p: &Problem) -> bool {
+    p.config.spec_path_for(&a.controller) == tsov_generated::robotic_fish_default::SPEC_PATH
+}
+
+/// `solve` (with `controls == None`) or `eval` on a generated controller of any spec with
+/// the fish's state and input: target set, mode chosen, JSON built.
+fn generated_json<
+    M,
+    const NP: usize,
+    const NY: usize,
+    const NH: usize,
+    const N: usize,
+    const TC: usize,
+    const NW: usize,
+    const NZ: usize,
+    const NG: usize,
+>(
+    mut c: Controller<M, 6, 2, NP, NY, NH, N, TC, NW, NZ, NG>,
+    a: &ProblemArgs,
+    p: &Problem,
+    controls: Option<&[f64]>,
+    init: Option<&[f64]>,
+) -> Result<Value, CliError>
+where
+    M: Model<6, 2, NP, NY, NH>,
+{
     c.set_target(p.target[0], p.target[1]).map_err(usage)?;
     match &a.mode {
         Some(m) => c.set_mode_named(m).map_err(|_| {
             usage(format!(
                 "--mode: unknown mode `{m}` (modes: {})",
-                <FishModel as Model<NX, NU, NP, NY, NH>>::MODE_NAMES.join(", ")
+                M::MODE_NAMES.join(", ")
             ))
         })?,
         None => {
@@ -332,7 +360,86 @@ fn generated_for(a: &ProblemArgs, p: &Problem) -> Result<FishController, CliErro
             c.set_mode(mode).map_err(usage)?;
         }
     }
-    Ok(c)
+    let output_names = M::OUTPUT_NAMES.to_vec();
+    let trajectory = |c: &Controller<M, 6, 2, NP, NY, NH, N, TC, NW, NZ, NG>| {
+        let mut traj = vec![c.initial_state().to_vec()];
+        traj.extend(c.predicted_states().iter().map(|x| x.to_vec()));
+        let mut y0 = [0.0; NY];
+        c.model().outputs(c.initial_state(), c.params(), &mut y0);
+        let mut outs = vec![y0.to_vec()];
+        outs.extend(c.predicted_outputs().iter().map(|y| y.to_vec()));
+        (traj, outs)
+    };
+    if let Some(controls) = controls {
+        if controls.len() != NW {
+            return Err(CliError::Usage(format!(
+                "--controls: expected {NW} comma-separated numbers, got {}",
+                controls.len()
+            )));
+        }
+        let mut w = [0.0; NW];
+        w.copy_from_slice(controls);
+        let cost = c.evaluate(&p.x0, &w);
+        let (traj, outs) = trajectory(&c);
+        return Ok(json!({
+            "solver": "generated",
+            "config": p.config.name(),
+            "mode": c.mode_name(),
+            "controls": controls,
+            "cost": cost.total,
+            "cost_parts": cost_parts_json(cost.outputs, cost.inputs, cost.soft, cost.terminal),
+            "trajectory": traj,
+            "outputs": outs,
+            "output_names": output_names,
+        }));
+    }
+    if let Some(init) = init {
+        if init.len() != NW {
+            return Err(CliError::Usage(format!(
+                "--init: expected {NW} comma-separated numbers, got {}",
+                init.len()
+            )));
+        }
+        let mut w = [0.0; NW];
+        w.copy_from_slice(init);
+        c.set_controls(&w);
+    }
+    let start = Instant::now();
+    let info = c.solve_ocp(&p.x0);
+    let solve_us = start.elapsed().as_secs_f64() * 1e6;
+    let (traj, outs) = trajectory(&c);
+    Ok(json!({
+        "solver": "generated",
+        "config": p.config.name(),
+        "mode": c.mode_name(),
+        "controls": c.controls().to_vec(),
+        "cost": info.cost.total,
+        "cost_parts": cost_parts_json(info.cost.outputs, info.cost.inputs, info.cost.soft, info.cost.terminal),
+        "status": info.status.as_str(),
+        "iterations": info.iterations,
+        "qp_iterations": info.qp_iterations,
+        "res_stat": info.res_stat,
+        "solve_us": solve_us,
+        "trajectory": traj,
+        "outputs": outs,
+        "output_names": output_names,
+    }))
+}
+
+/// [`generated_json`] on the controller `a` names in its configuration.
+fn generated_any(
+    a: &ProblemArgs,
+    p: &Problem,
+    controls: Option<&[f64]>,
+    init: Option<&[f64]>,
+) -> Result<Value, CliError> {
+    if uses_default_spec(a, p) {
+        let c = nmpc::build_default(&a.controller).map_err(usage)?;
+        generated_json(c, a, p, controls, init)
+    } else {
+        let c = nmpc::build_generated(&a.controller, p.config).map_err(usage)?;
+        generated_json(c, a, p, controls, init)
+    }
 }
 
 /// The reference problem for `a`: the interpreter on the configuration's spec.
@@ -343,7 +450,7 @@ struct ReferenceProblem {
 }
 
 fn reference_for(a: &ProblemArgs, p: &Problem) -> Result<ReferenceProblem, CliError> {
-    let path = workspace_root().join(p.config.spec_path());
+    let path = workspace_root().join(p.config.spec_path_for(&a.controller));
     let ocp = SpecOcp::load(&path).map_err(run_err)?;
     let params = ocp.params_with_target(p.target[0], p.target[1]);
     let spec = ocp.spec();
@@ -374,41 +481,32 @@ fn cost_parts_json(outputs: f64, inputs: f64, soft: f64, terminal: f64) -> Value
 
 /// `tsov solve`.
 pub fn solve_cmd(a: &SolveArgs) -> Result<(), CliError> {
+    let init = match &a.init {
+        Some(text) => Some(parse_list("--init", text, text.split(',').count())?),
+        None => None,
+    };
     let a = &a.problem;
     let p = problem(a)?;
     let out = match a.solver {
-        SolverKind::Generated => {
-            let mut c = generated_for(a, &p)?;
-            let start = Instant::now();
-            let info = c.solve_ocp(&p.x0);
-            let solve_us = start.elapsed().as_secs_f64() * 1e6;
-            let (traj, outs) = generated_trajectory(&c);
-            json!({
-                "solver": "generated",
-                "config": p.config.name(),
-                "mode": c.mode_name(),
-                "controls": c.controls().to_vec(),
-                "cost": info.cost.total,
-                "cost_parts": cost_parts_json(info.cost.outputs, info.cost.inputs, info.cost.soft, info.cost.terminal),
-                "status": info.status.as_str(),
-                "iterations": info.iterations,
-                "qp_iterations": info.qp_iterations,
-                "res_stat": info.res_stat,
-                "solve_us": solve_us,
-                "trajectory": traj,
-                "outputs": outs,
-                "output_names": output_names(),
-            })
-        }
+        SolverKind::Generated => generated_any(a, &p, None, init.as_deref())?,
         SolverKind::Reference => {
             let r = reference_for(a, &p)?;
             let nw = r.ocp.spec().inputs.len() * r.ocp.spec().horizon.tc;
-            let w0: Vec<f64> = (0..nw)
-                .map(|i| {
-                    let inp = &r.ocp.spec().inputs[i % r.ocp.spec().inputs.len()];
-                    0.0f64.clamp(inp.lo, inp.hi)
-                })
-                .collect();
+            let w0: Vec<f64> = match &init {
+                Some(w) if w.len() == nw => w.clone(),
+                Some(w) => {
+                    return Err(CliError::Usage(format!(
+                        "--init: expected {nw} comma-separated numbers, got {}",
+                        w.len()
+                    )));
+                }
+                None => (0..nw)
+                    .map(|i| {
+                        let inp = &r.ocp.spec().inputs[i % r.ocp.spec().inputs.len()];
+                        0.0f64.clamp(inp.lo, inp.hi)
+                    })
+                    .collect(),
+            };
             let start = Instant::now();
             let sol = reference::solve(
                 &r.ocp,
@@ -433,7 +531,7 @@ pub fn solve_cmd(a: &SolveArgs) -> Result<(), CliError> {
                 "solve_us": solve_us,
                 "trajectory": sol.trajectory,
                 "outputs": sol.outputs,
-                "output_names": output_names(),
+                "output_names": r.ocp.spec().outputs.iter().map(|o| o.name.clone()).collect::<Vec<_>>(),
             })
         }
     };
@@ -442,28 +540,12 @@ pub fn solve_cmd(a: &SolveArgs) -> Result<(), CliError> {
 
 /// `tsov eval`.
 pub fn eval_cmd(a: &EvalArgs) -> Result<(), CliError> {
-    let controls = parse_list("--controls", &a.controls, NW)?;
     let a_p = &a.problem;
+    let n = a.controls.split(',').count();
+    let controls = parse_list("--controls", &a.controls, n)?;
     let p = problem(a_p)?;
     let out = match a_p.solver {
-        SolverKind::Generated => {
-            let mut c = generated_for(a_p, &p)?;
-            let mut w = [0.0; NW];
-            w.copy_from_slice(&controls);
-            let cost = c.evaluate(&p.x0, &w);
-            let (traj, outs) = generated_trajectory(&c);
-            json!({
-                "solver": "generated",
-                "config": p.config.name(),
-                "mode": c.mode_name(),
-                "controls": controls,
-                "cost": cost.total,
-                "cost_parts": cost_parts_json(cost.outputs, cost.inputs, cost.soft, cost.terminal),
-                "trajectory": traj,
-                "outputs": outs,
-                "output_names": output_names(),
-            })
-        }
+        SolverKind::Generated => generated_any(a_p, &p, Some(&controls), None)?,
         SolverKind::Reference => {
             let r = reference_for(a_p, &p)?;
             let ev = reference::evaluate(&r.ocp, &p.x0, &r.params, r.mode, &controls);
@@ -477,26 +559,11 @@ pub fn eval_cmd(a: &EvalArgs) -> Result<(), CliError> {
                 "cost_parts": cost_parts_json(cp.outputs.iter().sum(), cp.inputs.iter().sum(), cp.soft.iter().sum(), cp.terminal.iter().sum()),
                 "trajectory": ev.trajectory,
                 "outputs": ev.outputs,
-                "output_names": output_names(),
+                "output_names": r.ocp.spec().outputs.iter().map(|o| o.name.clone()).collect::<Vec<_>>(),
             })
         }
     };
     print_json(&out)
-}
-
-fn output_names() -> Vec<&'static str> {
-    <FishModel as Model<NX, NU, NP, NY, NH>>::OUTPUT_NAMES.to_vec()
-}
-
-/// `x_0..x_N` and `y(x_0)..y(x_N)` of the controller's last solve or evaluation.
-fn generated_trajectory(c: &FishController) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
-    let mut traj = vec![c.initial_state().to_vec()];
-    traj.extend(c.predicted_states().iter().map(|x| x.to_vec()));
-    let mut y0 = [0.0; NY];
-    c.model().outputs(c.initial_state(), c.params(), &mut y0);
-    let mut outs = vec![y0.to_vec()];
-    outs.extend(c.predicted_outputs().iter().map(|y| y.to_vec()));
-    (traj, outs)
 }
 
 fn print_json(v: &Value) -> Result<(), CliError> {
@@ -516,9 +583,11 @@ pub fn print_out(text: &str) -> Result<(), CliError> {
 
 /// `tsov sim`.
 pub fn sim_cmd(a: &SimArgs) -> Result<(), CliError> {
-    if !ALL_CONTROLLERS.contains(&a.controller.as_str()) {
+    let name = a.controller.as_str();
+    if !ALL_CONTROLLERS.contains(&name) && !nmpc::DEFAULT_SPEC_CONTROLLERS.contains(&name) {
         return Err(CliError::Usage(format!(
-            "--controller: unknown controller `{}` (expected one of {})",
+            "--controller: unknown controller `{}` (expected one of {}, or with --config \
+             default also tsov_pose)",
             a.controller,
             ALL_CONTROLLERS.join(", ")
         )));
@@ -538,7 +607,9 @@ pub fn sim_cmd(a: &SimArgs) -> Result<(), CliError> {
     if !(a.noise.is_finite() && a.noise >= 0.0) {
         return Err(usage("--noise: must be a non-negative number"));
     }
-    let factory = nmpc::factory(&a.controller, a.config.into()).map_err(usage)?;
+    let params = crate::sweep::parse_params(&a.params)?;
+    let factory =
+        nmpc::factory_with_params(&a.controller, a.config.into(), &params).map_err(usage)?;
     let mut controller = factory.build();
     let mut plant = PlantKind::from(a.plant).make(current);
     let start = [pose[0], pose[1], pose[2], 0.0, 0.0, 0.0];

@@ -7,6 +7,7 @@
 
 mod bench;
 mod commands;
+mod sweep;
 
 use std::process::ExitCode;
 
@@ -34,6 +35,8 @@ enum Command {
     Paper(commands::PaperArgs),
     /// The sensor-network deployment mission of Sect. 4.3.
     Deploy(commands::DeployArgs),
+    /// The seeded random-target sweep (issue 5): success, terminal error, time to arrive.
+    Sweep(sweep::SweepArgs),
     /// Closed-loop step timings of the generated and reference solvers.
     Bench(bench::BenchArgs),
 }
@@ -47,6 +50,7 @@ fn main() -> ExitCode {
         Command::Sim(a) => commands::sim_cmd(&a),
         Command::Paper(a) => commands::paper_cmd(&a),
         Command::Deploy(a) => commands::deploy_cmd(&a),
+        Command::Sweep(a) => sweep::sweep_cmd(&a),
         Command::Bench(a) => bench::bench_cmd(&a),
     };
     match result {

@@ -167,6 +167,10 @@ impl<'a> Emitter<'a> {
             "q_terminal",
             "mode",
             "controller",
+            "ta",
+            "tb",
+            "da",
+            "db",
         ] {
             arg.insert(a, pick(&[a, &format!("{a}_out")]));
         }
@@ -335,6 +339,26 @@ impl<'a> Emitter<'a> {
         for id in &ids {
             uses[id.index()] += 1;
         }
+        // `sin(a)` and `cos(a)` of the same argument share one argument reduction:
+        // `let (s, c) = libm::sincos(a);` (bit-identical to the two calls; libm computes
+        // both from the same reduced argument and kernels).
+        let mut trig: BTreeMap<usize, (Option<usize>, Option<usize>)> = BTreeMap::new();
+        for (i, node) in g.nodes().iter().enumerate() {
+            match *node {
+                Node::Call1(Func::Sin, a) if reach[i] => trig.entry(a.index()).or_default().0 = Some(i),
+                Node::Call1(Func::Cos, a) if reach[i] => trig.entry(a.index()).or_default().1 = Some(i),
+                _ => {}
+            }
+        }
+        let mut partner: Vec<Option<(usize, usize)>> = vec![None; n];
+        for &(sin, cos) in trig.values() {
+            if let (Some(si), Some(ci)) = (sin, cos) {
+                forced[si] = true;
+                forced[ci] = true;
+                partner[si] = Some((si, ci));
+                partner[ci] = Some((si, ci));
+            }
+        }
         let mut stmts = TokenStream::new();
         let reads = Reads {
             x: vars.iter().any(|v| matches!(v, Var::State(_))),
@@ -378,8 +402,29 @@ impl<'a> Emitter<'a> {
             if !reach[i] || g.nodes()[i].is_leaf() {
                 continue;
             }
+            if bound[i].is_some() {
+                continue;
+            }
             let id = Id::from_index(i);
             let named = self.low.names.get(&id);
+            if let Some((si, ci)) = partner[i] {
+                let mut name_of = |j: usize| match self.low.names.get(&Id::from_index(j)) {
+                    Some(s) => ident(s),
+                    None => {
+                        k += 1;
+                        format_ident!("{}{}", self.temp_prefix, k - 1)
+                    }
+                };
+                let (sn, cn) = (name_of(si), name_of(ci));
+                let arg = match g.node(id) {
+                    Node::Call1(_, a) => self.reference(a, &bound).0,
+                    _ => unreachable!("partner nodes are sin/cos calls"),
+                };
+                stmts.extend(quote!(let (#sn, #cn) = libm::sincos(#arg);));
+                bound[si] = Some(sn);
+                bound[ci] = Some(cn);
+                continue;
+            }
             if uses[i] > 1 || named.is_some() || forced[i] {
                 let (e, _) = self.render(id, &bound);
                 let name = match named {
@@ -465,6 +510,120 @@ impl<'a> Emitter<'a> {
             ts.extend(quote!(#t = #e;));
         }
         (ts, body.reads)
+    }
+
+    /// `dynamics_tangent`: the Jacobian kernel's tape with the Jacobian entries bound to
+    /// locals, then the products `da = f_x ta`, `db = f_x tb + f_u` over the structural
+    /// non-zeros only, one `from_fn` per state row (the compiler vectorises the columns).
+    fn dynamics_tangent_fn(&self) -> TokenStream {
+        let s = self.spec;
+        let dj = &self.low.dynamics_jacobian;
+        let body = self.body(dj);
+        let mut ts = body.stmts;
+        let (nx, nu) = (s.states.len(), s.inputs.len());
+        // Local names of the Jacobian entries: `jx_i_m`, `ju_i_l` (state/input indices),
+        // with a prefix no spec name starts with.
+        let taken = |pre: &str| {
+            s.states
+                .iter()
+                .map(|v| &v.name)
+                .chain(s.inputs.iter().map(|v| &v.name))
+                .chain(s.params.iter().map(|v| &v.name))
+                .chain(s.lets.iter().map(|v| &v.name))
+                .chain(s.outputs.iter().map(|v| &v.name))
+                .any(|n| n.starts_with(pre))
+        };
+        let (px, pu) = if taken("jx_") || taken("ju_") {
+            ("jac_x_", "jac_u_")
+        } else {
+            ("jx_", "ju_")
+        };
+        let mut fx: Vec<Vec<(usize, Ident)>> = vec![Vec::new(); nx];
+        let mut fu: Vec<Vec<(usize, Ident)>> = vec![Vec::new(); nx];
+        for ((t, _), e) in dj.roots.iter().zip(body.roots) {
+            match *t {
+                Target::Jx(i, m) => {
+                    let name = format_ident!("{px}{i}_{m}");
+                    ts.extend(quote!(let #name = #e;));
+                    fx[i].push((m, name));
+                }
+                Target::Ju(i, l) => {
+                    let name = format_ident!("{pu}{i}_{l}");
+                    ts.extend(quote!(let #name = #e;));
+                    fu[i].push((l, name));
+                }
+                other => {
+                    let t = self.target(other);
+                    ts.extend(quote!(#t = #e;));
+                }
+            }
+        }
+        let (ta, tb, da, db) = (self.a("ta"), self.a("tb"), self.a("da"), self.a("db"));
+        let st = |i: usize| self.index("state", &s.states[i].name);
+        let inp = |i: usize| self.index("input", &s.inputs[i].name);
+        let mut reads_t = false;
+        for i in 0..nx {
+            let si = st(i);
+            if fx[i].is_empty() {
+                ts.extend(quote!(#da[#si] = [0.0; NX]; #db[#si] = [0.0; NU];));
+            } else {
+                reads_t = true;
+                let terms_a = fx[i].iter().map(|(m, c)| {
+                    let sm = st(*m);
+                    quote!(#c * #ta[#sm][j])
+                });
+                let terms_b = fx[i].iter().map(|(m, c)| {
+                    let sm = st(*m);
+                    quote!(#c * #tb[#sm][j])
+                });
+                ts.extend(quote! {
+                    #da[#si] = core::array::from_fn(|j| #(#terms_a)+*);
+                    #db[#si] = core::array::from_fn(|j| #(#terms_b)+*);
+                });
+            }
+            for (l, c) in &fu[i] {
+                let sl = inp(*l);
+                ts.extend(quote!(#db[#si][#sl] += #c;));
+            }
+        }
+        let r = body.reads;
+        let (xa, ua, pa) = (
+            self.arg_used("x", r.x),
+            self.arg_used("u", r.u),
+            self.arg_used("p", r.p),
+        );
+        let xdot = &self.out_arg(dj, "xdot", |t| matches!(t, Target::Xdot(_)));
+        let (ta, tb) = if reads_t {
+            (ta.clone(), tb.clone())
+        } else {
+            (format_ident!("_{ta}"), format_ident!("_{tb}"))
+        };
+        let nnz: usize = fx.iter().map(Vec::len).sum();
+        let d = doc(&format!(
+            "`f` and its forward-mode tangents `{da} = ∂f/∂x · {ta}` and \
+             `{db} = ∂f/∂x · {tb} + ∂f/∂u` (the RK4 stage sensitivities), from the same tape \
+             as [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian): \
+             each row sums only over the {nnz} structural non-zeros of `∂f/∂x` (of {}), \
+             as straight-line code.",
+            nx * nx
+        ));
+        let _ = nu;
+        quote! {
+            #d
+            fn dynamics_tangent(
+                &self,
+                #xa: &[f64; NX],
+                #ua: &[f64; NU],
+                #pa: &[f64; NP],
+                #xdot: &mut [f64; NX],
+                #ta: &[[f64; NX]; NX],
+                #tb: &[[f64; NU]; NX],
+                #da: &mut [[f64; NX]; NX],
+                #db: &mut [[f64; NU]; NX],
+            ) {
+                #ts
+            }
+        }
     }
 
     fn state_list_doc(&self) -> String {
@@ -631,6 +790,8 @@ impl<'a> Emitter<'a> {
             }
         };
 
+        let dynamics_tangent = self.dynamics_tangent_fn();
+
         let xp_kernel = |kernel: &Kernel,
                          method: &str,
                          out: &str,
@@ -747,6 +908,7 @@ impl<'a> Emitter<'a> {
 
                 #dynamics
                 #dynamics_jacobian
+                #dynamics_tangent
                 #outputs
                 #outputs_jacobian
                 #constraints_fn

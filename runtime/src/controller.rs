@@ -500,6 +500,53 @@ where
         &self.info
     }
 
+    /// The last QP subproblem (its data, solution, multipliers and warm-start active set), for
+    /// inspection and benchmarks.
+    pub fn qp(&self) -> &DenseQp<NZ, NG> {
+        &self.qp
+    }
+
+    /// The exact merit `J(w)` from `x0` in the current mode (least squares plus the soft
+    /// penalties `l1 s + l2 s²`, hard violations excluded) and its gradient `∇_w J`, from the
+    /// generated sensitivities. The soft penalty's `l1 s` term is not differentiable where a
+    /// constraint is exactly active; there the one-sided derivative of the satisfied side is
+    /// returned. The stored prediction and controls become `w` (as [`Controller::evaluate`]).
+    /// This is the first-order oracle a first-order solver (OpEn's PANOC) needs.
+    pub fn cost_and_gradient(&mut self, x0: &[f64; NX], w: &[f64; NW]) -> (f64, [f64; NW]) {
+        let cost = self.evaluate(x0, w);
+        let mut g = self.grad;
+        for k in 0..N {
+            for (i, c) in M::CONSTRAINTS.iter().enumerate() {
+                let Some(p) = c.soft else { continue };
+                let h = self.hs[k][i];
+                // d(l1 v + l2 v²)/dh with v = lo − h below, v = h − hi above.
+                let dh = if h < c.lo {
+                    -(p.l1 + 2.0 * p.l2 * (c.lo - h))
+                } else if h > c.hi {
+                    p.l1 + 2.0 * p.l2 * (h - c.hi)
+                } else {
+                    0.0
+                };
+                if dh != 0.0 {
+                    for a in 0..NW {
+                        g[a] += dh * self.gh[k][i][a];
+                    }
+                }
+            }
+        }
+        (cost.total, g)
+    }
+
+    /// The exact merit `J(w)` from `x0` in the current mode (as in
+    /// [`Controller::cost_and_gradient`]) from a forward simulation without sensitivities;
+    /// only the stored initial state becomes `x0`.
+    pub fn cost_only(&mut self, x0: &[f64; NX], w: &[f64; NW]) -> f64 {
+        self.load_weights();
+        self.x0 = *x0;
+        let (cost, _) = self.merit_of(w);
+        cost.total
+    }
+
     /// Cost of the stored prediction.
     pub fn cost(&self) -> &CostParts {
         &self.cost
@@ -978,15 +1025,38 @@ where
                 // Below this the merit's own rounding (a few ulp of |J| per stage) hides the
                 // decrease, so a line search would only measure noise.
                 let noise = 1e-13 * (1.0 + merit.abs());
+                let w_old = self.w;
+                if self.settings.rti {
+                    // Real-time iteration: the full step, no line search; the stored
+                    // prediction stays the one at the linearisation point.
+                    for a in 0..NW {
+                        self.w[a] = w_old[a] + dw[a];
+                    }
+                    clamp_moves(&mut self.w, &M::U_LO, &M::U_HI);
+                    break;
+                }
                 let mut alpha = 1.0;
                 let mut accepted = false;
                 let mut w_trial = self.w;
-                for _ in 0..self.settings.max_iter_ls {
+                // The full step is tried with a linearisation (not a bare simulation): it is
+                // accepted almost always, and then it is also the next iteration's
+                // linearisation, so the forward simulation is not done twice.
+                let mut linearized_trial: Option<(CostParts, f64)> = None;
+                for ls in 0..self.settings.max_iter_ls {
                     for a in 0..NW {
-                        w_trial[a] = self.w[a] + alpha * dw[a];
+                        w_trial[a] = w_old[a] + alpha * dw[a];
                     }
                     clamp_moves(&mut w_trial, &M::U_LO, &M::U_HI);
-                    let (c_trial, h_trial) = self.merit_of(&w_trial);
+                    let (c_trial, h_trial) = if ls == 0 {
+                        self.w = w_trial;
+                        let r = self.linearize();
+                        self.w = w_old;
+                        linearized_trial = Some(r);
+                        r
+                    } else {
+                        linearized_trial = None;
+                        self.merit_of(&w_trial)
+                    };
                     let m_trial = c_trial.total + self.hard_penalty * h_trial;
                     let armijo = m_trial <= merit + self.settings.ls_armijo * alpha * predicted;
                     let in_noise = -predicted <= noise && m_trial <= merit + noise;
@@ -1000,6 +1070,8 @@ where
                     }
                 }
                 if !accepted {
+                    // The stored linearisation is the rejected trial's: restore `w`'s.
+                    (cost, hard) = self.linearize();
                     info.status = SqpStatus::MinStep;
                     break;
                 }
@@ -1022,7 +1094,10 @@ where
                 }
                 prev_step = step_norm;
                 self.w = w_trial;
-                (cost, hard) = self.linearize();
+                (cost, hard) = match linearized_trial {
+                    Some(r) => r,
+                    None => self.linearize(),
+                };
                 // Stagnation: the accepted move is below the step tolerance although the full
                 // step was not (μ or the line search shrank it). This happens where the problem
                 // is nearly non-smooth (alpha_v near zero speed makes the Jacobians blow up to

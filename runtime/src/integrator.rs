@@ -12,22 +12,10 @@
 
 use crate::model::Model;
 
-/// Scratch space for [`Rk4`]: the Jacobian buffers keep the kernels' sparsity (they are
-/// written only at structural non-zeros, so they start at zero and are reused).
-#[derive(Clone, Debug)]
-pub struct Rk4<const NX: usize, const NU: usize> {
-    jx: [[f64; NX]; NX],
-    ju: [[f64; NU]; NX],
-}
-
-impl<const NX: usize, const NU: usize> Default for Rk4<NX, NU> {
-    fn default() -> Self {
-        Self {
-            jx: [[0.0; NX]; NX],
-            ju: [[0.0; NU]; NX],
-        }
-    }
-}
+/// RK4 over one interval, with or without sensitivities. It holds no state (every buffer is
+/// on the stack of the call); it is a type so the dimensions are fixed once.
+#[derive(Clone, Debug, Default)]
+pub struct Rk4<const NX: usize, const NU: usize> {}
 
 /// `A = ∂x⁺/∂x` and `B = ∂x⁺/∂u` of one interval (acados' naming).
 #[derive(Clone, Debug)]
@@ -112,16 +100,19 @@ impl<const NX: usize, const NU: usize> Rk4<NX, NU> {
             row[i] = 1.0;
         }
         let mut sb = [[0.0; NU]; NX];
+        // Stage point and its sensitivities T_s; stage derivative k_s and its dk_s.
         let mut xs = [0.0; NX];
-        let mut k = [[0.0; NX]; 4];
-        // Stage sensitivities dk_s = ∂k_s/∂(x0, u).
-        let mut dka = [[[0.0; NX]; NX]; 4];
-        let mut dkb = [[[0.0; NU]; NX]; 4];
-        // Stage-state sensitivities.
-        let mut ta = [[0.0; NX]; NX];
-        let mut tb = [[0.0; NU]; NX];
+        let (mut ta, mut tb) = (sa, sb);
+        let mut k = [0.0; NX];
+        let (mut da, mut db) = ([[0.0; NX]; NX], [[0.0; NU]; NX]);
         const C: [f64; 4] = [0.0, 0.5, 0.5, 1.0];
+        const W: [f64; 4] = [1.0, 2.0, 2.0, 1.0];
         for _ in 0..n {
+            // Σ_s W_s k_s and Σ_s W_s dk_s, accumulated stage by stage in the order of
+            // `k1 + 2 k2 + 2 k3 + k4` (bit-identical to summing at the end).
+            let mut acc_x = [0.0; NX];
+            let mut acc_a = [[0.0; NX]; NX];
+            let mut acc_b = [[0.0; NU]; NX];
             for s in 0..4 {
                 // Stage point x_s = x + c_s h k_{s-1}, T_s = S + c_s h dk_{s-1}.
                 if s == 0 {
@@ -131,46 +122,36 @@ impl<const NX: usize, const NU: usize> Rk4<NX, NU> {
                 } else {
                     let c = C[s] * h;
                     for i in 0..NX {
-                        xs[i] = x[i] + c * k[s - 1][i];
+                        xs[i] = x[i] + c * k[i];
                         for j in 0..NX {
-                            ta[i][j] = sa[i][j] + c * dka[s - 1][i][j];
+                            ta[i][j] = sa[i][j] + c * da[i][j];
                         }
                         for j in 0..NU {
-                            tb[i][j] = sb[i][j] + c * dkb[s - 1][i][j];
+                            tb[i][j] = sb[i][j] + c * db[i][j];
                         }
                     }
                 }
-                let mut ks = [0.0; NX];
-                model.dynamics_jacobian(&xs, u, p, &mut ks, &mut self.jx, &mut self.ju);
-                k[s] = ks;
-                // dk = f_x T + [0 | f_u].
+                // k = f(x_s), dk = f_x T + [0 | f_u] (generated: structural non-zeros only).
+                model.dynamics_tangent(&xs, u, p, &mut k, &ta, &tb, &mut da, &mut db);
+                let wt = W[s];
                 for i in 0..NX {
-                    let mut ra = [0.0; NX];
-                    let mut rb = self.ju[i];
-                    for (m, &fx) in self.jx[i].iter().enumerate() {
-                        if fx != 0.0 {
-                            for j in 0..NX {
-                                ra[j] += fx * ta[m][j];
-                            }
-                            for j in 0..NU {
-                                rb[j] += fx * tb[m][j];
-                            }
-                        }
+                    acc_x[i] += wt * k[i];
+                    for j in 0..NX {
+                        acc_a[i][j] += wt * da[i][j];
                     }
-                    dka[s][i] = ra;
-                    dkb[s][i] = rb;
+                    for j in 0..NU {
+                        acc_b[i][j] += wt * db[i][j];
+                    }
                 }
             }
             let w = h / 6.0;
             for i in 0..NX {
-                x[i] += w * (k[0][i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i]);
+                x[i] += w * acc_x[i];
                 for j in 0..NX {
-                    sa[i][j] +=
-                        w * (dka[0][i][j] + 2.0 * dka[1][i][j] + 2.0 * dka[2][i][j] + dka[3][i][j]);
+                    sa[i][j] += w * acc_a[i][j];
                 }
                 for j in 0..NU {
-                    sb[i][j] +=
-                        w * (dkb[0][i][j] + 2.0 * dkb[1][i][j] + 2.0 * dkb[2][i][j] + dkb[3][i][j]);
+                    sb[i][j] += w * acc_b[i][j];
                 }
             }
         }

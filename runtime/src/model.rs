@@ -103,6 +103,43 @@ pub trait Model<const NX: usize, const NU: usize, const NP: usize, const NY: usi
         ju: &mut [[f64; NU]; NX],
     );
 
+    /// `xdot = f(x, u, p)` and its forward-mode tangents along the columns of `ta`, `tb`:
+    /// `da = ∂f/∂x · ta`, `db = ∂f/∂x · tb + ∂f/∂u` (`ta`, `tb`: the stage state's
+    /// sensitivities to the interval's initial state and input; `da`, `db`: the stage
+    /// derivative's). This is the inner product of RK4 with sensitivities; generated models
+    /// emit it as straight-line code over the Jacobian's structural non-zeros. The default
+    /// calls [`Model::dynamics_jacobian`] and multiplies densely (skipping zeros).
+    #[allow(clippy::too_many_arguments)]
+    fn dynamics_tangent(
+        &self,
+        x: &[f64; NX],
+        u: &[f64; NU],
+        p: &[f64; NP],
+        xdot: &mut [f64; NX],
+        ta: &[[f64; NX]; NX],
+        tb: &[[f64; NU]; NX],
+        da: &mut [[f64; NX]; NX],
+        db: &mut [[f64; NU]; NX],
+    ) {
+        let mut jx = [[0.0; NX]; NX];
+        let mut ju = [[0.0; NU]; NX];
+        self.dynamics_jacobian(x, u, p, xdot, &mut jx, &mut ju);
+        for ((jx_i, ju_i), (da_i, db_i)) in jx.iter().zip(&ju).zip(da.iter_mut().zip(db.iter_mut())) {
+            *da_i = [0.0; NX];
+            *db_i = *ju_i;
+            for (&f, (ta_m, tb_m)) in jx_i.iter().zip(ta.iter().zip(tb)) {
+                if f != 0.0 {
+                    for (d, t) in da_i.iter_mut().zip(ta_m) {
+                        *d += f * t;
+                    }
+                    for (d, t) in db_i.iter_mut().zip(tb_m) {
+                        *d += f * t;
+                    }
+                }
+            }
+        }
+    }
+
     /// `y = g(x, p)`: the error outputs that the cost weighs.
     fn outputs(&self, x: &[f64; NX], p: &[f64; NP], y: &mut [f64; NY]);
 

@@ -46,6 +46,12 @@ pub struct Settings {
     /// Start each control step from the previous solution shifted by one move (otherwise from
     /// the cold-start guess, every move at the input nearest zero).
     pub warm_start: bool,
+    /// Real-time iteration (RTI): one SQP iteration per solve — linearise at the (shifted)
+    /// warm start, solve one QP, take its full step (it is within the input bounds) without a
+    /// line search. The status is `Solved` only when that step already met the tolerances,
+    /// `MaxIterations` otherwise; the reported cost is the one at the linearisation point.
+    /// Off by default: the converged mode iterates to `tol_step`.
+    pub rti: bool,
 }
 
 impl Default for Settings {
@@ -70,6 +76,7 @@ impl Default for Settings {
             max_time: f64::INFINITY,
             clock: default_clock(),
             warm_start: true,
+            rti: false,
         }
     }
 }

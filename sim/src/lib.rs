@@ -30,6 +30,7 @@ pub mod pid;
 pub mod plant;
 pub mod report;
 pub mod spec_ocp;
+pub mod sweep;
 
 pub use closed_loop::{
     ControlDecision, FeedbackController, RunRecord, RunSummary, StepRow, run_closed_loop,

@@ -4,7 +4,10 @@
 //!
 //! A *configuration* names a problem formulation: `paper` is the paper-faithful problem of
 //! `shared/paper/faithful-problem.md` (the spec `model-spec/specs/robotic_fish.nmpc`, unchanged
-//! for comparison); `default` is what a user gets without asking.
+//! for comparison); `default` is what a user gets without asking: the TSOV controller of
+//! `model-spec/specs/robotic_fish_default.nmpc` (issue 5, docs/faithful-limits.md), with the
+//! paper's baselines (`hov`, `vov`, `pe`, `pcpe`) unchanged from the paper spec, since the
+//! default spec redefines only TSOV.
 
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -12,7 +15,9 @@ use std::time::Instant;
 
 use serde::Serialize;
 use tsov_generated::robotic_fish as fish;
+use tsov_generated::robotic_fish_default as fish_default;
 use tsov_runtime::reference::{self, ReferenceSettings, ReferenceStatus};
+use tsov_runtime::{Controller, Model, ParamError, Step, StepError};
 
 use crate::closed_loop::{ControlDecision, FeedbackController};
 use crate::experiments::ControllerFactory;
@@ -20,6 +25,59 @@ use crate::spec_ocp::SpecOcp;
 
 /// The generated paper-faithful fish controller.
 pub type FishController = fish::Controller;
+
+/// The generated default-configuration fish controller (`robotic_fish_default.nmpc`).
+pub type DefaultFishController = fish_default::Controller;
+
+/// Controllers of the default spec (the others come from the paper spec).
+pub const DEFAULT_SPEC_CONTROLLERS: [&str; 2] = ["tsov", "tsov_pose"];
+
+/// What the closed loop needs from a generated fish controller (state of 6, 2 inputs),
+/// whatever its spec's other dimensions: an object-safe view of
+/// [`tsov_runtime::Controller`].
+pub trait FishNmpc: Send {
+    /// Forgets the warm start and returns to the initial mode.
+    fn reset(&mut self);
+    /// Sets the target parameters.
+    fn set_target(&mut self, x: f64, y: f64) -> Result<(), ParamError>;
+    /// Sets a parameter by name.
+    fn set_param_named(&mut self, name: &str, value: f64) -> Result<(), ParamError>;
+    /// One control period.
+    fn step(&mut self, x: &[f64; 6]) -> Result<Step<2>, StepError>;
+    /// The current mode's name.
+    fn mode_name(&self) -> &'static str;
+}
+
+impl<
+    M,
+    const NP: usize,
+    const NY: usize,
+    const NH: usize,
+    const N: usize,
+    const TC: usize,
+    const NW: usize,
+    const NZ: usize,
+    const NG: usize,
+> FishNmpc for Controller<M, 6, 2, NP, NY, NH, N, TC, NW, NZ, NG>
+where
+    M: Model<6, 2, NP, NY, NH> + Send,
+{
+    fn reset(&mut self) {
+        Controller::reset(self);
+    }
+    fn set_target(&mut self, x: f64, y: f64) -> Result<(), ParamError> {
+        Controller::set_target(self, x, y)
+    }
+    fn set_param_named(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
+        Controller::set_param_named(self, name, value)
+    }
+    fn step(&mut self, x: &[f64; 6]) -> Result<Step<2>, StepError> {
+        Controller::step(self, x)
+    }
+    fn mode_name(&self) -> &'static str {
+        Controller::mode_name(self)
+    }
+}
 
 /// Names of the NMPC controllers of the paper (Sect. 4.1), as declared in the fish spec.
 pub const NMPC_CONTROLLERS: [&str; 5] = ["tsov", "hov", "vov", "pe", "pcpe"];
@@ -60,8 +118,19 @@ impl Config {
 
     /// The spec file of this configuration, relative to the workspace root.
     pub fn spec_path(self) -> &'static str {
-        // The default is the paper's formulation until a better one is measured (issue 5).
-        fish::SPEC_PATH
+        match self {
+            Config::Paper => fish::SPEC_PATH,
+            Config::Default => fish_default::SPEC_PATH,
+        }
+    }
+
+    /// The spec file that defines controller `name` in this configuration: the default spec
+    /// defines only [`DEFAULT_SPEC_CONTROLLERS`]; the paper's baselines stay in the paper spec.
+    pub fn spec_path_for(self, name: &str) -> &'static str {
+        match self {
+            Config::Default if DEFAULT_SPEC_CONTROLLERS.contains(&name) => fish_default::SPEC_PATH,
+            _ => fish::SPEC_PATH,
+        }
     }
 }
 
@@ -85,21 +154,68 @@ impl fmt::Display for NmpcError {
 
 impl std::error::Error for NmpcError {}
 
-/// Builds the generated controller `name` (`tsov`, `hov`, `vov`, `pe`, `pcpe`) of `config`.
+fn unknown_controller(name: &str) -> NmpcError {
+    NmpcError(format!(
+        "unknown controller `{name}` (expected one of {})",
+        NMPC_CONTROLLERS.join(", ")
+    ))
+}
+
+/// Builds the generated paper-spec controller `name` (`tsov`, `hov`, `vov`, `pe`, `pcpe`).
+/// `config` is accepted for symmetry: the paper spec is the same in both configurations (the
+/// default configuration's TSOV is [`build_default`]).
 pub fn build_generated(name: &str, config: Config) -> Result<FishController, NmpcError> {
-    let _ = config; // one formulation today; see `Config::spec_path`
-    FishController::new().named(name).map_err(|_| {
-        NmpcError(format!(
-            "unknown controller `{name}` (expected one of {})",
-            NMPC_CONTROLLERS.join(", ")
-        ))
-    })
+    let _ = config;
+    FishController::new()
+        .named(name)
+        .map_err(|_| unknown_controller(name))
+}
+
+/// Solver settings of the default configuration: the runtime's defaults with the step and
+/// stationarity tolerances at `TOL` (env `TSOV_DEFAULT_TOL` for experiments) instead of
+/// 1e-10 / 1e-9, which the paper configuration keeps for its differential tests against the
+/// reference solver. Inputs live in [0, 0.5] × [−0.2, 0.2], so 1e-6 on a move is far below
+/// anything the fish feels; the loose tolerance removes the slow Gauss–Newton tail
+/// (docs/faithful-limits.md, "solver effort").
+pub fn default_settings() -> tsov_runtime::Settings {
+    let tol = std::env::var("TSOV_DEFAULT_TOL")
+        .ok()
+        .and_then(|s| s.parse::<f64>().ok())
+        .filter(|v| v.is_finite() && *v > 0.0)
+        .unwrap_or(DEFAULT_TOL);
+    tsov_runtime::Settings {
+        tol_step: tol,
+        tol_stat: tol,
+        ..tsov_runtime::Settings::default()
+    }
+}
+
+/// The step/stationarity tolerance of [`default_settings`].
+pub const DEFAULT_TOL: f64 = 1e-6;
+
+/// Builds controller `name` of the default spec (`robotic_fish_default.nmpc`) with
+/// [`default_settings`].
+pub fn build_default(name: &str) -> Result<DefaultFishController, NmpcError> {
+    DefaultFishController::new()
+        .named(name)
+        .map_err(|_| unknown_controller(name))?
+        .with_settings(default_settings())
+        .map_err(|e| NmpcError(e.to_string()))
+}
+
+/// Builds controller `name` of `config` behind the object-safe [`FishNmpc`] view.
+pub fn build_dyn(name: &str, config: Config) -> Result<Box<dyn FishNmpc>, NmpcError> {
+    if config.spec_path_for(name) == fish_default::SPEC_PATH {
+        Ok(Box::new(build_default(name)?))
+    } else {
+        Ok(Box::new(build_generated(name, config)?))
+    }
 }
 
 /// A generated NMPC controller in the closed loop.
 pub struct GeneratedNmpc {
     name: String,
-    inner: Box<FishController>,
+    inner: Box<dyn FishNmpc>,
 }
 
 impl GeneratedNmpc {
@@ -107,13 +223,29 @@ impl GeneratedNmpc {
     pub fn new(name: &str, config: Config) -> Result<Self, NmpcError> {
         Ok(Self {
             name: name.to_owned(),
-            inner: Box::new(build_generated(name, config)?),
+            inner: build_dyn(name, config)?,
         })
     }
 
+    /// Controller `name` of `config` with parameters overridden (`(name, value)` pairs, e.g.
+    /// a tuned `tau`); an unknown parameter name is an error.
+    pub fn with_params(
+        name: &str,
+        config: Config,
+        params: &[(String, f64)],
+    ) -> Result<Self, NmpcError> {
+        let mut c = Self::new(name, config)?;
+        for (p, v) in params {
+            c.inner
+                .set_param_named(p, *v)
+                .map_err(|e| NmpcError(format!("parameter `{p}`: {e}")))?;
+        }
+        Ok(c)
+    }
+
     /// The wrapped controller.
-    pub fn inner(&self) -> &FishController {
-        &self.inner
+    pub fn inner(&self) -> &dyn FishNmpc {
+        self.inner.as_ref()
     }
 }
 
@@ -160,14 +292,28 @@ impl FeedbackController for GeneratedNmpc {
 
 /// A factory of generated NMPC controllers (`tsov`, ...) or the HOV-PID (`hov-pid`).
 pub fn factory(name: &str, config: Config) -> Result<ControllerFactory, NmpcError> {
+    factory_with_params(name, config, &[])
+}
+
+/// As [`factory`], with parameters of the controller's spec overridden by name (for tuning
+/// experiments: `tau`, weights, ...). The HOV-PID takes no parameters.
+pub fn factory_with_params(
+    name: &str,
+    config: Config,
+    params: &[(String, f64)],
+) -> Result<ControllerFactory, NmpcError> {
     if name == "hov-pid" {
+        if !params.is_empty() {
+            return Err(NmpcError("the HOV-PID takes no spec parameters".into()));
+        }
         return Ok(ControllerFactory::pid());
     }
     // Validate once, so the factory closure cannot fail later.
-    GeneratedNmpc::new(name, config)?;
+    GeneratedNmpc::with_params(name, config, params)?;
     let owned = name.to_owned();
+    let params = params.to_vec();
     Ok(ControllerFactory::new(name, move || {
-        match GeneratedNmpc::new(&owned, config) {
+        match GeneratedNmpc::with_params(&owned, config, &params) {
             Ok(c) => Box::new(c) as Box<dyn FeedbackController + Send>,
             // Unreachable: validated above; fall back to the baseline rather than panic.
             Err(_) => Box::new(crate::PidController::new()),
@@ -201,7 +347,7 @@ pub struct ReferenceNmpc {
 impl ReferenceNmpc {
     /// Controller `name` of the spec of `config`, loaded from the workspace.
     pub fn new(name: &str, config: Config) -> Result<Self, NmpcError> {
-        let path = workspace_root().join(config.spec_path());
+        let path = workspace_root().join(config.spec_path_for(name));
         let ocp = SpecOcp::load(&path).map_err(|e| NmpcError(e.to_string()))?;
         Self::from_ocp(name, ocp)
     }

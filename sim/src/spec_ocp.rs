@@ -603,6 +603,52 @@ mod tests {
         }
     }
 
+    /// The fish spec: duals against central differences at rest (u = v = ω = 0, where |u|u
+    /// and the regularised |V| and α_v are delicate), near rest and at a generic state.
+    #[test]
+    fn fish_duals_match_central_differences() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../model-spec/specs/robotic_fish.nmpc"
+        );
+        let ocp = SpecOcp::load(path).expect("the fish spec parses");
+        let p = ocp.params_with_target(4.0, -1.0);
+        let points: [[f64; 8]; 4] = [
+            [0.0; 8],
+            [0.1, -0.2, 0.3, 1e-4, -2e-4, 3e-4, 0.25, 0.05],
+            [1.0, 2.0, -2.5, 0.12, 0.03, -0.2, 0.4, -0.15],
+            [3.9, -0.9, 0.7, 0.01, -0.004, 0.05, 0.0, 0.2],
+        ];
+        for z in points {
+            let (x, u) = (&z[..6], &z[6..]);
+            let (ja, jb) = ocp.dynamics_jacobians(x, u, &p);
+            // h = 1e-7 at rest: the |u|u terms have a second-derivative jump at 0, so the
+            // central difference there errs by ~h (exact for the odd |u|u: 0).
+            let fd = central(&z, 1e-7, |zz| ocp.dynamics(&zz[..6], &zz[6..], &p));
+            assert!((&ja - fd.columns(0, 6)).amax() < 1e-6, "∂f/∂x at {z:?}");
+            assert!((&jb - fd.columns(6, 2)).amax() < 1e-6, "∂f/∂u at {z:?}");
+            let jy = ocp.outputs_jacobian(x, &p);
+            let fdy = central(x, 1e-7, |xx| ocp.outputs(xx, &p));
+            let scale = 1.0 + fdy.amax();
+            assert!(
+                (&jy - &fdy).amax() < 1e-5 * scale,
+                "∂y/∂x at {z:?}:\n{jy}\n{fdy}"
+            );
+            let jh = ocp.constraints_jacobian(x, &p);
+            let fdh = central(x, 1e-7, |xx| ocp.constraints(xx, &p));
+            assert!(
+                (&jh - &fdh).amax() < 1e-5 * (1.0 + fdh.amax()),
+                "∂h/∂x at {z:?}"
+            );
+            assert!(
+                ja.iter()
+                    .chain(jb.iter())
+                    .chain(jy.iter())
+                    .all(|v| v.is_finite())
+            );
+        }
+    }
+
     #[test]
     fn chunked_jacobian_matches_single_pass() {
         // 11 inputs: two passes of 8; f_i = z_i · z_{(i+1) % 11} + sin(z_i).

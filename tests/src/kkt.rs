@@ -2,8 +2,9 @@
 //!
 //! It sees the problem only through the spec interpreter's *values*
 //! (`tsov_model_spec::eval`): its own forward simulation (classical RK4, the spec's substeps),
-//! central differences of the smooth cost `J_s(w)` and of the constraint values `h(x_k(w))`,
-//! and a small non-negative least-squares fit of the multipliers. No Jacobian of the model, no
+//! central differences (second-order one-sided ones into the box for an input at a bound) of
+//! the smooth cost `J_s(w)` and of the constraint values `h(x_k(w))`, and a small
+//! non-negative least-squares fit of the multipliers. No Jacobian of the model, no
 //! sensitivity, no condensing and no QP of either solver is used.
 //!
 //! # The problem checked
@@ -67,6 +68,12 @@ impl KktReport {
         self.stationarity
             .max(self.complementarity)
             .max(self.feasibility)
+    }
+
+    /// [`Self::residual`] relative to `max(1, ‖∇J_s‖∞)`: the number to compare with a
+    /// tolerance (the tests use `1e-6`; the reference optima of the fish give `≤ 1e-9`).
+    pub fn relative_residual(&self) -> f64 {
+        self.residual() / self.gradient_norm.max(1.0)
     }
 }
 
@@ -176,19 +183,43 @@ pub fn check_kkt_with_step(
     let (js, h) = prob.values(w);
     let nc = spec.constraints.len();
     let n_h = h.len();
-    // Central differences of J_s and of every h(x_k).
+    // Differences of J_s and of every h(x_k): central for an input inside its box; one-sided
+    // into the box, second order (−3 f(w) + 4 f(w ± h) − f(w ± 2h)) / (±2h), for an input at a
+    // bound. At a bound only the derivative into the box matters, and the cost may have a kink
+    // there (e.g. an atan2 branch cut crossed just outside), which a central difference would
+    // average into a meaningless slope.
+    let lo_w: Vec<f64> = (0..nw).map(|i| spec.inputs[i % nu].lo).collect();
+    let hi_w: Vec<f64> = (0..nw).map(|i| spec.inputs[i % nu].hi).collect();
     let mut grad = vec![0.0; nw];
     let mut jac = DMatrix::<f64>::zeros(n_h, nw);
+    let shifted = |i: usize, d: f64| {
+        let mut ws = w.to_vec();
+        ws[i] += d;
+        prob.values(&ws)
+    };
     for i in 0..nw {
-        let mut wp = w.to_vec();
-        let mut wm = w.to_vec();
-        wp[i] += fd_step;
-        wm[i] -= fd_step;
-        let (jp, hp) = prob.values(&wp);
-        let (jm, hm) = prob.values(&wm);
-        grad[i] = (jp - jm) / (2.0 * fd_step);
-        for row in 0..n_h {
-            jac[(row, i)] = (hp[row] - hm[row]) / (2.0 * fd_step);
+        let side = if w[i] <= lo_w[i] {
+            1.0
+        } else if w[i] >= hi_w[i] {
+            -1.0
+        } else {
+            0.0
+        };
+        if side == 0.0 {
+            let (jp, hp) = shifted(i, fd_step);
+            let (jm, hm) = shifted(i, -fd_step);
+            grad[i] = (jp - jm) / (2.0 * fd_step);
+            for row in 0..n_h {
+                jac[(row, i)] = (hp[row] - hm[row]) / (2.0 * fd_step);
+            }
+        } else {
+            let (j1, h1) = shifted(i, side * fd_step);
+            let (j2, h2) = shifted(i, 2.0 * side * fd_step);
+            let d = 2.0 * side * fd_step;
+            grad[i] = (-3.0 * js + 4.0 * j1 - j2) / d;
+            for row in 0..n_h {
+                jac[(row, i)] = (-3.0 * h[row] + 4.0 * h1[row] - h2[row]) / d;
+            }
         }
     }
     // Slacks and the total cost.
@@ -209,8 +240,6 @@ pub fn check_kkt_with_step(
             None => feasibility = feasibility.max(viol),
         }
     }
-    let lo_w: Vec<f64> = (0..nw).map(|i| spec.inputs[i % nu].lo).collect();
-    let hi_w: Vec<f64> = (0..nw).map(|i| spec.inputs[i % nu].hi).collect();
     for i in 0..nw {
         feasibility = feasibility.max(lo_w[i] - w[i]).max(w[i] - hi_w[i]);
     }
@@ -297,24 +326,39 @@ pub fn check_kkt_with_step(
     }
 }
 
-/// Lawson–Hanson non-negative least squares: `argmin_{m ≥ 0} ‖A m − t‖₂`. The passive-set
-/// least-squares problems are solved by SVD (rank-deficient sets are handled by the
-/// pseudo-inverse).
+/// Lawson–Hanson non-negative least squares: `argmin_{m ≥ 0} ‖A m − t‖₂`.
+///
+/// The columns are scaled to unit norm first (the multipliers of box rows and of constraint
+/// rows differ by orders of magnitude); the passive-set least-squares problems are solved by
+/// SVD with singular values below `1e-12 σ_max` dropped (a pseudo-inverse, so dependent
+/// columns, e.g. a slack bound and its constraint both active, are handled). A column enters
+/// when its gradient exceeds `1e-12 ‖t‖₂`.
 pub fn nnls(a: &DMatrix<f64>, t: &DVector<f64>) -> Vec<f64> {
     let n = a.ncols();
+    let norms: Vec<f64> = (0..n)
+        .map(|j| {
+            let c = a.column(j).norm();
+            if c > 0.0 { c } else { 1.0 }
+        })
+        .collect();
+    let mut a_s = a.clone();
+    for (j, nj) in norms.iter().enumerate() {
+        let mut col = a_s.column_mut(j);
+        col /= *nj;
+    }
     let mut x = vec![0.0; n];
     let mut passive = vec![false; n];
-    let scale = a.amax().max(1.0) * t.amax().max(1.0);
-    let tol = 1e-13 * scale;
+    let tol = 1e-12 * t.norm().max(f64::MIN_POSITIVE);
     let solve_passive = |passive: &[bool]| -> Vec<f64> {
         let idx: Vec<usize> = (0..n).filter(|&j| passive[j]).collect();
-        let mut sub = DMatrix::<f64>::zeros(a.nrows(), idx.len());
+        let mut sub = DMatrix::<f64>::zeros(a_s.nrows(), idx.len());
         for (c, &j) in idx.iter().enumerate() {
-            sub.set_column(c, &a.column(j));
+            sub.set_column(c, &a_s.column(j));
         }
-        let sol = sub
-            .svd(true, true)
-            .solve(t, 1e-14 * scale)
+        let svd = sub.svd(true, true);
+        let cutoff = 1e-12 * svd.singular_values.amax();
+        let sol = svd
+            .solve(t, cutoff)
             .unwrap_or_else(|_| DVector::zeros(idx.len()));
         let mut z = vec![0.0; n];
         for (c, &j) in idx.iter().enumerate() {
@@ -322,9 +366,9 @@ pub fn nnls(a: &DMatrix<f64>, t: &DVector<f64>) -> Vec<f64> {
         }
         z
     };
-    for _outer in 0..3 * n + 10 {
+    for _outer in 0..5 * n + 50 {
         let xv = DVector::from_column_slice(&x);
-        let grad = a.transpose() * (t - a * xv);
+        let grad = a_s.transpose() * (t - &a_s * xv);
         let Some((j, gj)) = (0..n)
             .filter(|&j| !passive[j])
             .map(|j| (j, grad[j]))
@@ -336,7 +380,7 @@ pub fn nnls(a: &DMatrix<f64>, t: &DVector<f64>) -> Vec<f64> {
             break;
         }
         passive[j] = true;
-        for _inner in 0..3 * n + 10 {
+        for _inner in 0..5 * n + 50 {
             let z = solve_passive(&passive);
             if (0..n).filter(|&j| passive[j]).all(|j| z[j] > 0.0) {
                 x = z;
@@ -348,14 +392,22 @@ pub fn nnls(a: &DMatrix<f64>, t: &DVector<f64>) -> Vec<f64> {
                 .fold(1.0, f64::min);
             for j in 0..n {
                 x[j] += alpha * (z[j] - x[j]);
-                if passive[j] && x[j] <= 1e-15 * scale {
+                if passive[j] && x[j] <= 0.0 {
                     passive[j] = false;
                     x[j] = 0.0;
                 }
             }
+            // The variable that set alpha reaches 0 up to rounding: drop it explicitly.
+            if let Some(k) = (0..n)
+                .filter(|&j| passive[j] && z[j] <= 0.0)
+                .min_by(|&p, &q| (x[p].abs()).total_cmp(&x[q].abs()))
+            {
+                passive[k] = false;
+                x[k] = 0.0;
+            }
         }
     }
-    x
+    x.iter().zip(&norms).map(|(xi, nj)| xi / nj).collect()
 }
 
 #[cfg(test)]

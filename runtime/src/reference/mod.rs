@@ -4,9 +4,18 @@
 //! `shared/paper/faithful-problem.md` for any model behind the small [`ReferenceOcp`] trait
 //! (slices in, `Vec`/`DMatrix` out). It knows no spec and shares no code with the generated
 //! solver in the rest of this crate: its own RK4 with forward sensitivities by the chain rule on
-//! the supplied Jacobians, its own condensing, a Gauss–Newton SQP whose QP subproblems (with
-//! explicit slacks for the soft constraints) are solved by `clarabel`, and a backtracking line
-//! search on the exact cost.
+//! the supplied Jacobians, its own condensing, an SQP whose QP subproblems (with explicit
+//! slacks for the soft constraints) are solved by `clarabel` and polished on their active set,
+//! and a backtracking line search on the exact cost. The QP Hessian is Gauss–Newton first and
+//! then the exact Lagrangian Hessian (central differences of the exact condensed gradient,
+//! safeguarded to be positive definite), because Gauss–Newton alone converges too slowly on
+//! the fish to serve as an oracle (see [`ReferenceSettings::newton_switch`]).
+//!
+//! # Tolerances
+//! - stop when `‖Δw‖∞ ≤ 1e-10` ([`ReferenceSettings::step_tol`]); with the quadratic (Newton)
+//!   final phase the distance to the optimum is then of the same order;
+//! - QP: clarabel gap/feasibility `1e-12`, then active-set polishing (exact up to rounding);
+//! - line search: Armijo `1e-4` with a 10-ulp rounding allowance on the merit.
 //!
 //! # The problem
 //!
@@ -116,11 +125,14 @@ pub trait ReferenceOcp {
 /// Settings of [`solve`]. The defaults are tight: the reference is an oracle, not a controller.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ReferenceSettings {
-    /// SQP iteration limit.
+    /// SQP iteration limit. Default 200 (converged fish solves take ≤ 25; a solve that has
+    /// not converged by then sits at a non-smooth point of the cost, see the crate note).
     pub max_iterations: usize,
-    /// Converged when a full step has `‖Δw‖∞ ≤ step_tol`. Default `1e-10`: the differential
-    /// tests compare controls to `1e-5`, and Gauss–Newton converges linearly, so the step bounds
-    /// the distance to the optimum up to a factor `1/(1 − rate)`.
+    /// Converged when a step has `‖Δw‖∞ ≤ step_tol`, or `‖Δw‖∞ ≤ 1e4 · step_tol` with a
+    /// predicted decrease below 10 ulp of the cost (the rounding floor of an ill-conditioned
+    /// problem). Default `1e-10`: the differential tests compare controls to `1e-5`; in the
+    /// final Newton phase the last step bounds the distance to the optimum (in the linear
+    /// Gauss–Newton phase only up to a factor `1/(1 − rate)`, which is why it is not the end).
     pub step_tol: f64,
     /// Switch from Gauss–Newton to the (safeguarded) exact Lagrangian Hessian once an accepted
     /// step has `‖Δw‖∞ ≤ newton_switch`, or after `newton_after` iterations, and stay there
@@ -155,7 +167,7 @@ pub struct ReferenceSettings {
 impl Default for ReferenceSettings {
     fn default() -> Self {
         Self {
-            max_iterations: 1000,
+            max_iterations: 200,
             step_tol: 1e-10,
             newton_switch: 1e-3,
             newton_after: 10,
@@ -173,7 +185,7 @@ impl Default for ReferenceSettings {
 /// How [`solve`] ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ReferenceStatus {
-    /// A full step with `‖Δw‖∞ ≤ step_tol` was taken (or the QP step was that small).
+    /// The step met the convergence test of [`ReferenceSettings::step_tol`].
     Solved,
     /// `max_iterations` reached.
     MaxIterations,

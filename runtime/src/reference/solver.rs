@@ -669,7 +669,13 @@ pub fn solve(
                     .collect::<Vec<_>>(),
             )
         };
-        if norm <= settings.step_tol {
+        // Converged: a step below `step_tol`, or a step below `1e4 · step_tol` whose predicted
+        // decrease is below 10 ulp of the merit (ill-conditioned problems reach the rounding
+        // floor of the gradient before `step_tol`; further iterations cannot lower J).
+        let rounding = 10.0 * f64::EPSILON * (1.0 + phi0.abs());
+        if norm <= settings.step_tol
+            || (norm <= 1e4 * settings.step_tol && step.predicted.abs() <= rounding)
+        {
             let wn = trial(1.0);
             let en = evaluate(ocp, x0, p, mode, &wn);
             let keep =

@@ -1,0 +1,91 @@
+//! `tsov sweep`: the seeded random-target sweep of issue 5 (`tsov_sim::sweep`), written as
+//! `DIR/sweep.json` and `DIR/sweep_targets.{svg,png}`, with the summary printed as JSON.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use serde_json::json;
+use tsov_sim::nmpc::{self, Config};
+use tsov_sim::sweep::{SweepSpec, run_sweep};
+
+use crate::commands::{CliError, ConfigArg, PlantArg, print_out};
+
+/// Arguments of `tsov sweep`.
+#[derive(Args, Debug)]
+pub struct SweepArgs {
+    /// Number of random cases.
+    #[arg(long, default_value_t = 500)]
+    pub cases: usize,
+    /// Seed of the cases (targets, start headings, current directions).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Plant.
+    #[arg(long, value_enum, default_value = "averaged")]
+    pub plant: PlantArg,
+    /// Speed of a constant water current (m/s), in a random direction per case.
+    #[arg(long, default_value_t = 0.0)]
+    pub current: f64,
+    /// Problem configuration.
+    #[arg(long, value_enum, default_value = "default")]
+    pub config: ConfigArg,
+    /// Controller (`tsov`, `hov`, `vov`, `pe`, `pcpe`, `hov-pid`).
+    #[arg(long, default_value = "tsov")]
+    pub controller: String,
+    /// Override a spec parameter, `NAME=VALUE` (repeatable; for tuning experiments).
+    #[arg(long = "param", value_name = "NAME=VALUE")]
+    pub params: Vec<String>,
+    /// Output directory.
+    #[arg(long, default_value = "out/sweep")]
+    pub out: PathBuf,
+}
+
+/// Parses `NAME=VALUE` overrides.
+pub fn parse_params(items: &[String]) -> Result<Vec<(String, f64)>, CliError> {
+    items
+        .iter()
+        .map(|s| {
+            let (n, v) = s.split_once('=').ok_or_else(|| {
+                CliError::Usage(format!("--param: expected NAME=VALUE, got `{s}`"))
+            })?;
+            let v: f64 = v.trim().parse().map_err(|_| {
+                CliError::Usage(format!("--param: `{v}` in `{s}` is not a number"))
+            })?;
+            if !v.is_finite() {
+                return Err(CliError::Usage(format!("--param: `{s}` is not finite")));
+            }
+            Ok((n.trim().to_owned(), v))
+        })
+        .collect()
+}
+
+/// `tsov sweep`.
+pub fn sweep_cmd(a: &SweepArgs) -> Result<(), CliError> {
+    if a.cases == 0 {
+        return Err(CliError::Usage("--cases: must be at least 1".into()));
+    }
+    if !(a.current.is_finite() && a.current >= 0.0) {
+        return Err(CliError::Usage(
+            "--current: must be a non-negative speed (m/s)".into(),
+        ));
+    }
+    let config: Config = a.config.into();
+    let params = parse_params(&a.params)?;
+    let factory = nmpc::factory_with_params(&a.controller, config, &params)
+        .map_err(|e| CliError::Usage(e.0))?;
+    let mut spec = SweepSpec::new(a.cases, a.seed);
+    spec.plant = a.plant.into();
+    spec.current_speed_mps = a.current;
+    spec.progress = true;
+    let results = run_sweep(&factory, config.name(), &spec);
+    let written = results
+        .write(&a.out)
+        .map_err(|e| CliError::Run(e.to_string()))?;
+    eprintln!("wrote {} files under {}", written.len(), a.out.display());
+    let text = serde_json::to_string_pretty(&json!({
+        "config": config.name(),
+        "params": params.iter().map(|(n, v)| format!("{n}={v}")).collect::<Vec<_>>(),
+        "summary": results.summary,
+    }))
+    .map_err(|e| CliError::Run(e.to_string()))?;
+    print_out(&text)
+}

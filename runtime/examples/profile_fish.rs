@@ -1,0 +1,62 @@
+//! A fixed, deterministic workload for instruction counting: the TSOV closed loop of the
+//! generated paper-faithful fish toward the paper's targets, the plant being the model
+//! integrated finely. Run under callgrind to compare solver versions:
+//!
+//! ```text
+//! cargo build --profile bench -p tsov-runtime --example profile_fish
+//! valgrind --tool=callgrind --callgrind-out-file=cg.out \
+//!     $CARGO_TARGET_DIR/release/examples/profile_fish [sqp|rti] [targets] [steps]
+//! callgrind_annotate cg.out | head -40
+//! ```
+//!
+//! It prints the steps, SQP iterations and converged fraction, so a change that alters the
+//! iterates (not only their cost) is visible next to the instruction count.
+#![allow(missing_docs)]
+
+use tsov_generated::robotic_fish::{Controller, Model as FishModel, NP};
+use tsov_runtime::Settings;
+use tsov_runtime::integrator::Rk4;
+
+const TARGETS: [[f64; 2]; 8] = [
+    [4.0, 0.0],
+    [4.0, -4.0],
+    [0.0, -4.0],
+    [-4.0, -4.0],
+    [-4.0, 0.0],
+    [-4.0, 4.0],
+    [0.0, 4.0],
+    [4.0, 4.0],
+];
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let rti = args.get(1).is_some_and(|a| a == "rti");
+    let targets: usize = args.get(2).and_then(|a| a.parse().ok()).unwrap_or(8);
+    let steps: usize = args.get(3).and_then(|a| a.parse().ok()).unwrap_or(100);
+    let mut settings = Settings::default();
+    settings.rti = rti;
+    // No clock: the workload must not read time (callgrind counts it as noise).
+    settings.clock = None;
+    let (mut n, mut iters, mut converged) = (0usize, 0usize, 0usize);
+    let mut final_dist = 0.0;
+    for t in TARGETS.iter().take(targets) {
+        let mut ctl = Controller::new().with_settings(settings).unwrap();
+        ctl.set_target(t[0], t[1]).unwrap();
+        let p: [f64; NP] = *ctl.params();
+        let mut x = [0.0; 6];
+        for _ in 0..steps {
+            let s = ctl.step(&x).unwrap();
+            n += 1;
+            iters += s.iterations;
+            converged += usize::from(s.status.is_converged());
+            Rk4::integrate(&FishModel, &mut x, &s.u, &p, 1.0, 100);
+        }
+        final_dist += ((x[0] - t[0]).powi(2) + (x[1] - t[1]).powi(2)).sqrt();
+    }
+    println!(
+        "steps {n} iterations {iters} ({:.2}/step) converged {:.3} mean final distance {:.4} m",
+        iters as f64 / n as f64,
+        converged as f64 / n as f64,
+        final_dist / targets as f64
+    );
+}

@@ -1,0 +1,527 @@
+//! The random-target sweep of issue 5: many seeded cases (target distance 1–8 m, any bearing,
+//! random start heading, start at rest), one closed loop each, with success, terminal error,
+//! final speed, time to arrive against a provable lower bound, and the solver's converged
+//! fraction; written as `sweep.json` and a figure over the target plane.
+//!
+//! **Duration rule.** A case runs for `max(100 s, 100 s + 30 s/m × (d − 5 m))`: 100 s up to
+//! 5 m, 190 s at 8 m. The fish's top speed is 0.163 m/s (surge drag against full thrust) and a
+//! half turn takes about 30 s (yaw rate at most 0.103 rad/s), so a target 8 m behind needs
+//! about 100 s of swimming and turning before any braking (the issue's own estimate); 100 s
+//! then leaves no room to stop, and 30 s per metre beyond 5 m keeps the margin of the 4 m
+//! cases (which the lower bound puts at about 30 s).
+//!
+//! **Success** (issue 5): within [`SUCCESS_DISTANCE_M`] of the target and below
+//! [`SUCCESS_SPEED_MPS`] at the end of the run. **Arrival**: the first fine sample (0.1 s)
+//! within the same distance and speed ([`crate::closed_loop::ARRIVE_DISTANCE_M`] and
+//! [`crate::closed_loop::ARRIVE_SPEED_MPS`] are the same numbers).
+//!
+//! **Lower bound on the time to arrive** ([`time_lower_bound`]): with `M_x = M_y = M` the
+//! Coriolis terms of (4a)–(4b) do no work, so the kinetic energy `E = ½M(u² + v²)` obeys
+//! `Ė = F1 u + F2 v − K_x|u|³ − K_y|v|³` with `F1 = K_force K_t u1 / 2 ≤ 0.053 N`,
+//! `|F2| ≤ 0.0212 N`. Hence the speed `s` obeys `ṡ ≤ h(s) := max_θ [F1max max(cos θ, 0) +
+//! F2max |sin θ| − s²(K_x|cos θ|³ + K_y|sin θ|³)] / M`, and by the comparison lemma `s(t) ≤
+//! s_b(t)` with `ṡ_b = h(s_b)`, `s_b(0) = 0` (the fish starts at rest). A current adds at most
+//! its speed. No path is shorter than the straight line, so the time to reach distance `d` is
+//! at least the `T` with `∫₀ᵀ (s_b + |current|) = d`. The bound ignores turning and stopping
+//! (both take time), so it is loose for targets behind; the ratio arrival/bound is therefore
+//! an upper estimate of the controller's inefficiency.
+
+use std::path::{Path, PathBuf};
+
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::SimError;
+use crate::closed_loop::run_closed_loop;
+use crate::experiments::{ControllerFactory, PlantKind};
+use crate::figures::{DrawResult, Figure, save_figure};
+use crate::fish::{K_FORCE, K_T, K_X, K_Y, M_X};
+use crate::plant::WaterCurrent;
+
+/// Success: within this distance of the target at the end of the run (m).
+pub const SUCCESS_DISTANCE_M: f64 = 0.05;
+/// Success: below this speed at the end of the run (m/s).
+pub const SUCCESS_SPEED_MPS: f64 = 0.01;
+/// Smallest target distance (m).
+pub const MIN_DISTANCE_M: f64 = 1.0;
+/// Largest target distance (m).
+pub const MAX_DISTANCE_M: f64 = 8.0;
+
+/// The duration rule (see the module docs): 100 s up to 5 m, then 30 s per metre more.
+pub fn duration_for(distance_m: f64) -> f64 {
+    100.0 + 30.0 * (distance_m - 5.0).max(0.0)
+}
+
+/// What a sweep runs.
+#[derive(Clone, Debug, Serialize)]
+pub struct SweepSpec {
+    /// Number of cases.
+    pub cases: usize,
+    /// Seed of the case generator (targets, start headings, current directions).
+    pub seed: u64,
+    /// Plant.
+    pub plant: PlantKind,
+    /// Speed of a constant water current (m/s) in a random direction per case; 0 for none.
+    pub current_speed_mps: f64,
+    /// Control period (s).
+    pub control_period_s: f64,
+    /// Show a progress bar on stderr.
+    #[serde(skip)]
+    pub progress: bool,
+}
+
+impl SweepSpec {
+    /// `cases` cases from `seed` on the averaged plant, no current, 1 s control period.
+    pub fn new(cases: usize, seed: u64) -> Self {
+        Self {
+            cases,
+            seed,
+            plant: PlantKind::Averaged,
+            current_speed_mps: 0.0,
+            control_period_s: 1.0,
+            progress: false,
+        }
+    }
+}
+
+/// One case: where the fish starts and where it must go.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Case {
+    /// Index in the sweep.
+    pub index: usize,
+    /// Target `[x, y]` (m).
+    pub target: [f64; 2],
+    /// Start state (at the origin, at rest, random heading).
+    pub start: [f64; 6],
+    /// Distance to the target (m).
+    pub distance_m: f64,
+    /// Bearing of the target relative to the start heading, in (−π, π] (rad).
+    pub relative_bearing: f64,
+    /// The water current of this case.
+    pub current: WaterCurrent,
+    /// Simulated time ([`duration_for`]) (s).
+    pub duration_s: f64,
+}
+
+/// The cases of `spec`: distance uniform in area over the 1–8 m annulus, bearing and start
+/// heading uniform, current direction uniform; deterministic in the seed.
+pub fn cases(spec: &SweepSpec) -> Vec<Case> {
+    let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
+    let two_pi = 2.0 * std::f64::consts::PI;
+    (0..spec.cases)
+        .map(|index| {
+            let (a, b) = (MIN_DISTANCE_M * MIN_DISTANCE_M, MAX_DISTANCE_M * MAX_DISTANCE_M);
+            let d = (a + (b - a) * rng.random::<f64>()).sqrt();
+            let bearing = two_pi * rng.random::<f64>();
+            let heading = two_pi * rng.random::<f64>() - std::f64::consts::PI;
+            let cdir = two_pi * rng.random::<f64>();
+            let target = [d * bearing.cos(), d * bearing.sin()];
+            let rel = bearing - heading;
+            Case {
+                index,
+                target,
+                start: [0.0, 0.0, heading, 0.0, 0.0, 0.0],
+                distance_m: d,
+                relative_bearing: rel.sin().atan2(rel.cos()),
+                current: WaterCurrent {
+                    vx: spec.current_speed_mps * cdir.cos(),
+                    vy: spec.current_speed_mps * cdir.sin(),
+                },
+                duration_s: duration_for(d),
+            }
+        })
+        .collect()
+}
+
+/// `h(s)` of the module docs: an upper bound on the rate of change of the speed at speed `s`.
+fn speed_rate_bound(s: f64) -> f64 {
+    let f1 = K_FORCE * K_T * 0.5 / 2.0;
+    let f2 = K_FORCE * K_T * 0.2 / 2.0;
+    let n = 3600;
+    let mut best = f64::NEG_INFINITY;
+    for k in 0..=n {
+        // θ ∈ [0, π/2] suffices: the expression depends on |cos θ| (thrust only helps forward)
+        // and |sin θ|; the forward quadrant dominates the backward one.
+        let th = std::f64::consts::FRAC_PI_2 * f64::from(k) / f64::from(n);
+        let (sn, c) = th.sin_cos();
+        let v = f1 * c + f2 * sn - s * s * (K_X * c.powi(3) + K_Y * sn.powi(3));
+        best = best.max(v);
+    }
+    // The grid maximum may miss the true one by at most the grid step times the largest
+    // slope (< 0.1 N/rad at these speeds): add that margin so the bound stays an upper bound.
+    (best + 0.1 * std::f64::consts::FRAC_PI_2 / f64::from(n)) / M_X
+}
+
+/// The lower bound on the time to come within `SUCCESS_DISTANCE_M` of a target `d` metres
+/// away from rest (module docs), with a current of `current_speed` m/s (s).
+pub fn time_lower_bound(d: f64, current_speed: f64) -> f64 {
+    let goal = (d - SUCCESS_DISTANCE_M).max(0.0);
+    let h = 0.01;
+    let (mut t, mut s, mut x) = (0.0, 0.0_f64, 0.0);
+    while x < goal && t < 10_000.0 {
+        // RK4 on ṡ = h(s); the distance by the trapezoid rule on the monotone s.
+        let k1 = speed_rate_bound(s);
+        let k2 = speed_rate_bound(s + 0.5 * h * k1);
+        let k3 = speed_rate_bound(s + 0.5 * h * k2);
+        let k4 = speed_rate_bound(s + h * k3);
+        let s_new = (s + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)).max(0.0);
+        // Over-estimate the distance (upper Riemann sum of the increasing s): the bound stays
+        // a lower bound on time.
+        let dx = h * (s_new.max(s) + current_speed);
+        if x + dx >= goal {
+            return t + h * (goal - x) / dx;
+        }
+        x += dx;
+        s = s_new;
+        t += h;
+    }
+    t
+}
+
+/// The outcome of one case.
+#[derive(Clone, Debug, Serialize)]
+pub struct CaseResult {
+    /// The case.
+    pub case: Case,
+    /// Within [`SUCCESS_DISTANCE_M`] and below [`SUCCESS_SPEED_MPS`] at the end.
+    pub success: bool,
+    /// Distance to the target at the end (m).
+    pub terminal_error_m: f64,
+    /// Speed at the end (m/s).
+    pub final_speed_mps: f64,
+    /// First time within the success distance and speed (s), if any.
+    pub time_to_arrive_s: Option<f64>,
+    /// [`time_lower_bound`] of this case (s).
+    pub time_lower_bound_s: f64,
+    /// `time_to_arrive_s / time_lower_bound_s`, if arrived.
+    pub time_ratio: Option<f64>,
+    /// Fraction of control steps whose solve ended `Solved`.
+    pub converged_fraction: f64,
+    /// Control steps.
+    pub steps: usize,
+    /// Largest solve time (µs).
+    pub max_solve_us: f64,
+    /// Final heading (rad).
+    pub final_heading: f64,
+    /// Why the case failed (`None` on success): `far` (> 0.5 m at the end), `near` (within
+    /// 0.5 m but outside the success distance), `moving` (within the distance but too fast).
+    pub failure: Option<String>,
+}
+
+/// Summary numbers of a sweep.
+#[derive(Clone, Debug, Serialize)]
+pub struct SweepSummary {
+    /// Cases run.
+    pub cases: usize,
+    /// Successful cases.
+    pub successes: usize,
+    /// `successes / cases`.
+    pub success_rate: f64,
+    /// Over all control steps of all cases: the fraction ending `Solved`.
+    pub solved_fraction: f64,
+    /// Median terminal error (m).
+    pub median_terminal_error_m: f64,
+    /// 95th percentile of the terminal error (m).
+    pub p95_terminal_error_m: f64,
+    /// Largest terminal error (m).
+    pub max_terminal_error_m: f64,
+    /// Median time to arrive over arrived cases (s).
+    pub median_time_to_arrive_s: Option<f64>,
+    /// Median of `time_to_arrive / lower bound` over arrived cases.
+    pub median_time_ratio: Option<f64>,
+    /// 90th percentile of that ratio.
+    pub p90_time_ratio: Option<f64>,
+    /// Largest solve time over all steps (µs).
+    pub max_solve_us: f64,
+    /// Indices of the failed cases.
+    pub failures: Vec<usize>,
+    /// Wall-clock time of the sweep (s).
+    pub wall_time_s: f64,
+}
+
+/// A whole sweep: what ran, per-case results and the summary (`sweep.json`).
+#[derive(Clone, Debug, Serialize)]
+pub struct SweepResults {
+    /// Controller name.
+    pub controller: String,
+    /// Configuration name (`paper`, `default`).
+    pub config: String,
+    /// The sweep's settings.
+    pub spec: SweepSpec,
+    /// The duration rule, in words.
+    pub duration_rule: String,
+    /// Summary.
+    pub summary: SweepSummary,
+    /// One result per case.
+    pub results: Vec<CaseResult>,
+}
+
+fn quantile(mut v: Vec<f64>, q: f64) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    let i = ((v.len() - 1) as f64 * q).round() as usize;
+    v.get(i).copied()
+}
+
+/// Runs one case with a fresh controller from `factory`.
+pub fn run_case(factory: &ControllerFactory, spec: &SweepSpec, case: &Case) -> CaseResult {
+    let mut controller = factory.build();
+    let mut plant = spec.plant.make(case.current);
+    let rec = run_closed_loop(
+        controller.as_mut(),
+        plant.as_mut(),
+        case.target,
+        case.start,
+        case.duration_s,
+        spec.control_period_s,
+        0.0,
+        spec.seed.wrapping_add(case.index as u64),
+    );
+    let s = &rec.summary;
+    let success = s.terminal_error_m < SUCCESS_DISTANCE_M && s.final_speed_mps < SUCCESS_SPEED_MPS;
+    // The run's own arrival uses the same thresholds (closed_loop::ARRIVE_*).
+    let arrive = s.time_to_arrive_s;
+    let cspeed = case.current.vx.hypot(case.current.vy);
+    let lb = time_lower_bound(case.distance_m, cspeed);
+    let failure = if success {
+        None
+    } else if s.terminal_error_m > 0.5 {
+        Some("far".to_owned())
+    } else if s.terminal_error_m >= SUCCESS_DISTANCE_M {
+        Some("near".to_owned())
+    } else {
+        Some("moving".to_owned())
+    };
+    CaseResult {
+        case: *case,
+        success,
+        terminal_error_m: s.terminal_error_m,
+        final_speed_mps: s.final_speed_mps,
+        time_to_arrive_s: arrive,
+        time_lower_bound_s: lb,
+        time_ratio: arrive.map(|t| t / lb),
+        converged_fraction: s.converged_fraction,
+        steps: rec.rows.len(),
+        max_solve_us: s.max_solve_us,
+        final_heading: s.final_state[2],
+        failure,
+    }
+}
+
+/// Runs every case of `spec` in parallel (rayon) with controllers from `factory`.
+pub fn run_sweep(factory: &ControllerFactory, config: &str, spec: &SweepSpec) -> SweepResults {
+    let started = std::time::Instant::now();
+    let all = cases(spec);
+    let bar = if spec.progress {
+        ProgressBar::with_draw_target(Some(all.len() as u64), ProgressDrawTarget::stderr())
+    } else {
+        ProgressBar::hidden()
+    };
+    if let Ok(style) =
+        ProgressStyle::with_template("{spinner} sweep [{bar:30}] {pos}/{len} cases, {elapsed} ({eta} left)")
+    {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    let results: Vec<CaseResult> = all
+        .par_iter()
+        .map(|c| {
+            let r = run_case(factory, spec, c);
+            bar.inc(1);
+            r
+        })
+        .collect();
+    bar.finish_and_clear();
+    let summary = summarise(&results, started.elapsed().as_secs_f64());
+    SweepResults {
+        controller: factory.name.clone(),
+        config: config.to_owned(),
+        spec: spec.clone(),
+        duration_rule: "max(100 s, 100 s + 30 s/m x (distance - 5 m))".to_owned(),
+        summary,
+        results,
+    }
+}
+
+/// The summary of per-case results.
+pub fn summarise(results: &[CaseResult], wall_time_s: f64) -> SweepSummary {
+    let n = results.len();
+    let successes = results.iter().filter(|r| r.success).count();
+    let steps: usize = results.iter().map(|r| r.steps).sum();
+    let solved: f64 = results
+        .iter()
+        .map(|r| r.converged_fraction * r.steps as f64)
+        .sum();
+    let errs: Vec<f64> = results.iter().map(|r| r.terminal_error_m).collect();
+    let arrive: Vec<f64> = results.iter().filter_map(|r| r.time_to_arrive_s).collect();
+    let ratios: Vec<f64> = results.iter().filter_map(|r| r.time_ratio).collect();
+    SweepSummary {
+        cases: n,
+        successes,
+        success_rate: successes as f64 / n.max(1) as f64,
+        solved_fraction: solved / steps.max(1) as f64,
+        median_terminal_error_m: quantile(errs.clone(), 0.5).unwrap_or(f64::NAN),
+        p95_terminal_error_m: quantile(errs.clone(), 0.95).unwrap_or(f64::NAN),
+        max_terminal_error_m: errs.iter().copied().fold(0.0, f64::max),
+        median_time_to_arrive_s: quantile(arrive, 0.5),
+        median_time_ratio: quantile(ratios.clone(), 0.5),
+        p90_time_ratio: quantile(ratios, 0.9),
+        max_solve_us: results.iter().map(|r| r.max_solve_us).fold(0.0, f64::max),
+        failures: results
+            .iter()
+            .filter(|r| !r.success)
+            .map(|r| r.case.index)
+            .collect(),
+        wall_time_s,
+    }
+}
+
+impl SweepResults {
+    /// Writes `sweep.json` and the figure `sweep_targets.{svg,png}` into `dir`; returns the
+    /// paths written.
+    pub fn write(&self, dir: &Path) -> Result<Vec<PathBuf>, SimError> {
+        crate::ensure_dir(dir)?;
+        let json = dir.join("sweep.json");
+        crate::write_json(&json, self)?;
+        let mut out = vec![json];
+        out.extend(save_figure(
+            &SweepFigure {
+                results: self,
+                title: format!(
+                    "{} ({}), {} plant: {}/{} successful",
+                    self.controller,
+                    self.config,
+                    plant_name(self.spec.plant),
+                    self.summary.successes,
+                    self.summary.cases
+                ),
+            },
+            &dir.join("sweep_targets"),
+        )?);
+        Ok(out)
+    }
+}
+
+/// `averaged` or `periodic`.
+pub fn plant_name(p: PlantKind) -> &'static str {
+    match p {
+        PlantKind::Averaged => "averaged",
+        PlantKind::Periodic => "periodic",
+    }
+}
+
+/// The sweep over the target plane: every case's target in the start's body frame (the fish
+/// starts at the origin facing +x), coloured by terminal error (log scale, green ≤ 1 cm to red
+/// ≥ 1 m); failures drawn as black crosses.
+pub struct SweepFigure<'a> {
+    /// The sweep.
+    pub results: &'a SweepResults,
+    /// The caption.
+    pub title: String,
+}
+
+/// Colour of a terminal error on the log scale 1 cm (green) – 1 m (red).
+fn error_color(e: f64) -> RGBColor {
+    let t = ((e.max(1e-3).log10() + 2.0) / 2.0).clamp(0.0, 1.0);
+    let lerp = |a: f64, b: f64| (a + (b - a) * t).round() as u8;
+    RGBColor(lerp(30.0, 220.0), lerp(160.0, 40.0), lerp(60.0, 40.0))
+}
+
+impl Figure for SweepFigure<'_> {
+    fn size(&self) -> (u32, u32) {
+        (720, 760)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
+    where
+        DB::ErrorType: 'static,
+    {
+        let h = MAX_DISTANCE_M + 0.5;
+        let mut chart = ChartBuilder::on(root)
+            .caption(&self.title, ("sans-serif", 18))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(48)
+            .build_cartesian_2d(-h..h, -h..h)?;
+        chart
+            .configure_mesh()
+            .x_desc("target x in the start frame (m), fish facing +x")
+            .y_desc("target y in the start frame (m)")
+            .draw()?;
+        for r in &self.results.results {
+            let (s, c) = r.case.relative_bearing.sin_cos();
+            let p = (r.case.distance_m * c, r.case.distance_m * s);
+            if r.success {
+                chart.draw_series(std::iter::once(Circle::new(
+                    p,
+                    4,
+                    error_color(r.terminal_error_m).filled(),
+                )))?;
+            } else {
+                chart.draw_series(std::iter::once(Cross::new(p, 6, BLACK.stroke_width(2))))?;
+            }
+        }
+        // The fish at the origin.
+        chart.draw_series(std::iter::once(TriangleMarker::new((0.0, 0.0), 8, BLUE)))?;
+        let legend = [
+            ("terminal error 1 cm", error_color(0.01)),
+            ("terminal error 10 cm", error_color(0.1)),
+            ("terminal error 1 m", error_color(1.0)),
+        ];
+        for (i, (label, color)) in legend.iter().enumerate() {
+            let y = h - 0.6 - 0.6 * i as f64;
+            chart.draw_series(std::iter::once(Circle::new((-h + 0.5, y), 4, color.filled())))?;
+            chart.draw_series(std::iter::once(Text::new(
+                (*label).to_owned(),
+                (-h + 0.8, y + 0.2),
+                ("sans-serif", 13),
+            )))?;
+        }
+        chart.draw_series(std::iter::once(Cross::new(
+            (-h + 0.5, h - 2.4),
+            6,
+            BLACK.stroke_width(2),
+        )))?;
+        chart.draw_series(std::iter::once(Text::new(
+            "failure".to_owned(),
+            (-h + 0.8, h - 2.2),
+            ("sans-serif", 13),
+        )))?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cases_are_seeded_and_in_range() {
+        let spec = SweepSpec::new(50, 3);
+        let a = cases(&spec);
+        assert_eq!(a, cases(&spec));
+        assert_ne!(a, cases(&SweepSpec::new(50, 4)));
+        for c in &a {
+            assert!((MIN_DISTANCE_M..=MAX_DISTANCE_M).contains(&c.distance_m));
+            assert!((c.target[0].hypot(c.target[1]) - c.distance_m).abs() < 1e-12);
+            assert_eq!(c.start[3..], [0.0; 3]);
+        }
+    }
+
+    #[test]
+    fn lower_bound_is_below_straight_line_at_top_speed_plus_spinup() {
+        // Top speed from the energy balance with full thrust straight ahead.
+        let top = (K_FORCE * K_T * 0.5 / 2.0 / K_X).sqrt();
+        let t4 = time_lower_bound(4.0, 0.0);
+        assert!(t4 > (4.0 - SUCCESS_DISTANCE_M) / (top * 1.05), "{t4}");
+        assert!(t4 < 4.0 / top + 30.0, "{t4}");
+        assert!(time_lower_bound(8.0, 0.0) > t4);
+        assert!(time_lower_bound(4.0, 0.02) < t4);
+    }
+}
