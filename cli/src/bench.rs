@@ -270,7 +270,11 @@ fn panoc_replay(
     let nw = lo.len();
     let oracle = RefCell::new(oracle);
     let mut cache = PANOCCache::new(nw, tol, 10);
-    let mut u: Vec<f64> = lo.iter().zip(&hi).map(|(l, h)| 0.0f64.max(*l).min(*h)).collect();
+    let mut u: Vec<f64> = lo
+        .iter()
+        .zip(&hi)
+        .map(|(l, h)| 0.0f64.max(*l).min(*h))
+        .collect();
     let mut out = PanocRun {
         us: Vec::new(),
         converged: 0,

@@ -6,8 +6,8 @@ use std::time::Instant;
 
 use clap::Args;
 use serde_json::{Value, json};
-use tsov_runtime::{Controller, Model};
 use tsov_runtime::reference::{self, ReferenceSettings};
+use tsov_runtime::{Controller, Model};
 use tsov_sim::experiments::{PlantKind, SweepConfig};
 use tsov_sim::nmpc::{self, ALL_CONTROLLERS, Config, workspace_root};
 use tsov_sim::spec_ocp::SpecOcp;

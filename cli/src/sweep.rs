@@ -25,6 +25,9 @@ pub struct SweepArgs {
     /// Speed of a constant water current (m/s), in a random direction per case.
     #[arg(long, default_value_t = 0.0)]
     pub current: f64,
+    /// Factor on the duration rule (1: 100 s up to 5 m, +30 s per metre beyond).
+    #[arg(long, default_value_t = 1.0)]
+    pub duration_scale: f64,
     /// Problem configuration.
     #[arg(long, value_enum, default_value = "default")]
     pub config: ConfigArg,
@@ -47,9 +50,10 @@ pub fn parse_params(items: &[String]) -> Result<Vec<(String, f64)>, CliError> {
             let (n, v) = s.split_once('=').ok_or_else(|| {
                 CliError::Usage(format!("--param: expected NAME=VALUE, got `{s}`"))
             })?;
-            let v: f64 = v.trim().parse().map_err(|_| {
-                CliError::Usage(format!("--param: `{v}` in `{s}` is not a number"))
-            })?;
+            let v: f64 = v
+                .trim()
+                .parse()
+                .map_err(|_| CliError::Usage(format!("--param: `{v}` in `{s}` is not a number")))?;
             if !v.is_finite() {
                 return Err(CliError::Usage(format!("--param: `{s}` is not finite")));
             }
@@ -68,6 +72,9 @@ pub fn sweep_cmd(a: &SweepArgs) -> Result<(), CliError> {
             "--current: must be a non-negative speed (m/s)".into(),
         ));
     }
+    if !(a.duration_scale.is_finite() && a.duration_scale > 0.0) {
+        return Err(CliError::Usage("--duration-scale: must be positive".into()));
+    }
     let config: Config = a.config.into();
     let params = parse_params(&a.params)?;
     let factory = nmpc::factory_with_params(&a.controller, config, &params)
@@ -75,6 +82,7 @@ pub fn sweep_cmd(a: &SweepArgs) -> Result<(), CliError> {
     let mut spec = SweepSpec::new(a.cases, a.seed);
     spec.plant = a.plant.into();
     spec.current_speed_mps = a.current;
+    spec.duration_scale = a.duration_scale;
     spec.progress = true;
     let results = run_sweep(&factory, config.name(), &spec);
     let written = results

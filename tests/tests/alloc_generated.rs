@@ -95,7 +95,11 @@ fn non_finite_measurement_is_an_error_and_changes_nothing() {
         for i in 0..6 {
             let mut x = [0.1, -0.2, 0.3, 0.05, 0.0, 0.01];
             x[i] = bad;
-            assert_eq!(ctl.step(&x), Err(StepError::NonFiniteState), "x[{i}] = {bad}");
+            assert_eq!(
+                ctl.step(&x),
+                Err(StepError::NonFiniteState),
+                "x[{i}] = {bad}"
+            );
             assert_eq!(*ctl.controls(), w);
             assert_eq!(ctl.mode(), mode);
             assert_eq!(*ctl.params(), params);

@@ -90,7 +90,14 @@ fn compare(ocp: &SpecOcp, case: &Case) -> Outcome {
 
     // Reference, from the same cold start.
     let w0 = [0.0; NW];
-    let sol = reference::solve(ocp, &case.x0, &p, case.mode, &w0, &ReferenceSettings::default());
+    let sol = reference::solve(
+        ocp,
+        &case.x0,
+        &p,
+        case.mode,
+        &w0,
+        &ReferenceSettings::default(),
+    );
 
     let gen_solved = info.status.is_converged();
     let ref_solved = sol.status == ReferenceStatus::Solved;

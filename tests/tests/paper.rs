@@ -70,7 +70,11 @@ fn paper_sweep_writes_schema_figures_and_report() {
         for ext in ["svg", "png"] {
             let p = dir.join(format!("{stem}.{ext}"));
             let len = std::fs::metadata(&p).map(|m| m.len()).unwrap_or(0);
-            assert!(len > 1000, "{} is missing or tiny ({len} bytes)", p.display());
+            assert!(
+                len > 1000,
+                "{} is missing or tiny ({len} bytes)",
+                p.display()
+            );
         }
     }
     let csvs = written
@@ -86,7 +90,10 @@ fn paper_sweep_writes_schema_figures_and_report() {
     let claims: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("agreement.json")).unwrap())
             .unwrap();
-    assert!(claims.as_array().unwrap().len() >= 6, "every Sect. 4 claim is checked");
+    assert!(
+        claims.as_array().unwrap().len() >= 6,
+        "every Sect. 4 claim is checked"
+    );
 
     // The one result of the faithful problem this reproduction is sure of: TSOV reaches (4, 0).
     let tsov_4_0 = results.run("tsov", [4.0, 0.0]).unwrap();
