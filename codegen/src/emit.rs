@@ -345,8 +345,12 @@ impl<'a> Emitter<'a> {
         let mut trig: BTreeMap<usize, (Option<usize>, Option<usize>)> = BTreeMap::new();
         for (i, node) in g.nodes().iter().enumerate() {
             match *node {
-                Node::Call1(Func::Sin, a) if reach[i] => trig.entry(a.index()).or_default().0 = Some(i),
-                Node::Call1(Func::Cos, a) if reach[i] => trig.entry(a.index()).or_default().1 = Some(i),
+                Node::Call1(Func::Sin, a) if reach[i] => {
+                    trig.entry(a.index()).or_default().0 = Some(i)
+                }
+                Node::Call1(Func::Cos, a) if reach[i] => {
+                    trig.entry(a.index()).or_default().1 = Some(i)
+                }
                 _ => {}
             }
         }

@@ -156,7 +156,9 @@ impl<'s> Validator<'s> {
             .filter(|d| !d.is_empty())
             .copied()
             .collect::<Vec<_>>()
-            .join("\n");
+            // A blank line between the file's `//!` text and the model's `///` text: they are
+            // separate paragraphs (and a list ending the first must not swallow the second).
+            .join("\n\n");
 
         // 2. Declare every value name, in file order.
         let (mut nc, mut np, mut ns, mut ni, mut nl, mut no) = (0, 0, 0, 0, 0, 0);

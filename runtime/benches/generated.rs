@@ -49,7 +49,14 @@ fn bench_kernels(c: &mut Criterion) {
     c.bench_function("kernel_dynamics_jacobian", |b| {
         let (mut xdot, mut jx, mut ju) = ([0.0; 6], [[0.0; 6]; 6], [[0.0; 2]; 6]);
         b.iter(|| {
-            m.dynamics_jacobian(black_box(&x), black_box(&u), &p, &mut xdot, &mut jx, &mut ju);
+            m.dynamics_jacobian(
+                black_box(&x),
+                black_box(&u),
+                &p,
+                &mut xdot,
+                &mut jx,
+                &mut ju,
+            );
             black_box((&xdot, &jx, &ju));
         })
     });

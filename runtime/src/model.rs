@@ -124,7 +124,8 @@ pub trait Model<const NX: usize, const NU: usize, const NP: usize, const NY: usi
         let mut jx = [[0.0; NX]; NX];
         let mut ju = [[0.0; NU]; NX];
         self.dynamics_jacobian(x, u, p, xdot, &mut jx, &mut ju);
-        for ((jx_i, ju_i), (da_i, db_i)) in jx.iter().zip(&ju).zip(da.iter_mut().zip(db.iter_mut())) {
+        for ((jx_i, ju_i), (da_i, db_i)) in jx.iter().zip(&ju).zip(da.iter_mut().zip(db.iter_mut()))
+        {
             *da_i = [0.0; NX];
             *db_i = *ju_i;
             for (&f, (ta_m, tb_m)) in jx_i.iter().zip(ta.iter().zip(tb)) {

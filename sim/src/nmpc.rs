@@ -46,6 +46,8 @@ pub trait FishNmpc: Send {
     fn step(&mut self, x: &[f64; 6]) -> Result<Step<2>, StepError>;
     /// The current mode's name.
     fn mode_name(&self) -> &'static str;
+    /// The predicted state one control period after the last solve's initial state.
+    fn predicted_next(&self) -> Option<[f64; 6]>;
 }
 
 impl<
@@ -76,6 +78,9 @@ where
     }
     fn mode_name(&self) -> &'static str {
         Controller::mode_name(self)
+    }
+    fn predicted_next(&self) -> Option<[f64; 6]> {
+        self.state_at(1).copied()
     }
 }
 
@@ -212,19 +217,47 @@ pub fn build_dyn(name: &str, config: Config) -> Result<Box<dyn FishNmpc>, NmpcEr
     }
 }
 
+/// Gain of the current estimator (per control period).
+pub const CURRENT_GAIN: f64 = 0.5;
+/// Largest current the estimator reports (m/s).
+pub const CURRENT_MAX: f64 = 0.1;
+
+/// The water-current estimator of the default configuration (offset-free MPC): after each
+/// step it remembers the model's prediction of the position one period ahead; at the next
+/// step the prediction error of the position, divided by the period, is a measurement of the
+/// unmodelled world-frame drift, and the estimate moves toward it by [`CURRENT_GAIN`]. The
+/// estimate is written to the spec's `c_X`, `c_Y` parameters, which the default spec adds to
+/// its kinematics. Specs without them (the paper spec) get no estimator.
+#[derive(Clone, Copy, Debug, Default)]
+struct CurrentEstimator {
+    estimate: [f64; 2],
+    predicted: Option<[f64; 2]>,
+}
+
 /// A generated NMPC controller in the closed loop.
 pub struct GeneratedNmpc {
     name: String,
     inner: Box<dyn FishNmpc>,
+    /// `Some` when the spec has the current parameters `c_X`, `c_Y`.
+    estimator: Option<CurrentEstimator>,
 }
 
 impl GeneratedNmpc {
     /// Controller `name` of `config`, targeting the spec's default target until told otherwise.
     pub fn new(name: &str, config: Config) -> Result<Self, NmpcError> {
+        let mut inner = build_dyn(name, config)?;
+        let has_current =
+            inner.set_param_named("c_X", 0.0).is_ok() && inner.set_param_named("c_Y", 0.0).is_ok();
         Ok(Self {
             name: name.to_owned(),
-            inner: build_dyn(name, config)?,
+            inner,
+            estimator: has_current.then(CurrentEstimator::default),
         })
+    }
+
+    /// The current estimate `[c_X, c_Y]` (m/s), if this controller estimates one.
+    pub fn current_estimate(&self) -> Option<[f64; 2]> {
+        self.estimator.map(|e| e.estimate)
     }
 
     /// Controller `name` of `config` with parameters overridden (`(name, value)` pairs, e.g.
@@ -256,6 +289,11 @@ impl FeedbackController for GeneratedNmpc {
 
     fn reset(&mut self) {
         self.inner.reset();
+        if let Some(e) = &mut self.estimator {
+            *e = CurrentEstimator::default();
+            let _ = self.inner.set_param_named("c_X", 0.0);
+            let _ = self.inner.set_param_named("c_Y", 0.0);
+        }
     }
 
     fn set_target(&mut self, x: f64, y: f64) {
@@ -266,7 +304,22 @@ impl FeedbackController for GeneratedNmpc {
 
     fn control(&mut self, _t: f64, x: &[f64; 6]) -> ControlDecision {
         let start = Instant::now();
+        if let Some(e) = &mut self.estimator
+            && let Some(p) = e.predicted
+            && x[0].is_finite()
+            && x[1].is_finite()
+        {
+            // One control period is the model's dt (1 s): the error is a velocity.
+            for (i, c) in e.estimate.iter_mut().enumerate() {
+                *c = (*c + CURRENT_GAIN * (x[i] - p[i])).clamp(-CURRENT_MAX, CURRENT_MAX);
+            }
+            let _ = self.inner.set_param_named("c_X", e.estimate[0]);
+            let _ = self.inner.set_param_named("c_Y", e.estimate[1]);
+        }
         let result = self.inner.step(x);
+        if let Some(e) = &mut self.estimator {
+            e.predicted = self.inner.predicted_next().map(|s| [s[0], s[1]]);
+        }
         let solve_us = start.elapsed().as_secs_f64() * 1e6;
         match result {
             Ok(step) => ControlDecision {

@@ -70,6 +70,9 @@ pub struct SweepSpec {
     pub current_speed_mps: f64,
     /// Control period (s).
     pub control_period_s: f64,
+    /// Factor on [`duration_for`] (1 for the rule; the periodic plant, which cruises
+    /// at 0.56× the averaged model's speed and turns about 6× slower, needs more).
+    pub duration_scale: f64,
     /// Show a progress bar on stderr.
     #[serde(skip)]
     pub progress: bool,
@@ -84,6 +87,7 @@ impl SweepSpec {
             plant: PlantKind::Averaged,
             current_speed_mps: 0.0,
             control_period_s: 1.0,
+            duration_scale: 1.0,
             progress: false,
         }
     }
@@ -115,7 +119,10 @@ pub fn cases(spec: &SweepSpec) -> Vec<Case> {
     let two_pi = 2.0 * std::f64::consts::PI;
     (0..spec.cases)
         .map(|index| {
-            let (a, b) = (MIN_DISTANCE_M * MIN_DISTANCE_M, MAX_DISTANCE_M * MAX_DISTANCE_M);
+            let (a, b) = (
+                MIN_DISTANCE_M * MIN_DISTANCE_M,
+                MAX_DISTANCE_M * MAX_DISTANCE_M,
+            );
             let d = (a + (b - a) * rng.random::<f64>()).sqrt();
             let bearing = two_pi * rng.random::<f64>();
             let heading = two_pi * rng.random::<f64>() - std::f64::consts::PI;
@@ -132,7 +139,7 @@ pub fn cases(spec: &SweepSpec) -> Vec<Case> {
                     vx: spec.current_speed_mps * cdir.cos(),
                     vy: spec.current_speed_mps * cdir.sin(),
                 },
-                duration_s: duration_for(d),
+                duration_s: duration_for(d) * spec.duration_scale,
             }
         })
         .collect()
@@ -192,7 +199,9 @@ pub struct CaseResult {
     pub success: bool,
     /// Distance to the target at the end (m).
     pub terminal_error_m: f64,
-    /// Speed at the end (m/s).
+    /// Ground speed at the end, `|R(ψ)(u, v) + current|` (m/s): with a current, holding
+    /// station needs a water-relative speed equal to the current's, so success is judged on
+    /// the speed over ground (without a current the two are the same).
     pub final_speed_mps: f64,
     /// First time within the success distance and speed (s), if any.
     pub time_to_arrive_s: Option<f64>,
@@ -285,9 +294,27 @@ pub fn run_case(factory: &ControllerFactory, spec: &SweepSpec, case: &Case) -> C
         spec.seed.wrapping_add(case.index as u64),
     );
     let s = &rec.summary;
-    let success = s.terminal_error_m < SUCCESS_DISTANCE_M && s.final_speed_mps < SUCCESS_SPEED_MPS;
-    // The run's own arrival uses the same thresholds (closed_loop::ARRIVE_*).
-    let arrive = s.time_to_arrive_s;
+    let [_, _, psi, u, v, _] = s.final_state;
+    let (sn, cs) = psi.sin_cos();
+    let ground = (cs * u - sn * v + case.current.vx).hypot(sn * u + cs * v + case.current.vy);
+    let success = s.terminal_error_m < SUCCESS_DISTANCE_M && ground < SUCCESS_SPEED_MPS;
+    // The run's own arrival uses the same thresholds (closed_loop::ARRIVE_*), on the
+    // water-relative speed; with a current the arrival is judged like success instead: the
+    // first control instant from which the fish stays within the distance to the end.
+    let arrive = if case.current == WaterCurrent::default() {
+        s.time_to_arrive_s
+    } else {
+        let mut first = None;
+        for r in rec.rows.iter().rev() {
+            let d = (r.state[0] - case.target[0]).hypot(r.state[1] - case.target[1]);
+            if d < SUCCESS_DISTANCE_M {
+                first = Some(r.t);
+            } else {
+                break;
+            }
+        }
+        first.filter(|_| success)
+    };
     let cspeed = case.current.vx.hypot(case.current.vy);
     let lb = time_lower_bound(case.distance_m, cspeed);
     let failure = if success {
@@ -303,7 +330,7 @@ pub fn run_case(factory: &ControllerFactory, spec: &SweepSpec, case: &Case) -> C
         case: *case,
         success,
         terminal_error_m: s.terminal_error_m,
-        final_speed_mps: s.final_speed_mps,
+        final_speed_mps: ground,
         time_to_arrive_s: arrive,
         time_lower_bound_s: lb,
         time_ratio: arrive.map(|t| t / lb),
@@ -324,9 +351,9 @@ pub fn run_sweep(factory: &ControllerFactory, config: &str, spec: &SweepSpec) ->
     } else {
         ProgressBar::hidden()
     };
-    if let Ok(style) =
-        ProgressStyle::with_template("{spinner} sweep [{bar:30}] {pos}/{len} cases, {elapsed} ({eta} left)")
-    {
+    if let Ok(style) = ProgressStyle::with_template(
+        "{spinner} sweep [{bar:30}] {pos}/{len} cases, {elapsed} ({eta} left)",
+    ) {
         bar.set_style(style.progress_chars("=> "));
     }
     let results: Vec<CaseResult> = all
@@ -343,7 +370,10 @@ pub fn run_sweep(factory: &ControllerFactory, config: &str, spec: &SweepSpec) ->
         controller: factory.name.clone(),
         config: config.to_owned(),
         spec: spec.clone(),
-        duration_rule: "max(100 s, 100 s + 30 s/m x (distance - 5 m))".to_owned(),
+        duration_rule: format!(
+            "{} x max(100 s, 100 s + 30 s/m x (distance - 5 m))",
+            spec.duration_scale
+        ),
         summary,
         results,
     }
@@ -476,7 +506,11 @@ impl Figure for SweepFigure<'_> {
         ];
         for (i, (label, color)) in legend.iter().enumerate() {
             let y = h - 0.6 - 0.6 * i as f64;
-            chart.draw_series(std::iter::once(Circle::new((-h + 0.5, y), 4, color.filled())))?;
+            chart.draw_series(std::iter::once(Circle::new(
+                (-h + 0.5, y),
+                4,
+                color.filled(),
+            )))?;
             chart.draw_series(std::iter::once(Text::new(
                 (*label).to_owned(),
                 (-h + 0.8, y + 0.2),
