@@ -246,6 +246,12 @@ pub struct PaperArgs {
     /// Simulated time per run (s).
     #[arg(long, default_value_t = 100.0)]
     pub duration: f64,
+    /// Cases of the random sweep in the paper-vs-default comparison section (0: no section).
+    #[arg(long, default_value_t = 40)]
+    pub compare_cases: usize,
+    /// Seed of that sweep.
+    #[arg(long, default_value_t = 1)]
+    pub compare_seed: u64,
 }
 
 /// Arguments of `tsov deploy`.
@@ -651,7 +657,21 @@ pub fn paper_cmd(a: &PaperArgs) -> Result<(), CliError> {
     let mut sweep = SweepConfig::paper();
     sweep.duration_s = a.duration;
     let results = tsov_sim::paper_sweep(&factories, &tsov_sim::experiments::PAPER_TARGETS, &sweep);
-    let written = tsov_sim::report::write_paper(&results, config, &a.out).map_err(run_err)?;
+    let comparison = (a.compare_cases > 0).then(|| {
+        tsov_sim::report::Comparison::run(
+            &tsov_sim::experiments::PAPER_TARGETS,
+            a.duration,
+            a.compare_cases,
+            a.compare_seed,
+        )
+    });
+    let written = tsov_sim::report::write_paper_with_comparison(
+        &results,
+        config,
+        &a.out,
+        comparison.as_ref(),
+    )
+    .map_err(run_err)?;
     eprintln!("wrote {} files under {}", written.len(), a.out.display());
     print_out(&results.terminal_error_table())
 }

@@ -33,19 +33,25 @@ fn main() {
     let rti = args.get(1).is_some_and(|a| a == "rti");
     let targets: usize = args.get(2).and_then(|a| a.parse().ok()).unwrap_or(8);
     let steps: usize = args.get(3).and_then(|a| a.parse().ok()).unwrap_or(100);
-    let mut settings = Settings::default();
-    settings.rti = rti;
-    // No clock: the workload must not read time (callgrind counts it as noise).
-    settings.clock = None;
+    // No solver clock (the time budget is off); the example times each step itself, a few
+    // hundred instructions per step under callgrind.
+    let settings = Settings {
+        rti,
+        clock: None,
+        ..Settings::default()
+    };
     let (mut n, mut iters, mut converged) = (0usize, 0usize, 0usize);
     let mut final_dist = 0.0;
+    let mut us = Vec::with_capacity(targets * steps);
     for t in TARGETS.iter().take(targets) {
         let mut ctl = Controller::new().with_settings(settings).unwrap();
         ctl.set_target(t[0], t[1]).unwrap();
         let p: [f64; NP] = *ctl.params();
         let mut x = [0.0; 6];
         for _ in 0..steps {
+            let t0 = std::time::Instant::now();
             let s = ctl.step(&x).unwrap();
+            us.push(t0.elapsed().as_secs_f64() * 1e6);
             n += 1;
             iters += s.iterations;
             converged += usize::from(s.status.is_converged());
@@ -53,6 +59,15 @@ fn main() {
         }
         final_dist += ((x[0] - t[0]).powi(2) + (x[1] - t[1]).powi(2)).sqrt();
     }
+    us.sort_by(f64::total_cmp);
+    let rank = |q: f64| us[((q * us.len() as f64).ceil() as usize).clamp(1, us.len()) - 1];
+    println!(
+        "wall µs per step: median {:.1} p90 {:.1} p99 {:.1} max {:.1}",
+        rank(0.5),
+        rank(0.9),
+        rank(0.99),
+        us[us.len() - 1]
+    );
     println!(
         "steps {n} iterations {iters} ({:.2}/step) converged {:.3} mean final distance {:.4} m",
         iters as f64 / n as f64,

@@ -35,6 +35,202 @@ struct TableRow {
     median: String,
 }
 
+/// One target of the side-by-side comparison of the two configurations' TSOV.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ComparisonRow {
+    /// Target `(x, y)`.
+    pub target: String,
+    /// Paper configuration: terminal error (m), final speed (m/s), arrival (s or `–`).
+    pub paper: (String, String, String),
+    /// Default configuration: the same three.
+    pub default: (String, String, String),
+}
+
+/// The report section comparing the paper-faithful and default configurations (issue 5):
+/// TSOV on the 8 paper targets with both, and a seeded random sweep with both.
+pub struct Comparison {
+    /// TSOV of the paper configuration on the paper targets.
+    pub paper_runs: Vec<RunRecord>,
+    /// TSOV of the default configuration on the same targets.
+    pub default_runs: Vec<RunRecord>,
+    /// The sweep with the paper configuration.
+    pub paper_sweep: crate::sweep::SweepResults,
+    /// The same sweep with the default configuration.
+    pub default_sweep: crate::sweep::SweepResults,
+}
+
+impl Comparison {
+    /// Runs TSOV of both configurations on `targets` for `duration_s` (averaged plant, from
+    /// rest at the origin) and the sweep of `cases` cases from `seed` with both.
+    pub fn run(targets: &[[f64; 2]], duration_s: f64, cases: usize, seed: u64) -> Self {
+        use rayon::prelude::*;
+        let run_all = |config: Config| -> Vec<RunRecord> {
+            let Ok(f) = crate::nmpc::factory("tsov", config) else {
+                return Vec::new();
+            };
+            targets
+                .par_iter()
+                .map(|&t| {
+                    let mut c = f.build();
+                    let mut p = crate::AveragedPlant::new();
+                    crate::run_closed_loop(c.as_mut(), &mut p, t, [0.0; 6], duration_s, 1.0, 0.0, 0)
+                })
+                .collect()
+        };
+        let sweep = |config: Config| {
+            let f = crate::nmpc::factory("tsov", config)
+                .unwrap_or_else(|_| crate::experiments::ControllerFactory::pid());
+            crate::sweep::run_sweep(
+                &f,
+                config.name(),
+                &crate::sweep::SweepSpec::new(cases, seed),
+            )
+        };
+        Comparison {
+            paper_runs: run_all(Config::Paper),
+            default_runs: run_all(Config::Default),
+            paper_sweep: sweep(Config::Paper),
+            default_sweep: sweep(Config::Default),
+        }
+    }
+
+    fn rows(&self) -> Vec<ComparisonRow> {
+        let cell = |r: &RunRecord| {
+            (
+                format!("{:.4}", r.summary.terminal_error_m),
+                format!("{:.4}", r.summary.final_speed_mps),
+                r.summary
+                    .time_to_arrive_s
+                    .map_or("–".to_owned(), |t| format!("{t:.0}")),
+            )
+        };
+        self.paper_runs
+            .iter()
+            .zip(&self.default_runs)
+            .map(|(p, d)| ComparisonRow {
+                target: format!("({}, {})", p.summary.target[0], p.summary.target[1]),
+                paper: cell(p),
+                default: cell(d),
+            })
+            .collect()
+    }
+
+    fn sweep_rows(&self) -> Vec<(String, String, String)> {
+        let (p, d) = (&self.paper_sweep.summary, &self.default_sweep.summary);
+        let opt = |v: Option<f64>| v.map_or("–".to_owned(), |v| format!("{v:.2}"));
+        vec![
+            (
+                "successes (5 cm, 1 cm/s at the end)".into(),
+                format!("{}/{}", p.successes, p.cases),
+                format!("{}/{}", d.successes, d.cases),
+            ),
+            (
+                "solves Solved".into(),
+                format!("{:.1} %", 100.0 * p.solved_fraction),
+                format!("{:.1} %", 100.0 * d.solved_fraction),
+            ),
+            (
+                "median terminal error (m)".into(),
+                format!("{:.4}", p.median_terminal_error_m),
+                format!("{:.4}", d.median_terminal_error_m),
+            ),
+            (
+                "median arrival / lower bound".into(),
+                opt(p.median_time_ratio),
+                opt(d.median_time_ratio),
+            ),
+            (
+                "largest solve time (ms)".into(),
+                format!("{:.0}", p.max_solve_us / 1e3),
+                format!("{:.0}", d.max_solve_us / 1e3),
+            ),
+        ]
+    }
+
+    /// The account of what limits the paper configuration, from the measured runs.
+    fn account(&self) -> Vec<String> {
+        let still = self
+            .paper_runs
+            .iter()
+            .filter(|r| r.summary.path_length_m < 0.1)
+            .map(|r| format!("({}, {})", r.summary.target[0], r.summary.target[1]))
+            .collect::<Vec<_>>();
+        let bound = time_on_velocity_bound(4.0, 0.02);
+        vec![
+            format!(
+                "Velocity bound: swimming exactly at V_max(r) with τ = 50 s takes {bound:.0} s \
+                 from 4 m to 2 cm, so the faithful V_e ≥ 0 penalty forbids a 2 cm result in 100 s \
+                 (the default spec makes τ a parameter, 8 s)."
+            ),
+            format!(
+                "Stand-still optimum: the faithful TSOV never moved toward {} (path < 0.1 m). \
+                 From rest the cold start w = 0 converges, in both the generated and the \
+                 reference solver, to a local optimum about twice the cost of turning and \
+                 swimming (docs/faithful-limits.md: multi-start); the α_v = atan2(·) of the \
+                 regularised surge u + ε jumps by ±45° for a sway of 1 mm/s, which builds the \
+                 barrier around w = 0.",
+                if still.is_empty() {
+                    "no target".to_owned()
+                } else {
+                    still.join(", ")
+                }
+            ),
+            "No heading weight in stage 2 (Q = diag(100, 0, 10)): a fish that overshoots or whose \
+             velocity points away is not pulled back; the default formulation keeps a distance- \
+             faded heading residual and tracks a velocity vector aimed at the target."
+                .to_owned(),
+        ]
+    }
+}
+
+/// Both configurations' TSOV trajectories on the paper targets, side by side.
+struct ComparisonFigure<'a> {
+    cmp: &'a Comparison,
+}
+
+impl crate::figures::Figure for ComparisonFigure<'_> {
+    fn size(&self) -> (u32, u32) {
+        (1000, 520)
+    }
+
+    fn draw<DB: plotters::prelude::DrawingBackend>(
+        &self,
+        root: &plotters::prelude::DrawingArea<DB, plotters::coord::Shift>,
+    ) -> crate::figures::DrawResult
+    where
+        DB::ErrorType: 'static,
+    {
+        use plotters::prelude::*;
+        let panels = root.split_evenly((1, 2));
+        for (panel, (runs, title)) in panels.iter().zip([
+            (&self.cmp.paper_runs, "TSOV, paper configuration"),
+            (&self.cmp.default_runs, "TSOV, default configuration"),
+        ]) {
+            let mut chart = ChartBuilder::on(panel)
+                .caption(title, ("sans-serif", 18))
+                .margin(10)
+                .x_label_area_size(35)
+                .y_label_area_size(40)
+                .build_cartesian_2d(-5.5f64..5.5f64, -5.5f64..5.5f64)?;
+            chart
+                .configure_mesh()
+                .x_desc("X (m)")
+                .y_desc("Y (m)")
+                .draw()?;
+            for (i, run) in runs.iter().enumerate() {
+                let color = Palette99::pick(i).to_rgba();
+                let mut pts: Vec<(f64, f64)> =
+                    run.rows.iter().map(|r| (r.state[0], r.state[1])).collect();
+                pts.push((run.summary.final_state[0], run.summary.final_state[1]));
+                chart.draw_series(LineSeries::new(pts, color.stroke_width(2)))?;
+                let t = run.summary.target;
+                chart.draw_series(std::iter::once(Cross::new((t[0], t[1]), 6, RED)))?;
+            }
+        }
+        Ok(())
+    }
+}
+
 #[derive(Template)]
 #[template(path = "report.html")]
 struct ReportPage<'a> {
@@ -47,6 +243,18 @@ struct ReportPage<'a> {
     settings: Vec<(String, String)>,
     wall_time: String,
     spec_sha: &'a str,
+    /// The comparison section: per-target rows, sweep rows, account, figure, sweep figures.
+    comparison: Option<ComparisonView>,
+}
+
+/// The comparison section as the template shows it.
+struct ComparisonView {
+    rows: Vec<ComparisonRow>,
+    sweep_rows: Vec<(String, String, String)>,
+    sweep_cases: usize,
+    sweep_seed: u64,
+    account: Vec<String>,
+    figures: Vec<String>,
 }
 
 /// Time the velocity bound (9) needs to bring the fish from `r0` to `r1` if it swims exactly
@@ -274,7 +482,47 @@ pub fn write_paper(
     config: Config,
     dir: &Path,
 ) -> Result<Vec<PathBuf>, SimError> {
+    write_paper_with_comparison(results, config, dir, None)
+}
+
+/// As [`write_paper`], plus the section comparing the paper-faithful and default
+/// configurations when `comparison` is given (`comparison/` holds its JSON and figures).
+pub fn write_paper_with_comparison(
+    results: &PaperResults,
+    config: Config,
+    dir: &Path,
+    comparison: Option<&Comparison>,
+) -> Result<Vec<PathBuf>, SimError> {
     ensure_dir(dir)?;
+    let mut comparison_view = None;
+    let mut comparison_files = Vec::new();
+    if let Some(cmp) = comparison {
+        let cdir = dir.join("comparison");
+        ensure_dir(&cdir)?;
+        comparison_files.extend(cmp.paper_sweep.write(&cdir.join("sweep_paper"))?);
+        comparison_files.extend(cmp.default_sweep.write(&cdir.join("sweep_default"))?);
+        comparison_files.extend(save_figure(
+            &ComparisonFigure { cmp },
+            &cdir.join("trajectories_paper_vs_default"),
+        )?);
+        let rows = cmp.rows();
+        let table_path = cdir.join("comparison.json");
+        crate::write_json(&table_path, &rows)?;
+        comparison_files.push(table_path);
+        comparison_view = Some(ComparisonView {
+            rows,
+            sweep_rows: cmp.sweep_rows(),
+            sweep_cases: cmp.default_sweep.spec.cases,
+            sweep_seed: cmp.default_sweep.spec.seed,
+            account: cmp.account(),
+            figures: comparison_files
+                .iter()
+                .filter(|p| p.extension().is_some_and(|e| e == "svg"))
+                .filter_map(|p| p.strip_prefix(dir).ok())
+                .map(|p| p.display().to_string())
+                .collect(),
+        });
+    }
     let mut written = results.write(dir)?;
     written.extend(paper_figures(results, dir, Some("tsov"))?);
     let claims = agreement(results);
@@ -317,6 +565,7 @@ pub fn write_paper(
         ],
         wall_time: format!("{:.1}", results.wall_time_s),
         spec_sha: tsov_generated::robotic_fish::SPEC_SHA256,
+        comparison: comparison_view,
     };
     let html = page.render().map_err(|e| SimError::Figure {
         path: dir.join("report.html"),
@@ -325,6 +574,7 @@ pub fn write_paper(
     let report = dir.join("report.html");
     std::fs::write(&report, html).map_err(|e| SimError::io(&report, e))?;
     written.push(report);
+    written.extend(comparison_files);
     Ok(written)
 }
 

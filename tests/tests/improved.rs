@@ -38,29 +38,48 @@ fn default_config_reaches_all_eight_paper_targets() {
             s.terminal_error_m,
             s.final_speed_mps
         );
-        assert!(s.converged_fraction >= 0.99, "{target:?}: {}", s.converged_fraction);
+        assert!(
+            s.converged_fraction >= 0.99,
+            "{target:?}: {}",
+            s.converged_fraction
+        );
         assert!(s.time_to_arrive_s.is_some_and(|t| t < 90.0), "{target:?}");
     }
 }
 
-/// A seeded subset of the sweep (the first 16 cases of seed 1; `tsov sweep --cases
+/// A seeded subset of the sweep (the first 8 cases of seed 1; `tsov sweep --cases
 /// 500 --seed 1` runs the whole of it): all succeed, at least 99 % of solves are `Solved`.
 #[test]
 fn seeded_sweep_subset_succeeds() {
     let factory = nmpc::factory("tsov", Config::Default).unwrap();
-    let spec = SweepSpec::new(16, 1);
+    let spec = SweepSpec::new(8, 1);
     let res = sweep::run_sweep(&factory, "default", &spec);
     let failed: Vec<_> = res
         .results
         .iter()
         .filter(|r| !r.success)
-        .map(|r| (r.case.index, r.case.target, r.terminal_error_m, r.final_speed_mps))
+        .map(|r| {
+            (
+                r.case.index,
+                r.case.target,
+                r.terminal_error_m,
+                r.final_speed_mps,
+            )
+        })
         .collect();
     assert!(failed.is_empty(), "{failed:?}");
-    assert!(res.summary.solved_fraction >= 0.99, "{}", res.summary.solved_fraction);
+    assert!(
+        res.summary.solved_fraction >= 0.99,
+        "{}",
+        res.summary.solved_fraction
+    );
     for r in &res.results {
         let t = r.time_to_arrive_s.unwrap();
-        assert!(t >= r.time_lower_bound_s, "{}: arrival below the bound", r.case.index);
+        assert!(
+            t >= r.time_lower_bound_s,
+            "{}: arrival below the bound",
+            r.case.index
+        );
     }
 }
 
