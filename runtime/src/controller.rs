@@ -1025,6 +1025,18 @@ where
                 // Below this the merit's own rounding (a few ulp of |J| per stage) hides the
                 // decrease, so a line search would only measure noise.
                 let noise = 1e-13 * (1.0 + merit.abs());
+                // The rounding floor: a tiny step whose predicted decrease is below the merit's
+                // own rounding cannot be improved on by iterating. Large costs (PE/PCPE modes,
+                // J ~ 1e4) reach it with ‖∇L‖∞ ~ 1e-6 > tol_stat and would otherwise end in
+                // `MaxIterations`; the reference solver stops by the same rule.
+                if !self.settings.rti
+                    && step_norm <= self.settings.tol_floor_step
+                    && -predicted <= noise
+                    && hard <= self.settings.tol_ineq
+                {
+                    info.status = SqpStatus::Solved;
+                    break;
+                }
                 let w_old = self.w;
                 if self.settings.rti {
                     // Real-time iteration: the full step, no line search; the stored

@@ -17,6 +17,10 @@ pub struct Settings {
     /// Also converged when the Lagrangian gradient `‖∇_w L‖∞ ≤ tol_stat` (absolute, with the QP
     /// multipliers) and `tol_ineq` holds.
     pub tol_stat: f64,
+    /// Also converged when a step of `‖dw‖∞ ≤ tol_floor_step` predicts a merit decrease below
+    /// the merit's rounding (`1e-13 (1 + |J|)`): the rounding floor, where further iterations
+    /// only measure noise.
+    pub tol_floor_step: f64,
     /// Largest hard-constraint violation accepted at convergence.
     pub tol_ineq: f64,
     /// QP feasibility tolerance (relative to `1 + |bound|`).
@@ -64,6 +68,9 @@ impl Default for Settings {
             // with the reference that the linear Gauss–Newton tail cannot matter.
             tol_step: 1e-10,
             tol_stat: 1e-9,
+            // 1e-6 on the step: at the rounding floor the control error is bounded by the step,
+            // below the 1e-5 control agreement with the reference.
+            tol_floor_step: 1e-6,
             tol_ineq: 1e-8,
             tol_qp: 1e-12,
             ls_armijo: 1e-4,
@@ -153,6 +160,7 @@ impl Settings {
             (self.tol_step, "tol_step"),
             (self.tol_stat, "tol_stat"),
             (self.tol_ineq, "tol_ineq"),
+            (self.tol_floor_step, "tol_floor_step"),
             (self.tol_qp, "tol_qp"),
             (self.tol_min_step, "tol_min_step"),
             (self.tol_newton_switch, "tol_newton_switch"),
