@@ -164,7 +164,15 @@ fn fish_ocp_solutions_are_coordinatewise_optimal() {
             &format!("seed {seed:#x} case {case} x0 {x0:?} target {target:?} mode {mode}"),
         );
         // Restarting at the solution (now with the Gauss–Newton Hessian, reset at each solve):
-        // converged within a few QPs, without moving.
+        // converged within a few QPs, without moving by more than the solver's step
+        // guarantee — 1e-8, or `tol_floor_step` when the first solve stopped at the rounding
+        // floor, where a flat direction leaves `w` determined only to that step.
+        let at_floor = info.step_norm > ctl.settings().tol_step;
+        let tol_restart = if at_floor {
+            ctl.settings().tol_floor_step
+        } else {
+            1e-8
+        };
         let again = ctl.solve_ocp(&x0);
         assert!(
             again.status.is_converged() && again.iterations <= 5,
@@ -172,7 +180,7 @@ fn fish_ocp_solutions_are_coordinatewise_optimal() {
         );
         for (a, b) in ctl.controls().iter().zip(&w) {
             assert!(
-                (a - b).abs() <= 1e-8,
+                (a - b).abs() <= tol_restart,
                 "case {case}: restart moved the solution {a} vs {b}"
             );
         }
