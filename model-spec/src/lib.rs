@@ -67,6 +67,7 @@
 //! );
 //! # Ok::<(), tsov_model_spec::SpecError>(())
 //! ```
+#![forbid(unsafe_code)]
 pub mod error;
 pub mod eval;
 pub mod parse;

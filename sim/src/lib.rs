@@ -17,6 +17,7 @@
 //! - [`experiments`]: the parallel sweep of Sect. 4.1–4.2 and `paper.json`;
 //! - [`deploy`]: the sensor-deployment mission of Sect. 4.3 with a GA for the tour;
 //! - [`figures`]: Figs. 2–6 as SVG and PNG.
+#![forbid(unsafe_code)]
 
 pub mod closed_loop;
 pub mod deploy;

@@ -1,3 +1,4 @@
 //! Shared helpers for the integration tests.
+#![forbid(unsafe_code)]
 
 pub mod kkt;
