@@ -309,6 +309,46 @@ fn twist_start_time(run: &RunRecord, after: f64) -> Option<f64> {
         .map(|r| r.t)
 }
 
+/// Why failed runs that did not drift ended short: still closing on the target in the last
+/// 10 s, at a speed compared with the velocity bound `V_max(r)` of eq. (9) at the end. Empty
+/// when there is no such run.
+fn creeping_reason(runs: &[&RunRecord]) -> String {
+    let creeping: Vec<(f64, f64)> = runs
+        .iter()
+        .filter(|r| !r.summary.success)
+        .filter_map(|r| {
+            let n = r.rows.len();
+            let earlier = r.rows.get(n.checked_sub(11)?)?.outputs.r;
+            let end = r.summary.terminal_error_m;
+            let ratio = r.summary.final_speed_mps / fish::v_max(end);
+            (end < earlier && end <= closest_approach(r).0 + 0.05).then_some((end, ratio))
+        })
+        .collect();
+    if creeping.is_empty() {
+        return String::new();
+    }
+    let mut ratios: Vec<f64> = creeping.iter().map(|c| c.1).collect();
+    ratios.sort_by(f64::total_cmp);
+    let median = ratios[ratios.len() / 2];
+    let why = if median <= 2.0 {
+        "They creep along the velocity bound (9), which near the target allows only ≈ r/τ with \
+         τ = 50 s, so they run out of time rather than drift."
+    } else {
+        "They are not held back by the velocity bound: they are still converging when the run \
+         ends."
+    };
+    format!(
+        "{} failed runs did not drift: they were still closing on the target over the last 10 s, \
+         ending {:.2}–{:.2} m short at a speed of {:.2}–{:.2} × V_max(r) (median {:.2}). {why}",
+        creeping.len(),
+        creeping.iter().map(|c| c.0).fold(f64::INFINITY, f64::min),
+        creeping.iter().map(|c| c.0).fold(0.0, f64::max),
+        ratios[0],
+        ratios[ratios.len() - 1],
+        median,
+    )
+}
+
 fn verdict(ok: bool, partly: bool) -> &'static str {
     if ok {
         "agrees"
@@ -391,7 +431,11 @@ pub fn agreement(results: &PaperResults) -> Vec<Claim> {
                 drifting.len() * 2 >= runs.len().max(1),
                 !drifting.is_empty(),
             ),
-            reason: String::new(),
+            reason: if drifting.len() * 2 >= runs.len().max(1) {
+                String::new()
+            } else {
+                creeping_reason(&runs)
+            },
         });
     }
 
