@@ -19,7 +19,8 @@ use crate::lower::{Kernel, Lowered, Target, const_expr_is_const_evaluable};
 use crate::text::{expr_text, guard_text};
 
 /// Item names the generated module defines itself; no spec name may take them.
-const RESERVED: [&str; 15] = [
+const RESERVED: [&str; 16] = [
+    "NC",
     "NX",
     "NU",
     "NP",
@@ -706,6 +707,18 @@ impl<'a> Emitter<'a> {
             };
             quote!(tsov_runtime::model::ConstraintInfo { name: #n, lo: #lo, hi: #hi, soft: #soft })
         });
+        // Emitted only when the spec has input constraints: the trait's default is "none", and
+        // specs without them keep a byte-identical file.
+        let input_constraints = if s.input_constraints.is_empty() {
+            quote!()
+        } else {
+            let rows = s.input_constraints.iter().map(|c| {
+                let (n, lo, hi) = (&c.name, f64_tokens(c.lo), f64_tokens(c.hi));
+                let a = c.coeffs.iter().map(|v| f64_tokens(*v));
+                quote!(tsov_runtime::model::InputConstraintInfo { name: #n, coeffs: [#(#a),*], lo: #lo, hi: #hi })
+            });
+            quote!(const INPUT_CONSTRAINTS: &'static [tsov_runtime::model::InputConstraintInfo<NU>] = &[#(#rows),*];)
+        };
         let integrator = match s.horizon.integrator {
             IntegratorKind::Rk4 => quote!(tsov_runtime::model::Integrator::Rk4),
         };
@@ -901,6 +914,7 @@ impl<'a> Emitter<'a> {
                 const U_LO: [f64; NU] = [#(#u_lo),*];
                 const U_HI: [f64; NU] = [#(#u_hi),*];
                 const CONSTRAINTS: [tsov_runtime::model::ConstraintInfo; NH] = [#(#constraints),*];
+                #input_constraints
                 const N: usize = N;
                 const TC: usize = TC;
                 const DT: f64 = DT;
@@ -1334,6 +1348,21 @@ impl<'a> Emitter<'a> {
         let consts = self.const_items();
         let indices = self.index_modules();
         let model_impl = self.model_impl();
+        let ng = if s.input_constraints.is_empty() {
+            quote! {
+                /// Inequality rows of the slack formulation (two per constraint and stage).
+                pub const NG: usize = 2 * N * NH;
+            }
+        } else {
+            let nc = usize_tokens(s.input_constraints.len());
+            quote! {
+                /// Number of hard linear input constraints (each a row on every free move).
+                pub const NC: usize = #nc;
+                /// Inequality rows: two per path constraint and stage (slack formulation),
+                /// then one per input constraint and free move.
+                pub const NG: usize = 2 * N * NH + TC * NC;
+            }
+        };
         let output_rates = self.output_rates_fn();
         let guards = self.guard_fns();
         let m = ident(&s.name);
@@ -1355,8 +1384,7 @@ impl<'a> Emitter<'a> {
                 pub const NW: usize = NU * TC;
                 /// Decision variables including one slack per path constraint and stage.
                 pub const NZ: usize = NW + N * NH;
-                /// Inequality rows of the slack formulation (two per constraint and stage).
-                pub const NG: usize = 2 * N * NH;
+                #ng
                 /// Length of one prediction interval (s), also the control period.
                 pub const DT: f64 = #dt;
                 #consts

@@ -12,6 +12,9 @@
 //! - `consts[i].value` is the folded value of `consts[i].expr` (constants may refer only to
 //!   earlier constants).
 //! - output and constraint expressions do not use inputs (they are functions of x and p).
+//! - input constraints are linear in the inputs with constant coefficients (`coeffs.len()`
+//!   equals the number of inputs, every coefficient finite, not all zero), and the safe input
+//!   (the point of the input box nearest zero) satisfies every one of them.
 
 /// A source position (1-based line, 1-based column), kept for messages and generated docs.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -43,6 +46,9 @@ pub struct ModelSpec {
     pub outputs: Vec<Output>,
     /// Path constraints `lo <= expr <= hi`.
     pub constraints: Vec<Constraint>,
+    /// Hard linear input constraints `lo <= a · u <= hi` (constraints whose expression depends
+    /// on inputs only), enforced on every free move.
+    pub input_constraints: Vec<InputConstraint>,
     /// Prediction horizon and integrator.
     pub horizon: Horizon,
     /// Cost modes.
@@ -148,6 +154,26 @@ pub struct Constraint {
     pub hi: f64,
     /// Soft penalty `(l1, l2)` on the violation, or `None` for hard.
     pub soft: Option<(f64, f64)>,
+    /// Doc comment.
+    pub doc: String,
+    /// Where it is declared.
+    pub pos: Pos,
+}
+
+/// A `constraint` whose expression depends only on inputs and constants, validated to be
+/// linear in the inputs: `lo <= Σ_j coeffs[j] u_j <= hi`, always hard. The solvers enforce it
+/// exactly on every free move, and every input the controller returns satisfies it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct InputConstraint {
+    /// Name.
+    pub name: String,
+    /// Coefficient of each input (one per input, in declaration order); any constant offset
+    /// of the written expression is moved into the bounds.
+    pub coeffs: Vec<f64>,
+    /// Lower bound (`-inf` when absent).
+    pub lo: f64,
+    /// Upper bound (`+inf` when absent).
+    pub hi: f64,
     /// Doc comment.
     pub doc: String,
     /// Where it is declared.

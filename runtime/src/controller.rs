@@ -24,7 +24,7 @@ use core::fmt;
 
 use crate::integrator::{Rk4, Sensitivities};
 use crate::linalg::norm_inf;
-use crate::model::Model;
+use crate::model::{InputConstraintInfo, Model};
 use crate::qp::{DenseQp, QpSettings, QpStatus};
 use crate::settings::{CostParts, Settings, SettingsError, SolveInfo, SqpStatus};
 
@@ -124,8 +124,10 @@ impl std::error::Error for ConfigError {}
 
 /// An NMPC controller for model `M`: Gauss–Newton SQP on the condensed, move-blocked OCP plus
 /// the TSOV mode supervisor. `NW = NU * TC` (free moves), `NZ = NW + N * NH` (QP variables:
-/// control steps and constraint slacks), `NG = 2 * N * NH` (QP general rows); stable Rust has
-/// no generic const expressions, hence the redundant dimensions (checked at compile time).
+/// control steps and constraint slacks), `NG = 2 * N * NH + TC * NC` (QP general rows: two
+/// per path constraint and stage, then one per input constraint and free move, with
+/// `NC = M::INPUT_CONSTRAINTS.len()`); stable Rust has no generic const expressions, hence the
+/// redundant dimensions (checked at compile time).
 ///
 /// All memory is inside the struct: construct once, then [`Controller::step`] neither
 /// allocates nor panics.
@@ -194,6 +196,74 @@ fn clamp_input(v: f64, lo: f64, hi: f64) -> f64 {
     let v = if v.is_nan() { 0.0 } else { v };
     // `max` then `min` (not `clamp`, which panics on lo > hi or NaN bounds).
     v.max(lo).min(hi)
+}
+
+/// Makes one move `u` satisfy the input box and every hard linear input constraint, moving it
+/// as little as the constraints allow. The QP enforces the constraints only to its
+/// feasibility tolerance and the line search clamps into the box, so a returned move could
+/// otherwise violate a constraint by rounding. Each sweep projects onto every violated
+/// half-space (aiming a few ulp inside, so that the re-evaluated row holds in floating point)
+/// and clamps back into the box; a move that is still infeasible after the sweeps becomes the
+/// safe input (the point of the box nearest zero, feasible by validation of the spec).
+fn make_feasible<const NU: usize>(
+    u: &mut [f64; NU],
+    lo: &[f64; NU],
+    hi: &[f64; NU],
+    rows: &[InputConstraintInfo<NU>],
+) {
+    let clamp = |u: &mut [f64; NU]| {
+        for ((v, &l), &h) in u.iter_mut().zip(lo).zip(hi) {
+            *v = clamp_input(*v, l, h);
+        }
+    };
+    clamp(u);
+    if rows.is_empty() {
+        return;
+    }
+    let value = |c: &InputConstraintInfo<NU>, u: &[f64; NU]| -> f64 {
+        c.coeffs.iter().zip(u.iter()).map(|(a, v)| a * v).sum()
+    };
+    let holds = |u: &[f64; NU]| {
+        rows.iter().all(|c| {
+            let v = value(c, u);
+            c.lo <= v && v <= c.hi
+        })
+    };
+    for _ in 0..8 {
+        if holds(u) {
+            return;
+        }
+        for c in rows {
+            let v = value(c, u);
+            let norm2: f64 = c.coeffs.iter().map(|a| a * a).sum();
+            if norm2.is_nan() || norm2 <= 0.0 {
+                continue;
+            }
+            let scale: f64 = c
+                .coeffs
+                .iter()
+                .zip(u.iter())
+                .map(|(a, x)| (a * x).abs())
+                .sum();
+            let margin = 8.0 * f64::EPSILON * (scale + c.lo.abs().min(c.hi.abs()).min(1e300));
+            let target = if v < c.lo {
+                if c.lo + margin <= c.hi { c.lo + margin } else { c.lo }
+            } else if v > c.hi {
+                if c.hi - margin >= c.lo { c.hi - margin } else { c.hi }
+            } else {
+                continue;
+            };
+            let t = (target - v) / norm2;
+            for (x, a) in u.iter_mut().zip(&c.coeffs) {
+                *x += t * a;
+            }
+        }
+        clamp(u);
+    }
+    if !holds(u) {
+        *u = [0.0; NU];
+        clamp(u);
+    }
 }
 
 /// Violation of `lo ≤ h ≤ hi` (0 when satisfied).
@@ -276,7 +346,10 @@ where
             assert!(TC >= 1 && TC <= N, "need 1 <= TC <= N");
             assert!(NW == NU * TC, "need NW = NU * TC");
             assert!(NZ == NW + N * NH, "need NZ = NW + N * NH");
-            assert!(NG == 2 * N * NH, "need NG = 2 * N * NH");
+            assert!(
+                NG == 2 * N * NH + TC * M::INPUT_CONSTRAINTS.len(),
+                "need NG = 2 * N * NH + TC * M::INPUT_CONSTRAINTS.len()"
+            );
         }
         let (controller_index, mode) = match M::CONTROLLERS.first() {
             Some(c) => (0, c.initial_mode),
@@ -584,9 +657,8 @@ where
         }
         let info = self.solve_ocp(x);
         let mut u = [0.0; NU];
-        for (j, uj) in u.iter_mut().enumerate() {
-            *uj = clamp_input(self.w[j], M::U_LO[j], M::U_HI[j]);
-        }
+        u.copy_from_slice(&self.w[..NU]);
+        make_feasible(&mut u, &M::U_LO, &M::U_HI, M::INPUT_CONSTRAINTS);
         Ok(Step {
             u,
             status: info.status,
@@ -824,6 +896,34 @@ where
                 };
             }
         }
+        // Hard linear input constraints, one row per free move after the path rows:
+        // lo ≤ a·(w_m + dw_m) ≤ hi. Linear, so the QP enforces them exactly at the step.
+        let nc = M::INPUT_CONSTRAINTS.len();
+        for m in 0..TC {
+            for (c, ic) in M::INPUT_CONSTRAINTS.iter().enumerate() {
+                let r = 2 * N * NH + m * nc + c;
+                let (Some(row), Some(al), Some(au)) =
+                    (d.a.get_mut(r), d.al.get_mut(r), d.au.get_mut(r))
+                else {
+                    continue;
+                };
+                let mut value = 0.0;
+                for (j, &a) in ic.coeffs.iter().enumerate() {
+                    row[m * NU + j] = a;
+                    value += a * self.w[m * NU + j];
+                }
+                *al = if ic.lo == f64::NEG_INFINITY {
+                    f64::NEG_INFINITY
+                } else {
+                    ic.lo - value
+                };
+                *au = if ic.hi == f64::INFINITY {
+                    f64::INFINITY
+                } else {
+                    ic.hi - value
+                };
+            }
+        }
     }
 
     fn load_weights(&mut self) {
@@ -851,6 +951,17 @@ where
                 if l != 0.0 {
                     for a in 0..NW {
                         g[a] -= l * self.gh[k][i][a];
+                    }
+                }
+            }
+        }
+        let nc = M::INPUT_CONSTRAINTS.len();
+        for m in 0..TC {
+            for (c, ic) in M::INPUT_CONSTRAINTS.iter().enumerate() {
+                let l = lam.get(2 * N * NH + m * nc + c).copied().unwrap_or(0.0);
+                if l != 0.0 {
+                    for (j, &a) in ic.coeffs.iter().enumerate() {
+                        g[m * NU + j] -= l * a;
                     }
                 }
             }
@@ -1011,7 +1122,8 @@ where
                     break;
                 }
                 // Exact penalty for hard constraints: above the largest hard multiplier.
-                for (r, l) in lam.iter().enumerate() {
+                // (Only the path rows: the input rows are enforced exactly, not penalised.)
+                for (r, l) in lam.iter().enumerate().take(2 * N * NH) {
                     let i = (r / 2) % NH.max(1);
                     if M::CONSTRAINTS.get(i).is_some_and(|c| c.soft.is_none()) {
                         self.hard_penalty = self.hard_penalty.max(2.0 * l.abs());
@@ -1128,6 +1240,16 @@ where
                     info.status = SqpStatus::TimeBudget;
                     break;
                 }
+            }
+        }
+        // Every stored move feasible, to rounding and beyond the QP's tolerance: the first is
+        // returned, the others warm-start the next step.
+        if !M::INPUT_CONSTRAINTS.is_empty() {
+            for m in 0..TC {
+                let mut u = [0.0; NU];
+                u.copy_from_slice(&self.w[m * NU..(m + 1) * NU]);
+                make_feasible(&mut u, &M::U_LO, &M::U_HI, M::INPUT_CONSTRAINTS);
+                self.w[m * NU..(m + 1) * NU].copy_from_slice(&u);
             }
         }
         info.cost = cost;

@@ -14,7 +14,8 @@
 //!    QP with one slack per soft constraint), globalised by an Armijo line search on the exact
 //!    merit, with Levenberg regularisation and, where Gauss–Newton stalls on large residuals,
 //!    a Newton fallback;
-//! 4. the first move, clamped into the input bounds whatever the status, is returned.
+//! 4. the first move, clamped into the input bounds (and made to satisfy the spec's hard
+//!    linear input constraints) whatever the status, is returned.
 //!
 //! Outcomes are statuses ([`SqpStatus`]), never panics; `Result` is for misuse (a
 //! non-finite state, bad settings or parameters).
@@ -43,5 +44,7 @@ pub mod reference;
 pub mod settings;
 
 pub use controller::{ConfigError, Controller, ParamError, Step, StepError};
-pub use model::{ConstraintInfo, ControllerInfo, Integrator, Model, SoftPenalty};
+pub use model::{
+    ConstraintInfo, ControllerInfo, InputConstraintInfo, Integrator, Model, SoftPenalty,
+};
 pub use settings::{CostParts, Settings, SettingsError, SolveInfo, SqpStatus};

@@ -24,6 +24,22 @@ pub struct ConstraintInfo {
     pub soft: Option<SoftPenalty>,
 }
 
+/// A hard linear input constraint `lo <= Σ_j coeffs[j] u_j <= hi`, enforced on every free
+/// move (the spec's `constraint` items that depend on inputs only). The controller keeps every
+/// move it returns inside it; the safe input (the point of the input box nearest zero)
+/// satisfies it by validation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct InputConstraintInfo<const NU: usize> {
+    /// The constraint's name in the spec.
+    pub name: &'static str,
+    /// The constant coefficient of each input.
+    pub coeffs: [f64; NU],
+    /// Lower bound (`f64::NEG_INFINITY` when absent).
+    pub lo: f64,
+    /// Upper bound (`f64::INFINITY` when absent).
+    pub hi: f64,
+}
+
 /// The penalty of a soft constraint on its violation `s >= 0`: `l1 * s + l2 * s²`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SoftPenalty {
@@ -71,6 +87,9 @@ pub trait Model<const NX: usize, const NU: usize, const NP: usize, const NY: usi
     const U_HI: [f64; NU];
     /// Path constraints, one per row of `constraints`.
     const CONSTRAINTS: [ConstraintInfo; NH];
+    /// Hard linear input constraints, each a QP row on every free move (so the controller's
+    /// `NG` has `TC * INPUT_CONSTRAINTS.len()` rows more). Default: none.
+    const INPUT_CONSTRAINTS: &'static [InputConstraintInfo<NU>] = &[];
     /// Number of prediction intervals `N`.
     const N: usize;
     /// Number of free control moves `Tc` (inputs `k >= Tc - 1` equal move `Tc - 1`).

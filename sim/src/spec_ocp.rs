@@ -13,7 +13,9 @@ use std::ops::{Add, Div, Mul, Neg, Sub};
 use std::path::Path;
 
 use tsov_model_spec::{Evaluator, ModelSpec, Real, SpecError};
-use tsov_runtime::reference::{ConstraintBound, DMatrix, Horizon, ReferenceOcp, Weights};
+use tsov_runtime::reference::{
+    ConstraintBound, DMatrix, Horizon, InputConstraintRow, ReferenceOcp, Weights,
+};
 
 /// Directions carried by one [`Dual`] pass.
 pub const DUAL_WIDTH: usize = 8;
@@ -319,6 +321,17 @@ impl ReferenceOcp for SpecOcp {
             })
             .collect()
     }
+    fn input_constraints(&self) -> Vec<InputConstraintRow> {
+        self.spec
+            .input_constraints
+            .iter()
+            .map(|c| InputConstraintRow {
+                coeffs: c.coeffs.clone(),
+                lo: c.lo,
+                hi: c.hi,
+            })
+            .collect()
+    }
     fn dynamics(&self, x: &[f64], u: &[f64], p: &[f64]) -> Vec<f64> {
         self.evaluator().dynamics(x, u, p)
     }
@@ -513,6 +526,7 @@ mod tests {
                 doc: String::new(),
                 pos,
             }],
+            input_constraints: vec![],
             horizon: SpecHorizon {
                 n: 4,
                 dt: 0.1,

@@ -30,7 +30,9 @@
 //!
 //! with `s_{k,c} = max(0, lo_c − h_c(x_k), h_c(x_k) − hi_c)` for each soft constraint (no ½,
 //! `x_0` not costed). Hard constraints `lo_c ≤ h_c(x_k) ≤ hi_c` (k = 1..N) are constraints of
-//! the problem; the input bounds are a box on `w`.
+//! the problem; the input bounds are a box on `w`, and the hard linear input constraints
+//! `lo ≤ a · u_m ≤ hi` ([`ReferenceOcp::input_constraints`]) hold on every free move `u_m` (a
+//! `w_init` that violates them is made feasible by the first full step).
 // The reference solver is std-only test tooling, not the hot path: the crate-level no-panic
 // lints (meant for the allocation-free runtime) do not apply, and indexing is the plain way to
 // write dense linear algebra. Misuse is still reported as a status, not a panic, by `solve`.
@@ -76,6 +78,17 @@ pub struct ConstraintBound {
     pub soft: Option<(f64, f64)>,
 }
 
+/// A hard linear input constraint `lo ≤ Σ_j coeffs[j] u_j ≤ hi`, imposed on every free move.
+#[derive(Clone, Debug, PartialEq)]
+pub struct InputConstraintRow {
+    /// One coefficient per input.
+    pub coeffs: Vec<f64>,
+    /// Lower bound (`f64::NEG_INFINITY` when absent).
+    pub lo: f64,
+    /// Upper bound (`f64::INFINITY` when absent).
+    pub hi: f64,
+}
+
 /// Cost weights of one mode (all must be ≥ 0).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Weights {
@@ -106,6 +119,11 @@ pub trait ReferenceOcp {
     fn u_bounds(&self) -> (Vec<f64>, Vec<f64>);
     /// Bounds and softness of each path constraint, `nh` entries.
     fn constraint_bounds(&self) -> Vec<ConstraintBound>;
+    /// Hard linear input constraints, each imposed on every free move (`nu` coefficients
+    /// each). Default: none.
+    fn input_constraints(&self) -> Vec<InputConstraintRow> {
+        Vec::new()
+    }
     /// The ODE right-hand side `f(x, u, p)`, `nx` numbers.
     fn dynamics(&self, x: &[f64], u: &[f64], p: &[f64]) -> Vec<f64>;
     /// `(∂f/∂x, ∂f/∂u)`: `nx × nx` and `nx × nu`.

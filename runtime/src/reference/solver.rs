@@ -2,7 +2,8 @@
 
 use super::qp::{DenseQp, solve_qp};
 use super::{
-    ConstraintBound, CostParts, Evaluation, Horizon, ReferenceOcp, ReferenceSettings,
+    ConstraintBound, CostParts, Evaluation, Horizon, InputConstraintRow, ReferenceOcp,
+    ReferenceSettings,
     ReferenceSolution, ReferenceStatus, Weights,
 };
 use nalgebra::{DMatrix, DVector};
@@ -265,6 +266,7 @@ fn qp_step(
     lin: &Linearization,
     hessian: &DMatrix<f64>,
     bounds: &[ConstraintBound],
+    inputs: &[InputConstraintRow],
     w: &[f64],
     w_lo: &[f64],
     w_hi: &[f64],
@@ -351,6 +353,28 @@ fn qp_step(
                         ineq.push((grow(c, 1.0), b.hi - hk[c]));
                     }
                 }
+            }
+        }
+    }
+    // Hard linear input constraints on every move m: lo ≤ a·(w_m + Δw_m) ≤ hi.
+    let nu = inputs.first().map_or(0, |c| c.coeffs.len());
+    for m in 0..nw.checked_div(nu).unwrap_or(0) {
+        for c in inputs {
+            let mut r = vec![0.0; nz];
+            let mut value = 0.0;
+            for (j, a) in c.coeffs.iter().enumerate() {
+                r[m * nu + j] = *a;
+                value += a * w[m * nu + j];
+            }
+            if c.lo == c.hi {
+                eq.push((r, c.lo - value));
+                continue;
+            }
+            if c.hi.is_finite() {
+                ineq.push((r.clone(), c.hi - value));
+            }
+            if c.lo.is_finite() {
+                ineq.push((r.iter().map(|v| -v).collect(), value - c.lo));
             }
         }
     }
@@ -528,6 +552,7 @@ pub fn solve(
     };
     let wt = ocp.weights(mode, p);
     let bounds = ocp.constraint_bounds();
+    let inputs = ocp.input_constraints();
     let valid = x0.len() == ocp.nx()
         && w_init.len() == nw
         && hz.n >= 1
@@ -549,7 +574,10 @@ pub fn solve(
         && bounds
             .iter()
             .all(|b| b.lo <= b.hi && b.soft.is_none_or(|(l1, l2)| l1 >= 0.0 && l2 >= 0.0))
-        && (0..nu).all(|j| u_lo[j] <= u_hi[j]);
+        && (0..nu).all(|j| u_lo[j] <= u_hi[j])
+        && inputs
+            .iter()
+            .all(|c| c.coeffs.len() == nu && c.lo <= c.hi && c.coeffs.iter().all(|a| a.is_finite()));
     let mut w = clamp(w_init);
     let fail = |w: Vec<f64>,
                 status,
@@ -631,7 +659,8 @@ pub fn solve(
             let mut qp_tol = settings.qp_tol;
             for _ in 0..4 {
                 if let Ok(s) = qp_step(
-                    &lin, hess, &bounds, &w, &w_lo, &w_hi, mu, qp_tol, nu_merit, settings,
+                    &lin, hess, &bounds, &inputs, &w, &w_lo, &w_hi, mu, qp_tol, nu_merit,
+                    settings,
                 ) {
                     step = Some(s);
                     break;
