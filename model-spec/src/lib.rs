@@ -2,7 +2,7 @@
 //!
 //! A `.nmpc` file declares an NMPC model: constants, runtime parameters, states with their
 //! ODE right-hand sides, bounded inputs, named intermediates, outputs (the error signals a
-//! cost weighs), path constraints, the horizon, cost modes and controllers that switch
+//! cost weighs), path constraints, hard linear input constraints, the horizon, cost modes and controllers that switch
 //! between modes. [`parse_str`] / [`parse_file`] turn the text into a validated
 //! [`spec::ModelSpec`] (every name resolved to an index), or a [`SpecError`] with the file,
 //! line and column. [`eval::Evaluator`] interprets the validated spec; it is the oracle the
@@ -32,7 +32,10 @@
 //!             | "controller" NAME "{" "modes" NAME ("," NAME)* ";" ("initial" NAME ";")?
 //!                             ("switch" NAME "->" NAME "when" guard ("," "latch")? ";")* "}"
 //! chain      := expr (">=" | "<=") expr | expr "<=" expr "<=" expr | expr ">=" expr ">=" expr
-//!               // one side of each comparison is a constant expression (the bound)
+//!               // one side of each comparison is a constant expression (the bound);
+//!               // a path constraint's expression uses no inputs; one that uses inputs is a
+//!               // hard linear input constraint (`lo <= a · u <= hi` with constant `a`, no
+//!               // states or params, safe input feasible), imposed on every free move
 //! weight     := PARAM | expr                // a param (tunable) or a non-negative const expr
 //! guard      := expr ("<" | "<=" | ">" | ">=") expr | guard "&&" guard | guard "||" guard
 //!             | "!" guard | "(" guard ")"

@@ -6,6 +6,22 @@
 //! name or a function call. Constraints `lo <= e <= hi` are split on their top-level
 //! comparison operators first, because Rust (and so `syn`) forbids chained comparisons.
 //! Names are not resolved here; that is `validate`'s job.
+//!
+//! # Input constraints
+//! There is no separate syntax for constraints on the inputs: a `constraint` item whose
+//! expression uses an input (directly or through a let) is an *input constraint*, e.g.
+//!
+//! ```text
+//! constraint steer_cw: u1 - 0.5 * u2 >= 0.0;
+//! constraint mix: -1.0 <= 2.0 * (u1 + u2) - 0.1 <= 1.0;
+//! ```
+//!
+//! `validate` then requires it to be linear in the inputs with constant coefficients (numbers,
+//! consts and lets of those; no states, params or outputs), hard (no `soft`), and satisfied by
+//! the safe input (the point of the input box nearest zero), and stores it as
+//! `lo <= a · u <= hi` with the constant offset moved into the bounds
+//! (`spec::InputConstraint`). Anything else is a `file:line:col` error at the offending token.
+//! The solvers impose it on every free move as a constant QP row.
 
 use proc_macro2::{Span, TokenStream, TokenTree};
 use syn::parse::{Parse, ParseStream};

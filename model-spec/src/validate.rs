@@ -1028,10 +1028,20 @@ impl<'s> Validator<'s> {
                     };
                     match self.linear_expr(&l.expr, lets, nu) {
                         Some(form) => Ok(form),
-                        None => nonlinear(
-                            n.pos,
-                            &format!("let `{}` is not an affine function of the inputs", n.s),
-                        ),
+                        None => match self.first_variable_in(&l.expr, lets) {
+                            Some((kind, var)) => Err(self.err(
+                                n.pos,
+                                format!(
+                                    "{what} uses {} `{var}` through let `{}`; a constraint on inputs may use only inputs and constants (constraints mixing inputs with states or params are not supported)",
+                                    kind.word(),
+                                    n.s
+                                ),
+                            )),
+                            None => nonlinear(
+                                n.pos,
+                                &format!("let `{}` is not an affine function of the inputs", n.s),
+                            ),
+                        },
                     }
                 }
                 _ => Err(self.unknown_name(n)),
@@ -1132,6 +1142,21 @@ impl<'s> Validator<'s> {
             }
             Expr::Param(_) | Expr::State(_) | Expr::Input(_) | Expr::Output(_) => return None,
         })
+    }
+
+    /// The first state or param a resolved expression uses (through lets too), for messages.
+    fn first_variable_in(&self, e: &Expr, lets: &[Let]) -> Option<(Kind, String)> {
+        match e {
+            Expr::State(i) => Some((Kind::State, self.name_of(Kind::State, *i))),
+            Expr::Param(i) => Some((Kind::Param, self.name_of(Kind::Param, *i))),
+            Expr::Let(i) => self.first_variable_in(&lets.get(*i)?.expr, lets),
+            Expr::Unary(_, a) | Expr::Powi(a, _) => self.first_variable_in(a, lets),
+            Expr::Binary(_, a, b) => self
+                .first_variable_in(a, lets)
+                .or_else(|| self.first_variable_in(b, lets)),
+            Expr::Call(_, args) => args.iter().find_map(|a| self.first_variable_in(a, lets)),
+            _ => None,
+        }
     }
 
     /// `(a, c)` with `e = a · u + c` for a resolved (let) expression, `None` if `e` is not

@@ -152,9 +152,38 @@ case!(
     input_used_in_output,
     edit("output e = x_ref - x;", "output e = x_ref - x + F;")
 );
+// A constraint that uses inputs is an input constraint: linear in the inputs, constants only.
 case!(
-    input_used_in_constraint_through_let,
-    edit("-2.0 <= v <= 2.0", "acc <= 1.0")
+    input_constraint_mixed_with_state,
+    edit("-2.0 <= v <= 2.0", "v + F <= 1.0")
+);
+case!(
+    input_constraint_mixed_with_state_through_let,
+    edit("let acc = F / m;", "let acc = F * v / m;").replacen("-2.0 <= v <= 2.0", "acc <= 1.0", 1)
+);
+case!(
+    input_constraint_product_of_inputs,
+    edit("-2.0 <= v <= 2.0", "F * F <= 0.5")
+);
+case!(
+    input_constraint_function_of_input,
+    edit("-2.0 <= v <= 2.0", "abs(F) <= 0.5")
+);
+case!(
+    input_constraint_divides_by_input,
+    edit("-2.0 <= v <= 2.0", "1.0 / F <= 2.0")
+);
+case!(
+    input_constraint_soft,
+    edit("-2.0 <= v <= 2.0;", "F <= 0.5, soft(1.0, 10.0);")
+);
+case!(
+    input_constraint_excludes_safe_input,
+    edit("-2.0 <= v <= 2.0", "F >= 0.5")
+);
+case!(
+    input_constraint_inputs_cancel,
+    edit("-2.0 <= v <= 2.0", "F - acc * m >= -1.0")
 );
 case!(input_used_in_guard, edit("abs(e) < 0.01", "F < 0.01"));
 case!(

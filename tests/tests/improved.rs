@@ -112,3 +112,60 @@ fn pose_controller_reaches_the_requested_heading() {
         );
     }
 }
+
+/// The periodic tail-beat plant (issue 5), first 3 cases of seed 1 (`tsov sweep --cases 500
+/// --seed 1 --plant periodic` runs all of them). With the spec's hard input coupling
+/// `u1 ≥ |u2| / 2` every input the controller applies is exactly feasible and realisable by the
+/// tail: the plant's inversion to (α0, αA) reproduces it to rounding, with no steering-priority
+/// clamping (before the coupling, turning in place with `u1 = 0` was commanded and the tail
+/// added thrust of its own). The outcome is pinned as measured: the coupling alone does not
+/// make the periodic plant succeed (0/500 on the full sweep, docs/faithful-limits.md §4.3:
+/// it still cruises at ≈ 0.56× and turns several times slower than the model predicts), so a
+/// change that makes these cases succeed must update that section.
+#[test]
+fn periodic_plant_subset_inputs_are_coupled_and_realisable() {
+    let factory = nmpc::factory("tsov", Config::Default).unwrap();
+    let mut spec = SweepSpec::new(3, 1);
+    spec.plant = PlantKind::Periodic;
+    let map = tsov_sim::periodic::TailBeatMap::default();
+    let mut successes = 0;
+    for case in sweep::cases(&spec) {
+        let mut c = factory.build();
+        let mut plant = spec.plant.make(case.current);
+        let rec = run_closed_loop(
+            c.as_mut(),
+            plant.as_mut(),
+            case.target,
+            case.start,
+            case.duration_s,
+            1.0,
+            0.0,
+            0,
+        );
+        for row in &rec.rows {
+            let [u1, u2] = row.u;
+            assert!(
+                u1 - 0.5 * u2 >= 0.0 && u1 + 0.5 * u2 >= 0.0,
+                "case {} t = {}: {:?} violates the coupling",
+                case.index,
+                row.t,
+                row.u
+            );
+            let back = map.beat(row.u).averaged_inputs();
+            assert!(
+                (back[0] - u1).abs() <= 1e-12 && (back[1] - u2).abs() <= 1e-12,
+                "case {} t = {}: {:?} realised as {back:?}",
+                case.index,
+                row.t,
+                row.u
+            );
+        }
+        let s = &rec.summary;
+        println!(
+            "case {}: {:.3} m, {:.4} m/s at {} s",
+            case.index, s.terminal_error_m, s.final_speed_mps, case.duration_s
+        );
+        successes += usize::from(s.success);
+    }
+    assert_eq!(successes, 0, "the periodic subset now succeeds: update docs/faithful-limits.md");
+}
