@@ -176,3 +176,28 @@ fn non_latching_switch_returns() {
         "unknown controller"
     );
 }
+
+/// The input constraint `0.75 tau - 0.1 <= 1.1` is emitted as one constant row (offset moved
+/// into the bound), counted in `NG`, and every input the controller returns satisfies it.
+#[test]
+fn pendulum_input_constraint_is_emitted_and_enforced() {
+    assert_eq!(pendulum::NC, 1);
+    assert_eq!(
+        pendulum::NG,
+        2 * pendulum::N * NH + pendulum::TC * pendulum::NC
+    );
+    let c = Model::INPUT_CONSTRAINTS[0];
+    assert_eq!(
+        (c.name, c.coeffs, c.lo),
+        ("torque_budget", [0.75], f64::NEG_INFINITY)
+    );
+    assert_eq!(c.hi, 1.1 - (-0.1));
+    let mut ctl = pendulum::Controller::new();
+    let mut x = [0.0; NX];
+    for _ in 0..20 {
+        let s = ctl.step(&x).unwrap_or_else(|e| panic!("{e:?}"));
+        assert!(0.75 * s.u[0] <= c.hi, "{:?}", s.u);
+        let p = ctl.params().to_owned();
+        tsov_runtime::integrator::Rk4::integrate(&Model, &mut x, &s.u, &p, pendulum::DT, 1);
+    }
+}

@@ -10,7 +10,8 @@ use crate::eval::{Real, apply};
 use crate::parse::{AExpr, AGuard, AstFile, Item, Name};
 use crate::spec::{
     BinOp, CmpOp, Const, Constraint, ControllerSpec, Expr, Func, Guard, Horizon, Input,
-    InputConstraint, IntegratorKind, Let, Mode, ModelSpec, Output, Param, Pos, State, Switch, UnOp, Weight,
+    InputConstraint, IntegratorKind, Let, Mode, ModelSpec, Output, Param, Pos, State, Switch, UnOp,
+    Weight,
 };
 
 /// What a value name denotes.
@@ -966,7 +967,10 @@ impl<'s> Validator<'s> {
             ));
         }
         if let Some(a) = coeffs.iter().chain([&offset]).find(|a| !a.is_finite()) {
-            return Err(self.err(e.pos(), format!("{what} has a non-finite coefficient {a:?}")));
+            return Err(self.err(
+                e.pos(),
+                format!("{what} has a non-finite coefficient {a:?}"),
+            ));
         }
         let (lo, hi) = (lo - offset, hi - offset);
         // The safe input (the point of the box nearest zero) is what the controller returns
@@ -994,13 +998,7 @@ impl<'s> Validator<'s> {
 
     /// `(a, c)` with `e = a · u + c`, or an error at the first part of `e` that is not linear
     /// in the inputs with constant coefficients.
-    fn linear_form(
-        &self,
-        e: &AExpr,
-        lets: &[Let],
-        nu: usize,
-        what: &str,
-    ) -> Res<(Vec<f64>, f64)> {
+    fn linear_form(&self, e: &AExpr, lets: &[Let], nu: usize, what: &str) -> Res<(Vec<f64>, f64)> {
         let zero = || vec![0.0; nu];
         if !self.mentions_input(e) {
             return self.input_free_value(e, lets, what).map(|v| (zero(), v));
@@ -1064,9 +1062,7 @@ impl<'s> Validator<'s> {
                     BinOp::Div if r_const && rc != 0.0 => {
                         Ok((la.iter().map(|a| a / rc).collect(), lc / rc))
                     }
-                    BinOp::Div if r_const => {
-                        Err(self.err(*pos, format!("{what} divides by zero")))
-                    }
+                    BinOp::Div if r_const => Err(self.err(*pos, format!("{what} divides by zero"))),
                     BinOp::Div => nonlinear(*pos, "a division by an expression of the inputs"),
                 }
             }
@@ -1078,13 +1074,19 @@ impl<'s> Validator<'s> {
     /// The value of an input-free part of an input constraint: it must be constant.
     fn input_free_value(&self, e: &AExpr, lets: &[Let], what: &str) -> Res<f64> {
         // Find the first name that is not a constant (or a let of constants).
-        fn first_variable<'a>(v: &Validator, e: &'a AExpr, lets: &[Let]) -> Option<(&'a Name, Kind)> {
+        fn first_variable<'a>(
+            v: &Validator,
+            e: &'a AExpr,
+            lets: &[Let],
+        ) -> Option<(&'a Name, Kind)> {
             match e {
                 AExpr::Num(..) => None,
                 AExpr::Name(n) => match v.names.get(&n.s) {
                     Some(&(Kind::Const, _, _)) => None,
                     Some(&(Kind::Let, i, _))
-                        if lets.get(i).is_some_and(|l| v.fold_with_lets(&l.expr, lets).is_some()) =>
+                        if lets
+                            .get(i)
+                            .is_some_and(|l| v.fold_with_lets(&l.expr, lets).is_some()) =>
                     {
                         None
                     }
@@ -1184,7 +1186,10 @@ impl<'s> Validator<'s> {
                         let (la, lc) = self.linear_expr(l, lets, nu)?;
                         let (ra, rc) = self.linear_expr(r, lets, nu)?;
                         let s = if *op == BinOp::Add { 1.0 } else { -1.0 };
-                        Some((la.iter().zip(&ra).map(|(a, b)| a + s * b).collect(), lc + s * rc))
+                        Some((
+                            la.iter().zip(&ra).map(|(a, b)| a + s * b).collect(),
+                            lc + s * rc,
+                        ))
                     }
                     BinOp::Mul => match (lf, rf) {
                         (Some(k), _) => {

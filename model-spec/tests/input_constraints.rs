@@ -25,7 +25,11 @@ fn coefficients_offsets_and_bounds() {
         "m.nmpc",
     )
     .unwrap_or_else(|e| panic!("{e}"));
-    assert_eq!(s.constraints.len(), 1, "the state constraint stays a path constraint");
+    assert_eq!(
+        s.constraints.len(),
+        1,
+        "the state constraint stays a path constraint"
+    );
     assert_eq!(s.constraints[0].name, "path");
     let got: Vec<(&str, Vec<f64>, f64, f64)> = s
         .input_constraints
@@ -48,22 +52,32 @@ fn offset_moves_into_the_bounds() {
     let s = parse_str(&spec("constraint p: a + 0.25 <= 1.0;"), "m.nmpc")
         .unwrap_or_else(|e| panic!("{e}"));
     let c = &s.input_constraints[0];
-    assert_eq!((c.coeffs.clone(), c.lo, c.hi), (vec![1.0, 0.0], f64::NEG_INFINITY, 0.75));
+    assert_eq!(
+        (c.coeffs.clone(), c.lo, c.hi),
+        (vec![1.0, 0.0], f64::NEG_INFINITY, 0.75)
+    );
 }
 
 #[test]
 fn path_and_input_constraints_share_one_namespace() {
-    let e = parse_str(&spec("constraint p: x <= 3.0;\nconstraint p: a >= 0.0;"), "m.nmpc")
-        .err()
-        .map(|e| e.to_string())
-        .unwrap_or_default();
+    let e = parse_str(
+        &spec("constraint p: x <= 3.0;\nconstraint p: a >= 0.0;"),
+        "m.nmpc",
+    )
+    .err()
+    .map(|e| e.to_string())
+    .unwrap_or_default();
     assert!(e.contains("duplicate constraint `p`"), "{e}");
 }
 
 #[test]
 fn default_fish_spec_has_the_tail_coupling() {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/specs/robotic_fish_default.nmpc");
-    let s = tsov_model_spec::parse_file(std::path::Path::new(path)).unwrap_or_else(|e| panic!("{e}"));
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/specs/robotic_fish_default.nmpc"
+    );
+    let s =
+        tsov_model_spec::parse_file(std::path::Path::new(path)).unwrap_or_else(|e| panic!("{e}"));
     let got: Vec<(&str, Vec<f64>, f64)> = s
         .input_constraints
         .iter()
@@ -71,6 +85,9 @@ fn default_fish_spec_has_the_tail_coupling() {
         .collect();
     assert_eq!(
         got,
-        vec![("steer_cw", vec![1.0, -0.5], 0.0), ("steer_ccw", vec![1.0, 0.5], 0.0)]
+        vec![
+            ("steer_cw", vec![1.0, -0.5], 0.0),
+            ("steer_ccw", vec![1.0, 0.5], 0.0)
+        ]
     );
 }

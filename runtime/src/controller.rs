@@ -247,9 +247,17 @@ fn make_feasible<const NU: usize>(
                 .sum();
             let margin = 8.0 * f64::EPSILON * (scale + c.lo.abs().min(c.hi.abs()).min(1e300));
             let target = if v < c.lo {
-                if c.lo + margin <= c.hi { c.lo + margin } else { c.lo }
+                if c.lo + margin <= c.hi {
+                    c.lo + margin
+                } else {
+                    c.lo
+                }
             } else if v > c.hi {
-                if c.hi - margin >= c.lo { c.hi - margin } else { c.hi }
+                if c.hi - margin >= c.lo {
+                    c.hi - margin
+                } else {
+                    c.hi
+                }
             } else {
                 continue;
             };

@@ -71,16 +71,35 @@ impl Model<6, 2, 2, 3, 1> for CoupledFish {
     fn outputs(&self, x: &[f64; 6], p: &[f64; 2], y: &mut [f64; 3]) {
         Fish.outputs(x, p, y);
     }
-    fn outputs_jacobian(&self, x: &[f64; 6], p: &[f64; 2], y: &mut [f64; 3], jy: &mut [[f64; 6]; 3]) {
+    fn outputs_jacobian(
+        &self,
+        x: &[f64; 6],
+        p: &[f64; 2],
+        y: &mut [f64; 3],
+        jy: &mut [[f64; 6]; 3],
+    ) {
         Fish.outputs_jacobian(x, p, y, jy);
     }
     fn constraints(&self, x: &[f64; 6], p: &[f64; 2], h: &mut [f64; 1]) {
         Fish.constraints(x, p, h);
     }
-    fn constraints_jacobian(&self, x: &[f64; 6], p: &[f64; 2], h: &mut [f64; 1], jh: &mut [[f64; 6]; 1]) {
+    fn constraints_jacobian(
+        &self,
+        x: &[f64; 6],
+        p: &[f64; 2],
+        h: &mut [f64; 1],
+        jh: &mut [[f64; 6]; 1],
+    ) {
         Fish.constraints_jacobian(x, p, h, jh);
     }
-    fn weights(&self, mode: usize, p: &[f64; 2], q: &mut [f64; 3], r: &mut [f64; 2], qt: &mut [f64; 3]) {
+    fn weights(
+        &self,
+        mode: usize,
+        p: &[f64; 2],
+        q: &mut [f64; 3],
+        r: &mut [f64; 2],
+        qt: &mut [f64; 3],
+    ) {
         Fish.weights(mode, p, q, r, qt);
     }
     fn next_mode(&self, controller: usize, mode: usize, x: &[f64; 6], p: &[f64; 2]) -> usize {
@@ -108,9 +127,15 @@ fn advance(x: &mut [f64; 6], u: &[f64; 2]) {
 fn every_returned_input_satisfies_the_coupling() {
     let mut coupled_active = 0;
     let mut free_violations = 0;
-    for (i, target) in [(0.0, 4.0), (-4.0, 4.0), (-4.0, -1.0), (0.0, -4.0), (4.0, 4.0)]
-        .into_iter()
-        .enumerate()
+    for (i, target) in [
+        (0.0, 4.0),
+        (-4.0, 4.0),
+        (-4.0, -1.0),
+        (0.0, -4.0),
+        (4.0, 4.0),
+    ]
+    .into_iter()
+    .enumerate()
     {
         let mut ctl = CoupledController::new();
         let mut free = FreeController::new();
@@ -122,10 +147,18 @@ fn every_returned_input_satisfies_the_coupling() {
         xf[5] = x[5];
         for k in 0..25 {
             let s = ctl.step(&x).unwrap();
-            assert!(feasible(&s.u), "target {target:?} step {k}: {:?} ({:?})", s.u, s.status);
+            assert!(
+                feasible(&s.u),
+                "target {target:?} step {k}: {:?} ({:?})",
+                s.u,
+                s.status
+            );
             for m in 0..5 {
                 let w = [ctl.controls()[2 * m], ctl.controls()[2 * m + 1]];
-                assert!(feasible(&w), "target {target:?} step {k}: stored move {m} {w:?}");
+                assert!(
+                    feasible(&w),
+                    "target {target:?} step {k}: stored move {m} {w:?}"
+                );
             }
             if s.u[1].abs() > 1e-3 && (s.u[0] - 0.5 * s.u[1].abs()).abs() < 1e-9 {
                 coupled_active += 1;
@@ -138,9 +171,17 @@ fn every_returned_input_satisfies_the_coupling() {
             advance(&mut xf, &sf.u);
         }
     }
-    println!("coupling active on {coupled_active} steps; uncoupled controller violates it on {free_violations}");
-    assert!(coupled_active > 0, "the coupling never binds: the test proves nothing");
-    assert!(free_violations > 0, "the uncoupled controller never violates the coupling");
+    println!(
+        "coupling active on {coupled_active} steps; uncoupled controller violates it on {free_violations}"
+    );
+    assert!(
+        coupled_active > 0,
+        "the coupling never binds: the test proves nothing"
+    );
+    assert!(
+        free_violations > 0,
+        "the uncoupled controller never violates the coupling"
+    );
 }
 
 /// Infeasible warm starts, one-iteration solves (stopped before the SQP converges), RTI and
@@ -157,11 +198,16 @@ fn returned_input_is_feasible_whatever_the_solver_does() {
             _ => {}
         }
         let mut ctl = CoupledController::new().with_settings(settings).unwrap();
-        ctl.set_target(rng.range(-5.0, 5.0), rng.range(-5.0, 5.0)).unwrap();
+        ctl.set_target(rng.range(-5.0, 5.0), rng.range(-5.0, 5.0))
+            .unwrap();
         let mut w = [0.0; 10];
         for (a, v) in w.iter_mut().enumerate() {
             // Mostly steering without thrust: violates the coupling.
-            *v = if a % 2 == 0 { rng.range(0.0, 0.05) } else { rng.range(-0.2, 0.2) };
+            *v = if a % 2 == 0 {
+                rng.range(0.0, 0.05)
+            } else {
+                rng.range(-0.2, 0.2)
+            };
         }
         ctl.set_controls(&w);
         let mut x = [

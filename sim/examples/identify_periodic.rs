@@ -38,6 +38,9 @@ fn main() {
     ] {
         let (pr, pu, pv) = steady(&mut PeriodicPlant::new(), u);
         let (ar, au, av) = steady(&mut AveragedPlant::new(), u);
-        println!("{},{},{pr:.5},{ar:.5},{pu:.5},{au:.5},{pv:.5},{av:.5}", u[0], u[1]);
+        println!(
+            "{},{},{pr:.5},{ar:.5},{pu:.5},{au:.5},{pv:.5},{av:.5}",
+            u[0], u[1]
+        );
     }
 }

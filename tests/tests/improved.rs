@@ -167,5 +167,8 @@ fn periodic_plant_subset_inputs_are_coupled_and_realisable() {
         );
         successes += usize::from(s.success);
     }
-    assert_eq!(successes, 0, "the periodic subset now succeeds: update docs/faithful-limits.md");
+    assert_eq!(
+        successes, 0,
+        "the periodic subset now succeeds: update docs/faithful-limits.md"
+    );
 }

@@ -3,8 +3,7 @@
 use super::qp::{DenseQp, solve_qp};
 use super::{
     ConstraintBound, CostParts, Evaluation, Horizon, InputConstraintRow, ReferenceOcp,
-    ReferenceSettings,
-    ReferenceSolution, ReferenceStatus, Weights,
+    ReferenceSettings, ReferenceSolution, ReferenceStatus, Weights,
 };
 use nalgebra::{DMatrix, DVector};
 
@@ -575,9 +574,9 @@ pub fn solve(
             .iter()
             .all(|b| b.lo <= b.hi && b.soft.is_none_or(|(l1, l2)| l1 >= 0.0 && l2 >= 0.0))
         && (0..nu).all(|j| u_lo[j] <= u_hi[j])
-        && inputs
-            .iter()
-            .all(|c| c.coeffs.len() == nu && c.lo <= c.hi && c.coeffs.iter().all(|a| a.is_finite()));
+        && inputs.iter().all(|c| {
+            c.coeffs.len() == nu && c.lo <= c.hi && c.coeffs.iter().all(|a| a.is_finite())
+        });
     let mut w = clamp(w_init);
     let fail = |w: Vec<f64>,
                 status,
@@ -659,8 +658,7 @@ pub fn solve(
             let mut qp_tol = settings.qp_tol;
             for _ in 0..4 {
                 if let Ok(s) = qp_step(
-                    &lin, hess, &bounds, &inputs, &w, &w_lo, &w_hi, mu, qp_tol, nu_merit,
-                    settings,
+                    &lin, hess, &bounds, &inputs, &w, &w_lo, &w_hi, mu, qp_tol, nu_merit, settings,
                 ) {
                     step = Some(s);
                     break;
