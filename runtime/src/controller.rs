@@ -31,7 +31,8 @@ use crate::settings::{CostParts, Settings, SettingsError, SolveInfo, SqpStatus};
 /// The input applied for one control period, with what the solver did to get it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Step<const NU: usize> {
-    /// Input to apply; always within `M::U_LO ..= M::U_HI`.
+    /// Input to apply; always within `M::U_LO ..= M::U_HI` and satisfying every row of
+    /// `M::INPUT_CONSTRAINTS` exactly (as evaluated in floating point).
     pub u: [f64; NU],
     /// SQP outcome of this step.
     pub status: SqpStatus,
