@@ -69,25 +69,3 @@ fn path_and_input_constraints_share_one_namespace() {
     .unwrap_or_default();
     assert!(e.contains("duplicate constraint `p`"), "{e}");
 }
-
-#[test]
-fn default_fish_spec_has_the_tail_coupling() {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/specs/robotic_fish_default.nmpc"
-    );
-    let s =
-        tsov_model_spec::parse_file(std::path::Path::new(path)).unwrap_or_else(|e| panic!("{e}"));
-    let got: Vec<(&str, Vec<f64>, f64)> = s
-        .input_constraints
-        .iter()
-        .map(|c| (c.name.as_str(), c.coeffs.clone(), c.lo))
-        .collect();
-    assert_eq!(
-        got,
-        vec![
-            ("steer_cw", vec![1.0, -0.5], 0.0),
-            ("steer_ccw", vec![1.0, 0.5], 0.0)
-        ]
-    );
-}

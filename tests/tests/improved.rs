@@ -123,6 +123,8 @@ fn pose_controller_reaches_the_requested_heading() {
 /// it still cruises at ≈ 0.56× and turns several times slower than the model predicts), so a
 /// change that makes these cases succeed must update that section.
 #[test]
+#[ignore = "needs the coupling constraints steer_cw/steer_ccw in robotic_fish_default.nmpc, \
+            which were reverted: they regress the averaged plant (docs/faithful-limits.md 5.1)"]
 fn periodic_plant_subset_inputs_are_coupled_and_realisable() {
     let factory = nmpc::factory("tsov", Config::Default).unwrap();
     let mut spec = SweepSpec::new(3, 1);
