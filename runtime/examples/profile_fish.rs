@@ -5,15 +5,16 @@
 //! ```text
 //! cargo build --profile bench -p tsov-runtime --example profile_fish
 //! valgrind --tool=callgrind --callgrind-out-file=cg.out \
-//!     $CARGO_TARGET_DIR/release/examples/profile_fish [sqp|rti] [targets] [steps]
+//!     $CARGO_TARGET_DIR/release/examples/profile_fish [sqp|rti] [targets] [steps] [paper|default]
 //! callgrind_annotate cg.out | head -40
 //! ```
 //!
-//! It prints the steps, SQP iterations and converged fraction, so a change that alters the
-//! iterates (not only their cost) is visible next to the instruction count.
+//! It prints the steps, SQP iterations, linearisations and converged fraction, so a change that
+//! alters the iterates (not only their cost) is visible next to the instruction count. The
+//! fourth argument picks the spec: `paper` (`robotic_fish`, the default) or `default`
+//! (`robotic_fish_default`, flown here without its water-current estimator).
 #![allow(missing_docs)]
 
-use tsov_generated::robotic_fish::{Controller, Model as FishModel, NP};
 use tsov_runtime::Settings;
 use tsov_runtime::integrator::Rk4;
 
@@ -28,8 +29,11 @@ const TARGETS: [[f64; 2]; 8] = [
     [4.0, 4.0],
 ];
 
-fn main() {
-    let args: Vec<String> = std::env::args().collect();
+/// The closed loop for one generated module (the two specs have different dimensions).
+macro_rules! run {
+    ($module:ident, $args:ident) => {{
+        use tsov_generated::$module::{Controller, Model as FishModel, NP};
+        let args = &$args;
     let rti = args.get(1).is_some_and(|a| a == "rti");
     let targets: usize = args.get(2).and_then(|a| a.parse().ok()).unwrap_or(8);
     let steps: usize = args.get(3).and_then(|a| a.parse().ok()).unwrap_or(100);
@@ -40,7 +44,7 @@ fn main() {
         clock: None,
         ..Settings::default()
     };
-    let (mut n, mut iters, mut converged) = (0usize, 0usize, 0usize);
+    let (mut n, mut iters, mut converged, mut lins) = (0usize, 0usize, 0usize, 0usize);
     let mut final_dist = 0.0;
     let mut us = Vec::with_capacity(targets * steps);
     for t in TARGETS.iter().take(targets) {
@@ -54,6 +58,7 @@ fn main() {
             us.push(t0.elapsed().as_secs_f64() * 1e6);
             n += 1;
             iters += s.iterations;
+            lins += ctl.info().linearizations;
             converged += usize::from(s.status.is_converged());
             Rk4::integrate(&FishModel, &mut x, &s.u, &p, 1.0, 100);
         }
@@ -69,9 +74,20 @@ fn main() {
         us[us.len() - 1]
     );
     println!(
-        "steps {n} iterations {iters} ({:.2}/step) converged {:.3} mean final distance {:.4} m",
+        "steps {n} iterations {iters} ({:.2}/step) linearisations {lins} ({:.2}/step) converged {:.3} mean final distance {:.4} m",
         iters as f64 / n as f64,
+        lins as f64 / n as f64,
         converged as f64 / n as f64,
         final_dist / targets as f64
     );
+    }};
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    if args.get(4).is_some_and(|a| a == "default") {
+        run!(robotic_fish_default, args);
+    } else {
+        run!(robotic_fish, args);
+    }
 }

@@ -174,6 +174,8 @@ pub struct Controller<
     hard_penalty: f64,
     cost: CostParts,
     info: SolveInfo,
+    /// Linearisations run by the current `solve_ocp` (reported in `SolveInfo`).
+    lin_count: usize,
 }
 
 /// Clamps every move of `w` into the input bounds; NaN becomes the bound-clamped zero.
@@ -309,6 +311,7 @@ where
             hard_penalty: 0.0,
             cost: CostParts::default(),
             info: SolveInfo::default(),
+            lin_count: 0,
         };
         ctl.reset();
         ctl
@@ -858,6 +861,12 @@ where
         g
     }
 
+    /// [`Controller::linearize`], counted for `SolveInfo::linearizations`.
+    fn relinearize(&mut self) -> (CostParts, f64) {
+        self.lin_count += 1;
+        self.linearize()
+    }
+
     /// Replaces the Gauss–Newton Hessian by the Lagrangian Hessian from central differences of
     /// the exact (sensitivity-based) gradient, then restores the linearisation at `self.w`.
     /// Used only when Gauss–Newton stops contracting (large residuals), where its linear rate
@@ -876,17 +885,17 @@ where
             // δ ≈ ε^{1/3}: balances the O(δ²) truncation against the O(ε/δ) rounding.
             let delta = 6e-6 * (1.0 + w0[i].abs());
             self.w[i] = w0[i] + delta;
-            self.linearize();
+            self.relinearize();
             let gp = self.lagrangian_gradient(lam);
             self.w[i] = w0[i] - delta;
-            self.linearize();
+            self.relinearize();
             let gm = self.lagrangian_gradient(lam);
             self.w[i] = w0[i];
             for a in 0..NW {
                 hn[a][i] = (gp[a] - gm[a]) / (2.0 * delta);
             }
         }
-        self.linearize();
+        self.relinearize();
         for a in 0..NW {
             for b in 0..=a {
                 let fixed = lam_box[a] != 0.0 || lam_box[b] != 0.0;
@@ -928,6 +937,7 @@ where
         };
         self.reg = self.settings.reg_min;
         self.hard_penalty = 1.0;
+        self.lin_count = 0;
         let mut newton = false;
         let mut prev_step = f64::INFINITY;
         let mut lam = [0.0; NG];
@@ -939,7 +949,7 @@ where
             .chain(&self.r)
             .chain(&self.qt)
             .all(|v| v.is_finite());
-        let (mut cost, mut hard) = self.linearize();
+        let (mut cost, mut hard) = self.relinearize();
         info.status = SqpStatus::MaxIterations;
         if !params_ok
             || !weights_ok
@@ -971,7 +981,7 @@ where
                         .min(self.settings.reg_max.max(1e-2 * scale));
                     if retries == 9 && newton {
                         // Give up on the difference Hessian for this iteration.
-                        self.linearize();
+                        self.relinearize();
                     }
                     self.qp.cold_start();
                     self.build_qp();
@@ -1061,7 +1071,7 @@ where
                     clamp_moves(&mut w_trial, &M::U_LO, &M::U_HI);
                     let (c_trial, h_trial) = if ls == 0 {
                         self.w = w_trial;
-                        let r = self.linearize();
+                        let r = self.relinearize();
                         self.w = w_old;
                         linearized_trial = Some(r);
                         r
@@ -1083,7 +1093,7 @@ where
                 }
                 if !accepted {
                     // The stored linearisation is the rejected trial's: restore `w`'s.
-                    (cost, hard) = self.linearize();
+                    (cost, hard) = self.relinearize();
                     info.status = SqpStatus::MinStep;
                     break;
                 }
@@ -1108,7 +1118,7 @@ where
                 self.w = w_trial;
                 (cost, hard) = match linearized_trial {
                     Some(r) => r,
-                    None => self.linearize(),
+                    None => self.relinearize(),
                 };
                 // Stagnation: the accepted move is below the step tolerance although the full
                 // step was not (μ or the line search shrank it). This happens where the problem
@@ -1132,6 +1142,7 @@ where
         }
         info.cost = cost;
         info.res_ineq = hard;
+        info.linearizations = self.lin_count;
         self.cost = cost;
         self.has_solution = true;
         if let (Some(start), Some(now)) = (t0, self.now()) {

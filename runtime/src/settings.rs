@@ -270,6 +270,9 @@ pub struct SolveInfo {
     pub iterations: usize,
     /// Total QP active-set changes.
     pub qp_iterations: usize,
+    /// Linearisations (forward simulations with sensitivities) the solve ran, including the
+    /// line search's fused trial and any second-order correction: the solve's main cost.
+    pub linearizations: usize,
     /// `‖∇_w L‖∞` at the returned iterate with the last QP's multipliers.
     pub res_stat: f64,
     /// Largest hard-constraint violation at the returned iterate.
