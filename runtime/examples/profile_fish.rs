@@ -42,10 +42,14 @@ macro_rules! run {
     let settings = Settings {
         rti,
         clock: None,
+        reuse_hessian: std::env::var("TSOV_REUSE").map_or(true, |v| v != "0"),
+        tol_reuse: std::env::var("TSOV_TOL_REUSE").ok().and_then(|v| v.parse().ok()).unwrap_or(1e-4),
+        newton_refresh: std::env::var("TSOV_REFRESH").ok().and_then(|v| v.parse().ok()).unwrap_or(0.25),
         ..Settings::default()
     };
     let (mut n, mut iters, mut converged, mut lins) = (0usize, 0usize, 0usize, 0usize);
     let mut final_dist = 0.0;
+    let mut statuses = std::collections::BTreeMap::new();
     let mut us = Vec::with_capacity(targets * steps);
     for t in TARGETS.iter().take(targets) {
         let mut ctl = Controller::new().with_settings(settings).unwrap();
@@ -59,6 +63,12 @@ macro_rules! run {
             n += 1;
             iters += s.iterations;
             lins += ctl.info().linearizations;
+            *statuses.entry(s.status.as_str()).or_insert(0usize) += 1;
+            if let Ok(path) = std::env::var("TSOV_PROFILE_DUMP") {
+                use std::io::Write;
+                let mut f = std::fs::OpenOptions::new().append(true).create(true).open(path).unwrap();
+                writeln!(f, "{} {} {:e} {:e} {} {} {}", s.u[0], s.u[1], s.cost, ctl.info().step_norm, s.status, s.iterations, ctl.info().linearizations).unwrap();
+            }
             converged += usize::from(s.status.is_converged());
             Rk4::integrate(&FishModel, &mut x, &s.u, &p, 1.0, 100);
         }
@@ -80,6 +90,7 @@ macro_rules! run {
         converged as f64 / n as f64,
         final_dist / targets as f64
     );
+    println!("statuses {statuses:?}");
     }};
 }
 

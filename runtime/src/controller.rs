@@ -176,6 +176,17 @@ pub struct Controller<
     info: SolveInfo,
     /// Linearisations run by the current `solve_ocp` (reported in `SolveInfo`).
     lin_count: usize,
+    /// Second-order correction `S = ∇²L − H_GN` of the last difference Hessian, on the
+    /// coordinates that were free then (zero elsewhere), in the coordinates of `w` (shifted with
+    /// it). Reused with the fresh Gauss–Newton part while the iterates contract, so the
+    /// `2·NW` linearisations of a difference Hessian are paid rarely.
+    soc: [[f64; NW]; NW],
+    /// `soc` holds a correction for the current mode and parameters.
+    soc_valid: bool,
+    /// Mode `soc` was computed in.
+    soc_mode: usize,
+    /// Parameters `soc` was computed with.
+    soc_params: [f64; NP],
 }
 
 /// Clamps every move of `w` into the input bounds; NaN becomes the bound-clamped zero.
@@ -312,6 +323,10 @@ where
             cost: CostParts::default(),
             info: SolveInfo::default(),
             lin_count: 0,
+            soc: [[0.0; NW]; NW],
+            soc_valid: false,
+            soc_mode: 0,
+            soc_params: [0.0; NP],
         };
         ctl.reset();
         ctl
@@ -560,6 +575,16 @@ where
     pub fn shift_warm_start(&mut self) {
         if TC > 1 {
             self.w.copy_within(NU.., 0);
+            // The stored second-order correction moves with the controls: new move `m` was
+            // old move `min(m + 1, TC − 1)`.
+            let old = self.soc;
+            for a in 0..NW {
+                let oa = (a + NU).min(NW - NU + a % NU);
+                for b in 0..NW {
+                    let ob = (b + NU).min(NW - NU + b % NU);
+                    self.soc[a][b] = old[oa][ob];
+                }
+            }
         }
     }
 
@@ -868,20 +893,25 @@ where
     }
 
     /// Replaces the Gauss–Newton Hessian by the Lagrangian Hessian from central differences of
-    /// the exact (sensitivity-based) gradient, then restores the linearisation at `self.w`.
-    /// Used only when Gauss–Newton stops contracting (large residuals), where its linear rate
-    /// would need hundreds of iterations to reach `tol_step`. Central rather than forward
-    /// differences (`2·NW` linearisations instead of `NW`): on the fish closed loop forward
-    /// differences ended three steps in `MinStep` instead of one.
+    /// the exact (sensitivity-based) gradient, then restores the linearisation at `self.w`, and
+    /// stores the second-order correction `S = ∇²L − H_GN` in `soc` for reuse. Used only when
+    /// Gauss–Newton stops contracting (large residuals), where its linear rate would need
+    /// hundreds of iterations to reach `tol_step`, and again only when a reused correction stops
+    /// contracting. Central rather than forward differences (`2·NW` linearisations instead of
+    /// `NW`): on the fish closed loop forward differences ended three steps in `MinStep`
+    /// instead of one.
     ///
-    /// Coordinates held at a bound by the last QP (`lam_box ≠ 0`) are decoupled (their rows
-    /// and columns replaced by the Gauss–Newton diagonal): second-order conditions only make
-    /// the Hessian positive on the free coordinates, and the QP needs it positive definite.
-    /// While the active set holds this leaves the step unchanged.
+    /// Coordinates held at a bound by the last QP (`lam_box ≠ 0`) are decoupled (see
+    /// [`Controller::apply_soc`]), so their columns are not differenced at all: only entries
+    /// with both coordinates free are ever used.
     fn difference_hessian(&mut self, lam: &[f64; NG], lam_box: &[f64; NZ]) {
         let w0 = self.w;
+        let gn = self.hess;
         let mut hn = [[0.0; NW]; NW];
         for i in 0..NW {
+            if lam_box[i] != 0.0 {
+                continue;
+            }
             // δ ≈ ε^{1/3}: balances the O(δ²) truncation against the O(ε/δ) rounding.
             let delta = 6e-6 * (1.0 + w0[i].abs());
             self.w[i] = w0[i] + delta;
@@ -899,15 +929,39 @@ where
         for a in 0..NW {
             for b in 0..=a {
                 let fixed = lam_box[a] != 0.0 || lam_box[b] != 0.0;
-                let s = if a == b && fixed {
+                let s = if fixed {
+                    0.0
+                } else {
+                    0.5 * (hn[a][b] + hn[b][a]) - gn[a][b]
+                };
+                self.soc[a][b] = s;
+                self.soc[b][a] = s;
+            }
+        }
+        self.soc_valid = true;
+        self.soc_mode = self.mode;
+        self.soc_params = self.params;
+        self.apply_soc(lam_box);
+    }
+
+    /// `H ← H_GN + S` with the stored correction, the coordinates held at a bound by the last
+    /// QP (`lam_box ≠ 0`) decoupled: their rows and columns replaced by the Gauss–Newton
+    /// diagonal. Second-order conditions only make the Hessian positive on the free
+    /// coordinates, and the QP needs it positive definite; while the active set holds this
+    /// leaves the step unchanged.
+    fn apply_soc(&mut self, lam_box: &[f64; NZ]) {
+        for a in 0..NW {
+            for b in 0..=a {
+                let fixed = lam_box[a] != 0.0 || lam_box[b] != 0.0;
+                let h = if a == b && fixed {
                     self.hess[a][a]
                 } else if fixed {
                     0.0
                 } else {
-                    0.5 * (hn[a][b] + hn[b][a])
+                    self.hess[a][b] + self.soc[a][b]
                 };
-                self.hess[a][b] = s;
-                self.hess[b][a] = s;
+                self.hess[a][b] = h;
+                self.hess[b][a] = h;
             }
         }
     }
@@ -938,7 +992,22 @@ where
         self.reg = self.settings.reg_min;
         self.hard_penalty = 1.0;
         self.lin_count = 0;
+        // A stored second-order correction is reused only for the problem it was computed
+        // for: same mode and parameters, and controls that came from a solve (shifted with
+        // them by `shift_warm_start`).
+        if !(self.settings.newton_fallback
+            && self.settings.reuse_hessian
+            && self.has_solution
+            && self.soc_mode == self.mode
+            && self.soc_params == self.params)
+        {
+            self.soc_valid = false;
+        }
+        // `newton`: second-order iterations (Gauss–Newton plus the correction `soc`);
+        // `reuse_ok`: the last iteration was in the confirmed local regime, so the next one
+        // may reuse `soc` instead of recomputing it by differences.
         let mut newton = false;
+        let mut reuse_ok = false;
         let mut prev_step = f64::INFINITY;
         let mut lam = [0.0; NG];
 
@@ -960,9 +1029,20 @@ where
             info.status = SqpStatus::NonFiniteInput;
         } else {
             for iter in 0..self.settings.max_iter {
+                // The Gauss–Newton Hessian of this linearisation, to fall back on.
+                let gn_hess = self.hess;
+                let mut reused = false;
+                let mut fell_back = false;
                 if newton {
                     let lam_box = self.qp.lam_box;
-                    self.difference_hessian(&lam, &lam_box);
+                    // Reused only in the local regime (the last step below `tol_reuse`): far
+                    // out a fresh Hessian steers the iterates into the same basin as always.
+                    if !(reuse_ok && self.soc_valid && self.settings.reuse_hessian) {
+                        self.difference_hessian(&lam, &lam_box);
+                    } else {
+                        self.apply_soc(&lam_box);
+                        reused = true;
+                    }
                     // The line search globalises; μ only has to make H definite.
                     self.reg = self.settings.reg_min;
                 }
@@ -971,7 +1051,22 @@ where
                 self.build_qp();
                 let mut qp_status = self.qp.solve(&qp_settings);
                 info.qp_iterations += self.qp.iterations;
+                if reused && !qp_status.is_solved() && qp_status != QpStatus::Infeasible {
+                    // The reused correction does not fit here (indefinite on the current free
+                    // set): Gauss–Newton for this iteration, a fresh difference Hessian next.
+                    self.hess = gn_hess;
+                    reused = false;
+                    fell_back = true;
+                    self.qp.cold_start();
+                    self.build_qp();
+                    qp_status = self.qp.solve(&qp_settings);
+                    info.qp_iterations += self.qp.iterations;
+                }
                 let mut retries = 0;
+                // Whether the Hessian of this iteration was used as built (no fall-back, no
+                // regularisation beyond `reg_min`): only then may its step confirm the local
+                // regime.
+                let clean = !fell_back && qp_status.is_solved();
                 while !qp_status.is_solved() && qp_status != QpStatus::Infeasible && retries < 10 {
                     // Relative to the Hessian's scale: near the target the output Jacobians
                     // reach 1e6 and an absolute μ would be lost in rounding.
@@ -981,7 +1076,7 @@ where
                         .min(self.settings.reg_max.max(1e-2 * scale));
                     if retries == 9 && newton {
                         // Give up on the difference Hessian for this iteration.
-                        self.relinearize();
+                        self.hess = gn_hess;
                     }
                     self.qp.cold_start();
                     self.build_qp();
@@ -1094,6 +1189,12 @@ where
                 if !accepted {
                     // The stored linearisation is the rejected trial's: restore `w`'s.
                     (cost, hard) = self.relinearize();
+                    if reused {
+                        // The reused correction misled the step: retry from the same point
+                        // with a fresh difference Hessian instead of giving up.
+                        reuse_ok = false;
+                        continue;
+                    }
                     info.status = SqpStatus::MinStep;
                     break;
                 }
@@ -1113,6 +1214,23 @@ where
                 {
                     newton = true;
                     self.reg = self.settings.reg_min;
+                    // A correction carried over from the previous control step is tried when
+                    // this Gauss–Newton step already was a clean one in the local regime.
+                    reuse_ok = clean && step_norm <= self.settings.tol_reuse;
+                } else if newton {
+                    // The local regime: a step below `tol_reuse` whose Hessian was positive
+                    // definite as built (a clean QP: no fall-back, no regularisation), and,
+                    // when the correction was already reused, that still contracted by
+                    // `newton_refresh`. Otherwise the next iteration pays for a fresh
+                    // difference Hessian, as without reuse. Requiring a definite Hessian keeps
+                    // the iterates near saddles and in indefinite regions on the path of fresh
+                    // Hessians (measured: without it one closed-loop step of the default
+                    // configuration converged to a different local minimum); once the
+                    // Hessian is definite and the step small, Newton's local convergence
+                    // tolerates the stale correction and ends at the same point.
+                    let contracted = step_norm <= self.settings.newton_refresh * prev_step;
+                    reuse_ok =
+                        clean && step_norm <= self.settings.tol_reuse && (!reused || contracted);
                 }
                 prev_step = step_norm;
                 self.w = w_trial;

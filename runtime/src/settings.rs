@@ -42,6 +42,19 @@ pub struct Settings {
     pub newton_fallback: bool,
     /// Step norm below which the Newton fallback may engage.
     pub tol_newton_switch: f64,
+    /// Reuse the Newton fallback's second-order correction (difference Hessian minus
+    /// Gauss–Newton Hessian) with the fresh Gauss–Newton part at later iterations and, shifted
+    /// with the controls, at later control steps of the same mode and parameters, recomputing
+    /// it only when a step contracts by less than `newton_refresh` or its QP fails. Off: a
+    /// difference Hessian at every Newton iteration. Only the Hessian (the step) changes, not
+    /// the gradient or the stopping tests, so the converged points are the same KKT points.
+    pub reuse_hessian: bool,
+    /// Largest contraction `‖dw_k‖ / ‖dw_{k−1}‖` accepted from a reused second-order
+    /// correction before it is recomputed, in `(0, 1)`.
+    pub newton_refresh: f64,
+    /// A second-order correction is reused only after a step `‖dw‖∞ ≤ tol_reuse` (the local
+    /// regime, where the iterates no longer choose between stationary points).
+    pub tol_reuse: f64,
     /// Wall-clock budget per OCP solve in seconds (`f64::INFINITY`: none). Needs `clock`.
     pub max_time: f64,
     /// A monotonic clock in seconds. `None` in `no_std` builds unless the embedder supplies
@@ -80,6 +93,11 @@ impl Default for Settings {
             reg_max: 1e8,
             newton_fallback: true,
             tol_newton_switch: 1e-2,
+            reuse_hessian: true,
+            // A difference Hessian costs 2·NW linearisations; a step that contracts by 0.25
+            // still gains a digit every 1.7 iterations at one linearisation each.
+            newton_refresh: 0.25,
+            tol_reuse: 1e-4,
             max_time: f64::INFINITY,
             clock: default_clock(),
             warm_start: true,
@@ -164,6 +182,7 @@ impl Settings {
             (self.tol_qp, "tol_qp"),
             (self.tol_min_step, "tol_min_step"),
             (self.tol_newton_switch, "tol_newton_switch"),
+            (self.tol_reuse, "tol_reuse"),
         ] {
             if !positive(v) {
                 return Err(SettingsError::BadTolerance(name));
@@ -174,6 +193,9 @@ impl Settings {
         }
         if !(self.ls_backtrack > 0.0 && self.ls_backtrack < 1.0) {
             return Err(SettingsError::BadLineSearch("ls_backtrack"));
+        }
+        if !(self.newton_refresh > 0.0 && self.newton_refresh < 1.0) {
+            return Err(SettingsError::BadTolerance("newton_refresh"));
         }
         if !(positive(self.reg_min) && positive(self.reg_max) && self.reg_min <= self.reg_max) {
             return Err(SettingsError::BadRegularisation);
