@@ -892,14 +892,20 @@ where
         self.linearize()
     }
 
-    /// Replaces the Gauss–Newton Hessian by the Lagrangian Hessian from central differences of
+    /// Replaces the Gauss–Newton Hessian by the Lagrangian Hessian from forward differences of
     /// the exact (sensitivity-based) gradient, then restores the linearisation at `self.w`, and
     /// stores the second-order correction `S = ∇²L − H_GN` in `soc` for reuse. Used only when
     /// Gauss–Newton stops contracting (large residuals), where its linear rate would need
     /// hundreds of iterations to reach `tol_step`, and again only when a reused correction stops
-    /// contracting. Central rather than forward differences (`2·NW` linearisations instead of
-    /// `NW`): on the fish closed loop forward differences ended three steps in `MinStep`
-    /// instead of one.
+    /// contracting.
+    ///
+    /// Forward differences (one linearisation per free coordinate) rather than central ones
+    /// (two): the Hessian only shapes the step, and with the contraction check in `solve_ocp`
+    /// an O(δ) error costs at most a refresh. On the 800-step closed loops of both
+    /// configurations forward differences with `δ = 5e-7 (1 + |w_i|)` converged on as many
+    /// steps as central ones (paper: 774 against 774; `δ = 2e-8` lost 13, rounding), at 35 %
+    /// fewer linearisations. (Without reuse, forward differences had ended more steps in
+    /// `MinStep`.)
     ///
     /// Coordinates held at a bound by the last QP (`lam_box ≠ 0`) are decoupled (see
     /// [`Controller::apply_soc`]), so their columns are not differenced at all: only entries
@@ -907,25 +913,28 @@ where
     fn difference_hessian(&mut self, lam: &[f64; NG], lam_box: &[f64; NZ]) {
         let w0 = self.w;
         let gn = self.hess;
+        let g0 = self.lagrangian_gradient(lam);
+        // The linearisation at `w0`, restored by copy afterwards (a few hundred numbers
+        // instead of one more simulation with sensitivities).
+        let saved = (self.grad, self.gh, self.xs, self.ys, self.hs);
         let mut hn = [[0.0; NW]; NW];
         for i in 0..NW {
             if lam_box[i] != 0.0 {
                 continue;
             }
-            // δ ≈ ε^{1/3}: balances the O(δ²) truncation against the O(ε/δ) rounding.
-            let delta = 6e-6 * (1.0 + w0[i].abs());
+            // Above √ε ≈ 1.5e-8, where the gradient's rounding (it sums hundreds of terms)
+            // would dominate; measured, see above.
+            let delta = 5e-7 * (1.0 + w0[i].abs());
             self.w[i] = w0[i] + delta;
             self.relinearize();
             let gp = self.lagrangian_gradient(lam);
-            self.w[i] = w0[i] - delta;
-            self.relinearize();
-            let gm = self.lagrangian_gradient(lam);
             self.w[i] = w0[i];
             for a in 0..NW {
-                hn[a][i] = (gp[a] - gm[a]) / (2.0 * delta);
+                hn[a][i] = (gp[a] - g0[a]) / delta;
             }
         }
-        self.relinearize();
+        (self.grad, self.gh, self.xs, self.ys, self.hs) = saved;
+        self.hess = gn;
         for a in 0..NW {
             for b in 0..=a {
                 let fixed = lam_box[a] != 0.0 || lam_box[b] != 0.0;
