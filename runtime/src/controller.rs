@@ -179,7 +179,7 @@ pub struct Controller<
     /// Second-order correction `S = ∇²L − H_GN` of the last difference Hessian, on the
     /// coordinates that were free then (zero elsewhere), in the coordinates of `w` (shifted with
     /// it). Reused with the fresh Gauss–Newton part while the iterates contract, so the
-    /// `2·NW` linearisations of a difference Hessian are paid rarely.
+    /// linearisations of a difference Hessian (one per free coordinate) are paid rarely.
     soc: [[f64; NW]; NW],
     /// `soc` holds a correction for the current mode and parameters.
     soc_valid: bool,

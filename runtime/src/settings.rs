@@ -36,18 +36,22 @@ pub struct Settings {
     /// Largest Levenberg regularisation.
     pub reg_max: f64,
     /// When Gauss–Newton stops contracting (a step `> 0.3×` the previous one while below
-    /// `tol_newton_switch`), switch to the Lagrangian Hessian from central differences of the
-    /// exact gradient for the rest of the solve (costs `2·NW` extra linearisations per
-    /// iteration; large-residual problems otherwise crawl at Gauss–Newton's linear rate).
+    /// `tol_newton_switch`), switch to the Lagrangian Hessian from forward differences of the
+    /// exact gradient for the rest of the solve (one extra linearisation per free coordinate
+    /// each time it is recomputed, see `reuse_hessian`; large-residual problems otherwise crawl
+    /// at Gauss–Newton's linear rate).
     pub newton_fallback: bool,
     /// Step norm below which the Newton fallback may engage.
     pub tol_newton_switch: f64,
     /// Reuse the Newton fallback's second-order correction (difference Hessian minus
     /// Gauss–Newton Hessian) with the fresh Gauss–Newton part at later iterations and, shifted
     /// with the controls, at later control steps of the same mode and parameters, recomputing
-    /// it only when a step contracts by less than `newton_refresh` or its QP fails. Off: a
+    /// it unless the last step was clean (QP solved as built, no regularisation), below
+    /// `tol_reuse`, and (when already reused) contracted by `newton_refresh`; a reused
+    /// correction whose QP or line search fails is recomputed at the same point. Off: a
     /// difference Hessian at every Newton iteration. Only the Hessian (the step) changes, not
-    /// the gradient or the stopping tests, so the converged points are the same KKT points.
+    /// the gradient or the stopping tests, so a converged point is a KKT point by the same
+    /// test.
     pub reuse_hessian: bool,
     /// Largest contraction `‖dw_k‖ / ‖dw_{k−1}‖` accepted from a reused second-order
     /// correction before it is recomputed, in `(0, 1)`.
