@@ -13,6 +13,11 @@
 //! alters the iterates (not only their cost) is visible next to the instruction count. The
 //! fourth argument picks the spec: `paper` (`robotic_fish`, the default) or `default`
 //! (`robotic_fish_default`, flown here without its water-current estimator).
+//!
+//! Experiment knobs (environment): `TSOV_REUSE=0` turns `Settings::reuse_hessian` off,
+//! `TSOV_TOL_REUSE` and `TSOV_REFRESH` set `tol_reuse` and `newton_refresh`, and
+//! `TSOV_PROFILE_DUMP=<file>` appends one line per step (`u`, cost, last step norm, status,
+//! iterations, linearisations) for comparing the closed loops of two solver versions.
 #![allow(missing_docs)]
 
 use tsov_runtime::Settings;
@@ -29,68 +34,92 @@ const TARGETS: [[f64; 2]; 8] = [
     [4.0, 4.0],
 ];
 
+/// A number from the environment (experiment knobs, see the module docs).
+fn env_f64(name: &str) -> Option<f64> {
+    std::env::var(name).ok().and_then(|v| v.parse().ok())
+}
+
 /// The closed loop for one generated module (the two specs have different dimensions).
 macro_rules! run {
     ($module:ident, $args:ident) => {{
         use tsov_generated::$module::{Controller, Model as FishModel, NP};
         let args = &$args;
-    let rti = args.get(1).is_some_and(|a| a == "rti");
-    let targets: usize = args.get(2).and_then(|a| a.parse().ok()).unwrap_or(8);
-    let steps: usize = args.get(3).and_then(|a| a.parse().ok()).unwrap_or(100);
-    // No solver clock (the time budget is off); the example times each step itself, a few
-    // hundred instructions per step under callgrind.
-    let settings = Settings {
-        rti,
-        clock: None,
-        reuse_hessian: std::env::var("TSOV_REUSE").map_or(true, |v| v != "0"),
-        tol_reuse: std::env::var("TSOV_TOL_REUSE").ok().and_then(|v| v.parse().ok()).unwrap_or(1e-4),
-        newton_refresh: std::env::var("TSOV_REFRESH").ok().and_then(|v| v.parse().ok()).unwrap_or(0.25),
-        ..Settings::default()
-    };
-    let (mut n, mut iters, mut converged, mut lins) = (0usize, 0usize, 0usize, 0usize);
-    let mut final_dist = 0.0;
-    let mut statuses = std::collections::BTreeMap::new();
-    let mut us = Vec::with_capacity(targets * steps);
-    for t in TARGETS.iter().take(targets) {
-        let mut ctl = Controller::new().with_settings(settings).unwrap();
-        ctl.set_target(t[0], t[1]).unwrap();
-        let p: [f64; NP] = *ctl.params();
-        let mut x = [0.0; 6];
-        for _ in 0..steps {
-            let t0 = std::time::Instant::now();
-            let s = ctl.step(&x).unwrap();
-            us.push(t0.elapsed().as_secs_f64() * 1e6);
-            n += 1;
-            iters += s.iterations;
-            lins += ctl.info().linearizations;
-            *statuses.entry(s.status.as_str()).or_insert(0usize) += 1;
-            if let Ok(path) = std::env::var("TSOV_PROFILE_DUMP") {
-                use std::io::Write;
-                let mut f = std::fs::OpenOptions::new().append(true).create(true).open(path).unwrap();
-                writeln!(f, "{} {} {:e} {:e} {} {} {}", s.u[0], s.u[1], s.cost, ctl.info().step_norm, s.status, s.iterations, ctl.info().linearizations).unwrap();
+        let rti = args.get(1).is_some_and(|a| a == "rti");
+        let targets: usize = args.get(2).and_then(|a| a.parse().ok()).unwrap_or(8);
+        let steps: usize = args.get(3).and_then(|a| a.parse().ok()).unwrap_or(100);
+        // No solver clock (the time budget is off); the example times each step itself, a few
+        // hundred instructions per step under callgrind.
+        let settings = Settings {
+            rti,
+            clock: None,
+            reuse_hessian: !std::env::var("TSOV_REUSE").is_ok_and(|v| v == "0"),
+            tol_reuse: env_f64("TSOV_TOL_REUSE").unwrap_or(Settings::default().tol_reuse),
+            newton_refresh: env_f64("TSOV_REFRESH").unwrap_or(Settings::default().newton_refresh),
+            ..Settings::default()
+        };
+        let (mut n, mut iters, mut converged, mut lins) = (0usize, 0usize, 0usize, 0usize);
+        let mut final_dist = 0.0;
+        let mut statuses = std::collections::BTreeMap::new();
+        let mut us = Vec::with_capacity(targets * steps);
+        let mut dump = std::env::var("TSOV_PROFILE_DUMP").ok().map(|path| {
+            std::fs::OpenOptions::new()
+                .append(true)
+                .create(true)
+                .open(path)
+                .unwrap()
+        });
+        for t in TARGETS.iter().take(targets) {
+            let mut ctl = Controller::new().with_settings(settings).unwrap();
+            ctl.set_target(t[0], t[1]).unwrap();
+            let p: [f64; NP] = *ctl.params();
+            let mut x = [0.0; 6];
+            for _ in 0..steps {
+                let t0 = std::time::Instant::now();
+                let s = ctl.step(&x).unwrap();
+                us.push(t0.elapsed().as_secs_f64() * 1e6);
+                n += 1;
+                iters += s.iterations;
+                lins += ctl.info().linearizations;
+                *statuses.entry(s.status.as_str()).or_insert(0usize) += 1;
+                if let Some(f) = dump.as_mut() {
+                    use std::io::Write;
+                    let info = ctl.info();
+                    writeln!(
+                        f,
+                        "{} {} {:e} {:e} {} {} {}",
+                        s.u[0],
+                        s.u[1],
+                        s.cost,
+                        info.step_norm,
+                        s.status,
+                        s.iterations,
+                        info.linearizations
+                    )
+                    .unwrap();
+                }
+                converged += usize::from(s.status.is_converged());
+                Rk4::integrate(&FishModel, &mut x, &s.u, &p, 1.0, 100);
             }
-            converged += usize::from(s.status.is_converged());
-            Rk4::integrate(&FishModel, &mut x, &s.u, &p, 1.0, 100);
+            final_dist += ((x[0] - t[0]).powi(2) + (x[1] - t[1]).powi(2)).sqrt();
         }
-        final_dist += ((x[0] - t[0]).powi(2) + (x[1] - t[1]).powi(2)).sqrt();
-    }
-    us.sort_by(f64::total_cmp);
-    let rank = |q: f64| us[((q * us.len() as f64).ceil() as usize).clamp(1, us.len()) - 1];
-    println!(
-        "wall µs per step: median {:.1} p90 {:.1} p99 {:.1} max {:.1}",
-        rank(0.5),
-        rank(0.9),
-        rank(0.99),
-        us[us.len() - 1]
-    );
-    println!(
-        "steps {n} iterations {iters} ({:.2}/step) linearisations {lins} ({:.2}/step) converged {:.3} mean final distance {:.4} m",
-        iters as f64 / n as f64,
-        lins as f64 / n as f64,
-        converged as f64 / n as f64,
-        final_dist / targets as f64
-    );
-    println!("statuses {statuses:?}");
+        us.sort_by(f64::total_cmp);
+        let rank = |q: f64| us[((q * us.len() as f64).ceil() as usize).clamp(1, us.len()) - 1];
+        println!(
+            "wall µs per step: median {:.1} p90 {:.1} p99 {:.1} max {:.1}",
+            rank(0.5),
+            rank(0.9),
+            rank(0.99),
+            us[us.len() - 1]
+        );
+        println!(
+            "steps {n} iterations {iters} ({:.2}/step) linearisations {lins} ({:.2}/step) \
+             converged {:.3} mean final distance {:.4} m",
+            iters as f64 / n as f64,
+            lins as f64 / n as f64,
+            converged as f64 / n as f64,
+            final_dist / targets as f64
+        );
+        println!("statuses {statuses:?}");
     }};
 }
 
