@@ -888,6 +888,7 @@ impl<'a> Emitter<'a> {
             ),
         );
 
+        let cost_outputs_jacobian = self.cost_outputs_jacobian_fn();
         let weights = self.weights_fn();
         let next_mode = self.next_mode_fn();
         quote! {
@@ -915,6 +916,7 @@ impl<'a> Emitter<'a> {
                 #dynamics_tangent
                 #outputs
                 #outputs_jacobian
+                #cost_outputs_jacobian
                 #constraints_fn
                 #constraints_jacobian
                 #weights
@@ -1158,6 +1160,112 @@ impl<'a> Emitter<'a> {
         out
     }
 
+    fn cost_kernel_fn_name(k: usize) -> Ident {
+        format_ident!("cost_outputs_jacobian_{k}")
+    }
+
+    fn output_names_text(&self, outputs: &[usize]) -> String {
+        let v: Vec<String> = outputs
+            .iter()
+            .map(|&i| format!("`{}`", self.spec.outputs[i].name))
+            .collect();
+        if v.is_empty() {
+            "none".to_string()
+        } else {
+            v.join(", ")
+        }
+    }
+
+    fn mode_names_text(&self, modes: &[usize]) -> String {
+        let v: Vec<String> = modes
+            .iter()
+            .map(|&m| format!("`{}`", self.spec.modes[m].name))
+            .collect();
+        v.join(", ")
+    }
+
+    /// `Model::cost_outputs_jacobian`: a dispatch on the mode to the kernel of the outputs it
+    /// weighs; modes that weigh every output (and unknown modes) use `outputs_jacobian`.
+    /// Nothing is emitted when no mode leaves an output out (the trait's default is the same).
+    fn cost_outputs_jacobian_fn(&self) -> TokenStream {
+        let cks = &self.low.cost_outputs_jacobian;
+        if cks.is_empty() {
+            return TokenStream::new();
+        }
+        let (xa, pa, y, jy, mode) = (
+            self.a("x"),
+            self.a("p"),
+            self.a("y"),
+            self.a("jy"),
+            self.a("mode"),
+        );
+        let arms = cks.iter().enumerate().map(|(k, ck)| {
+            let modes = ck
+                .modes
+                .iter()
+                .map(|&m| self.index("mode", &self.spec.modes[m].name));
+            let f = Self::cost_kernel_fn_name(k);
+            quote!(#(#modes)|* => #f(#xa, #pa, #y, #jy),)
+        });
+        let mut d = String::from(
+            "`y` and `jy = ∂g/∂x` of the outputs `mode` weighs (stage or terminal), for the \
+             linearisation; the rows of the other outputs are left as they are. Report-only \
+             outputs cost nothing there:\n\n",
+        );
+        for (k, ck) in cks.iter().enumerate() {
+            d.push_str(&bullet(&format!(
+                "{}: {} (`{}`)",
+                self.mode_names_text(&ck.modes),
+                self.output_names_text(&ck.outputs),
+                Self::cost_kernel_fn_name(k)
+            )));
+        }
+        d.push_str(&bullet(
+            "every other mode: all outputs (`outputs_jacobian`)",
+        ));
+        let d = doc(&d);
+        quote! {
+            #d
+            fn cost_outputs_jacobian(&self, #mode: usize, #xa: &[f64; NX], #pa: &[f64; NP], #y: &mut [f64; NY], #jy: &mut [[f64; NX]; NY]) {
+                match #mode {
+                    #(#arms)*
+                    _ => self.outputs_jacobian(#xa, #pa, #y, #jy),
+                }
+            }
+        }
+    }
+
+    /// The kernels `Model::cost_outputs_jacobian` dispatches to, one per distinct set of
+    /// weighted outputs.
+    fn cost_kernel_fns(&self) -> TokenStream {
+        let mut out = TokenStream::new();
+        for (k, ck) in self.low.cost_outputs_jacobian.iter().enumerate() {
+            let (b, r) = self.assigning_body(&ck.kernel);
+            let (xa, pa) = (self.arg_used("x", r.x), self.arg_used("p", r.p));
+            let y = self.out_arg(&ck.kernel, "y", |t| matches!(t, Target::Y(_)));
+            let jy = self.out_arg(&ck.kernel, "jy", |t| matches!(t, Target::Jy(..)));
+            let nnz = ck
+                .kernel
+                .roots
+                .iter()
+                .filter(|(t, _)| matches!(t, Target::Jy(..)))
+                .count();
+            let f = Self::cost_kernel_fn_name(k);
+            let d = doc(&format!(
+                "`y` and `jy` of {} only ({nnz} structural non-zeros): the outputs weighed by {}.",
+                self.output_names_text(&ck.outputs),
+                self.mode_names_text(&ck.modes)
+            ));
+            out.extend(quote! {
+                #d
+                fn #f(#xa: &[f64; NX], #pa: &[f64; NP], #y: &mut [f64; NY], #jy: &mut [[f64; NX]; NY]) {
+                    #b
+                }
+            });
+        }
+        out
+    }
+
     fn output_rates_fn(&self) -> TokenStream {
         let (b, r) = self.assigning_body(&self.low.output_rates);
         let (xa, ua, pa) = (
@@ -1336,6 +1444,7 @@ impl<'a> Emitter<'a> {
         let model_impl = self.model_impl();
         let output_rates = self.output_rates_fn();
         let guards = self.guard_fns();
+        let cost_kernels = self.cost_kernel_fns();
         let m = ident(&s.name);
         let mdoc = doc(module_doc);
         let spec_doc =
@@ -1371,6 +1480,7 @@ impl<'a> Emitter<'a> {
                 #model_impl
                 #output_rates
                 #guards
+                #cost_kernels
                 /// The NMPC controller for this model (SQP over the condensed problem).
                 pub type Controller = tsov_runtime::Controller<Model, NX, NU, NP, NY, NH, N, TC, NW, NZ, NG>;
             }

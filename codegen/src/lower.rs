@@ -45,6 +45,19 @@ impl Kernel {
     }
 }
 
+/// `y`, `∂y/∂x` restricted to the outputs a group of modes weighs (stage or terminal): the
+/// linearisation's kernel for those modes, without the report-only outputs (an `atan2` the
+/// supervisor or a plot reads costs as much as the cost's own outputs).
+#[derive(Clone, Debug)]
+pub struct CostKernel {
+    /// The modes (indices into `spec.modes`) that weigh exactly `outputs`.
+    pub modes: Vec<usize>,
+    /// The weighted outputs, ascending.
+    pub outputs: Vec<usize>,
+    /// Their values and Jacobian rows.
+    pub kernel: Kernel,
+}
+
 /// The lowered model: one graph holding every expression, the spec names of nodes that
 /// came from `let`s and `output`s, and the kernels.
 #[derive(Debug)]
@@ -61,6 +74,9 @@ pub struct Lowered {
     pub outputs: Kernel,
     /// `y`, `∂y/∂x`.
     pub outputs_jacobian: Kernel,
+    /// One kernel per distinct set of weighted outputs that is a strict subset of all
+    /// outputs (modes weighing every output use `outputs_jacobian`), in mode order.
+    pub cost_outputs_jacobian: Vec<CostKernel>,
     /// `h`.
     pub constraints: Kernel,
     /// `h`, `∂h/∂x`.
@@ -256,6 +272,37 @@ pub fn lower(spec: &ModelSpec, simplify: bool) -> Lowered {
     };
     let mut oj = outputs.roots.clone();
     oj.extend(entries(Target::Jy, &jy));
+    let mut cost_kernels: Vec<CostKernel> = Vec::new();
+    for (mi, m) in spec.modes.iter().enumerate() {
+        let mut set: Vec<usize> = m
+            .output_weights
+            .iter()
+            .chain(&m.terminal_weights)
+            .map(|(i, _)| *i)
+            .collect();
+        set.sort_unstable();
+        set.dedup();
+        if set.len() == y.len() {
+            continue;
+        }
+        if let Some(k) = cost_kernels.iter_mut().find(|k| k.outputs == set) {
+            k.modes.push(mi);
+            continue;
+        }
+        let roots = oj
+            .iter()
+            .filter(|(t, _)| match t {
+                Target::Y(i) | Target::Jy(i, _) => set.contains(i),
+                _ => false,
+            })
+            .copied()
+            .collect();
+        cost_kernels.push(CostKernel {
+            modes: vec![mi],
+            outputs: set,
+            kernel: Kernel { roots },
+        });
+    }
     let constraints = Kernel {
         roots: values(Target::H, &h),
     };
@@ -268,6 +315,7 @@ pub fn lower(spec: &ModelSpec, simplify: bool) -> Lowered {
         dynamics_jacobian: Kernel { roots: dj },
         outputs,
         outputs_jacobian: Kernel { roots: oj },
+        cost_outputs_jacobian: cost_kernels,
         constraints,
         constraints_jacobian: Kernel { roots: cj },
         output_rates: Kernel {

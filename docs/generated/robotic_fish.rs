@@ -630,6 +630,31 @@ pub mod robotic_fish {
             jy[output::R_E][state::X] = t18;
             jy[output::R_E][state::Y] = t20;
         }
+        /// `y` and `jy = ∂g/∂x` of the outputs `mode` weighs (stage or terminal), for the linearisation; the rows of the other outputs are left as they are. Report-only outputs cost nothing there:
+        ///
+        /// - `stage1`, `stage2`: `V_e`, `alpha_h`, `alpha_v` (`cost_outputs_jacobian_0`)
+        /// - `hov`: `V_e`, `alpha_h` (`cost_outputs_jacobian_1`)
+        /// - `vov`: `V_e`, `alpha_v` (`cost_outputs_jacobian_2`)
+        /// - `pe`: `X_e`, `Y_e` (`cost_outputs_jacobian_3`)
+        /// - `pcpe`: `alpha_h`, `r_e` (`cost_outputs_jacobian_4`)
+        /// - every other mode: all outputs (`outputs_jacobian`)
+        fn cost_outputs_jacobian(
+            &self,
+            mode: usize,
+            x: &[f64; NX],
+            p: &[f64; NP],
+            y: &mut [f64; NY],
+            jy: &mut [[f64; NX]; NY],
+        ) {
+            match mode {
+                mode::STAGE1 | mode::STAGE2 => cost_outputs_jacobian_0(x, p, y, jy),
+                mode::HOV => cost_outputs_jacobian_1(x, p, y, jy),
+                mode::VOV => cost_outputs_jacobian_2(x, p, y, jy),
+                mode::PE => cost_outputs_jacobian_3(x, p, y, jy),
+                mode::PCPE => cost_outputs_jacobian_4(x, p, y, jy),
+                _ => self.outputs_jacobian(x, p, y, jy),
+            }
+        }
         /// The path-constraint expressions `h(x, p)` (bounds in `CONSTRAINTS`):
         ///
         /// - `ve_soft`: `0 <= V_e <= inf` — Velocity constraint V_e >= 0, eq. (9) and Sect. 4, softened with the penalty
@@ -865,6 +890,322 @@ pub mod robotic_fish {
         let x_b = t1 * ex + t0 * ey;
         let alpha_h = libm::atan2(y_b, x_b);
         libm::fabs(alpha_h) < eta
+    }
+    /// `y` and `jy` of `V_e`, `alpha_h`, `alpha_v` only (12 structural non-zeros): the outputs weighed by `stage1`, `stage2`.
+    fn cost_outputs_jacobian_0(
+        x: &[f64; NX],
+        p: &[f64; NP],
+        y: &mut [f64; NY],
+        jy: &mut [[f64; NX]; NY],
+    ) {
+        let [X, Y, psi, u, v, _] = *x;
+        let [X_T, Y_T, _, _, _, _, _, _, _, _, _] = *p;
+        let (t0, t1) = libm::sincos(psi);
+        let t2 = t1 * v;
+        let t3 = M_X / (K_X * TAU);
+        let ex = X_T - X;
+        let ey = Y_T - Y;
+        let t4 = ex * ex + ey * ey;
+        let t5 = EPS * EPS;
+        let t6 = libm::sqrt(t4 + t5);
+        let r = t4 / t6;
+        let t7 = libm::exp(K_X * r / M_X);
+        let V_max = t3 * (t7 - 1.0);
+        let t8 = u * u + v * v;
+        let t9 = libm::sqrt(t8 + t5);
+        let V_abs = t8 / t9;
+        let V_e = V_max - V_abs;
+        let y_b = t1 * ey - t0 * ex;
+        let t10 = t1 * ex;
+        let t11 = t0 * ey;
+        let x_b = t10 + t11;
+        let alpha_h = libm::atan2(y_b, x_b);
+        let u_reg = u + EPS;
+        let t12 = u_reg * y_b;
+        let t13 = t12 - v * x_b;
+        let t14 = v * y_b;
+        let t15 = u_reg * x_b + t14;
+        let alpha_v = libm::atan2(t13, t15);
+        let t16 = -(2.0 * ex);
+        let t17 = 2.0 * t6;
+        let t18 = -(2.0 * ey);
+        let t19 = 2.0 * u;
+        let t20 = 2.0 * t9;
+        let t21 = 2.0 * v;
+        let t22 = y_b * y_b;
+        let t23 = x_b * x_b + t22;
+        let t24 = -t11 - t10;
+        let t25 = u_reg * t0;
+        let t26 = t0 * v - u_reg * t1;
+        let t27 = t15 * t15 + t13 * t13;
+        y[output::V_E] = V_e;
+        y[output::ALPHA_H] = alpha_h;
+        y[output::ALPHA_V] = alpha_v;
+        jy[output::V_E][state::X] = t3
+            * (t7
+                * (K_X * ((t16 - r * (if t17 == 0.0 { 0.0 } else { t16 / t17 })) / t6)
+                    / M_X));
+        jy[output::V_E][state::Y] = t3
+            * (t7
+                * (K_X * ((t18 - r * (if t17 == 0.0 { 0.0 } else { t18 / t17 })) / t6)
+                    / M_X));
+        jy[output::V_E][state::U] = -((t19
+            - V_abs * (if t20 == 0.0 { 0.0 } else { t19 / t20 })) / t9);
+        jy[output::V_E][state::V] = -((t21
+            - V_abs * (if t20 == 0.0 { 0.0 } else { t21 / t20 })) / t9);
+        jy[output::ALPHA_H][state::X] = if t23 == 0.0 {
+            0.0
+        } else {
+            (x_b * t0 + y_b * t1) / t23
+        };
+        jy[output::ALPHA_H][state::Y] = if t23 == 0.0 {
+            0.0
+        } else {
+            (y_b * t0 - x_b * t1) / t23
+        };
+        jy[output::ALPHA_H][state::PSI] = if t23 == 0.0 {
+            0.0
+        } else {
+            (x_b * t24 - t22) / t23
+        };
+        jy[output::ALPHA_V][state::X] = if t27 == 0.0 {
+            0.0
+        } else {
+            (t15 * (t25 + t2) - t13 * t26) / t27
+        };
+        jy[output::ALPHA_V][state::Y] = if t27 == 0.0 {
+            0.0
+        } else {
+            (t15 * t26 - t13 * (-t25 - t2)) / t27
+        };
+        jy[output::ALPHA_V][state::PSI] = if t27 == 0.0 {
+            0.0
+        } else {
+            (t15 * (u_reg * t24 - t14) - t13 * (t12 + v * t24)) / t27
+        };
+        jy[output::ALPHA_V][state::U] = if t27 == 0.0 {
+            0.0
+        } else {
+            (t15 * y_b - t13 * x_b) / t27
+        };
+        jy[output::ALPHA_V][state::V] = if t27 == 0.0 {
+            0.0
+        } else {
+            (-(t15 * x_b) - t13 * y_b) / t27
+        };
+    }
+    /// `y` and `jy` of `V_e`, `alpha_h` only (7 structural non-zeros): the outputs weighed by `hov`.
+    fn cost_outputs_jacobian_1(
+        x: &[f64; NX],
+        p: &[f64; NP],
+        y: &mut [f64; NY],
+        jy: &mut [[f64; NX]; NY],
+    ) {
+        let [X, Y, psi, u, v, _] = *x;
+        let [X_T, Y_T, _, _, _, _, _, _, _, _, _] = *p;
+        let (t0, t1) = libm::sincos(psi);
+        let t2 = M_X / (K_X * TAU);
+        let ex = X_T - X;
+        let ey = Y_T - Y;
+        let t3 = ex * ex + ey * ey;
+        let t4 = EPS * EPS;
+        let t5 = libm::sqrt(t3 + t4);
+        let r = t3 / t5;
+        let t6 = libm::exp(K_X * r / M_X);
+        let V_max = t2 * (t6 - 1.0);
+        let t7 = u * u + v * v;
+        let t8 = libm::sqrt(t7 + t4);
+        let V_abs = t7 / t8;
+        let V_e = V_max - V_abs;
+        let y_b = t1 * ey - t0 * ex;
+        let t9 = t1 * ex;
+        let t10 = t0 * ey;
+        let x_b = t9 + t10;
+        let alpha_h = libm::atan2(y_b, x_b);
+        let t11 = -(2.0 * ex);
+        let t12 = 2.0 * t5;
+        let t13 = -(2.0 * ey);
+        let t14 = 2.0 * u;
+        let t15 = 2.0 * t8;
+        let t16 = 2.0 * v;
+        let t17 = y_b * y_b;
+        let t18 = x_b * x_b + t17;
+        y[output::V_E] = V_e;
+        y[output::ALPHA_H] = alpha_h;
+        jy[output::V_E][state::X] = t2
+            * (t6
+                * (K_X * ((t11 - r * (if t12 == 0.0 { 0.0 } else { t11 / t12 })) / t5)
+                    / M_X));
+        jy[output::V_E][state::Y] = t2
+            * (t6
+                * (K_X * ((t13 - r * (if t12 == 0.0 { 0.0 } else { t13 / t12 })) / t5)
+                    / M_X));
+        jy[output::V_E][state::U] = -((t14
+            - V_abs * (if t15 == 0.0 { 0.0 } else { t14 / t15 })) / t8);
+        jy[output::V_E][state::V] = -((t16
+            - V_abs * (if t15 == 0.0 { 0.0 } else { t16 / t15 })) / t8);
+        jy[output::ALPHA_H][state::X] = if t18 == 0.0 {
+            0.0
+        } else {
+            (x_b * t0 + y_b * t1) / t18
+        };
+        jy[output::ALPHA_H][state::Y] = if t18 == 0.0 {
+            0.0
+        } else {
+            (y_b * t0 - x_b * t1) / t18
+        };
+        jy[output::ALPHA_H][state::PSI] = if t18 == 0.0 {
+            0.0
+        } else {
+            (x_b * (-t10 - t9) - t17) / t18
+        };
+    }
+    /// `y` and `jy` of `V_e`, `alpha_v` only (9 structural non-zeros): the outputs weighed by `vov`.
+    fn cost_outputs_jacobian_2(
+        x: &[f64; NX],
+        p: &[f64; NP],
+        y: &mut [f64; NY],
+        jy: &mut [[f64; NX]; NY],
+    ) {
+        let [X, Y, psi, u, v, _] = *x;
+        let [X_T, Y_T, _, _, _, _, _, _, _, _, _] = *p;
+        let (t0, t1) = libm::sincos(psi);
+        let t2 = t1 * v;
+        let t3 = M_X / (K_X * TAU);
+        let ex = X_T - X;
+        let ey = Y_T - Y;
+        let t4 = ex * ex + ey * ey;
+        let t5 = EPS * EPS;
+        let t6 = libm::sqrt(t4 + t5);
+        let r = t4 / t6;
+        let t7 = libm::exp(K_X * r / M_X);
+        let V_max = t3 * (t7 - 1.0);
+        let t8 = u * u + v * v;
+        let t9 = libm::sqrt(t8 + t5);
+        let V_abs = t8 / t9;
+        let V_e = V_max - V_abs;
+        let y_b = t1 * ey - t0 * ex;
+        let t10 = t1 * ex;
+        let t11 = t0 * ey;
+        let x_b = t10 + t11;
+        let u_reg = u + EPS;
+        let t12 = u_reg * y_b;
+        let t13 = t12 - v * x_b;
+        let t14 = v * y_b;
+        let t15 = u_reg * x_b + t14;
+        let alpha_v = libm::atan2(t13, t15);
+        let t16 = -(2.0 * ex);
+        let t17 = 2.0 * t6;
+        let t18 = -(2.0 * ey);
+        let t19 = 2.0 * u;
+        let t20 = 2.0 * t9;
+        let t21 = 2.0 * v;
+        let t22 = -t11 - t10;
+        let t23 = u_reg * t0;
+        let t24 = t0 * v - u_reg * t1;
+        let t25 = t15 * t15 + t13 * t13;
+        y[output::V_E] = V_e;
+        y[output::ALPHA_V] = alpha_v;
+        jy[output::V_E][state::X] = t3
+            * (t7
+                * (K_X * ((t16 - r * (if t17 == 0.0 { 0.0 } else { t16 / t17 })) / t6)
+                    / M_X));
+        jy[output::V_E][state::Y] = t3
+            * (t7
+                * (K_X * ((t18 - r * (if t17 == 0.0 { 0.0 } else { t18 / t17 })) / t6)
+                    / M_X));
+        jy[output::V_E][state::U] = -((t19
+            - V_abs * (if t20 == 0.0 { 0.0 } else { t19 / t20 })) / t9);
+        jy[output::V_E][state::V] = -((t21
+            - V_abs * (if t20 == 0.0 { 0.0 } else { t21 / t20 })) / t9);
+        jy[output::ALPHA_V][state::X] = if t25 == 0.0 {
+            0.0
+        } else {
+            (t15 * (t23 + t2) - t13 * t24) / t25
+        };
+        jy[output::ALPHA_V][state::Y] = if t25 == 0.0 {
+            0.0
+        } else {
+            (t15 * t24 - t13 * (-t23 - t2)) / t25
+        };
+        jy[output::ALPHA_V][state::PSI] = if t25 == 0.0 {
+            0.0
+        } else {
+            (t15 * (u_reg * t22 - t14) - t13 * (t12 + v * t22)) / t25
+        };
+        jy[output::ALPHA_V][state::U] = if t25 == 0.0 {
+            0.0
+        } else {
+            (t15 * y_b - t13 * x_b) / t25
+        };
+        jy[output::ALPHA_V][state::V] = if t25 == 0.0 {
+            0.0
+        } else {
+            (-(t15 * x_b) - t13 * y_b) / t25
+        };
+    }
+    /// `y` and `jy` of `X_e`, `Y_e` only (2 structural non-zeros): the outputs weighed by `pe`.
+    fn cost_outputs_jacobian_3(
+        x: &[f64; NX],
+        p: &[f64; NP],
+        y: &mut [f64; NY],
+        jy: &mut [[f64; NX]; NY],
+    ) {
+        let [X, Y, _, _, _, _] = *x;
+        let [X_T, Y_T, _, _, _, _, _, _, _, _, _] = *p;
+        let ex = X_T - X;
+        let ey = Y_T - Y;
+        y[output::X_E] = ex;
+        y[output::Y_E] = ey;
+        jy[output::X_E][state::X] = -1.0;
+        jy[output::Y_E][state::Y] = -1.0;
+    }
+    /// `y` and `jy` of `alpha_h`, `r_e` only (5 structural non-zeros): the outputs weighed by `pcpe`.
+    fn cost_outputs_jacobian_4(
+        x: &[f64; NX],
+        p: &[f64; NP],
+        y: &mut [f64; NY],
+        jy: &mut [[f64; NX]; NY],
+    ) {
+        let [X, Y, psi, _, _, _] = *x;
+        let [X_T, Y_T, _, _, _, _, _, _, _, _, _] = *p;
+        let (t0, t1) = libm::sincos(psi);
+        let ex = X_T - X;
+        let ey = Y_T - Y;
+        let t2 = ex * ex + ey * ey;
+        let t3 = libm::sqrt(t2 + EPS * EPS);
+        let r = t2 / t3;
+        let y_b = t1 * ey - t0 * ex;
+        let t4 = t1 * ex;
+        let t5 = t0 * ey;
+        let x_b = t4 + t5;
+        let alpha_h = libm::atan2(y_b, x_b);
+        let t6 = -(2.0 * ex);
+        let t7 = 2.0 * t3;
+        let t8 = -(2.0 * ey);
+        let t9 = y_b * y_b;
+        let t10 = x_b * x_b + t9;
+        y[output::ALPHA_H] = alpha_h;
+        y[output::R_E] = r;
+        jy[output::ALPHA_H][state::X] = if t10 == 0.0 {
+            0.0
+        } else {
+            (x_b * t0 + y_b * t1) / t10
+        };
+        jy[output::ALPHA_H][state::Y] = if t10 == 0.0 {
+            0.0
+        } else {
+            (y_b * t0 - x_b * t1) / t10
+        };
+        jy[output::ALPHA_H][state::PSI] = if t10 == 0.0 {
+            0.0
+        } else {
+            (x_b * (-t5 - t4) - t9) / t10
+        };
+        jy[output::R_E][state::X] = (t6 - r * (if t7 == 0.0 { 0.0 } else { t6 / t7 }))
+            / t3;
+        jy[output::R_E][state::Y] = (t8 - r * (if t7 == 0.0 { 0.0 } else { t8 / t7 }))
+            / t3;
     }
     /// The NMPC controller for this model (SQP over the condensed problem).
     pub type Controller = tsov_runtime::Controller<

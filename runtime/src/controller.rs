@@ -156,7 +156,6 @@ pub struct Controller<
     has_solution: bool,
     x0: [f64; NX],
     xs: [[f64; NX]; N],
-    ys: [[f64; NY]; N],
     hs: [[f64; NH]; N],
     /// `∂h(x_{k+1})/∂w`.
     gh: [[[f64; NW]; NH]; N],
@@ -292,7 +291,6 @@ where
             has_solution: false,
             x0: [0.0; NX],
             xs: [[0.0; NX]; N],
-            ys: [[0.0; NY]; N],
             hs: [[0.0; NH]; N],
             gh: [[[0.0; NW]; NH]; N],
             rk4: Rk4::default(),
@@ -474,20 +472,24 @@ where
         }
     }
 
-    /// Outputs `y(x_1) … y(x_N)` of the stored prediction.
-    pub fn predicted_outputs(&self) -> &[[f64; NY]; N] {
-        &self.ys
+    /// Outputs `y(x_1) … y(x_N)` of the stored prediction, evaluated on demand with the
+    /// current parameters (the linearisation computes only the outputs the cost weighs, so
+    /// report-only outputs are not stored).
+    pub fn predicted_outputs(&self) -> [[f64; NY]; N] {
+        let mut ys = [[0.0; NY]; N];
+        for (y, x) in ys.iter_mut().zip(&self.xs) {
+            self.model.outputs(x, &self.params, y);
+        }
+        ys
     }
 
-    /// Outputs `y(x_k)`, `k = 0..=N` (`None` beyond `N`); `k = 0` is evaluated on demand.
+    /// Outputs `y(x_k)`, `k = 0..=N` (`None` beyond `N`), evaluated on demand with the
+    /// current parameters.
     pub fn outputs_at(&self, k: usize) -> Option<[f64; NY]> {
-        if k == 0 {
-            let mut y = [0.0; NY];
-            self.model.outputs(&self.x0, &self.params, &mut y);
-            Some(y)
-        } else {
-            self.ys.get(k - 1).copied()
-        }
+        let x = self.state_at(k)?;
+        let mut y = [0.0; NY];
+        self.model.outputs(x, &self.params, &mut y);
+        Some(y)
     }
 
     /// Constraint values `h(x_1) … h(x_N)` of the stored prediction.
@@ -695,11 +697,11 @@ where
             s = sn;
             self.xs[k] = x;
 
-            // Outputs: residual rows J_i = ∂y_i/∂w = jy_i S.
+            // Outputs: residual rows J_i = ∂y_i/∂w = jy_i S. Only the outputs this mode
+            // weighs are computed (the rows of the others, weight 0, are skipped below).
             let mut y = [0.0; NY];
             self.model
-                .outputs_jacobian(&x, &self.params, &mut y, &mut self.jy);
-            self.ys[k] = y;
+                .cost_outputs_jacobian(self.mode, &x, &self.params, &mut y, &mut self.jy);
             for i in 0..NY {
                 let terminal = if k == N - 1 { self.qt[i] } else { 0.0 };
                 cost.outputs += self.q[i] * y[i] * y[i];

@@ -153,6 +153,23 @@ pub trait Model<const NX: usize, const NU: usize, const NP: usize, const NY: usi
         jy: &mut [[f64; NX]; NY],
     );
 
+    /// `y` and `jy = ∂g/∂x` of (at least) the outputs `mode` weighs, stage or terminal, for
+    /// the linearisation: the rows of outputs `mode` gives no weight may be left as they were
+    /// (the caller skips them). Outputs that are only reported or read by the supervisor (an
+    /// `atan2` heading, a distance) then cost nothing on the hot path; generated models emit
+    /// one kernel per distinct set of weighted outputs. The default computes every output.
+    fn cost_outputs_jacobian(
+        &self,
+        mode: usize,
+        x: &[f64; NX],
+        p: &[f64; NP],
+        y: &mut [f64; NY],
+        jy: &mut [[f64; NX]; NY],
+    ) {
+        let _ = mode;
+        self.outputs_jacobian(x, p, y, jy);
+    }
+
     /// `h = h(x, p)`: path-constraint expressions (bounds in `CONSTRAINTS`).
     fn constraints(&self, x: &[f64; NX], p: &[f64; NP], h: &mut [f64; NH]);
 

@@ -287,6 +287,25 @@ pub mod pendulum {
             jy[output::SPEED][state::OMEGA] = L
                 * (if t5 == 0.0 { 0.0 } else { 2.0 * omega / t5 });
         }
+        /// `y` and `jy = ∂g/∂x` of the outputs `mode` weighs (stage or terminal), for the linearisation; the rows of the other outputs are left as they are. Report-only outputs cost nothing there:
+        ///
+        /// - `swing`: `e_theta`, `rate` (`cost_outputs_jacobian_0`)
+        /// - `hold`: `e_theta`, `speed` (`cost_outputs_jacobian_1`)
+        /// - every other mode: all outputs (`outputs_jacobian`)
+        fn cost_outputs_jacobian(
+            &self,
+            mode: usize,
+            x: &[f64; NX],
+            p: &[f64; NP],
+            y: &mut [f64; NY],
+            jy: &mut [[f64; NX]; NY],
+        ) {
+            match mode {
+                mode::SWING => cost_outputs_jacobian_0(x, p, y, jy),
+                mode::HOLD => cost_outputs_jacobian_1(x, p, y, jy),
+                _ => self.outputs_jacobian(x, p, y, jy),
+            }
+        }
         /// The path-constraint expressions `h(x, p)` (bounds in `CONSTRAINTS`):
         ///
         /// - `rate_limit`: `-10 <= omega <= 10` — Rate limit (hard).
@@ -397,6 +416,48 @@ pub mod pendulum {
         let t0 = theta - theta_ref;
         let e = libm::atan2(libm::sin(t0), libm::cos(t0));
         libm::fabs(e) < 0.2
+    }
+    /// `y` and `jy` of `e_theta`, `rate` only (2 structural non-zeros): the outputs weighed by `swing`.
+    fn cost_outputs_jacobian_0(
+        x: &[f64; NX],
+        p: &[f64; NP],
+        y: &mut [f64; NY],
+        jy: &mut [[f64; NX]; NY],
+    ) {
+        let [theta, omega] = *x;
+        let [theta_ref, _] = *p;
+        let t0 = theta - theta_ref;
+        let e = libm::atan2(libm::sin(t0), libm::cos(t0));
+        let t1 = libm::fmax(omega, -1.0);
+        let rate = libm::fmin(t1, 1.0);
+        y[output::E_THETA] = e;
+        y[output::RATE] = rate;
+        jy[output::E_THETA][state::THETA] = 1.0;
+        jy[output::RATE][state::OMEGA] = if t1 <= 1.0 {
+            if -1.0 <= omega { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+    }
+    /// `y` and `jy` of `e_theta`, `speed` only (2 structural non-zeros): the outputs weighed by `hold`.
+    fn cost_outputs_jacobian_1(
+        x: &[f64; NX],
+        p: &[f64; NP],
+        y: &mut [f64; NY],
+        jy: &mut [[f64; NX]; NY],
+    ) {
+        let [theta, omega] = *x;
+        let [theta_ref, _] = *p;
+        let t0 = theta - theta_ref;
+        let e = libm::atan2(libm::sin(t0), libm::cos(t0));
+        let t1 = libm::sqrt(omega * omega + 0.000001);
+        let speed = L * t1;
+        let t2 = 2.0 * t1;
+        y[output::E_THETA] = e;
+        y[output::SPEED] = speed;
+        jy[output::E_THETA][state::THETA] = 1.0;
+        jy[output::SPEED][state::OMEGA] = L
+            * (if t2 == 0.0 { 0.0 } else { 2.0 * omega / t2 });
     }
     /// The NMPC controller for this model (SQP over the condensed problem).
     pub type Controller = tsov_runtime::Controller<
