@@ -679,13 +679,16 @@ where
                 M::SUBSTEPS,
                 &mut self.sens,
             );
-            // S ← A S + B E_m. Columns beyond the moves used so far stay zero.
+            // S ← A S + B E_m. Columns beyond the moves used so far stay zero. The row
+            // products run over all NW columns: the trailing ones add `a · 0`, which changes
+            // no value, and a fixed trip count is unrolled and vectorised (a bound of `ncols`
+            // cost more in loop control than it saved in multiplications).
             let ncols = (m + 1) * NU;
             let mut sn = [[0.0; NW]; NX];
             for i in 0..NX {
                 for (l, &a) in self.sens.a[i].iter().enumerate() {
                     if a != 0.0 {
-                        for c in 0..ncols {
+                        for c in 0..NW {
                             sn[i][c] += a * s[l][c];
                         }
                     }
@@ -713,7 +716,7 @@ where
                 let mut row = [0.0; NW];
                 for (l, &d) in self.jy[i].iter().enumerate() {
                     if d != 0.0 {
-                        for c in 0..ncols {
+                        for c in 0..NW {
                             row[c] += d * s[l][c];
                         }
                     }
@@ -723,7 +726,9 @@ where
                     self.grad[a] += two_w * y[i] * row[a];
                     let ra = two_w * row[a];
                     if ra != 0.0 {
-                        for b in 0..=a {
+                        // `0..a + 1`, not `0..=a`: the inclusive range's exhaustion flag
+                        // kept this inner loop from being unrolled.
+                        for b in 0..a + 1 {
                             self.hess[a][b] += ra * row[b];
                         }
                     }
@@ -739,7 +744,7 @@ where
                 let mut row = [0.0; NW];
                 for (l, &d) in self.jh[i].iter().enumerate() {
                     if d != 0.0 {
-                        for c in 0..ncols {
+                        for c in 0..NW {
                             row[c] += d * s[l][c];
                         }
                     }
