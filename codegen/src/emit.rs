@@ -563,6 +563,16 @@ impl<'a> Emitter<'a> {
             }
         }
         let (ta, tb, da, db) = (self.a("ta"), self.a("tb"), self.a("da"), self.a("db"));
+        // Columns of `da` along inert states (no derivative depends on them) are f_x e_j = 0:
+        // written as zeros, not computed (`Model::INERT_STATES`; the integrator skips them).
+        let inert: Vec<bool> = (0..nx)
+            .map(|j| !fx.iter().any(|row| row.iter().any(|(m, _)| *m == j)))
+            .collect();
+        // Only when some row has a product to skip (else the constant would be unused).
+        let any_inert = inert.iter().any(|&b| b) && fx.iter().any(|row| !row.is_empty());
+        if any_inert {
+            ts.extend(quote!(const INERT: [bool; NX] = [#(#inert),*];));
+        }
         let st = |i: usize| self.index("state", &s.states[i].name);
         let inp = |i: usize| self.index("input", &s.inputs[i].name);
         let mut reads_t = false;
@@ -580,8 +590,13 @@ impl<'a> Emitter<'a> {
                     let sm = st(*m);
                     quote!(#c * #tb[#sm][j])
                 });
+                let row_a = if any_inert {
+                    quote!(if INERT[j] { 0.0 } else { #(#terms_a)+* })
+                } else {
+                    quote!(#(#terms_a)+*)
+                };
                 ts.extend(quote! {
-                    #da[#si] = core::array::from_fn(|j| #(#terms_a)+*);
+                    #da[#si] = core::array::from_fn(|j| #row_a);
                     #db[#si] = core::array::from_fn(|j| #(#terms_b)+*);
                 });
             }
@@ -608,8 +623,21 @@ impl<'a> Emitter<'a> {
              `{db} = ∂f/∂x · {tb} + ∂f/∂u` (the RK4 stage sensitivities), from the same tape \
              as [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian): \
              each row sums only over the {nnz} structural non-zeros of `∂f/∂x` (of {}), \
-             as straight-line code.",
-            nx * nx
+             as straight-line code.{}",
+            nx * nx,
+            if any_inert {
+                let names: Vec<String> = (0..nx)
+                    .filter(|&j| inert[j])
+                    .map(|j| format!("`{}`", s.states[j].name))
+                    .collect();
+                format!(
+                    " The columns of `{da}` along the inert states {} (no derivative depends \
+                     on them) are zero and not computed.",
+                    names.join(", ")
+                )
+            } else {
+                String::new()
+            }
         ));
         let _ = nu;
         quote! {
@@ -726,6 +754,16 @@ impl<'a> Emitter<'a> {
             }
             None => quote!(None),
         };
+
+        // States no derivative depends on (their column of ∂f/∂x is structurally zero).
+        let inert = (0..s.states.len()).map(|j| {
+            !self
+                .low
+                .dynamics_jacobian
+                .roots
+                .iter()
+                .any(|(t, _)| matches!(t, Target::Jx(_, m) if *m == j))
+        });
 
         let (x, u, p) = ("x", "u", "p");
         let (dyn_body, r) = self.assigning_body(&self.low.dynamics);
@@ -910,6 +948,7 @@ impl<'a> Emitter<'a> {
                 const MODE_NAMES: &'static [&'static str] = &[#(#mode_names),*];
                 const CONTROLLERS: &'static [tsov_runtime::model::ControllerInfo] = &[#(#controllers),*];
                 const TARGET: Option<(usize, usize)> = #target;
+                const INERT_STATES: [bool; NX] = [#(#inert),*];
 
                 #dynamics
                 #dynamics_jacobian

@@ -297,6 +297,7 @@ pub mod robotic_fish {
             },
         ];
         const TARGET: Option<(usize, usize)> = Some((param::X_T, param::Y_T));
+        const INERT_STATES: [bool; NX] = [true, true, false, false, false, false];
         /// The dynamics `xdot = f(x, u, p)`, one row per state:
         ///
         /// - `dX/dt = cos(psi) * u - sin(psi) * v` — Earth-frame position X (m), eq. (1).
@@ -385,7 +386,7 @@ pub mod robotic_fish {
             ju[state::V][input::U2] = t11;
             ju[state::OMEGA][input::U2] = -t16;
         }
-        /// `f` and its forward-mode tangents `da = ∂f/∂x · ta` and `db = ∂f/∂x · tb + ∂f/∂u` (the RK4 stage sensitivities), from the same tape as [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian): each row sums only over the 16 structural non-zeros of `∂f/∂x` (of 36), as straight-line code.
+        /// `f` and its forward-mode tangents `da = ∂f/∂x · ta` and `db = ∂f/∂x · tb + ∂f/∂u` (the RK4 stage sensitivities), from the same tape as [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian): each row sums only over the 16 structural non-zeros of `∂f/∂x` (of 36), as straight-line code. The columns of `da` along the inert states `X`, `Y` (no derivative depends on them) are zero and not computed.
         fn dynamics_tangent(
             &self,
             x: &[f64; NX],
@@ -444,27 +445,42 @@ pub mod robotic_fish {
             let ju_3_0 = t8;
             let ju_4_1 = t11;
             let ju_5_1 = -t16;
+            const INERT: [bool; NX] = [true, true, false, false, false, false];
             da[state::X] = core::array::from_fn(|j| {
-                jx_0_2 * ta[state::PSI][j] + jx_0_3 * ta[state::U][j]
-                    + jx_0_4 * ta[state::V][j]
+                if INERT[j] {
+                    0.0
+                } else {
+                    jx_0_2 * ta[state::PSI][j] + jx_0_3 * ta[state::U][j]
+                        + jx_0_4 * ta[state::V][j]
+                }
             });
             db[state::X] = core::array::from_fn(|j| {
                 jx_0_2 * tb[state::PSI][j] + jx_0_3 * tb[state::U][j]
                     + jx_0_4 * tb[state::V][j]
             });
             da[state::Y] = core::array::from_fn(|j| {
-                jx_1_2 * ta[state::PSI][j] + jx_1_3 * ta[state::U][j]
-                    + jx_1_4 * ta[state::V][j]
+                if INERT[j] {
+                    0.0
+                } else {
+                    jx_1_2 * ta[state::PSI][j] + jx_1_3 * ta[state::U][j]
+                        + jx_1_4 * ta[state::V][j]
+                }
             });
             db[state::Y] = core::array::from_fn(|j| {
                 jx_1_2 * tb[state::PSI][j] + jx_1_3 * tb[state::U][j]
                     + jx_1_4 * tb[state::V][j]
             });
-            da[state::PSI] = core::array::from_fn(|j| jx_2_5 * ta[state::OMEGA][j]);
+            da[state::PSI] = core::array::from_fn(|j| {
+                if INERT[j] { 0.0 } else { jx_2_5 * ta[state::OMEGA][j] }
+            });
             db[state::PSI] = core::array::from_fn(|j| jx_2_5 * tb[state::OMEGA][j]);
             da[state::U] = core::array::from_fn(|j| {
-                jx_3_3 * ta[state::U][j] + jx_3_4 * ta[state::V][j]
-                    + jx_3_5 * ta[state::OMEGA][j]
+                if INERT[j] {
+                    0.0
+                } else {
+                    jx_3_3 * ta[state::U][j] + jx_3_4 * ta[state::V][j]
+                        + jx_3_5 * ta[state::OMEGA][j]
+                }
             });
             db[state::U] = core::array::from_fn(|j| {
                 jx_3_3 * tb[state::U][j] + jx_3_4 * tb[state::V][j]
@@ -472,8 +488,12 @@ pub mod robotic_fish {
             });
             db[state::U][input::U1] += ju_3_0;
             da[state::V] = core::array::from_fn(|j| {
-                jx_4_3 * ta[state::U][j] + jx_4_4 * ta[state::V][j]
-                    + jx_4_5 * ta[state::OMEGA][j]
+                if INERT[j] {
+                    0.0
+                } else {
+                    jx_4_3 * ta[state::U][j] + jx_4_4 * ta[state::V][j]
+                        + jx_4_5 * ta[state::OMEGA][j]
+                }
             });
             db[state::V] = core::array::from_fn(|j| {
                 jx_4_3 * tb[state::U][j] + jx_4_4 * tb[state::V][j]
@@ -481,8 +501,12 @@ pub mod robotic_fish {
             });
             db[state::V][input::U2] += ju_4_1;
             da[state::OMEGA] = core::array::from_fn(|j| {
-                jx_5_3 * ta[state::U][j] + jx_5_4 * ta[state::V][j]
-                    + jx_5_5 * ta[state::OMEGA][j]
+                if INERT[j] {
+                    0.0
+                } else {
+                    jx_5_3 * ta[state::U][j] + jx_5_4 * ta[state::V][j]
+                        + jx_5_5 * ta[state::OMEGA][j]
+                }
             });
             db[state::OMEGA] = core::array::from_fn(|j| {
                 jx_5_3 * tb[state::U][j] + jx_5_4 * tb[state::V][j]

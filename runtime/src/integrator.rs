@@ -124,6 +124,11 @@ impl<const NX: usize, const NU: usize> Rk4<NX, NU> {
                     for i in 0..NX {
                         xs[i] = x[i] + c * k[i];
                         for j in 0..NX {
+                            // Inert columns stay `e_j` (`da` is zero there); `M::INERT_STATES`
+                            // is a constant, so the unrolled loop has no test left.
+                            if M::INERT_STATES[j] {
+                                continue;
+                            }
                             ta[i][j] = sa[i][j] + c * da[i][j];
                         }
                         for j in 0..NU {
@@ -137,6 +142,9 @@ impl<const NX: usize, const NU: usize> Rk4<NX, NU> {
                 for i in 0..NX {
                     acc_x[i] += wt * k[i];
                     for j in 0..NX {
+                        if M::INERT_STATES[j] {
+                            continue;
+                        }
                         acc_a[i][j] += wt * da[i][j];
                     }
                     for j in 0..NU {
@@ -148,6 +156,9 @@ impl<const NX: usize, const NU: usize> Rk4<NX, NU> {
             for i in 0..NX {
                 x[i] += w * acc_x[i];
                 for j in 0..NX {
+                    if M::INERT_STATES[j] {
+                        continue;
+                    }
                     sa[i][j] += w * acc_a[i][j];
                 }
                 for j in 0..NU {

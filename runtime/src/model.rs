@@ -88,6 +88,12 @@ pub trait Model<const NX: usize, const NU: usize, const NP: usize, const NY: usi
     /// Indices of the target-position parameters `(x, y)` when the spec names them
     /// (`target X_T, Y_T;`), so embedders get `set_target`.
     const TARGET: Option<(usize, usize)>;
+    /// States no derivative depends on (`∂f/∂x_j` structurally zero for every row): the
+    /// fish's positions. Their sensitivity columns `∂x_s/∂x_j` are exactly the unit vectors
+    /// `e_j` for any RK map, so the integrator does not propagate them. Generated models
+    /// derive this from the Jacobian's sparsity; the default (`false`) propagates every
+    /// column.
+    const INERT_STATES: [bool; NX] = [false; NX];
 
     /// `xdot = f(x, u, p)`.
     fn dynamics(&self, x: &[f64; NX], u: &[f64; NU], p: &[f64; NP], xdot: &mut [f64; NX]);
@@ -107,8 +113,11 @@ pub trait Model<const NX: usize, const NU: usize, const NP: usize, const NY: usi
     /// `da = ∂f/∂x · ta`, `db = ∂f/∂x · tb + ∂f/∂u` (`ta`, `tb`: the stage state's
     /// sensitivities to the interval's initial state and input; `da`, `db`: the stage
     /// derivative's). This is the inner product of RK4 with sensitivities; generated models
-    /// emit it as straight-line code over the Jacobian's structural non-zeros. The default
-    /// calls [`Model::dynamics_jacobian`] and multiplies densely (skipping zeros).
+    /// emit it as straight-line code over the Jacobian's structural non-zeros. The columns of
+    /// `ta` along [`Model::INERT_STATES`] are the unit vectors `e_j` (as the RK4 recursion
+    /// gives them), so the implementation may write those columns of `da` as zero without
+    /// reading them. The default calls [`Model::dynamics_jacobian`] and multiplies densely
+    /// (skipping zeros).
     #[allow(clippy::too_many_arguments)]
     fn dynamics_tangent(
         &self,

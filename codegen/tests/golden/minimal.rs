@@ -115,6 +115,7 @@ pub mod minimal {
             },
         ];
         const TARGET: Option<(usize, usize)> = None;
+        const INERT_STATES: [bool; NX] = [true];
         /// The dynamics `xdot = f(x, u, p)`, one row per state:
         ///
         /// - `dx/dt = w`

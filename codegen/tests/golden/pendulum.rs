@@ -162,6 +162,7 @@ pub mod pendulum {
             },
         ];
         const TARGET: Option<(usize, usize)> = None;
+        const INERT_STATES: [bool; NX] = [false, false];
         /// The dynamics `xdot = f(x, u, p)`, one row per state:
         ///
         /// - `dtheta/dt = omega` — Angle from hanging down (rad).
