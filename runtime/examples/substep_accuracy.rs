@@ -46,9 +46,9 @@ struct Acc {
 impl Acc {
     fn add(&mut self, e: [f64; 4]) {
         self.n += 1;
-        for i in 0..4 {
-            self.max[i] = self.max[i].max(e[i]);
-            self.sum[i] += e[i];
+        for ((m, s), v) in self.max.iter_mut().zip(&mut self.sum).zip(e) {
+            *m = m.max(v);
+            *s += v;
         }
     }
 }
