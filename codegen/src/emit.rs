@@ -563,6 +563,16 @@ impl<'a> Emitter<'a> {
             }
         }
         let (ta, tb, da, db) = (self.a("ta"), self.a("tb"), self.a("da"), self.a("db"));
+        // Columns of `da` along inert states (no derivative depends on them) are f_x e_j = 0:
+        // written as zeros, not computed (`Model::INERT_STATES`; the integrator skips them).
+        let inert: Vec<bool> = (0..nx)
+            .map(|j| !fx.iter().any(|row| row.iter().any(|(m, _)| *m == j)))
+            .collect();
+        // Only when some row has a product to skip (else the constant would be unused).
+        let any_inert = inert.iter().any(|&b| b) && fx.iter().any(|row| !row.is_empty());
+        if any_inert {
+            ts.extend(quote!(const INERT: [bool; NX] = [#(#inert),*];));
+        }
         let st = |i: usize| self.index("state", &s.states[i].name);
         let inp = |i: usize| self.index("input", &s.inputs[i].name);
         let mut reads_t = false;
@@ -580,8 +590,13 @@ impl<'a> Emitter<'a> {
                     let sm = st(*m);
                     quote!(#c * #tb[#sm][j])
                 });
+                let row_a = if any_inert {
+                    quote!(if INERT[j] { 0.0 } else { #(#terms_a)+* })
+                } else {
+                    quote!(#(#terms_a)+*)
+                };
                 ts.extend(quote! {
-                    #da[#si] = core::array::from_fn(|j| #(#terms_a)+*);
+                    #da[#si] = core::array::from_fn(|j| #row_a);
                     #db[#si] = core::array::from_fn(|j| #(#terms_b)+*);
                 });
             }
@@ -608,8 +623,21 @@ impl<'a> Emitter<'a> {
              `{db} = ∂f/∂x · {tb} + ∂f/∂u` (the RK4 stage sensitivities), from the same tape \
              as [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian): \
              each row sums only over the {nnz} structural non-zeros of `∂f/∂x` (of {}), \
-             as straight-line code.",
-            nx * nx
+             as straight-line code.{}",
+            nx * nx,
+            if any_inert {
+                let names: Vec<String> = (0..nx)
+                    .filter(|&j| inert[j])
+                    .map(|j| format!("`{}`", s.states[j].name))
+                    .collect();
+                format!(
+                    " The columns of `{da}` along the inert states {} (no derivative depends \
+                     on them) are zero and not computed.",
+                    names.join(", ")
+                )
+            } else {
+                String::new()
+            }
         ));
         let _ = nu;
         quote! {
@@ -726,6 +754,16 @@ impl<'a> Emitter<'a> {
             }
             None => quote!(None),
         };
+
+        // States no derivative depends on (their column of ∂f/∂x is structurally zero).
+        let inert = (0..s.states.len()).map(|j| {
+            !self
+                .low
+                .dynamics_jacobian
+                .roots
+                .iter()
+                .any(|(t, _)| matches!(t, Target::Jx(_, m) if *m == j))
+        });
 
         let (x, u, p) = ("x", "u", "p");
         let (dyn_body, r) = self.assigning_body(&self.low.dynamics);
@@ -888,6 +926,7 @@ impl<'a> Emitter<'a> {
             ),
         );
 
+        let cost_outputs_jacobian = self.cost_outputs_jacobian_fn();
         let weights = self.weights_fn();
         let next_mode = self.next_mode_fn();
         quote! {
@@ -909,12 +948,14 @@ impl<'a> Emitter<'a> {
                 const MODE_NAMES: &'static [&'static str] = &[#(#mode_names),*];
                 const CONTROLLERS: &'static [tsov_runtime::model::ControllerInfo] = &[#(#controllers),*];
                 const TARGET: Option<(usize, usize)> = #target;
+                const INERT_STATES: [bool; NX] = [#(#inert),*];
 
                 #dynamics
                 #dynamics_jacobian
                 #dynamics_tangent
                 #outputs
                 #outputs_jacobian
+                #cost_outputs_jacobian
                 #constraints_fn
                 #constraints_jacobian
                 #weights
@@ -1158,6 +1199,112 @@ impl<'a> Emitter<'a> {
         out
     }
 
+    fn cost_kernel_fn_name(k: usize) -> Ident {
+        format_ident!("cost_outputs_jacobian_{k}")
+    }
+
+    fn output_names_text(&self, outputs: &[usize]) -> String {
+        let v: Vec<String> = outputs
+            .iter()
+            .map(|&i| format!("`{}`", self.spec.outputs[i].name))
+            .collect();
+        if v.is_empty() {
+            "none".to_string()
+        } else {
+            v.join(", ")
+        }
+    }
+
+    fn mode_names_text(&self, modes: &[usize]) -> String {
+        let v: Vec<String> = modes
+            .iter()
+            .map(|&m| format!("`{}`", self.spec.modes[m].name))
+            .collect();
+        v.join(", ")
+    }
+
+    /// `Model::cost_outputs_jacobian`: a dispatch on the mode to the kernel of the outputs it
+    /// weighs; modes that weigh every output (and unknown modes) use `outputs_jacobian`.
+    /// Nothing is emitted when no mode leaves an output out (the trait's default is the same).
+    fn cost_outputs_jacobian_fn(&self) -> TokenStream {
+        let cks = &self.low.cost_outputs_jacobian;
+        if cks.is_empty() {
+            return TokenStream::new();
+        }
+        let (xa, pa, y, jy, mode) = (
+            self.a("x"),
+            self.a("p"),
+            self.a("y"),
+            self.a("jy"),
+            self.a("mode"),
+        );
+        let arms = cks.iter().enumerate().map(|(k, ck)| {
+            let modes = ck
+                .modes
+                .iter()
+                .map(|&m| self.index("mode", &self.spec.modes[m].name));
+            let f = Self::cost_kernel_fn_name(k);
+            quote!(#(#modes)|* => #f(#xa, #pa, #y, #jy),)
+        });
+        let mut d = String::from(
+            "`y` and `jy = ∂g/∂x` of the outputs `mode` weighs (stage or terminal), for the \
+             linearisation; the rows of the other outputs are left as they are. Report-only \
+             outputs cost nothing there:\n\n",
+        );
+        for (k, ck) in cks.iter().enumerate() {
+            d.push_str(&bullet(&format!(
+                "{}: {} (`{}`)",
+                self.mode_names_text(&ck.modes),
+                self.output_names_text(&ck.outputs),
+                Self::cost_kernel_fn_name(k)
+            )));
+        }
+        d.push_str(&bullet(
+            "every other mode: all outputs (`outputs_jacobian`)",
+        ));
+        let d = doc(&d);
+        quote! {
+            #d
+            fn cost_outputs_jacobian(&self, #mode: usize, #xa: &[f64; NX], #pa: &[f64; NP], #y: &mut [f64; NY], #jy: &mut [[f64; NX]; NY]) {
+                match #mode {
+                    #(#arms)*
+                    _ => self.outputs_jacobian(#xa, #pa, #y, #jy),
+                }
+            }
+        }
+    }
+
+    /// The kernels `Model::cost_outputs_jacobian` dispatches to, one per distinct set of
+    /// weighted outputs.
+    fn cost_kernel_fns(&self) -> TokenStream {
+        let mut out = TokenStream::new();
+        for (k, ck) in self.low.cost_outputs_jacobian.iter().enumerate() {
+            let (b, r) = self.assigning_body(&ck.kernel);
+            let (xa, pa) = (self.arg_used("x", r.x), self.arg_used("p", r.p));
+            let y = self.out_arg(&ck.kernel, "y", |t| matches!(t, Target::Y(_)));
+            let jy = self.out_arg(&ck.kernel, "jy", |t| matches!(t, Target::Jy(..)));
+            let nnz = ck
+                .kernel
+                .roots
+                .iter()
+                .filter(|(t, _)| matches!(t, Target::Jy(..)))
+                .count();
+            let f = Self::cost_kernel_fn_name(k);
+            let d = doc(&format!(
+                "`y` and `jy` of {} only ({nnz} structural non-zeros): the outputs weighed by {}.",
+                self.output_names_text(&ck.outputs),
+                self.mode_names_text(&ck.modes)
+            ));
+            out.extend(quote! {
+                #d
+                fn #f(#xa: &[f64; NX], #pa: &[f64; NP], #y: &mut [f64; NY], #jy: &mut [[f64; NX]; NY]) {
+                    #b
+                }
+            });
+        }
+        out
+    }
+
     fn output_rates_fn(&self) -> TokenStream {
         let (b, r) = self.assigning_body(&self.low.output_rates);
         let (xa, ua, pa) = (
@@ -1336,6 +1483,7 @@ impl<'a> Emitter<'a> {
         let model_impl = self.model_impl();
         let output_rates = self.output_rates_fn();
         let guards = self.guard_fns();
+        let cost_kernels = self.cost_kernel_fns();
         let m = ident(&s.name);
         let mdoc = doc(module_doc);
         let spec_doc =
@@ -1371,6 +1519,7 @@ impl<'a> Emitter<'a> {
                 #model_impl
                 #output_rates
                 #guards
+                #cost_kernels
                 /// The NMPC controller for this model (SQP over the condensed problem).
                 pub type Controller = tsov_runtime::Controller<Model, NX, NU, NP, NY, NH, N, TC, NW, NZ, NG>;
             }

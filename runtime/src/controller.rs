@@ -156,7 +156,6 @@ pub struct Controller<
     has_solution: bool,
     x0: [f64; NX],
     xs: [[f64; NX]; N],
-    ys: [[f64; NY]; N],
     hs: [[f64; NH]; N],
     /// `∂h(x_{k+1})/∂w`.
     gh: [[[f64; NW]; NH]; N],
@@ -305,7 +304,6 @@ where
             has_solution: false,
             x0: [0.0; NX],
             xs: [[0.0; NX]; N],
-            ys: [[0.0; NY]; N],
             hs: [[0.0; NH]; N],
             gh: [[[0.0; NW]; NH]; N],
             rk4: Rk4::default(),
@@ -492,20 +490,24 @@ where
         }
     }
 
-    /// Outputs `y(x_1) … y(x_N)` of the stored prediction.
-    pub fn predicted_outputs(&self) -> &[[f64; NY]; N] {
-        &self.ys
+    /// Outputs `y(x_1) … y(x_N)` of the stored prediction, evaluated on demand with the
+    /// current parameters (the linearisation computes only the outputs the cost weighs, so
+    /// report-only outputs are not stored).
+    pub fn predicted_outputs(&self) -> [[f64; NY]; N] {
+        let mut ys = [[0.0; NY]; N];
+        for (y, x) in ys.iter_mut().zip(&self.xs) {
+            self.model.outputs(x, &self.params, y);
+        }
+        ys
     }
 
-    /// Outputs `y(x_k)`, `k = 0..=N` (`None` beyond `N`); `k = 0` is evaluated on demand.
+    /// Outputs `y(x_k)`, `k = 0..=N` (`None` beyond `N`), evaluated on demand with the
+    /// current parameters.
     pub fn outputs_at(&self, k: usize) -> Option<[f64; NY]> {
-        if k == 0 {
-            let mut y = [0.0; NY];
-            self.model.outputs(&self.x0, &self.params, &mut y);
-            Some(y)
-        } else {
-            self.ys.get(k - 1).copied()
-        }
+        let x = self.state_at(k)?;
+        let mut y = [0.0; NY];
+        self.model.outputs(x, &self.params, &mut y);
+        Some(y)
     }
 
     /// Constraint values `h(x_1) … h(x_N)` of the stored prediction.
@@ -705,13 +707,16 @@ where
                 M::SUBSTEPS,
                 &mut self.sens,
             );
-            // S ← A S + B E_m. Columns beyond the moves used so far stay zero.
+            // S ← A S + B E_m. Columns beyond the moves used so far stay zero. The row
+            // products run over all NW columns: the trailing ones add `a · 0`, which changes
+            // no value, and a fixed trip count is unrolled and vectorised (a bound of `ncols`
+            // cost more in loop control than it saved in multiplications).
             let ncols = (m + 1) * NU;
             let mut sn = [[0.0; NW]; NX];
             for i in 0..NX {
                 for (l, &a) in self.sens.a[i].iter().enumerate() {
                     if a != 0.0 {
-                        for c in 0..ncols {
+                        for c in 0..NW {
                             sn[i][c] += a * s[l][c];
                         }
                     }
@@ -723,11 +728,11 @@ where
             s = sn;
             self.xs[k] = x;
 
-            // Outputs: residual rows J_i = ∂y_i/∂w = jy_i S.
+            // Outputs: residual rows J_i = ∂y_i/∂w = jy_i S. Only the outputs this mode
+            // weighs are computed (the rows of the others, weight 0, are skipped below).
             let mut y = [0.0; NY];
             self.model
-                .outputs_jacobian(&x, &self.params, &mut y, &mut self.jy);
-            self.ys[k] = y;
+                .cost_outputs_jacobian(self.mode, &x, &self.params, &mut y, &mut self.jy);
             for i in 0..NY {
                 let terminal = if k == N - 1 { self.qt[i] } else { 0.0 };
                 cost.outputs += self.q[i] * y[i] * y[i];
@@ -739,7 +744,7 @@ where
                 let mut row = [0.0; NW];
                 for (l, &d) in self.jy[i].iter().enumerate() {
                     if d != 0.0 {
-                        for c in 0..ncols {
+                        for c in 0..NW {
                             row[c] += d * s[l][c];
                         }
                     }
@@ -749,7 +754,9 @@ where
                     self.grad[a] += two_w * y[i] * row[a];
                     let ra = two_w * row[a];
                     if ra != 0.0 {
-                        for b in 0..=a {
+                        // `0..a + 1`, not `0..=a`: the inclusive range's exhaustion flag
+                        // kept this inner loop from being unrolled.
+                        for b in 0..a + 1 {
                             self.hess[a][b] += ra * row[b];
                         }
                     }
@@ -765,7 +772,7 @@ where
                 let mut row = [0.0; NW];
                 for (l, &d) in self.jh[i].iter().enumerate() {
                     if d != 0.0 {
-                        for c in 0..ncols {
+                        for c in 0..NW {
                             row[c] += d * s[l][c];
                         }
                     }
