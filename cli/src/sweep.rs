@@ -37,6 +37,10 @@ pub struct SweepArgs {
     /// Override a spec parameter, `NAME=VALUE` (repeatable; for tuning experiments).
     #[arg(long = "param", value_name = "NAME=VALUE")]
     pub params: Vec<String>,
+    /// Compute the best open-loop time to arrive (a minimum-time OCP per case, a few
+    /// seconds each) for only the first `K` cases; 0 skips it. Default: every case.
+    #[arg(long, value_name = "K")]
+    pub min_time_cases: Option<usize>,
     /// Output directory.
     #[arg(long, default_value = "out/sweep")]
     pub out: PathBuf,
@@ -83,6 +87,9 @@ pub fn sweep_cmd(a: &SweepArgs) -> Result<(), CliError> {
     spec.plant = a.plant.into();
     spec.current_speed_mps = a.current;
     spec.duration_scale = a.duration_scale;
+    if let Some(k) = a.min_time_cases {
+        spec.min_time_cases = k;
+    }
     spec.progress = true;
     let results = run_sweep(&factory, config.name(), &spec);
     let written = results

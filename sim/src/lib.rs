@@ -16,7 +16,9 @@
 //! - [`closed_loop`]: the loop, per-step rows, metrics, trajectory CSV;
 //! - [`experiments`]: the parallel sweep of Sect. 4.1–4.2 and `paper.json`;
 //! - [`deploy`]: the sensor-deployment mission of Sect. 4.3 with a GA for the tour;
-//! - [`figures`]: Figs. 2–6 as SVG and PNG.
+//! - [`figures`]: Figs. 2–6 as SVG and PNG;
+//! - [`sweep`]: the random-target sweep of issue 5;
+//! - [`min_time`]: the best open-loop time to arrive of a sweep case (minimum-time OCP).
 #![forbid(unsafe_code)]
 
 pub mod closed_loop;
@@ -24,6 +26,7 @@ pub mod deploy;
 pub mod experiments;
 pub mod figures;
 pub mod fish;
+pub mod min_time;
 pub mod nmpc;
 pub mod open_loop;
 pub mod periodic;

@@ -25,6 +25,13 @@
 //! at least the `T` with `∫₀ᵀ (s_b + |current|) = d`. The bound ignores turning and stopping
 //! (both take time), so it is loose for targets behind; the ratio arrival/bound is therefore
 //! an upper estimate of the controller's inefficiency.
+//!
+//! **Best open-loop time** ([`crate::min_time`]): next to that provable bound, each case
+//! (without a current) gets the arrival time of the best input sequence a minimum-time OCP
+//! solver found with perfect knowledge, replayed on the same plant — an achievable time, so
+//! an upper estimate of the true minimum, which lies between the two. The ratio arrival /
+//! best open-loop time is the controller's inefficiency against a solution that exists; it
+//! is not proven to be the optimum (see the module docs of [`crate::min_time`]).
 
 use std::path::{Path, PathBuf};
 
@@ -41,6 +48,7 @@ use crate::closed_loop::run_closed_loop;
 use crate::experiments::{ControllerFactory, PlantKind};
 use crate::figures::{DrawResult, Figure, save_figure};
 use crate::fish::{K_FORCE, K_T, K_X, K_Y, M_X};
+use crate::min_time::{InputSeed, MinTimeSettings, min_time};
 use crate::plant::WaterCurrent;
 
 /// Success: within this distance of the target at the end of the run (m).
@@ -73,6 +81,10 @@ pub struct SweepSpec {
     /// Factor on [`duration_for`] (1 for the rule; the periodic plant, which cruises
     /// at 0.56× the averaged model's speed and turns about 6× slower, needs more).
     pub duration_scale: f64,
+    /// Compute the best open-loop time ([`crate::min_time`]) for the first this many cases
+    /// (it costs a few seconds per case, more than the closed loop; 0 skips it). Only
+    /// without a current: the bound is for the averaged model in still water.
+    pub min_time_cases: usize,
     /// Show a progress bar on stderr.
     #[serde(skip)]
     pub progress: bool,
@@ -88,6 +100,7 @@ impl SweepSpec {
             current_speed_mps: 0.0,
             control_period_s: 1.0,
             duration_scale: 1.0,
+            min_time_cases: cases,
             progress: false,
         }
     }
@@ -209,6 +222,13 @@ pub struct CaseResult {
     pub time_lower_bound_s: f64,
     /// `time_to_arrive_s / time_lower_bound_s`, if arrived.
     pub time_ratio: Option<f64>,
+    /// The best open-loop time to arrive ([`crate::min_time::min_time`], seeded with this
+    /// run's own inputs among its starts) (s), if computed; an achievable time, so an
+    /// *upper* estimate of the true minimum, which lies between `time_lower_bound_s` and it.
+    pub min_time_s: Option<f64>,
+    /// `time_to_arrive_s / min_time_s`, if both exist: the controller's inefficiency against
+    /// the best open-loop solution found (≥ 1 unless the closed loop beat the optimiser).
+    pub min_time_ratio: Option<f64>,
     /// Fraction of control steps whose solve ended `Solved`.
     pub converged_fraction: f64,
     /// Control steps.
@@ -245,6 +265,12 @@ pub struct SweepSummary {
     pub median_time_ratio: Option<f64>,
     /// 90th percentile of that ratio.
     pub p90_time_ratio: Option<f64>,
+    /// Cases with a best open-loop time ([`CaseResult::min_time_s`]).
+    pub min_time_cases: usize,
+    /// Median of `time_to_arrive / best open-loop time` over the cases that have both.
+    pub median_min_time_ratio: Option<f64>,
+    /// 90th percentile of that ratio.
+    pub p90_min_time_ratio: Option<f64>,
     /// Largest solve time over all steps (µs).
     pub max_solve_us: f64,
     /// Indices of the failed cases.
@@ -317,6 +343,34 @@ pub fn run_case(factory: &ControllerFactory, spec: &SweepSpec, case: &Case) -> C
     };
     let cspeed = case.current.vx.hypot(case.current.vy);
     let lb = time_lower_bound(case.distance_m, cspeed);
+    let min_time = (case.index < spec.min_time_cases && cspeed == 0.0)
+        .then(|| {
+            // The run's own inputs up to its arrival are one of the starts: any feasible start
+            // only tightens the estimate (the optimiser then improves it locally).
+            let seeds: Vec<InputSeed> = arrive
+                .map(|t| {
+                    let inputs: Vec<[f64; 2]> = rec
+                        .rows
+                        .iter()
+                        .take_while(|r| r.t < t)
+                        .map(|r| r.u)
+                        .collect();
+                    InputSeed {
+                        horizon_s: inputs.len() as f64 * spec.control_period_s,
+                        inputs,
+                    }
+                })
+                .into_iter()
+                .collect();
+            min_time(
+                case.distance_m,
+                case.relative_bearing,
+                &seeds,
+                &MinTimeSettings::default(),
+            )
+            .map(|m| m.time_s)
+        })
+        .flatten();
     let failure = if success {
         None
     } else if s.terminal_error_m > 0.5 {
@@ -334,6 +388,8 @@ pub fn run_case(factory: &ControllerFactory, spec: &SweepSpec, case: &Case) -> C
         time_to_arrive_s: arrive,
         time_lower_bound_s: lb,
         time_ratio: arrive.map(|t| t / lb),
+        min_time_s: min_time,
+        min_time_ratio: arrive.zip(min_time).map(|(t, m)| t / m),
         converged_fraction: s.converged_fraction,
         steps: rec.rows.len(),
         max_solve_us: s.max_solve_us,
@@ -391,6 +447,7 @@ pub fn summarise(results: &[CaseResult], wall_time_s: f64) -> SweepSummary {
     let errs: Vec<f64> = results.iter().map(|r| r.terminal_error_m).collect();
     let arrive: Vec<f64> = results.iter().filter_map(|r| r.time_to_arrive_s).collect();
     let ratios: Vec<f64> = results.iter().filter_map(|r| r.time_ratio).collect();
+    let mt_ratios: Vec<f64> = results.iter().filter_map(|r| r.min_time_ratio).collect();
     SweepSummary {
         cases: n,
         successes,
@@ -402,6 +459,9 @@ pub fn summarise(results: &[CaseResult], wall_time_s: f64) -> SweepSummary {
         median_time_to_arrive_s: quantile(arrive, 0.5),
         median_time_ratio: quantile(ratios.clone(), 0.5),
         p90_time_ratio: quantile(ratios, 0.9),
+        min_time_cases: results.iter().filter(|r| r.min_time_s.is_some()).count(),
+        median_min_time_ratio: quantile(mt_ratios.clone(), 0.5),
+        p90_min_time_ratio: quantile(mt_ratios, 0.9),
         max_solve_us: results.iter().map(|r| r.max_solve_us).fold(0.0, f64::max),
         failures: results
             .iter()
