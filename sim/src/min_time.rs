@@ -59,6 +59,10 @@ pub struct MinTimeSettings {
     /// Largest RK4 step of the shooting integrator (s). Default 0.25 s: the fastest time
     /// constant of the fish (yaw rate at full steering) is about 1 s.
     pub max_step_s: f64,
+    /// The arrival set's distance (m): default [`ARRIVE_DISTANCE_M`], the sweep's.
+    pub arrive_distance_m: f64,
+    /// The arrival set's speed (m/s): default [`ARRIVE_SPEED_MPS`], the sweep's.
+    pub arrive_speed_mps: f64,
     /// Distance the shooting trajectory must end within (m): a little inside
     /// [`ARRIVE_DISTANCE_M`], so that the plant replay lands inside the true set. Default 0.048.
     pub r_in_m: f64,
@@ -79,6 +83,8 @@ impl Default for MinTimeSettings {
     fn default() -> Self {
         Self {
             intervals: 40,
+            arrive_distance_m: ARRIVE_DISTANCE_M,
+            arrive_speed_mps: ARRIVE_SPEED_MPS,
             max_step_s: 0.25,
             r_in_m: 0.048,
             s_in_mps: 0.0095,
@@ -108,10 +114,14 @@ pub struct MinTimeSolution {
     pub iterations: usize,
 }
 
-/// A shooting solution counts as inside the shrunk set when `|ρ|²` is below this: the
-/// hinges reach 0 only asymptotically at the boundary, and the plant replay, not this
-/// number, decides arrival.
-const FEASIBLE_COST: f64 = 1e-10;
+/// Residuals of the feasibility problem: two hinges and four centring terms.
+const R: usize = 6;
+/// Weight `ε` of the centring residuals. The hinges alone give a Gauss–Newton model of rank
+/// 2 on `2N` inputs, blind to anything that changes the end point only to second order (a
+/// wiggle of the steering); the centring terms raise the rank to 6 and pull the solution
+/// into the set rather than onto its edge, which makes it a better warm start for the next,
+/// shorter horizon. Small, so that the hinges dominate outside the set.
+const PULL: f64 = 0.1;
 
 /// `u̇`'s thrust gain, `K_force K_t / (2 M_x)`.
 const B_U: f64 = K_FORCE * K_T / (2.0 * M_X);
@@ -184,14 +194,15 @@ impl Shooting {
         std::array::from_fn(|i| x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
     }
 
-    /// The two hinge residuals `ρ = (max(0, r/r_in − 1), max(0, s/s_in − 1))` at `x` and
-    /// their gradients with respect to `x` (zero where a hinge is inactive).
-    fn residuals(&self, x: &[f64; 6]) -> ([f64; 2], [[f64; 6]; 2]) {
+    /// The residuals at `x` and their gradients with respect to `x`: the two hinges
+    /// `max(0, r/r_in − 1)`, `max(0, s/s_in − 1)` (zero where inactive), then the centring
+    /// pull `ε (ΔX, ΔY)/r_in`, `ε (u, v)/s_in` ([`PULL`]).
+    fn residuals(&self, x: &[f64; 6]) -> ([f64; R], [[f64; 6]; R]) {
         let (ex, ey) = (x[0] - self.target[0], x[1] - self.target[1]);
         let r = ex.hypot(ey);
         let s = x[3].hypot(x[4]);
-        let mut rho = [0.0; 2];
-        let mut d = [[0.0; 6]; 2];
+        let mut rho = [0.0; R];
+        let mut d = [[0.0; 6]; R];
         if r > self.r_in {
             rho[0] = r / self.r_in - 1.0;
             d[0][0] = ex / (r * self.r_in);
@@ -202,7 +213,25 @@ impl Shooting {
             d[1][3] = x[3] / (s * self.s_in);
             d[1][4] = x[4] / (s * self.s_in);
         }
+        for (k, (i, e, scale)) in [
+            (0, ex, self.r_in),
+            (1, ey, self.r_in),
+            (3, x[3], self.s_in),
+            (4, x[4], self.s_in),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            rho[2 + k] = PULL * e / scale;
+            d[2 + k][i] = PULL / scale;
+        }
         (rho, d)
+    }
+
+    /// Whether `x` is inside the shrunk set (both hinges inactive).
+    fn inside(&self, x: &[f64; 6]) -> bool {
+        let r = (x[0] - self.target[0]).hypot(x[1] - self.target[1]);
+        r <= self.r_in && x[3].hypot(x[4]) <= self.s_in
     }
 
     /// The feasibility cost `|ρ|²` of the inputs `w` (module docs).
@@ -210,7 +239,7 @@ impl Shooting {
     fn cost(&self, w: &[f64]) -> f64 {
         let xs = self.forward(w);
         let (rho, _) = self.residuals(&xs[xs.len() - 1]);
-        rho[0] * rho[0] + rho[1] * rho[1]
+        rho.iter().map(|v| v * v).sum()
     }
 
     /// The states at the start of every RK4 step and the final one (`N m + 1` states).
@@ -234,7 +263,7 @@ impl Shooting {
         let xs = self.forward(w);
         let x = xs[xs.len() - 1];
         let (rho, d) = self.residuals(&x);
-        let l = std::array::from_fn(|i| 2.0 * (rho[0] * d[0][i] + rho[1] * d[1][i]));
+        let l = std::array::from_fn(|i| 2.0 * (0..R).map(|r| rho[r] * d[r][i]).sum::<f64>());
         self.vjp(w, &xs, l, g);
     }
 
@@ -297,9 +326,14 @@ impl Shooting {
 }
 
 /// The first 0.1 s sample at which the plant, from rest, driven by `inputs` (one per interval
-/// of `horizon_s / N`, then 0 for one more second), is within [`ARRIVE_DISTANCE_M`] of
-/// `target` and below [`ARRIVE_SPEED_MPS`] — the closed loop's definition of arrival.
-pub fn replay_arrival(target: [f64; 2], horizon_s: f64, inputs: &[[f64; 2]]) -> Option<f64> {
+/// of `horizon_s / N`, then 0 for one more second), is within `st.arrive_distance_m` of
+/// `target` and below `st.arrive_speed_mps` — the closed loop's definition of arrival.
+pub fn replay_arrival(
+    target: [f64; 2],
+    horizon_s: f64,
+    inputs: &[[f64; 2]],
+    st: &MinTimeSettings,
+) -> Option<f64> {
     let n = inputs.len();
     if n == 0 {
         return None;
@@ -324,57 +358,89 @@ pub fn replay_arrival(target: [f64; 2], horizon_s: f64, inputs: &[[f64; 2]]) -> 
         }
         let s = plant.state();
         let r = (s[0] - target[0]).hypot(s[1] - target[1]);
-        if r < ARRIVE_DISTANCE_M && s[3].hypot(s[4]) < ARRIVE_SPEED_MPS {
+        if r < st.arrive_distance_m && s[3].hypot(s[4]) < st.arrive_speed_mps {
             return Some(t_next);
         }
     }
     None
 }
 
+/// Solves the `R × R` symmetric positive definite system `g y = b` (Cholesky).
+fn spd_solve(mut g: [[f64; R]; R], mut b: [f64; R]) -> [f64; R] {
+    for j in 0..R {
+        let mut d = g[j][j];
+        for k in 0..j {
+            d -= g[j][k] * g[j][k];
+        }
+        let d = d.max(1e-300).sqrt();
+        g[j][j] = d;
+        for i in (j + 1)..R {
+            let mut v = g[i][j];
+            for k in 0..j {
+                v -= g[i][k] * g[j][k];
+            }
+            g[i][j] = v / d;
+        }
+    }
+    for i in 0..R {
+        for k in 0..i {
+            b[i] -= g[i][k] * b[k];
+        }
+        b[i] /= g[i][i];
+    }
+    for i in (0..R).rev() {
+        for k in (i + 1)..R {
+            b[i] -= g[k][i] * b[k];
+        }
+        b[i] /= g[i][i];
+    }
+    b
+}
+
 /// The box-constrained Levenberg–Marquardt step: `argmin ½ Δᵀ(JᵀJ + μ I)Δ + (Jᵀρ)ᵀΔ` over
-/// `lo ≤ Δ ≤ hi`, by an active-set method that exploits the rank-2 `JᵀJ`: on the free
-/// variables `F` the Newton system is solved by the Woodbury identity with a 2 × 2 inverse.
-/// Variables that leave the box are fixed at their bound; fixed variables whose multiplier
-/// has the wrong sign are released. A few passes suffice in practice; the caller's gain test
-/// only needs a descent step, not the exact minimiser.
-fn lm_step(jac: &[Vec<f64>; 2], rho: [f64; 2], mu: f64, lo: &[f64], hi: &[f64]) -> Vec<f64> {
+/// `lo ≤ Δ ≤ hi`, by an active-set method that exploits the rank-`R` `JᵀJ`: on the free
+/// variables `F` the Newton system is solved by the Woodbury identity with an `R × R`
+/// Cholesky factorisation. Variables that leave the box are fixed at their bound; fixed
+/// variables whose multiplier has the wrong sign are released. A few passes suffice in
+/// practice; the caller's gain test only needs a descent step, not the exact minimiser.
+fn lm_step(jac: &[Vec<f64>; R], rho: [f64; R], mu: f64, lo: &[f64], hi: &[f64]) -> Vec<f64> {
     let n = lo.len();
     let q: Vec<f64> = (0..n)
-        .map(|i| jac[0][i] * rho[0] + jac[1][i] * rho[1])
+        .map(|i| (0..R).map(|r| jac[r][i] * rho[r]).sum())
         .collect();
+    let jv = |d: &[f64], r: usize, fixed_only: Option<&[bool]>| -> f64 {
+        (0..n)
+            .filter(|&i| fixed_only.is_none_or(|f| f[i]))
+            .map(|i| jac[r][i] * d[i])
+            .sum()
+    };
     let mut fixed = vec![false; n];
     let mut d = vec![0.0; n];
     for _ in 0..(n + 4) {
         // b = −(q + Jᵀ J_A Δ_A) on F.
-        let ja: [f64; 2] = std::array::from_fn(|r| {
-            (0..n)
-                .filter(|&i| fixed[i])
-                .map(|i| jac[r][i] * d[i])
-                .sum::<f64>()
-        });
+        let ja: [f64; R] = std::array::from_fn(|r| jv(&d, r, Some(&fixed)));
         let b: Vec<f64> = (0..n)
-            .map(|i| -(q[i] + jac[0][i] * ja[0] + jac[1][i] * ja[1]))
+            .map(|i| -(q[i] + (0..R).map(|r| jac[r][i] * ja[r]).sum::<f64>()))
             .collect();
         // (μ I + J_Fᵀ J_F)⁻¹ b = (b − J_Fᵀ (μ I + J_F J_Fᵀ)⁻¹ J_F b) / μ.
-        let mut g = [[mu, 0.0], [0.0, mu]];
-        let mut jb = [0.0; 2];
+        let mut g = [[0.0; R]; R];
+        let mut jb = [0.0; R];
+        for (r, row) in g.iter_mut().enumerate() {
+            row[r] = mu;
+        }
         for i in (0..n).filter(|&i| !fixed[i]) {
-            for r in 0..2 {
+            for r in 0..R {
                 jb[r] += jac[r][i] * b[i];
-                for c in 0..2 {
+                for c in 0..R {
                     g[r][c] += jac[r][i] * jac[c][i];
                 }
             }
         }
-        let det = g[0][0] * g[1][1] - g[0][1] * g[1][0];
-        let y = [
-            (g[1][1] * jb[0] - g[0][1] * jb[1]) / det,
-            (g[0][0] * jb[1] - g[1][0] * jb[0]) / det,
-        ];
+        let y = spd_solve(g, jb);
         let mut changed = false;
         let free: Vec<usize> = (0..n).filter(|&i| !fixed[i]).collect();
         for i in free {
-            let v = (b[i] - jac[0][i] * y[0] - jac[1][i] * y[1]) / mu;
+            let v = (b[i] - (0..R).map(|r| jac[r][i] * y[r]).sum::<f64>()) / mu;
             d[i] = v;
             if v < lo[i] || v > hi[i] {
                 d[i] = v.clamp(lo[i], hi[i]);
@@ -386,11 +452,10 @@ fn lm_step(jac: &[Vec<f64>; 2], rho: [f64; 2], mu: f64, lo: &[f64], hi: &[f64]) 
             continue;
         }
         // Release fixed variables whose gradient points back into the box.
-        let jd: [f64; 2] =
-            std::array::from_fn(|r| (0..n).map(|i| jac[r][i] * d[i]).sum::<f64>());
+        let jd: [f64; R] = std::array::from_fn(|r| jv(&d, r, None));
         let held: Vec<usize> = (0..n).filter(|&i| fixed[i]).collect();
         for i in held {
-            let grad = mu * d[i] + q[i] + jac[0][i] * jd[0] + jac[1][i] * jd[1];
+            let grad = mu * d[i] + q[i] + (0..R).map(|r| jac[r][i] * jd[r]).sum::<f64>();
             let at_lo = d[i] <= lo[i];
             if (at_lo && grad < 0.0) || (!at_lo && grad > 0.0) {
                 fixed[i] = false;
@@ -405,50 +470,51 @@ fn lm_step(jac: &[Vec<f64>; 2], rho: [f64; 2], mu: f64, lo: &[f64], hi: &[f64]) 
 }
 
 /// One feasibility solve at `horizon_s` from `w` (overwritten with the solution) by
-/// Levenberg–Marquardt on the two hinge residuals; returns the final cost `|ρ|²` and the
-/// iterations.
+/// Levenberg–Marquardt on the residuals of [`Shooting::residuals`], stopped as soon as the
+/// shooting trajectory ends inside the shrunk set; returns whether it does and the iterations.
 fn solve_feasibility(
     target: [f64; 2],
     horizon_s: f64,
     w: &mut [f64],
     st: &MinTimeSettings,
-) -> (f64, usize) {
+) -> (bool, usize) {
     let sh = Shooting::new(target, horizon_s, st);
     let nw = w.len();
     let w_lo = |i: usize| if i % 2 == 0 { U1_MIN } else { -U2_MAX };
     let w_hi = |i: usize| if i % 2 == 0 { U1_MAX } else { U2_MAX };
     let mut xs = sh.forward(w);
     let (mut rho, mut d) = sh.residuals(&xs[xs.len() - 1]);
-    let mut cost = rho[0] * rho[0] + rho[1] * rho[1];
+    let sq = |rho: &[f64; R]| rho.iter().map(|v| v * v).sum::<f64>();
+    let mut cost = sq(&rho);
     let mut mu: Option<f64> = None;
     let mut nu = 2.0;
-    let mut jac = [vec![0.0; nw], vec![0.0; nw]];
+    let mut jac: [Vec<f64>; R] = std::array::from_fn(|_| vec![0.0; nw]);
     let mut fresh = false;
     for it in 0..st.max_iterations {
-        if cost <= FEASIBLE_COST {
-            return (cost, it);
+        if sh.inside(&xs[xs.len() - 1]) {
+            return (true, it);
         }
         if !fresh {
-            for r in 0..2 {
+            for r in 0..R {
                 sh.vjp(w, &xs, d[r], &mut jac[r]);
             }
             fresh = true;
         }
         let diag = (0..nw)
-            .map(|i| jac[0][i].powi(2) + jac[1][i].powi(2))
+            .map(|i| (0..R).map(|r| jac[r][i].powi(2)).sum::<f64>())
             .fold(0.0, f64::max);
         let m = *mu.get_or_insert(1e-3 * diag.max(1e-12));
         let lo: Vec<f64> = (0..nw).map(|i| w_lo(i) - w[i]).collect();
         let hi: Vec<f64> = (0..nw).map(|i| w_hi(i) - w[i]).collect();
         let step = lm_step(&jac, rho, m, &lo, &hi);
-        let lin: [f64; 2] = std::array::from_fn(|r| {
+        let lin: [f64; R] = std::array::from_fn(|r| {
             rho[r] + jac[r].iter().zip(&step).map(|(j, s)| j * s).sum::<f64>()
         });
-        let predicted = cost - (lin[0] * lin[0] + lin[1] * lin[1]);
+        let predicted = cost - sq(&lin);
         let trial: Vec<f64> = w.iter().zip(&step).map(|(a, b)| a + b).collect();
         let xs_t = sh.forward(&trial);
         let (rho_t, d_t) = sh.residuals(&xs_t[xs_t.len() - 1]);
-        let cost_t = rho_t[0] * rho_t[0] + rho_t[1] * rho_t[1];
+        let cost_t = sq(&rho_t);
         let gain = if predicted > 0.0 {
             (cost - cost_t) / predicted
         } else {
@@ -467,10 +533,10 @@ fn solve_feasibility(
             nu *= 2.0;
         }
         if step_norm < st.tol || m > 1e12 * diag.max(1e-12) {
-            return (cost, it + 1);
+            return (sh.inside(&xs[xs.len() - 1]), it + 1);
         }
     }
-    (cost, st.max_iterations)
+    (sh.inside(&xs[xs.len() - 1]), st.max_iterations)
 }
 
 /// A verified candidate: the plant arrival time of `w` solved at `horizon_s`.
@@ -538,7 +604,12 @@ pub fn min_time(
         distance_m * relative_bearing.cos(),
         distance_m * relative_bearing.sin(),
     ];
-    let lower = crate::sweep::time_lower_bound(distance_m, 0.0);
+    // The provable bound is for the sweep's distance; for another arrival distance, the same
+    // bound of the distance to cover.
+    let lower = crate::sweep::time_lower_bound(
+        distance_m - st.arrive_distance_m + crate::sweep::SUCCESS_DISTANCE_M,
+        0.0,
+    );
     let (mut solves, mut iterations) = (0, 0);
     let mut best: Option<(Candidate, i8)> = None;
     let generic = (1.5 * lower).max(lower + 40.0);
@@ -573,11 +644,11 @@ pub fn min_time(
         let mut t_hi = t0;
         let mut feasible: Option<Candidate> = None;
         while t_hi < 1000.0 {
-            let (cost, it) = solve_feasibility(target, t_hi, &mut w, st);
+            let (inside, it) = solve_feasibility(target, t_hi, &mut w, st);
             solves += 1;
             iterations += it;
-            if cost <= FEASIBLE_COST
-                && let Some(t) = replay_arrival(target, t_hi, &to_inputs(&w))
+            if inside
+                && let Some(t) = replay_arrival(target, t_hi, &to_inputs(&w), st)
             {
                 feasible = Some(Candidate {
                     time_s: t,
@@ -597,11 +668,11 @@ pub fn min_time(
         while t_hi - t_lo > st.time_tol_s {
             let t_mid = 0.5 * (t_lo + t_hi);
             let mut w = found.w.clone();
-            let (cost, it) = solve_feasibility(target, t_mid, &mut w, st);
+            let (inside, it) = solve_feasibility(target, t_mid, &mut w, st);
             solves += 1;
             iterations += it;
-            let arrival = if cost <= FEASIBLE_COST {
-                replay_arrival(target, t_mid, &to_inputs(&w))
+            let arrival = if inside {
+                replay_arrival(target, t_mid, &to_inputs(&w), st)
             } else {
                 None
             };
@@ -636,6 +707,36 @@ pub fn min_time(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A case with a known answer: reach 5 cm of a target straight ahead at any speed. Full
+    /// thrust straight on is then optimal, and `u̇ = b − c u²` from rest gives
+    /// `x(t) = ln cosh(√(bc) t) / c`: the solver must match that time (to its 0.1 s sampling
+    /// and 0.5 s bisection) and stay above the provable energy bound.
+    #[test]
+    fn straight_ahead_without_stopping_matches_the_analytic_time() {
+        let st = MinTimeSettings {
+            arrive_speed_mps: 1.0,
+            s_in_mps: 0.95,
+            ..MinTimeSettings::default()
+        };
+        let (b, c) = (B_U * U1_MAX, K_X / M_X);
+        for d in [1.0, 4.0] {
+            let x = d - st.arrive_distance_m;
+            let analytic = (c * x).exp().acosh() / (b * c).sqrt();
+            let sol = min_time(d, 0.0, &[], &st).expect("a straight run is feasible");
+            let lower = crate::sweep::time_lower_bound(d, 0.0);
+            assert!(
+                sol.time_s >= lower,
+                "d = {d}: best open-loop time {} below the provable bound {lower}",
+                sol.time_s
+            );
+            assert!(
+                sol.time_s >= analytic - 0.1 && sol.time_s <= analytic + 0.6,
+                "d = {d}: best open-loop time {} vs analytic {analytic} (tolerance −0.1/+0.6 s)",
+                sol.time_s
+            );
+        }
+    }
 
     #[test]
     fn adjoint_gradient_matches_finite_differences() {

@@ -44,6 +44,8 @@ pub struct ComparisonRow {
     pub paper: (String, String, String),
     /// Default configuration: the same three.
     pub default: (String, String, String),
+    /// The best open-loop time to arrive ([`crate::min_time`]) (s or `–`).
+    pub min_time: String,
 }
 
 /// The report section comparing the paper-faithful and default configurations (issue 5):
@@ -57,6 +59,9 @@ pub struct Comparison {
     pub paper_sweep: crate::sweep::SweepResults,
     /// The same sweep with the default configuration.
     pub default_sweep: crate::sweep::SweepResults,
+    /// The best open-loop time to arrive at each target from rest facing +x (s), from the
+    /// generic starts of [`crate::min_time::min_time`] only (no controller's inputs).
+    pub min_times: Vec<Option<f64>>,
 }
 
 impl Comparison {
@@ -86,7 +91,20 @@ impl Comparison {
                 &crate::sweep::SweepSpec::new(cases, seed),
             )
         };
+        let min_times = targets
+            .par_iter()
+            .map(|t| {
+                crate::min_time::min_time(
+                    t[0].hypot(t[1]),
+                    t[1].atan2(t[0]),
+                    &[],
+                    &crate::min_time::MinTimeSettings::default(),
+                )
+                .map(|m| m.time_s)
+            })
+            .collect();
         Comparison {
+            min_times,
             paper_runs: run_all(Config::Paper),
             default_runs: run_all(Config::Default),
             paper_sweep: sweep(Config::Paper),
@@ -107,10 +125,17 @@ impl Comparison {
         self.paper_runs
             .iter()
             .zip(&self.default_runs)
-            .map(|(p, d)| ComparisonRow {
+            .enumerate()
+            .map(|(i, (p, d))| ComparisonRow {
                 target: format!("({}, {})", p.summary.target[0], p.summary.target[1]),
                 paper: cell(p),
                 default: cell(d),
+                min_time: self
+                    .min_times
+                    .get(i)
+                    .copied()
+                    .flatten()
+                    .map_or("–".to_owned(), |t| format!("{t:.0}")),
             })
             .collect()
     }
@@ -138,6 +163,16 @@ impl Comparison {
                 "median arrival / lower bound".into(),
                 opt(p.median_time_ratio),
                 opt(d.median_time_ratio),
+            ),
+            (
+                "median arrival / best open-loop time".into(),
+                opt(p.median_min_time_ratio),
+                opt(d.median_min_time_ratio),
+            ),
+            (
+                "90th percentile arrival / best open-loop time".into(),
+                opt(p.p90_min_time_ratio),
+                opt(d.p90_min_time_ratio),
             ),
             (
                 "largest solve time (ms)".into(),

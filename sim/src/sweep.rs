@@ -229,6 +229,10 @@ pub struct CaseResult {
     /// `time_to_arrive_s / min_time_s`, if both exist: the controller's inefficiency against
     /// the best open-loop solution found (≥ 1 unless the closed loop beat the optimiser).
     pub min_time_ratio: Option<f64>,
+    /// Which start of the min-time solver gave `min_time_s`: `1`/`-1` a generic turn,
+    /// `0` this run's own inputs (then the optimiser improved the controller's trajectory
+    /// locally rather than finding a better one from scratch).
+    pub min_time_start: Option<i8>,
     /// Fraction of control steps whose solve ended `Solved`.
     pub converged_fraction: f64,
     /// Control steps.
@@ -368,7 +372,6 @@ pub fn run_case(factory: &ControllerFactory, spec: &SweepSpec, case: &Case) -> C
                 &seeds,
                 &MinTimeSettings::default(),
             )
-            .map(|m| m.time_s)
         })
         .flatten();
     let failure = if success {
@@ -388,8 +391,11 @@ pub fn run_case(factory: &ControllerFactory, spec: &SweepSpec, case: &Case) -> C
         time_to_arrive_s: arrive,
         time_lower_bound_s: lb,
         time_ratio: arrive.map(|t| t / lb),
-        min_time_s: min_time,
-        min_time_ratio: arrive.zip(min_time).map(|(t, m)| t / m),
+        min_time_s: min_time.as_ref().map(|m| m.time_s),
+        min_time_ratio: arrive
+            .zip(min_time.as_ref())
+            .map(|(t, m)| t / m.time_s),
+        min_time_start: min_time.as_ref().map(|m| m.start),
         converged_fraction: s.converged_fraction,
         steps: rec.rows.len(),
         max_solve_us: s.max_solve_us,

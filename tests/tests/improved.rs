@@ -48,7 +48,8 @@ fn default_config_reaches_all_eight_paper_targets() {
 }
 
 /// A seeded subset of the sweep (the first 8 cases of seed 1; `tsov sweep --cases
-/// 500 --seed 1` runs the whole of it): all succeed, at least 99 % of solves are `Solved`.
+/// 500 --seed 1` runs the whole of it): all succeed, at least 99 % of solves are `Solved`,
+/// and the time ratios against both bounds are computed as documented.
 #[test]
 fn seeded_sweep_subset_succeeds() {
     let factory = nmpc::factory("tsov", Config::Default).unwrap();
@@ -73,6 +74,7 @@ fn seeded_sweep_subset_succeeds() {
         "{}",
         res.summary.solved_fraction
     );
+    let mut ratios = Vec::new();
     for r in &res.results {
         let t = r.time_to_arrive_s.unwrap();
         assert!(
@@ -80,7 +82,30 @@ fn seeded_sweep_subset_succeeds() {
             "{}: arrival below the bound",
             r.case.index
         );
+        // The best open-loop time is achievable, so it cannot beat the provable bound; the
+        // ratio is arrival over it, and the summary's median is the median of those.
+        let m = r.min_time_s.unwrap_or_else(|| {
+            panic!(
+                "seed {}, case {}: no best open-loop time",
+                spec.seed, r.case.index
+            )
+        });
+        assert!(
+            m >= r.time_lower_bound_s,
+            "seed {}, case {}: best open-loop time {m} s below the provable bound {} s",
+            spec.seed,
+            r.case.index,
+            r.time_lower_bound_s
+        );
+        assert_eq!(r.min_time_ratio, Some(t / m), "case {}", r.case.index);
+        ratios.push(t / m);
     }
+    ratios.sort_by(f64::total_cmp);
+    assert_eq!(res.summary.min_time_cases, ratios.len());
+    assert_eq!(
+        res.summary.median_min_time_ratio,
+        Some(ratios[((ratios.len() - 1) as f64 * 0.5).round() as usize])
+    );
 }
 
 /// Pose control (`tsov_pose`, psi_T = 0): on the three targets behind the fish, which end
