@@ -37,7 +37,10 @@ fn main() {
                 s.solves,
                 s.iterations,
                 t0.elapsed().as_secs_f64(),
-                s.inputs.iter().map(|u| format!("{:.2},{:.2}", u[0], u[1])).collect::<Vec<_>>()
+                s.inputs
+                    .iter()
+                    .map(|u| format!("{:.2},{:.2}", u[0], u[1]))
+                    .collect::<Vec<_>>()
             ),
             None => println!("d {} b {}: none", pair[0], pair[1]),
         }

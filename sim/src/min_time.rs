@@ -44,7 +44,6 @@
 //! [`crate::sweep::time_lower_bound`] (energy and top speed, ignoring turning and stopping);
 //! the true minimum lies between the two.
 
-
 use crate::closed_loop::{ARRIVE_DISTANCE_M, ARRIVE_SPEED_MPS, FINE_SAMPLE_S};
 use crate::fish::{
     K_FORCE, K_MOMENT, K_T, K_TAU, K_X, K_Y, LAMBDA_Z, M_X, M_Y, R_BT, U1_MAX, U1_MIN, U2_MAX,
@@ -367,32 +366,23 @@ pub fn replay_arrival(
 
 /// Solves the `R × R` symmetric positive definite system `g y = b` (Cholesky).
 fn spd_solve(mut g: [[f64; R]; R], mut b: [f64; R]) -> [f64; R] {
+    // In place: the lower triangle of `g` becomes the Cholesky factor `L`, `g = L Lᵀ`.
+    let dot = |a: &[f64], c: &[f64]| a.iter().zip(c).map(|(x, y)| x * y).sum::<f64>();
     for j in 0..R {
-        let mut d = g[j][j];
-        for k in 0..j {
-            d -= g[j][k] * g[j][k];
-        }
-        let d = d.max(1e-300).sqrt();
+        let d = (g[j][j] - dot(&g[j][..j], &g[j][..j])).max(1e-300).sqrt();
         g[j][j] = d;
         for i in (j + 1)..R {
-            let mut v = g[i][j];
-            for k in 0..j {
-                v -= g[i][k] * g[j][k];
-            }
+            let v = g[i][j] - dot(&g[i][..j], &g[j][..j]);
             g[i][j] = v / d;
         }
     }
+    // L y = b, then Lᵀ x = y.
     for i in 0..R {
-        for k in 0..i {
-            b[i] -= g[i][k] * b[k];
-        }
-        b[i] /= g[i][i];
+        b[i] = (b[i] - dot(&g[i][..i], &b[..i])) / g[i][i];
     }
     for i in (0..R).rev() {
-        for k in (i + 1)..R {
-            b[i] -= g[k][i] * b[k];
-        }
-        b[i] /= g[i][i];
+        let s: f64 = ((i + 1)..R).map(|k| g[k][i] * b[k]).sum();
+        b[i] = (b[i] - s) / g[i][i];
     }
     b
 }
@@ -480,8 +470,8 @@ fn solve_feasibility(
 ) -> (bool, usize) {
     let sh = Shooting::new(target, horizon_s, st);
     let nw = w.len();
-    let w_lo = |i: usize| if i % 2 == 0 { U1_MIN } else { -U2_MAX };
-    let w_hi = |i: usize| if i % 2 == 0 { U1_MAX } else { U2_MAX };
+    let w_lo = |i: usize| [U1_MIN, -U2_MAX][i % 2];
+    let w_hi = |i: usize| [U1_MAX, U2_MAX][i % 2];
     let mut xs = sh.forward(w);
     let (mut rho, mut d) = sh.residuals(&xs[xs.len() - 1]);
     let sq = |rho: &[f64; R]| rho.iter().map(|v| v * v).sum::<f64>();
@@ -647,9 +637,7 @@ pub fn min_time(
             let (inside, it) = solve_feasibility(target, t_hi, &mut w, st);
             solves += 1;
             iterations += it;
-            if inside
-                && let Some(t) = replay_arrival(target, t_hi, &to_inputs(&w), st)
-            {
+            if inside && let Some(t) = replay_arrival(target, t_hi, &to_inputs(&w), st) {
                 feasible = Some(Candidate {
                     time_s: t,
                     horizon_s: t_hi,

@@ -392,9 +392,7 @@ pub fn run_case(factory: &ControllerFactory, spec: &SweepSpec, case: &Case) -> C
         time_lower_bound_s: lb,
         time_ratio: arrive.map(|t| t / lb),
         min_time_s: min_time.as_ref().map(|m| m.time_s),
-        min_time_ratio: arrive
-            .zip(min_time.as_ref())
-            .map(|(t, m)| t / m.time_s),
+        min_time_ratio: arrive.zip(min_time.as_ref()).map(|(t, m)| t / m.time_s),
         min_time_start: min_time.as_ref().map(|m| m.start),
         converged_fraction: s.converged_fraction,
         steps: rec.rows.len(),
