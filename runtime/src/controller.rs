@@ -923,7 +923,7 @@ where
         let g0 = self.lagrangian_gradient(lam);
         // The linearisation at `w0`, restored by copy afterwards (a few hundred numbers
         // instead of one more simulation with sensitivities).
-        let saved = (self.grad, self.gh, self.xs, self.ys, self.hs);
+        let saved = (self.grad, self.gh, self.xs, self.hs);
         let mut hn = [[0.0; NW]; NW];
         for i in 0..NW {
             if lam_box[i] != 0.0 {
@@ -940,7 +940,7 @@ where
                 hn[a][i] = (gp[a] - g0[a]) / delta;
             }
         }
-        (self.grad, self.gh, self.xs, self.ys, self.hs) = saved;
+        (self.grad, self.gh, self.xs, self.hs) = saved;
         self.hess = gn;
         for a in 0..NW {
             for b in 0..=a {
