@@ -27,7 +27,7 @@
 // Matrix code reads best with explicit row/column counters.
 #![allow(clippy::needless_range_loop)]
 
-use crate::linalg::{cholesky_in_place, dot, solve_lower_in_place, solve_lower_transpose_in_place};
+use crate::linalg::{dot, solve_lower_in_place, solve_lower_transpose_in_place};
 
 /// Outcome of a QP solve.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -122,14 +122,18 @@ pub struct DenseQp<const N: usize, const M: usize> {
     pub lam_rows: [f64; M],
     /// Objective value `½ zᵀ H z + gᵀ z` at the solution.
     pub objective: f64,
-    /// Active-set changes in the last solve.
+    /// Active-set changes in the last solve (the separable bounds the solve starts with, see
+    /// [`DenseQp::solve`], are not counted).
     pub iterations: usize,
     /// Status of the last solve.
     pub status: QpStatus,
-    // Factorisation workspace.
-    l: [[f64; N]; N],
-    j: [[f64; N]; N],
-    r: [[f64; N]; N],
+    // Factorisation workspace, both stored by columns: `jc[k]` is column `k` of `J`, `rc[c]`
+    // column `c` of `R`. Every hot loop (Givens rotations of two columns of `J`, `Jᵀ n`, the
+    // primal step `J₂ d₂`, shifting columns of `R` on a drop) then runs over contiguous
+    // memory. `rc` also holds the Cholesky factor of `H` while `J = L⁻ᵀ` is formed, so there
+    // is no separate factor.
+    jc: [[f64; N]; N],
+    rc: [[f64; N]; N],
     active: [usize; N],
     u: [f64; N],
     nact: usize,
@@ -158,9 +162,8 @@ impl<const N: usize, const M: usize> DenseQp<N, M> {
             objective: 0.0,
             iterations: 0,
             status: QpStatus::Unsolved,
-            l: [[0.0; N]; N],
-            j: [[0.0; N]; N],
-            r: [[0.0; N]; N],
+            jc: [[0.0; N]; N],
+            rc: [[0.0; N]; N],
             active: [0; N],
             u: [0.0; N],
             nact: 0,
@@ -222,8 +225,8 @@ impl<const N: usize, const M: usize> DenseQp<N, M> {
     fn compute_d(&mut self, id: usize) {
         if id < 2 * N {
             let (i, s) = if id < N { (id, 1.0) } else { (id - N, -1.0) };
-            for (dk, jk) in self.d.iter_mut().zip(self.j[i].iter()) {
-                *dk = s * jk;
+            for (dk, col) in self.d.iter_mut().zip(self.jc.iter()) {
+                *dk = s * col[i];
             }
         } else {
             let (row, s) = if id < 2 * N + M {
@@ -232,18 +235,22 @@ impl<const N: usize, const M: usize> DenseQp<N, M> {
                 (id - 2 * N - M, -1.0)
             };
             let a = &self.data.a[row];
-            for k in 0..N {
-                let mut acc = 0.0;
-                for i in 0..N {
-                    acc += self.j[i][k] * a[i];
-                }
-                self.d[k] = s * acc;
+            for (dk, col) in self.d.iter_mut().zip(self.jc.iter()) {
+                *dk = s * dot(col, a);
             }
         }
     }
 
     /// Solves the QP in `self.data`, warm-started from the previous active set unless
     /// [`DenseQp::cold_start`] was called. Never panics; the outcome is `self.status`.
+    ///
+    /// Every *separable* variable (no off-diagonal entry in its row and column of `H`) whose
+    /// own minimiser `−g_i / H_ii` lies on or beyond a finite bound starts with that bound
+    /// active: fixing it there keeps the iterate the minimiser on the active set with a
+    /// non-negative multiplier `±(H_ii b_i + g_i)`, which is all the dual method needs, and
+    /// the factorisation of that start is known in closed form. For the controller's slacks
+    /// (`s ≥ 0`, linear cost `l1 > 0`, diagonal curvature) this replaces one Givens-updated
+    /// addition per slack by nothing.
     pub fn solve(&mut self, settings: &QpSettings) -> QpStatus {
         self.iterations = 0;
         self.nact = 0;
@@ -269,19 +276,38 @@ impl<const N: usize, const M: usize> DenseQp<N, M> {
         } else {
             self.prev_nact = 0;
         }
-        let mut hz = [0.0; N];
-        for i in 0..N {
-            for k in 0..N {
-                let hik = if k <= i {
-                    self.data.h[i][k]
-                } else {
-                    self.data.h[k][i]
-                };
-                hz[i] += hik * self.z[k];
-            }
+        // ½ zᵀ H z from the lower triangle: Σ_i z_i (½ H_ii z_i + Σ_{k<i} H_ik z_k).
+        let mut quad = 0.0;
+        for (i, (row, zi)) in self.data.h.iter().zip(self.z.iter()).enumerate() {
+            let off: f64 = row
+                .iter()
+                .zip(self.z.iter())
+                .take(i)
+                .map(|(h, z)| h * z)
+                .sum();
+            quad += zi * (0.5 * row[i] * zi + off);
         }
-        self.objective = 0.5 * dot(&hz, &self.z) + dot(&self.data.g, &self.z);
+        self.objective = quad + dot(&self.data.g, &self.z);
         self.status
+    }
+
+    /// The separable bound variable `i` starts at: `Some(id)` of its lower (`i`) or upper
+    /// (`N + i`) bound when its own minimiser lies on or beyond it.
+    fn separable_start(&self, i: usize) -> Option<usize> {
+        let h = &self.data.h;
+        let coupled = (0..i).any(|k| h[i][k] != 0.0) || ((i + 1)..N).any(|k| h[k][i] != 0.0);
+        if coupled {
+            return None;
+        }
+        let (hii, gi) = (h[i][i], self.data.g[i]);
+        let (lb, ub) = (self.data.lb[i], self.data.ub[i]);
+        if lb.is_finite() && hii * lb + gi >= 0.0 {
+            Some(i)
+        } else if ub.is_finite() && hii * ub + gi <= 0.0 {
+            Some(N + i)
+        } else {
+            None
+        }
     }
 
     fn solve_inner(&mut self, settings: &QpSettings) -> QpStatus {
@@ -314,39 +340,36 @@ impl<const N: usize, const M: usize> DenseQp<N, M> {
             self.z = [0.0; N];
             return QpStatus::Infeasible;
         }
-        // H = L Lᵀ, J = L⁻ᵀ (columns of J: L⁻ᵀ e_k), z = −H⁻¹ g.
-        for i in 0..N {
-            for k in 0..N {
-                self.l[i][k] = if k <= i { data.h[i][k] } else { 0.0 };
-            }
-        }
-        if !cholesky_in_place(&mut self.l) {
+        if !self.factor() {
             self.z = [0.0; N];
             return QpStatus::NotConvex;
         }
-        for k in 0..N {
-            let mut e = [0.0; N];
-            e[k] = 1.0;
-            solve_lower_transpose_in_place(&self.l, &mut e);
-            for i in 0..N {
-                self.j[i][k] = e[i];
-            }
-        }
         let mut z = self.data.g;
-        solve_lower_in_place(&self.l, &mut z);
-        solve_lower_transpose_in_place(&self.l, &mut z);
+        solve_lower_in_place(&self.rc, &mut z);
+        solve_lower_transpose_in_place(&self.rc, &mut z);
         for v in z.iter_mut() {
             *v = -*v;
         }
         self.z = z;
-        self.r = [[0.0; N]; N];
+        self.rc = [[0.0; N]; N];
         self.nact = 0;
+        self.start_separable_bounds();
 
         let n_cons = 2 * N + 2 * M;
         loop {
             // Step 1: choose a violated constraint, previous active set first.
             let mut p = usize::MAX;
             let mut worst = 0.0;
+            // Which constraints are active, so the scan tests membership in O(1).
+            let mut box_on = [false; N];
+            let mut rows_on = [false; M];
+            for &id in self.active.iter().take(self.nact) {
+                if id < 2 * N {
+                    box_on[id % N] = true;
+                } else if let Some(on) = rows_on.get_mut(row_of::<N, M>(id)) {
+                    *on = true;
+                }
+            }
             for pass in 0..2 {
                 let count = if pass == 0 {
                     self.prev_nact.min(N)
@@ -355,7 +378,14 @@ impl<const N: usize, const M: usize> DenseQp<N, M> {
                 };
                 for c in 0..count {
                     let id = if pass == 0 { self.prev_active[c] } else { c };
-                    if self.is_active(id) {
+                    // A variable (row) has at most one side active: both would make the
+                    // normals dependent (or the problem infeasible), so the flag is per index.
+                    let on = if id < 2 * N {
+                        box_on[id % N]
+                    } else {
+                        rows_on.get(row_of::<N, M>(id)).copied().unwrap_or(true)
+                    };
+                    if on {
                         continue;
                     }
                     let Some(b) = self.bound(id) else { continue };
@@ -388,20 +418,23 @@ impl<const N: usize, const M: usize> DenseQp<N, M> {
                 self.compute_d(p);
                 let q = self.nact;
                 // Primal direction z = J₂ d₂ (columns q.. of J).
-                for i in 0..N {
-                    let mut acc = 0.0;
-                    for k in q..N {
-                        acc += self.j[i][k] * self.d[k];
+                self.step = [0.0; N];
+                for k in q..N {
+                    let dk = self.d[k];
+                    if dk != 0.0 {
+                        for (si, jik) in self.step.iter_mut().zip(self.jc[k].iter()) {
+                            *si += jik * dk;
+                        }
                     }
-                    self.step[i] = acc;
                 }
-                // Dual direction r = R⁻¹ d₁.
-                for a in (0..q).rev() {
-                    let mut s = self.d[a];
-                    for k in (a + 1)..q {
-                        s -= self.r[a][k] * self.rdual[k];
+                // Dual direction r = R⁻¹ d₁ (back substitution by columns of R).
+                self.rdual[..q].copy_from_slice(&self.d[..q]);
+                for k in (0..q).rev() {
+                    let rk = self.rdual[k] / self.rc[k][k];
+                    self.rdual[k] = rk;
+                    for a in 0..k {
+                        self.rdual[a] -= self.rc[k][a] * rk;
                     }
-                    self.rdual[a] = s / self.r[a][a];
                 }
                 // Partial step: largest dual step keeping active multipliers ≥ 0.
                 let mut t1 = f64::INFINITY;
@@ -452,8 +485,111 @@ impl<const N: usize, const M: usize> DenseQp<N, M> {
         }
     }
 
-    fn is_active(&self, id: usize) -> bool {
-        self.active.iter().take(self.nact).any(|&a| a == id)
+    /// `H = L Lᵀ` (`L` row-major in `rc` for the moment) and `J = L⁻ᵀ` in `jc`; `false` when
+    /// `H` is not numerically positive definite. Separable variables (see
+    /// [`DenseQp::solve`]) have a zero row and column in `L` and `L⁻ᵀ` apart from the
+    /// diagonal, so the inner products skip them: the result is the one of the dense
+    /// factorisation (only zero terms are left out), at the cost of the coupled block.
+    fn factor(&mut self) -> bool {
+        let h = &self.data.h;
+        let mut coupled = [false; N];
+        for i in 0..N {
+            for k in 0..i {
+                if h[i][k] != 0.0 {
+                    coupled[i] = true;
+                    coupled[k] = true;
+                }
+            }
+        }
+        let l = &mut self.rc;
+        *l = [[0.0; N]; N];
+        for j in 0..N {
+            let mut d = h[j][j];
+            if coupled[j] {
+                for k in 0..j {
+                    if coupled[k] {
+                        d -= l[j][k] * l[j][k];
+                    }
+                }
+            }
+            // `!(d > 0)` also catches NaN.
+            if d.is_nan() || d <= 0.0 || d == f64::INFINITY {
+                return false;
+            }
+            let ljj = libm::sqrt(d);
+            l[j][j] = ljj;
+            if !coupled[j] {
+                continue;
+            }
+            for i in (j + 1)..N {
+                if !coupled[i] {
+                    continue;
+                }
+                let mut s = h[i][j];
+                for k in 0..j {
+                    if coupled[k] {
+                        s -= l[i][k] * l[j][k];
+                    }
+                }
+                l[i][j] = s / ljj;
+            }
+        }
+        // Column k of L⁻ᵀ solves Lᵀ x = e_k: zero below row k (L⁻ᵀ is upper triangular).
+        for k in 0..N {
+            let col = &mut self.jc[k];
+            *col = [0.0; N];
+            col[k] = 1.0 / l[k][k];
+            if !coupled[k] {
+                continue;
+            }
+            for i in (0..k).rev() {
+                if !coupled[i] {
+                    continue;
+                }
+                let mut s = 0.0;
+                for m in (i + 1)..=k {
+                    s -= l[m][i] * col[m];
+                }
+                col[i] = s / l[i][i];
+            }
+        }
+        true
+    }
+
+    /// Makes the separable bounds of [`DenseQp::solve`] active, with `z`, `J`, `R` and the
+    /// multipliers of that start. Column `i` of `J = L⁻ᵀ` is `e_i / √H_ii` for a separable
+    /// `i` and every other column is zero in row `i`, so moving these columns to the front
+    /// (negated for an upper bound, whose normal is `−e_i`) gives `Jᵀ N_A = [R; 0]` with a
+    /// diagonal `R` directly; no rotation is needed.
+    fn start_separable_bounds(&mut self) {
+        let mut q = 0;
+        for i in 0..N {
+            let Some(id) = self.separable_start(i) else {
+                continue;
+            };
+            let (b, sign) = if id < N {
+                (self.data.lb[i], 1.0)
+            } else {
+                (self.data.ub[i], -1.0)
+            };
+            self.z[i] = b;
+            // Columns q..i-1 hold the non-separable columns seen so far: rotate column i in
+            // front of them (a cyclic shift keeps the order of the others).
+            self.jc[q..=i].rotate_right(1);
+            for v in self.jc[q].iter_mut() {
+                *v *= sign;
+            }
+            self.active[q] = id;
+            self.u[q] = sign * (self.data.h[i][i] * b + self.data.g[i]);
+            q += 1;
+        }
+        self.nact = q;
+        for a in 0..q {
+            self.compute_d(self.active[a]);
+            for c in 0..=a {
+                self.rc[a][c] = self.d[c];
+            }
+        }
     }
 
     /// Adds constraint `id` (whose `d = Jᵀ n` is in `self.d`) with multiplier `u`.
@@ -472,15 +608,14 @@ impl<const N: usize, const M: usize> DenseQp<N, M> {
             let (c, s) = (a / h, b / h);
             self.d[k - 1] = h;
             self.d[k] = 0.0;
-            for i in 0..N {
-                let (x, y) = (self.j[i][k - 1], self.j[i][k]);
-                self.j[i][k - 1] = c * x + s * y;
-                self.j[i][k] = -s * x + c * y;
-            }
+            let (left, right) = self.jc.split_at_mut(k);
+            let (Some(x), Some(y)) = (left.last_mut(), right.first_mut()) else {
+                continue;
+            };
+            rotate(x, y, c, s);
         }
-        for a in 0..=q {
-            self.r[a][q] = self.d[a];
-        }
+        self.rc[q] = [0.0; N];
+        self.rc[q][..=q].copy_from_slice(&self.d[..=q]);
         self.active[q] = id;
         self.u[q] = u;
         self.nact = q + 1;
@@ -492,35 +627,44 @@ impl<const N: usize, const M: usize> DenseQp<N, M> {
         if at >= q {
             return;
         }
-        for c in at..(q - 1) {
-            for a in 0..N {
-                self.r[a][c] = self.r[a][c + 1];
-            }
-            self.active[c] = self.active[c + 1];
-            self.u[c] = self.u[c + 1];
-        }
-        for a in 0..N {
-            self.r[a][q - 1] = 0.0;
-        }
+        self.rc[at..q].rotate_left(1);
+        self.active[at..q].rotate_left(1);
+        self.u[at..q].rotate_left(1);
+        self.rc[q - 1] = [0.0; N];
         // Columns at..q-2 now have one sub-diagonal entry: rotate rows (c, c+1) to remove it.
         for c in at..(q - 1) {
-            let (a, b) = (self.r[c][c], self.r[c + 1][c]);
+            let (a, b) = (self.rc[c][c], self.rc[c][c + 1]);
             if b == 0.0 {
                 continue;
             }
             let h = libm::hypot(a, b);
             let (cs, sn) = (a / h, b / h);
             for col in c..(q - 1) {
-                let (x, y) = (self.r[c][col], self.r[c + 1][col]);
-                self.r[c][col] = cs * x + sn * y;
-                self.r[c + 1][col] = -sn * x + cs * y;
+                let (x, y) = (self.rc[col][c], self.rc[col][c + 1]);
+                self.rc[col][c] = cs * x + sn * y;
+                self.rc[col][c + 1] = -sn * x + cs * y;
             }
-            for i in 0..N {
-                let (x, y) = (self.j[i][c], self.j[i][c + 1]);
-                self.j[i][c] = cs * x + sn * y;
-                self.j[i][c + 1] = -sn * x + cs * y;
-            }
+            let (left, right) = self.jc.split_at_mut(c + 1);
+            let (Some(x), Some(y)) = (left.last_mut(), right.first_mut()) else {
+                continue;
+            };
+            rotate(x, y, cs, sn);
         }
         self.nact = q - 1;
+    }
+}
+
+/// The row of a row constraint id (`2N + r` or `2N + M + r`).
+fn row_of<const N: usize, const M: usize>(id: usize) -> usize {
+    let r = id.saturating_sub(2 * N);
+    if r >= M { r - M } else { r }
+}
+
+/// The Givens rotation `(x, y) ← (c x + s y, −s x + c y)` of two columns.
+fn rotate<const N: usize>(x: &mut [f64; N], y: &mut [f64; N], c: f64, s: f64) {
+    for (xi, yi) in x.iter_mut().zip(y.iter_mut()) {
+        let (a, b) = (*xi, *yi);
+        *xi = c * a + s * b;
+        *yi = -s * a + c * b;
     }
 }
