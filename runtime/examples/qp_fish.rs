@@ -53,10 +53,11 @@ fn main() {
         q.iterations
     });
     println!(
-        "{} QPs, {} active-set changes ({})",
+        "{} QPs, {} active-set changes ({}); size_of::<Controller>() = {} B",
         qps.len(),
         iterations,
-        if cold { "cold" } else { "warm" }
+        if cold { "cold" } else { "warm" },
+        std::mem::size_of::<Controller>()
     );
     if let Some(path) = args.get(2) {
         let mut out = String::new();

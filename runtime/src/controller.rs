@@ -169,7 +169,7 @@ pub struct Controller<
     qt: [f64; NY],
     grad: [f64; NW],
     hess: [[f64; NW]; NW],
-    qp: DenseQp<NZ, NG>,
+    qp: DenseQp<NW, NZ, NG>,
     reg: f64,
     hard_penalty: f64,
     cost: CostParts,
@@ -502,7 +502,7 @@ where
 
     /// The last QP subproblem (its data, solution, multipliers and warm-start active set), for
     /// inspection and benchmarks.
-    pub fn qp(&self) -> &DenseQp<NZ, NG> {
+    pub fn qp(&self) -> &DenseQp<NW, NZ, NG> {
         &self.qp
     }
 
@@ -762,26 +762,18 @@ where
         (cost, hard)
     }
 
-    /// Fills the QP in `z = [dw, s]` at the stored linearisation.
+    /// Fills the QP in `z = [dw, s]` at the stored linearisation: the dense block is `dw`
+    /// (Gauss–Newton Hessian, `μ` on the diagonal), each slack is a separable variable with
+    /// its own curvature and the `±1` of its two rows as their extra entries.
     fn build_qp(&mut self) {
         let d = &mut self.qp.data;
-        for a in 0..NZ {
-            for b in 0..NZ {
-                d.h[a][b] = 0.0;
-            }
-        }
+        d.h = self.hess;
         for a in 0..NW {
-            for b in 0..NW {
-                d.h[a][b] = self.hess[a][b];
-            }
-            d.h[a][a] += self.reg;
+            d.d[a] = self.reg;
             d.g[a] = self.grad[a];
             let j = a % NU;
             d.lb[a] = M::U_LO[j] - self.w[a];
             d.ub[a] = M::U_HI[j] - self.w[a];
-        }
-        for row in d.a.iter_mut() {
-            *row = [0.0; NZ];
         }
         for k in 0..N {
             for (i, c) in M::CONSTRAINTS.iter().enumerate() {
@@ -791,13 +783,13 @@ where
                     // The slack's own term l1 s + l2 s²; l2 = 0 gets a tiny curvature so H
                     // stays SPD (s is then still the exact violation: its objective increases).
                     Some(p) => {
-                        d.h[sidx][sidx] = (2.0 * p.l2).max(1e-9);
+                        d.d[sidx] = (2.0 * p.l2).max(1e-9);
                         d.g[sidx] = p.l1;
                         d.lb[sidx] = 0.0;
                         d.ub[sidx] = f64::INFINITY;
                     }
                     None => {
-                        d.h[sidx][sidx] = 1.0;
+                        d.d[sidx] = 1.0;
                         d.g[sidx] = 0.0;
                         d.lb[sidx] = 0.0;
                         d.ub[sidx] = 0.0;
@@ -805,8 +797,9 @@ where
                 }
                 let h = self.hs[k][i];
                 // lo ≤ h + ∇h·dw + s.
-                d.a[lo_row][..NW].copy_from_slice(&self.gh[k][i]);
-                d.a[lo_row][sidx] = 1.0;
+                d.a[lo_row] = self.gh[k][i];
+                d.a_col[lo_row] = sidx;
+                d.a_val[lo_row] = 1.0;
                 d.al[lo_row] = if c.lo == f64::NEG_INFINITY {
                     f64::NEG_INFINITY
                 } else {
@@ -814,8 +807,9 @@ where
                 };
                 d.au[lo_row] = f64::INFINITY;
                 // h + ∇h·dw − s ≤ hi.
-                d.a[hi_row][..NW].copy_from_slice(&self.gh[k][i]);
-                d.a[hi_row][sidx] = -1.0;
+                d.a[hi_row] = self.gh[k][i];
+                d.a_col[hi_row] = sidx;
+                d.a_val[hi_row] = -1.0;
                 d.al[hi_row] = f64::NEG_INFINITY;
                 d.au[hi_row] = if c.hi == f64::INFINITY {
                     f64::INFINITY

@@ -3,9 +3,17 @@
 //!
 //! ```text
 //! minimise ½ zᵀ H z + gᵀ z   subject to   lb ≤ z ≤ ub,   al ≤ A z ≤ au
+//!
+//! H = [H_d 0; 0 0] + diag(d),   row r of A = [a_r 0] + c_r e_{j_r}ᵀ
 //! ```
 //! with `H` symmetric positive definite, `z ∈ ℝᴺ`, `A ∈ ℝᴹˣᴺ`; infinite bounds are absent
-//! constraints.
+//! constraints. The first `ND` variables form the dense block (`H_d ∈ ℝᴺᴰˣᴺᴰ`, dense row
+//! parts `a_r ∈ ℝᴺᴰ`); the others have only the diagonal curvature `d_i` and enter each row
+//! through at most one extra entry `c_r` at column `j_r`. With `ND = N` this is a general
+//! dense QP. The structure is the controller's: `z = [dw, s]`, each slack `s` has its own
+//! curvature `2 l2` and appears in its constraint's rows with `±1`, so storing it densely
+//! would hold `(N − ND)·(N + M)` zeros (7 KB of the fish's 25-variable QP) and multiply by
+//! them.
 //!
 //! Why a dual active-set method: the SQP needs QP solutions exact to rounding (it converges to
 //! ~1e-10 in step norm, which an interior-point method reaches only with many extra
@@ -54,36 +62,59 @@ impl QpStatus {
     }
 }
 
-/// Problem data of a dense QP with `N` variables and `M` general rows (see the module docs).
+/// Problem data of a QP with `N` variables, the first `ND` of them a dense block, and `M`
+/// general rows (see the module docs).
 #[derive(Clone, Debug)]
-pub struct QpData<const N: usize, const M: usize> {
-    /// Hessian (symmetric; only the lower triangle is read).
-    pub h: [[f64; N]; N],
+pub struct QpData<const ND: usize, const N: usize, const M: usize> {
+    /// Hessian block `H_d` of the first `ND` variables (symmetric; only the lower triangle is
+    /// read).
+    pub h: [[f64; ND]; ND],
+    /// Diagonal curvature `d`, added to `H_d`'s diagonal for `i < ND` (a regularisation) and
+    /// the only curvature of variable `i ≥ ND`.
+    pub d: [f64; N],
     /// Linear term.
     pub g: [f64; N],
     /// Variable lower bounds (`-inf` when absent).
     pub lb: [f64; N],
     /// Variable upper bounds (`+inf` when absent).
     pub ub: [f64; N],
-    /// General constraint rows.
-    pub a: [[f64; N]; M],
+    /// Dense parts `a_r` of the general rows (over the first `ND` variables).
+    pub a: [[f64; ND]; M],
+    /// Column `j_r < N` of each row's extra entry.
+    pub a_col: [usize; M],
+    /// Value `c_r` of each row's extra entry (`0`: none).
+    pub a_val: [f64; M],
     /// Row lower bounds (`-inf` when absent).
     pub al: [f64; M],
     /// Row upper bounds (`+inf` when absent).
     pub au: [f64; M],
 }
 
-impl<const N: usize, const M: usize> Default for QpData<N, M> {
+impl<const ND: usize, const N: usize, const M: usize> Default for QpData<ND, N, M> {
     fn default() -> Self {
         Self {
-            h: [[0.0; N]; N],
+            h: [[0.0; ND]; ND],
+            d: [0.0; N],
             g: [0.0; N],
             lb: [f64::NEG_INFINITY; N],
             ub: [f64::INFINITY; N],
-            a: [[0.0; N]; M],
+            a: [[0.0; ND]; M],
+            a_col: [0; M],
+            a_val: [0.0; M],
             al: [f64::NEG_INFINITY; M],
             au: [f64::INFINITY; M],
         }
+    }
+}
+
+impl<const ND: usize, const N: usize, const M: usize> QpData<ND, N, M> {
+    /// Entry `(i, k)`, `k ≤ i`, of the full Hessian `H`.
+    fn hess(&self, i: usize, k: usize) -> f64 {
+        let dense = match self.h.get(i).and_then(|row| row.get(k)) {
+            Some(&v) if k < ND => v,
+            _ => 0.0,
+        };
+        if i == k { dense + self.d[i] } else { dense }
     }
 }
 
@@ -110,9 +141,9 @@ impl Default for QpSettings {
 
 /// Solver workspace and solution: allocate once, reuse for every solve.
 #[derive(Clone, Debug)]
-pub struct DenseQp<const N: usize, const M: usize> {
+pub struct DenseQp<const ND: usize, const N: usize, const M: usize> {
     /// The problem data; fill it, then call [`DenseQp::solve`].
-    pub data: QpData<N, M>,
+    pub data: QpData<ND, N, M>,
     /// Primal solution.
     pub z: [f64; N],
     /// Signed bound multipliers: `> 0` lower bound active, `< 0` upper bound active, so that
@@ -145,13 +176,13 @@ pub struct DenseQp<const N: usize, const M: usize> {
     rdual: [f64; N],
 }
 
-impl<const N: usize, const M: usize> Default for DenseQp<N, M> {
+impl<const ND: usize, const N: usize, const M: usize> Default for DenseQp<ND, N, M> {
     fn default() -> Self {
         Self::new()
     }
 }
 
-impl<const N: usize, const M: usize> DenseQp<N, M> {
+impl<const ND: usize, const N: usize, const M: usize> DenseQp<ND, N, M> {
     /// An empty solver (all bounds absent, zero data).
     pub fn new() -> Self {
         Self {
@@ -213,12 +244,23 @@ impl<const N: usize, const M: usize> DenseQp<N, M> {
         } else if id < 2 * N {
             -v[id - N]
         } else if id < 2 * N + M {
-            dot(&self.data.a[id - 2 * N], v)
+            self.row_dot(id - 2 * N, v)
         } else if id < 2 * N + 2 * M {
-            -dot(&self.data.a[id - 2 * N - M], v)
+            -self.row_dot(id - 2 * N - M, v)
         } else {
             0.0
         }
+    }
+
+    /// `(A v)_r`: the dense part plus the extra entry.
+    fn row_dot(&self, r: usize, v: &[f64; N]) -> f64 {
+        let d = &self.data;
+        let dense: f64 = d.a[r].iter().zip(v.iter()).map(|(a, x)| a * x).sum();
+        let extra = match v.get(d.a_col[r]) {
+            Some(x) if d.a_val[r] != 0.0 => d.a_val[r] * x,
+            _ => 0.0,
+        };
+        dense + extra
     }
 
     /// `d ← Jᵀ n_id`.
@@ -235,8 +277,14 @@ impl<const N: usize, const M: usize> DenseQp<N, M> {
                 (id - 2 * N - M, -1.0)
             };
             let a = &self.data.a[row];
+            let (j, c) = (self.data.a_col[row], self.data.a_val[row]);
             for (dk, col) in self.d.iter_mut().zip(self.jc.iter()) {
-                *dk = s * dot(col, a);
+                let dense: f64 = a.iter().zip(col.iter()).map(|(a, x)| a * x).sum();
+                let extra = match col.get(j) {
+                    Some(x) if c != 0.0 => c * x,
+                    _ => 0.0,
+                };
+                *dk = s * (dense + extra);
             }
         }
     }
@@ -278,14 +326,17 @@ impl<const N: usize, const M: usize> DenseQp<N, M> {
         }
         // ½ zᵀ H z from the lower triangle: Σ_i z_i (½ H_ii z_i + Σ_{k<i} H_ik z_k).
         let mut quad = 0.0;
-        for (i, (row, zi)) in self.data.h.iter().zip(self.z.iter()).enumerate() {
+        for (i, row) in self.data.h.iter().enumerate() {
             let off: f64 = row
                 .iter()
                 .zip(self.z.iter())
                 .take(i)
                 .map(|(h, z)| h * z)
                 .sum();
-            quad += zi * (0.5 * row[i] * zi + off);
+            quad += self.z[i] * (0.5 * row[i] * self.z[i] + off);
+        }
+        for (di, zi) in self.data.d.iter().zip(self.z.iter()) {
+            quad += 0.5 * di * zi * zi;
         }
         self.objective = quad + dot(&self.data.g, &self.z);
         self.status
@@ -295,11 +346,12 @@ impl<const N: usize, const M: usize> DenseQp<N, M> {
     /// (`N + i`) bound when its own minimiser lies on or beyond it.
     fn separable_start(&self, i: usize) -> Option<usize> {
         let h = &self.data.h;
-        let coupled = (0..i).any(|k| h[i][k] != 0.0) || ((i + 1)..N).any(|k| h[k][i] != 0.0);
+        let coupled =
+            i < ND && ((0..i).any(|k| h[i][k] != 0.0) || ((i + 1)..ND).any(|k| h[k][i] != 0.0));
         if coupled {
             return None;
         }
-        let (hii, gi) = (h[i][i], self.data.g[i]);
+        let (hii, gi) = (self.data.hess(i, i), self.data.g[i]);
         let (lb, ub) = (self.data.lb[i], self.data.ub[i]);
         if lb.is_finite() && hii * lb + gi >= 0.0 {
             Some(i)
@@ -316,12 +368,20 @@ impl<const N: usize, const M: usize> DenseQp<N, M> {
             .h
             .iter()
             .enumerate()
-            .all(|(i, row)| row.iter().take(i + 1).all(|v| v.is_finite()));
+            .all(|(i, row)| row.iter().take(i + 1).all(|v| v.is_finite()))
+            && data.d.iter().all(|v| v.is_finite());
         let finite_g = data
             .g
             .iter()
             .chain(data.a.iter().flatten())
+            .chain(&data.a_val)
             .all(|v| v.is_finite());
+        // An extra entry outside `z` is malformed data, reported like non-finite data.
+        let cols_ok = data
+            .a_col
+            .iter()
+            .zip(&data.a_val)
+            .all(|(&j, &c)| j < N || c == 0.0);
         let nan_bounds = data
             .lb
             .iter()
@@ -329,7 +389,7 @@ impl<const N: usize, const M: usize> DenseQp<N, M> {
             .chain(&data.al)
             .chain(&data.au)
             .any(|v| v.is_nan());
-        if !finite_h || !finite_g || nan_bounds {
+        if !finite_h || !finite_g || !cols_ok || nan_bounds {
             self.z = [0.0; N];
             return QpStatus::NonFinite;
         }
@@ -491,20 +551,20 @@ impl<const N: usize, const M: usize> DenseQp<N, M> {
     /// diagonal, so the inner products skip them: the result is the one of the dense
     /// factorisation (only zero terms are left out), at the cost of the coupled block.
     fn factor(&mut self) -> bool {
-        let h = &self.data.h;
         let mut coupled = [false; N];
-        for i in 0..N {
+        for (i, row) in self.data.h.iter().enumerate() {
             for k in 0..i {
-                if h[i][k] != 0.0 {
+                if row[k] != 0.0 {
                     coupled[i] = true;
                     coupled[k] = true;
                 }
             }
         }
+        let data = &self.data;
         let l = &mut self.rc;
         *l = [[0.0; N]; N];
         for j in 0..N {
-            let mut d = h[j][j];
+            let mut d = data.hess(j, j);
             if coupled[j] {
                 for k in 0..j {
                     if coupled[k] {
@@ -525,7 +585,7 @@ impl<const N: usize, const M: usize> DenseQp<N, M> {
                 if !coupled[i] {
                     continue;
                 }
-                let mut s = h[i][j];
+                let mut s = data.hess(i, j);
                 for k in 0..j {
                     if coupled[k] {
                         s -= l[i][k] * l[j][k];
@@ -580,7 +640,7 @@ impl<const N: usize, const M: usize> DenseQp<N, M> {
                 *v *= sign;
             }
             self.active[q] = id;
-            self.u[q] = sign * (self.data.h[i][i] * b + self.data.g[i]);
+            self.u[q] = sign * (self.data.hess(i, i) * b + self.data.g[i]);
             q += 1;
         }
         self.nact = q;
