@@ -55,8 +55,8 @@ pub mod robotic_fish {
     pub const NW: usize = NU * TC;
     /// Decision variables including one slack per path constraint and stage.
     pub const NZ: usize = NW + N * NH;
-    /// Inequality rows of the slack formulation (two per constraint and stage).
-    pub const NG: usize = 2 * N * NH;
+    /// Rows of the slack formulation: one two-sided row per constraint and stage, relaxed by its slack.
+    pub const NG: usize = N * NH;
     /// Length of one prediction interval (s), also the control period.
     pub const DT: f64 = 1.0;
     /// `m_b` = 1 (spec line 13): Body mass m_b (kg), Table 1.

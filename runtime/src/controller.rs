@@ -124,7 +124,8 @@ impl std::error::Error for ConfigError {}
 
 /// An NMPC controller for model `M`: Gauss–Newton SQP on the condensed, move-blocked OCP plus
 /// the TSOV mode supervisor. `NW = NU * TC` (free moves), `NZ = NW + N * NH` (QP variables:
-/// control steps and constraint slacks), `NG = 2 * N * NH` (QP general rows); stable Rust has
+/// control steps and constraint slacks), `NG = N * NH` (QP rows, one elastic two-sided row per
+/// constraint and stage); stable Rust has
 /// no generic const expressions, hence the redundant dimensions (checked at compile time).
 ///
 /// All memory is inside the struct: construct once, then [`Controller::step`] neither
@@ -276,7 +277,7 @@ where
             assert!(TC >= 1 && TC <= N, "need 1 <= TC <= N");
             assert!(NW == NU * TC, "need NW = NU * TC");
             assert!(NZ == NW + N * NH, "need NZ = NW + N * NH");
-            assert!(NG == 2 * N * NH, "need NG = 2 * N * NH");
+            assert!(NG == N * NH, "need NG = N * NH");
         }
         let (controller_index, mode) = match M::CONTROLLERS.first() {
             Some(c) => (0, c.initial_mode),
@@ -764,7 +765,9 @@ where
 
     /// Fills the QP in `z = [dw, s]` at the stored linearisation: the dense block is `dw`
     /// (Gauss–Newton Hessian, `μ` on the diagonal), each slack is a separable variable with
-    /// its own curvature and the `±1` of its two rows as their extra entries.
+    /// its own curvature, and each constraint and stage is one row
+    /// `lo − s ≤ h + ∇h·dw ≤ hi + s` (the slack relaxes both sides; a hard constraint's row
+    /// has no slack, and its slack variable is fixed at 0).
     fn build_qp(&mut self) {
         let d = &mut self.qp.data;
         d.h = self.hess;
@@ -778,8 +781,8 @@ where
         for k in 0..N {
             for (i, c) in M::CONSTRAINTS.iter().enumerate() {
                 let sidx = NW + k * NH + i;
-                let (lo_row, hi_row) = (2 * (k * NH + i), 2 * (k * NH + i) + 1);
-                match c.soft {
+                let row = k * NH + i;
+                let relax = match c.soft {
                     // The slack's own term l1 s + l2 s²; l2 = 0 gets a tiny curvature so H
                     // stays SPD (s is then still the exact violation: its objective increases).
                     Some(p) => {
@@ -787,31 +790,26 @@ where
                         d.g[sidx] = p.l1;
                         d.lb[sidx] = 0.0;
                         d.ub[sidx] = f64::INFINITY;
+                        1.0
                     }
                     None => {
                         d.d[sidx] = 1.0;
                         d.g[sidx] = 0.0;
                         d.lb[sidx] = 0.0;
                         d.ub[sidx] = 0.0;
+                        0.0
                     }
-                }
+                };
                 let h = self.hs[k][i];
-                // lo ≤ h + ∇h·dw + s.
-                d.a[lo_row] = self.gh[k][i];
-                d.a_col[lo_row] = sidx;
-                d.a_val[lo_row] = 1.0;
-                d.al[lo_row] = if c.lo == f64::NEG_INFINITY {
+                d.a[row] = self.gh[k][i];
+                d.a_col[row] = sidx;
+                d.a_val[row] = relax;
+                d.al[row] = if c.lo == f64::NEG_INFINITY {
                     f64::NEG_INFINITY
                 } else {
                     c.lo - h
                 };
-                d.au[lo_row] = f64::INFINITY;
-                // h + ∇h·dw − s ≤ hi.
-                d.a[hi_row] = self.gh[k][i];
-                d.a_col[hi_row] = sidx;
-                d.a_val[hi_row] = -1.0;
-                d.al[hi_row] = f64::NEG_INFINITY;
-                d.au[hi_row] = if c.hi == f64::INFINITY {
+                d.au[row] = if c.hi == f64::INFINITY {
                     f64::INFINITY
                 } else {
                     c.hi - h
@@ -840,8 +838,7 @@ where
         let mut g = self.grad;
         for k in 0..N {
             for i in 0..NH {
-                let r = 2 * (k * NH + i);
-                let l = lam[r] + lam[r + 1];
+                let l = lam[k * NH + i];
                 if l != 0.0 {
                     for a in 0..NW {
                         g[a] -= l * self.gh[k][i][a];
@@ -1006,7 +1003,7 @@ where
                 }
                 // Exact penalty for hard constraints: above the largest hard multiplier.
                 for (r, l) in lam.iter().enumerate() {
-                    let i = (r / 2) % NH.max(1);
+                    let i = r % NH.max(1);
                     if M::CONSTRAINTS.get(i).is_some_and(|c| c.soft.is_none()) {
                         self.hard_penalty = self.hard_penalty.max(2.0 * l.abs());
                     }

@@ -4,16 +4,18 @@
 //! ```text
 //! minimise ½ zᵀ H z + gᵀ z   subject to   lb ≤ z ≤ ub,   al ≤ A z ≤ au
 //!
-//! H = [H_d 0; 0 0] + diag(d),   row r of A = [a_r 0] + c_r e_{j_r}ᵀ
+//! H = [H_d 0; 0 0] + diag(d)
+//! row r:   al_r ≤ a_r·z_D + c_r z_{j_r}   and   a_r·z_D − c_r z_{j_r} ≤ au_r
 //! ```
-//! with `H` symmetric positive definite, `z ∈ ℝᴺ`, `A ∈ ℝᴹˣᴺ`; infinite bounds are absent
-//! constraints. The first `ND` variables form the dense block (`H_d ∈ ℝᴺᴰˣᴺᴰ`, dense row
-//! parts `a_r ∈ ℝᴺᴰ`); the others have only the diagonal curvature `d_i` and enter each row
-//! through at most one extra entry `c_r` at column `j_r`. With `ND = N` this is a general
-//! dense QP. The structure is the controller's: `z = [dw, s]`, each slack `s` has its own
-//! curvature `2 l2` and appears in its constraint's rows with `±1`, so storing it densely
-//! would hold `(N − ND)·(N + M)` zeros (7 KB of the fish's 25-variable QP) and multiply by
-//! them.
+//! with `H` symmetric positive definite, `z ∈ ℝᴺ`; infinite bounds are absent constraints.
+//! The first `ND` variables `z_D` form the dense block (`H_d ∈ ℝᴺᴰˣᴺᴰ`, dense row parts
+//! `a_r ∈ ℝᴺᴰ`); the others have only the diagonal curvature `d_i`. A row's extra entry
+//! `c_r` at column `j_r` relaxes *both* sides (an elastic row, `al − c s ≤ a·z_D ≤ au + c s`);
+//! `c_r = 0` is the plain two-sided row `al ≤ a·z_D ≤ au`. With `ND = N` and no extra entries
+//! this is a general dense QP. The structure is the controller's: `z = [dw, s]`, each slack
+//! `s` has its own curvature `2 l2` and softens its constraint's row on both sides, so a
+//! dense `H` and lo/hi row pairs would hold `(N − ND)·(N + 2M)` zeros and every row twice
+//! (about 10 KB of the fish's 25-variable QP), and multiply by them.
 //!
 //! Why a dual active-set method: the SQP needs QP solutions exact to rounding (it converges to
 //! ~1e-10 in step norm, which an interior-point method reaches only with many extra
@@ -28,8 +30,8 @@
 //! `J = L⁻ᵀ Q` and `Jᵀ N_A = [R; 0]` for the active normals `N_A`, updated by Givens rotations
 //! on each add/drop (O(N²) each).
 //!
-//! Constraint ids: `i < N` is `z_i ≥ lb_i`; `N + i` is `z_i ≤ ub_i`; `2N + r` is
-//! `a_r z ≥ al_r`; `2N + M + r` is `a_r z ≤ au_r`.
+//! Constraint ids: `i < N` is `z_i ≥ lb_i`; `N + i` is `z_i ≤ ub_i`; `2N + r` is row `r`'s
+//! lower side, `2N + M + r` its upper side.
 #![allow(clippy::indexing_slicing)]
 // all indices are loop counters or ids checked against N, M
 // Matrix code reads best with explicit row/column counters.
@@ -82,7 +84,7 @@ pub struct QpData<const ND: usize, const N: usize, const M: usize> {
     pub a: [[f64; ND]; M],
     /// Column `j_r < N` of each row's extra entry.
     pub a_col: [usize; M],
-    /// Value `c_r` of each row's extra entry (`0`: none).
+    /// Value `c_r` of each row's extra entry, which relaxes both sides (`0`: a plain row).
     pub a_val: [f64; M],
     /// Row lower bounds (`-inf` when absent).
     pub al: [f64; M],
@@ -147,9 +149,12 @@ pub struct DenseQp<const ND: usize, const N: usize, const M: usize> {
     /// Primal solution.
     pub z: [f64; N],
     /// Signed bound multipliers: `> 0` lower bound active, `< 0` upper bound active, so that
-    /// `H z + g = lam_box + Aᵀ lam_rows` at the solution.
+    /// `H z + g = lam_box + Σ_r (lam_r [a_r; 0] + |lam_r| c_r e_{j_r})` at the solution.
     pub lam_box: [f64; N],
-    /// Signed row multipliers (same sign convention).
+    /// Signed row multipliers (same sign convention). Both sides of an elastic row can be
+    /// active together only where `c_r z_j = (al_r − au_r) / 2` (never for the controller:
+    /// its slacks are `≥ 0` and `lo < hi`); `lam_r` is then the lower side's multiplier minus
+    /// the upper side's, and the stationarity formula above does not hold for that row.
     pub lam_rows: [f64; M],
     /// Objective value `½ zᵀ H z + gᵀ z` at the solution.
     pub objective: f64,
@@ -171,9 +176,6 @@ pub struct DenseQp<const ND: usize, const N: usize, const M: usize> {
     // Previous active set for the warm start.
     prev_active: [usize; N],
     prev_nact: usize,
-    d: [f64; N],
-    step: [f64; N],
-    rdual: [f64; N],
 }
 
 impl<const ND: usize, const N: usize, const M: usize> Default for DenseQp<ND, N, M> {
@@ -200,9 +202,6 @@ impl<const ND: usize, const N: usize, const M: usize> DenseQp<ND, N, M> {
             nact: 0,
             prev_active: [0; N],
             prev_nact: 0,
-            d: [0.0; N],
-            step: [0.0; N],
-            rdual: [0.0; N],
         }
     }
 
@@ -244,33 +243,37 @@ impl<const ND: usize, const N: usize, const M: usize> DenseQp<ND, N, M> {
         } else if id < 2 * N {
             -v[id - N]
         } else if id < 2 * N + M {
-            self.row_dot(id - 2 * N, v)
+            let (dense, extra) = self.row_parts(id - 2 * N, v);
+            dense + extra
         } else if id < 2 * N + 2 * M {
-            -self.row_dot(id - 2 * N - M, v)
+            let (dense, extra) = self.row_parts(id - 2 * N - M, v);
+            extra - dense
         } else {
             0.0
         }
     }
 
-    /// `(A v)_r`: the dense part plus the extra entry.
-    fn row_dot(&self, r: usize, v: &[f64; N]) -> f64 {
+    /// `(a_r · v_D, c_r v_j)`: the dense part and the extra entry of row `r` at `v`.
+    fn row_parts(&self, r: usize, v: &[f64; N]) -> (f64, f64) {
         let d = &self.data;
         let dense: f64 = d.a[r].iter().zip(v.iter()).map(|(a, x)| a * x).sum();
         let extra = match v.get(d.a_col[r]) {
             Some(x) if d.a_val[r] != 0.0 => d.a_val[r] * x,
             _ => 0.0,
         };
-        dense + extra
+        (dense, extra)
     }
 
-    /// `d ← Jᵀ n_id`.
-    fn compute_d(&mut self, id: usize) {
+    /// `Jᵀ n_id`.
+    fn compute_d(&self, id: usize) -> [f64; N] {
+        let mut d = [0.0; N];
         if id < 2 * N {
             let (i, s) = if id < N { (id, 1.0) } else { (id - N, -1.0) };
-            for (dk, col) in self.d.iter_mut().zip(self.jc.iter()) {
+            for (dk, col) in d.iter_mut().zip(self.jc.iter()) {
                 *dk = s * col[i];
             }
         } else {
+            // Lower side: [a; +c e_j]; upper side (as ≥): [−a; +c e_j].
             let (row, s) = if id < 2 * N + M {
                 (id - 2 * N, 1.0)
             } else {
@@ -278,15 +281,16 @@ impl<const ND: usize, const N: usize, const M: usize> DenseQp<ND, N, M> {
             };
             let a = &self.data.a[row];
             let (j, c) = (self.data.a_col[row], self.data.a_val[row]);
-            for (dk, col) in self.d.iter_mut().zip(self.jc.iter()) {
+            for (dk, col) in d.iter_mut().zip(self.jc.iter()) {
                 let dense: f64 = a.iter().zip(col.iter()).map(|(a, x)| a * x).sum();
                 let extra = match col.get(j) {
                     Some(x) if c != 0.0 => c * x,
                     _ => 0.0,
                 };
-                *dk = s * (dense + extra);
+                *dk = s * dense + extra;
             }
         }
+        d
     }
 
     /// Solves the QP in `self.data`, warm-started from the previous active set unless
@@ -395,7 +399,12 @@ impl<const ND: usize, const N: usize, const M: usize> DenseQp<ND, N, M> {
         }
         // Absent-but-inverted bounds are an inconsistent problem.
         if data.lb.iter().zip(&data.ub).any(|(l, u)| l > u)
-            || data.al.iter().zip(&data.au).any(|(l, u)| l > u)
+            || data
+                .al
+                .iter()
+                .zip(&data.au)
+                .zip(&data.a_val)
+                .any(|((l, u), &c)| c == 0.0 && l > u)
         {
             self.z = [0.0; N];
             return QpStatus::Infeasible;
@@ -421,13 +430,13 @@ impl<const ND: usize, const N: usize, const M: usize> DenseQp<ND, N, M> {
             let mut p = usize::MAX;
             let mut worst = 0.0;
             // Which constraints are active, so the scan tests membership in O(1).
-            let mut box_on = [false; N];
-            let mut rows_on = [false; M];
+            // Bit 1: lower side, bit 2: upper side (both sides of an elastic row can be
+            // active together).
+            let mut box_on = [0u8; N];
+            let mut rows_on = [0u8; M];
             for &id in self.active.iter().take(self.nact) {
-                if id < 2 * N {
-                    box_on[id % N] = true;
-                } else if let Some(on) = rows_on.get_mut(row_of::<N, M>(id)) {
-                    *on = true;
+                if let Some(on) = side_flags(&mut box_on, &mut rows_on, id) {
+                    *on |= side_bit::<N, M>(id);
                 }
             }
             for pass in 0..2 {
@@ -438,13 +447,8 @@ impl<const ND: usize, const N: usize, const M: usize> DenseQp<ND, N, M> {
                 };
                 for c in 0..count {
                     let id = if pass == 0 { self.prev_active[c] } else { c };
-                    // A variable (row) has at most one side active: both would make the
-                    // normals dependent (or the problem infeasible), so the flag is per index.
-                    let on = if id < 2 * N {
-                        box_on[id % N]
-                    } else {
-                        rows_on.get(row_of::<N, M>(id)).copied().unwrap_or(true)
-                    };
+                    let on = side_flags(&mut box_on, &mut rows_on, id)
+                        .is_none_or(|on| *on & side_bit::<N, M>(id) != 0);
                     if on {
                         continue;
                     }
@@ -475,33 +479,34 @@ impl<const ND: usize, const N: usize, const M: usize> DenseQp<ND, N, M> {
                 if self.iterations >= settings.max_iter {
                     return QpStatus::MaxIterations;
                 }
-                self.compute_d(p);
+                let mut d = self.compute_d(p);
                 let q = self.nact;
                 // Primal direction z = J₂ d₂ (columns q.. of J).
-                self.step = [0.0; N];
+                let mut step = [0.0; N];
                 for k in q..N {
-                    let dk = self.d[k];
+                    let dk = d[k];
                     if dk != 0.0 {
-                        for (si, jik) in self.step.iter_mut().zip(self.jc[k].iter()) {
+                        for (si, jik) in step.iter_mut().zip(self.jc[k].iter()) {
                             *si += jik * dk;
                         }
                     }
                 }
                 // Dual direction r = R⁻¹ d₁ (back substitution by columns of R).
-                self.rdual[..q].copy_from_slice(&self.d[..q]);
+                let mut rdual = [0.0; N];
+                rdual[..q].copy_from_slice(&d[..q]);
                 for k in (0..q).rev() {
-                    let rk = self.rdual[k] / self.rc[k][k];
-                    self.rdual[k] = rk;
+                    let rk = rdual[k] / self.rc[k][k];
+                    rdual[k] = rk;
                     for a in 0..k {
-                        self.rdual[a] -= self.rc[k][a] * rk;
+                        rdual[a] -= self.rc[k][a] * rk;
                     }
                 }
                 // Partial step: largest dual step keeping active multipliers ≥ 0.
                 let mut t1 = f64::INFINITY;
                 let mut drop_at = usize::MAX;
                 for a in 0..q {
-                    if self.rdual[a] > 0.0 {
-                        let ratio = self.u[a] / self.rdual[a];
+                    if rdual[a] > 0.0 {
+                        let ratio = self.u[a] / rdual[a];
                         if ratio < t1 {
                             t1 = ratio;
                             drop_at = a;
@@ -509,8 +514,8 @@ impl<const ND: usize, const N: usize, const M: usize> DenseQp<ND, N, M> {
                     }
                 }
                 // Full step: makes constraint p active. nᵀ step = ‖d₂‖².
-                let zn: f64 = self.d.iter().skip(q).map(|v| v * v).sum();
-                let dn: f64 = self.d.iter().map(|v| v * v).sum();
+                let zn: f64 = d.iter().skip(q).map(|v| v * v).sum();
+                let dn: f64 = d.iter().map(|v| v * v).sum();
                 let slack = self.normal_dot(p, &self.z) - bp;
                 let t2 = if zn > 1e-14 * dn && zn > 0.0 {
                     -slack / zn
@@ -528,16 +533,16 @@ impl<const ND: usize, const N: usize, const M: usize> DenseQp<ND, N, M> {
                 }
                 self.iterations += 1;
                 if t2.is_finite() {
-                    for (zi, si) in self.z.iter_mut().zip(self.step.iter()) {
+                    for (zi, si) in self.z.iter_mut().zip(step.iter()) {
                         *zi += t * si;
                     }
                 }
                 for a in 0..q {
-                    self.u[a] -= t * self.rdual[a];
+                    self.u[a] -= t * rdual[a];
                 }
                 u_plus += t;
                 if t == t2 {
-                    self.add_constraint(p, u_plus);
+                    self.add_constraint(p, u_plus, &mut d);
                     break;
                 }
                 self.drop_constraint(drop_at);
@@ -645,29 +650,27 @@ impl<const ND: usize, const N: usize, const M: usize> DenseQp<ND, N, M> {
         }
         self.nact = q;
         for a in 0..q {
-            self.compute_d(self.active[a]);
-            for c in 0..=a {
-                self.rc[a][c] = self.d[c];
-            }
+            let d = self.compute_d(self.active[a]);
+            self.rc[a][..=a].copy_from_slice(&d[..=a]);
         }
     }
 
-    /// Adds constraint `id` (whose `d = Jᵀ n` is in `self.d`) with multiplier `u`.
-    fn add_constraint(&mut self, id: usize, u: f64) {
+    /// Adds constraint `id` with `d = Jᵀ n` (rotated here) and multiplier `u`.
+    fn add_constraint(&mut self, id: usize, u: f64, d: &mut [f64; N]) {
         let q = self.nact;
         if q >= N {
             return;
         }
         // Rotate d[q+1..] into d[q], applying the same rotations to the columns of J.
         for k in ((q + 1)..N).rev() {
-            let (a, b) = (self.d[k - 1], self.d[k]);
+            let (a, b) = (d[k - 1], d[k]);
             if b == 0.0 {
                 continue;
             }
             let h = libm::hypot(a, b);
             let (c, s) = (a / h, b / h);
-            self.d[k - 1] = h;
-            self.d[k] = 0.0;
+            d[k - 1] = h;
+            d[k] = 0.0;
             let (left, right) = self.jc.split_at_mut(k);
             let (Some(x), Some(y)) = (left.last_mut(), right.first_mut()) else {
                 continue;
@@ -675,7 +678,7 @@ impl<const ND: usize, const N: usize, const M: usize> DenseQp<ND, N, M> {
             rotate(x, y, c, s);
         }
         self.rc[q] = [0.0; N];
-        self.rc[q][..=q].copy_from_slice(&self.d[..=q]);
+        self.rc[q][..=q].copy_from_slice(&d[..=q]);
         self.active[q] = id;
         self.u[q] = u;
         self.nact = q + 1;
@@ -714,10 +717,27 @@ impl<const ND: usize, const N: usize, const M: usize> DenseQp<ND, N, M> {
     }
 }
 
-/// The row of a row constraint id (`2N + r` or `2N + M + r`).
-fn row_of<const N: usize, const M: usize>(id: usize) -> usize {
-    let r = id.saturating_sub(2 * N);
-    if r >= M { r - M } else { r }
+/// The flag byte of constraint `id` (its variable's or row's), `None` past the last id.
+fn side_flags<'a, const N: usize, const M: usize>(
+    box_on: &'a mut [u8; N],
+    rows_on: &'a mut [u8; M],
+    id: usize,
+) -> Option<&'a mut u8> {
+    if id < 2 * N {
+        box_on.get_mut(id % N)
+    } else {
+        let r = id - 2 * N;
+        rows_on.get_mut(if r >= M { r - M } else { r })
+    }
+}
+
+/// `1` for a lower side (`z_i ≥ lb_i`, `2N + r`), `2` for an upper side.
+fn side_bit<const N: usize, const M: usize>(id: usize) -> u8 {
+    if id < N || (2 * N..2 * N + M).contains(&id) {
+        1
+    } else {
+        2
+    }
 }
 
 /// The Givens rotation `(x, y) ← (c x + s y, −s x + c y)` of two columns.

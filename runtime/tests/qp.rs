@@ -114,17 +114,20 @@ fn full_h<const ND: usize, const N: usize, const M: usize>(
     if i == k { dense + d.d[i] } else { dense }
 }
 
-/// Row `r` of the full constraint matrix of `d`.
-fn full_row<const ND: usize, const N: usize, const M: usize>(
+/// The linear forms of row `r`'s lower side (`≥ al_r`) and upper side (`≤ au_r`): the dense
+/// part plus, resp. minus, the extra entry (see the `qp` module docs).
+fn full_rows<const ND: usize, const N: usize, const M: usize>(
     d: &QpData<ND, N, M>,
     r: usize,
-) -> [f64; N] {
-    let mut row = [0.0; N];
-    row[..ND].copy_from_slice(&d.a[r]);
+) -> ([f64; N], [f64; N]) {
+    let mut lo = [0.0; N];
+    lo[..ND].copy_from_slice(&d.a[r]);
+    let mut hi = lo;
     if d.a_val[r] != 0.0 {
-        row[d.a_col[r]] += d.a_val[r];
+        lo[d.a_col[r]] += d.a_val[r];
+        hi[d.a_col[r]] -= d.a_val[r];
     }
-    row
+    (lo, hi)
 }
 
 fn check_kkt<const ND: usize, const N: usize, const M: usize>(
@@ -133,7 +136,7 @@ fn check_kkt<const ND: usize, const N: usize, const M: usize>(
     case: usize,
 ) {
     let d = &qp.data;
-    let rows: Vec<[f64; N]> = (0..M).map(|r| full_row(d, r)).collect();
+    let rows: Vec<([f64; N], [f64; N])> = (0..M).map(|r| full_rows(d, r)).collect();
     let z = &qp.z;
     let scale = 1.0 + d.g.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
     let tol = 1e-9 * scale;
@@ -144,8 +147,10 @@ fn check_kkt<const ND: usize, const N: usize, const M: usize>(
         for k in 0..N {
             r += full_h(d, i, k) * z[k];
         }
-        for (row, lam) in rows.iter().zip(&qp.lam_rows) {
-            r -= row[i] * lam;
+        // A positive multiplier acts on the lower side's form, a negative one on the upper
+        // side's (at most one side of a row is active in these problems).
+        for ((lo, hi), &lam) in rows.iter().zip(&qp.lam_rows) {
+            r -= if lam >= 0.0 { lo[i] * lam } else { hi[i] * lam };
         }
         assert!(
             r.abs() <= tol,
@@ -176,23 +181,24 @@ fn check_kkt<const ND: usize, const N: usize, const M: usize>(
             );
         }
     }
-    for (r, row) in rows.iter().enumerate() {
-        let az: f64 = row.iter().zip(z).map(|(a, b)| a * b).sum();
+    for (r, (lo, hi)) in rows.iter().enumerate() {
+        let az_lo: f64 = lo.iter().zip(z).map(|(a, b)| a * b).sum();
+        let az_hi: f64 = hi.iter().zip(z).map(|(a, b)| a * b).sum();
         assert!(
-            az >= d.al[r] - feas && az <= d.au[r] + feas,
+            az_lo >= d.al[r] - feas && az_hi <= d.au[r] + feas,
             "{}",
             ctx(&format!("row {r} feasibility"))
         );
         let lam = qp.lam_rows[r];
         if lam > tol {
             assert!(
-                (az - d.al[r]).abs() <= feas,
+                (az_lo - d.al[r]).abs() <= feas,
                 "{}",
                 ctx("row lower complementarity")
             );
         } else if lam < -tol {
             assert!(
-                (az - d.au[r]).abs() <= feas,
+                (az_hi - d.au[r]).abs() <= feas,
                 "{}",
                 ctx("row upper complementarity")
             );
@@ -298,8 +304,8 @@ fn random_larger_problems_satisfy_kkt() {
 
 /// A random QP with the controller's structure: a dense block of `ND` variables, `N − ND`
 /// separable "slacks" (own curvature, most with `s ≥ 0` and a positive linear cost, some with
-/// random bounds or fixed at 0), and rows over the dense block each with one `±1` (or random)
-/// extra entry on a slack, often one-sided like the controller's lo/hi row pairs. Feasible by
+/// random bounds or fixed at 0), and rows over the dense block, most relaxed by a slack
+/// `s ≥ 0` (extra entry `c > 0`), one- or two-sided like the controller's. Feasible by
 /// construction (bounds and rows around a random point).
 fn random_structured_qp<const ND: usize, const N: usize, const M: usize>(
     rng: &mut Rng,
@@ -358,15 +364,21 @@ fn random_structured_qp<const ND: usize, const N: usize, const M: usize>(
         for v in qp.data.a[r].iter_mut() {
             *v = rng.range(-1.0, 1.0);
         }
-        if N > ND && rng.uniform() < 0.9 {
-            qp.data.a_col[r] = ND + (rng.uniform() * (N - ND) as f64) as usize % (N - ND);
-            qp.data.a_val[r] = match rng.uniform() {
-                c if c < 0.4 => 1.0,
-                c if c < 0.8 => -1.0,
-                _ => rng.range(-2.0, 2.0),
+        // The extra entry relaxes the row (c > 0 on a variable ≥ 0), as the controller's
+        // slacks do; mostly 1, sometimes another positive value.
+        let j = ND + (rng.uniform() * (N - ND) as f64) as usize % (N - ND).max(1);
+        if N > ND && qp.data.lb[j] >= 0.0 && rng.uniform() < 0.9 {
+            qp.data.a_col[r] = j;
+            qp.data.a_val[r] = if rng.uniform() < 0.7 {
+                1.0
+            } else {
+                rng.range(0.2, 2.0)
             };
         }
-        let az = full_row(&qp.data, r)
+        // The interval contains the dense part at z0 (so z0 is feasible whatever its
+        // relaxation) and al ≤ au, as the controller's lo < hi: both sides of a row are then
+        // never active together, where lam_rows could not tell them apart.
+        let az = qp.data.a[r]
             .iter()
             .zip(&z0)
             .map(|(a, b)| a * b)
@@ -405,12 +417,12 @@ fn brute_force_minimiser<const ND: usize, const N: usize, const M: usize>(
         }
     }
     for r in 0..M {
-        let row = full_row(d, r).to_vec();
+        let (lo, hi) = full_rows(d, r);
         if d.al[r].is_finite() {
-            cons.push((N + r, row.clone(), d.al[r]));
+            cons.push((N + r, lo.to_vec(), d.al[r]));
         }
         if d.au[r].is_finite() {
-            cons.push((N + r, row.iter().map(|v| -v).collect(), -d.au[r]));
+            cons.push((N + r, hi.iter().map(|v| -v).collect(), -d.au[r]));
         }
     }
     let nc = cons.len();
@@ -422,7 +434,8 @@ fn brute_force_minimiser<const ND: usize, const N: usize, const M: usize>(
     };
     for mask in 0u32..(1 << nc) {
         let act: Vec<usize> = (0..nc).filter(|&c| mask & (1 << c) != 0).collect();
-        // Both sides of one bound or row together are dependent: skip.
+        // Both sides of one bound together are dependent, and both sides of one row together
+        // would need c·s = (al − au)/2 ≤ 0, i.e. s = 0 and al = au in these problems: skip.
         if act.windows(2).any(|w| cons[w[0]].0 == cons[w[1]].0) {
             continue;
         }
@@ -542,20 +555,23 @@ fn structured_problems_equal_their_dense_expansion() {
     let mut active = 0;
     for case in 0..200 {
         let mut qp = random_structured_qp::<10, 25, 30>(&mut rng);
-        let mut dense = DenseQp::<25, 25, 30>::new();
+        let mut dense = DenseQp::<25, 25, 60>::new();
         for i in 0..25 {
             for k in 0..=i {
                 dense.data.h[i][k] = full_h(&qp.data, i, k);
             }
         }
+        // The dense expansion has plain rows: each elastic row becomes its two sides.
         for r in 0..30 {
-            dense.data.a[r] = full_row(&qp.data, r);
+            let (lo, hi) = full_rows(&qp.data, r);
+            dense.data.a[2 * r] = lo;
+            dense.data.al[2 * r] = qp.data.al[r];
+            dense.data.a[2 * r + 1] = hi;
+            dense.data.au[2 * r + 1] = qp.data.au[r];
         }
         dense.data.g = qp.data.g;
         dense.data.lb = qp.data.lb;
         dense.data.ub = qp.data.ub;
-        dense.data.al = qp.data.al;
-        dense.data.au = qp.data.au;
         assert_eq!(
             solve(&mut qp),
             QpStatus::Solved,

@@ -53,8 +53,8 @@ pub mod pendulum {
     pub const NW: usize = NU * TC;
     /// Decision variables including one slack per path constraint and stage.
     pub const NZ: usize = NW + N * NH;
-    /// Inequality rows of the slack formulation (two per constraint and stage).
-    pub const NG: usize = 2 * N * NH;
+    /// Rows of the slack formulation: one two-sided row per constraint and stage, relaxed by its slack.
+    pub const NG: usize = N * NH;
     /// Length of one prediction interval (s), also the control period.
     pub const DT: f64 = 0.05;
     /// `g` = 9.81 (spec line 9): Gravity g (m/s^2).
