@@ -129,7 +129,8 @@ impl<
     const NW: usize,
     const NZ: usize,
     const NG: usize,
-> BenchController for Controller<M, 6, 2, NP, NY, NH, N, TC, NW, NZ, NG>
+    const NR: usize,
+> BenchController for Controller<M, 6, 2, NP, NY, NH, N, TC, NW, NZ, NG, NR>
 where
     M: Model<6, 2, NP, NY, NH>,
 {

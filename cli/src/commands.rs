@@ -341,8 +341,9 @@ fn generated_json<
     const NW: usize,
     const NZ: usize,
     const NG: usize,
+    const NR: usize,
 >(
-    mut c: Controller<M, 6, 2, NP, NY, NH, N, TC, NW, NZ, NG>,
+    mut c: Controller<M, 6, 2, NP, NY, NH, N, TC, NW, NZ, NG, NR>,
     a: &ProblemArgs,
     p: &Problem,
     controls: Option<&[f64]>,
@@ -367,7 +368,7 @@ where
         }
     }
     let output_names = M::OUTPUT_NAMES.to_vec();
-    let trajectory = |c: &Controller<M, 6, 2, NP, NY, NH, N, TC, NW, NZ, NG>| {
+    let trajectory = |c: &Controller<M, 6, 2, NP, NY, NH, N, TC, NW, NZ, NG, NR>| {
         let mut traj = vec![c.initial_state().to_vec()];
         traj.extend(c.predicted_states().iter().map(|x| x.to_vec()));
         let mut y0 = [0.0; NY];

@@ -1357,6 +1357,8 @@ impl<'a> Emitter<'a> {
                 pub const NZ: usize = NW + N * NH;
                 /// Rows of the slack formulation: one two-sided row per constraint and stage, relaxed by its slack.
                 pub const NG: usize = N * NH;
+                /// Entries of the QP's packed triangular factor `R` (`NZ (NZ + 1) / 2`).
+                pub const NR: usize = NZ * (NZ + 1) / 2;
                 /// Length of one prediction interval (s), also the control period.
                 pub const DT: f64 = #dt;
                 #consts
@@ -1372,7 +1374,7 @@ impl<'a> Emitter<'a> {
                 #output_rates
                 #guards
                 /// The NMPC controller for this model (SQP over the condensed problem).
-                pub type Controller = tsov_runtime::Controller<Model, NX, NU, NP, NY, NH, N, TC, NW, NZ, NG>;
+                pub type Controller = tsov_runtime::Controller<Model, NX, NU, NP, NY, NH, N, TC, NW, NZ, NG, NR>;
             }
         }
     }

@@ -125,8 +125,9 @@ impl std::error::Error for ConfigError {}
 /// An NMPC controller for model `M`: Gauss–Newton SQP on the condensed, move-blocked OCP plus
 /// the TSOV mode supervisor. `NW = NU * TC` (free moves), `NZ = NW + N * NH` (QP variables:
 /// control steps and constraint slacks), `NG = N * NH` (QP rows, one elastic two-sided row per
-/// constraint and stage); stable Rust has
-/// no generic const expressions, hence the redundant dimensions (checked at compile time).
+/// constraint and stage), `NR = NZ (NZ + 1) / 2` (the QP's packed triangular factor); stable
+/// Rust has no generic const expressions, hence the redundant dimensions (checked at compile
+/// time).
 ///
 /// All memory is inside the struct: construct once, then [`Controller::step`] neither
 /// allocates nor panics.
@@ -143,6 +144,7 @@ pub struct Controller<
     const NW: usize,
     const NZ: usize,
     const NG: usize,
+    const NR: usize,
 > where
     M: Model<NX, NU, NP, NY, NH>,
 {
@@ -159,8 +161,6 @@ pub struct Controller<
     xs: [[f64; NX]; N],
     ys: [[f64; NY]; N],
     hs: [[f64; NH]; N],
-    /// `∂h(x_{k+1})/∂w`.
-    gh: [[[f64; NW]; NH]; N],
     rk4: Rk4<NX, NU>,
     sens: Sensitivities<NX, NU>,
     jy: [[f64; NX]; NY],
@@ -169,8 +169,10 @@ pub struct Controller<
     r: [f64; NU],
     qt: [f64; NY],
     grad: [f64; NW],
-    hess: [[f64; NW]; NW],
-    qp: DenseQp<NW, NZ, NG>,
+    /// The QP workspace. Its data also holds the stored linearisation's Gauss–Newton (or
+    /// difference) Hessian `data.h` and constraint rows `data.a[k·NH + i] = ∂h_i(x_{k+1})/∂w`,
+    /// written by `linearize` and read by `build_qp`, so they are not stored twice.
+    qp: DenseQp<NW, NZ, NG, NR>,
     reg: f64,
     hard_penalty: f64,
     cost: CostParts,
@@ -220,7 +222,8 @@ impl<
     const NW: usize,
     const NZ: usize,
     const NG: usize,
-> Default for Controller<M, NX, NU, NP, NY, NH, N, TC, NW, NZ, NG>
+    const NR: usize,
+> Default for Controller<M, NX, NU, NP, NY, NH, N, TC, NW, NZ, NG, NR>
 where
     M: Model<NX, NU, NP, NY, NH> + Default,
 {
@@ -241,7 +244,8 @@ impl<
     const NW: usize,
     const NZ: usize,
     const NG: usize,
-> Controller<M, NX, NU, NP, NY, NH, N, TC, NW, NZ, NG>
+    const NR: usize,
+> Controller<M, NX, NU, NP, NY, NH, N, TC, NW, NZ, NG, NR>
 where
     M: Model<NX, NU, NP, NY, NH> + Default,
 {
@@ -264,7 +268,8 @@ impl<
     const NW: usize,
     const NZ: usize,
     const NG: usize,
-> Controller<M, NX, NU, NP, NY, NH, N, TC, NW, NZ, NG>
+    const NR: usize,
+> Controller<M, NX, NU, NP, NY, NH, N, TC, NW, NZ, NG, NR>
 where
     M: Model<NX, NU, NP, NY, NH>,
 {
@@ -278,6 +283,7 @@ where
             assert!(NW == NU * TC, "need NW = NU * TC");
             assert!(NZ == NW + N * NH, "need NZ = NW + N * NH");
             assert!(NG == N * NH, "need NG = N * NH");
+            assert!(NR == NZ * (NZ + 1) / 2, "need NR = NZ * (NZ + 1) / 2");
         }
         let (controller_index, mode) = match M::CONTROLLERS.first() {
             Some(c) => (0, c.initial_mode),
@@ -295,7 +301,6 @@ where
             xs: [[0.0; NX]; N],
             ys: [[0.0; NY]; N],
             hs: [[0.0; NH]; N],
-            gh: [[[0.0; NW]; NH]; N],
             rk4: Rk4::default(),
             sens: Sensitivities::default(),
             jy: [[0.0; NX]; NY],
@@ -304,7 +309,6 @@ where
             r: [0.0; NU],
             qt: [0.0; NY],
             grad: [0.0; NW],
-            hess: [[0.0; NW]; NW],
             qp: DenseQp::new(),
             reg: 0.0,
             hard_penalty: 0.0,
@@ -502,8 +506,10 @@ where
     }
 
     /// The last QP subproblem (its data, solution, multipliers and warm-start active set), for
-    /// inspection and benchmarks.
-    pub fn qp(&self) -> &DenseQp<NW, NZ, NG> {
+    /// inspection and benchmarks. Its Hessian block `data.h` and rows `data.a` are the stored
+    /// linearisation's (the controller keeps them only there), so after a solve that ended
+    /// past a line-search step they belong to the new point, not to the QP that was solved.
+    pub fn qp(&self) -> &DenseQp<NW, NZ, NG, NR> {
         &self.qp
     }
 
@@ -530,7 +536,7 @@ where
                 };
                 if dh != 0.0 {
                     for a in 0..NW {
-                        g[a] += dh * self.gh[k][i][a];
+                        g[a] += dh * self.qp.data.a[k * NH + i][a];
                     }
                 }
             }
@@ -658,7 +664,7 @@ where
         let mut cost = CostParts::default();
         let mut hard = 0.0;
         self.grad = [0.0; NW];
-        self.hess = [[0.0; NW]; NW];
+        self.qp.data.h = [[0.0; NW]; NW];
         for k in 0..N {
             let m = k.min(TC - 1);
             let off = m * NU;
@@ -667,7 +673,7 @@ where
             for j in 0..NU {
                 cost.inputs += self.r[j] * u[j] * u[j];
                 self.grad[off + j] += 2.0 * self.r[j] * u[j];
-                self.hess[off + j][off + j] += 2.0 * self.r[j];
+                self.qp.data.h[off + j][off + j] += 2.0 * self.r[j];
             }
             self.rk4.integrate_with_sensitivities(
                 &self.model,
@@ -723,7 +729,7 @@ where
                     let ra = two_w * row[a];
                     if ra != 0.0 {
                         for b in 0..=a {
-                            self.hess[a][b] += ra * row[b];
+                            self.qp.data.h[a][b] += ra * row[b];
                         }
                     }
                 }
@@ -743,7 +749,7 @@ where
                         }
                     }
                 }
-                self.gh[k][i] = row;
+                self.qp.data.a[k * NH + i] = row;
                 if let Some(c) = M::CONSTRAINTS.get(i) {
                     let v = violation(h[i], c.lo, c.hi);
                     match c.soft {
@@ -756,7 +762,7 @@ where
         // Symmetrise (only the lower triangle was accumulated).
         for a in 0..NW {
             for b in 0..a {
-                self.hess[b][a] = self.hess[a][b];
+                self.qp.data.h[b][a] = self.qp.data.h[a][b];
             }
         }
         cost.total = cost.outputs + cost.inputs + cost.soft + cost.terminal;
@@ -770,7 +776,6 @@ where
     /// has no slack, and its slack variable is fixed at 0).
     fn build_qp(&mut self) {
         let d = &mut self.qp.data;
-        d.h = self.hess;
         for a in 0..NW {
             d.d[a] = self.reg;
             d.g[a] = self.grad[a];
@@ -801,7 +806,6 @@ where
                     }
                 };
                 let h = self.hs[k][i];
-                d.a[row] = self.gh[k][i];
                 d.a_col[row] = sidx;
                 d.a_val[row] = relax;
                 d.al[row] = if c.lo == f64::NEG_INFINITY {
@@ -841,7 +845,7 @@ where
                 let l = lam[k * NH + i];
                 if l != 0.0 {
                     for a in 0..NW {
-                        g[a] -= l * self.gh[k][i][a];
+                        g[a] -= l * self.qp.data.a[k * NH + i][a];
                     }
                 }
             }
@@ -882,14 +886,14 @@ where
             for b in 0..=a {
                 let fixed = lam_box[a] != 0.0 || lam_box[b] != 0.0;
                 let s = if a == b && fixed {
-                    self.hess[a][a]
+                    self.qp.data.h[a][a]
                 } else if fixed {
                     0.0
                 } else {
                     0.5 * (hn[a][b] + hn[b][a])
                 };
-                self.hess[a][b] = s;
-                self.hess[b][a] = s;
+                self.qp.data.h[a][b] = s;
+                self.qp.data.h[b][a] = s;
             }
         }
     }
@@ -897,7 +901,9 @@ where
     /// Largest absolute diagonal entry of the Hessian (at least 1): the scale for relative
     /// regularisation.
     fn hessian_scale(&self) -> f64 {
-        (0..NW).map(|a| self.hess[a][a].abs()).fold(1.0, f64::max)
+        (0..NW)
+            .map(|a| self.qp.data.h[a][a].abs())
+            .fold(1.0, f64::max)
     }
 
     /// One OCP solve from `x0` in the current mode, starting from the current controls (no

@@ -37,7 +37,15 @@
 // Matrix code reads best with explicit row/column counters.
 #![allow(clippy::needless_range_loop)]
 
-use crate::linalg::{dot, solve_lower_in_place, solve_lower_transpose_in_place};
+use crate::linalg::dot;
+
+/// Offset of entry `minor ≤ major` in a packed triangle: `L[major][minor]` of a lower
+/// triangle stored by rows, or `R[minor][major]` of an upper triangle stored by columns (the
+/// same layout).
+#[inline]
+fn tri(major: usize, minor: usize) -> usize {
+    major * (major + 1) / 2 + minor
+}
 
 /// Outcome of a QP solve.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -143,7 +151,7 @@ impl Default for QpSettings {
 
 /// Solver workspace and solution: allocate once, reuse for every solve.
 #[derive(Clone, Debug)]
-pub struct DenseQp<const ND: usize, const N: usize, const M: usize> {
+pub struct DenseQp<const ND: usize, const N: usize, const M: usize, const NR: usize> {
     /// The problem data; fill it, then call [`DenseQp::solve`].
     pub data: QpData<ND, N, M>,
     /// Primal solution.
@@ -163,13 +171,14 @@ pub struct DenseQp<const ND: usize, const N: usize, const M: usize> {
     pub iterations: usize,
     /// Status of the last solve.
     pub status: QpStatus,
-    // Factorisation workspace, both stored by columns: `jc[k]` is column `k` of `J`, `rc[c]`
-    // column `c` of `R`. Every hot loop (Givens rotations of two columns of `J`, `Jᵀ n`, the
+    // Factorisation workspace: `jc[k]` is column `k` of `J`; `rp` is the upper-triangular `R`
+    // packed by columns (`NR = N(N+1)/2` entries, see `tri`). Every hot loop (Givens rotations of two columns of `J`, `Jᵀ n`, the
     // primal step `J₂ d₂`, shifting columns of `R` on a drop) then runs over contiguous
-    // memory. `rc` also holds the Cholesky factor of `H` while `J = L⁻ᵀ` is formed, so there
+    // memory. `rp` also holds the Cholesky factor of `H` (packed by rows) while `J = L⁻ᵀ` is
+    // formed, so there
     // is no separate factor.
     jc: [[f64; N]; N],
-    rc: [[f64; N]; N],
+    rp: [f64; NR],
     active: [usize; N],
     u: [f64; N],
     nact: usize,
@@ -178,15 +187,22 @@ pub struct DenseQp<const ND: usize, const N: usize, const M: usize> {
     prev_nact: usize,
 }
 
-impl<const ND: usize, const N: usize, const M: usize> Default for DenseQp<ND, N, M> {
+impl<const ND: usize, const N: usize, const M: usize, const NR: usize> Default
+    for DenseQp<ND, N, M, NR>
+{
     fn default() -> Self {
         Self::new()
     }
 }
 
-impl<const ND: usize, const N: usize, const M: usize> DenseQp<ND, N, M> {
-    /// An empty solver (all bounds absent, zero data).
+impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<ND, N, M, NR> {
+    /// An empty solver (all bounds absent, zero data). `NR = N(N+1)/2` and `ND ≤ N` are
+    /// checked at compile time.
     pub fn new() -> Self {
+        const {
+            assert!(NR == N * (N + 1) / 2, "need NR = N * (N + 1) / 2");
+            assert!(ND <= N, "need ND <= N");
+        }
         Self {
             data: QpData::default(),
             z: [0.0; N],
@@ -196,7 +212,7 @@ impl<const ND: usize, const N: usize, const M: usize> DenseQp<ND, N, M> {
             iterations: 0,
             status: QpStatus::Unsolved,
             jc: [[0.0; N]; N],
-            rc: [[0.0; N]; N],
+            rp: [0.0; NR],
             active: [0; N],
             u: [0.0; N],
             nact: 0,
@@ -413,14 +429,27 @@ impl<const ND: usize, const N: usize, const M: usize> DenseQp<ND, N, M> {
             self.z = [0.0; N];
             return QpStatus::NotConvex;
         }
+        // z = −L⁻ᵀ L⁻¹ g with the packed L.
+        let l = &self.rp;
         let mut z = self.data.g;
-        solve_lower_in_place(&self.rc, &mut z);
-        solve_lower_transpose_in_place(&self.rc, &mut z);
+        for i in 0..N {
+            let mut s = z[i];
+            for k in 0..i {
+                s -= l[tri(i, k)] * z[k];
+            }
+            z[i] = s / l[tri(i, i)];
+        }
+        for i in (0..N).rev() {
+            let mut s = z[i];
+            for k in (i + 1)..N {
+                s -= l[tri(k, i)] * z[k];
+            }
+            z[i] = s / l[tri(i, i)];
+        }
         for v in z.iter_mut() {
             *v = -*v;
         }
         self.z = z;
-        self.rc = [[0.0; N]; N];
         self.nact = 0;
         self.start_separable_bounds();
 
@@ -495,10 +524,10 @@ impl<const ND: usize, const N: usize, const M: usize> DenseQp<ND, N, M> {
                 let mut rdual = [0.0; N];
                 rdual[..q].copy_from_slice(&d[..q]);
                 for k in (0..q).rev() {
-                    let rk = rdual[k] / self.rc[k][k];
+                    let rk = rdual[k] / self.rp[tri(k, k)];
                     rdual[k] = rk;
                     for a in 0..k {
-                        rdual[a] -= self.rc[k][a] * rk;
+                        rdual[a] -= self.rp[tri(k, a)] * rk;
                     }
                 }
                 // Partial step: largest dual step keeping active multipliers ≥ 0.
@@ -550,7 +579,7 @@ impl<const ND: usize, const N: usize, const M: usize> DenseQp<ND, N, M> {
         }
     }
 
-    /// `H = L Lᵀ` (`L` row-major in `rc` for the moment) and `J = L⁻ᵀ` in `jc`; `false` when
+    /// `H = L Lᵀ` (`L` packed by rows in `rp` for the moment) and `J = L⁻ᵀ` in `jc`; `false` when
     /// `H` is not numerically positive definite. Separable variables (see
     /// [`DenseQp::solve`]) have a zero row and column in `L` and `L⁻ᵀ` apart from the
     /// diagonal, so the inner products skip them: the result is the one of the dense
@@ -566,14 +595,14 @@ impl<const ND: usize, const N: usize, const M: usize> DenseQp<ND, N, M> {
             }
         }
         let data = &self.data;
-        let l = &mut self.rc;
-        *l = [[0.0; N]; N];
+        let l = &mut self.rp;
+        *l = [0.0; NR];
         for j in 0..N {
             let mut d = data.hess(j, j);
             if coupled[j] {
                 for k in 0..j {
                     if coupled[k] {
-                        d -= l[j][k] * l[j][k];
+                        d -= l[tri(j, k)] * l[tri(j, k)];
                     }
                 }
             }
@@ -582,7 +611,7 @@ impl<const ND: usize, const N: usize, const M: usize> DenseQp<ND, N, M> {
                 return false;
             }
             let ljj = libm::sqrt(d);
-            l[j][j] = ljj;
+            l[tri(j, j)] = ljj;
             if !coupled[j] {
                 continue;
             }
@@ -593,17 +622,17 @@ impl<const ND: usize, const N: usize, const M: usize> DenseQp<ND, N, M> {
                 let mut s = data.hess(i, j);
                 for k in 0..j {
                     if coupled[k] {
-                        s -= l[i][k] * l[j][k];
+                        s -= l[tri(i, k)] * l[tri(j, k)];
                     }
                 }
-                l[i][j] = s / ljj;
+                l[tri(i, j)] = s / ljj;
             }
         }
         // Column k of L⁻ᵀ solves Lᵀ x = e_k: zero below row k (L⁻ᵀ is upper triangular).
         for k in 0..N {
             let col = &mut self.jc[k];
             *col = [0.0; N];
-            col[k] = 1.0 / l[k][k];
+            col[k] = 1.0 / l[tri(k, k)];
             if !coupled[k] {
                 continue;
             }
@@ -613,9 +642,9 @@ impl<const ND: usize, const N: usize, const M: usize> DenseQp<ND, N, M> {
                 }
                 let mut s = 0.0;
                 for m in (i + 1)..=k {
-                    s -= l[m][i] * col[m];
+                    s -= l[tri(m, i)] * col[m];
                 }
-                col[i] = s / l[i][i];
+                col[i] = s / l[tri(i, i)];
             }
         }
         true
@@ -651,7 +680,7 @@ impl<const ND: usize, const N: usize, const M: usize> DenseQp<ND, N, M> {
         self.nact = q;
         for a in 0..q {
             let d = self.compute_d(self.active[a]);
-            self.rc[a][..=a].copy_from_slice(&d[..=a]);
+            self.rp[tri(a, 0)..=tri(a, a)].copy_from_slice(&d[..=a]);
         }
     }
 
@@ -677,8 +706,7 @@ impl<const ND: usize, const N: usize, const M: usize> DenseQp<ND, N, M> {
             };
             rotate(x, y, c, s);
         }
-        self.rc[q] = [0.0; N];
-        self.rc[q][..=q].copy_from_slice(&d[..=q]);
+        self.rp[tri(q, 0)..=tri(q, q)].copy_from_slice(&d[..=q]);
         self.active[q] = id;
         self.u[q] = u;
         self.nact = q + 1;
@@ -690,28 +718,34 @@ impl<const ND: usize, const N: usize, const M: usize> DenseQp<ND, N, M> {
         if at >= q {
             return;
         }
-        self.rc[at..q].rotate_left(1);
         self.active[at..q].rotate_left(1);
         self.u[at..q].rotate_left(1);
-        self.rc[q - 1] = [0.0; N];
-        // Columns at..q-2 now have one sub-diagonal entry: rotate rows (c, c+1) to remove it.
+        // Column c+1 of R moves to position c (c = at..q-2) with one sub-diagonal entry; the
+        // rotation G_c of rows (c, c+1) removes it and applies to every later column too.
+        // Column by column: the old column c+1 gets G_at..G_{c-1}, then defines G_c. Slot c
+        // ends where slot c+1 begins, so writing it never overwrites a column still unread.
+        let mut cs = [0.0; N];
+        let mut sn = [0.0; N];
         for c in at..(q - 1) {
-            let (a, b) = (self.rc[c][c], self.rc[c][c + 1]);
-            if b == 0.0 {
-                continue;
+            let mut col = [0.0; N];
+            col[..=c + 1].copy_from_slice(&self.rp[tri(c + 1, 0)..=tri(c + 1, c + 1)]);
+            for g in at..c {
+                let (x, y) = (col[g], col[g + 1]);
+                col[g] = cs[g] * x + sn[g] * y;
+                col[g + 1] = -sn[g] * x + cs[g] * y;
             }
-            let h = libm::hypot(a, b);
-            let (cs, sn) = (a / h, b / h);
-            for col in c..(q - 1) {
-                let (x, y) = (self.rc[col][c], self.rc[col][c + 1]);
-                self.rc[col][c] = cs * x + sn * y;
-                self.rc[col][c + 1] = -sn * x + cs * y;
+            let (a, b) = (col[c], col[c + 1]);
+            (cs[c], sn[c]) = (1.0, 0.0);
+            if b != 0.0 {
+                let h = libm::hypot(a, b);
+                (cs[c], sn[c]) = (a / h, b / h);
+                col[c] = h;
+                let (left, right) = self.jc.split_at_mut(c + 1);
+                if let (Some(x), Some(y)) = (left.last_mut(), right.first_mut()) {
+                    rotate(x, y, cs[c], sn[c]);
+                }
             }
-            let (left, right) = self.jc.split_at_mut(c + 1);
-            let (Some(x), Some(y)) = (left.last_mut(), right.first_mut()) else {
-                continue;
-            };
-            rotate(x, y, cs, sn);
+            self.rp[tri(c, 0)..=tri(c, c)].copy_from_slice(&col[..=c]);
         }
         self.nact = q - 1;
     }

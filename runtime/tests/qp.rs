@@ -8,7 +8,9 @@ mod common;
 use common::Rng;
 use tsov_runtime::qp::{DenseQp, QpData, QpSettings, QpStatus};
 
-fn solve<const ND: usize, const N: usize, const M: usize>(qp: &mut DenseQp<ND, N, M>) -> QpStatus {
+fn solve<const ND: usize, const N: usize, const M: usize, const NR: usize>(
+    qp: &mut DenseQp<ND, N, M, NR>,
+) -> QpStatus {
     qp.solve(&QpSettings::default())
 }
 
@@ -21,7 +23,7 @@ fn assert_close(name: &str, got: f64, want: f64, tol: f64) {
 
 #[test]
 fn unconstrained_minimiser() {
-    let mut qp = DenseQp::<2, 2, 0>::new();
+    let mut qp = DenseQp::<2, 2, 0, 3>::new();
     qp.data.h = [[2.0, 1.0], [1.0, 2.0]];
     qp.data.g = [-1.0, -1.0];
     assert_eq!(solve(&mut qp), QpStatus::Solved);
@@ -33,7 +35,7 @@ fn unconstrained_minimiser() {
 
 #[test]
 fn box_bounds_active_on_both_sides() {
-    let mut qp = DenseQp::<2, 2, 0>::new();
+    let mut qp = DenseQp::<2, 2, 0, 3>::new();
     qp.data.h = [[1.0, 0.0], [0.0, 1.0]];
     qp.data.g = [-2.0, 3.0];
     qp.data.lb = [-1.0, -1.0];
@@ -49,7 +51,7 @@ fn box_bounds_active_on_both_sides() {
 #[test]
 fn one_general_row() {
     // min ½|z|² s.t. z0 + z1 >= 1: z = (½, ½), λ = ½.
-    let mut qp = DenseQp::<2, 2, 1>::new();
+    let mut qp = DenseQp::<2, 2, 1, 3>::new();
     qp.data.h = [[1.0, 0.0], [0.0, 1.0]];
     qp.data.a = [[1.0, 1.0]];
     qp.data.al = [1.0];
@@ -62,7 +64,7 @@ fn one_general_row() {
 #[test]
 fn equality_through_equal_bounds_and_degenerate_rows() {
     // z0 fixed at 0.25 by lb = ub; the same row twice (degenerate) with z0 + z1 <= 0.
-    let mut qp = DenseQp::<2, 2, 2>::new();
+    let mut qp = DenseQp::<2, 2, 2, 3>::new();
     qp.data.h = [[1.0, 0.0], [0.0, 1.0]];
     qp.data.g = [0.0, -1.0];
     qp.data.lb = [0.25, f64::NEG_INFINITY];
@@ -76,23 +78,23 @@ fn equality_through_equal_bounds_and_degenerate_rows() {
 
 #[test]
 fn infeasible_indefinite_and_non_finite_are_statuses() {
-    let mut qp = DenseQp::<1, 1, 2>::new();
+    let mut qp = DenseQp::<1, 1, 2, 1>::new();
     qp.data.h = [[1.0]];
     qp.data.a = [[1.0], [1.0]];
     qp.data.al = [1.0, f64::NEG_INFINITY];
     qp.data.au = [f64::INFINITY, 0.0];
     assert_eq!(solve(&mut qp), QpStatus::Infeasible);
 
-    let mut qp = DenseQp::<2, 2, 0>::new();
+    let mut qp = DenseQp::<2, 2, 0, 3>::new();
     qp.data.h = [[1.0, 2.0], [2.0, 1.0]];
     assert_eq!(solve(&mut qp), QpStatus::NotConvex);
 
-    let mut qp = DenseQp::<2, 2, 0>::new();
+    let mut qp = DenseQp::<2, 2, 0, 3>::new();
     qp.data.h = [[1.0, 0.0], [0.0, 1.0]];
     qp.data.g = [f64::NAN, 0.0];
     assert_eq!(solve(&mut qp), QpStatus::NonFinite);
 
-    let mut qp = DenseQp::<2, 2, 0>::new();
+    let mut qp = DenseQp::<2, 2, 0, 3>::new();
     qp.data.h = [[1.0, 0.0], [0.0, 1.0]];
     qp.data.lb = [1.0, 0.0];
     qp.data.ub = [0.0, 0.0];
@@ -130,8 +132,8 @@ fn full_rows<const ND: usize, const N: usize, const M: usize>(
     (lo, hi)
 }
 
-fn check_kkt<const ND: usize, const N: usize, const M: usize>(
-    qp: &DenseQp<ND, N, M>,
+fn check_kkt<const ND: usize, const N: usize, const M: usize, const NR: usize>(
+    qp: &DenseQp<ND, N, M, NR>,
     seed: u64,
     case: usize,
 ) {
@@ -206,8 +208,10 @@ fn check_kkt<const ND: usize, const N: usize, const M: usize>(
     }
 }
 
-fn random_qp<const N: usize, const M: usize>(rng: &mut Rng) -> DenseQp<N, N, M> {
-    let mut qp = DenseQp::<N, N, M>::new();
+fn random_qp<const N: usize, const M: usize, const NR: usize>(
+    rng: &mut Rng,
+) -> DenseQp<N, N, M, NR> {
+    let mut qp = DenseQp::<N, N, M, NR>::new();
     // H = BᵀB + 0.1 I: SPD with condition number up to ~1e3.
     let mut b = [[0.0; N]; N];
     for row in b.iter_mut() {
@@ -256,7 +260,7 @@ fn random_spd_problems_satisfy_kkt() {
     let mut rng = Rng(seed);
     let mut active_total = 0;
     for case in 0..300 {
-        let mut qp = random_qp::<10, 12>(&mut rng);
+        let mut qp = random_qp::<10, 12, 55>(&mut rng);
         assert_eq!(
             solve(&mut qp),
             QpStatus::Solved,
@@ -292,7 +296,7 @@ fn random_larger_problems_satisfy_kkt() {
     println!("seed {seed:#x}");
     let mut rng = Rng(seed);
     for case in 0..100 {
-        let mut qp = random_qp::<25, 30>(&mut rng);
+        let mut qp = random_qp::<25, 30, 325>(&mut rng);
         assert_eq!(
             solve(&mut qp),
             QpStatus::Solved,
@@ -307,10 +311,10 @@ fn random_larger_problems_satisfy_kkt() {
 /// random bounds or fixed at 0), and rows over the dense block, most relaxed by a slack
 /// `s ≥ 0` (extra entry `c > 0`), one- or two-sided like the controller's. Feasible by
 /// construction (bounds and rows around a random point).
-fn random_structured_qp<const ND: usize, const N: usize, const M: usize>(
+fn random_structured_qp<const ND: usize, const N: usize, const M: usize, const NR: usize>(
     rng: &mut Rng,
-) -> DenseQp<ND, N, M> {
-    let mut qp = DenseQp::<ND, N, M>::new();
+) -> DenseQp<ND, N, M, NR> {
+    let mut qp = DenseQp::<ND, N, M, NR>::new();
     let mut b = [[0.0; ND]; ND];
     for row in b.iter_mut() {
         for v in row.iter_mut() {
@@ -500,7 +504,7 @@ fn structured_problems_match_brute_force() {
     let mut compared = 0;
     let mut started_active = 0;
     for case in 0..300 {
-        let mut qp = random_structured_qp::<2, 5, 4>(&mut rng);
+        let mut qp = random_structured_qp::<2, 5, 4, 15>(&mut rng);
         if brute_force_constraints(&qp.data) > 16 {
             continue;
         }
@@ -554,8 +558,8 @@ fn structured_problems_equal_their_dense_expansion() {
     let mut rng = Rng(seed);
     let mut active = 0;
     for case in 0..200 {
-        let mut qp = random_structured_qp::<10, 25, 30>(&mut rng);
-        let mut dense = DenseQp::<25, 25, 60>::new();
+        let mut qp = random_structured_qp::<10, 25, 30, 325>(&mut rng);
+        let mut dense = DenseQp::<25, 25, 60, 325>::new();
         for i in 0..25 {
             for k in 0..=i {
                 dense.data.h[i][k] = full_h(&qp.data, i, k);

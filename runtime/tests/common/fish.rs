@@ -8,7 +8,7 @@ use tsov_runtime::{ConstraintInfo, ControllerInfo, Integrator, Model, SoftPenalt
 pub struct Fish;
 
 /// The controller over the fish with the generated crate's dimension list.
-pub type FishController = tsov_runtime::Controller<Fish, 6, 2, 2, 3, 1, 15, 5, 10, 25, 15>;
+pub type FishController = tsov_runtime::Controller<Fish, 6, 2, 2, 3, 1, 15, 5, 10, 25, 15, 325>;
 
 pub const M_X: f64 = 3.0;
 pub const M_Y: f64 = 3.0;

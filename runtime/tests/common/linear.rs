@@ -8,8 +8,9 @@ use tsov_runtime::{ConstraintInfo, ControllerInfo, Integrator, Model};
 #[derive(Clone, Copy, Debug, Default)]
 pub struct DoubleIntegrator;
 
-/// N = 8, TC = 3, NH = 1: NW = 3, NZ = 11, NG = 8.
-pub type DiController = tsov_runtime::Controller<DoubleIntegrator, 2, 1, 2, 2, 1, 8, 3, 3, 11, 8>;
+/// N = 8, TC = 3, NH = 1: NW = 3, NZ = 11, NG = 8, NR = 66.
+pub type DiController =
+    tsov_runtime::Controller<DoubleIntegrator, 2, 1, 2, 2, 1, 8, 3, 3, 11, 8, 66>;
 
 impl Model<2, 1, 2, 2, 1> for DoubleIntegrator {
     const NAME: &'static str = "double_integrator";
