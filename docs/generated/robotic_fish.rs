@@ -57,6 +57,8 @@ pub mod robotic_fish {
     pub const NZ: usize = NW + N * NH;
     /// Rows of the slack formulation: one two-sided row per constraint and stage, relaxed by its slack.
     pub const NG: usize = N * NH;
+    /// Entries of the QP's packed triangular factor `R` (`NZ (NZ + 1) / 2`).
+    pub const NR: usize = NZ * (NZ + 1) / 2;
     /// Length of one prediction interval (s), also the control period.
     pub const DT: f64 = 1.0;
     /// `m_b` = 1 (spec line 13): Body mass m_b (kg), Table 1.
@@ -879,5 +881,6 @@ pub mod robotic_fish {
         NW,
         NZ,
         NG,
+        NR,
     >;
 }

@@ -54,6 +54,8 @@ pub mod minimal {
     pub const NZ: usize = NW + N * NH;
     /// Rows of the slack formulation: one two-sided row per constraint and stage, relaxed by its slack.
     pub const NG: usize = N * NH;
+    /// Entries of the QP's packed triangular factor `R` (`NZ (NZ + 1) / 2`).
+    pub const NR: usize = NZ * (NZ + 1) / 2;
     /// Length of one prediction interval (s), also the control period.
     pub const DT: f64 = 0.1;
     /// Indices of the states, in spec order.
@@ -248,5 +250,6 @@ pub mod minimal {
         NW,
         NZ,
         NG,
+        NR,
     >;
 }

@@ -55,6 +55,8 @@ pub mod pendulum {
     pub const NZ: usize = NW + N * NH;
     /// Rows of the slack formulation: one two-sided row per constraint and stage, relaxed by its slack.
     pub const NG: usize = N * NH;
+    /// Entries of the QP's packed triangular factor `R` (`NZ (NZ + 1) / 2`).
+    pub const NR: usize = NZ * (NZ + 1) / 2;
     /// Length of one prediction interval (s), also the control period.
     pub const DT: f64 = 0.05;
     /// `g` = 9.81 (spec line 9): Gravity g (m/s^2).
@@ -411,5 +413,6 @@ pub mod pendulum {
         NW,
         NZ,
         NG,
+        NR,
     >;
 }
