@@ -17,6 +17,7 @@
 use std::fmt::Write as _;
 use std::hint::black_box;
 use tsov_generated::robotic_fish::{Controller, Model as FishModel, NP};
+use tsov_runtime::SqpStatus;
 use tsov_runtime::integrator::Rk4;
 use tsov_runtime::qp::QpSettings;
 
@@ -41,6 +42,11 @@ fn main() {
         for _ in 0..40 {
             let s = ctl.step(&x).unwrap();
             plant(&mut x, &s.u, ctl.params());
+            // After a solve that ended past a line-search step, the QP's Hessian and rows are
+            // the new point's (`Controller::qp`): name those QPs, their re-solve differs.
+            if s.status != SqpStatus::Solved {
+                eprintln!("QP {}: step status {:?}", qps.len(), s.status);
+            }
             qps.push(ctl.qp().clone());
         }
     }

@@ -739,7 +739,9 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
             if b != 0.0 {
                 let h = libm::hypot(a, b);
                 (cs[c], sn[c]) = (a / h, b / h);
-                col[c] = h;
+                // The rotated entry itself (not `h`): the same rounding as rotating the
+                // whole column, as the unpacked version did.
+                col[c] = cs[c] * a + sn[c] * b;
                 let (left, right) = self.jc.split_at_mut(c + 1);
                 if let (Some(x), Some(y)) = (left.last_mut(), right.first_mut()) {
                     rotate(x, y, cs[c], sn[c]);
