@@ -1503,8 +1503,10 @@ impl<'a> Emitter<'a> {
                 pub const NW: usize = NU * TC;
                 /// Decision variables including one slack per path constraint and stage.
                 pub const NZ: usize = NW + N * NH;
-                /// Inequality rows of the slack formulation (two per constraint and stage).
-                pub const NG: usize = 2 * N * NH;
+                /// Rows of the slack formulation: one two-sided row per constraint and stage, relaxed by its slack.
+                pub const NG: usize = N * NH;
+                /// Entries of the QP's packed triangular factor `R` (`NZ (NZ + 1) / 2`).
+                pub const NR: usize = NZ * (NZ + 1) / 2;
                 /// Length of one prediction interval (s), also the control period.
                 pub const DT: f64 = #dt;
                 #consts
@@ -1521,7 +1523,7 @@ impl<'a> Emitter<'a> {
                 #guards
                 #cost_kernels
                 /// The NMPC controller for this model (SQP over the condensed problem).
-                pub type Controller = tsov_runtime::Controller<Model, NX, NU, NP, NY, NH, N, TC, NW, NZ, NG>;
+                pub type Controller = tsov_runtime::Controller<Model, NX, NU, NP, NY, NH, N, TC, NW, NZ, NG, NR>;
             }
         }
     }

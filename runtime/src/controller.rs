@@ -124,8 +124,10 @@ impl std::error::Error for ConfigError {}
 
 /// An NMPC controller for model `M`: Gauss–Newton SQP on the condensed, move-blocked OCP plus
 /// the TSOV mode supervisor. `NW = NU * TC` (free moves), `NZ = NW + N * NH` (QP variables:
-/// control steps and constraint slacks), `NG = 2 * N * NH` (QP general rows); stable Rust has
-/// no generic const expressions, hence the redundant dimensions (checked at compile time).
+/// control steps and constraint slacks), `NG = N * NH` (QP rows, one elastic two-sided row per
+/// constraint and stage), `NR = NZ (NZ + 1) / 2` (the QP's packed triangular factor); stable
+/// Rust has no generic const expressions, hence the redundant dimensions (checked at compile
+/// time).
 ///
 /// All memory is inside the struct: construct once, then [`Controller::step`] neither
 /// allocates nor panics.
@@ -142,6 +144,7 @@ pub struct Controller<
     const NW: usize,
     const NZ: usize,
     const NG: usize,
+    const NR: usize,
 > where
     M: Model<NX, NU, NP, NY, NH>,
 {
@@ -157,8 +160,6 @@ pub struct Controller<
     x0: [f64; NX],
     xs: [[f64; NX]; N],
     hs: [[f64; NH]; N],
-    /// `∂h(x_{k+1})/∂w`.
-    gh: [[[f64; NW]; NH]; N],
     rk4: Rk4<NX, NU>,
     sens: Sensitivities<NX, NU>,
     jy: [[f64; NX]; NY],
@@ -167,8 +168,10 @@ pub struct Controller<
     r: [f64; NU],
     qt: [f64; NY],
     grad: [f64; NW],
-    hess: [[f64; NW]; NW],
-    qp: DenseQp<NZ, NG>,
+    /// The QP workspace. Its data also holds the stored linearisation's Gauss–Newton (or
+    /// difference) Hessian `data.h` and constraint rows `data.a[k·NH + i] = ∂h_i(x_{k+1})/∂w`,
+    /// written by `linearize` and read by `build_qp`, so they are not stored twice.
+    qp: DenseQp<NW, NZ, NG, NR>,
     reg: f64,
     hard_penalty: f64,
     cost: CostParts,
@@ -231,7 +234,8 @@ impl<
     const NW: usize,
     const NZ: usize,
     const NG: usize,
-> Default for Controller<M, NX, NU, NP, NY, NH, N, TC, NW, NZ, NG>
+    const NR: usize,
+> Default for Controller<M, NX, NU, NP, NY, NH, N, TC, NW, NZ, NG, NR>
 where
     M: Model<NX, NU, NP, NY, NH> + Default,
 {
@@ -252,7 +256,8 @@ impl<
     const NW: usize,
     const NZ: usize,
     const NG: usize,
-> Controller<M, NX, NU, NP, NY, NH, N, TC, NW, NZ, NG>
+    const NR: usize,
+> Controller<M, NX, NU, NP, NY, NH, N, TC, NW, NZ, NG, NR>
 where
     M: Model<NX, NU, NP, NY, NH> + Default,
 {
@@ -275,7 +280,8 @@ impl<
     const NW: usize,
     const NZ: usize,
     const NG: usize,
-> Controller<M, NX, NU, NP, NY, NH, N, TC, NW, NZ, NG>
+    const NR: usize,
+> Controller<M, NX, NU, NP, NY, NH, N, TC, NW, NZ, NG, NR>
 where
     M: Model<NX, NU, NP, NY, NH>,
 {
@@ -288,7 +294,8 @@ where
             assert!(TC >= 1 && TC <= N, "need 1 <= TC <= N");
             assert!(NW == NU * TC, "need NW = NU * TC");
             assert!(NZ == NW + N * NH, "need NZ = NW + N * NH");
-            assert!(NG == 2 * N * NH, "need NG = 2 * N * NH");
+            assert!(NG == N * NH, "need NG = N * NH");
+            assert!(NR == NZ * (NZ + 1) / 2, "need NR = NZ * (NZ + 1) / 2");
         }
         let (controller_index, mode) = match M::CONTROLLERS.first() {
             Some(c) => (0, c.initial_mode),
@@ -305,7 +312,6 @@ where
             x0: [0.0; NX],
             xs: [[0.0; NX]; N],
             hs: [[0.0; NH]; N],
-            gh: [[[0.0; NW]; NH]; N],
             rk4: Rk4::default(),
             sens: Sensitivities::default(),
             jy: [[0.0; NX]; NY],
@@ -314,7 +320,6 @@ where
             r: [0.0; NU],
             qt: [0.0; NY],
             grad: [0.0; NW],
-            hess: [[0.0; NW]; NW],
             qp: DenseQp::new(),
             reg: 0.0,
             hard_penalty: 0.0,
@@ -521,8 +526,10 @@ where
     }
 
     /// The last QP subproblem (its data, solution, multipliers and warm-start active set), for
-    /// inspection and benchmarks.
-    pub fn qp(&self) -> &DenseQp<NZ, NG> {
+    /// inspection and benchmarks. Its Hessian block `data.h` and rows `data.a` are the stored
+    /// linearisation's (the controller keeps them only there), so after a solve that ended
+    /// past a line-search step they belong to the new point, not to the QP that was solved.
+    pub fn qp(&self) -> &DenseQp<NW, NZ, NG, NR> {
         &self.qp
     }
 
@@ -549,7 +556,7 @@ where
                 };
                 if dh != 0.0 {
                     for a in 0..NW {
-                        g[a] += dh * self.gh[k][i][a];
+                        g[a] += dh * self.qp.data.a[k * NH + i][a];
                     }
                 }
             }
@@ -687,7 +694,7 @@ where
         let mut cost = CostParts::default();
         let mut hard = 0.0;
         self.grad = [0.0; NW];
-        self.hess = [[0.0; NW]; NW];
+        self.qp.data.h = [[0.0; NW]; NW];
         for k in 0..N {
             let m = k.min(TC - 1);
             let off = m * NU;
@@ -696,7 +703,7 @@ where
             for j in 0..NU {
                 cost.inputs += self.r[j] * u[j] * u[j];
                 self.grad[off + j] += 2.0 * self.r[j] * u[j];
-                self.hess[off + j][off + j] += 2.0 * self.r[j];
+                self.qp.data.h[off + j][off + j] += 2.0 * self.r[j];
             }
             self.rk4.integrate_with_sensitivities(
                 &self.model,
@@ -757,7 +764,7 @@ where
                         // `0..a + 1`, not `0..=a`: the inclusive range's exhaustion flag
                         // kept this inner loop from being unrolled.
                         for b in 0..a + 1 {
-                            self.hess[a][b] += ra * row[b];
+                            self.qp.data.h[a][b] += ra * row[b];
                         }
                     }
                 }
@@ -777,7 +784,7 @@ where
                         }
                     }
                 }
-                self.gh[k][i] = row;
+                self.qp.data.a[k * NH + i] = row;
                 if let Some(c) = M::CONSTRAINTS.get(i) {
                     let v = violation(h[i], c.lo, c.hi);
                     match c.soft {
@@ -790,69 +797,58 @@ where
         // Symmetrise (only the lower triangle was accumulated).
         for a in 0..NW {
             for b in 0..a {
-                self.hess[b][a] = self.hess[a][b];
+                self.qp.data.h[b][a] = self.qp.data.h[a][b];
             }
         }
         cost.total = cost.outputs + cost.inputs + cost.soft + cost.terminal;
         (cost, hard)
     }
 
-    /// Fills the QP in `z = [dw, s]` at the stored linearisation.
+    /// Fills the QP in `z = [dw, s]` at the stored linearisation: the dense block is `dw`
+    /// (Gauss–Newton Hessian, `μ` on the diagonal), each slack is a separable variable with
+    /// its own curvature, and each constraint and stage is one row
+    /// `lo − s ≤ h + ∇h·dw ≤ hi + s` (the slack relaxes both sides; a hard constraint's row
+    /// has no slack, and its slack variable is fixed at 0).
     fn build_qp(&mut self) {
         let d = &mut self.qp.data;
-        for a in 0..NZ {
-            for b in 0..NZ {
-                d.h[a][b] = 0.0;
-            }
-        }
         for a in 0..NW {
-            for b in 0..NW {
-                d.h[a][b] = self.hess[a][b];
-            }
-            d.h[a][a] += self.reg;
+            d.d[a] = self.reg;
             d.g[a] = self.grad[a];
             let j = a % NU;
             d.lb[a] = M::U_LO[j] - self.w[a];
             d.ub[a] = M::U_HI[j] - self.w[a];
         }
-        for row in d.a.iter_mut() {
-            *row = [0.0; NZ];
-        }
         for k in 0..N {
             for (i, c) in M::CONSTRAINTS.iter().enumerate() {
                 let sidx = NW + k * NH + i;
-                let (lo_row, hi_row) = (2 * (k * NH + i), 2 * (k * NH + i) + 1);
-                match c.soft {
+                let row = k * NH + i;
+                let relax = match c.soft {
                     // The slack's own term l1 s + l2 s²; l2 = 0 gets a tiny curvature so H
                     // stays SPD (s is then still the exact violation: its objective increases).
                     Some(p) => {
-                        d.h[sidx][sidx] = (2.0 * p.l2).max(1e-9);
+                        d.d[sidx] = (2.0 * p.l2).max(1e-9);
                         d.g[sidx] = p.l1;
                         d.lb[sidx] = 0.0;
                         d.ub[sidx] = f64::INFINITY;
+                        1.0
                     }
                     None => {
-                        d.h[sidx][sidx] = 1.0;
+                        d.d[sidx] = 1.0;
                         d.g[sidx] = 0.0;
                         d.lb[sidx] = 0.0;
                         d.ub[sidx] = 0.0;
+                        0.0
                     }
-                }
+                };
                 let h = self.hs[k][i];
-                // lo ≤ h + ∇h·dw + s.
-                d.a[lo_row][..NW].copy_from_slice(&self.gh[k][i]);
-                d.a[lo_row][sidx] = 1.0;
-                d.al[lo_row] = if c.lo == f64::NEG_INFINITY {
+                d.a_col[row] = sidx;
+                d.a_val[row] = relax;
+                d.al[row] = if c.lo == f64::NEG_INFINITY {
                     f64::NEG_INFINITY
                 } else {
                     c.lo - h
                 };
-                d.au[lo_row] = f64::INFINITY;
-                // h + ∇h·dw − s ≤ hi.
-                d.a[hi_row][..NW].copy_from_slice(&self.gh[k][i]);
-                d.a[hi_row][sidx] = -1.0;
-                d.al[hi_row] = f64::NEG_INFINITY;
-                d.au[hi_row] = if c.hi == f64::INFINITY {
+                d.au[row] = if c.hi == f64::INFINITY {
                     f64::INFINITY
                 } else {
                     c.hi - h
@@ -881,11 +877,10 @@ where
         let mut g = self.grad;
         for k in 0..N {
             for i in 0..NH {
-                let r = 2 * (k * NH + i);
-                let l = lam[r] + lam[r + 1];
+                let l = lam[k * NH + i];
                 if l != 0.0 {
                     for a in 0..NW {
-                        g[a] -= l * self.gh[k][i][a];
+                        g[a] -= l * self.qp.data.a[k * NH + i][a];
                     }
                 }
             }
@@ -919,11 +914,11 @@ where
     /// with both coordinates free are ever used.
     fn difference_hessian(&mut self, lam: &[f64; NG], lam_box: &[f64; NZ]) {
         let w0 = self.w;
-        let gn = self.hess;
+        let gn = self.qp.data.h;
         let g0 = self.lagrangian_gradient(lam);
         // The linearisation at `w0`, restored by copy afterwards (a few hundred numbers
         // instead of one more simulation with sensitivities).
-        let saved = (self.grad, self.gh, self.xs, self.hs);
+        let saved = (self.grad, self.qp.data.a, self.xs, self.hs);
         let mut hn = [[0.0; NW]; NW];
         for i in 0..NW {
             if lam_box[i] != 0.0 {
@@ -940,8 +935,8 @@ where
                 hn[a][i] = (gp[a] - g0[a]) / delta;
             }
         }
-        (self.grad, self.gh, self.xs, self.hs) = saved;
-        self.hess = gn;
+        (self.grad, self.qp.data.a, self.xs, self.hs) = saved;
+        self.qp.data.h = gn;
         for a in 0..NW {
             for b in 0..=a {
                 let fixed = lam_box[a] != 0.0 || lam_box[b] != 0.0;
@@ -970,14 +965,14 @@ where
             for b in 0..=a {
                 let fixed = lam_box[a] != 0.0 || lam_box[b] != 0.0;
                 let h = if a == b && fixed {
-                    self.hess[a][a]
+                    self.qp.data.h[a][a]
                 } else if fixed {
                     0.0
                 } else {
-                    self.hess[a][b] + self.soc[a][b]
+                    self.qp.data.h[a][b] + self.soc[a][b]
                 };
-                self.hess[a][b] = h;
-                self.hess[b][a] = h;
+                self.qp.data.h[a][b] = h;
+                self.qp.data.h[b][a] = h;
             }
         }
     }
@@ -985,7 +980,9 @@ where
     /// Largest absolute diagonal entry of the Hessian (at least 1): the scale for relative
     /// regularisation.
     fn hessian_scale(&self) -> f64 {
-        (0..NW).map(|a| self.hess[a][a].abs()).fold(1.0, f64::max)
+        (0..NW)
+            .map(|a| self.qp.data.h[a][a].abs())
+            .fold(1.0, f64::max)
     }
 
     /// One OCP solve from `x0` in the current mode, starting from the current controls (no
@@ -1046,7 +1043,7 @@ where
         } else {
             for iter in 0..self.settings.max_iter {
                 // The Gauss–Newton Hessian of this linearisation, to fall back on.
-                let gn_hess = self.hess;
+                let gn_hess = self.qp.data.h;
                 let mut reused = false;
                 let mut fell_back = false;
                 if newton {
@@ -1070,7 +1067,7 @@ where
                 if reused && !qp_status.is_solved() && qp_status != QpStatus::Infeasible {
                     // The reused correction does not fit here (indefinite on the current free
                     // set): Gauss–Newton for this iteration, a fresh difference Hessian next.
-                    self.hess = gn_hess;
+                    self.qp.data.h = gn_hess;
                     reused = false;
                     fell_back = true;
                     self.qp.cold_start();
@@ -1092,7 +1089,7 @@ where
                         .min(self.settings.reg_max.max(1e-2 * scale));
                     if retries == 9 && newton {
                         // Give up on the difference Hessian for this iteration.
-                        self.hess = gn_hess;
+                        self.qp.data.h = gn_hess;
                     }
                     self.qp.cold_start();
                     self.build_qp();
@@ -1133,7 +1130,7 @@ where
                 }
                 // Exact penalty for hard constraints: above the largest hard multiplier.
                 for (r, l) in lam.iter().enumerate() {
-                    let i = (r / 2) % NH.max(1);
+                    let i = r % NH.max(1);
                     if M::CONSTRAINTS.get(i).is_some_and(|c| c.soft.is_none()) {
                         self.hard_penalty = self.hard_penalty.max(2.0 * l.abs());
                     }
