@@ -182,10 +182,7 @@ fn non_latching_switch_returns() {
 #[test]
 fn pendulum_input_constraint_is_emitted_and_enforced() {
     assert_eq!(pendulum::NC, 1);
-    assert_eq!(
-        pendulum::NG,
-        2 * pendulum::N * NH + pendulum::TC * pendulum::NC
-    );
+    assert_eq!(pendulum::NG, pendulum::N * NH + pendulum::TC * pendulum::NC);
     let c = Model::INPUT_CONSTRAINTS[0];
     assert_eq!(
         (c.name, c.coeffs, c.lo),

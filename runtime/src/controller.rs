@@ -125,10 +125,11 @@ impl std::error::Error for ConfigError {}
 
 /// An NMPC controller for model `M`: Gauss–Newton SQP on the condensed, move-blocked OCP plus
 /// the TSOV mode supervisor. `NW = NU * TC` (free moves), `NZ = NW + N * NH` (QP variables:
-/// control steps and constraint slacks), `NG = 2 * N * NH + TC * NC` (QP general rows: two
-/// per path constraint and stage, then one per input constraint and free move, with
-/// `NC = M::INPUT_CONSTRAINTS.len()`); stable Rust has no generic const expressions, hence the
-/// redundant dimensions (checked at compile time).
+/// control steps and constraint slacks), `NG = N * NH + TC * NC` (QP rows: one elastic
+/// two-sided row per path constraint and stage, then one plain row per input constraint and
+/// free move, with `NC = M::INPUT_CONSTRAINTS.len()`), `NR = NZ (NZ + 1) / 2` (the QP's packed
+/// triangular factor); stable Rust has no generic const expressions, hence the redundant
+/// dimensions (checked at compile time).
 ///
 /// All memory is inside the struct: construct once, then [`Controller::step`] neither
 /// allocates nor panics.
@@ -145,6 +146,7 @@ pub struct Controller<
     const NW: usize,
     const NZ: usize,
     const NG: usize,
+    const NR: usize,
 > where
     M: Model<NX, NU, NP, NY, NH>,
 {
@@ -159,10 +161,7 @@ pub struct Controller<
     has_solution: bool,
     x0: [f64; NX],
     xs: [[f64; NX]; N],
-    ys: [[f64; NY]; N],
     hs: [[f64; NH]; N],
-    /// `∂h(x_{k+1})/∂w`.
-    gh: [[[f64; NW]; NH]; N],
     rk4: Rk4<NX, NU>,
     sens: Sensitivities<NX, NU>,
     jy: [[f64; NX]; NY],
@@ -171,12 +170,27 @@ pub struct Controller<
     r: [f64; NU],
     qt: [f64; NY],
     grad: [f64; NW],
-    hess: [[f64; NW]; NW],
-    qp: DenseQp<NZ, NG>,
+    /// The QP workspace. Its data also holds the stored linearisation's Gauss–Newton (or
+    /// difference) Hessian `data.h` and constraint rows `data.a[k·NH + i] = ∂h_i(x_{k+1})/∂w`,
+    /// written by `linearize` and read by `build_qp`, so they are not stored twice.
+    qp: DenseQp<NW, NZ, NG, NR>,
     reg: f64,
     hard_penalty: f64,
     cost: CostParts,
     info: SolveInfo,
+    /// Linearisations run by the current `solve_ocp` (reported in `SolveInfo`).
+    lin_count: usize,
+    /// Second-order correction `S = ∇²L − H_GN` of the last difference Hessian, on the
+    /// coordinates that were free then (zero elsewhere), in the coordinates of `w` (shifted with
+    /// it). Reused with the fresh Gauss–Newton part while the iterates contract, so the
+    /// linearisations of a difference Hessian (one per free coordinate) are paid rarely.
+    soc: [[f64; NW]; NW],
+    /// `soc` holds a correction for the current mode and parameters.
+    soc_valid: bool,
+    /// Mode `soc` was computed in.
+    soc_mode: usize,
+    /// Parameters `soc` was computed with.
+    soc_params: [f64; NP],
 }
 
 /// Clamps every move of `w` into the input bounds; NaN becomes the bound-clamped zero.
@@ -298,7 +312,8 @@ impl<
     const NW: usize,
     const NZ: usize,
     const NG: usize,
-> Default for Controller<M, NX, NU, NP, NY, NH, N, TC, NW, NZ, NG>
+    const NR: usize,
+> Default for Controller<M, NX, NU, NP, NY, NH, N, TC, NW, NZ, NG, NR>
 where
     M: Model<NX, NU, NP, NY, NH> + Default,
 {
@@ -319,7 +334,8 @@ impl<
     const NW: usize,
     const NZ: usize,
     const NG: usize,
-> Controller<M, NX, NU, NP, NY, NH, N, TC, NW, NZ, NG>
+    const NR: usize,
+> Controller<M, NX, NU, NP, NY, NH, N, TC, NW, NZ, NG, NR>
 where
     M: Model<NX, NU, NP, NY, NH> + Default,
 {
@@ -342,7 +358,8 @@ impl<
     const NW: usize,
     const NZ: usize,
     const NG: usize,
-> Controller<M, NX, NU, NP, NY, NH, N, TC, NW, NZ, NG>
+    const NR: usize,
+> Controller<M, NX, NU, NP, NY, NH, N, TC, NW, NZ, NG, NR>
 where
     M: Model<NX, NU, NP, NY, NH>,
 {
@@ -356,9 +373,10 @@ where
             assert!(NW == NU * TC, "need NW = NU * TC");
             assert!(NZ == NW + N * NH, "need NZ = NW + N * NH");
             assert!(
-                NG == 2 * N * NH + TC * M::INPUT_CONSTRAINTS.len(),
-                "need NG = 2 * N * NH + TC * M::INPUT_CONSTRAINTS.len()"
+                NG == N * NH + TC * M::INPUT_CONSTRAINTS.len(),
+                "need NG = N * NH + TC * M::INPUT_CONSTRAINTS.len()"
             );
+            assert!(NR == NZ * (NZ + 1) / 2, "need NR = NZ * (NZ + 1) / 2");
         }
         let (controller_index, mode) = match M::CONTROLLERS.first() {
             Some(c) => (0, c.initial_mode),
@@ -374,9 +392,7 @@ where
             has_solution: false,
             x0: [0.0; NX],
             xs: [[0.0; NX]; N],
-            ys: [[0.0; NY]; N],
             hs: [[0.0; NH]; N],
-            gh: [[[0.0; NW]; NH]; N],
             rk4: Rk4::default(),
             sens: Sensitivities::default(),
             jy: [[0.0; NX]; NY],
@@ -385,12 +401,16 @@ where
             r: [0.0; NU],
             qt: [0.0; NY],
             grad: [0.0; NW],
-            hess: [[0.0; NW]; NW],
             qp: DenseQp::new(),
             reg: 0.0,
             hard_penalty: 0.0,
             cost: CostParts::default(),
             info: SolveInfo::default(),
+            lin_count: 0,
+            soc: [[0.0; NW]; NW],
+            soc_valid: false,
+            soc_mode: 0,
+            soc_params: [0.0; NP],
         };
         ctl.reset();
         ctl
@@ -556,20 +576,24 @@ where
         }
     }
 
-    /// Outputs `y(x_1) … y(x_N)` of the stored prediction.
-    pub fn predicted_outputs(&self) -> &[[f64; NY]; N] {
-        &self.ys
+    /// Outputs `y(x_1) … y(x_N)` of the stored prediction, evaluated on demand with the
+    /// current parameters (the linearisation computes only the outputs the cost weighs, so
+    /// report-only outputs are not stored).
+    pub fn predicted_outputs(&self) -> [[f64; NY]; N] {
+        let mut ys = [[0.0; NY]; N];
+        for (y, x) in ys.iter_mut().zip(&self.xs) {
+            self.model.outputs(x, &self.params, y);
+        }
+        ys
     }
 
-    /// Outputs `y(x_k)`, `k = 0..=N` (`None` beyond `N`); `k = 0` is evaluated on demand.
+    /// Outputs `y(x_k)`, `k = 0..=N` (`None` beyond `N`), evaluated on demand with the
+    /// current parameters.
     pub fn outputs_at(&self, k: usize) -> Option<[f64; NY]> {
-        if k == 0 {
-            let mut y = [0.0; NY];
-            self.model.outputs(&self.x0, &self.params, &mut y);
-            Some(y)
-        } else {
-            self.ys.get(k - 1).copied()
-        }
+        let x = self.state_at(k)?;
+        let mut y = [0.0; NY];
+        self.model.outputs(x, &self.params, &mut y);
+        Some(y)
     }
 
     /// Constraint values `h(x_1) … h(x_N)` of the stored prediction.
@@ -583,8 +607,10 @@ where
     }
 
     /// The last QP subproblem (its data, solution, multipliers and warm-start active set), for
-    /// inspection and benchmarks.
-    pub fn qp(&self) -> &DenseQp<NZ, NG> {
+    /// inspection and benchmarks. Its Hessian block `data.h` and rows `data.a` are the stored
+    /// linearisation's (the controller keeps them only there), so after a solve that ended
+    /// past a line-search step they belong to the new point, not to the QP that was solved.
+    pub fn qp(&self) -> &DenseQp<NW, NZ, NG, NR> {
         &self.qp
     }
 
@@ -611,7 +637,7 @@ where
                 };
                 if dh != 0.0 {
                     for a in 0..NW {
-                        g[a] += dh * self.gh[k][i][a];
+                        g[a] += dh * self.qp.data.a[k * NH + i][a];
                     }
                 }
             }
@@ -639,6 +665,16 @@ where
     pub fn shift_warm_start(&mut self) {
         if TC > 1 {
             self.w.copy_within(NU.., 0);
+            // The stored second-order correction moves with the controls: new move `m` was
+            // old move `min(m + 1, TC − 1)`.
+            let old = self.soc;
+            for a in 0..NW {
+                let oa = (a + NU).min(NW - NU + a % NU);
+                for b in 0..NW {
+                    let ob = (b + NU).min(NW - NU + b % NU);
+                    self.soc[a][b] = old[oa][ob];
+                }
+            }
         }
     }
 
@@ -738,7 +774,7 @@ where
         let mut cost = CostParts::default();
         let mut hard = 0.0;
         self.grad = [0.0; NW];
-        self.hess = [[0.0; NW]; NW];
+        self.qp.data.h = [[0.0; NW]; NW];
         for k in 0..N {
             let m = k.min(TC - 1);
             let off = m * NU;
@@ -747,7 +783,7 @@ where
             for j in 0..NU {
                 cost.inputs += self.r[j] * u[j] * u[j];
                 self.grad[off + j] += 2.0 * self.r[j] * u[j];
-                self.hess[off + j][off + j] += 2.0 * self.r[j];
+                self.qp.data.h[off + j][off + j] += 2.0 * self.r[j];
             }
             self.rk4.integrate_with_sensitivities(
                 &self.model,
@@ -758,13 +794,16 @@ where
                 M::SUBSTEPS,
                 &mut self.sens,
             );
-            // S ← A S + B E_m. Columns beyond the moves used so far stay zero.
+            // S ← A S + B E_m. Columns beyond the moves used so far stay zero. The row
+            // products run over all NW columns: the trailing ones add `a · 0`, which changes
+            // no value, and a fixed trip count is unrolled and vectorised (a bound of `ncols`
+            // cost more in loop control than it saved in multiplications).
             let ncols = (m + 1) * NU;
             let mut sn = [[0.0; NW]; NX];
             for i in 0..NX {
                 for (l, &a) in self.sens.a[i].iter().enumerate() {
                     if a != 0.0 {
-                        for c in 0..ncols {
+                        for c in 0..NW {
                             sn[i][c] += a * s[l][c];
                         }
                     }
@@ -776,11 +815,11 @@ where
             s = sn;
             self.xs[k] = x;
 
-            // Outputs: residual rows J_i = ∂y_i/∂w = jy_i S.
+            // Outputs: residual rows J_i = ∂y_i/∂w = jy_i S. Only the outputs this mode
+            // weighs are computed (the rows of the others, weight 0, are skipped below).
             let mut y = [0.0; NY];
             self.model
-                .outputs_jacobian(&x, &self.params, &mut y, &mut self.jy);
-            self.ys[k] = y;
+                .cost_outputs_jacobian(self.mode, &x, &self.params, &mut y, &mut self.jy);
             for i in 0..NY {
                 let terminal = if k == N - 1 { self.qt[i] } else { 0.0 };
                 cost.outputs += self.q[i] * y[i] * y[i];
@@ -792,7 +831,7 @@ where
                 let mut row = [0.0; NW];
                 for (l, &d) in self.jy[i].iter().enumerate() {
                     if d != 0.0 {
-                        for c in 0..ncols {
+                        for c in 0..NW {
                             row[c] += d * s[l][c];
                         }
                     }
@@ -802,8 +841,10 @@ where
                     self.grad[a] += two_w * y[i] * row[a];
                     let ra = two_w * row[a];
                     if ra != 0.0 {
-                        for b in 0..=a {
-                            self.hess[a][b] += ra * row[b];
+                        // `0..a + 1`, not `0..=a`: the inclusive range's exhaustion flag
+                        // kept this inner loop from being unrolled.
+                        for b in 0..a + 1 {
+                            self.qp.data.h[a][b] += ra * row[b];
                         }
                     }
                 }
@@ -818,12 +859,12 @@ where
                 let mut row = [0.0; NW];
                 for (l, &d) in self.jh[i].iter().enumerate() {
                     if d != 0.0 {
-                        for c in 0..ncols {
+                        for c in 0..NW {
                             row[c] += d * s[l][c];
                         }
                     }
                 }
-                self.gh[k][i] = row;
+                self.qp.data.a[k * NH + i] = row;
                 if let Some(c) = M::CONSTRAINTS.get(i) {
                     let v = violation(h[i], c.lo, c.hi);
                     match c.soft {
@@ -836,86 +877,83 @@ where
         // Symmetrise (only the lower triangle was accumulated).
         for a in 0..NW {
             for b in 0..a {
-                self.hess[b][a] = self.hess[a][b];
+                self.qp.data.h[b][a] = self.qp.data.h[a][b];
             }
         }
         cost.total = cost.outputs + cost.inputs + cost.soft + cost.terminal;
         (cost, hard)
     }
 
-    /// Fills the QP in `z = [dw, s]` at the stored linearisation.
+    /// Fills the QP in `z = [dw, s]` at the stored linearisation: the dense block is `dw`
+    /// (Gauss–Newton Hessian, `μ` on the diagonal), each slack is a separable variable with
+    /// its own curvature, and each constraint and stage is one row
+    /// `lo − s ≤ h + ∇h·dw ≤ hi + s` (the slack relaxes both sides; a hard constraint's row
+    /// has no slack, and its slack variable is fixed at 0).
     fn build_qp(&mut self) {
         let d = &mut self.qp.data;
-        for a in 0..NZ {
-            for b in 0..NZ {
-                d.h[a][b] = 0.0;
-            }
-        }
         for a in 0..NW {
-            for b in 0..NW {
-                d.h[a][b] = self.hess[a][b];
-            }
-            d.h[a][a] += self.reg;
+            d.d[a] = self.reg;
             d.g[a] = self.grad[a];
             let j = a % NU;
             d.lb[a] = M::U_LO[j] - self.w[a];
             d.ub[a] = M::U_HI[j] - self.w[a];
         }
-        for row in d.a.iter_mut() {
-            *row = [0.0; NZ];
-        }
         for k in 0..N {
             for (i, c) in M::CONSTRAINTS.iter().enumerate() {
                 let sidx = NW + k * NH + i;
-                let (lo_row, hi_row) = (2 * (k * NH + i), 2 * (k * NH + i) + 1);
-                match c.soft {
+                let row = k * NH + i;
+                let relax = match c.soft {
                     // The slack's own term l1 s + l2 s²; l2 = 0 gets a tiny curvature so H
                     // stays SPD (s is then still the exact violation: its objective increases).
                     Some(p) => {
-                        d.h[sidx][sidx] = (2.0 * p.l2).max(1e-9);
+                        d.d[sidx] = (2.0 * p.l2).max(1e-9);
                         d.g[sidx] = p.l1;
                         d.lb[sidx] = 0.0;
                         d.ub[sidx] = f64::INFINITY;
+                        1.0
                     }
                     None => {
-                        d.h[sidx][sidx] = 1.0;
+                        d.d[sidx] = 1.0;
                         d.g[sidx] = 0.0;
                         d.lb[sidx] = 0.0;
                         d.ub[sidx] = 0.0;
+                        0.0
                     }
-                }
+                };
                 let h = self.hs[k][i];
-                // lo ≤ h + ∇h·dw + s.
-                d.a[lo_row][..NW].copy_from_slice(&self.gh[k][i]);
-                d.a[lo_row][sidx] = 1.0;
-                d.al[lo_row] = if c.lo == f64::NEG_INFINITY {
+                d.a_col[row] = sidx;
+                d.a_val[row] = relax;
+                d.al[row] = if c.lo == f64::NEG_INFINITY {
                     f64::NEG_INFINITY
                 } else {
                     c.lo - h
                 };
-                d.au[lo_row] = f64::INFINITY;
-                // h + ∇h·dw − s ≤ hi.
-                d.a[hi_row][..NW].copy_from_slice(&self.gh[k][i]);
-                d.a[hi_row][sidx] = -1.0;
-                d.al[hi_row] = f64::NEG_INFINITY;
-                d.au[hi_row] = if c.hi == f64::INFINITY {
+                d.au[row] = if c.hi == f64::INFINITY {
                     f64::INFINITY
                 } else {
                     c.hi - h
                 };
             }
         }
-        // Hard linear input constraints, one row per free move after the path rows:
-        // lo ≤ a·(w_m + dw_m) ≤ hi. Linear, so the QP enforces them exactly at the step.
+        // Hard linear input constraints, one plain row (no slack: `a_val = 0`) per free move
+        // after the path rows: lo ≤ a·(w_m + dw_m) ≤ hi. Linear, so the QP enforces them
+        // exactly at the step.
         let nc = M::INPUT_CONSTRAINTS.len();
         for m in 0..TC {
             for (c, ic) in M::INPUT_CONSTRAINTS.iter().enumerate() {
-                let r = 2 * N * NH + m * nc + c;
-                let (Some(row), Some(al), Some(au)) =
-                    (d.a.get_mut(r), d.al.get_mut(r), d.au.get_mut(r))
-                else {
+                let r = N * NH + m * nc + c;
+                let (Some(row), Some(col), Some(val), Some(al), Some(au)) = (
+                    d.a.get_mut(r),
+                    d.a_col.get_mut(r),
+                    d.a_val.get_mut(r),
+                    d.al.get_mut(r),
+                    d.au.get_mut(r),
+                ) else {
                     continue;
                 };
+                *col = 0;
+                *val = 0.0;
+                *row = [0.0; NW];
                 let mut value = 0.0;
                 for (j, &a) in ic.coeffs.iter().enumerate() {
                     row[m * NU + j] = a;
@@ -955,11 +993,10 @@ where
         let mut g = self.grad;
         for k in 0..N {
             for i in 0..NH {
-                let r = 2 * (k * NH + i);
-                let l = lam[r] + lam[r + 1];
+                let l = lam[k * NH + i];
                 if l != 0.0 {
                     for a in 0..NW {
-                        g[a] -= l * self.gh[k][i][a];
+                        g[a] -= l * self.qp.data.a[k * NH + i][a];
                     }
                 }
             }
@@ -967,7 +1004,7 @@ where
         let nc = M::INPUT_CONSTRAINTS.len();
         for m in 0..TC {
             for (c, ic) in M::INPUT_CONSTRAINTS.iter().enumerate() {
-                let l = lam.get(2 * N * NH + m * nc + c).copied().unwrap_or(0.0);
+                let l = lam.get(N * NH + m * nc + c).copied().unwrap_or(0.0);
                 if l != 0.0 {
                     for (j, &a) in ic.coeffs.iter().enumerate() {
                         g[m * NU + j] -= l * a;
@@ -978,47 +1015,91 @@ where
         g
     }
 
-    /// Replaces the Gauss–Newton Hessian by the Lagrangian Hessian from central differences of
-    /// the exact (sensitivity-based) gradient, then restores the linearisation at `self.w`.
-    /// Used only when Gauss–Newton stops contracting (large residuals), where its linear rate
-    /// would need hundreds of iterations to reach `tol_step`. Central rather than forward
-    /// differences (`2·NW` linearisations instead of `NW`): on the fish closed loop forward
-    /// differences ended three steps in `MinStep` instead of one.
+    /// [`Controller::linearize`], counted for `SolveInfo::linearizations`.
+    fn relinearize(&mut self) -> (CostParts, f64) {
+        self.lin_count += 1;
+        self.linearize()
+    }
+
+    /// Replaces the Gauss–Newton Hessian by the Lagrangian Hessian from forward differences of
+    /// the exact (sensitivity-based) gradient, then restores the linearisation at `self.w`, and
+    /// stores the second-order correction `S = ∇²L − H_GN` in `soc` for reuse. Used only when
+    /// Gauss–Newton stops contracting (large residuals), where its linear rate would need
+    /// hundreds of iterations to reach `tol_step`, and again only when a reused correction stops
+    /// contracting.
     ///
-    /// Coordinates held at a bound by the last QP (`lam_box ≠ 0`) are decoupled (their rows
-    /// and columns replaced by the Gauss–Newton diagonal): second-order conditions only make
-    /// the Hessian positive on the free coordinates, and the QP needs it positive definite.
-    /// While the active set holds this leaves the step unchanged.
+    /// Forward differences (one linearisation per free coordinate) rather than central ones
+    /// (two): the Hessian only shapes the step, and with the contraction check in `solve_ocp`
+    /// an O(δ) error costs at most a refresh. On the 800-step closed loops of both
+    /// configurations forward differences with `δ = 5e-7 (1 + |w_i|)` converged on as many
+    /// steps as central ones (paper: 774 against 774; `δ = 2e-8` lost 13, rounding), at 35 %
+    /// fewer linearisations. (Without reuse, forward differences had ended more steps in
+    /// `MinStep`.)
+    ///
+    /// Coordinates held at a bound by the last QP (`lam_box ≠ 0`) are decoupled (see
+    /// [`Controller::apply_soc`]), so their columns are not differenced at all: only entries
+    /// with both coordinates free are ever used.
     fn difference_hessian(&mut self, lam: &[f64; NG], lam_box: &[f64; NZ]) {
         let w0 = self.w;
+        let gn = self.qp.data.h;
+        let g0 = self.lagrangian_gradient(lam);
+        // The linearisation at `w0`, restored by copy afterwards (a few hundred numbers
+        // instead of one more simulation with sensitivities).
+        let saved = (self.grad, self.qp.data.a, self.xs, self.hs);
         let mut hn = [[0.0; NW]; NW];
         for i in 0..NW {
-            // δ ≈ ε^{1/3}: balances the O(δ²) truncation against the O(ε/δ) rounding.
-            let delta = 6e-6 * (1.0 + w0[i].abs());
+            if lam_box[i] != 0.0 {
+                continue;
+            }
+            // Above √ε ≈ 1.5e-8, where the gradient's rounding (it sums hundreds of terms)
+            // would dominate; measured, see above.
+            let delta = 5e-7 * (1.0 + w0[i].abs());
             self.w[i] = w0[i] + delta;
-            self.linearize();
+            self.relinearize();
             let gp = self.lagrangian_gradient(lam);
-            self.w[i] = w0[i] - delta;
-            self.linearize();
-            let gm = self.lagrangian_gradient(lam);
             self.w[i] = w0[i];
             for a in 0..NW {
-                hn[a][i] = (gp[a] - gm[a]) / (2.0 * delta);
+                hn[a][i] = (gp[a] - g0[a]) / delta;
             }
         }
-        self.linearize();
+        (self.grad, self.qp.data.a, self.xs, self.hs) = saved;
+        self.qp.data.h = gn;
         for a in 0..NW {
             for b in 0..=a {
                 let fixed = lam_box[a] != 0.0 || lam_box[b] != 0.0;
-                let s = if a == b && fixed {
-                    self.hess[a][a]
+                let s = if fixed {
+                    0.0
+                } else {
+                    0.5 * (hn[a][b] + hn[b][a]) - gn[a][b]
+                };
+                self.soc[a][b] = s;
+                self.soc[b][a] = s;
+            }
+        }
+        self.soc_valid = true;
+        self.soc_mode = self.mode;
+        self.soc_params = self.params;
+        self.apply_soc(lam_box);
+    }
+
+    /// `H ← H_GN + S` with the stored correction, the coordinates held at a bound by the last
+    /// QP (`lam_box ≠ 0`) decoupled: their rows and columns replaced by the Gauss–Newton
+    /// diagonal. Second-order conditions only make the Hessian positive on the free
+    /// coordinates, and the QP needs it positive definite; while the active set holds this
+    /// leaves the step unchanged.
+    fn apply_soc(&mut self, lam_box: &[f64; NZ]) {
+        for a in 0..NW {
+            for b in 0..=a {
+                let fixed = lam_box[a] != 0.0 || lam_box[b] != 0.0;
+                let h = if a == b && fixed {
+                    self.qp.data.h[a][a]
                 } else if fixed {
                     0.0
                 } else {
-                    0.5 * (hn[a][b] + hn[b][a])
+                    self.qp.data.h[a][b] + self.soc[a][b]
                 };
-                self.hess[a][b] = s;
-                self.hess[b][a] = s;
+                self.qp.data.h[a][b] = h;
+                self.qp.data.h[b][a] = h;
             }
         }
     }
@@ -1026,7 +1107,9 @@ where
     /// Largest absolute diagonal entry of the Hessian (at least 1): the scale for relative
     /// regularisation.
     fn hessian_scale(&self) -> f64 {
-        (0..NW).map(|a| self.hess[a][a].abs()).fold(1.0, f64::max)
+        (0..NW)
+            .map(|a| self.qp.data.h[a][a].abs())
+            .fold(1.0, f64::max)
     }
 
     /// One OCP solve from `x0` in the current mode, starting from the current controls (no
@@ -1048,7 +1131,23 @@ where
         };
         self.reg = self.settings.reg_min;
         self.hard_penalty = 1.0;
+        self.lin_count = 0;
+        // A stored second-order correction is reused only for the problem it was computed
+        // for: same mode and parameters, and controls that came from a solve (shifted with
+        // them by `shift_warm_start`).
+        if !(self.settings.newton_fallback
+            && self.settings.reuse_hessian
+            && self.has_solution
+            && self.soc_mode == self.mode
+            && self.soc_params == self.params)
+        {
+            self.soc_valid = false;
+        }
+        // `newton`: second-order iterations (Gauss–Newton plus the correction `soc`);
+        // `reuse_ok`: the last iteration was in the confirmed local regime, so the next one
+        // may reuse `soc` instead of recomputing it by differences.
         let mut newton = false;
+        let mut reuse_ok = false;
         let mut prev_step = f64::INFINITY;
         let mut lam = [0.0; NG];
 
@@ -1059,7 +1158,7 @@ where
             .chain(&self.r)
             .chain(&self.qt)
             .all(|v| v.is_finite());
-        let (mut cost, mut hard) = self.linearize();
+        let (mut cost, mut hard) = self.relinearize();
         info.status = SqpStatus::MaxIterations;
         if !params_ok
             || !weights_ok
@@ -1070,9 +1169,20 @@ where
             info.status = SqpStatus::NonFiniteInput;
         } else {
             for iter in 0..self.settings.max_iter {
+                // The Gauss–Newton Hessian of this linearisation, to fall back on.
+                let gn_hess = self.qp.data.h;
+                let mut reused = false;
+                let mut fell_back = false;
                 if newton {
                     let lam_box = self.qp.lam_box;
-                    self.difference_hessian(&lam, &lam_box);
+                    // Reused only in the local regime (the last step below `tol_reuse`): far
+                    // out a fresh Hessian steers the iterates into the same basin as always.
+                    if !(reuse_ok && self.soc_valid && self.settings.reuse_hessian) {
+                        self.difference_hessian(&lam, &lam_box);
+                    } else {
+                        self.apply_soc(&lam_box);
+                        reused = true;
+                    }
                     // The line search globalises; μ only has to make H definite.
                     self.reg = self.settings.reg_min;
                 }
@@ -1081,7 +1191,22 @@ where
                 self.build_qp();
                 let mut qp_status = self.qp.solve(&qp_settings);
                 info.qp_iterations += self.qp.iterations;
+                if reused && !qp_status.is_solved() && qp_status != QpStatus::Infeasible {
+                    // The reused correction does not fit here (indefinite on the current free
+                    // set): Gauss–Newton for this iteration, a fresh difference Hessian next.
+                    self.qp.data.h = gn_hess;
+                    reused = false;
+                    fell_back = true;
+                    self.qp.cold_start();
+                    self.build_qp();
+                    qp_status = self.qp.solve(&qp_settings);
+                    info.qp_iterations += self.qp.iterations;
+                }
                 let mut retries = 0;
+                // Whether the Hessian of this iteration was used as built (no fall-back, no
+                // regularisation beyond `reg_min`): only then may its step confirm the local
+                // regime.
+                let clean = !fell_back && qp_status.is_solved();
                 while !qp_status.is_solved() && qp_status != QpStatus::Infeasible && retries < 10 {
                     // Relative to the Hessian's scale: near the target the output Jacobians
                     // reach 1e6 and an absolute μ would be lost in rounding.
@@ -1091,7 +1216,7 @@ where
                         .min(self.settings.reg_max.max(1e-2 * scale));
                     if retries == 9 && newton {
                         // Give up on the difference Hessian for this iteration.
-                        self.linearize();
+                        self.qp.data.h = gn_hess;
                     }
                     self.qp.cold_start();
                     self.build_qp();
@@ -1132,8 +1257,8 @@ where
                 }
                 // Exact penalty for hard constraints: above the largest hard multiplier.
                 // (Only the path rows: the input rows are enforced exactly, not penalised.)
-                for (r, l) in lam.iter().enumerate().take(2 * N * NH) {
-                    let i = (r / 2) % NH.max(1);
+                for (r, l) in lam.iter().enumerate().take(N * NH) {
+                    let i = r % NH.max(1);
                     if M::CONSTRAINTS.get(i).is_some_and(|c| c.soft.is_none()) {
                         self.hard_penalty = self.hard_penalty.max(2.0 * l.abs());
                     }
@@ -1182,7 +1307,7 @@ where
                     clamp_moves(&mut w_trial, &M::U_LO, &M::U_HI);
                     let (c_trial, h_trial) = if ls == 0 {
                         self.w = w_trial;
-                        let r = self.linearize();
+                        let r = self.relinearize();
                         self.w = w_old;
                         linearized_trial = Some(r);
                         r
@@ -1204,7 +1329,13 @@ where
                 }
                 if !accepted {
                     // The stored linearisation is the rejected trial's: restore `w`'s.
-                    (cost, hard) = self.linearize();
+                    (cost, hard) = self.relinearize();
+                    if reused {
+                        // The reused correction misled the step: retry from the same point
+                        // with a fresh difference Hessian instead of giving up.
+                        reuse_ok = false;
+                        continue;
+                    }
                     info.status = SqpStatus::MinStep;
                     break;
                 }
@@ -1224,12 +1355,29 @@ where
                 {
                     newton = true;
                     self.reg = self.settings.reg_min;
+                    // A correction carried over from the previous control step is tried when
+                    // this Gauss–Newton step already was a clean one in the local regime.
+                    reuse_ok = clean && step_norm <= self.settings.tol_reuse;
+                } else if newton {
+                    // The local regime: a step below `tol_reuse` whose Hessian was positive
+                    // definite as built (a clean QP: no fall-back, no regularisation), and,
+                    // when the correction was already reused, that still contracted by
+                    // `newton_refresh`. Otherwise the next iteration pays for a fresh
+                    // difference Hessian, as without reuse. Requiring a definite Hessian keeps
+                    // the iterates near saddles and in indefinite regions on the path of fresh
+                    // Hessians (measured: without it one closed-loop step of the default
+                    // configuration converged to a different local minimum); once the
+                    // Hessian is definite and the step small, Newton's local convergence
+                    // tolerates the stale correction and ends at the same point.
+                    let contracted = step_norm <= self.settings.newton_refresh * prev_step;
+                    reuse_ok =
+                        clean && step_norm <= self.settings.tol_reuse && (!reused || contracted);
                 }
                 prev_step = step_norm;
                 self.w = w_trial;
                 (cost, hard) = match linearized_trial {
                     Some(r) => r,
-                    None => self.linearize(),
+                    None => self.relinearize(),
                 };
                 // Stagnation: the accepted move is below the step tolerance although the full
                 // step was not (μ or the line search shrank it). This happens where the problem
@@ -1263,6 +1411,7 @@ where
         }
         info.cost = cost;
         info.res_ineq = hard;
+        info.linearizations = self.lin_count;
         self.cost = cost;
         self.has_solution = true;
         if let (Some(start), Some(now)) = (t0, self.now()) {

@@ -3,9 +3,19 @@
 //!
 //! ```text
 //! minimise ½ zᵀ H z + gᵀ z   subject to   lb ≤ z ≤ ub,   al ≤ A z ≤ au
+//!
+//! H = [H_d 0; 0 0] + diag(d)
+//! row r:   al_r ≤ a_r·z_D + c_r z_{j_r}   and   a_r·z_D − c_r z_{j_r} ≤ au_r
 //! ```
-//! with `H` symmetric positive definite, `z ∈ ℝᴺ`, `A ∈ ℝᴹˣᴺ`; infinite bounds are absent
-//! constraints.
+//! with `H` symmetric positive definite, `z ∈ ℝᴺ`; infinite bounds are absent constraints.
+//! The first `ND` variables `z_D` form the dense block (`H_d ∈ ℝᴺᴰˣᴺᴰ`, dense row parts
+//! `a_r ∈ ℝᴺᴰ`); the others have only the diagonal curvature `d_i`. A row's extra entry
+//! `c_r` at column `j_r` relaxes *both* sides (an elastic row, `al − c s ≤ a·z_D ≤ au + c s`);
+//! `c_r = 0` is the plain two-sided row `al ≤ a·z_D ≤ au`. With `ND = N` and no extra entries
+//! this is a general dense QP. The structure is the controller's: `z = [dw, s]`, each slack
+//! `s` has its own curvature `2 l2` and softens its constraint's row on both sides, so a
+//! dense `H` and lo/hi row pairs would hold `(N − ND)·(N + 2M)` zeros and every row twice
+//! (about 10 KB of the fish's 25-variable QP), and multiply by them.
 //!
 //! Why a dual active-set method: the SQP needs QP solutions exact to rounding (it converges to
 //! ~1e-10 in step norm, which an interior-point method reaches only with many extra
@@ -20,14 +30,22 @@
 //! `J = L⁻ᵀ Q` and `Jᵀ N_A = [R; 0]` for the active normals `N_A`, updated by Givens rotations
 //! on each add/drop (O(N²) each).
 //!
-//! Constraint ids: `i < N` is `z_i ≥ lb_i`; `N + i` is `z_i ≤ ub_i`; `2N + r` is
-//! `a_r z ≥ al_r`; `2N + M + r` is `a_r z ≤ au_r`.
+//! Constraint ids: `i < N` is `z_i ≥ lb_i`; `N + i` is `z_i ≤ ub_i`; `2N + r` is row `r`'s
+//! lower side, `2N + M + r` its upper side.
 #![allow(clippy::indexing_slicing)]
 // all indices are loop counters or ids checked against N, M
 // Matrix code reads best with explicit row/column counters.
 #![allow(clippy::needless_range_loop)]
 
-use crate::linalg::{cholesky_in_place, dot, solve_lower_in_place, solve_lower_transpose_in_place};
+use crate::linalg::dot;
+
+/// Offset of entry `minor ≤ major` in a packed triangle: `L[major][minor]` of a lower
+/// triangle stored by rows, or `R[minor][major]` of an upper triangle stored by columns (the
+/// same layout).
+#[inline]
+fn tri(major: usize, minor: usize) -> usize {
+    major * (major + 1) / 2 + minor
+}
 
 /// Outcome of a QP solve.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -54,36 +72,59 @@ impl QpStatus {
     }
 }
 
-/// Problem data of a dense QP with `N` variables and `M` general rows (see the module docs).
+/// Problem data of a QP with `N` variables, the first `ND` of them a dense block, and `M`
+/// general rows (see the module docs).
 #[derive(Clone, Debug)]
-pub struct QpData<const N: usize, const M: usize> {
-    /// Hessian (symmetric; only the lower triangle is read).
-    pub h: [[f64; N]; N],
+pub struct QpData<const ND: usize, const N: usize, const M: usize> {
+    /// Hessian block `H_d` of the first `ND` variables (symmetric; only the lower triangle is
+    /// read).
+    pub h: [[f64; ND]; ND],
+    /// Diagonal curvature `d`, added to `H_d`'s diagonal for `i < ND` (a regularisation) and
+    /// the only curvature of variable `i ≥ ND`.
+    pub d: [f64; N],
     /// Linear term.
     pub g: [f64; N],
     /// Variable lower bounds (`-inf` when absent).
     pub lb: [f64; N],
     /// Variable upper bounds (`+inf` when absent).
     pub ub: [f64; N],
-    /// General constraint rows.
-    pub a: [[f64; N]; M],
+    /// Dense parts `a_r` of the general rows (over the first `ND` variables).
+    pub a: [[f64; ND]; M],
+    /// Column `j_r < N` of each row's extra entry.
+    pub a_col: [usize; M],
+    /// Value `c_r` of each row's extra entry, which relaxes both sides (`0`: a plain row).
+    pub a_val: [f64; M],
     /// Row lower bounds (`-inf` when absent).
     pub al: [f64; M],
     /// Row upper bounds (`+inf` when absent).
     pub au: [f64; M],
 }
 
-impl<const N: usize, const M: usize> Default for QpData<N, M> {
+impl<const ND: usize, const N: usize, const M: usize> Default for QpData<ND, N, M> {
     fn default() -> Self {
         Self {
-            h: [[0.0; N]; N],
+            h: [[0.0; ND]; ND],
+            d: [0.0; N],
             g: [0.0; N],
             lb: [f64::NEG_INFINITY; N],
             ub: [f64::INFINITY; N],
-            a: [[0.0; N]; M],
+            a: [[0.0; ND]; M],
+            a_col: [0; M],
+            a_val: [0.0; M],
             al: [f64::NEG_INFINITY; M],
             au: [f64::INFINITY; M],
         }
+    }
+}
+
+impl<const ND: usize, const N: usize, const M: usize> QpData<ND, N, M> {
+    /// Entry `(i, k)`, `k ≤ i`, of the full Hessian `H`.
+    fn hess(&self, i: usize, k: usize) -> f64 {
+        let dense = match self.h.get(i).and_then(|row| row.get(k)) {
+            Some(&v) if k < ND => v,
+            _ => 0.0,
+        };
+        if i == k { dense + self.d[i] } else { dense }
     }
 }
 
@@ -110,46 +151,58 @@ impl Default for QpSettings {
 
 /// Solver workspace and solution: allocate once, reuse for every solve.
 #[derive(Clone, Debug)]
-pub struct DenseQp<const N: usize, const M: usize> {
+pub struct DenseQp<const ND: usize, const N: usize, const M: usize, const NR: usize> {
     /// The problem data; fill it, then call [`DenseQp::solve`].
-    pub data: QpData<N, M>,
+    pub data: QpData<ND, N, M>,
     /// Primal solution.
     pub z: [f64; N],
     /// Signed bound multipliers: `> 0` lower bound active, `< 0` upper bound active, so that
-    /// `H z + g = lam_box + Aᵀ lam_rows` at the solution.
+    /// `H z + g = lam_box + Σ_r (lam_r [a_r; 0] + |lam_r| c_r e_{j_r})` at the solution.
     pub lam_box: [f64; N],
-    /// Signed row multipliers (same sign convention).
+    /// Signed row multipliers (same sign convention). Both sides of an elastic row can be
+    /// active together only where `c_r z_j = (al_r − au_r) / 2` (never for the controller:
+    /// its slacks are `≥ 0` and `lo < hi`); `lam_r` is then the lower side's multiplier minus
+    /// the upper side's, and the stationarity formula above does not hold for that row.
     pub lam_rows: [f64; M],
     /// Objective value `½ zᵀ H z + gᵀ z` at the solution.
     pub objective: f64,
-    /// Active-set changes in the last solve.
+    /// Active-set changes in the last solve (the separable bounds the solve starts with, see
+    /// [`DenseQp::solve`], are not counted).
     pub iterations: usize,
     /// Status of the last solve.
     pub status: QpStatus,
-    // Factorisation workspace.
-    l: [[f64; N]; N],
-    j: [[f64; N]; N],
-    r: [[f64; N]; N],
+    // Factorisation workspace: `jc[k]` is column `k` of `J`; `rp` is the upper-triangular `R`
+    // packed by columns (`NR = N(N+1)/2` entries, see `tri`). Every hot loop (Givens rotations of two columns of `J`, `Jᵀ n`, the
+    // primal step `J₂ d₂`, shifting columns of `R` on a drop) then runs over contiguous
+    // memory. `rp` also holds the Cholesky factor of `H` (packed by rows) while `J = L⁻ᵀ` is
+    // formed, so there
+    // is no separate factor.
+    jc: [[f64; N]; N],
+    rp: [f64; NR],
     active: [usize; N],
     u: [f64; N],
     nact: usize,
     // Previous active set for the warm start.
     prev_active: [usize; N],
     prev_nact: usize,
-    d: [f64; N],
-    step: [f64; N],
-    rdual: [f64; N],
 }
 
-impl<const N: usize, const M: usize> Default for DenseQp<N, M> {
+impl<const ND: usize, const N: usize, const M: usize, const NR: usize> Default
+    for DenseQp<ND, N, M, NR>
+{
     fn default() -> Self {
         Self::new()
     }
 }
 
-impl<const N: usize, const M: usize> DenseQp<N, M> {
-    /// An empty solver (all bounds absent, zero data).
+impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<ND, N, M, NR> {
+    /// An empty solver (all bounds absent, zero data). `NR = N(N+1)/2` and `ND ≤ N` are
+    /// checked at compile time.
     pub fn new() -> Self {
+        const {
+            assert!(NR == N * (N + 1) / 2, "need NR = N * (N + 1) / 2");
+            assert!(ND <= N, "need ND <= N");
+        }
         Self {
             data: QpData::default(),
             z: [0.0; N],
@@ -158,17 +211,13 @@ impl<const N: usize, const M: usize> DenseQp<N, M> {
             objective: 0.0,
             iterations: 0,
             status: QpStatus::Unsolved,
-            l: [[0.0; N]; N],
-            j: [[0.0; N]; N],
-            r: [[0.0; N]; N],
+            jc: [[0.0; N]; N],
+            rp: [0.0; NR],
             active: [0; N],
             u: [0.0; N],
             nact: 0,
             prev_active: [0; N],
             prev_nact: 0,
-            d: [0.0; N],
-            step: [0.0; N],
-            rdual: [0.0; N],
         }
     }
 
@@ -210,40 +259,66 @@ impl<const N: usize, const M: usize> DenseQp<N, M> {
         } else if id < 2 * N {
             -v[id - N]
         } else if id < 2 * N + M {
-            dot(&self.data.a[id - 2 * N], v)
+            let (dense, extra) = self.row_parts(id - 2 * N, v);
+            dense + extra
         } else if id < 2 * N + 2 * M {
-            -dot(&self.data.a[id - 2 * N - M], v)
+            let (dense, extra) = self.row_parts(id - 2 * N - M, v);
+            extra - dense
         } else {
             0.0
         }
     }
 
-    /// `d ← Jᵀ n_id`.
-    fn compute_d(&mut self, id: usize) {
+    /// `(a_r · v_D, c_r v_j)`: the dense part and the extra entry of row `r` at `v`.
+    fn row_parts(&self, r: usize, v: &[f64; N]) -> (f64, f64) {
+        let d = &self.data;
+        let dense: f64 = d.a[r].iter().zip(v.iter()).map(|(a, x)| a * x).sum();
+        let extra = match v.get(d.a_col[r]) {
+            Some(x) if d.a_val[r] != 0.0 => d.a_val[r] * x,
+            _ => 0.0,
+        };
+        (dense, extra)
+    }
+
+    /// `Jᵀ n_id`.
+    fn compute_d(&self, id: usize) -> [f64; N] {
+        let mut d = [0.0; N];
         if id < 2 * N {
             let (i, s) = if id < N { (id, 1.0) } else { (id - N, -1.0) };
-            for (dk, jk) in self.d.iter_mut().zip(self.j[i].iter()) {
-                *dk = s * jk;
+            for (dk, col) in d.iter_mut().zip(self.jc.iter()) {
+                *dk = s * col[i];
             }
         } else {
+            // Lower side: [a; +c e_j]; upper side (as ≥): [−a; +c e_j].
             let (row, s) = if id < 2 * N + M {
                 (id - 2 * N, 1.0)
             } else {
                 (id - 2 * N - M, -1.0)
             };
             let a = &self.data.a[row];
-            for k in 0..N {
-                let mut acc = 0.0;
-                for i in 0..N {
-                    acc += self.j[i][k] * a[i];
-                }
-                self.d[k] = s * acc;
+            let (j, c) = (self.data.a_col[row], self.data.a_val[row]);
+            for (dk, col) in d.iter_mut().zip(self.jc.iter()) {
+                let dense: f64 = a.iter().zip(col.iter()).map(|(a, x)| a * x).sum();
+                let extra = match col.get(j) {
+                    Some(x) if c != 0.0 => c * x,
+                    _ => 0.0,
+                };
+                *dk = s * dense + extra;
             }
         }
+        d
     }
 
     /// Solves the QP in `self.data`, warm-started from the previous active set unless
     /// [`DenseQp::cold_start`] was called. Never panics; the outcome is `self.status`.
+    ///
+    /// Every *separable* variable (no off-diagonal entry in its row and column of `H`) whose
+    /// own minimiser `−g_i / H_ii` lies on or beyond a finite bound starts with that bound
+    /// active: fixing it there keeps the iterate the minimiser on the active set with a
+    /// non-negative multiplier `±(H_ii b_i + g_i)`, which is all the dual method needs, and
+    /// the factorisation of that start is known in closed form. For the controller's slacks
+    /// (`s ≥ 0`, linear cost `l1 > 0`, diagonal curvature) this replaces one Givens-updated
+    /// addition per slack by nothing.
     pub fn solve(&mut self, settings: &QpSettings) -> QpStatus {
         self.iterations = 0;
         self.nact = 0;
@@ -269,19 +344,42 @@ impl<const N: usize, const M: usize> DenseQp<N, M> {
         } else {
             self.prev_nact = 0;
         }
-        let mut hz = [0.0; N];
-        for i in 0..N {
-            for k in 0..N {
-                let hik = if k <= i {
-                    self.data.h[i][k]
-                } else {
-                    self.data.h[k][i]
-                };
-                hz[i] += hik * self.z[k];
-            }
+        // ½ zᵀ H z from the lower triangle: Σ_i z_i (½ H_ii z_i + Σ_{k<i} H_ik z_k).
+        let mut quad = 0.0;
+        for (i, row) in self.data.h.iter().enumerate() {
+            let off: f64 = row
+                .iter()
+                .zip(self.z.iter())
+                .take(i)
+                .map(|(h, z)| h * z)
+                .sum();
+            quad += self.z[i] * (0.5 * row[i] * self.z[i] + off);
         }
-        self.objective = 0.5 * dot(&hz, &self.z) + dot(&self.data.g, &self.z);
+        for (di, zi) in self.data.d.iter().zip(self.z.iter()) {
+            quad += 0.5 * di * zi * zi;
+        }
+        self.objective = quad + dot(&self.data.g, &self.z);
         self.status
+    }
+
+    /// The separable bound variable `i` starts at: `Some(id)` of its lower (`i`) or upper
+    /// (`N + i`) bound when its own minimiser lies on or beyond it.
+    fn separable_start(&self, i: usize) -> Option<usize> {
+        let h = &self.data.h;
+        let coupled =
+            i < ND && ((0..i).any(|k| h[i][k] != 0.0) || ((i + 1)..ND).any(|k| h[k][i] != 0.0));
+        if coupled {
+            return None;
+        }
+        let (hii, gi) = (self.data.hess(i, i), self.data.g[i]);
+        let (lb, ub) = (self.data.lb[i], self.data.ub[i]);
+        if lb.is_finite() && hii * lb + gi >= 0.0 {
+            Some(i)
+        } else if ub.is_finite() && hii * ub + gi <= 0.0 {
+            Some(N + i)
+        } else {
+            None
+        }
     }
 
     fn solve_inner(&mut self, settings: &QpSettings) -> QpStatus {
@@ -290,12 +388,20 @@ impl<const N: usize, const M: usize> DenseQp<N, M> {
             .h
             .iter()
             .enumerate()
-            .all(|(i, row)| row.iter().take(i + 1).all(|v| v.is_finite()));
+            .all(|(i, row)| row.iter().take(i + 1).all(|v| v.is_finite()))
+            && data.d.iter().all(|v| v.is_finite());
         let finite_g = data
             .g
             .iter()
             .chain(data.a.iter().flatten())
+            .chain(&data.a_val)
             .all(|v| v.is_finite());
+        // An extra entry outside `z` is malformed data, reported like non-finite data.
+        let cols_ok = data
+            .a_col
+            .iter()
+            .zip(&data.a_val)
+            .all(|(&j, &c)| j < N || c == 0.0);
         let nan_bounds = data
             .lb
             .iter()
@@ -303,50 +409,65 @@ impl<const N: usize, const M: usize> DenseQp<N, M> {
             .chain(&data.al)
             .chain(&data.au)
             .any(|v| v.is_nan());
-        if !finite_h || !finite_g || nan_bounds {
+        if !finite_h || !finite_g || !cols_ok || nan_bounds {
             self.z = [0.0; N];
             return QpStatus::NonFinite;
         }
         // Absent-but-inverted bounds are an inconsistent problem.
         if data.lb.iter().zip(&data.ub).any(|(l, u)| l > u)
-            || data.al.iter().zip(&data.au).any(|(l, u)| l > u)
+            || data
+                .al
+                .iter()
+                .zip(&data.au)
+                .zip(&data.a_val)
+                .any(|((l, u), &c)| c == 0.0 && l > u)
         {
             self.z = [0.0; N];
             return QpStatus::Infeasible;
         }
-        // H = L Lᵀ, J = L⁻ᵀ (columns of J: L⁻ᵀ e_k), z = −H⁻¹ g.
-        for i in 0..N {
-            for k in 0..N {
-                self.l[i][k] = if k <= i { data.h[i][k] } else { 0.0 };
-            }
-        }
-        if !cholesky_in_place(&mut self.l) {
+        if !self.factor() {
             self.z = [0.0; N];
             return QpStatus::NotConvex;
         }
-        for k in 0..N {
-            let mut e = [0.0; N];
-            e[k] = 1.0;
-            solve_lower_transpose_in_place(&self.l, &mut e);
-            for i in 0..N {
-                self.j[i][k] = e[i];
-            }
-        }
+        // z = −L⁻ᵀ L⁻¹ g with the packed L.
+        let l = &self.rp;
         let mut z = self.data.g;
-        solve_lower_in_place(&self.l, &mut z);
-        solve_lower_transpose_in_place(&self.l, &mut z);
+        for i in 0..N {
+            let mut s = z[i];
+            for k in 0..i {
+                s -= l[tri(i, k)] * z[k];
+            }
+            z[i] = s / l[tri(i, i)];
+        }
+        for i in (0..N).rev() {
+            let mut s = z[i];
+            for k in (i + 1)..N {
+                s -= l[tri(k, i)] * z[k];
+            }
+            z[i] = s / l[tri(i, i)];
+        }
         for v in z.iter_mut() {
             *v = -*v;
         }
         self.z = z;
-        self.r = [[0.0; N]; N];
         self.nact = 0;
+        self.start_separable_bounds();
 
         let n_cons = 2 * N + 2 * M;
         loop {
             // Step 1: choose a violated constraint, previous active set first.
             let mut p = usize::MAX;
             let mut worst = 0.0;
+            // Which constraints are active, so the scan tests membership in O(1).
+            // Bit 1: lower side, bit 2: upper side (both sides of an elastic row can be
+            // active together).
+            let mut box_on = [0u8; N];
+            let mut rows_on = [0u8; M];
+            for &id in self.active.iter().take(self.nact) {
+                if let Some(on) = side_flags(&mut box_on, &mut rows_on, id) {
+                    *on |= side_bit::<N, M>(id);
+                }
+            }
             for pass in 0..2 {
                 let count = if pass == 0 {
                     self.prev_nact.min(N)
@@ -355,7 +476,9 @@ impl<const N: usize, const M: usize> DenseQp<N, M> {
                 };
                 for c in 0..count {
                     let id = if pass == 0 { self.prev_active[c] } else { c };
-                    if self.is_active(id) {
+                    let on = side_flags(&mut box_on, &mut rows_on, id)
+                        .is_none_or(|on| *on & side_bit::<N, M>(id) != 0);
+                    if on {
                         continue;
                     }
                     let Some(b) = self.bound(id) else { continue };
@@ -385,30 +508,34 @@ impl<const N: usize, const M: usize> DenseQp<N, M> {
                 if self.iterations >= settings.max_iter {
                     return QpStatus::MaxIterations;
                 }
-                self.compute_d(p);
+                let mut d = self.compute_d(p);
                 let q = self.nact;
                 // Primal direction z = J₂ d₂ (columns q.. of J).
-                for i in 0..N {
-                    let mut acc = 0.0;
-                    for k in q..N {
-                        acc += self.j[i][k] * self.d[k];
+                let mut step = [0.0; N];
+                for k in q..N {
+                    let dk = d[k];
+                    if dk != 0.0 {
+                        for (si, jik) in step.iter_mut().zip(self.jc[k].iter()) {
+                            *si += jik * dk;
+                        }
                     }
-                    self.step[i] = acc;
                 }
-                // Dual direction r = R⁻¹ d₁.
-                for a in (0..q).rev() {
-                    let mut s = self.d[a];
-                    for k in (a + 1)..q {
-                        s -= self.r[a][k] * self.rdual[k];
+                // Dual direction r = R⁻¹ d₁ (back substitution by columns of R).
+                let mut rdual = [0.0; N];
+                rdual[..q].copy_from_slice(&d[..q]);
+                for k in (0..q).rev() {
+                    let rk = rdual[k] / self.rp[tri(k, k)];
+                    rdual[k] = rk;
+                    for a in 0..k {
+                        rdual[a] -= self.rp[tri(k, a)] * rk;
                     }
-                    self.rdual[a] = s / self.r[a][a];
                 }
                 // Partial step: largest dual step keeping active multipliers ≥ 0.
                 let mut t1 = f64::INFINITY;
                 let mut drop_at = usize::MAX;
                 for a in 0..q {
-                    if self.rdual[a] > 0.0 {
-                        let ratio = self.u[a] / self.rdual[a];
+                    if rdual[a] > 0.0 {
+                        let ratio = self.u[a] / rdual[a];
                         if ratio < t1 {
                             t1 = ratio;
                             drop_at = a;
@@ -416,8 +543,8 @@ impl<const N: usize, const M: usize> DenseQp<N, M> {
                     }
                 }
                 // Full step: makes constraint p active. nᵀ step = ‖d₂‖².
-                let zn: f64 = self.d.iter().skip(q).map(|v| v * v).sum();
-                let dn: f64 = self.d.iter().map(|v| v * v).sum();
+                let zn: f64 = d.iter().skip(q).map(|v| v * v).sum();
+                let dn: f64 = d.iter().map(|v| v * v).sum();
                 let slack = self.normal_dot(p, &self.z) - bp;
                 let t2 = if zn > 1e-14 * dn && zn > 0.0 {
                     -slack / zn
@@ -435,16 +562,16 @@ impl<const N: usize, const M: usize> DenseQp<N, M> {
                 }
                 self.iterations += 1;
                 if t2.is_finite() {
-                    for (zi, si) in self.z.iter_mut().zip(self.step.iter()) {
+                    for (zi, si) in self.z.iter_mut().zip(step.iter()) {
                         *zi += t * si;
                     }
                 }
                 for a in 0..q {
-                    self.u[a] -= t * self.rdual[a];
+                    self.u[a] -= t * rdual[a];
                 }
                 u_plus += t;
                 if t == t2 {
-                    self.add_constraint(p, u_plus);
+                    self.add_constraint(p, u_plus, &mut d);
                     break;
                 }
                 self.drop_constraint(drop_at);
@@ -452,35 +579,134 @@ impl<const N: usize, const M: usize> DenseQp<N, M> {
         }
     }
 
-    fn is_active(&self, id: usize) -> bool {
-        self.active.iter().take(self.nact).any(|&a| a == id)
+    /// `H = L Lᵀ` (`L` packed by rows in `rp` for the moment) and `J = L⁻ᵀ` in `jc`; `false` when
+    /// `H` is not numerically positive definite. Separable variables (see
+    /// [`DenseQp::solve`]) have a zero row and column in `L` and `L⁻ᵀ` apart from the
+    /// diagonal, so the inner products skip them: the result is the one of the dense
+    /// factorisation (only zero terms are left out), at the cost of the coupled block.
+    fn factor(&mut self) -> bool {
+        let mut coupled = [false; N];
+        for (i, row) in self.data.h.iter().enumerate() {
+            for k in 0..i {
+                if row[k] != 0.0 {
+                    coupled[i] = true;
+                    coupled[k] = true;
+                }
+            }
+        }
+        let data = &self.data;
+        let l = &mut self.rp;
+        *l = [0.0; NR];
+        for j in 0..N {
+            let mut d = data.hess(j, j);
+            if coupled[j] {
+                for k in 0..j {
+                    if coupled[k] {
+                        d -= l[tri(j, k)] * l[tri(j, k)];
+                    }
+                }
+            }
+            // `!(d > 0)` also catches NaN.
+            if d.is_nan() || d <= 0.0 || d == f64::INFINITY {
+                return false;
+            }
+            let ljj = libm::sqrt(d);
+            l[tri(j, j)] = ljj;
+            if !coupled[j] {
+                continue;
+            }
+            for i in (j + 1)..N {
+                if !coupled[i] {
+                    continue;
+                }
+                let mut s = data.hess(i, j);
+                for k in 0..j {
+                    if coupled[k] {
+                        s -= l[tri(i, k)] * l[tri(j, k)];
+                    }
+                }
+                l[tri(i, j)] = s / ljj;
+            }
+        }
+        // Column k of L⁻ᵀ solves Lᵀ x = e_k: zero below row k (L⁻ᵀ is upper triangular).
+        for k in 0..N {
+            let col = &mut self.jc[k];
+            *col = [0.0; N];
+            col[k] = 1.0 / l[tri(k, k)];
+            if !coupled[k] {
+                continue;
+            }
+            for i in (0..k).rev() {
+                if !coupled[i] {
+                    continue;
+                }
+                let mut s = 0.0;
+                for m in (i + 1)..=k {
+                    s -= l[tri(m, i)] * col[m];
+                }
+                col[i] = s / l[tri(i, i)];
+            }
+        }
+        true
     }
 
-    /// Adds constraint `id` (whose `d = Jᵀ n` is in `self.d`) with multiplier `u`.
-    fn add_constraint(&mut self, id: usize, u: f64) {
+    /// Makes the separable bounds of [`DenseQp::solve`] active, with `z`, `J`, `R` and the
+    /// multipliers of that start. Column `i` of `J = L⁻ᵀ` is `e_i / √H_ii` for a separable
+    /// `i` and every other column is zero in row `i`, so moving these columns to the front
+    /// (negated for an upper bound, whose normal is `−e_i`) gives `Jᵀ N_A = [R; 0]` with a
+    /// diagonal `R` directly; no rotation is needed.
+    fn start_separable_bounds(&mut self) {
+        let mut q = 0;
+        for i in 0..N {
+            let Some(id) = self.separable_start(i) else {
+                continue;
+            };
+            let (b, sign) = if id < N {
+                (self.data.lb[i], 1.0)
+            } else {
+                (self.data.ub[i], -1.0)
+            };
+            self.z[i] = b;
+            // Columns q..i-1 hold the non-separable columns seen so far: rotate column i in
+            // front of them (a cyclic shift keeps the order of the others).
+            self.jc[q..=i].rotate_right(1);
+            for v in self.jc[q].iter_mut() {
+                *v *= sign;
+            }
+            self.active[q] = id;
+            self.u[q] = sign * (self.data.hess(i, i) * b + self.data.g[i]);
+            q += 1;
+        }
+        self.nact = q;
+        for a in 0..q {
+            let d = self.compute_d(self.active[a]);
+            self.rp[tri(a, 0)..=tri(a, a)].copy_from_slice(&d[..=a]);
+        }
+    }
+
+    /// Adds constraint `id` with `d = Jᵀ n` (rotated here) and multiplier `u`.
+    fn add_constraint(&mut self, id: usize, u: f64, d: &mut [f64; N]) {
         let q = self.nact;
         if q >= N {
             return;
         }
         // Rotate d[q+1..] into d[q], applying the same rotations to the columns of J.
         for k in ((q + 1)..N).rev() {
-            let (a, b) = (self.d[k - 1], self.d[k]);
+            let (a, b) = (d[k - 1], d[k]);
             if b == 0.0 {
                 continue;
             }
             let h = libm::hypot(a, b);
             let (c, s) = (a / h, b / h);
-            self.d[k - 1] = h;
-            self.d[k] = 0.0;
-            for i in 0..N {
-                let (x, y) = (self.j[i][k - 1], self.j[i][k]);
-                self.j[i][k - 1] = c * x + s * y;
-                self.j[i][k] = -s * x + c * y;
-            }
+            d[k - 1] = h;
+            d[k] = 0.0;
+            let (left, right) = self.jc.split_at_mut(k);
+            let (Some(x), Some(y)) = (left.last_mut(), right.first_mut()) else {
+                continue;
+            };
+            rotate(x, y, c, s);
         }
-        for a in 0..=q {
-            self.r[a][q] = self.d[a];
-        }
+        self.rp[tri(q, 0)..=tri(q, q)].copy_from_slice(&d[..=q]);
         self.active[q] = id;
         self.u[q] = u;
         self.nact = q + 1;
@@ -492,35 +718,69 @@ impl<const N: usize, const M: usize> DenseQp<N, M> {
         if at >= q {
             return;
         }
+        self.active[at..q].rotate_left(1);
+        self.u[at..q].rotate_left(1);
+        // Column c+1 of R moves to position c (c = at..q-2) with one sub-diagonal entry; the
+        // rotation G_c of rows (c, c+1) removes it and applies to every later column too.
+        // Column by column: the old column c+1 gets G_at..G_{c-1}, then defines G_c. Slot c
+        // ends where slot c+1 begins, so writing it never overwrites a column still unread.
+        let mut cs = [0.0; N];
+        let mut sn = [0.0; N];
         for c in at..(q - 1) {
-            for a in 0..N {
-                self.r[a][c] = self.r[a][c + 1];
+            let mut col = [0.0; N];
+            col[..=c + 1].copy_from_slice(&self.rp[tri(c + 1, 0)..=tri(c + 1, c + 1)]);
+            for g in at..c {
+                let (x, y) = (col[g], col[g + 1]);
+                col[g] = cs[g] * x + sn[g] * y;
+                col[g + 1] = -sn[g] * x + cs[g] * y;
             }
-            self.active[c] = self.active[c + 1];
-            self.u[c] = self.u[c + 1];
-        }
-        for a in 0..N {
-            self.r[a][q - 1] = 0.0;
-        }
-        // Columns at..q-2 now have one sub-diagonal entry: rotate rows (c, c+1) to remove it.
-        for c in at..(q - 1) {
-            let (a, b) = (self.r[c][c], self.r[c + 1][c]);
-            if b == 0.0 {
-                continue;
+            let (a, b) = (col[c], col[c + 1]);
+            (cs[c], sn[c]) = (1.0, 0.0);
+            if b != 0.0 {
+                let h = libm::hypot(a, b);
+                (cs[c], sn[c]) = (a / h, b / h);
+                // The rotated entry itself (not `h`): the same rounding as rotating the
+                // whole column, as the unpacked version did.
+                col[c] = cs[c] * a + sn[c] * b;
+                let (left, right) = self.jc.split_at_mut(c + 1);
+                if let (Some(x), Some(y)) = (left.last_mut(), right.first_mut()) {
+                    rotate(x, y, cs[c], sn[c]);
+                }
             }
-            let h = libm::hypot(a, b);
-            let (cs, sn) = (a / h, b / h);
-            for col in c..(q - 1) {
-                let (x, y) = (self.r[c][col], self.r[c + 1][col]);
-                self.r[c][col] = cs * x + sn * y;
-                self.r[c + 1][col] = -sn * x + cs * y;
-            }
-            for i in 0..N {
-                let (x, y) = (self.j[i][c], self.j[i][c + 1]);
-                self.j[i][c] = cs * x + sn * y;
-                self.j[i][c + 1] = -sn * x + cs * y;
-            }
+            self.rp[tri(c, 0)..=tri(c, c)].copy_from_slice(&col[..=c]);
         }
         self.nact = q - 1;
+    }
+}
+
+/// The flag byte of constraint `id` (its variable's or row's), `None` past the last id.
+fn side_flags<'a, const N: usize, const M: usize>(
+    box_on: &'a mut [u8; N],
+    rows_on: &'a mut [u8; M],
+    id: usize,
+) -> Option<&'a mut u8> {
+    if id < 2 * N {
+        box_on.get_mut(id % N)
+    } else {
+        let r = id - 2 * N;
+        rows_on.get_mut(if r >= M { r - M } else { r })
+    }
+}
+
+/// `1` for a lower side (`z_i ≥ lb_i`, `2N + r`), `2` for an upper side.
+fn side_bit<const N: usize, const M: usize>(id: usize) -> u8 {
+    if id < N || (2 * N..2 * N + M).contains(&id) {
+        1
+    } else {
+        2
+    }
+}
+
+/// The Givens rotation `(x, y) ← (c x + s y, −s x + c y)` of two columns.
+fn rotate<const N: usize>(x: &mut [f64; N], y: &mut [f64; N], c: f64, s: f64) {
+    for (xi, yi) in x.iter_mut().zip(y.iter_mut()) {
+        let (a, b) = (*xi, *yi);
+        *xi = c * a + s * b;
+        *yi = -s * a + c * b;
     }
 }

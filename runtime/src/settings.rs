@@ -36,12 +36,29 @@ pub struct Settings {
     /// Largest Levenberg regularisation.
     pub reg_max: f64,
     /// When Gauss–Newton stops contracting (a step `> 0.3×` the previous one while below
-    /// `tol_newton_switch`), switch to the Lagrangian Hessian from central differences of the
-    /// exact gradient for the rest of the solve (costs `2·NW` extra linearisations per
-    /// iteration; large-residual problems otherwise crawl at Gauss–Newton's linear rate).
+    /// `tol_newton_switch`), switch to the Lagrangian Hessian from forward differences of the
+    /// exact gradient for the rest of the solve (one extra linearisation per free coordinate
+    /// each time it is recomputed, see `reuse_hessian`; large-residual problems otherwise crawl
+    /// at Gauss–Newton's linear rate).
     pub newton_fallback: bool,
     /// Step norm below which the Newton fallback may engage.
     pub tol_newton_switch: f64,
+    /// Reuse the Newton fallback's second-order correction (difference Hessian minus
+    /// Gauss–Newton Hessian) with the fresh Gauss–Newton part at later iterations and, shifted
+    /// with the controls, at later control steps of the same mode and parameters, recomputing
+    /// it unless the last step was clean (QP solved as built, no regularisation), below
+    /// `tol_reuse`, and (when already reused) contracted by `newton_refresh`; a reused
+    /// correction whose QP or line search fails is recomputed at the same point. Off: a
+    /// difference Hessian at every Newton iteration. Only the Hessian (the step) changes, not
+    /// the gradient or the stopping tests, so a converged point is a KKT point by the same
+    /// test.
+    pub reuse_hessian: bool,
+    /// Largest contraction `‖dw_k‖ / ‖dw_{k−1}‖` accepted from a reused second-order
+    /// correction before it is recomputed, in `(0, 1)`.
+    pub newton_refresh: f64,
+    /// A second-order correction is reused only after a step `‖dw‖∞ ≤ tol_reuse` (the local
+    /// regime, where the iterates no longer choose between stationary points).
+    pub tol_reuse: f64,
     /// Wall-clock budget per OCP solve in seconds (`f64::INFINITY`: none). Needs `clock`.
     pub max_time: f64,
     /// A monotonic clock in seconds. `None` in `no_std` builds unless the embedder supplies
@@ -80,6 +97,11 @@ impl Default for Settings {
             reg_max: 1e8,
             newton_fallback: true,
             tol_newton_switch: 1e-2,
+            reuse_hessian: true,
+            // A difference Hessian costs 2·NW linearisations; a step that contracts by 0.25
+            // still gains a digit every 1.7 iterations at one linearisation each.
+            newton_refresh: 0.25,
+            tol_reuse: 1e-4,
             max_time: f64::INFINITY,
             clock: default_clock(),
             warm_start: true,
@@ -164,6 +186,7 @@ impl Settings {
             (self.tol_qp, "tol_qp"),
             (self.tol_min_step, "tol_min_step"),
             (self.tol_newton_switch, "tol_newton_switch"),
+            (self.tol_reuse, "tol_reuse"),
         ] {
             if !positive(v) {
                 return Err(SettingsError::BadTolerance(name));
@@ -174,6 +197,9 @@ impl Settings {
         }
         if !(self.ls_backtrack > 0.0 && self.ls_backtrack < 1.0) {
             return Err(SettingsError::BadLineSearch("ls_backtrack"));
+        }
+        if !(self.newton_refresh > 0.0 && self.newton_refresh < 1.0) {
+            return Err(SettingsError::BadTolerance("newton_refresh"));
         }
         if !(positive(self.reg_min) && positive(self.reg_max) && self.reg_min <= self.reg_max) {
             return Err(SettingsError::BadRegularisation);
@@ -270,6 +296,9 @@ pub struct SolveInfo {
     pub iterations: usize,
     /// Total QP active-set changes.
     pub qp_iterations: usize,
+    /// Linearisations (forward simulations with sensitivities) the solve ran, including the
+    /// line search's fused trial and any second-order correction: the solve's main cost.
+    pub linearizations: usize,
     /// `‖∇_w L‖∞` at the returned iterate with the last QP's multipliers.
     pub res_stat: f64,
     /// Largest hard-constraint violation at the returned iterate.

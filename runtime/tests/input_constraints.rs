@@ -15,8 +15,9 @@ use tsov_runtime::{
 #[derive(Clone, Copy, Debug, Default)]
 struct CoupledFish;
 
-/// `NG = 2·N·NH + TC·NC = 30 + 10`.
-type CoupledController = tsov_runtime::Controller<CoupledFish, 6, 2, 2, 3, 1, 15, 5, 10, 25, 40>;
+/// `NG = N·NH + TC·NC = 15 + 10`, `NR = NZ (NZ + 1) / 2 = 325`.
+type CoupledController =
+    tsov_runtime::Controller<CoupledFish, 6, 2, 2, 3, 1, 15, 5, 10, 25, 25, 325>;
 type FreeController = common::fish::FishController;
 
 const ROWS: [InputConstraintInfo<2>; 2] = [

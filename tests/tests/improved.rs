@@ -48,7 +48,8 @@ fn default_config_reaches_all_eight_paper_targets() {
 }
 
 /// A seeded subset of the issue's sweep (the first 8 cases of seed 1; `tsov sweep --cases
-/// 500 --seed 1` runs the whole of it): all succeed, at least 99 % of solves are `Solved`.
+/// 500 --seed 1` runs the whole of it): all succeed, at least 99 % of solves are `Solved`,
+/// and the time ratios against both bounds are computed as documented.
 #[test]
 fn seeded_sweep_subset_succeeds() {
     let factory = nmpc::factory("tsov", Config::Default).unwrap();
@@ -73,6 +74,7 @@ fn seeded_sweep_subset_succeeds() {
         "{}",
         res.summary.solved_fraction
     );
+    let mut ratios = Vec::new();
     for r in &res.results {
         let t = r.time_to_arrive_s.unwrap();
         assert!(
@@ -80,7 +82,30 @@ fn seeded_sweep_subset_succeeds() {
             "{}: arrival below the bound",
             r.case.index
         );
+        // The best open-loop time is achievable, so it cannot beat the provable bound; the
+        // ratio is arrival over it, and the summary's median is the median of those.
+        let m = r.min_time_s.unwrap_or_else(|| {
+            panic!(
+                "seed {}, case {}: no best open-loop time",
+                spec.seed, r.case.index
+            )
+        });
+        assert!(
+            m >= r.time_lower_bound_s,
+            "seed {}, case {}: best open-loop time {m} s below the provable bound {} s",
+            spec.seed,
+            r.case.index,
+            r.time_lower_bound_s
+        );
+        assert_eq!(r.min_time_ratio, Some(t / m), "case {}", r.case.index);
+        ratios.push(t / m);
     }
+    ratios.sort_by(f64::total_cmp);
+    assert_eq!(res.summary.min_time_cases, ratios.len());
+    assert_eq!(
+        res.summary.median_min_time_ratio,
+        Some(ratios[((ratios.len() - 1) as f64 * 0.5).round() as usize])
+    );
 }
 
 /// Pose control (`tsov_pose`, psi_T = 0): on the three targets behind the fish, which end
@@ -111,66 +136,4 @@ fn pose_controller_reaches_the_requested_heading() {
             s.final_speed_mps
         );
     }
-}
-
-/// The periodic tail-beat plant (issue 5), first 3 cases of seed 1 (`tsov sweep --cases 500
-/// --seed 1 --plant periodic` runs all of them). With the spec's hard input coupling
-/// `u1 ≥ |u2| / 2` every input the controller applies is exactly feasible and realisable by the
-/// tail: the plant's inversion to (α0, αA) reproduces it to rounding, with no steering-priority
-/// clamping (before the coupling, turning in place with `u1 = 0` was commanded and the tail
-/// added thrust of its own). The outcome is pinned as measured: the coupling alone does not
-/// make the periodic plant succeed (0/500 on the full sweep, docs/faithful-limits.md §4.3:
-/// it still cruises at ≈ 0.56× and turns several times slower than the model predicts), so a
-/// change that makes these cases succeed must update that section.
-#[test]
-#[ignore = "needs the coupling constraints steer_cw/steer_ccw in robotic_fish_default.nmpc, \
-            which were reverted: they regress the averaged plant (docs/faithful-limits.md 5.1)"]
-fn periodic_plant_subset_inputs_are_coupled_and_realisable() {
-    let factory = nmpc::factory("tsov", Config::Default).unwrap();
-    let mut spec = SweepSpec::new(3, 1);
-    spec.plant = PlantKind::Periodic;
-    let map = tsov_sim::periodic::TailBeatMap::default();
-    let mut successes = 0;
-    for case in sweep::cases(&spec) {
-        let mut c = factory.build();
-        let mut plant = spec.plant.make(case.current);
-        let rec = run_closed_loop(
-            c.as_mut(),
-            plant.as_mut(),
-            case.target,
-            case.start,
-            case.duration_s,
-            1.0,
-            0.0,
-            0,
-        );
-        for row in &rec.rows {
-            let [u1, u2] = row.u;
-            assert!(
-                u1 - 0.5 * u2 >= 0.0 && u1 + 0.5 * u2 >= 0.0,
-                "case {} t = {}: {:?} violates the coupling",
-                case.index,
-                row.t,
-                row.u
-            );
-            let back = map.beat(row.u).averaged_inputs();
-            assert!(
-                (back[0] - u1).abs() <= 1e-12 && (back[1] - u2).abs() <= 1e-12,
-                "case {} t = {}: {:?} realised as {back:?}",
-                case.index,
-                row.t,
-                row.u
-            );
-        }
-        let s = &rec.summary;
-        println!(
-            "case {}: {:.3} m, {:.4} m/s at {} s",
-            case.index, s.terminal_error_m, s.final_speed_mps, case.duration_s
-        );
-        successes += usize::from(s.success);
-    }
-    assert_eq!(
-        successes, 0,
-        "the periodic subset now succeeds: update docs/faithful-limits.md"
-    );
 }

@@ -56,9 +56,11 @@ pub mod pendulum {
     pub const NZ: usize = NW + N * NH;
     /// Number of hard linear input constraints (each a row on every free move).
     pub const NC: usize = 1;
-    /// Inequality rows: two per path constraint and stage (slack formulation),
-    /// then one per input constraint and free move.
-    pub const NG: usize = 2 * N * NH + TC * NC;
+    /// QP rows: one two-sided row per path constraint and stage (relaxed by its
+    /// slack), then one plain row per input constraint and free move.
+    pub const NG: usize = N * NH + TC * NC;
+    /// Entries of the QP's packed triangular factor `R` (`NZ (NZ + 1) / 2`).
+    pub const NR: usize = NZ * (NZ + 1) / 2;
     /// Length of one prediction interval (s), also the control period.
     pub const DT: f64 = 0.05;
     /// `g` = 9.81 (spec line 10): Gravity g (m/s^2).
@@ -176,6 +178,7 @@ pub mod pendulum {
             },
         ];
         const TARGET: Option<(usize, usize)> = None;
+        const INERT_STATES: [bool; NX] = [false, false];
         /// The dynamics `xdot = f(x, u, p)`, one row per state:
         ///
         /// - `dtheta/dt = omega` — Angle from hanging down (rad).
@@ -301,6 +304,25 @@ pub mod pendulum {
             jy[output::SPEED][state::OMEGA] = L
                 * (if t5 == 0.0 { 0.0 } else { 2.0 * omega / t5 });
         }
+        /// `y` and `jy = ∂g/∂x` of the outputs `mode` weighs (stage or terminal), for the linearisation; the rows of the other outputs are left as they are. Report-only outputs cost nothing there:
+        ///
+        /// - `swing`: `e_theta`, `rate` (`cost_outputs_jacobian_0`)
+        /// - `hold`: `e_theta`, `speed` (`cost_outputs_jacobian_1`)
+        /// - every other mode: all outputs (`outputs_jacobian`)
+        fn cost_outputs_jacobian(
+            &self,
+            mode: usize,
+            x: &[f64; NX],
+            p: &[f64; NP],
+            y: &mut [f64; NY],
+            jy: &mut [[f64; NX]; NY],
+        ) {
+            match mode {
+                mode::SWING => cost_outputs_jacobian_0(x, p, y, jy),
+                mode::HOLD => cost_outputs_jacobian_1(x, p, y, jy),
+                _ => self.outputs_jacobian(x, p, y, jy),
+            }
+        }
         /// The path-constraint expressions `h(x, p)` (bounds in `CONSTRAINTS`):
         ///
         /// - `rate_limit`: `-10 <= omega <= 10` — Rate limit (hard).
@@ -412,6 +434,48 @@ pub mod pendulum {
         let e = libm::atan2(libm::sin(t0), libm::cos(t0));
         libm::fabs(e) < 0.2
     }
+    /// `y` and `jy` of `e_theta`, `rate` only (2 structural non-zeros): the outputs weighed by `swing`.
+    fn cost_outputs_jacobian_0(
+        x: &[f64; NX],
+        p: &[f64; NP],
+        y: &mut [f64; NY],
+        jy: &mut [[f64; NX]; NY],
+    ) {
+        let [theta, omega] = *x;
+        let [theta_ref, _] = *p;
+        let t0 = theta - theta_ref;
+        let e = libm::atan2(libm::sin(t0), libm::cos(t0));
+        let t1 = libm::fmax(omega, -1.0);
+        let rate = libm::fmin(t1, 1.0);
+        y[output::E_THETA] = e;
+        y[output::RATE] = rate;
+        jy[output::E_THETA][state::THETA] = 1.0;
+        jy[output::RATE][state::OMEGA] = if t1 <= 1.0 {
+            if -1.0 <= omega { 1.0 } else { 0.0 }
+        } else {
+            0.0
+        };
+    }
+    /// `y` and `jy` of `e_theta`, `speed` only (2 structural non-zeros): the outputs weighed by `hold`.
+    fn cost_outputs_jacobian_1(
+        x: &[f64; NX],
+        p: &[f64; NP],
+        y: &mut [f64; NY],
+        jy: &mut [[f64; NX]; NY],
+    ) {
+        let [theta, omega] = *x;
+        let [theta_ref, _] = *p;
+        let t0 = theta - theta_ref;
+        let e = libm::atan2(libm::sin(t0), libm::cos(t0));
+        let t1 = libm::sqrt(omega * omega + 0.000001);
+        let speed = L * t1;
+        let t2 = 2.0 * t1;
+        y[output::E_THETA] = e;
+        y[output::SPEED] = speed;
+        jy[output::E_THETA][state::THETA] = 1.0;
+        jy[output::SPEED][state::OMEGA] = L
+            * (if t2 == 0.0 { 0.0 } else { 2.0 * omega / t2 });
+    }
     /// The NMPC controller for this model (SQP over the condensed problem).
     pub type Controller = tsov_runtime::Controller<
         Model,
@@ -425,5 +489,6 @@ pub mod pendulum {
         NW,
         NZ,
         NG,
+        NR,
     >;
 }
