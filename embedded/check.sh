@@ -1,0 +1,68 @@
+#!/usr/bin/env bash
+# The embedded check of the generated default fish controller (thumbv7em-none-eabihf):
+#  1. the flash it costs (`fish-m4-size`: new + set_target + step and nothing else), for the
+#     target's default CPU (Cortex-M4F: f64 in software) and for a Cortex-M7 (f64 in hardware);
+#     fails above 64 KiB of .text at opt-level "s";
+#  2. when qemu-system-arm is installed: the paper's 8 targets flown on an emulated Cortex-M7
+#     (QEMU mps2-an500), whose transcript must equal byte for byte the one the same code prints
+#     on the host, with the instruction counts per `Controller::step`;
+#  3. with TSOV_EMBEDDED_M4=1 also on an emulated Cortex-M4 (mps2-an386; about 5 CPU-minutes);
+#     with TSOV_EMBEDDED_SPEED=1 the sizes also at opt-level 3 (profile `speed`).
+# Needs `rustup target add thumbv7em-none-eabihf`; qemu-system-arm is the Debian package of that
+# name. Exits non-zero on any failure.
+set -euo pipefail
+cd "$(dirname "$0")"
+T=thumbv7em-none-eabihf
+BASE="${CARGO_TARGET_DIR:-$PWD/target}"
+OUT="$BASE/embedded-check"
+mkdir -p "$OUT"
+
+# One target dir per CPU: RUSTFLAGS are part of the build, so they must not share artefacts.
+m4() { CARGO_TARGET_DIR="$BASE/m4" RUSTFLAGS="" cargo "$@"; }
+m7() { CARGO_TARGET_DIR="$BASE/m7" RUSTFLAGS="-C target-cpu=cortex-m7" cargo "$@"; }
+
+echo "== flash of the controller alone (fish-m4-size: new + set_target + step)"
+PROFILES="release"
+[ -n "${TSOV_EMBEDDED_SPEED:-}" ] && PROFILES="release speed"   # speed = opt-level 3
+for cpu in m4 m7; do
+    for p in $PROFILES; do
+        $cpu build --locked --profile "$p" --target "$T" --bin fish-m4-size
+        f="$BASE/$cpu/$T/$p/fish-m4-size"
+        text=$(size -A "$f" | awk '$1 == ".text" {print $2}')
+        rodata=$(size -A "$f" | awk '$1 == ".rodata" {print $2}')
+        echo "cpu $cpu, profile $p: .text $text B, .rodata $rodata B"
+        if [ "$p" = release ] && [ "$text" -gt 65536 ]; then
+            echo "FAIL: .text above the 64 KiB goal at opt-level s"; exit 1
+        fi
+    done
+done
+
+if ! command -v qemu-system-arm > /dev/null; then
+    echo "== QEMU runs skipped: qemu-system-arm is not installed"
+    exit 0
+fi
+
+echo "== host transcript"
+cargo build --locked --release --bin fish-m4
+"$BASE/release/fish-m4" > "$OUT/host.txt"
+
+run() { # cpu machine binary-dir
+    echo "== $1 transcript (QEMU $2, -icount shift=0)"
+    qemu-system-arm -cpu "$1" -machine "$2" -nographic -icount shift=0 \
+        -semihosting-config enable=on,target=native -kernel "$3/fish-m4" > "$OUT/$1.txt"
+    grep '^#' "$OUT/$1.txt"
+    if ! diff <(grep -v '^#' "$OUT/$1.txt") "$OUT/host.txt" > "$OUT/$1.diff"; then
+        echo "FAIL: the $1 transcript differs from the host's (first lines of $OUT/$1.diff):"
+        head -20 "$OUT/$1.diff"
+        exit 1
+    fi
+    echo "OK: $(grep -vc '^#' "$OUT/$1.txt") transcript lines identical on the $1 and the host"
+}
+
+m7 build --locked --release --target "$T" --bin fish-m4
+run cortex-m7 mps2-an500 "$BASE/m7/$T/release"
+grep '^end' "$OUT/host.txt"
+if [ -n "${TSOV_EMBEDDED_M4:-}" ]; then
+    m4 build --locked --release --target "$T" --bin fish-m4
+    run cortex-m4 mps2-an386 "$BASE/m4/$T/release"
+fi

@@ -1,0 +1,132 @@
+//! The closed loop that `fish-m4` flies, written once for the bare-metal firmware and the host.
+//!
+//! The default configuration's generated controller (`robotic_fish_default.nmpc`) steers the
+//! averaged fish model, integrated finely by RK4 as the plant, toward the paper's targets; every
+//! control step is reported as one text line. The firmware runs it on an emulated Cortex-M4F
+//! and the host runs the same code: f64 arithmetic is IEEE 754 on both (soft-float on the M4F,
+//! whose FPU is single precision), `libm` is the same crate and Rust never fuses a multiply and
+//! an add by itself, so the two transcripts must be identical byte for byte
+//! (`embedded/check.sh` compares them).
+#![no_std]
+#![forbid(unsafe_code)]
+
+use core::fmt::{self, Write};
+
+use tsov_generated::robotic_fish_default::{Controller, Model};
+use tsov_runtime::model::Model as _;
+use tsov_runtime::{ConfigError, Settings};
+
+/// Control period of the closed loop (s): the spec's `DT`.
+pub const DT: f64 = Model::DT;
+/// RK4 steps of the plant per control period.
+pub const PLANT_STEPS: usize = 100;
+/// The paper's 8 targets (Sect. 4), flown from rest at the origin, heading 0.
+pub const PAPER_TARGETS: [[f64; 2]; 8] = [
+    [4.0, 0.0],
+    [4.0, -4.0],
+    [0.0, -4.0],
+    [-4.0, -4.0],
+    [-4.0, 0.0],
+    [-4.0, 4.0],
+    [0.0, 4.0],
+    [4.0, 4.0],
+];
+
+/// The controller as the simulator's default configuration runs it: runtime defaults with the
+/// step and stationarity tolerances at 1e-6 (`tsov_sim::nmpc::default_settings`); with the
+/// `rti` feature, one SQP iteration per step.
+pub fn controller() -> Result<Controller, ConfigError> {
+    Controller::new().with_settings(Settings {
+        tol_step: 1e-6,
+        tol_stat: 1e-6,
+        rti: cfg!(feature = "rti"),
+        ..Settings::default()
+    })
+}
+
+/// One RK4 step of the plant (the spec's averaged dynamics with its default parameters).
+fn plant_step(x: &mut [f64; 6], u: &[f64; 2], h: f64) {
+    let p = Model::DEFAULT_PARAMS;
+    let f = |x: &[f64; 6]| {
+        let mut d = [0.0; 6];
+        Model.dynamics(x, u, &p, &mut d);
+        d
+    };
+    let at = |x: &[f64; 6], k: &[f64; 6], c: f64| core::array::from_fn(|i| x[i] + c * k[i]);
+    let k1 = f(x);
+    let k2 = f(&at(x, &k1, 0.5 * h));
+    let k3 = f(&at(x, &k2, 0.5 * h));
+    let k4 = f(&at(x, &k3, h));
+    for i in 0..6 {
+        x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+    }
+}
+
+/// What one control step reports.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepRecord {
+    /// Index of the control step.
+    pub k: usize,
+    /// Measured state handed to the controller.
+    pub x: [f64; 6],
+    /// Input it returned.
+    pub u: [f64; 2],
+    /// Whether the SQP converged.
+    pub converged: bool,
+    /// SQP iterations.
+    pub iterations: usize,
+    /// `clock()` ticks spent in `Controller::step`.
+    pub ticks: u64,
+}
+
+/// Flies `steps` control periods toward `target` from rest at the origin; `clock` is read
+/// around every `Controller::step` and `on_step` sees every step. Returns the final state, or
+/// `None` when the controller rejected the configuration or a measurement.
+pub fn fly(
+    target: [f64; 2],
+    steps: usize,
+    mut clock: impl FnMut() -> u64,
+    mut on_step: impl FnMut(&StepRecord),
+) -> Option<[f64; 6]> {
+    let mut ctl = controller().ok()?;
+    ctl.set_target(target[0], target[1]).ok()?;
+    let mut x = [0.0; 6];
+    for k in 0..steps {
+        let t0 = clock();
+        let s = ctl.step(&x).ok()?;
+        let ticks = clock().wrapping_sub(t0);
+        on_step(&StepRecord {
+            k,
+            x,
+            u: s.u,
+            converged: s.status.is_converged(),
+            iterations: s.iterations,
+            ticks,
+        });
+        for _ in 0..PLANT_STEPS {
+            plant_step(&mut x, &s.u, DT / PLANT_STEPS as f64);
+        }
+    }
+    Some(x)
+}
+
+/// The transcript line of one step: every number in full (shortest round-trip) precision, so
+/// two runs agree on the line exactly when they agree on every bit.
+pub fn write_step(w: &mut impl Write, r: &StepRecord) -> fmt::Result {
+    write!(w, "{} {} {}", r.k, u8::from(r.converged), r.iterations)?;
+    for v in r.x.iter().chain(r.u.iter()) {
+        write!(w, " {v:?}")?;
+    }
+    writeln!(w)
+}
+
+/// The transcript line of a flight's end: target, final distance and speed.
+pub fn write_end(w: &mut impl Write, target: [f64; 2], x: &[f64; 6]) -> fmt::Result {
+    let dist = libm::hypot(target[0] - x[0], target[1] - x[1]);
+    let speed = libm::hypot(x[3], x[4]);
+    writeln!(
+        w,
+        "end {:?} {:?} distance {dist:?} speed {speed:?}",
+        target[0], target[1]
+    )
+}
