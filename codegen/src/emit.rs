@@ -172,6 +172,10 @@ impl<'a> Emitter<'a> {
             "tb",
             "da",
             "db",
+            "mu",
+            "hxx",
+            "hxu",
+            "huu",
         ] {
             arg.insert(a, pick(&[a, &format!("{a}_out")]));
         }
@@ -497,6 +501,9 @@ impl<'a> Emitter<'a> {
                 quote!(#a[#i])
             }
             Target::GuardOperand(_) => unreachable!("guard operands are not assigned"),
+            Target::Fzz(..) | Target::Yxx(..) | Target::Hxx(..) => {
+                unreachable!("second derivatives are contracted, not assigned")
+            }
         }
     }
 
@@ -657,6 +664,170 @@ impl<'a> Emitter<'a> {
                 #ts
             }
         }
+    }
+
+    /// A second-derivative kernel contracted with a runtime multiplier `mu`:
+    /// `Σ_i mu_i ∂²(row i)/∂z_a∂z_b` for every `(a, b)` with a structural non-zero, written
+    /// to both triangles. `kernel`'s roots are the upper-triangle entries (`Fzz`, `Yxx` or
+    /// `Hxx`); `nx` is the number of state coordinates (the rest, for `Fzz`, are inputs).
+    /// Returns the statements and whether the body reads `x`, `u`, `p`, `mu`, and writes
+    /// `hxx`, `hxu`, `huu`.
+    fn hessian_body(&self, kernel: &Kernel, mult: &str) -> (TokenStream, Reads, [bool; 4]) {
+        let s = self.spec;
+        let nx = s.states.len();
+        let body = self.body(kernel);
+        let mut ts = body.stmts;
+        let taken = |pre: &str| {
+            s.states
+                .iter()
+                .map(|v| &v.name)
+                .chain(s.inputs.iter().map(|v| &v.name))
+                .chain(s.params.iter().map(|v| &v.name))
+                .chain(s.lets.iter().map(|v| &v.name))
+                .chain(s.outputs.iter().map(|v| &v.name))
+                .any(|n| n.starts_with(pre))
+        };
+        let pre = if taken("d2_") { "second_" } else { "d2_" };
+        // (a, b) -> [(multiplier row, local)]
+        let mut entries: BTreeMap<(usize, usize), Vec<(usize, Ident)>> = BTreeMap::new();
+        for ((t, _), e) in kernel.roots.iter().zip(body.roots) {
+            let (i, a, b) = match *t {
+                Target::Fzz(i, a, b) | Target::Yxx(i, a, b) | Target::Hxx(i, a, b) => (i, a, b),
+                _ => unreachable!("hessian kernels hold second derivatives only"),
+            };
+            let name = format_ident!("{pre}{i}_{a}_{b}");
+            ts.extend(quote!(let #name = #e;));
+            entries.entry((a, b)).or_default().push((i, name));
+        }
+        let mu = self.a("mu");
+        let st = |i: usize| self.index("state", &s.states[i].name);
+        let inp = |i: usize| self.index("input", &s.inputs[i].name);
+        let row = |i: usize| match mult {
+            "state" => st(i),
+            "output" => self.index("output", &s.outputs[i].name),
+            _ => self.index("constraint", &s.constraints[i].name),
+        };
+        let (hxx, hxu, huu) = (self.a("hxx"), self.a("hxu"), self.a("huu"));
+        let mut writes = [!entries.is_empty(), false, false, false];
+        for ((a, b), terms) in &entries {
+            let sum = terms.iter().map(|(i, n)| {
+                let r = row(*i);
+                quote!(#mu[#r] * #n)
+            });
+            let sum = quote!(#(#sum)+*);
+            if *b < nx {
+                writes[1] = true;
+                let (sa, sb) = (st(*a), st(*b));
+                if a == b {
+                    ts.extend(quote!(#hxx[#sa][#sa] = #sum;));
+                } else {
+                    ts.extend(quote! {
+                        #hxx[#sa][#sb] = #sum;
+                        #hxx[#sb][#sa] = #hxx[#sa][#sb];
+                    });
+                }
+            } else if *a < nx {
+                writes[2] = true;
+                let (sa, ib) = (st(*a), inp(*b - nx));
+                ts.extend(quote!(#hxu[#sa][#ib] = #sum;));
+            } else {
+                writes[3] = true;
+                let (ia, ib) = (inp(*a - nx), inp(*b - nx));
+                if a == b {
+                    ts.extend(quote!(#huu[#ia][#ia] = #sum;));
+                } else {
+                    ts.extend(quote! {
+                        #huu[#ia][#ib] = #sum;
+                        #huu[#ib][#ia] = #huu[#ia][#ib];
+                    });
+                }
+            }
+        }
+        (ts, body.reads, writes)
+    }
+
+    /// `dynamics_hessian`, `outputs_hessian` and `constraints_hessian`: the contracted second
+    /// derivatives the controller's exact Hessian needs (a second-order adjoint of RK4 calls
+    /// the first at every stage point with the stage's adjoint).
+    fn hessian_fns(&self) -> TokenStream {
+        let s = self.spec;
+        let nnz = |k: &Kernel| k.roots.len();
+        let dh = &self.low.dynamics_hessian;
+        let (b, r, w) = self.hessian_body(dh, "state");
+        let (xa, ua, pa) = (
+            self.arg_used("x", r.x),
+            self.arg_used("u", r.u),
+            self.arg_used("p", r.p),
+        );
+        let mu = self.arg_used("mu", w[0]);
+        let (hxx, hxu, huu) = (
+            self.arg_used("hxx", w[1]),
+            self.arg_used("hxu", w[2]),
+            self.arg_used("huu", w[3]),
+        );
+        let nz = s.states.len() + s.inputs.len();
+        let d = doc(&format!(
+            "The Hessian of `{mu}ᵀ f` in `(x, u)`: `{hxx} = ∂²/∂x²` and `{huu} = ∂²/∂u²` (both \
+             triangles), `{hxu} = ∂²/∂x∂u`, from {} structural non-zero second derivatives of \
+             the rows of `f` (of {} in the upper triangles), differentiated symbolically from \
+             the entries of [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian); \
+             entries not written are structurally zero.",
+            nnz(dh),
+            s.states.len() * nz * (nz + 1) / 2
+        ));
+        let dynamics = quote! {
+            #d
+            #[allow(clippy::too_many_arguments)]
+            fn dynamics_hessian(
+                &self,
+                #xa: &[f64; NX],
+                #ua: &[f64; NU],
+                #pa: &[f64; NP],
+                #mu: &[f64; NX],
+                #hxx: &mut [[f64; NX]; NX],
+                #hxu: &mut [[f64; NU]; NX],
+                #huu: &mut [[f64; NU]; NU],
+            ) {
+                #b
+            }
+        };
+        let xp = |kernel: &Kernel, method: &str, mult: &str, rows: &str, what: &str| {
+            let (b, r, w) = self.hessian_body(kernel, mult);
+            let (xa, pa) = (self.arg_used("x", r.x), self.arg_used("p", r.p));
+            let mu = self.arg_used("mu", w[0]);
+            let hxx = self.arg_used("hxx", w[1]);
+            let m = format_ident!("{method}");
+            let rows = ident(rows);
+            let nx = s.states.len();
+            let d = doc(&format!(
+                "`{hxx} = Σ_i {mu}_i ∂²{what}_i/∂x²` (both triangles), from {} structural \
+                 non-zero second derivatives (of {} in the upper triangles), differentiated \
+                 symbolically; entries not written are structurally zero.",
+                nnz(kernel),
+                rows_len(what, s) * nx * (nx + 1) / 2
+            ));
+            quote! {
+                #d
+                fn #m(&self, #xa: &[f64; NX], #pa: &[f64; NP], #mu: &[f64; #rows], #hxx: &mut [[f64; NX]; NX]) {
+                    #b
+                }
+            }
+        };
+        let outputs = xp(
+            &self.low.outputs_hessian,
+            "outputs_hessian",
+            "output",
+            "NY",
+            "y",
+        );
+        let constraints = xp(
+            &self.low.constraints_hessian,
+            "constraints_hessian",
+            "constraint",
+            "NH",
+            "h",
+        );
+        quote!(#dynamics #outputs #constraints)
     }
 
     fn state_list_doc(&self) -> String {
@@ -940,6 +1111,7 @@ impl<'a> Emitter<'a> {
         );
 
         let cost_outputs_jacobian = self.cost_outputs_jacobian_fn();
+        let hessians = self.hessian_fns();
         let weights = self.weights_fn();
         let next_mode = self.next_mode_fn();
         quote! {
@@ -972,6 +1144,7 @@ impl<'a> Emitter<'a> {
                 #cost_outputs_jacobian
                 #constraints_fn
                 #constraints_jacobian
+                #hessians
                 #weights
                 #next_mode
             }
@@ -1554,6 +1727,15 @@ impl<'a> Emitter<'a> {
                 pub type Controller = tsov_runtime::Controller<Model, NX, NU, NP, NY, NH, N, TC, NW, NZ, NG, NR>;
             }
         }
+    }
+}
+
+/// Rows of the function `what` names (`y`: outputs, `h`: constraints), for docs.
+fn rows_len(what: &str, s: &ModelSpec) -> usize {
+    if what == "y" {
+        s.outputs.len()
+    } else {
+        s.constraints.len()
     }
 }
 

@@ -29,6 +29,13 @@ pub enum Target {
     Ydot(usize),
     /// An operand of a guard comparison (the `k`-th, in guard order).
     GuardOperand(usize),
+    /// `∂²f_i/∂z_a∂z_b` with `z = (x, u)` (`a <= b`, inputs after the states): a root of
+    /// [`Lowered::dynamics_hessian`], contracted with a runtime multiplier when emitted.
+    Fzz(usize, usize, usize),
+    /// `∂²y_i/∂x_a∂x_b` (`a <= b`), a root of [`Lowered::outputs_hessian`].
+    Yxx(usize, usize, usize),
+    /// `∂²h_i/∂x_a∂x_b` (`a <= b`), a root of [`Lowered::constraints_hessian`].
+    Hxx(usize, usize, usize),
 }
 
 /// A kernel: named roots that one generated function computes, sharing subexpressions.
@@ -86,6 +93,13 @@ pub struct Lowered {
     /// One kernel per controller switch (controller order, then switch order): the
     /// operands of the guard's comparisons.
     pub guards: Vec<Kernel>,
+    /// The second derivatives of `f` in `z = (x, u)` (upper triangle, structural zeros left
+    /// out), for the exact Hessian's second-order adjoint.
+    pub dynamics_hessian: Kernel,
+    /// The second derivatives of `y` in `x` (upper triangle).
+    pub outputs_hessian: Kernel,
+    /// The second derivatives of `h` in `x` (upper triangle).
+    pub constraints_hessian: Kernel,
 }
 
 struct Lowerer<'a> {
@@ -199,6 +213,29 @@ fn jacobian(
     out
 }
 
+/// Second derivatives of `rows` in `vars`, upper triangle, from the first-derivative entries
+/// `jac` (`(row, col, ∂row/∂var_col)`, structural zeros already left out): each entry is
+/// differentiated once more by the same memoising differentiator, so the second derivatives
+/// share the value and first-derivative nodes. `(row, a, b, entry)` with `a <= b`, for the
+/// entries that are not structurally zero.
+fn hessian(
+    g: &mut ExprGraph,
+    d: &mut Differentiator,
+    jac: &[(usize, usize, Id)],
+    vars: &[Var],
+) -> Vec<(usize, usize, usize, Id)> {
+    let mut out = Vec::new();
+    for &(i, a, e) in jac {
+        for (b, &v) in vars.iter().enumerate().skip(a) {
+            let e2 = d.diff(g, e, v);
+            if !g.is_zero(e2) {
+                out.push((i, a, b, e2));
+            }
+        }
+    }
+    out
+}
+
 /// Lowers `spec` and builds every kernel. `simplify = false` gives the naive baseline
 /// (raw graph, unpruned derivatives, all Jacobian entries kept) used only for counting.
 pub fn lower(spec: &ModelSpec, simplify: bool) -> Lowered {
@@ -243,6 +280,21 @@ pub fn lower(spec: &ModelSpec, simplify: bool) -> Lowered {
     let ju = jacobian(&mut g, &mut d, &f, &us, keep);
     let jy = jacobian(&mut g, &mut d, &y, &xs, keep);
     let jh = jacobian(&mut g, &mut d, &h, &xs, keep);
+    // Hessians in `z = (x, u)` (states then inputs): the Jacobian entries in that order.
+    // Only for the emitted model: the naive baseline counts first-derivative kernels only.
+    let (fzz, yxx, hxx) = if simplify {
+        let zs: Vec<Var> = xs.iter().chain(&us).copied().collect();
+        let jz = jacobian(&mut g, &mut d, &f, &zs, false);
+        let jy_nz = jacobian(&mut g, &mut d, &y, &xs, false);
+        let jh_nz = jacobian(&mut g, &mut d, &h, &xs, false);
+        (
+            hessian(&mut g, &mut d, &jz, &zs),
+            hessian(&mut g, &mut d, &jy_nz, &xs),
+            hessian(&mut g, &mut d, &jh_nz, &xs),
+        )
+    } else {
+        (Vec::new(), Vec::new(), Vec::new())
+    };
 
     // dy_i/dt = Σ_j ∂y_i/∂x_j f_j, over the structural non-zeros of ∂y/∂x.
     let mut ydot = Vec::new();
@@ -322,6 +374,24 @@ pub fn lower(spec: &ModelSpec, simplify: bool) -> Lowered {
             roots: values(Target::Ydot, &ydot),
         },
         guards,
+        dynamics_hessian: Kernel {
+            roots: fzz
+                .iter()
+                .map(|&(i, a, b, id)| (Target::Fzz(i, a, b), id))
+                .collect(),
+        },
+        outputs_hessian: Kernel {
+            roots: yxx
+                .iter()
+                .map(|&(i, a, b, id)| (Target::Yxx(i, a, b), id))
+                .collect(),
+        },
+        constraints_hessian: Kernel {
+            roots: hxx
+                .iter()
+                .map(|&(i, a, b, id)| (Target::Hxx(i, a, b), id))
+                .collect(),
+        },
     }
 }
 

@@ -16,7 +16,8 @@
 //!
 //! Experiment knobs (environment): `TSOV_REUSE=0` turns `Settings::reuse_hessian` off,
 //! `TSOV_TOL_REUSE` and `TSOV_REFRESH` set `tol_reuse` and `newton_refresh`, and
-//! `TSOV_PROFILE_DUMP=<file>` appends one line per step (`u`, cost, last step norm, status,
+//! `TSOV_EXACT=1` turns `Settings::exact_hessian` on, `TSOV_TOL_STAT` and `TSOV_TOL_STEP` set
+//! `tol_stat` and `tol_step`, `TSOV_PROFILE_DUMP=<file>` appends one line per step (`u`, cost, last step norm, status,
 //! iterations, linearisations) for comparing the closed loops of two solver versions.
 #![allow(missing_docs)]
 
@@ -55,6 +56,10 @@ macro_rules! run {
             reuse_hessian: !std::env::var("TSOV_REUSE").is_ok_and(|v| v == "0"),
             tol_reuse: env_f64("TSOV_TOL_REUSE").unwrap_or(Settings::default().tol_reuse),
             newton_refresh: env_f64("TSOV_REFRESH").unwrap_or(Settings::default().newton_refresh),
+            exact_hessian: std::env::var("TSOV_EXACT")
+                .map_or(Settings::default().exact_hessian, |v| v == "1"),
+            tol_stat: env_f64("TSOV_TOL_STAT").unwrap_or(Settings::default().tol_stat),
+            tol_step: env_f64("TSOV_TOL_STEP").unwrap_or(Settings::default().tol_step),
             ..Settings::default()
         };
         let (mut n, mut iters, mut converged, mut lins) = (0usize, 0usize, 0usize, 0usize);
@@ -113,7 +118,7 @@ macro_rules! run {
         );
         println!(
             "steps {n} iterations {iters} ({:.2}/step) linearisations {lins} ({:.2}/step) \
-             converged {:.3} mean final distance {:.4} m",
+             converged {:.3} mean final distance {:.7} m",
             iters as f64 / n as f64,
             lins as f64 / n as f64,
             converged as f64 / n as f64,

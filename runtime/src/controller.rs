@@ -22,6 +22,7 @@
 
 use core::fmt;
 
+use crate::hessian;
 use crate::integrator::{Rk4, Sensitivities};
 use crate::linalg::norm_inf;
 use crate::model::{InputConstraintInfo, Model};
@@ -1015,6 +1016,13 @@ where
         g
     }
 
+    /// `∇_w L = ∇J − Σ λ_r ∇(row r)` at the stored prediction (set by
+    /// [`Controller::evaluate`] or a solve) for QP row multipliers `lam`: the stationarity
+    /// residual before the bound multipliers, for inspection and tests.
+    pub fn lagrangian_gradient_at(&self, lam: &[f64; NG]) -> [f64; NW] {
+        self.lagrangian_gradient(lam)
+    }
+
     /// [`Controller::linearize`], counted for `SolveInfo::linearizations`.
     fn relinearize(&mut self) -> (CostParts, f64) {
         self.lin_count += 1;
@@ -1080,6 +1088,78 @@ where
         self.soc_mode = self.mode;
         self.soc_params = self.params;
         self.apply_soc(lam_box);
+    }
+
+    /// The Newton iteration's fresh Hessian: the exact one (`Settings::exact_hessian`, when
+    /// the model's substeps fit [`hessian::MAX_SUBSTEPS`] and the result is finite), else the
+    /// difference Hessian. Either way `soc` holds its second-order part afterwards.
+    fn newton_hessian(&mut self, lam: &[f64; NG], lam_box: &[f64; NZ]) {
+        if !(self.settings.exact_hessian && self.exact_hessian(lam, lam_box)) {
+            self.difference_hessian(lam, lam_box);
+        }
+    }
+
+    /// Replaces the Gauss–Newton Hessian by the exact Lagrangian Hessian at the stored
+    /// linearisation (the second-order adjoint of [`hessian`], no extra linearisation) and
+    /// stores its second-order part in `soc`, as [`Controller::difference_hessian`] does.
+    /// `false` (nothing changed) when the exact Hessian is not available.
+    fn exact_hessian(&mut self, lam: &[f64; NG], lam_box: &[f64; NZ]) -> bool {
+        let mut s = [[0.0; NW]; NW];
+        let pt = hessian::Point {
+            mode: self.mode,
+            p: &self.params,
+            x0: &self.x0,
+            xs: &self.xs,
+            w: &self.w,
+            q: &self.q,
+            qt: &self.qt,
+            lam: lam.as_slice(),
+        };
+        if !hessian::second_order_part::<NX, NU, NP, NY, NH, N, TC, NW, M>(&self.model, &pt, &mut s)
+        {
+            return false;
+        }
+        for a in 0..NW {
+            for b in 0..NW {
+                let fixed = lam_box[a] != 0.0 || lam_box[b] != 0.0;
+                self.soc[a][b] = if fixed { 0.0 } else { s[a][b] };
+            }
+        }
+        self.soc_valid = true;
+        self.soc_mode = self.mode;
+        self.soc_params = self.params;
+        self.apply_soc(lam_box);
+        true
+    }
+
+    /// The Lagrangian Hessian `∇²_w L` of controls `w` from `x0` in the current mode, for path-
+    /// row multipliers `lam` (as the QP reports them, `Controller::qp().lam_rows`): exact (the
+    /// second-order adjoint, `exact = true`; `None` when the model has more than
+    /// [`hessian::MAX_SUBSTEPS`] substeps or the result is not finite) or from forward
+    /// differences of the exact gradient (every coordinate free). For inspection and tests
+    /// (it is what the Newton iterations use); the stored prediction and solution become `w`,
+    /// as [`Controller::evaluate`].
+    pub fn lagrangian_hessian(
+        &mut self,
+        x0: &[f64; NX],
+        w: &[f64; NW],
+        lam: &[f64; NG],
+        exact: bool,
+    ) -> Option<[[f64; NW]; NW]> {
+        self.evaluate(x0, w);
+        let free = [0.0; NZ];
+        if exact {
+            if !self.exact_hessian(lam, &free) {
+                return None;
+            }
+        } else {
+            self.difference_hessian(lam, &free);
+        }
+        let h = self.qp.data.h;
+        // The stored linearisation back to Gauss–Newton, as after `evaluate`.
+        self.linearize();
+        self.soc_valid = false;
+        Some(h)
     }
 
     /// `H ← H_GN + S` with the stored correction, the coordinates held at a bound by the last
@@ -1178,7 +1258,7 @@ where
                     // Reused only in the local regime (the last step below `tol_reuse`): far
                     // out a fresh Hessian steers the iterates into the same basin as always.
                     if !(reuse_ok && self.soc_valid && self.settings.reuse_hessian) {
-                        self.difference_hessian(&lam, &lam_box);
+                        self.newton_hessian(&lam, &lam_box);
                     } else {
                         self.apply_soc(&lam_box);
                         reused = true;

@@ -35,6 +35,7 @@
 extern crate std;
 
 mod controller;
+mod hessian;
 pub mod integrator;
 pub mod linalg;
 pub mod model;

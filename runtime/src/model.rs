@@ -210,6 +210,161 @@ pub trait Model<const NX: usize, const NU: usize, const NP: usize, const NY: usi
         jh: &mut [[f64; NX]; NH],
     );
 
+    /// The Hessian of `muᵀ f` in `(x, u)` at `(x, u, p)`: `hxx = ∂²(muᵀf)/∂x²`,
+    /// `huu = ∂²(muᵀf)/∂u²` (symmetric, both triangles) and `hxu = ∂²(muᵀf)/∂x∂u`, structural
+    /// non-zeros only (as the Jacobian kernels). The exact Hessian's second-order adjoint of
+    /// RK4 calls it at every stage point with that stage's adjoint `mu`. Generated models
+    /// emit it from symbolic second derivatives; the default is central differences of
+    /// [`Model::dynamics_jacobian`] (an `O(δ²)` approximation with `δ = 1e-5 (1 + |z|)`,
+    /// writing every entry) for hand-written models.
+    // Loop counters over const-length arrays.
+    #[allow(
+        clippy::too_many_arguments,
+        clippy::indexing_slicing,
+        clippy::needless_range_loop
+    )]
+    fn dynamics_hessian(
+        &self,
+        x: &[f64; NX],
+        u: &[f64; NU],
+        p: &[f64; NP],
+        mu: &[f64; NX],
+        hxx: &mut [[f64; NX]; NX],
+        hxu: &mut [[f64; NU]; NX],
+        huu: &mut [[f64; NU]; NU],
+    ) {
+        // Column `b` of the Hessian is `∂/∂z_b (muᵀ ∂f/∂z)`.
+        let mut xdot = [0.0; NX];
+        let mut col = |xp: &[f64; NX], up: &[f64; NU], xm: &[f64; NX], um: &[f64; NU], d: f64| {
+            let (mut jxp, mut jup) = ([[0.0; NX]; NX], [[0.0; NU]; NX]);
+            let (mut jxm, mut jum) = ([[0.0; NX]; NX], [[0.0; NU]; NX]);
+            self.dynamics_jacobian(xp, up, p, &mut xdot, &mut jxp, &mut jup);
+            self.dynamics_jacobian(xm, um, p, &mut xdot, &mut jxm, &mut jum);
+            let mut cx = [0.0; NX];
+            let mut cu = [0.0; NU];
+            for (i, &m) in mu.iter().enumerate() {
+                for (a, c) in cx.iter_mut().enumerate() {
+                    *c += m * (jxp[i][a] - jxm[i][a]) / (2.0 * d);
+                }
+                for (a, c) in cu.iter_mut().enumerate() {
+                    *c += m * (jup[i][a] - jum[i][a]) / (2.0 * d);
+                }
+            }
+            (cx, cu)
+        };
+        let mut gxx = [[0.0; NX]; NX];
+        let mut gux = [[0.0; NX]; NU];
+        for b in 0..NX {
+            let d = 1e-5 * (1.0 + x[b].abs());
+            let (mut xp, mut xm) = (*x, *x);
+            xp[b] += d;
+            xm[b] -= d;
+            let (cx, cu) = col(&xp, u, &xm, u, d);
+            for a in 0..NX {
+                gxx[a][b] = cx[a];
+            }
+            for a in 0..NU {
+                gux[a][b] = cu[a];
+            }
+        }
+        let mut guu = [[0.0; NU]; NU];
+        let mut gxu = [[0.0; NU]; NX];
+        for b in 0..NU {
+            let d = 1e-5 * (1.0 + u[b].abs());
+            let (mut up, mut um) = (*u, *u);
+            up[b] += d;
+            um[b] -= d;
+            let (cx, cu) = col(x, &up, x, &um, d);
+            for a in 0..NX {
+                gxu[a][b] = cx[a];
+            }
+            for a in 0..NU {
+                guu[a][b] = cu[a];
+            }
+        }
+        for a in 0..NX {
+            for b in 0..NX {
+                hxx[a][b] = 0.5 * (gxx[a][b] + gxx[b][a]);
+            }
+            for b in 0..NU {
+                hxu[a][b] = 0.5 * (gxu[a][b] + gux[b][a]);
+            }
+        }
+        for a in 0..NU {
+            for b in 0..NU {
+                huu[a][b] = 0.5 * (guu[a][b] + guu[b][a]);
+            }
+        }
+    }
+
+    /// `hxx = Σ_i mu_i ∂²y_i/∂x²` (symmetric, both triangles; structural non-zeros only), the
+    /// output curvature of the exact Hessian (`mu_i = 2 weight_i y_i`). The default is central
+    /// differences of [`Model::outputs_jacobian`] (as [`Model::dynamics_hessian`]'s).
+    #[allow(clippy::indexing_slicing, clippy::needless_range_loop)]
+    fn outputs_hessian(
+        &self,
+        x: &[f64; NX],
+        p: &[f64; NP],
+        mu: &[f64; NY],
+        hxx: &mut [[f64; NX]; NX],
+    ) {
+        let mut y = [0.0; NY];
+        let mut g = [[0.0; NX]; NX];
+        for b in 0..NX {
+            let d = 1e-5 * (1.0 + x[b].abs());
+            let (mut xp, mut xm) = (*x, *x);
+            xp[b] += d;
+            xm[b] -= d;
+            let (mut jp, mut jm) = ([[0.0; NX]; NY], [[0.0; NX]; NY]);
+            self.outputs_jacobian(&xp, p, &mut y, &mut jp);
+            self.outputs_jacobian(&xm, p, &mut y, &mut jm);
+            for (i, &m) in mu.iter().enumerate() {
+                for a in 0..NX {
+                    g[a][b] += m * (jp[i][a] - jm[i][a]) / (2.0 * d);
+                }
+            }
+        }
+        for a in 0..NX {
+            for b in 0..NX {
+                hxx[a][b] = 0.5 * (g[a][b] + g[b][a]);
+            }
+        }
+    }
+
+    /// `hxx = Σ_i mu_i ∂²h_i/∂x²` (symmetric, both triangles; structural non-zeros only), the
+    /// constraint curvature of the exact Hessian (`mu`: the rows' multipliers). The default
+    /// is central differences of [`Model::constraints_jacobian`].
+    #[allow(clippy::indexing_slicing, clippy::needless_range_loop)]
+    fn constraints_hessian(
+        &self,
+        x: &[f64; NX],
+        p: &[f64; NP],
+        mu: &[f64; NH],
+        hxx: &mut [[f64; NX]; NX],
+    ) {
+        let mut h = [0.0; NH];
+        let mut g = [[0.0; NX]; NX];
+        for b in 0..NX {
+            let d = 1e-5 * (1.0 + x[b].abs());
+            let (mut xp, mut xm) = (*x, *x);
+            xp[b] += d;
+            xm[b] -= d;
+            let (mut jp, mut jm) = ([[0.0; NX]; NH], [[0.0; NX]; NH]);
+            self.constraints_jacobian(&xp, p, &mut h, &mut jp);
+            self.constraints_jacobian(&xm, p, &mut h, &mut jm);
+            for (i, &m) in mu.iter().enumerate() {
+                for a in 0..NX {
+                    g[a][b] += m * (jp[i][a] - jm[i][a]) / (2.0 * d);
+                }
+            }
+        }
+        for a in 0..NX {
+            for b in 0..NX {
+                hxx[a][b] = 0.5 * (g[a][b] + g[b][a]);
+            }
+        }
+    }
+
     /// Cost weights of `mode`: stage output weights `q` (k = 1..=N), input weights `r`
     /// (k = 0..N-1) and terminal output weights `q_terminal` (added at k = N). Weights may
     /// depend on parameters. Cost is `Σ q_i y_i² + Σ r_j u_j²` (no factor ½).

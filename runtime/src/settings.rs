@@ -41,6 +41,11 @@ pub struct Settings {
     /// each time it is recomputed, see `reuse_hessian`; large-residual problems otherwise crawl
     /// at Gauss–Newton's linear rate).
     pub newton_fallback: bool,
+    /// The Newton fallback's Hessian: the exact Lagrangian Hessian by a second-order adjoint of
+    /// the RK4 scheme (generated second-derivative kernels, no extra linearisation) instead
+    /// of forward differences of the gradient (one linearisation per free coordinate). Models
+    /// with more than 16 substeps per interval use the difference Hessian either way.
+    pub exact_hessian: bool,
     /// Step norm below which the Newton fallback may engage.
     pub tol_newton_switch: f64,
     /// Reuse the Newton fallback's second-order correction (difference Hessian minus
@@ -97,6 +102,7 @@ impl Default for Settings {
             reg_max: 1e8,
             newton_fallback: true,
             tol_newton_switch: 1e-2,
+            exact_hessian: false,
             reuse_hessian: true,
             // A difference Hessian costs 2·NW linearisations; a step that contracts by 0.25
             // still gains a digit every 1.7 iterations at one linearisation each.

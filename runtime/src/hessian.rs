@@ -1,0 +1,567 @@
+//! The exact second-order part of the condensed Lagrangian's Hessian, by a second-order
+//! adjoint (forward over reverse) of the discrete RK4 scheme.
+//!
+//! The condensed Lagrangian is `L(w) = Σ_k Σ_i c_ki y_i(x_k)² + Σ r u² − Σ_k Σ_i λ_ki h_i(x_k)`
+//! with `x_k = x_k(w)` the single-shooting states (`c_ki` the stage plus terminal weight,
+//! `λ` the QP's row multipliers; the input terms and input rows are quadratic or linear in `w`
+//! and their curvature is already in the Gauss–Newton Hessian). Its Hessian is
+//! `H = H_GN + S` with the second-order part
+//!
+//! `S = Σ_k S_kᵀ G_k S_k + Σ_k Z_kᵀ ∇²_{(x,u)}(λ̄_{k+1}ᵀ Φ)(x_k, u_k) Z_k`,
+//!
+//! where `G_k = Σ_i 2 c_ki y_i ∇²y_i − Σ_i λ_ki ∇²h_i` is the state curvature at `x_k`,
+//! `S_k = ∂x_k/∂w`, `Z_k = ∂(x_k, u_k)/∂w`, `Φ` the RK4 map of one interval and `λ̄_k` the
+//! adjoint of `x_k` (`λ̄_N = g_N`, `λ̄_k = g_k + A_kᵀ λ̄_{k+1}` with the seed
+//! `g_k = Σ_i 2 c_ki y_i ∇y_i − Σ_i λ_ki ∇h_i`). Inside one interval the map is a chain of
+//! stage evaluations `k_s = f(z_s)` joined by linear combinations, which add no curvature, so
+//! `∇²(pᵀ Φ) = Σ_stages T_sᵀ ∇²_z(μ_sᵀ f)(z_s) T_s`, with `μ_s` the adjoint of the stage
+//! derivative `k_s` (one reverse sweep) and `T_s` the stage point's tangent (one forward sweep
+//! with the same recursion as the integrator's sensitivities).
+//!
+//! Nothing is stored per stage or per interval across calls: the passes recompute the
+//! substep states (a few stack arrays), so the controller's workspace does not grow.
+//!
+//! Cost: one reverse sweep over the horizon (to get `λ̄`), then one forward sweep that repeats
+//! each interval's reverse sweep (for `μ`) and propagates the tangents; about four
+//! linearisations' worth of kernel calls, against one linearisation per free coordinate for
+//! the forward-difference Hessian it replaces.
+#![allow(clippy::indexing_slicing)]
+// Matrix code reads best with explicit row/column counters; every index is a loop counter
+// over a const-length array, a substep `j < MAX_SUBSTEPS`, or a move offset `< NW`.
+#![allow(clippy::needless_range_loop)]
+
+use crate::model::Model;
+
+/// Most RK4 substeps per interval the exact Hessian handles (its reverse sweep keeps the
+/// substep states and stage adjoints of one interval on the stack); models with more use the
+/// difference Hessian.
+pub const MAX_SUBSTEPS: usize = 16;
+
+/// RK4 stage offsets `c_s` and weights `b_s · 6`.
+const C: [f64; 4] = [0.0, 0.5, 0.5, 1.0];
+const W: [f64; 4] = [1.0, 2.0, 2.0, 1.0];
+
+/// What one interval's reverse sweep leaves for its forward sweep.
+struct IntervalAdjoint<const NX: usize> {
+    /// Stage adjoints `μ_{j,s}` (adjoint of `k_s` of substep `j`).
+    mu: [[[f64; NX]; 4]; MAX_SUBSTEPS],
+    /// The adjoint of the interval's initial state, `A_kᵀ p_end`.
+    p_start: [f64; NX],
+}
+
+/// The reverse sweep of one interval from `x` with input `u`: stage adjoints and `Aᵀ p_end`.
+#[allow(clippy::too_many_arguments)]
+fn interval_adjoint<
+    const NX: usize,
+    const NU: usize,
+    const NP: usize,
+    const NY: usize,
+    const NH: usize,
+    M: Model<NX, NU, NP, NY, NH>,
+>(
+    model: &M,
+    x: &[f64; NX],
+    u: &[f64; NU],
+    p: &[f64; NP],
+    h: f64,
+    n: usize,
+    p_end: &[f64; NX],
+    out: &mut IntervalAdjoint<NX>,
+) {
+    // Substep start states.
+    let mut xs = [[0.0; NX]; MAX_SUBSTEPS];
+    let mut xc = *x;
+    let mut k = [[0.0; NX]; 4];
+    let mut zs = [0.0; NX];
+    for j in 0..n {
+        xs[j] = xc;
+        for s in 0..4 {
+            for i in 0..NX {
+                zs[i] = if s == 0 {
+                    xc[i]
+                } else {
+                    xc[i] + C[s] * h * k[s - 1][i]
+                };
+            }
+            model.dynamics(&zs, u, p, &mut k[s]);
+        }
+        for i in 0..NX {
+            xc[i] += h / 6.0 * (k[0][i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i]);
+        }
+    }
+    let mut pbar = *p_end;
+    let mut jx = [[[0.0; NX]; NX]; 4];
+    let mut ju = [[0.0; NU]; NX];
+    let mut kd = [0.0; NX];
+    for j in (0..n).rev() {
+        // Stage points and `∂f/∂x` there.
+        let xj = xs[j];
+        for s in 0..4 {
+            for i in 0..NX {
+                zs[i] = if s == 0 {
+                    xj[i]
+                } else {
+                    xj[i] + C[s] * h * kd[i]
+                };
+            }
+            model.dynamics_jacobian(&zs, u, p, &mut kd, &mut jx[s], &mut ju);
+        }
+        // x⁺ = x + h/6 Σ W_s k_s, z_s = x + C_s h k_{s−1}: k̄_s = h/6 W_s x̄⁺ + C_{s+1} h z̄_{s+1}.
+        let mut zbar_next = [0.0; NX];
+        let mut xbar = pbar;
+        for s in (0..4).rev() {
+            let mut mu = [0.0; NX];
+            for i in 0..NX {
+                let from_next = if s < 3 {
+                    C[s + 1] * h * zbar_next[i]
+                } else {
+                    0.0
+                };
+                mu[i] = h / 6.0 * W[s] * pbar[i] + from_next;
+            }
+            let mut zbar = [0.0; NX];
+            for i in 0..NX {
+                let m = mu[i];
+                if m != 0.0 {
+                    for l in 0..NX {
+                        zbar[l] += jx[s][i][l] * m;
+                    }
+                }
+            }
+            for i in 0..NX {
+                xbar[i] += zbar[i];
+            }
+            out.mu[j][s] = mu;
+            zbar_next = zbar;
+        }
+        pbar = xbar;
+    }
+    out.p_start = pbar;
+}
+
+/// `acc += Tᵀ H T` (upper blocks) for the stage tangent `T = [[ta, tb], [0, I]]` of `z = (x, u)` and the
+/// stage Hessian `H = [[hxx, hxu], [hxuᵀ, huu]]`; `acc` in the same block form (`hxx`, `hxu`,
+/// `huu`, symmetric blocks both triangles).
+#[allow(clippy::too_many_arguments)]
+fn add_congruence<const NX: usize, const NU: usize>(
+    ta: &[[f64; NX]; NX],
+    tb: &[[f64; NU]; NX],
+    hxx: &[[f64; NX]; NX],
+    hxu: &[[f64; NU]; NX],
+    huu: &[[f64; NU]; NU],
+    axx: &mut [[f64; NX]; NX],
+    axu: &mut [[f64; NU]; NX],
+    auu: &mut [[f64; NU]; NU],
+) {
+    // M = hxx [ta | tb] + hxu [0 | I] (state rows of H T); rows of hxx that are zero (the
+    // stage Hessian is structurally sparse) contribute nothing and are skipped below.
+    let mut ma = [[0.0; NX]; NX];
+    let mut mb = [[0.0; NU]; NX];
+    let mut live = [false; NX];
+    for a in 0..NX {
+        for b in 0..NX {
+            let v = hxx[a][b];
+            if v != 0.0 {
+                live[a] = true;
+                for c in 0..NX {
+                    ma[a][c] += v * ta[b][c];
+                }
+                for c in 0..NU {
+                    mb[a][c] += v * tb[b][c];
+                }
+            }
+        }
+        for c in 0..NU {
+            if hxu[a][c] != 0.0 {
+                live[a] = true;
+                mb[a][c] += hxu[a][c];
+            }
+        }
+    }
+    // The u-columns of the input rows of H T: hxuᵀ tb + huu (their x-columns only feed the
+    // block below the diagonal, which symmetry gives).
+    let mut nb = *huu;
+    for b in 0..NX {
+        for l in 0..NU {
+            let v = hxu[b][l];
+            if v != 0.0 {
+                for c in 0..NU {
+                    nb[l][c] += v * tb[b][c];
+                }
+            }
+        }
+    }
+    // Tᵀ (H T): the x-columns of T are [ta; 0], the u-columns [tb; I].
+    for a in 0..NX {
+        if !live[a] {
+            continue;
+        }
+        for r in 0..NX {
+            let t = ta[a][r];
+            if t != 0.0 {
+                for c in 0..NX {
+                    axx[r][c] += t * ma[a][c];
+                }
+                for c in 0..NU {
+                    axu[r][c] += t * mb[a][c];
+                }
+            }
+        }
+        for r in 0..NU {
+            let t = tb[a][r];
+            if t != 0.0 {
+                for c in 0..NU {
+                    auu[r][c] += t * mb[a][c];
+                }
+            }
+        }
+    }
+    for l in 0..NU {
+        for c in 0..NU {
+            auu[l][c] += nb[l][c];
+        }
+    }
+}
+
+/// The interval's forward sweep: `∇²_{(x,u)}(p_endᵀ Φ)` from the stage adjoints, with the
+/// tangents propagated by the integrator's recursion. Returns `(hxx, hxu, huu, A, B)`.
+#[allow(clippy::type_complexity, clippy::too_many_arguments)]
+fn interval_hessian<
+    const NX: usize,
+    const NU: usize,
+    const NP: usize,
+    const NY: usize,
+    const NH: usize,
+    M: Model<NX, NU, NP, NY, NH>,
+>(
+    model: &M,
+    x: &[f64; NX],
+    u: &[f64; NU],
+    p: &[f64; NP],
+    h: f64,
+    n: usize,
+    adj: &IntervalAdjoint<NX>,
+) -> (
+    [[f64; NX]; NX],
+    [[f64; NU]; NX],
+    [[f64; NU]; NU],
+    [[f64; NX]; NX],
+    [[f64; NU]; NX],
+) {
+    let mut xc = *x;
+    let mut sa = [[0.0; NX]; NX];
+    for (i, row) in sa.iter_mut().enumerate() {
+        row[i] = 1.0;
+    }
+    let mut sb = [[0.0; NU]; NX];
+    let (mut axx, mut axu, mut auu) = ([[0.0; NX]; NX], [[0.0; NU]; NX], [[0.0; NU]; NU]);
+    let mut xs = [0.0; NX];
+    let (mut ta, mut tb) = (sa, sb);
+    let mut k = [0.0; NX];
+    let (mut da, mut db) = ([[0.0; NX]; NX], [[0.0; NU]; NX]);
+    for j in 0..n {
+        let mut acc_x = [0.0; NX];
+        let mut acc_a = [[0.0; NX]; NX];
+        let mut acc_b = [[0.0; NU]; NX];
+        for s in 0..4 {
+            if s == 0 {
+                xs = xc;
+                ta = sa;
+                tb = sb;
+            } else {
+                let c = C[s] * h;
+                for i in 0..NX {
+                    xs[i] = xc[i] + c * k[i];
+                    for l in 0..NX {
+                        ta[i][l] = sa[i][l] + c * da[i][l];
+                    }
+                    for l in 0..NU {
+                        tb[i][l] = sb[i][l] + c * db[i][l];
+                    }
+                }
+            }
+            let (mut hxx, mut hxu, mut huu) = ([[0.0; NX]; NX], [[0.0; NU]; NX], [[0.0; NU]; NU]);
+            model.dynamics_hessian(&xs, u, p, &adj.mu[j][s], &mut hxx, &mut hxu, &mut huu);
+            add_congruence(&ta, &tb, &hxx, &hxu, &huu, &mut axx, &mut axu, &mut auu);
+            model.dynamics_tangent(&xs, u, p, &mut k, &ta, &tb, &mut da, &mut db);
+            // Inert columns of `ta` stay `e_j`: the tangent kernel may leave their `da` as
+            // zero without reading them, which is what the recursion gives.
+            let wt = W[s];
+            for i in 0..NX {
+                acc_x[i] += wt * k[i];
+                for l in 0..NX {
+                    if M::INERT_STATES[l] {
+                        continue;
+                    }
+                    acc_a[i][l] += wt * da[i][l];
+                }
+                for l in 0..NU {
+                    acc_b[i][l] += wt * db[i][l];
+                }
+            }
+        }
+        let w = h / 6.0;
+        for i in 0..NX {
+            xc[i] += w * acc_x[i];
+            for l in 0..NX {
+                if M::INERT_STATES[l] {
+                    continue;
+                }
+                sa[i][l] += w * acc_a[i][l];
+            }
+            for l in 0..NU {
+                sb[i][l] += w * acc_b[i][l];
+            }
+        }
+    }
+    (axx, axu, auu, sa, sb)
+}
+
+/// The state seed `g = Σ_i 2 c_i y_i ∇y_i − Σ_i λ_i ∇h_i` at `x` and the output multipliers
+/// `2 c_i y_i` (zero for unweighted outputs, whose rows the cost kernel may leave unwritten).
+#[allow(clippy::too_many_arguments)]
+fn state_seed<
+    const NX: usize,
+    const NU: usize,
+    const NP: usize,
+    const NY: usize,
+    const NH: usize,
+    M: Model<NX, NU, NP, NY, NH>,
+>(
+    model: &M,
+    mode: usize,
+    x: &[f64; NX],
+    p: &[f64; NP],
+    weight: &[f64; NY],
+    lam: &[f64; NH],
+    cy: &mut [f64; NY],
+) -> [f64; NX] {
+    let mut g = [0.0; NX];
+    let mut y = [0.0; NY];
+    let mut jy = [[0.0; NX]; NY];
+    model.cost_outputs_jacobian(mode, x, p, &mut y, &mut jy);
+    for i in 0..NY {
+        cy[i] = if weight[i] == 0.0 {
+            0.0
+        } else {
+            2.0 * weight[i] * y[i]
+        };
+        if cy[i] != 0.0 {
+            for l in 0..NX {
+                g[l] += cy[i] * jy[i][l];
+            }
+        }
+    }
+    if lam.iter().any(|&l| l != 0.0) {
+        let mut hv = [0.0; NH];
+        let mut jh = [[0.0; NX]; NH];
+        model.constraints_jacobian(x, p, &mut hv, &mut jh);
+        for i in 0..NH {
+            if lam[i] != 0.0 {
+                for l in 0..NX {
+                    g[l] -= lam[i] * jh[i][l];
+                }
+            }
+        }
+    }
+    g
+}
+
+/// The inputs of one exact-Hessian evaluation: the stored linearisation's point, weights and
+/// the QP's path-row multipliers.
+pub(crate) struct Point<
+    'a,
+    const NX: usize,
+    const NP: usize,
+    const NY: usize,
+    const N: usize,
+    const NW: usize,
+> {
+    /// Mode (selects the cost-output kernel).
+    pub mode: usize,
+    /// Parameters.
+    pub p: &'a [f64; NP],
+    /// Initial state.
+    pub x0: &'a [f64; NX],
+    /// Predicted states `x_1 … x_N` of `w` (the linearisation's).
+    pub xs: &'a [[f64; NX]; N],
+    /// Controls.
+    pub w: &'a [f64; NW],
+    /// Stage output weights.
+    pub q: &'a [f64; NY],
+    /// Terminal output weights (added at `k = N`).
+    pub qt: &'a [f64; NY],
+    /// Multipliers of the path rows, `lam[k·NH + i]` for `h_i(x_{k+1})`.
+    pub lam: &'a [f64],
+}
+
+/// `soc ← S`, the exact second-order part of the Lagrangian Hessian at `pt` (symmetric, both
+/// triangles). Returns `false` (and leaves `soc` unspecified) when the model has more than
+/// [`MAX_SUBSTEPS`] substeps or the result is not finite; the caller then uses another
+/// Hessian.
+pub(crate) fn second_order_part<
+    const NX: usize,
+    const NU: usize,
+    const NP: usize,
+    const NY: usize,
+    const NH: usize,
+    const N: usize,
+    const TC: usize,
+    const NW: usize,
+    M: Model<NX, NU, NP, NY, NH>,
+>(
+    model: &M,
+    pt: &Point<'_, NX, NP, NY, N, NW>,
+    soc: &mut [[f64; NW]; NW],
+) -> bool {
+    let n = M::SUBSTEPS.max(1);
+    if n > MAX_SUBSTEPS || N == 0 {
+        return false;
+    }
+    let h = M::DT / n as f64;
+    let move_of = |k: usize| -> [f64; NU] {
+        let m = k.min(TC - 1);
+        let mut u = [0.0; NU];
+        u.copy_from_slice(&pt.w[m * NU..(m + 1) * NU]);
+        u
+    };
+    let weight = |k: usize| -> [f64; NY] {
+        let mut c = *pt.q;
+        if k == N - 1 {
+            for i in 0..NY {
+                c[i] += pt.qt[i];
+            }
+        }
+        c
+    };
+    let lam_at = |k: usize| -> [f64; NH] {
+        let mut l = [0.0; NH];
+        for i in 0..NH {
+            l[i] = pt.lam.get(k * NH + i).copied().unwrap_or(0.0);
+        }
+        l
+    };
+    let state = |k: usize| -> &[f64; NX] { if k == 0 { pt.x0 } else { &pt.xs[k - 1] } };
+
+    // Reverse sweep: `lbar[k] = λ̄_{k+1}` (the adjoint of x_{k+1}), and the output
+    // multipliers at x_{k+1}.
+    let mut lbar = [[0.0; NX]; N];
+    let mut cys = [[0.0; NY]; N];
+    let mut adj = IntervalAdjoint {
+        mu: [[[0.0; NX]; 4]; MAX_SUBSTEPS],
+        p_start: [0.0; NX],
+    };
+    let mut carry = [0.0; NX];
+    for k in (0..N).rev() {
+        let g = state_seed(
+            model,
+            pt.mode,
+            &pt.xs[k],
+            pt.p,
+            &weight(k),
+            &lam_at(k),
+            &mut cys[k],
+        );
+        for i in 0..NX {
+            lbar[k][i] = g[i] + carry[i];
+        }
+        if k > 0 {
+            // λ̄_k = g_k + A_kᵀ λ̄_{k+1}: interval k maps x_k → x_{k+1}.
+            interval_adjoint(model, state(k), &move_of(k), pt.p, h, n, &lbar[k], &mut adj);
+            carry = adj.p_start;
+        }
+    }
+
+    // Forward sweep.
+    *soc = [[0.0; NW]; NW];
+    let mut s = [[0.0; NW]; NX];
+    for k in 0..N {
+        let m = k.min(TC - 1);
+        let off = m * NU;
+        let u = move_of(k);
+        interval_adjoint(model, state(k), &u, pt.p, h, n, &lbar[k], &mut adj);
+        let (hxx, hxu, huu, a, b) = interval_hessian(model, state(k), &u, pt.p, h, n, &adj);
+        // Z_kᵀ H Z_k with Z_k = [S_k; E_m]: S_kᵀ hxx S_k + (S_kᵀ hxu E_m + transpose) + E_mᵀ huu E_m.
+        add_state_curvature(&hxx, &s, soc);
+        for c in 0..NW {
+            for l in 0..NU {
+                let mut v = 0.0;
+                for i in 0..NX {
+                    v += s[i][c] * hxu[i][l];
+                }
+                soc[c][off + l] += v;
+                soc[off + l][c] += v;
+            }
+        }
+        for l in 0..NU {
+            for j in 0..NU {
+                soc[off + l][off + j] += huu[l][j];
+            }
+        }
+        // S_{k+1} = A S_k + B E_m.
+        let mut sn = [[0.0; NW]; NX];
+        for i in 0..NX {
+            for (l, &av) in a[i].iter().enumerate() {
+                if av != 0.0 {
+                    for c in 0..NW {
+                        sn[i][c] += av * s[l][c];
+                    }
+                }
+            }
+            for j in 0..NU {
+                sn[i][off + j] += b[i][j];
+            }
+        }
+        s = sn;
+        // The state curvature at x_{k+1}: outputs with their multipliers, constraint rows
+        // with theirs.
+        let mut gk = [[0.0; NX]; NX];
+        if cys[k].iter().any(|&c| c != 0.0) {
+            model.outputs_hessian(&pt.xs[k], pt.p, &cys[k], &mut gk);
+        }
+        let lk = lam_at(k);
+        if lk.iter().any(|&l| l != 0.0) {
+            let mut gh = [[0.0; NX]; NX];
+            model.constraints_hessian(&pt.xs[k], pt.p, &lk, &mut gh);
+            for i in 0..NX {
+                for l in 0..NX {
+                    gk[i][l] -= gh[i][l];
+                }
+            }
+        }
+        add_state_curvature(&gk, &s, soc);
+    }
+    soc.iter().all(|r| r.iter().all(|v| v.is_finite()))
+}
+
+/// `soc += Sᵀ G S` for a symmetric state curvature `G` (sparse rows skipped).
+fn add_state_curvature<const NX: usize, const NW: usize>(
+    g: &[[f64; NX]; NX],
+    s: &[[f64; NW]; NX],
+    soc: &mut [[f64; NW]; NW],
+) {
+    for i in 0..NX {
+        let mut gs = [0.0; NW];
+        let mut live = false;
+        for l in 0..NX {
+            let v = g[i][l];
+            if v != 0.0 {
+                live = true;
+                for c in 0..NW {
+                    gs[c] += v * s[l][c];
+                }
+            }
+        }
+        if !live {
+            continue;
+        }
+        for r in 0..NW {
+            let t = s[i][r];
+            if t != 0.0 {
+                for c in 0..NW {
+                    soc[r][c] += t * gs[c];
+                }
+            }
+        }
+    }
+}
