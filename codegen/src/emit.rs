@@ -766,9 +766,11 @@ impl<'a> Emitter<'a> {
             self.arg_used("huu", w[3]),
         );
         let nz = s.states.len() + s.inputs.len();
+        let (mu_n, hxx_n, hxu_n, huu_n) =
+            (self.a("mu"), self.a("hxx"), self.a("hxu"), self.a("huu"));
         let d = doc(&format!(
-            "The Hessian of `{mu}ᵀ f` in `(x, u)`: `{hxx} = ∂²/∂x²` and `{huu} = ∂²/∂u²` (both \
-             triangles), `{hxu} = ∂²/∂x∂u`, from {} structural non-zero second derivatives of \
+            "The Hessian of `{mu_n}ᵀ f` in `(x, u)`: `{hxx_n} = ∂²/∂x²` and `{huu_n} = ∂²/∂u²` \
+             (both triangles), `{hxu_n} = ∂²/∂x∂u`, from {} structural non-zero second derivatives of \
              the rows of `f` (of {} in the upper triangles), differentiated symbolically from \
              the entries of [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian); \
              entries not written are structurally zero.",
@@ -799,8 +801,9 @@ impl<'a> Emitter<'a> {
             let m = format_ident!("{method}");
             let rows = ident(rows);
             let nx = s.states.len();
+            let (mu_n, hxx_n) = (self.a("mu"), self.a("hxx"));
             let d = doc(&format!(
-                "`{hxx} = Σ_i {mu}_i ∂²{what}_i/∂x²` (both triangles), from {} structural \
+                "`{hxx_n} = Σ_i {mu_n}_i ∂²{what}_i/∂x²` (both triangles), from {} structural \
                  non-zero second derivatives (of {} in the upper triangles), differentiated \
                  symbolically; entries not written are structurally zero.",
                 nnz(kernel),

@@ -742,6 +742,423 @@ pub mod robotic_fish {
             jh[constraint::VE_SOFT][state::V] = -((t12
                 - V_abs * (if t11 == 0.0 { 0.0 } else { t12 / t11 })) / t6);
         }
+        /// The Hessian of `muᵀ f` in `(x, u)`: `hxx = ∂²/∂x²` and `huu = ∂²/∂u²` (both triangles), `hxu = ∂²/∂x∂u`, from 12 structural non-zero second derivatives of the rows of `f` (of 216 in the upper triangles), differentiated symbolically from the entries of [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian); entries not written are structurally zero.
+        #[allow(clippy::too_many_arguments)]
+        fn dynamics_hessian(
+            &self,
+            x: &[f64; NX],
+            _input: &[f64; NU],
+            _p: &[f64; NP],
+            mu: &[f64; NX],
+            hxx: &mut [[f64; NX]; NX],
+            _hxu: &mut [[f64; NU]; NX],
+            _huu: &mut [[f64; NU]; NU],
+        ) {
+            let [_, _, psi, u, v, omega] = *x;
+            let (t0, t1) = libm::sincos(psi);
+            let t2 = -t0;
+            let t3 = K_X / M_X
+                * (if u > 0.0 { 1.0 } else if u < 0.0 { -1.0 } else { 0.0 });
+            let t4 = K_Y / M_Y
+                * (if v > 0.0 { 1.0 } else if v < 0.0 { -1.0 } else { 0.0 });
+            let t5 = K_TAU / LAMBDA_Z
+                * (if omega > 0.0 { 1.0 } else if omega < 0.0 { -1.0 } else { 0.0 });
+            let d2_0_2_2 = t0 * v - t1 * u;
+            let d2_0_2_3 = t2;
+            let d2_0_2_4 = -t1;
+            let d2_1_2_2 = -(t0 * u) - t1 * v;
+            let d2_1_2_3 = t1;
+            let d2_1_2_4 = t2;
+            let d2_3_3_3 = -(t3 + t3);
+            let d2_3_4_5 = 1.0;
+            let d2_4_3_5 = -1.0;
+            let d2_4_4_4 = -(t4 + t4);
+            let d2_5_3_4 = (M_Y - M_X) / LAMBDA_Z;
+            let d2_5_5_5 = -(t5 + t5);
+            hxx[state::PSI][state::PSI] = mu[state::X] * d2_0_2_2
+                + mu[state::Y] * d2_1_2_2;
+            hxx[state::PSI][state::U] = mu[state::X] * d2_0_2_3
+                + mu[state::Y] * d2_1_2_3;
+            hxx[state::U][state::PSI] = hxx[state::PSI][state::U];
+            hxx[state::PSI][state::V] = mu[state::X] * d2_0_2_4
+                + mu[state::Y] * d2_1_2_4;
+            hxx[state::V][state::PSI] = hxx[state::PSI][state::V];
+            hxx[state::U][state::U] = mu[state::U] * d2_3_3_3;
+            hxx[state::U][state::V] = mu[state::OMEGA] * d2_5_3_4;
+            hxx[state::V][state::U] = hxx[state::U][state::V];
+            hxx[state::U][state::OMEGA] = mu[state::V] * d2_4_3_5;
+            hxx[state::OMEGA][state::U] = hxx[state::U][state::OMEGA];
+            hxx[state::V][state::V] = mu[state::V] * d2_4_4_4;
+            hxx[state::V][state::OMEGA] = mu[state::U] * d2_3_4_5;
+            hxx[state::OMEGA][state::V] = hxx[state::V][state::OMEGA];
+            hxx[state::OMEGA][state::OMEGA] = mu[state::OMEGA] * d2_5_5_5;
+        }
+        /// `hxx = Σ_i mu_i ∂²y_i/∂x²` (both triangles), from 30 structural non-zero second derivatives (of 126 in the upper triangles), differentiated symbolically; entries not written are structurally zero.
+        fn outputs_hessian(
+            &self,
+            x: &[f64; NX],
+            p: &[f64; NP],
+            mu: &[f64; NY],
+            hxx: &mut [[f64; NX]; NX],
+        ) {
+            let [X, Y, psi, u, v, _] = *x;
+            let [X_T, Y_T, _, _, _, _, _, _, _, _, _] = *p;
+            let (t0, t1) = libm::sincos(psi);
+            let t2 = t0 * v;
+            let t3 = t1 * v;
+            let t4 = M_X / (K_X * TAU);
+            let ex = X_T - X;
+            let ey = Y_T - Y;
+            let t5 = ex * ex + ey * ey;
+            let t6 = EPS * EPS;
+            let t7 = libm::sqrt(t5 + t6);
+            let r = t5 / t7;
+            let t8 = libm::exp(K_X * r / M_X);
+            let t9 = u * u + v * v;
+            let t10 = libm::sqrt(t9 + t6);
+            let V_abs = t9 / t10;
+            let t11 = t0 * ex;
+            let t12 = t1 * ey;
+            let y_b = t12 - t11;
+            let t13 = t1 * ex;
+            let t14 = t0 * ey;
+            let x_b = t13 + t14;
+            let u_reg = u + EPS;
+            let t15 = u_reg * y_b;
+            let t16 = t15 - v * x_b;
+            let t17 = v * y_b;
+            let t18 = u_reg * x_b + t17;
+            let t19 = -(2.0 * ex);
+            let t20 = 2.0 * t7;
+            let t21 = if t20 == 0.0 { 0.0 } else { t19 / t20 };
+            let t22 = (t19 - r * t21) / t7;
+            let t23 = K_X * t22 / M_X;
+            let t24 = -(2.0 * ey);
+            let t25 = if t20 == 0.0 { 0.0 } else { t24 / t20 };
+            let t26 = (t24 - r * t25) / t7;
+            let t27 = K_X * t26 / M_X;
+            let t28 = t8 * t27;
+            let t29 = 2.0 * u;
+            let t30 = 2.0 * t10;
+            let t31 = if t30 == 0.0 { 0.0 } else { t29 / t30 };
+            let t32 = (t29 - V_abs * t31) / t10;
+            let t33 = 2.0 * v;
+            let t34 = if t30 == 0.0 { 0.0 } else { t33 / t30 };
+            let t35 = (t33 - V_abs * t34) / t10;
+            let t36 = x_b * t0;
+            let t37 = y_b * t1;
+            let t38 = y_b * y_b;
+            let t39 = x_b * x_b + t38;
+            let t40 = if t39 == 0.0 { 0.0 } else { (t36 + t37) / t39 };
+            let t41 = x_b * t1;
+            let t42 = y_b * t0;
+            let t43 = if t39 == 0.0 { 0.0 } else { (t42 - t41) / t39 };
+            let t44 = -t14 - t13;
+            let t45 = u_reg * t0;
+            let t46 = t45 + t3;
+            let t47 = u_reg * t1;
+            let t48 = t2 - t47;
+            let t49 = t18 * t46;
+            let t50 = t16 * t48;
+            let t51 = t18 * t18 + t16 * t16;
+            let t52 = if t51 == 0.0 { 0.0 } else { (t49 - t50) / t51 };
+            let t53 = -t45 - t3;
+            let t54 = if t51 == 0.0 { 0.0 } else { (t18 * t48 - t16 * t53) / t51 };
+            let t55 = u_reg * t44;
+            let t56 = t55 - t17;
+            let t57 = v * t44;
+            let t58 = t15 + t57;
+            let t59 = if t51 == 0.0 { 0.0 } else { (t18 * t56 - t16 * t58) / t51 };
+            let t60 = if t51 == 0.0 { 0.0 } else { (t18 * y_b - t16 * x_b) / t51 };
+            let t61 = t16 * y_b;
+            let t62 = t22 * t21;
+            let t63 = (2.0
+                - (t62
+                    + r
+                        * (if t20 == 0.0 {
+                            0.0
+                        } else {
+                            (2.0 - t21 * (2.0 * t21)) / t20
+                        })) - t62) / t7;
+            let t64 = 2.0 * t25;
+            let t65 = (-(t26 * t21
+                + r * (if t20 == 0.0 { 0.0 } else { -(t21 * t64) / t20 })) - t22 * t25)
+                / t7;
+            let t66 = t26 * t25;
+            let t67 = (2.0
+                - (t66 + r * (if t20 == 0.0 { 0.0 } else { (2.0 - t25 * t64) / t20 }))
+                - t66) / t7;
+            let t68 = t32 * t31;
+            let t69 = 2.0 * t34;
+            let t70 = t35 * t34;
+            let t71 = 2.0 * x_b;
+            let t72 = 2.0 * y_b;
+            let t73 = -(t71 * t0) - t72 * t1;
+            let t74 = t72 * t44;
+            let t75 = t71 * y_b + t74;
+            let t76 = t11 - t12;
+            let t77 = 2.0 * t18;
+            let t78 = 2.0 * t16;
+            let t79 = t77 * t53 + t78 * t48;
+            let t80 = t77 * t58 + t78 * t56;
+            let t81 = t18 * t0;
+            let t82 = y_b * t48;
+            let t83 = t16 * t1;
+            let t84 = t77 * x_b + t78 * y_b;
+            let t85 = t18 * t1;
+            let t86 = x_b * t48;
+            let t87 = t16 * t0;
+            let t88 = t77 * y_b - t78 * x_b;
+            let t89 = t58 * t56;
+            let d2_0_0_0 = t4 * (t8 * t23 * t23 + t8 * (K_X * t63 / M_X));
+            let d2_0_0_1 = t4 * (t28 * t23 + t8 * (K_X * t65 / M_X));
+            let d2_0_1_1 = t4 * (t28 * t27 + t8 * (K_X * t67 / M_X));
+            let d2_0_3_3 = -((2.0
+                - (t68
+                    + V_abs
+                        * (if t30 == 0.0 {
+                            0.0
+                        } else {
+                            (2.0 - t31 * (2.0 * t31)) / t30
+                        })) - t68) / t10);
+            let d2_0_3_4 = -((-(t35 * t31
+                + V_abs * (if t30 == 0.0 { 0.0 } else { -(t31 * t69) / t30 }))
+                - t32 * t34) / t10);
+            let d2_0_4_4 = -((2.0
+                - (t70
+                    + V_abs * (if t30 == 0.0 { 0.0 } else { (2.0 - t34 * t69) / t30 }))
+                - t70) / t10);
+            let d2_1_0_0 = if t39 == 0.0 {
+                0.0
+            } else {
+                -(t40 * (t72 * t0 - t71 * t1)) / t39
+            };
+            let d2_1_0_1 = if t39 == 0.0 {
+                0.0
+            } else {
+                (-(t0 * t0) - t1 * t1 - t40 * t73) / t39
+            };
+            let d2_1_0_2 = if t39 == 0.0 {
+                0.0
+            } else {
+                (t42 + t41 + (t44 * t1 - t42) - t40 * t75) / t39
+            };
+            let d2_1_1_1 = if t39 == 0.0 { 0.0 } else { -(t43 * t73) / t39 };
+            let d2_1_1_2 = if t39 == 0.0 {
+                0.0
+            } else {
+                (t44 * t0 + t37 - (t37 - t36) - t43 * t75) / t39
+            };
+            let d2_1_2_2 = if t39 == 0.0 {
+                0.0
+            } else {
+                (y_b * t44 + x_b * t76 - t74
+                    - (if t39 == 0.0 { 0.0 } else { (x_b * t44 - t38) / t39 }) * t75)
+                    / t39
+            };
+            let d2_2_0_0 = if t51 == 0.0 {
+                0.0
+            } else {
+                -(t52 * (t77 * t48 + t78 * t46)) / t51
+            };
+            let d2_2_0_1 = if t51 == 0.0 {
+                0.0
+            } else {
+                (t53 * t46 - t48 * t48 - t52 * t79) / t51
+            };
+            let d2_2_0_2 = if t51 == 0.0 {
+                0.0
+            } else {
+                (t58 * t46 + t18 * (t47 - t2) - (t56 * t48 + t16 * t46) - t52 * t80)
+                    / t51
+            };
+            let d2_2_0_3 = if t51 == 0.0 {
+                0.0
+            } else {
+                (x_b * t46 + t81 - (t82 - t83) - t52 * t84) / t51
+            };
+            let d2_2_0_4 = if t51 == 0.0 {
+                0.0
+            } else {
+                (y_b * t46 + t85 - (t87 - t86) - t52 * t88) / t51
+            };
+            let d2_2_1_1 = if t51 == 0.0 { 0.0 } else { -(t54 * t79) / t51 };
+            let d2_2_1_2 = if t51 == 0.0 {
+                0.0
+            } else {
+                (t58 * t48 + t49 - (t56 * t53 + t50) - t54 * t80) / t51
+            };
+            let d2_2_1_3 = if t51 == 0.0 {
+                0.0
+            } else {
+                (t86 - t85 - (y_b * t53 - t87) - t54 * t84) / t51
+            };
+            let d2_2_1_4 = if t51 == 0.0 {
+                0.0
+            } else {
+                (t82 + t81 - (-(x_b * t53) - t83) - t54 * t88) / t51
+            };
+            let d2_2_2_2 = if t51 == 0.0 {
+                0.0
+            } else {
+                (t89 + t18 * (u_reg * t76 - t57) - (t89 + t16 * (t55 + v * t76))
+                    - t59 * t80) / t51
+            };
+            let d2_2_2_3 = if t51 == 0.0 {
+                0.0
+            } else {
+                (x_b * t56 + t18 * t44 - (y_b * t58 + t61) - t59 * t84) / t51
+            };
+            let d2_2_2_4 = if t51 == 0.0 {
+                0.0
+            } else {
+                (y_b * t56 + t18 * t76 - (t16 * t44 - x_b * t58) - t59 * t88) / t51
+            };
+            let d2_2_3_3 = if t51 == 0.0 { 0.0 } else { -(t60 * t84) / t51 };
+            let d2_2_3_4 = if t51 == 0.0 { 0.0 } else { (t39 - t60 * t88) / t51 };
+            let d2_2_4_4 = if t51 == 0.0 {
+                0.0
+            } else {
+                -((if t51 == 0.0 { 0.0 } else { (-(t18 * x_b) - t61) / t51 }) * t88)
+                    / t51
+            };
+            let d2_5_0_0 = t63;
+            let d2_5_0_1 = t65;
+            let d2_5_1_1 = t67;
+            hxx[state::X][state::X] = mu[output::V_E] * d2_0_0_0
+                + mu[output::ALPHA_H] * d2_1_0_0 + mu[output::ALPHA_V] * d2_2_0_0
+                + mu[output::R_E] * d2_5_0_0;
+            hxx[state::X][state::Y] = mu[output::V_E] * d2_0_0_1
+                + mu[output::ALPHA_H] * d2_1_0_1 + mu[output::ALPHA_V] * d2_2_0_1
+                + mu[output::R_E] * d2_5_0_1;
+            hxx[state::Y][state::X] = hxx[state::X][state::Y];
+            hxx[state::X][state::PSI] = mu[output::ALPHA_H] * d2_1_0_2
+                + mu[output::ALPHA_V] * d2_2_0_2;
+            hxx[state::PSI][state::X] = hxx[state::X][state::PSI];
+            hxx[state::X][state::U] = mu[output::ALPHA_V] * d2_2_0_3;
+            hxx[state::U][state::X] = hxx[state::X][state::U];
+            hxx[state::X][state::V] = mu[output::ALPHA_V] * d2_2_0_4;
+            hxx[state::V][state::X] = hxx[state::X][state::V];
+            hxx[state::Y][state::Y] = mu[output::V_E] * d2_0_1_1
+                + mu[output::ALPHA_H] * d2_1_1_1 + mu[output::ALPHA_V] * d2_2_1_1
+                + mu[output::R_E] * d2_5_1_1;
+            hxx[state::Y][state::PSI] = mu[output::ALPHA_H] * d2_1_1_2
+                + mu[output::ALPHA_V] * d2_2_1_2;
+            hxx[state::PSI][state::Y] = hxx[state::Y][state::PSI];
+            hxx[state::Y][state::U] = mu[output::ALPHA_V] * d2_2_1_3;
+            hxx[state::U][state::Y] = hxx[state::Y][state::U];
+            hxx[state::Y][state::V] = mu[output::ALPHA_V] * d2_2_1_4;
+            hxx[state::V][state::Y] = hxx[state::Y][state::V];
+            hxx[state::PSI][state::PSI] = mu[output::ALPHA_H] * d2_1_2_2
+                + mu[output::ALPHA_V] * d2_2_2_2;
+            hxx[state::PSI][state::U] = mu[output::ALPHA_V] * d2_2_2_3;
+            hxx[state::U][state::PSI] = hxx[state::PSI][state::U];
+            hxx[state::PSI][state::V] = mu[output::ALPHA_V] * d2_2_2_4;
+            hxx[state::V][state::PSI] = hxx[state::PSI][state::V];
+            hxx[state::U][state::U] = mu[output::V_E] * d2_0_3_3
+                + mu[output::ALPHA_V] * d2_2_3_3;
+            hxx[state::U][state::V] = mu[output::V_E] * d2_0_3_4
+                + mu[output::ALPHA_V] * d2_2_3_4;
+            hxx[state::V][state::U] = hxx[state::U][state::V];
+            hxx[state::V][state::V] = mu[output::V_E] * d2_0_4_4
+                + mu[output::ALPHA_V] * d2_2_4_4;
+        }
+        /// `hxx = Σ_i mu_i ∂²h_i/∂x²` (both triangles), from 6 structural non-zero second derivatives (of 21 in the upper triangles), differentiated symbolically; entries not written are structurally zero.
+        fn constraints_hessian(
+            &self,
+            x: &[f64; NX],
+            p: &[f64; NP],
+            mu: &[f64; NH],
+            hxx: &mut [[f64; NX]; NX],
+        ) {
+            let [X, Y, _, u, v, _] = *x;
+            let [X_T, Y_T, _, _, _, _, _, _, _, _, _] = *p;
+            let t0 = M_X / (K_X * TAU);
+            let ex = X_T - X;
+            let ey = Y_T - Y;
+            let t1 = ex * ex + ey * ey;
+            let t2 = EPS * EPS;
+            let t3 = libm::sqrt(t1 + t2);
+            let r = t1 / t3;
+            let t4 = libm::exp(K_X * r / M_X);
+            let t5 = u * u + v * v;
+            let t6 = libm::sqrt(t5 + t2);
+            let V_abs = t5 / t6;
+            let t7 = -(2.0 * ex);
+            let t8 = 2.0 * t3;
+            let t9 = if t8 == 0.0 { 0.0 } else { t7 / t8 };
+            let t10 = (t7 - r * t9) / t3;
+            let t11 = K_X * t10 / M_X;
+            let t12 = -(2.0 * ey);
+            let t13 = if t8 == 0.0 { 0.0 } else { t12 / t8 };
+            let t14 = (t12 - r * t13) / t3;
+            let t15 = K_X * t14 / M_X;
+            let t16 = t4 * t15;
+            let t17 = 2.0 * u;
+            let t18 = 2.0 * t6;
+            let t19 = if t18 == 0.0 { 0.0 } else { t17 / t18 };
+            let t20 = (t17 - V_abs * t19) / t6;
+            let t21 = 2.0 * v;
+            let t22 = if t18 == 0.0 { 0.0 } else { t21 / t18 };
+            let t23 = (t21 - V_abs * t22) / t6;
+            let t24 = t10 * t9;
+            let t25 = 2.0 * t13;
+            let t26 = t14 * t13;
+            let t27 = t20 * t19;
+            let t28 = 2.0 * t22;
+            let t29 = t23 * t22;
+            let d2_0_0_0 = t0
+                * (t4 * t11 * t11
+                    + t4
+                        * (K_X
+                            * ((2.0
+                                - (t24
+                                    + r
+                                        * (if t8 == 0.0 {
+                                            0.0
+                                        } else {
+                                            (2.0 - t9 * (2.0 * t9)) / t8
+                                        })) - t24) / t3) / M_X));
+            let d2_0_0_1 = t0
+                * (t16 * t11
+                    + t4
+                        * (K_X
+                            * ((-(t14 * t9
+                                + r * (if t8 == 0.0 { 0.0 } else { -(t9 * t25) / t8 }))
+                                - t10 * t13) / t3) / M_X));
+            let d2_0_1_1 = t0
+                * (t16 * t15
+                    + t4
+                        * (K_X
+                            * ((2.0
+                                - (t26
+                                    + r
+                                        * (if t8 == 0.0 { 0.0 } else { (2.0 - t13 * t25) / t8 }))
+                                - t26) / t3) / M_X));
+            let d2_0_3_3 = -((2.0
+                - (t27
+                    + V_abs
+                        * (if t18 == 0.0 {
+                            0.0
+                        } else {
+                            (2.0 - t19 * (2.0 * t19)) / t18
+                        })) - t27) / t6);
+            let d2_0_3_4 = -((-(t23 * t19
+                + V_abs * (if t18 == 0.0 { 0.0 } else { -(t19 * t28) / t18 }))
+                - t20 * t22) / t6);
+            let d2_0_4_4 = -((2.0
+                - (t29
+                    + V_abs * (if t18 == 0.0 { 0.0 } else { (2.0 - t22 * t28) / t18 }))
+                - t29) / t6);
+            hxx[state::X][state::X] = mu[constraint::VE_SOFT] * d2_0_0_0;
+            hxx[state::X][state::Y] = mu[constraint::VE_SOFT] * d2_0_0_1;
+            hxx[state::Y][state::X] = hxx[state::X][state::Y];
+            hxx[state::Y][state::Y] = mu[constraint::VE_SOFT] * d2_0_1_1;
+            hxx[state::U][state::U] = mu[constraint::VE_SOFT] * d2_0_3_3;
+            hxx[state::U][state::V] = mu[constraint::VE_SOFT] * d2_0_3_4;
+            hxx[state::V][state::U] = hxx[state::U][state::V];
+            hxx[state::V][state::V] = mu[constraint::VE_SOFT] * d2_0_4_4;
+        }
         /// Cost weights per mode (`Σ q_i y_i² + Σ r_j u_j²`, terminal `q_terminal` added at k = N):
         ///
         /// - `stage1` (spec line 171): outputs {V_e: q1_V_e, alpha_h: q1_alpha_h, alpha_v: q1_alpha_v}, inputs {u1: r_u1, u2: r_u2}, terminal {none} — TSOV first stage, Algorithm 1 line 3 and Sect. 4: Q = diag(100, 100, 10) on

@@ -16,7 +16,9 @@
 //!
 //! Experiment knobs (environment): `TSOV_REUSE=0` turns `Settings::reuse_hessian` off,
 //! `TSOV_TOL_REUSE` and `TSOV_REFRESH` set `tol_reuse` and `newton_refresh`, and
-//! `TSOV_EXACT=1` turns `Settings::exact_hessian` on, `TSOV_TOL_STAT` and `TSOV_TOL_STEP` set
+//! `TSOV_EXACT=1` turns `Settings::exact_hessian` on, `TSOV_WARM_NEWTON=1` and
+//! `TSOV_WARM_REUSE=0|1` set `newton_warm_start` and `warm_reuse`, `TSOV_NEWTON_LOCAL` and `TSOV_NEWTON_SWITCH` set `tol_newton_local` and
+//! `tol_newton_switch`, `TSOV_TOL_STAT` and `TSOV_TOL_STEP` set
 //! `tol_stat` and `tol_step`, `TSOV_PROFILE_DUMP=<file>` appends one line per step (`u`, cost, last step norm, status,
 //! iterations, linearisations) for comparing the closed loops of two solver versions.
 #![allow(missing_docs)]
@@ -58,6 +60,14 @@ macro_rules! run {
             newton_refresh: env_f64("TSOV_REFRESH").unwrap_or(Settings::default().newton_refresh),
             exact_hessian: std::env::var("TSOV_EXACT")
                 .map_or(Settings::default().exact_hessian, |v| v == "1"),
+            newton_warm_start: std::env::var("TSOV_WARM_NEWTON")
+                .map_or(Settings::default().newton_warm_start, |v| v == "1"),
+            warm_reuse: std::env::var("TSOV_WARM_REUSE")
+                .map_or(Settings::default().warm_reuse, |v| v == "1"),
+            tol_newton_switch: env_f64("TSOV_NEWTON_SWITCH")
+                .unwrap_or(Settings::default().tol_newton_switch),
+            tol_newton_local: env_f64("TSOV_NEWTON_LOCAL")
+                .unwrap_or(Settings::default().tol_newton_local),
             tol_stat: env_f64("TSOV_TOL_STAT").unwrap_or(Settings::default().tol_stat),
             tol_step: env_f64("TSOV_TOL_STEP").unwrap_or(Settings::default().tol_step),
             ..Settings::default()

@@ -1226,8 +1226,15 @@ where
         // `newton`: second-order iterations (Gauss–Newton plus the correction `soc`);
         // `reuse_ok`: the last iteration was in the confirmed local regime, so the next one
         // may reuse `soc` instead of recomputing it by differences.
-        let mut newton = false;
-        let mut reuse_ok = false;
+        // A warm solve may start in Newton mode (`Settings::newton_warm_start`): from the
+        // stored, shifted correction when there is one for this problem (the reuse rules
+        // below then refresh it), else from a fresh Hessian.
+        let warm_newton = self.settings.newton_fallback
+            && self.settings.newton_warm_start
+            && self.has_solution
+            && self.settings.warm_start;
+        let mut newton = warm_newton;
+        let mut reuse_ok = warm_newton && self.soc_valid && self.settings.warm_reuse;
         let mut prev_step = f64::INFINITY;
         let mut lam = [0.0; NG];
 
@@ -1427,11 +1434,13 @@ where
                 };
                 // Gauss–Newton contracts too slowly in the local regime: switch to the
                 // difference Hessian for the rest of this solve.
+                // (`tol_newton_local`: a step already that small switches without waiting
+                // for the contraction test.)
+                let stalled = iter >= 1 && step_norm > 0.3 * prev_step;
                 if self.settings.newton_fallback
                     && !newton
-                    && iter >= 1
                     && step_norm < self.settings.tol_newton_switch
-                    && step_norm > 0.3 * prev_step
+                    && (stalled || step_norm < self.settings.tol_newton_local)
                 {
                     newton = true;
                     self.reg = self.settings.reg_min;

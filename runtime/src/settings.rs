@@ -46,6 +46,16 @@ pub struct Settings {
     /// of forward differences of the gradient (one linearisation per free coordinate). Models
     /// with more than 16 substeps per interval use the difference Hessian either way.
     pub exact_hessian: bool,
+    /// Start warm-started solves (a shifted previous solution) in Newton mode at the first
+    /// iteration instead of waiting for Gauss–Newton to stop contracting.
+    pub newton_warm_start: bool,
+    /// With `newton_warm_start`, the first iteration reuses the stored (shifted) second-order
+    /// correction when there is one for this mode and parameters, instead of a fresh Hessian.
+    pub warm_reuse: bool,
+    /// A Gauss–Newton step `‖dw‖∞ <` this switches to the Newton fallback at once, without
+    /// the contraction test (`0`: never; the local regime, where Gauss–Newton's linear rate
+    /// only costs iterations).
+    pub tol_newton_local: f64,
     /// Step norm below which the Newton fallback may engage.
     pub tol_newton_switch: f64,
     /// Reuse the Newton fallback's second-order correction (difference Hessian minus
@@ -102,7 +112,12 @@ impl Default for Settings {
             reg_max: 1e8,
             newton_fallback: true,
             tol_newton_switch: 1e-2,
-            exact_hessian: false,
+            // Measured (PERFORMANCE.md, "The exact Hessian"): the same closed loops at 17 %
+            // (default spec) and 2 % (paper spec) fewer instructions per step.
+            exact_hessian: true,
+            newton_warm_start: false,
+            tol_newton_local: 0.0,
+            warm_reuse: true,
             reuse_hessian: true,
             // A difference Hessian costs 2·NW linearisations; a step that contracts by 0.25
             // still gains a digit every 1.7 iterations at one linearisation each.
@@ -197,6 +212,9 @@ impl Settings {
             if !positive(v) {
                 return Err(SettingsError::BadTolerance(name));
             }
+        }
+        if !(self.tol_newton_local.is_finite() && self.tol_newton_local >= 0.0) {
+            return Err(SettingsError::BadTolerance("tol_newton_local"));
         }
         if !(self.ls_armijo > 0.0 && self.ls_armijo < 0.5) {
             return Err(SettingsError::BadLineSearch("ls_armijo"));

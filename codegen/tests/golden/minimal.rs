@@ -193,6 +193,34 @@ pub mod minimal {
             _h: &mut [f64; NH],
             _jh: &mut [[f64; NX]; NH],
         ) {}
+        /// The Hessian of `muᵀ f` in `(x, u)`: `hxx = ∂²/∂x²` and `huu = ∂²/∂u²` (both triangles), `hxu = ∂²/∂x∂u`, from 0 structural non-zero second derivatives of the rows of `f` (of 3 in the upper triangles), differentiated symbolically from the entries of [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian); entries not written are structurally zero.
+        #[allow(clippy::too_many_arguments)]
+        fn dynamics_hessian(
+            &self,
+            _state: &[f64; NX],
+            _u: &[f64; NU],
+            _p: &[f64; NP],
+            _mu: &[f64; NX],
+            _hxx: &mut [[f64; NX]; NX],
+            _hxu: &mut [[f64; NU]; NX],
+            _huu: &mut [[f64; NU]; NU],
+        ) {}
+        /// `hxx = Σ_i mu_i ∂²y_i/∂x²` (both triangles), from 0 structural non-zero second derivatives (of 1 in the upper triangles), differentiated symbolically; entries not written are structurally zero.
+        fn outputs_hessian(
+            &self,
+            _state: &[f64; NX],
+            _p: &[f64; NP],
+            _mu: &[f64; NY],
+            _hxx: &mut [[f64; NX]; NX],
+        ) {}
+        /// `hxx = Σ_i mu_i ∂²h_i/∂x²` (both triangles), from 0 structural non-zero second derivatives (of 0 in the upper triangles), differentiated symbolically; entries not written are structurally zero.
+        fn constraints_hessian(
+            &self,
+            _state: &[f64; NX],
+            _p: &[f64; NP],
+            _mu: &[f64; NH],
+            _hxx: &mut [[f64; NX]; NX],
+        ) {}
         /// Cost weights per mode (`Σ q_i y_i² + Σ r_j u_j²`, terminal `q_terminal` added at k = N):
         ///
         /// - `only` (spec line 10): outputs {y: 1}, inputs {w: 0.1}, terminal {none}

@@ -350,6 +350,49 @@ pub mod pendulum {
             jh[constraint::RATE_LIMIT][state::OMEGA] = 1.0;
             jh[constraint::HEIGHT][state::THETA] = bx;
         }
+        /// The Hessian of `muᵀ f` in `(x, u)`: `hxx = ∂²/∂x²` and `huu = ∂²/∂u²` (both triangles), `hxu = ∂²/∂x∂u`, from 1 structural non-zero second derivatives of the rows of `f` (of 12 in the upper triangles), differentiated symbolically from the entries of [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian); entries not written are structurally zero.
+        #[allow(clippy::too_many_arguments)]
+        fn dynamics_hessian(
+            &self,
+            x: &[f64; NX],
+            _u: &[f64; NU],
+            _p: &[f64; NP],
+            mu: &[f64; NX],
+            hxx: &mut [[f64; NX]; NX],
+            _hxu: &mut [[f64; NU]; NX],
+            _huu: &mut [[f64; NU]; NU],
+        ) {
+            let [theta, _] = *x;
+            let d2_1_0_0 = G / L * libm::sin(theta);
+            hxx[state::THETA][state::THETA] = mu[state::OMEGA] * d2_1_0_0;
+        }
+        /// `hxx = Σ_i mu_i ∂²y_i/∂x²` (both triangles), from 1 structural non-zero second derivatives (of 12 in the upper triangles), differentiated symbolically; entries not written are structurally zero.
+        fn outputs_hessian(
+            &self,
+            x: &[f64; NX],
+            _p: &[f64; NP],
+            mu: &[f64; NY],
+            hxx: &mut [[f64; NX]; NX],
+        ) {
+            let [_, omega] = *x;
+            let t0 = 2.0 * libm::sqrt(omega * omega + 0.000001);
+            let t1 = if t0 == 0.0 { 0.0 } else { 2.0 * omega / t0 };
+            let d2_2_1_1 = L
+                * (if t0 == 0.0 { 0.0 } else { (2.0 - t1 * (2.0 * t1)) / t0 });
+            hxx[state::OMEGA][state::OMEGA] = mu[output::SPEED] * d2_2_1_1;
+        }
+        /// `hxx = Σ_i mu_i ∂²h_i/∂x²` (both triangles), from 1 structural non-zero second derivatives (of 6 in the upper triangles), differentiated symbolically; entries not written are structurally zero.
+        fn constraints_hessian(
+            &self,
+            x: &[f64; NX],
+            _p: &[f64; NP],
+            mu: &[f64; NH],
+            hxx: &mut [[f64; NX]; NX],
+        ) {
+            let [theta, _] = *x;
+            let d2_1_0_0 = L * libm::cos(theta);
+            hxx[state::THETA][state::THETA] = mu[constraint::HEIGHT] * d2_1_0_0;
+        }
         /// Cost weights per mode (`Σ q_i y_i² + Σ r_j u_j²`, terminal `q_terminal` added at k = N):
         ///
         /// - `swing` (spec line 65): outputs {e_theta: 10, rate: 0.1}, inputs {tau: 0.01}, terminal {e_theta: 100} — Swing-up.
