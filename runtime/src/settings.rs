@@ -112,8 +112,8 @@ impl Default for Settings {
             reg_max: 1e8,
             newton_fallback: true,
             tol_newton_switch: 1e-2,
-            // Measured (PERFORMANCE.md, "The exact Hessian"): the same closed loops at 17 %
-            // (default spec) and 2 % (paper spec) fewer instructions per step.
+            // Measured (PERFORMANCE.md, "The exact Hessian"): the same closed loops at 20 %
+            // (default spec) and 10 % (paper spec) fewer instructions per step.
             exact_hessian: true,
             newton_warm_start: false,
             tol_newton_local: 0.0,
