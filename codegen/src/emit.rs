@@ -659,6 +659,293 @@ impl<'a> Emitter<'a> {
         }
     }
 
+    /// `rk4_sensitivities`: one fused kernel for `n` RK4 substeps with their forward
+    /// sensitivities. The Jacobian tape is evaluated once per stage inside a block (so its
+    /// locals cannot clash with the kernel's own), and everything around it is unrolled per
+    /// state row over a compact sensitivity matrix whose columns are the non-inert states and
+    /// the inputs (`from_fn` over a literal width, so the compiler vectorises it): the tangent
+    /// sums only the structural non-zeros of `∂f/∂x`, adds those of `∂f/∂u`, and feeds the
+    /// RK4 accumulation and the next stage's point directly. The first stage of the first
+    /// substep has the tangent `[I | 0]`, so its derivative is the Jacobian itself (no
+    /// products). The operations per entry are those of `rk4_sensitivities_generic`, in the
+    /// same order, so the two agree to the sign of a zero.
+    fn rk4_sensitivities_fn(&self) -> TokenStream {
+        let s = self.spec;
+        let dj = &self.low.dynamics_jacobian;
+        let body = self.body(dj);
+        let (nx, nu) = (s.states.len(), s.inputs.len());
+        let mut xdot: Vec<TokenStream> = vec![quote!(0.0); nx];
+        let mut fx: Vec<Vec<(usize, usize)>> = vec![Vec::new(); nx];
+        let mut fu: Vec<Vec<(usize, usize)>> = vec![Vec::new(); nx];
+        let mut jac: Vec<TokenStream> = Vec::new();
+        for ((t, _), e) in dj.roots.iter().zip(body.roots) {
+            match *t {
+                Target::Xdot(i) => xdot[i] = e,
+                Target::Jx(i, m) => {
+                    fx[i].push((m, jac.len()));
+                    jac.push(e);
+                }
+                Target::Ju(i, l) => {
+                    fu[i].push((l, jac.len()));
+                    jac.push(e);
+                }
+                _ => {}
+            }
+        }
+        // Local prefix no spec name starts with (the tape's names live in their own block,
+        // but the arguments `u`, `p` it reads must not be shadowed by ours).
+        let taken = |pre: &str| {
+            s.states
+                .iter()
+                .map(|v| &v.name)
+                .chain(s.inputs.iter().map(|v| &v.name))
+                .chain(s.params.iter().map(|v| &v.name))
+                .chain(s.lets.iter().map(|v| &v.name))
+                .chain(s.outputs.iter().map(|v| &v.name))
+                .any(|n| n.starts_with(pre))
+        };
+        let pre = ["rk_", "rk4_", "fused_rk_"]
+            .into_iter()
+            .find(|p| !taken(p))
+            .unwrap_or("fused_rk4_kernel_");
+        let l = |name: &str| format_ident!("{pre}{name}");
+        let (lx, lh, ln, la, lb) = (l("x"), l("h"), l("n"), l("a"), l("b"));
+        let (ls, lt, ltn, lxs, lk, lj, ld) =
+            (l("s"), l("t"), l("tn"), l("xs"), l("k"), l("j"), l("d"));
+        let (lax, las, lwt, lc, lid, lsub, lcol) = (
+            l("ax"),
+            l("as"),
+            l("wt"),
+            l("c"),
+            l("id"),
+            l("sub"),
+            l("col"),
+        );
+        let inert: Vec<bool> = (0..nx)
+            .map(|j| !fx.iter().any(|row| row.iter().any(|(m, _)| *m == j)))
+            .collect();
+        // Compact columns: the non-inert states, then the inputs.
+        let mut col_x: Vec<Option<usize>> = vec![None; nx];
+        let mut nc = 0usize;
+        for j in 0..nx {
+            if !inert[j] {
+                col_x[j] = Some(nc);
+                nc += 1;
+            }
+        }
+        let col_u: Vec<usize> = (0..nu).map(|l| nc + l).collect();
+        nc += nu;
+        let ncl = usize_tokens(nc);
+        let nj = usize_tokens(jac.len());
+        let lj_bind = if jac.is_empty() {
+            format_ident!("_{lj}")
+        } else {
+            lj.clone()
+        };
+        let (xa, ua, pa) = (
+            self.a("x"),
+            self.arg_used("u", body.reads.u),
+            self.arg_used("p", body.reads.p),
+        );
+        let bind_x = if body.reads.x {
+            quote!(let #xa: &[f64; NX] = &#lxs;)
+        } else {
+            TokenStream::new()
+        };
+        let stmts = body.stmts;
+        // Without any `∂f/∂x` entry the tangent is never read (the stage derivative is `f_u`);
+        // without a state read the stage point is not either.
+        let reads_t = fx.iter().any(|row| !row.is_empty());
+        let reads_x = body.reads.x;
+        let st = |i: usize| self.index("state", &s.states[i].name);
+        let idx = |k: usize| usize_tokens(k);
+        // S = [I | 0] in compact columns.
+        let ident_rows = (0..nx).map(|i| {
+            let row = (0..nc).map(|c| {
+                if col_x[i] == Some(c) {
+                    quote!(1.0)
+                } else {
+                    quote!(0.0)
+                }
+            });
+            quote!([#(#row),*])
+        });
+        let mut rows = TokenStream::new();
+        let mut keep = TokenStream::new();
+        let mut next = TokenStream::new();
+        let mut fin = TokenStream::new();
+        let mut out = TokenStream::new();
+        for i in 0..nx {
+            let (si, ii) = (st(i), idx(i));
+            // The stage derivative's row at `T = [I | 0]`: the Jacobian row itself.
+            let id_row = (0..nc).map(|c| {
+                let e = if c < col_u.first().copied().unwrap_or(nc) {
+                    fx[i]
+                        .iter()
+                        .find(|(m, _)| col_x[*m] == Some(c))
+                        .map(|(_, k)| *k)
+                } else {
+                    fu[i].iter().find(|(l, _)| col_u[*l] == c).map(|(_, k)| *k)
+                };
+                match e {
+                    Some(k) => {
+                        let k = idx(k);
+                        quote!(#lj[#k])
+                    }
+                    None => quote!(0.0),
+                }
+            });
+            let terms = fx[i].iter().map(|(m, k)| {
+                let (m, k) = (st(*m), idx(*k));
+                quote!(#lj[#k] * #lt[#m][#lcol])
+            });
+            let sum = if fx[i].is_empty() {
+                quote!([0.0; #ncl])
+            } else {
+                quote!(core::array::from_fn(|#lcol| #(#terms)+*))
+            };
+            let adds = fu[i].iter().map(|(l, k)| {
+                let (c, k) = (idx(col_u[*l]), idx(*k));
+                quote!(#ld[#c] += #lj[#k];)
+            });
+            let general = if fu[i].is_empty() {
+                sum
+            } else {
+                quote! {
+                    let mut #ld: [f64; #ncl] = #sum;
+                    #(#adds)*
+                    #ld
+                }
+            };
+            let row = quote! {
+                let #ld: [f64; #ncl] = if #lid { [#(#id_row),*] } else { #general };
+                #lax[#si] += #lwt * #lk[#ii];
+                #las[#si] = core::array::from_fn(|#lcol| #las[#si][#lcol] + #lwt * #ld[#lcol]);
+            };
+            rows.extend(row.clone());
+            // Stages 1-3 keep the row for the next stage's point (in `tn`, not `t`: later
+            // rows still read this stage's tangent); the last stage has no next point.
+            keep.extend(row);
+            if reads_t {
+                keep.extend(quote!(#ltn[#si] = #ld;));
+            }
+            if reads_x {
+                next.extend(quote!(#lxs[#si] = #lx[#si] + #lc * #lk[#ii];));
+            }
+            if reads_t {
+                next.extend(quote! {
+                    #lt[#si] = core::array::from_fn(|#lcol| #ls[#si][#lcol] + #lc * #ltn[#si][#lcol]);
+                });
+            }
+            fin.extend(quote! {
+                #lx[#si] += #lwt * #lax[#si];
+                #ls[#si] = core::array::from_fn(|#lcol| #ls[#si][#lcol] + #lwt * #las[#si][#lcol]);
+            });
+            let arow = (0..nx).map(|j| match col_x[j] {
+                Some(c) => {
+                    let c = idx(c);
+                    quote!(#ls[#si][#c])
+                }
+                None if i == j => quote!(1.0),
+                None => quote!(0.0),
+            });
+            let brow = (0..nu).map(|l| {
+                let c = idx(col_u[l]);
+                quote!(#ls[#si][#c])
+            });
+            out.extend(quote! {
+                #la[#si] = [#(#arow),*];
+                #lb[#si] = [#(#brow),*];
+            });
+        }
+        // The four stages unrolled, so each one's weight and next offset are literals, the
+        // first one's identity test folds into the substep index and the last one computes no
+        // next point.
+        let mut stages = TokenStream::new();
+        for (i, (wt, c)) in [
+            (quote!(1.0), Some(quote!(0.5 * #lh))),
+            (quote!(2.0), Some(quote!(0.5 * #lh))),
+            (quote!(2.0), Some(quote!(#lh))),
+            (quote!(1.0), None),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let id = if i == 0 {
+                quote!(#lsub == 0)
+            } else {
+                quote!(false)
+            };
+            let body = match c {
+                Some(_) if next.is_empty() => keep.clone(),
+                Some(c) => quote! {
+                    #keep
+                    let #lc = #c;
+                    #next
+                },
+                None => rows.clone(),
+            };
+            stages.extend(quote! {
+                {
+                    let (#lk, #lj_bind): ([f64; NX], [f64; #nj]) = {
+                        #bind_x
+                        #stmts
+                        ([#(#xdot),*], [#(#jac),*])
+                    };
+                    let #lid = #id;
+                    let #lwt = #wt;
+                    #body
+                }
+            });
+        }
+        let nnz: usize = fx.iter().map(Vec::len).sum();
+        let nnzu: usize = fu.iter().map(Vec::len).sum();
+        let d = doc(&format!(
+            "`n` RK4 substeps of length `h` with their forward sensitivities, fused: per \
+             stage the tape of [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian), \
+             then straight-line rows over {nc} sensitivity columns (the non-inert states and \
+             the inputs; inert columns stay `e_j`) summing only the {nnz} structural \
+             non-zeros of `∂f/∂x` (of {}) and adding the {nnzu} of `∂f/∂u` (of {}). Equal to \
+             `rk4_sensitivities_generic` to rounding.",
+            nx * nx,
+            nx * nu
+        ));
+        let mut decl = TokenStream::new();
+        if reads_x {
+            decl.extend(quote!(let mut #lxs = *#lx;));
+        }
+        if reads_t {
+            decl.extend(quote! {
+                let mut #lt = #ls;
+                let mut #ltn = [[0.0; #ncl]; NX];
+            });
+        }
+        quote! {
+            #d
+            fn rk4_sensitivities(
+                &self,
+                #lx: &mut [f64; NX],
+                #ua: &[f64; NU],
+                #pa: &[f64; NP],
+                #lh: f64,
+                #ln: usize,
+                #la: &mut [[f64; NX]; NX],
+                #lb: &mut [[f64; NU]; NX],
+            ) {
+                let mut #ls: [[f64; #ncl]; NX] = [#(#ident_rows),*];
+                for #lsub in 0..#ln {
+                    let mut #lax = [0.0; NX];
+                    let mut #las = [[0.0; #ncl]; NX];
+                    #decl
+                    #stages
+                    let #lwt = #lh / 6.0;
+                    #fin
+                }
+                #out
+            }
+        }
+    }
+
     fn state_list_doc(&self) -> String {
         let mut s = String::new();
         for st in &self.spec.states {
@@ -846,6 +1133,7 @@ impl<'a> Emitter<'a> {
         };
 
         let dynamics_tangent = self.dynamics_tangent_fn();
+        let rk4_sensitivities = self.rk4_sensitivities_fn();
 
         let xp_kernel = |kernel: &Kernel,
                          method: &str,
@@ -967,6 +1255,7 @@ impl<'a> Emitter<'a> {
                 #dynamics
                 #dynamics_jacobian
                 #dynamics_tangent
+                #rk4_sensitivities
                 #outputs
                 #outputs_jacobian
                 #cost_outputs_jacobian

@@ -198,3 +198,50 @@ fn pendulum_input_constraint_is_emitted_and_enforced() {
         tsov_runtime::integrator::Rk4::integrate(&Model, &mut x, &s.u, &p, pendulum::DT, 1);
     }
 }
+
+/// The golden modules' fused `rk4_sensitivities` agree with the generic recursion over
+/// their `dynamics_tangent` (the fish is compared in `tsov-tests`' `kernels`): the pendulum
+/// has no inert state, the minimal model an all-zero `∂f/∂x`.
+#[test]
+fn fused_rk4_kernels_equal_the_generic_recursion() {
+    use tsov_runtime::integrator::rk4_sensitivities_generic;
+    let mut rng = Rng(0x5EED_F05E);
+    for _ in 0..100 {
+        let x0: [f64; NX] = core::array::from_fn(|_| rng.uniform(-3.0, 3.0));
+        let u: [f64; NU] = core::array::from_fn(|_| rng.uniform(-1.0, 1.0));
+        let p = Model::DEFAULT_PARAMS;
+        for n in [1, 3] {
+            let h = 0.7 / n as f64;
+            let (mut xf, mut xg) = (x0, x0);
+            let (mut af, mut bf) = ([[f64::NAN; NX]; NX], [[f64::NAN; NU]; NX]);
+            let (mut ag, mut bg) = ([[0.0; NX]; NX], [[0.0; NU]; NX]);
+            Model.rk4_sensitivities(&mut xf, &u, &p, h, n, &mut af, &mut bf);
+            rk4_sensitivities_generic(&Model, &mut xg, &u, &p, h, n, &mut ag, &mut bg);
+            assert_eq!(
+                (xf, af, bf),
+                (xg, ag, bg),
+                "pendulum, x0 {x0:?}, u {u:?}, n {n}"
+            );
+
+            let (mut mf, mut mg) = ([x0[0]], [x0[0]]);
+            let (mut af, mut bf) = ([[f64::NAN; 1]; 1], [[f64::NAN; 1]; 1]);
+            let (mut ag, mut bg) = ([[0.0; 1]; 1], [[0.0; 1]; 1]);
+            minimal::Model.rk4_sensitivities(&mut mf, &[u[0]], &[], h, n, &mut af, &mut bf);
+            rk4_sensitivities_generic(
+                &minimal::Model,
+                &mut mg,
+                &[u[0]],
+                &[],
+                h,
+                n,
+                &mut ag,
+                &mut bg,
+            );
+            assert_eq!(
+                (mf, af, bf),
+                (mg, ag, bg),
+                "minimal, x0 {x0:?}, u {u:?}, n {n}"
+            );
+        }
+    }
+}

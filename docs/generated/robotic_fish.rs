@@ -516,6 +516,801 @@ pub mod robotic_fish {
             });
             db[state::OMEGA][input::U2] += ju_5_1;
         }
+        /// `n` RK4 substeps of length `h` with their forward sensitivities, fused: per stage the tape of [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian), then straight-line rows over 6 sensitivity columns (the non-inert states and the inputs; inert columns stay `e_j`) summing only the 16 structural non-zeros of `∂f/∂x` (of 36) and adding the 3 of `∂f/∂u` (of 12). Equal to `rk4_sensitivities_generic` to rounding.
+        fn rk4_sensitivities(
+            &self,
+            rk_x: &mut [f64; NX],
+            input: &[f64; NU],
+            _p: &[f64; NP],
+            rk_h: f64,
+            rk_n: usize,
+            rk_a: &mut [[f64; NX]; NX],
+            rk_b: &mut [[f64; NU]; NX],
+        ) {
+            let mut rk_s: [[f64; 6]; NX] = [
+                [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                [1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                [0.0, 1.0, 0.0, 0.0, 0.0, 0.0],
+                [0.0, 0.0, 1.0, 0.0, 0.0, 0.0],
+                [0.0, 0.0, 0.0, 1.0, 0.0, 0.0],
+            ];
+            for rk_sub in 0..rk_n {
+                let mut rk_ax = [0.0; NX];
+                let mut rk_as = [[0.0; 6]; NX];
+                let mut rk_xs = *rk_x;
+                let mut rk_t = rk_s;
+                let mut rk_tn = [[0.0; 6]; NX];
+                {
+                    let (rk_k, rk_j): ([f64; NX], [f64; 19]) = {
+                        let x: &[f64; NX] = &rk_xs;
+                        let [u1, u2] = *input;
+                        let [_, _, psi, u, v, omega] = *x;
+                        let (t0, t1) = libm::sincos(psi);
+                        let t2 = t1 * u - t0 * v;
+                        let t3 = t0 * u;
+                        let t4 = t1 * v;
+                        let t5 = K_X / M_X;
+                        let t6 = t5 * libm::fabs(u);
+                        let t7 = K_FORCE * K_T;
+                        let t8 = t7 / (2.0 * M_X);
+                        let t9 = K_Y / M_Y;
+                        let t10 = t9 * libm::fabs(v);
+                        let t11 = t7 / (2.0 * M_Y);
+                        let t12 = (M_Y - M_X) / LAMBDA_Z;
+                        let t13 = t12 * u;
+                        let t14 = K_TAU / LAMBDA_Z;
+                        let t15 = t14 * libm::fabs(omega);
+                        let t16 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
+                        (
+                            [
+                                t2,
+                                t3 + t4,
+                                omega,
+                                v * omega - t6 * u + t8 * u1,
+                                -(u * omega) - t10 * v + t11 * u2,
+                                t13 * v - t15 * omega - t16 * u2,
+                            ],
+                            [
+                                -t3 - t4,
+                                t1,
+                                -t0,
+                                t2,
+                                t0,
+                                t1,
+                                1.0,
+                                -(t5
+                                    * (if u > 0.0 { 1.0 } else if u < 0.0 { -1.0 } else { 0.0 })
+                                    * u + t6),
+                                omega,
+                                v,
+                                -omega,
+                                -(t9
+                                    * (if v > 0.0 { 1.0 } else if v < 0.0 { -1.0 } else { 0.0 })
+                                    * v + t10),
+                                -u,
+                                t12 * v,
+                                t13,
+                                -(t14
+                                    * (if omega > 0.0 {
+                                        1.0
+                                    } else if omega < 0.0 {
+                                        -1.0
+                                    } else {
+                                        0.0
+                                    }) * omega + t15),
+                                t8,
+                                t11,
+                                -t16,
+                            ],
+                        )
+                    };
+                    let rk_id = rk_sub == 0;
+                    let rk_wt = 1.0;
+                    let rk_d: [f64; 6] = if rk_id {
+                        [rk_j[0], rk_j[1], rk_j[2], 0.0, 0.0, 0.0]
+                    } else {
+                        core::array::from_fn(|rk_col| {
+                            rk_j[0] * rk_t[state::PSI][rk_col]
+                                + rk_j[1] * rk_t[state::U][rk_col]
+                                + rk_j[2] * rk_t[state::V][rk_col]
+                        })
+                    };
+                    rk_ax[state::X] += rk_wt * rk_k[0];
+                    rk_as[state::X] = core::array::from_fn(|rk_col| {
+                        rk_as[state::X][rk_col] + rk_wt * rk_d[rk_col]
+                    });
+                    rk_tn[state::X] = rk_d;
+                    let rk_d: [f64; 6] = if rk_id {
+                        [rk_j[3], rk_j[4], rk_j[5], 0.0, 0.0, 0.0]
+                    } else {
+                        core::array::from_fn(|rk_col| {
+                            rk_j[3] * rk_t[state::PSI][rk_col]
+                                + rk_j[4] * rk_t[state::U][rk_col]
+                                + rk_j[5] * rk_t[state::V][rk_col]
+                        })
+                    };
+                    rk_ax[state::Y] += rk_wt * rk_k[1];
+                    rk_as[state::Y] = core::array::from_fn(|rk_col| {
+                        rk_as[state::Y][rk_col] + rk_wt * rk_d[rk_col]
+                    });
+                    rk_tn[state::Y] = rk_d;
+                    let rk_d: [f64; 6] = if rk_id {
+                        [0.0, 0.0, 0.0, rk_j[6], 0.0, 0.0]
+                    } else {
+                        core::array::from_fn(|rk_col| {
+                            rk_j[6] * rk_t[state::OMEGA][rk_col]
+                        })
+                    };
+                    rk_ax[state::PSI] += rk_wt * rk_k[2];
+                    rk_as[state::PSI] = core::array::from_fn(|rk_col| {
+                        rk_as[state::PSI][rk_col] + rk_wt * rk_d[rk_col]
+                    });
+                    rk_tn[state::PSI] = rk_d;
+                    let rk_d: [f64; 6] = if rk_id {
+                        [0.0, rk_j[7], rk_j[8], rk_j[9], rk_j[16], 0.0]
+                    } else {
+                        let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
+                            rk_j[7] * rk_t[state::U][rk_col]
+                                + rk_j[8] * rk_t[state::V][rk_col]
+                                + rk_j[9] * rk_t[state::OMEGA][rk_col]
+                        });
+                        rk_d[4] += rk_j[16];
+                        rk_d
+                    };
+                    rk_ax[state::U] += rk_wt * rk_k[3];
+                    rk_as[state::U] = core::array::from_fn(|rk_col| {
+                        rk_as[state::U][rk_col] + rk_wt * rk_d[rk_col]
+                    });
+                    rk_tn[state::U] = rk_d;
+                    let rk_d: [f64; 6] = if rk_id {
+                        [0.0, rk_j[10], rk_j[11], rk_j[12], 0.0, rk_j[17]]
+                    } else {
+                        let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
+                            rk_j[10] * rk_t[state::U][rk_col]
+                                + rk_j[11] * rk_t[state::V][rk_col]
+                                + rk_j[12] * rk_t[state::OMEGA][rk_col]
+                        });
+                        rk_d[5] += rk_j[17];
+                        rk_d
+                    };
+                    rk_ax[state::V] += rk_wt * rk_k[4];
+                    rk_as[state::V] = core::array::from_fn(|rk_col| {
+                        rk_as[state::V][rk_col] + rk_wt * rk_d[rk_col]
+                    });
+                    rk_tn[state::V] = rk_d;
+                    let rk_d: [f64; 6] = if rk_id {
+                        [0.0, rk_j[13], rk_j[14], rk_j[15], 0.0, rk_j[18]]
+                    } else {
+                        let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
+                            rk_j[13] * rk_t[state::U][rk_col]
+                                + rk_j[14] * rk_t[state::V][rk_col]
+                                + rk_j[15] * rk_t[state::OMEGA][rk_col]
+                        });
+                        rk_d[5] += rk_j[18];
+                        rk_d
+                    };
+                    rk_ax[state::OMEGA] += rk_wt * rk_k[5];
+                    rk_as[state::OMEGA] = core::array::from_fn(|rk_col| {
+                        rk_as[state::OMEGA][rk_col] + rk_wt * rk_d[rk_col]
+                    });
+                    rk_tn[state::OMEGA] = rk_d;
+                    let rk_c = 0.5 * rk_h;
+                    rk_xs[state::X] = rk_x[state::X] + rk_c * rk_k[0];
+                    rk_t[state::X] = core::array::from_fn(|rk_col| {
+                        rk_s[state::X][rk_col] + rk_c * rk_tn[state::X][rk_col]
+                    });
+                    rk_xs[state::Y] = rk_x[state::Y] + rk_c * rk_k[1];
+                    rk_t[state::Y] = core::array::from_fn(|rk_col| {
+                        rk_s[state::Y][rk_col] + rk_c * rk_tn[state::Y][rk_col]
+                    });
+                    rk_xs[state::PSI] = rk_x[state::PSI] + rk_c * rk_k[2];
+                    rk_t[state::PSI] = core::array::from_fn(|rk_col| {
+                        rk_s[state::PSI][rk_col] + rk_c * rk_tn[state::PSI][rk_col]
+                    });
+                    rk_xs[state::U] = rk_x[state::U] + rk_c * rk_k[3];
+                    rk_t[state::U] = core::array::from_fn(|rk_col| {
+                        rk_s[state::U][rk_col] + rk_c * rk_tn[state::U][rk_col]
+                    });
+                    rk_xs[state::V] = rk_x[state::V] + rk_c * rk_k[4];
+                    rk_t[state::V] = core::array::from_fn(|rk_col| {
+                        rk_s[state::V][rk_col] + rk_c * rk_tn[state::V][rk_col]
+                    });
+                    rk_xs[state::OMEGA] = rk_x[state::OMEGA] + rk_c * rk_k[5];
+                    rk_t[state::OMEGA] = core::array::from_fn(|rk_col| {
+                        rk_s[state::OMEGA][rk_col] + rk_c * rk_tn[state::OMEGA][rk_col]
+                    });
+                }
+                {
+                    let (rk_k, rk_j): ([f64; NX], [f64; 19]) = {
+                        let x: &[f64; NX] = &rk_xs;
+                        let [u1, u2] = *input;
+                        let [_, _, psi, u, v, omega] = *x;
+                        let (t0, t1) = libm::sincos(psi);
+                        let t2 = t1 * u - t0 * v;
+                        let t3 = t0 * u;
+                        let t4 = t1 * v;
+                        let t5 = K_X / M_X;
+                        let t6 = t5 * libm::fabs(u);
+                        let t7 = K_FORCE * K_T;
+                        let t8 = t7 / (2.0 * M_X);
+                        let t9 = K_Y / M_Y;
+                        let t10 = t9 * libm::fabs(v);
+                        let t11 = t7 / (2.0 * M_Y);
+                        let t12 = (M_Y - M_X) / LAMBDA_Z;
+                        let t13 = t12 * u;
+                        let t14 = K_TAU / LAMBDA_Z;
+                        let t15 = t14 * libm::fabs(omega);
+                        let t16 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
+                        (
+                            [
+                                t2,
+                                t3 + t4,
+                                omega,
+                                v * omega - t6 * u + t8 * u1,
+                                -(u * omega) - t10 * v + t11 * u2,
+                                t13 * v - t15 * omega - t16 * u2,
+                            ],
+                            [
+                                -t3 - t4,
+                                t1,
+                                -t0,
+                                t2,
+                                t0,
+                                t1,
+                                1.0,
+                                -(t5
+                                    * (if u > 0.0 { 1.0 } else if u < 0.0 { -1.0 } else { 0.0 })
+                                    * u + t6),
+                                omega,
+                                v,
+                                -omega,
+                                -(t9
+                                    * (if v > 0.0 { 1.0 } else if v < 0.0 { -1.0 } else { 0.0 })
+                                    * v + t10),
+                                -u,
+                                t12 * v,
+                                t13,
+                                -(t14
+                                    * (if omega > 0.0 {
+                                        1.0
+                                    } else if omega < 0.0 {
+                                        -1.0
+                                    } else {
+                                        0.0
+                                    }) * omega + t15),
+                                t8,
+                                t11,
+                                -t16,
+                            ],
+                        )
+                    };
+                    let rk_id = false;
+                    let rk_wt = 2.0;
+                    let rk_d: [f64; 6] = if rk_id {
+                        [rk_j[0], rk_j[1], rk_j[2], 0.0, 0.0, 0.0]
+                    } else {
+                        core::array::from_fn(|rk_col| {
+                            rk_j[0] * rk_t[state::PSI][rk_col]
+                                + rk_j[1] * rk_t[state::U][rk_col]
+                                + rk_j[2] * rk_t[state::V][rk_col]
+                        })
+                    };
+                    rk_ax[state::X] += rk_wt * rk_k[0];
+                    rk_as[state::X] = core::array::from_fn(|rk_col| {
+                        rk_as[state::X][rk_col] + rk_wt * rk_d[rk_col]
+                    });
+                    rk_tn[state::X] = rk_d;
+                    let rk_d: [f64; 6] = if rk_id {
+                        [rk_j[3], rk_j[4], rk_j[5], 0.0, 0.0, 0.0]
+                    } else {
+                        core::array::from_fn(|rk_col| {
+                            rk_j[3] * rk_t[state::PSI][rk_col]
+                                + rk_j[4] * rk_t[state::U][rk_col]
+                                + rk_j[5] * rk_t[state::V][rk_col]
+                        })
+                    };
+                    rk_ax[state::Y] += rk_wt * rk_k[1];
+                    rk_as[state::Y] = core::array::from_fn(|rk_col| {
+                        rk_as[state::Y][rk_col] + rk_wt * rk_d[rk_col]
+                    });
+                    rk_tn[state::Y] = rk_d;
+                    let rk_d: [f64; 6] = if rk_id {
+                        [0.0, 0.0, 0.0, rk_j[6], 0.0, 0.0]
+                    } else {
+                        core::array::from_fn(|rk_col| {
+                            rk_j[6] * rk_t[state::OMEGA][rk_col]
+                        })
+                    };
+                    rk_ax[state::PSI] += rk_wt * rk_k[2];
+                    rk_as[state::PSI] = core::array::from_fn(|rk_col| {
+                        rk_as[state::PSI][rk_col] + rk_wt * rk_d[rk_col]
+                    });
+                    rk_tn[state::PSI] = rk_d;
+                    let rk_d: [f64; 6] = if rk_id {
+                        [0.0, rk_j[7], rk_j[8], rk_j[9], rk_j[16], 0.0]
+                    } else {
+                        let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
+                            rk_j[7] * rk_t[state::U][rk_col]
+                                + rk_j[8] * rk_t[state::V][rk_col]
+                                + rk_j[9] * rk_t[state::OMEGA][rk_col]
+                        });
+                        rk_d[4] += rk_j[16];
+                        rk_d
+                    };
+                    rk_ax[state::U] += rk_wt * rk_k[3];
+                    rk_as[state::U] = core::array::from_fn(|rk_col| {
+                        rk_as[state::U][rk_col] + rk_wt * rk_d[rk_col]
+                    });
+                    rk_tn[state::U] = rk_d;
+                    let rk_d: [f64; 6] = if rk_id {
+                        [0.0, rk_j[10], rk_j[11], rk_j[12], 0.0, rk_j[17]]
+                    } else {
+                        let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
+                            rk_j[10] * rk_t[state::U][rk_col]
+                                + rk_j[11] * rk_t[state::V][rk_col]
+                                + rk_j[12] * rk_t[state::OMEGA][rk_col]
+                        });
+                        rk_d[5] += rk_j[17];
+                        rk_d
+                    };
+                    rk_ax[state::V] += rk_wt * rk_k[4];
+                    rk_as[state::V] = core::array::from_fn(|rk_col| {
+                        rk_as[state::V][rk_col] + rk_wt * rk_d[rk_col]
+                    });
+                    rk_tn[state::V] = rk_d;
+                    let rk_d: [f64; 6] = if rk_id {
+                        [0.0, rk_j[13], rk_j[14], rk_j[15], 0.0, rk_j[18]]
+                    } else {
+                        let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
+                            rk_j[13] * rk_t[state::U][rk_col]
+                                + rk_j[14] * rk_t[state::V][rk_col]
+                                + rk_j[15] * rk_t[state::OMEGA][rk_col]
+                        });
+                        rk_d[5] += rk_j[18];
+                        rk_d
+                    };
+                    rk_ax[state::OMEGA] += rk_wt * rk_k[5];
+                    rk_as[state::OMEGA] = core::array::from_fn(|rk_col| {
+                        rk_as[state::OMEGA][rk_col] + rk_wt * rk_d[rk_col]
+                    });
+                    rk_tn[state::OMEGA] = rk_d;
+                    let rk_c = 0.5 * rk_h;
+                    rk_xs[state::X] = rk_x[state::X] + rk_c * rk_k[0];
+                    rk_t[state::X] = core::array::from_fn(|rk_col| {
+                        rk_s[state::X][rk_col] + rk_c * rk_tn[state::X][rk_col]
+                    });
+                    rk_xs[state::Y] = rk_x[state::Y] + rk_c * rk_k[1];
+                    rk_t[state::Y] = core::array::from_fn(|rk_col| {
+                        rk_s[state::Y][rk_col] + rk_c * rk_tn[state::Y][rk_col]
+                    });
+                    rk_xs[state::PSI] = rk_x[state::PSI] + rk_c * rk_k[2];
+                    rk_t[state::PSI] = core::array::from_fn(|rk_col| {
+                        rk_s[state::PSI][rk_col] + rk_c * rk_tn[state::PSI][rk_col]
+                    });
+                    rk_xs[state::U] = rk_x[state::U] + rk_c * rk_k[3];
+                    rk_t[state::U] = core::array::from_fn(|rk_col| {
+                        rk_s[state::U][rk_col] + rk_c * rk_tn[state::U][rk_col]
+                    });
+                    rk_xs[state::V] = rk_x[state::V] + rk_c * rk_k[4];
+                    rk_t[state::V] = core::array::from_fn(|rk_col| {
+                        rk_s[state::V][rk_col] + rk_c * rk_tn[state::V][rk_col]
+                    });
+                    rk_xs[state::OMEGA] = rk_x[state::OMEGA] + rk_c * rk_k[5];
+                    rk_t[state::OMEGA] = core::array::from_fn(|rk_col| {
+                        rk_s[state::OMEGA][rk_col] + rk_c * rk_tn[state::OMEGA][rk_col]
+                    });
+                }
+                {
+                    let (rk_k, rk_j): ([f64; NX], [f64; 19]) = {
+                        let x: &[f64; NX] = &rk_xs;
+                        let [u1, u2] = *input;
+                        let [_, _, psi, u, v, omega] = *x;
+                        let (t0, t1) = libm::sincos(psi);
+                        let t2 = t1 * u - t0 * v;
+                        let t3 = t0 * u;
+                        let t4 = t1 * v;
+                        let t5 = K_X / M_X;
+                        let t6 = t5 * libm::fabs(u);
+                        let t7 = K_FORCE * K_T;
+                        let t8 = t7 / (2.0 * M_X);
+                        let t9 = K_Y / M_Y;
+                        let t10 = t9 * libm::fabs(v);
+                        let t11 = t7 / (2.0 * M_Y);
+                        let t12 = (M_Y - M_X) / LAMBDA_Z;
+                        let t13 = t12 * u;
+                        let t14 = K_TAU / LAMBDA_Z;
+                        let t15 = t14 * libm::fabs(omega);
+                        let t16 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
+                        (
+                            [
+                                t2,
+                                t3 + t4,
+                                omega,
+                                v * omega - t6 * u + t8 * u1,
+                                -(u * omega) - t10 * v + t11 * u2,
+                                t13 * v - t15 * omega - t16 * u2,
+                            ],
+                            [
+                                -t3 - t4,
+                                t1,
+                                -t0,
+                                t2,
+                                t0,
+                                t1,
+                                1.0,
+                                -(t5
+                                    * (if u > 0.0 { 1.0 } else if u < 0.0 { -1.0 } else { 0.0 })
+                                    * u + t6),
+                                omega,
+                                v,
+                                -omega,
+                                -(t9
+                                    * (if v > 0.0 { 1.0 } else if v < 0.0 { -1.0 } else { 0.0 })
+                                    * v + t10),
+                                -u,
+                                t12 * v,
+                                t13,
+                                -(t14
+                                    * (if omega > 0.0 {
+                                        1.0
+                                    } else if omega < 0.0 {
+                                        -1.0
+                                    } else {
+                                        0.0
+                                    }) * omega + t15),
+                                t8,
+                                t11,
+                                -t16,
+                            ],
+                        )
+                    };
+                    let rk_id = false;
+                    let rk_wt = 2.0;
+                    let rk_d: [f64; 6] = if rk_id {
+                        [rk_j[0], rk_j[1], rk_j[2], 0.0, 0.0, 0.0]
+                    } else {
+                        core::array::from_fn(|rk_col| {
+                            rk_j[0] * rk_t[state::PSI][rk_col]
+                                + rk_j[1] * rk_t[state::U][rk_col]
+                                + rk_j[2] * rk_t[state::V][rk_col]
+                        })
+                    };
+                    rk_ax[state::X] += rk_wt * rk_k[0];
+                    rk_as[state::X] = core::array::from_fn(|rk_col| {
+                        rk_as[state::X][rk_col] + rk_wt * rk_d[rk_col]
+                    });
+                    rk_tn[state::X] = rk_d;
+                    let rk_d: [f64; 6] = if rk_id {
+                        [rk_j[3], rk_j[4], rk_j[5], 0.0, 0.0, 0.0]
+                    } else {
+                        core::array::from_fn(|rk_col| {
+                            rk_j[3] * rk_t[state::PSI][rk_col]
+                                + rk_j[4] * rk_t[state::U][rk_col]
+                                + rk_j[5] * rk_t[state::V][rk_col]
+                        })
+                    };
+                    rk_ax[state::Y] += rk_wt * rk_k[1];
+                    rk_as[state::Y] = core::array::from_fn(|rk_col| {
+                        rk_as[state::Y][rk_col] + rk_wt * rk_d[rk_col]
+                    });
+                    rk_tn[state::Y] = rk_d;
+                    let rk_d: [f64; 6] = if rk_id {
+                        [0.0, 0.0, 0.0, rk_j[6], 0.0, 0.0]
+                    } else {
+                        core::array::from_fn(|rk_col| {
+                            rk_j[6] * rk_t[state::OMEGA][rk_col]
+                        })
+                    };
+                    rk_ax[state::PSI] += rk_wt * rk_k[2];
+                    rk_as[state::PSI] = core::array::from_fn(|rk_col| {
+                        rk_as[state::PSI][rk_col] + rk_wt * rk_d[rk_col]
+                    });
+                    rk_tn[state::PSI] = rk_d;
+                    let rk_d: [f64; 6] = if rk_id {
+                        [0.0, rk_j[7], rk_j[8], rk_j[9], rk_j[16], 0.0]
+                    } else {
+                        let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
+                            rk_j[7] * rk_t[state::U][rk_col]
+                                + rk_j[8] * rk_t[state::V][rk_col]
+                                + rk_j[9] * rk_t[state::OMEGA][rk_col]
+                        });
+                        rk_d[4] += rk_j[16];
+                        rk_d
+                    };
+                    rk_ax[state::U] += rk_wt * rk_k[3];
+                    rk_as[state::U] = core::array::from_fn(|rk_col| {
+                        rk_as[state::U][rk_col] + rk_wt * rk_d[rk_col]
+                    });
+                    rk_tn[state::U] = rk_d;
+                    let rk_d: [f64; 6] = if rk_id {
+                        [0.0, rk_j[10], rk_j[11], rk_j[12], 0.0, rk_j[17]]
+                    } else {
+                        let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
+                            rk_j[10] * rk_t[state::U][rk_col]
+                                + rk_j[11] * rk_t[state::V][rk_col]
+                                + rk_j[12] * rk_t[state::OMEGA][rk_col]
+                        });
+                        rk_d[5] += rk_j[17];
+                        rk_d
+                    };
+                    rk_ax[state::V] += rk_wt * rk_k[4];
+                    rk_as[state::V] = core::array::from_fn(|rk_col| {
+                        rk_as[state::V][rk_col] + rk_wt * rk_d[rk_col]
+                    });
+                    rk_tn[state::V] = rk_d;
+                    let rk_d: [f64; 6] = if rk_id {
+                        [0.0, rk_j[13], rk_j[14], rk_j[15], 0.0, rk_j[18]]
+                    } else {
+                        let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
+                            rk_j[13] * rk_t[state::U][rk_col]
+                                + rk_j[14] * rk_t[state::V][rk_col]
+                                + rk_j[15] * rk_t[state::OMEGA][rk_col]
+                        });
+                        rk_d[5] += rk_j[18];
+                        rk_d
+                    };
+                    rk_ax[state::OMEGA] += rk_wt * rk_k[5];
+                    rk_as[state::OMEGA] = core::array::from_fn(|rk_col| {
+                        rk_as[state::OMEGA][rk_col] + rk_wt * rk_d[rk_col]
+                    });
+                    rk_tn[state::OMEGA] = rk_d;
+                    let rk_c = rk_h;
+                    rk_xs[state::X] = rk_x[state::X] + rk_c * rk_k[0];
+                    rk_t[state::X] = core::array::from_fn(|rk_col| {
+                        rk_s[state::X][rk_col] + rk_c * rk_tn[state::X][rk_col]
+                    });
+                    rk_xs[state::Y] = rk_x[state::Y] + rk_c * rk_k[1];
+                    rk_t[state::Y] = core::array::from_fn(|rk_col| {
+                        rk_s[state::Y][rk_col] + rk_c * rk_tn[state::Y][rk_col]
+                    });
+                    rk_xs[state::PSI] = rk_x[state::PSI] + rk_c * rk_k[2];
+                    rk_t[state::PSI] = core::array::from_fn(|rk_col| {
+                        rk_s[state::PSI][rk_col] + rk_c * rk_tn[state::PSI][rk_col]
+                    });
+                    rk_xs[state::U] = rk_x[state::U] + rk_c * rk_k[3];
+                    rk_t[state::U] = core::array::from_fn(|rk_col| {
+                        rk_s[state::U][rk_col] + rk_c * rk_tn[state::U][rk_col]
+                    });
+                    rk_xs[state::V] = rk_x[state::V] + rk_c * rk_k[4];
+                    rk_t[state::V] = core::array::from_fn(|rk_col| {
+                        rk_s[state::V][rk_col] + rk_c * rk_tn[state::V][rk_col]
+                    });
+                    rk_xs[state::OMEGA] = rk_x[state::OMEGA] + rk_c * rk_k[5];
+                    rk_t[state::OMEGA] = core::array::from_fn(|rk_col| {
+                        rk_s[state::OMEGA][rk_col] + rk_c * rk_tn[state::OMEGA][rk_col]
+                    });
+                }
+                {
+                    let (rk_k, rk_j): ([f64; NX], [f64; 19]) = {
+                        let x: &[f64; NX] = &rk_xs;
+                        let [u1, u2] = *input;
+                        let [_, _, psi, u, v, omega] = *x;
+                        let (t0, t1) = libm::sincos(psi);
+                        let t2 = t1 * u - t0 * v;
+                        let t3 = t0 * u;
+                        let t4 = t1 * v;
+                        let t5 = K_X / M_X;
+                        let t6 = t5 * libm::fabs(u);
+                        let t7 = K_FORCE * K_T;
+                        let t8 = t7 / (2.0 * M_X);
+                        let t9 = K_Y / M_Y;
+                        let t10 = t9 * libm::fabs(v);
+                        let t11 = t7 / (2.0 * M_Y);
+                        let t12 = (M_Y - M_X) / LAMBDA_Z;
+                        let t13 = t12 * u;
+                        let t14 = K_TAU / LAMBDA_Z;
+                        let t15 = t14 * libm::fabs(omega);
+                        let t16 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
+                        (
+                            [
+                                t2,
+                                t3 + t4,
+                                omega,
+                                v * omega - t6 * u + t8 * u1,
+                                -(u * omega) - t10 * v + t11 * u2,
+                                t13 * v - t15 * omega - t16 * u2,
+                            ],
+                            [
+                                -t3 - t4,
+                                t1,
+                                -t0,
+                                t2,
+                                t0,
+                                t1,
+                                1.0,
+                                -(t5
+                                    * (if u > 0.0 { 1.0 } else if u < 0.0 { -1.0 } else { 0.0 })
+                                    * u + t6),
+                                omega,
+                                v,
+                                -omega,
+                                -(t9
+                                    * (if v > 0.0 { 1.0 } else if v < 0.0 { -1.0 } else { 0.0 })
+                                    * v + t10),
+                                -u,
+                                t12 * v,
+                                t13,
+                                -(t14
+                                    * (if omega > 0.0 {
+                                        1.0
+                                    } else if omega < 0.0 {
+                                        -1.0
+                                    } else {
+                                        0.0
+                                    }) * omega + t15),
+                                t8,
+                                t11,
+                                -t16,
+                            ],
+                        )
+                    };
+                    let rk_id = false;
+                    let rk_wt = 1.0;
+                    let rk_d: [f64; 6] = if rk_id {
+                        [rk_j[0], rk_j[1], rk_j[2], 0.0, 0.0, 0.0]
+                    } else {
+                        core::array::from_fn(|rk_col| {
+                            rk_j[0] * rk_t[state::PSI][rk_col]
+                                + rk_j[1] * rk_t[state::U][rk_col]
+                                + rk_j[2] * rk_t[state::V][rk_col]
+                        })
+                    };
+                    rk_ax[state::X] += rk_wt * rk_k[0];
+                    rk_as[state::X] = core::array::from_fn(|rk_col| {
+                        rk_as[state::X][rk_col] + rk_wt * rk_d[rk_col]
+                    });
+                    let rk_d: [f64; 6] = if rk_id {
+                        [rk_j[3], rk_j[4], rk_j[5], 0.0, 0.0, 0.0]
+                    } else {
+                        core::array::from_fn(|rk_col| {
+                            rk_j[3] * rk_t[state::PSI][rk_col]
+                                + rk_j[4] * rk_t[state::U][rk_col]
+                                + rk_j[5] * rk_t[state::V][rk_col]
+                        })
+                    };
+                    rk_ax[state::Y] += rk_wt * rk_k[1];
+                    rk_as[state::Y] = core::array::from_fn(|rk_col| {
+                        rk_as[state::Y][rk_col] + rk_wt * rk_d[rk_col]
+                    });
+                    let rk_d: [f64; 6] = if rk_id {
+                        [0.0, 0.0, 0.0, rk_j[6], 0.0, 0.0]
+                    } else {
+                        core::array::from_fn(|rk_col| {
+                            rk_j[6] * rk_t[state::OMEGA][rk_col]
+                        })
+                    };
+                    rk_ax[state::PSI] += rk_wt * rk_k[2];
+                    rk_as[state::PSI] = core::array::from_fn(|rk_col| {
+                        rk_as[state::PSI][rk_col] + rk_wt * rk_d[rk_col]
+                    });
+                    let rk_d: [f64; 6] = if rk_id {
+                        [0.0, rk_j[7], rk_j[8], rk_j[9], rk_j[16], 0.0]
+                    } else {
+                        let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
+                            rk_j[7] * rk_t[state::U][rk_col]
+                                + rk_j[8] * rk_t[state::V][rk_col]
+                                + rk_j[9] * rk_t[state::OMEGA][rk_col]
+                        });
+                        rk_d[4] += rk_j[16];
+                        rk_d
+                    };
+                    rk_ax[state::U] += rk_wt * rk_k[3];
+                    rk_as[state::U] = core::array::from_fn(|rk_col| {
+                        rk_as[state::U][rk_col] + rk_wt * rk_d[rk_col]
+                    });
+                    let rk_d: [f64; 6] = if rk_id {
+                        [0.0, rk_j[10], rk_j[11], rk_j[12], 0.0, rk_j[17]]
+                    } else {
+                        let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
+                            rk_j[10] * rk_t[state::U][rk_col]
+                                + rk_j[11] * rk_t[state::V][rk_col]
+                                + rk_j[12] * rk_t[state::OMEGA][rk_col]
+                        });
+                        rk_d[5] += rk_j[17];
+                        rk_d
+                    };
+                    rk_ax[state::V] += rk_wt * rk_k[4];
+                    rk_as[state::V] = core::array::from_fn(|rk_col| {
+                        rk_as[state::V][rk_col] + rk_wt * rk_d[rk_col]
+                    });
+                    let rk_d: [f64; 6] = if rk_id {
+                        [0.0, rk_j[13], rk_j[14], rk_j[15], 0.0, rk_j[18]]
+                    } else {
+                        let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
+                            rk_j[13] * rk_t[state::U][rk_col]
+                                + rk_j[14] * rk_t[state::V][rk_col]
+                                + rk_j[15] * rk_t[state::OMEGA][rk_col]
+                        });
+                        rk_d[5] += rk_j[18];
+                        rk_d
+                    };
+                    rk_ax[state::OMEGA] += rk_wt * rk_k[5];
+                    rk_as[state::OMEGA] = core::array::from_fn(|rk_col| {
+                        rk_as[state::OMEGA][rk_col] + rk_wt * rk_d[rk_col]
+                    });
+                }
+                let rk_wt = rk_h / 6.0;
+                rk_x[state::X] += rk_wt * rk_ax[state::X];
+                rk_s[state::X] = core::array::from_fn(|rk_col| {
+                    rk_s[state::X][rk_col] + rk_wt * rk_as[state::X][rk_col]
+                });
+                rk_x[state::Y] += rk_wt * rk_ax[state::Y];
+                rk_s[state::Y] = core::array::from_fn(|rk_col| {
+                    rk_s[state::Y][rk_col] + rk_wt * rk_as[state::Y][rk_col]
+                });
+                rk_x[state::PSI] += rk_wt * rk_ax[state::PSI];
+                rk_s[state::PSI] = core::array::from_fn(|rk_col| {
+                    rk_s[state::PSI][rk_col] + rk_wt * rk_as[state::PSI][rk_col]
+                });
+                rk_x[state::U] += rk_wt * rk_ax[state::U];
+                rk_s[state::U] = core::array::from_fn(|rk_col| {
+                    rk_s[state::U][rk_col] + rk_wt * rk_as[state::U][rk_col]
+                });
+                rk_x[state::V] += rk_wt * rk_ax[state::V];
+                rk_s[state::V] = core::array::from_fn(|rk_col| {
+                    rk_s[state::V][rk_col] + rk_wt * rk_as[state::V][rk_col]
+                });
+                rk_x[state::OMEGA] += rk_wt * rk_ax[state::OMEGA];
+                rk_s[state::OMEGA] = core::array::from_fn(|rk_col| {
+                    rk_s[state::OMEGA][rk_col] + rk_wt * rk_as[state::OMEGA][rk_col]
+                });
+            }
+            rk_a[state::X] = [
+                1.0,
+                0.0,
+                rk_s[state::X][0],
+                rk_s[state::X][1],
+                rk_s[state::X][2],
+                rk_s[state::X][3],
+            ];
+            rk_b[state::X] = [rk_s[state::X][4], rk_s[state::X][5]];
+            rk_a[state::Y] = [
+                0.0,
+                1.0,
+                rk_s[state::Y][0],
+                rk_s[state::Y][1],
+                rk_s[state::Y][2],
+                rk_s[state::Y][3],
+            ];
+            rk_b[state::Y] = [rk_s[state::Y][4], rk_s[state::Y][5]];
+            rk_a[state::PSI] = [
+                0.0,
+                0.0,
+                rk_s[state::PSI][0],
+                rk_s[state::PSI][1],
+                rk_s[state::PSI][2],
+                rk_s[state::PSI][3],
+            ];
+            rk_b[state::PSI] = [rk_s[state::PSI][4], rk_s[state::PSI][5]];
+            rk_a[state::U] = [
+                0.0,
+                0.0,
+                rk_s[state::U][0],
+                rk_s[state::U][1],
+                rk_s[state::U][2],
+                rk_s[state::U][3],
+            ];
+            rk_b[state::U] = [rk_s[state::U][4], rk_s[state::U][5]];
+            rk_a[state::V] = [
+                0.0,
+                0.0,
+                rk_s[state::V][0],
+                rk_s[state::V][1],
+                rk_s[state::V][2],
+                rk_s[state::V][3],
+            ];
+            rk_b[state::V] = [rk_s[state::V][4], rk_s[state::V][5]];
+            rk_a[state::OMEGA] = [
+                0.0,
+                0.0,
+                rk_s[state::OMEGA][0],
+                rk_s[state::OMEGA][1],
+                rk_s[state::OMEGA][2],
+                rk_s[state::OMEGA][3],
+            ];
+            rk_b[state::OMEGA] = [rk_s[state::OMEGA][4], rk_s[state::OMEGA][5]];
+        }
         /// The error outputs `y = g(x, p)` the cost weighs:
         ///
         /// - `V_e = V_max - V_abs` — Velocity error V_e = V_max(r) - |V|, eq. (12).

@@ -76,6 +76,8 @@ impl<const NX: usize, const NU: usize> Rk4<NX, NU> {
     }
 
     /// `x ← Φ(x)` as [`Rk4::integrate`], and `sens ← (∂Φ/∂x, ∂Φ/∂u)` at the initial `x`.
+    /// The substeps run in [`Model::rk4_sensitivities`]: generated models fuse each one into
+    /// straight-line code, others take [`rk4_sensitivities_generic`].
     #[allow(clippy::too_many_arguments)]
     pub fn integrate_with_sensitivities<
         const NP: usize,
@@ -94,79 +96,104 @@ impl<const NX: usize, const NU: usize> Rk4<NX, NU> {
     ) {
         let n = substeps.max(1);
         let h = dt / n as f64;
-        // S = [A | B] of the map from the interval start to the current substep.
-        let mut sa = [[0.0; NX]; NX];
-        for (i, row) in sa.iter_mut().enumerate() {
-            row[i] = 1.0;
-        }
-        let mut sb = [[0.0; NU]; NX];
-        // Stage point and its sensitivities T_s; stage derivative k_s and its dk_s.
-        let mut xs = [0.0; NX];
-        let (mut ta, mut tb) = (sa, sb);
-        let mut k = [0.0; NX];
-        let (mut da, mut db) = ([[0.0; NX]; NX], [[0.0; NU]; NX]);
-        const C: [f64; 4] = [0.0, 0.5, 0.5, 1.0];
-        const W: [f64; 4] = [1.0, 2.0, 2.0, 1.0];
-        for _ in 0..n {
-            // Σ_s W_s k_s and Σ_s W_s dk_s, accumulated stage by stage in the order of
-            // `k1 + 2 k2 + 2 k3 + k4` (bit-identical to summing at the end).
-            let mut acc_x = [0.0; NX];
-            let mut acc_a = [[0.0; NX]; NX];
-            let mut acc_b = [[0.0; NU]; NX];
-            for s in 0..4 {
-                // Stage point x_s = x + c_s h k_{s-1}, T_s = S + c_s h dk_{s-1}.
-                if s == 0 {
-                    xs = *x;
-                    ta = sa;
-                    tb = sb;
-                } else {
-                    let c = C[s] * h;
-                    for i in 0..NX {
-                        xs[i] = x[i] + c * k[i];
-                        for j in 0..NX {
-                            // Inert columns stay `e_j` (`da` is zero there); `M::INERT_STATES`
-                            // is a constant, so the unrolled loop has no test left.
-                            if M::INERT_STATES[j] {
-                                continue;
-                            }
-                            ta[i][j] = sa[i][j] + c * da[i][j];
-                        }
-                        for j in 0..NU {
-                            tb[i][j] = sb[i][j] + c * db[i][j];
-                        }
-                    }
-                }
-                // k = f(x_s), dk = f_x T + [0 | f_u] (generated: structural non-zeros only).
-                model.dynamics_tangent(&xs, u, p, &mut k, &ta, &tb, &mut da, &mut db);
-                let wt = W[s];
+        model.rk4_sensitivities(x, u, p, h, n, &mut sens.a, &mut sens.b);
+    }
+}
+
+/// `n` RK4 substeps of length `h` from `x` with `u` held, and `(a, b) ← (∂x⁺/∂x, ∂x⁺/∂u)` of
+/// the whole map: the generic form of [`Model::rk4_sensitivities`] (its default), over
+/// [`Model::dynamics_tangent`] with dense stage loops. Generated models replace it with a
+/// fused kernel that must agree with it to rounding (the `kernels` test compares them).
+#[allow(clippy::too_many_arguments)]
+pub fn rk4_sensitivities_generic<
+    const NX: usize,
+    const NU: usize,
+    const NP: usize,
+    const NY: usize,
+    const NH: usize,
+    M: Model<NX, NU, NP, NY, NH> + ?Sized,
+>(
+    model: &M,
+    x: &mut [f64; NX],
+    u: &[f64; NU],
+    p: &[f64; NP],
+    h: f64,
+    n: usize,
+    a: &mut [[f64; NX]; NX],
+    b: &mut [[f64; NU]; NX],
+) {
+    // S = [A | B] of the map from the interval start to the current substep.
+    let mut sa = [[0.0; NX]; NX];
+    for (i, row) in sa.iter_mut().enumerate() {
+        row[i] = 1.0;
+    }
+    let mut sb = [[0.0; NU]; NX];
+    // Stage point and its sensitivities T_s; stage derivative k_s and its dk_s.
+    let mut xs = [0.0; NX];
+    let (mut ta, mut tb) = (sa, sb);
+    let mut k = [0.0; NX];
+    let (mut da, mut db) = ([[0.0; NX]; NX], [[0.0; NU]; NX]);
+    const C: [f64; 4] = [0.0, 0.5, 0.5, 1.0];
+    const W: [f64; 4] = [1.0, 2.0, 2.0, 1.0];
+    for _ in 0..n {
+        // Σ_s W_s k_s and Σ_s W_s dk_s, accumulated stage by stage in the order of
+        // `k1 + 2 k2 + 2 k3 + k4` (bit-identical to summing at the end).
+        let mut acc_x = [0.0; NX];
+        let mut acc_a = [[0.0; NX]; NX];
+        let mut acc_b = [[0.0; NU]; NX];
+        for s in 0..4 {
+            // Stage point x_s = x + c_s h k_{s-1}, T_s = S + c_s h dk_{s-1}.
+            if s == 0 {
+                xs = *x;
+                ta = sa;
+                tb = sb;
+            } else {
+                let c = C[s] * h;
                 for i in 0..NX {
-                    acc_x[i] += wt * k[i];
+                    xs[i] = x[i] + c * k[i];
                     for j in 0..NX {
+                        // Inert columns stay `e_j` (`da` is zero there); `M::INERT_STATES`
+                        // is a constant, so the unrolled loop has no test left.
                         if M::INERT_STATES[j] {
                             continue;
                         }
-                        acc_a[i][j] += wt * da[i][j];
+                        ta[i][j] = sa[i][j] + c * da[i][j];
                     }
                     for j in 0..NU {
-                        acc_b[i][j] += wt * db[i][j];
+                        tb[i][j] = sb[i][j] + c * db[i][j];
                     }
                 }
             }
-            let w = h / 6.0;
+            // k = f(x_s), dk = f_x T + [0 | f_u] (generated: structural non-zeros only).
+            model.dynamics_tangent(&xs, u, p, &mut k, &ta, &tb, &mut da, &mut db);
+            let wt = W[s];
             for i in 0..NX {
-                x[i] += w * acc_x[i];
+                acc_x[i] += wt * k[i];
                 for j in 0..NX {
                     if M::INERT_STATES[j] {
                         continue;
                     }
-                    sa[i][j] += w * acc_a[i][j];
+                    acc_a[i][j] += wt * da[i][j];
                 }
                 for j in 0..NU {
-                    sb[i][j] += w * acc_b[i][j];
+                    acc_b[i][j] += wt * db[i][j];
                 }
             }
         }
-        sens.a = sa;
-        sens.b = sb;
+        let w = h / 6.0;
+        for i in 0..NX {
+            x[i] += w * acc_x[i];
+            for j in 0..NX {
+                if M::INERT_STATES[j] {
+                    continue;
+                }
+                sa[i][j] += w * acc_a[i][j];
+            }
+            for j in 0..NU {
+                sb[i][j] += w * acc_b[i][j];
+            }
+        }
     }
+    *a = sa;
+    *b = sb;
 }

@@ -169,6 +169,29 @@ pub trait Model<const NX: usize, const NU: usize, const NP: usize, const NY: usi
         }
     }
 
+    /// `n` classical RK4 substeps of length `h` from `x` with `u` held (`x` ends at the
+    /// interval's end), and `a = ∂x⁺/∂x`, `b = ∂x⁺/∂u` of the whole map (the discrete RK4
+    /// map's exact derivative; `a`, `b` on entry are ignored). The linearisation's inner
+    /// loop: generated models emit it as one fused kernel per model (each stage's tape,
+    /// tangent over the structural non-zeros, stage update and RK4 weighting in straight
+    /// line over the sensitivity columns that are not inert), equal to the default to
+    /// rounding. The default is
+    /// [`rk4_sensitivities_generic`](crate::integrator::rk4_sensitivities_generic) over
+    /// [`Model::dynamics_tangent`].
+    #[allow(clippy::too_many_arguments)]
+    fn rk4_sensitivities(
+        &self,
+        x: &mut [f64; NX],
+        u: &[f64; NU],
+        p: &[f64; NP],
+        h: f64,
+        n: usize,
+        a: &mut [[f64; NX]; NX],
+        b: &mut [[f64; NU]; NX],
+    ) {
+        crate::integrator::rk4_sensitivities_generic(self, x, u, p, h, n, a, b);
+    }
+
     /// `y = g(x, p)`: the error outputs that the cost weighs.
     fn outputs(&self, x: &[f64; NX], p: &[f64; NP], y: &mut [f64; NY]);
 

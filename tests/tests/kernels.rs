@@ -563,3 +563,77 @@ fn switch_follows_interpreter_across_the_threshold() {
     }
     assert!(compared > 0);
 }
+
+/// The fused `rk4_sensitivities` kernel of a generated model against
+/// `rk4_sensitivities_generic` (the trait default over `dynamics_tangent`) on the same model,
+/// at the sampled points: the fused kernel performs the same operations per entry in the same
+/// order, so the end state and every sensitivity must be equal (`==`: only the sign of a zero
+/// may differ), for one, two and ten substeps.
+fn fused_rk4_equals_generic<
+    const NX: usize,
+    const NU: usize,
+    const NP: usize,
+    const NY: usize,
+    const NH: usize,
+    M: Model<NX, NU, NP, NY, NH>,
+>(
+    model: &M,
+    x0: &[f64; NX],
+    u: &[f64; NU],
+    p: &[f64; NP],
+    what: &str,
+) -> usize {
+    let mut compared = 0;
+    for n in [1, 2, 10] {
+        let h = 1.0 / n as f64;
+        let (mut xf, mut xg) = (*x0, *x0);
+        // Garbage on entry: both must ignore it.
+        let (mut af, mut bf) = ([[f64::NAN; NX]; NX], [[f64::NAN; NU]; NX]);
+        let (mut ag, mut bg) = ([[7.0; NX]; NX], [[7.0; NU]; NX]);
+        model.rk4_sensitivities(&mut xf, u, p, h, n, &mut af, &mut bf);
+        tsov_runtime::integrator::rk4_sensitivities_generic(
+            model, &mut xg, u, p, h, n, &mut ag, &mut bg,
+        );
+        assert_eq!(
+            xf, xg,
+            "{what}, {n} substeps: end state, x0 = {x0:?}, u = {u:?}"
+        );
+        for i in 0..NX {
+            assert_eq!(
+                af[i], ag[i],
+                "{what}, {n} substeps: A row {i}, x0 = {x0:?}, u = {u:?}"
+            );
+            assert_eq!(
+                bf[i], bg[i],
+                "{what}, {n} substeps: B row {i}, x0 = {x0:?}, u = {u:?}"
+            );
+        }
+        compared += NX * (1 + NX + NU);
+    }
+    compared
+}
+
+#[test]
+fn fused_rk4_kernel_equals_the_generic_recursion() {
+    use tsov_generated::robotic_fish_default as dflt;
+    let seed = seed();
+    println!("seed {seed:#x}");
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut compared = 0;
+    for k in 0..200 {
+        let pt = sample(&mut rng, k);
+        compared += fused_rk4_equals_generic(&fish::Model, &pt.x, &pt.u, &pt.p, "robotic_fish");
+        // The default spec's parameters (a water current on every other point, so the
+        // kinematics' constant terms are exercised too).
+        let mut p = dflt::Model::DEFAULT_PARAMS;
+        p[dflt::param::X_T] = pt.p[fish::param::X_T];
+        p[dflt::param::Y_T] = pt.p[fish::param::Y_T];
+        if k % 2 == 1 {
+            p[dflt::param::C_X] = rng.random_range(-0.05..0.05);
+            p[dflt::param::C_Y] = rng.random_range(-0.05..0.05);
+        }
+        compared +=
+            fused_rk4_equals_generic(&dflt::Model, &pt.x, &pt.u, &p, "robotic_fish_default");
+    }
+    assert!(compared > 0);
+}

@@ -164,6 +164,106 @@ pub mod minimal {
             db[state::X] = [0.0; NU];
             db[state::X][input::W] += ju_0_0;
         }
+        /// `n` RK4 substeps of length `h` with their forward sensitivities, fused: per stage the tape of [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian), then straight-line rows over 1 sensitivity columns (the non-inert states and the inputs; inert columns stay `e_j`) summing only the 0 structural non-zeros of `∂f/∂x` (of 1) and adding the 1 of `∂f/∂u` (of 1). Equal to `rk4_sensitivities_generic` to rounding.
+        fn rk4_sensitivities(
+            &self,
+            rk_x: &mut [f64; NX],
+            u: &[f64; NU],
+            _p: &[f64; NP],
+            rk_h: f64,
+            rk_n: usize,
+            rk_a: &mut [[f64; NX]; NX],
+            rk_b: &mut [[f64; NU]; NX],
+        ) {
+            let mut rk_s: [[f64; 1]; NX] = [[0.0]];
+            for rk_sub in 0..rk_n {
+                let mut rk_ax = [0.0; NX];
+                let mut rk_as = [[0.0; 1]; NX];
+                {
+                    let (rk_k, rk_j): ([f64; NX], [f64; 1]) = {
+                        let [w] = *u;
+                        ([w], [1.0])
+                    };
+                    let rk_id = rk_sub == 0;
+                    let rk_wt = 1.0;
+                    let rk_d: [f64; 1] = if rk_id {
+                        [rk_j[0]]
+                    } else {
+                        let mut rk_d: [f64; 1] = [0.0; 1];
+                        rk_d[0] += rk_j[0];
+                        rk_d
+                    };
+                    rk_ax[state::X] += rk_wt * rk_k[0];
+                    rk_as[state::X] = core::array::from_fn(|rk_col| {
+                        rk_as[state::X][rk_col] + rk_wt * rk_d[rk_col]
+                    });
+                }
+                {
+                    let (rk_k, rk_j): ([f64; NX], [f64; 1]) = {
+                        let [w] = *u;
+                        ([w], [1.0])
+                    };
+                    let rk_id = false;
+                    let rk_wt = 2.0;
+                    let rk_d: [f64; 1] = if rk_id {
+                        [rk_j[0]]
+                    } else {
+                        let mut rk_d: [f64; 1] = [0.0; 1];
+                        rk_d[0] += rk_j[0];
+                        rk_d
+                    };
+                    rk_ax[state::X] += rk_wt * rk_k[0];
+                    rk_as[state::X] = core::array::from_fn(|rk_col| {
+                        rk_as[state::X][rk_col] + rk_wt * rk_d[rk_col]
+                    });
+                }
+                {
+                    let (rk_k, rk_j): ([f64; NX], [f64; 1]) = {
+                        let [w] = *u;
+                        ([w], [1.0])
+                    };
+                    let rk_id = false;
+                    let rk_wt = 2.0;
+                    let rk_d: [f64; 1] = if rk_id {
+                        [rk_j[0]]
+                    } else {
+                        let mut rk_d: [f64; 1] = [0.0; 1];
+                        rk_d[0] += rk_j[0];
+                        rk_d
+                    };
+                    rk_ax[state::X] += rk_wt * rk_k[0];
+                    rk_as[state::X] = core::array::from_fn(|rk_col| {
+                        rk_as[state::X][rk_col] + rk_wt * rk_d[rk_col]
+                    });
+                }
+                {
+                    let (rk_k, rk_j): ([f64; NX], [f64; 1]) = {
+                        let [w] = *u;
+                        ([w], [1.0])
+                    };
+                    let rk_id = false;
+                    let rk_wt = 1.0;
+                    let rk_d: [f64; 1] = if rk_id {
+                        [rk_j[0]]
+                    } else {
+                        let mut rk_d: [f64; 1] = [0.0; 1];
+                        rk_d[0] += rk_j[0];
+                        rk_d
+                    };
+                    rk_ax[state::X] += rk_wt * rk_k[0];
+                    rk_as[state::X] = core::array::from_fn(|rk_col| {
+                        rk_as[state::X][rk_col] + rk_wt * rk_d[rk_col]
+                    });
+                }
+                let rk_wt = rk_h / 6.0;
+                rk_x[state::X] += rk_wt * rk_ax[state::X];
+                rk_s[state::X] = core::array::from_fn(|rk_col| {
+                    rk_s[state::X][rk_col] + rk_wt * rk_as[state::X][rk_col]
+                });
+            }
+            rk_a[state::X] = [1.0];
+            rk_b[state::X] = [rk_s[state::X][0]];
+        }
         /// The error outputs `y = g(x, p)` the cost weighs:
         ///
         /// - `y = x`

@@ -248,6 +248,232 @@ pub mod pendulum {
             });
             db[state::OMEGA][input::TAU] += ju_1_0;
         }
+        /// `n` RK4 substeps of length `h` with their forward sensitivities, fused: per stage the tape of [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian), then straight-line rows over 3 sensitivity columns (the non-inert states and the inputs; inert columns stay `e_j`) summing only the 3 structural non-zeros of `∂f/∂x` (of 4) and adding the 1 of `∂f/∂u` (of 2). Equal to `rk4_sensitivities_generic` to rounding.
+        fn rk4_sensitivities(
+            &self,
+            rk_x: &mut [f64; NX],
+            u: &[f64; NU],
+            _p: &[f64; NP],
+            rk_h: f64,
+            rk_n: usize,
+            rk_a: &mut [[f64; NX]; NX],
+            rk_b: &mut [[f64; NU]; NX],
+        ) {
+            let mut rk_s: [[f64; 3]; NX] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
+            for rk_sub in 0..rk_n {
+                let mut rk_ax = [0.0; NX];
+                let mut rk_as = [[0.0; 3]; NX];
+                let mut rk_xs = *rk_x;
+                let mut rk_t = rk_s;
+                let mut rk_tn = [[0.0; 3]; NX];
+                {
+                    let (rk_k, rk_j): ([f64; NX], [f64; 4]) = {
+                        let x: &[f64; NX] = &rk_xs;
+                        let [tau] = *u;
+                        let [theta, omega] = *x;
+                        let t0 = G / L;
+                        let (t1, t2) = libm::sincos(theta);
+                        (
+                            [omega, -(t0 * t1) - C * omega + tau / J],
+                            [1.0, -(t0 * t2), -C, 1.0 / J],
+                        )
+                    };
+                    let rk_id = rk_sub == 0;
+                    let rk_wt = 1.0;
+                    let rk_d: [f64; 3] = if rk_id {
+                        [0.0, rk_j[0], 0.0]
+                    } else {
+                        core::array::from_fn(|rk_col| {
+                            rk_j[0] * rk_t[state::OMEGA][rk_col]
+                        })
+                    };
+                    rk_ax[state::THETA] += rk_wt * rk_k[0];
+                    rk_as[state::THETA] = core::array::from_fn(|rk_col| {
+                        rk_as[state::THETA][rk_col] + rk_wt * rk_d[rk_col]
+                    });
+                    rk_tn[state::THETA] = rk_d;
+                    let rk_d: [f64; 3] = if rk_id {
+                        [rk_j[1], rk_j[2], rk_j[3]]
+                    } else {
+                        let mut rk_d: [f64; 3] = core::array::from_fn(|rk_col| {
+                            rk_j[1] * rk_t[state::THETA][rk_col]
+                                + rk_j[2] * rk_t[state::OMEGA][rk_col]
+                        });
+                        rk_d[2] += rk_j[3];
+                        rk_d
+                    };
+                    rk_ax[state::OMEGA] += rk_wt * rk_k[1];
+                    rk_as[state::OMEGA] = core::array::from_fn(|rk_col| {
+                        rk_as[state::OMEGA][rk_col] + rk_wt * rk_d[rk_col]
+                    });
+                    rk_tn[state::OMEGA] = rk_d;
+                    let rk_c = 0.5 * rk_h;
+                    rk_xs[state::THETA] = rk_x[state::THETA] + rk_c * rk_k[0];
+                    rk_t[state::THETA] = core::array::from_fn(|rk_col| {
+                        rk_s[state::THETA][rk_col] + rk_c * rk_tn[state::THETA][rk_col]
+                    });
+                    rk_xs[state::OMEGA] = rk_x[state::OMEGA] + rk_c * rk_k[1];
+                    rk_t[state::OMEGA] = core::array::from_fn(|rk_col| {
+                        rk_s[state::OMEGA][rk_col] + rk_c * rk_tn[state::OMEGA][rk_col]
+                    });
+                }
+                {
+                    let (rk_k, rk_j): ([f64; NX], [f64; 4]) = {
+                        let x: &[f64; NX] = &rk_xs;
+                        let [tau] = *u;
+                        let [theta, omega] = *x;
+                        let t0 = G / L;
+                        let (t1, t2) = libm::sincos(theta);
+                        (
+                            [omega, -(t0 * t1) - C * omega + tau / J],
+                            [1.0, -(t0 * t2), -C, 1.0 / J],
+                        )
+                    };
+                    let rk_id = false;
+                    let rk_wt = 2.0;
+                    let rk_d: [f64; 3] = if rk_id {
+                        [0.0, rk_j[0], 0.0]
+                    } else {
+                        core::array::from_fn(|rk_col| {
+                            rk_j[0] * rk_t[state::OMEGA][rk_col]
+                        })
+                    };
+                    rk_ax[state::THETA] += rk_wt * rk_k[0];
+                    rk_as[state::THETA] = core::array::from_fn(|rk_col| {
+                        rk_as[state::THETA][rk_col] + rk_wt * rk_d[rk_col]
+                    });
+                    rk_tn[state::THETA] = rk_d;
+                    let rk_d: [f64; 3] = if rk_id {
+                        [rk_j[1], rk_j[2], rk_j[3]]
+                    } else {
+                        let mut rk_d: [f64; 3] = core::array::from_fn(|rk_col| {
+                            rk_j[1] * rk_t[state::THETA][rk_col]
+                                + rk_j[2] * rk_t[state::OMEGA][rk_col]
+                        });
+                        rk_d[2] += rk_j[3];
+                        rk_d
+                    };
+                    rk_ax[state::OMEGA] += rk_wt * rk_k[1];
+                    rk_as[state::OMEGA] = core::array::from_fn(|rk_col| {
+                        rk_as[state::OMEGA][rk_col] + rk_wt * rk_d[rk_col]
+                    });
+                    rk_tn[state::OMEGA] = rk_d;
+                    let rk_c = 0.5 * rk_h;
+                    rk_xs[state::THETA] = rk_x[state::THETA] + rk_c * rk_k[0];
+                    rk_t[state::THETA] = core::array::from_fn(|rk_col| {
+                        rk_s[state::THETA][rk_col] + rk_c * rk_tn[state::THETA][rk_col]
+                    });
+                    rk_xs[state::OMEGA] = rk_x[state::OMEGA] + rk_c * rk_k[1];
+                    rk_t[state::OMEGA] = core::array::from_fn(|rk_col| {
+                        rk_s[state::OMEGA][rk_col] + rk_c * rk_tn[state::OMEGA][rk_col]
+                    });
+                }
+                {
+                    let (rk_k, rk_j): ([f64; NX], [f64; 4]) = {
+                        let x: &[f64; NX] = &rk_xs;
+                        let [tau] = *u;
+                        let [theta, omega] = *x;
+                        let t0 = G / L;
+                        let (t1, t2) = libm::sincos(theta);
+                        (
+                            [omega, -(t0 * t1) - C * omega + tau / J],
+                            [1.0, -(t0 * t2), -C, 1.0 / J],
+                        )
+                    };
+                    let rk_id = false;
+                    let rk_wt = 2.0;
+                    let rk_d: [f64; 3] = if rk_id {
+                        [0.0, rk_j[0], 0.0]
+                    } else {
+                        core::array::from_fn(|rk_col| {
+                            rk_j[0] * rk_t[state::OMEGA][rk_col]
+                        })
+                    };
+                    rk_ax[state::THETA] += rk_wt * rk_k[0];
+                    rk_as[state::THETA] = core::array::from_fn(|rk_col| {
+                        rk_as[state::THETA][rk_col] + rk_wt * rk_d[rk_col]
+                    });
+                    rk_tn[state::THETA] = rk_d;
+                    let rk_d: [f64; 3] = if rk_id {
+                        [rk_j[1], rk_j[2], rk_j[3]]
+                    } else {
+                        let mut rk_d: [f64; 3] = core::array::from_fn(|rk_col| {
+                            rk_j[1] * rk_t[state::THETA][rk_col]
+                                + rk_j[2] * rk_t[state::OMEGA][rk_col]
+                        });
+                        rk_d[2] += rk_j[3];
+                        rk_d
+                    };
+                    rk_ax[state::OMEGA] += rk_wt * rk_k[1];
+                    rk_as[state::OMEGA] = core::array::from_fn(|rk_col| {
+                        rk_as[state::OMEGA][rk_col] + rk_wt * rk_d[rk_col]
+                    });
+                    rk_tn[state::OMEGA] = rk_d;
+                    let rk_c = rk_h;
+                    rk_xs[state::THETA] = rk_x[state::THETA] + rk_c * rk_k[0];
+                    rk_t[state::THETA] = core::array::from_fn(|rk_col| {
+                        rk_s[state::THETA][rk_col] + rk_c * rk_tn[state::THETA][rk_col]
+                    });
+                    rk_xs[state::OMEGA] = rk_x[state::OMEGA] + rk_c * rk_k[1];
+                    rk_t[state::OMEGA] = core::array::from_fn(|rk_col| {
+                        rk_s[state::OMEGA][rk_col] + rk_c * rk_tn[state::OMEGA][rk_col]
+                    });
+                }
+                {
+                    let (rk_k, rk_j): ([f64; NX], [f64; 4]) = {
+                        let x: &[f64; NX] = &rk_xs;
+                        let [tau] = *u;
+                        let [theta, omega] = *x;
+                        let t0 = G / L;
+                        let (t1, t2) = libm::sincos(theta);
+                        (
+                            [omega, -(t0 * t1) - C * omega + tau / J],
+                            [1.0, -(t0 * t2), -C, 1.0 / J],
+                        )
+                    };
+                    let rk_id = false;
+                    let rk_wt = 1.0;
+                    let rk_d: [f64; 3] = if rk_id {
+                        [0.0, rk_j[0], 0.0]
+                    } else {
+                        core::array::from_fn(|rk_col| {
+                            rk_j[0] * rk_t[state::OMEGA][rk_col]
+                        })
+                    };
+                    rk_ax[state::THETA] += rk_wt * rk_k[0];
+                    rk_as[state::THETA] = core::array::from_fn(|rk_col| {
+                        rk_as[state::THETA][rk_col] + rk_wt * rk_d[rk_col]
+                    });
+                    let rk_d: [f64; 3] = if rk_id {
+                        [rk_j[1], rk_j[2], rk_j[3]]
+                    } else {
+                        let mut rk_d: [f64; 3] = core::array::from_fn(|rk_col| {
+                            rk_j[1] * rk_t[state::THETA][rk_col]
+                                + rk_j[2] * rk_t[state::OMEGA][rk_col]
+                        });
+                        rk_d[2] += rk_j[3];
+                        rk_d
+                    };
+                    rk_ax[state::OMEGA] += rk_wt * rk_k[1];
+                    rk_as[state::OMEGA] = core::array::from_fn(|rk_col| {
+                        rk_as[state::OMEGA][rk_col] + rk_wt * rk_d[rk_col]
+                    });
+                }
+                let rk_wt = rk_h / 6.0;
+                rk_x[state::THETA] += rk_wt * rk_ax[state::THETA];
+                rk_s[state::THETA] = core::array::from_fn(|rk_col| {
+                    rk_s[state::THETA][rk_col] + rk_wt * rk_as[state::THETA][rk_col]
+                });
+                rk_x[state::OMEGA] += rk_wt * rk_ax[state::OMEGA];
+                rk_s[state::OMEGA] = core::array::from_fn(|rk_col| {
+                    rk_s[state::OMEGA][rk_col] + rk_wt * rk_as[state::OMEGA][rk_col]
+                });
+            }
+            rk_a[state::THETA] = [rk_s[state::THETA][0], rk_s[state::THETA][1]];
+            rk_b[state::THETA] = [rk_s[state::THETA][2]];
+            rk_a[state::OMEGA] = [rk_s[state::OMEGA][0], rk_s[state::OMEGA][1]];
+            rk_b[state::OMEGA] = [rk_s[state::OMEGA][2]];
+        }
         /// The error outputs `y = g(x, p)` the cost weighs:
         ///
         /// - `e_theta = e` — Wrapped angle error.
