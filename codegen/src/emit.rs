@@ -772,6 +772,7 @@ impl<'a> Emitter<'a> {
         });
         let mut rows = TokenStream::new();
         let mut keep = TokenStream::new();
+        let mut first = TokenStream::new();
         let mut next = TokenStream::new();
         let mut fin = TokenStream::new();
         let mut out = TokenStream::new();
@@ -817,8 +818,16 @@ impl<'a> Emitter<'a> {
                     #ld
                 }
             };
+            let def = quote!(let #ld: [f64; #ncl] = if #lid { [#(#id_row),*] } else { #general };);
+            // The first stage starts the weighted sums (`0 + 1·k` is `k` up to the sign of a
+            // zero), the others add to them.
+            first.extend(quote! {
+                #def
+                #lax[#si] = #lk[#ii];
+                #las[#si] = #ld;
+            });
             let row = quote! {
-                let #ld: [f64; #ncl] = if #lid { [#(#id_row),*] } else { #general };
+                #def
                 #lax[#si] += #lwt * #lk[#ii];
                 #las[#si] = core::array::from_fn(|#lcol| #las[#si][#lcol] + #lwt * #ld[#lcol]);
             };
@@ -827,7 +836,9 @@ impl<'a> Emitter<'a> {
             // rows still read this stage's tangent); the last stage has no next point.
             keep.extend(row);
             if reads_t {
-                keep.extend(quote!(#ltn[#si] = #ld;));
+                let keep_tn = quote!(#ltn[#si] = #ld;);
+                keep.extend(keep_tn.clone());
+                first.extend(keep_tn);
             }
             if reads_x {
                 next.extend(quote!(#lxs[#si] = #lx[#si] + #lc * #lk[#ii];));
@@ -876,10 +887,16 @@ impl<'a> Emitter<'a> {
             } else {
                 quote!(false)
             };
+            let rows_i = if i == 0 { &first } else { &keep };
+            let wt_bind = if i == 0 {
+                TokenStream::new()
+            } else {
+                quote!(let #lwt = #wt;)
+            };
             let body = match c {
-                Some(_) if next.is_empty() => keep.clone(),
+                Some(_) if next.is_empty() => rows_i.clone(),
                 Some(c) => quote! {
-                    #keep
+                    #rows_i
                     let #lc = #c;
                     #next
                 },
@@ -893,7 +910,7 @@ impl<'a> Emitter<'a> {
                         ([#(#xdot),*], [#(#jac),*])
                     };
                     let #lid = #id;
-                    let #lwt = #wt;
+                    #wt_bind
                     #body
                 }
             });

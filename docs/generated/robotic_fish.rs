@@ -606,7 +606,6 @@ pub mod robotic_fish {
                         )
                     };
                     let rk_id = rk_sub == 0;
-                    let rk_wt = 1.0;
                     let rk_d: [f64; 6] = if rk_id {
                         [rk_j[0], rk_j[1], rk_j[2], 0.0, 0.0, 0.0]
                     } else {
@@ -616,10 +615,8 @@ pub mod robotic_fish {
                                 + rk_j[2] * rk_t[state::V][rk_col]
                         })
                     };
-                    rk_ax[state::X] += rk_wt * rk_k[0];
-                    rk_as[state::X] = core::array::from_fn(|rk_col| {
-                        rk_as[state::X][rk_col] + rk_wt * rk_d[rk_col]
-                    });
+                    rk_ax[state::X] = rk_k[0];
+                    rk_as[state::X] = rk_d;
                     rk_tn[state::X] = rk_d;
                     let rk_d: [f64; 6] = if rk_id {
                         [rk_j[3], rk_j[4], rk_j[5], 0.0, 0.0, 0.0]
@@ -630,10 +627,8 @@ pub mod robotic_fish {
                                 + rk_j[5] * rk_t[state::V][rk_col]
                         })
                     };
-                    rk_ax[state::Y] += rk_wt * rk_k[1];
-                    rk_as[state::Y] = core::array::from_fn(|rk_col| {
-                        rk_as[state::Y][rk_col] + rk_wt * rk_d[rk_col]
-                    });
+                    rk_ax[state::Y] = rk_k[1];
+                    rk_as[state::Y] = rk_d;
                     rk_tn[state::Y] = rk_d;
                     let rk_d: [f64; 6] = if rk_id {
                         [0.0, 0.0, 0.0, rk_j[6], 0.0, 0.0]
@@ -642,10 +637,8 @@ pub mod robotic_fish {
                             rk_j[6] * rk_t[state::OMEGA][rk_col]
                         })
                     };
-                    rk_ax[state::PSI] += rk_wt * rk_k[2];
-                    rk_as[state::PSI] = core::array::from_fn(|rk_col| {
-                        rk_as[state::PSI][rk_col] + rk_wt * rk_d[rk_col]
-                    });
+                    rk_ax[state::PSI] = rk_k[2];
+                    rk_as[state::PSI] = rk_d;
                     rk_tn[state::PSI] = rk_d;
                     let rk_d: [f64; 6] = if rk_id {
                         [0.0, rk_j[7], rk_j[8], rk_j[9], rk_j[16], 0.0]
@@ -658,10 +651,8 @@ pub mod robotic_fish {
                         rk_d[4] += rk_j[16];
                         rk_d
                     };
-                    rk_ax[state::U] += rk_wt * rk_k[3];
-                    rk_as[state::U] = core::array::from_fn(|rk_col| {
-                        rk_as[state::U][rk_col] + rk_wt * rk_d[rk_col]
-                    });
+                    rk_ax[state::U] = rk_k[3];
+                    rk_as[state::U] = rk_d;
                     rk_tn[state::U] = rk_d;
                     let rk_d: [f64; 6] = if rk_id {
                         [0.0, rk_j[10], rk_j[11], rk_j[12], 0.0, rk_j[17]]
@@ -674,10 +665,8 @@ pub mod robotic_fish {
                         rk_d[5] += rk_j[17];
                         rk_d
                     };
-                    rk_ax[state::V] += rk_wt * rk_k[4];
-                    rk_as[state::V] = core::array::from_fn(|rk_col| {
-                        rk_as[state::V][rk_col] + rk_wt * rk_d[rk_col]
-                    });
+                    rk_ax[state::V] = rk_k[4];
+                    rk_as[state::V] = rk_d;
                     rk_tn[state::V] = rk_d;
                     let rk_d: [f64; 6] = if rk_id {
                         [0.0, rk_j[13], rk_j[14], rk_j[15], 0.0, rk_j[18]]
@@ -690,10 +679,8 @@ pub mod robotic_fish {
                         rk_d[5] += rk_j[18];
                         rk_d
                     };
-                    rk_ax[state::OMEGA] += rk_wt * rk_k[5];
-                    rk_as[state::OMEGA] = core::array::from_fn(|rk_col| {
-                        rk_as[state::OMEGA][rk_col] + rk_wt * rk_d[rk_col]
-                    });
+                    rk_ax[state::OMEGA] = rk_k[5];
+                    rk_as[state::OMEGA] = rk_d;
                     rk_tn[state::OMEGA] = rk_d;
                     let rk_c = 0.5 * rk_h;
                     rk_xs[state::X] = rk_x[state::X] + rk_c * rk_k[0];

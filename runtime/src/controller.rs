@@ -820,6 +820,11 @@ where
             let mut y = [0.0; NY];
             self.model
                 .cost_outputs_jacobian(self.mode, &x, &self.params, &mut y, &mut self.jy);
+            // The weighted rows of this stage and their `2 w_i`, for one rank-`nr` update of
+            // H below.
+            let mut rows = [[0.0; NW]; NY];
+            let mut tws = [0.0; NY];
+            let mut nr = 0;
             for i in 0..NY {
                 let terminal = if k == N - 1 { self.qt[i] } else { 0.0 };
                 cost.outputs += self.q[i] * y[i] * y[i];
@@ -839,15 +844,30 @@ where
                 let two_w = 2.0 * weight;
                 for a in 0..ncols {
                     self.grad[a] += two_w * y[i] * row[a];
+                }
+                if let (Some(r), Some(t)) = (rows.get_mut(nr), tws.get_mut(nr)) {
+                    *r = row;
+                    *t = two_w;
+                    nr += 1;
+                }
+            }
+            // H += Σ_i 2 w_i J_iᵀ J_i, one row of H at a time (loaded once, updated by every
+            // weighted output in output order, so each entry sees the same additions in the
+            // same order as output-by-output rank-one updates). Rows `a >= ncols` of J are
+            // zero (moves not used yet). Whole rows, not the lower triangle `0..=a`: the fixed
+            // trip count is vectorised, and the entries above the diagonal are overwritten by
+            // the symmetrisation below.
+            for a in 0..ncols {
+                let mut hrow = self.qp.data.h[a];
+                for (row, &two_w) in rows.iter().zip(&tws).take(nr) {
                     let ra = two_w * row[a];
                     if ra != 0.0 {
-                        // `0..a + 1`, not `0..=a`: the inclusive range's exhaustion flag
-                        // kept this inner loop from being unrolled.
-                        for b in 0..a + 1 {
-                            self.qp.data.h[a][b] += ra * row[b];
+                        for b in 0..NW {
+                            hrow[b] += ra * row[b];
                         }
                     }
                 }
+                self.qp.data.h[a] = hrow;
             }
 
             // Constraints: value and ∂h/∂w.
@@ -874,7 +894,7 @@ where
                 }
             }
         }
-        // Symmetrise (only the lower triangle was accumulated).
+        // Symmetrise (the lower triangle holds the accumulated values).
         for a in 0..NW {
             for b in 0..a {
                 self.qp.data.h[b][a] = self.qp.data.h[a][b];

@@ -185,7 +185,6 @@ pub mod minimal {
                         ([w], [1.0])
                     };
                     let rk_id = rk_sub == 0;
-                    let rk_wt = 1.0;
                     let rk_d: [f64; 1] = if rk_id {
                         [rk_j[0]]
                     } else {
@@ -193,10 +192,8 @@ pub mod minimal {
                         rk_d[0] += rk_j[0];
                         rk_d
                     };
-                    rk_ax[state::X] += rk_wt * rk_k[0];
-                    rk_as[state::X] = core::array::from_fn(|rk_col| {
-                        rk_as[state::X][rk_col] + rk_wt * rk_d[rk_col]
-                    });
+                    rk_ax[state::X] = rk_k[0];
+                    rk_as[state::X] = rk_d;
                 }
                 {
                     let (rk_k, rk_j): ([f64; NX], [f64; 1]) = {

@@ -279,7 +279,6 @@ pub mod pendulum {
                         )
                     };
                     let rk_id = rk_sub == 0;
-                    let rk_wt = 1.0;
                     let rk_d: [f64; 3] = if rk_id {
                         [0.0, rk_j[0], 0.0]
                     } else {
@@ -287,10 +286,8 @@ pub mod pendulum {
                             rk_j[0] * rk_t[state::OMEGA][rk_col]
                         })
                     };
-                    rk_ax[state::THETA] += rk_wt * rk_k[0];
-                    rk_as[state::THETA] = core::array::from_fn(|rk_col| {
-                        rk_as[state::THETA][rk_col] + rk_wt * rk_d[rk_col]
-                    });
+                    rk_ax[state::THETA] = rk_k[0];
+                    rk_as[state::THETA] = rk_d;
                     rk_tn[state::THETA] = rk_d;
                     let rk_d: [f64; 3] = if rk_id {
                         [rk_j[1], rk_j[2], rk_j[3]]
@@ -302,10 +299,8 @@ pub mod pendulum {
                         rk_d[2] += rk_j[3];
                         rk_d
                     };
-                    rk_ax[state::OMEGA] += rk_wt * rk_k[1];
-                    rk_as[state::OMEGA] = core::array::from_fn(|rk_col| {
-                        rk_as[state::OMEGA][rk_col] + rk_wt * rk_d[rk_col]
-                    });
+                    rk_ax[state::OMEGA] = rk_k[1];
+                    rk_as[state::OMEGA] = rk_d;
                     rk_tn[state::OMEGA] = rk_d;
                     let rk_c = 0.5 * rk_h;
                     rk_xs[state::THETA] = rk_x[state::THETA] + rk_c * rk_k[0];
