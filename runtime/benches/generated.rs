@@ -14,7 +14,7 @@ use std::time::Duration;
 use tsov_generated::robotic_fish::{self as fish, Controller, Model as FishModel};
 use tsov_runtime::Model;
 use tsov_runtime::Settings;
-use tsov_runtime::integrator::{Rk4, Sensitivities};
+use tsov_runtime::integrator::{Rk4, Sensitivities, rk4_sensitivities_generic};
 use tsov_runtime::qp::QpSettings;
 
 /// The plant: the model itself integrated finely (100 RK4 steps per second).
@@ -74,6 +74,16 @@ fn bench_kernels(c: &mut Criterion) {
             let mut s = Sensitivities::default();
             rk4.integrate_with_sensitivities(&m, &mut xs, &u, &p, 1.0, 10, &mut s);
             black_box((xs, s))
+        })
+    });
+    // The same interval through the generic recursion over `dynamics_tangent` (what models
+    // without a fused `rk4_sensitivities` kernel run).
+    c.bench_function("rk4_interval_with_sensitivities_10_substeps_generic", |b| {
+        b.iter(|| {
+            let mut xs = black_box(x);
+            let (mut a, mut bm) = ([[0.0; 6]; 6], [[0.0; 2]; 6]);
+            rk4_sensitivities_generic(&m, &mut xs, &u, &p, 0.1, 10, &mut a, &mut bm);
+            black_box((xs, a, bm))
         })
     });
     c.bench_function("rk4_interval_10_substeps", |b| {

@@ -4,7 +4,9 @@
 //! stage `k_s = f(x_s, u)` is differentiated with the generated Jacobians,
 //! `dk_s = f_x(x_s, u) dx_s + f_u(x_s, u) du`, and combined with the RK4 weights. They are
 //! therefore exact (to rounding) for the map the cost is evaluated on, which is what Newton-type
-//! convergence and the KKT test need.
+//! convergence and the KKT test need. The sensitivity recursion runs in
+//! [`Model::rk4_sensitivities`]: generated models emit it as one fused kernel, others use
+//! [`rk4_sensitivities_generic`] (the same operations in the same order).
 #![allow(clippy::indexing_slicing)]
 // loop counters over const-length arrays
 // Matrix code reads best with explicit row/column counters.
