@@ -859,11 +859,20 @@ where
             // the symmetrisation below.
             for a in 0..ncols {
                 let mut hrow = self.qp.data.h[a];
+                // Rows in the first half of H need only the first half of their columns
+                // (`b <= a`): two fixed trip counts instead of one.
+                let half = a < NW / 2;
                 for (row, &two_w) in rows.iter().zip(&tws).take(nr) {
                     let ra = two_w * row[a];
                     if ra != 0.0 {
-                        for b in 0..NW {
-                            hrow[b] += ra * row[b];
+                        if half {
+                            for b in 0..NW / 2 {
+                                hrow[b] += ra * row[b];
+                            }
+                        } else {
+                            for b in 0..NW {
+                                hrow[b] += ra * row[b];
+                            }
                         }
                     }
                 }
