@@ -614,8 +614,7 @@ pub fn sim_cmd(a: &SimArgs) -> Result<(), CliError> {
     if !(a.noise.is_finite() && a.noise >= 0.0) {
         return Err(usage("--noise: must be a non-negative number"));
     }
-    let mut params = nmpc::plant_params(&a.controller, a.config.into(), a.plant.into());
-    params.extend(crate::sweep::parse_params(&a.params)?);
+    let params = crate::sweep::parse_params(&a.params)?;
     let factory =
         nmpc::factory_with_params(&a.controller, a.config.into(), &params).map_err(usage)?;
     let mut controller = factory.build();

@@ -80,8 +80,7 @@ pub fn sweep_cmd(a: &SweepArgs) -> Result<(), CliError> {
         return Err(CliError::Usage("--duration-scale: must be positive".into()));
     }
     let config: Config = a.config.into();
-    let mut params = nmpc::plant_params(&a.controller, config, a.plant.into());
-    params.extend(parse_params(&a.params)?);
+    let params = parse_params(&a.params)?;
     let factory = nmpc::factory_with_params(&a.controller, config, &params)
         .map_err(|e| CliError::Usage(e.0))?;
     let mut spec = SweepSpec::new(a.cases, a.seed);

@@ -188,7 +188,7 @@ impl ClosedLoop {
     ) -> &StepRow {
         let t = self.time();
         let state = plant.state();
-        let measured = self.measure(plant.measurement());
+        let measured = self.measure(state);
         let d = controller.control(t, &measured);
         let u = clamp_input(d.u);
         let chunks = (self.control_period / FINE_SAMPLE_S).round().max(1.0) as usize;

@@ -20,7 +20,7 @@ use tsov_runtime::reference::{self, ReferenceSettings, ReferenceStatus};
 use tsov_runtime::{Controller, Model, ParamError, Step, StepError};
 
 use crate::closed_loop::{ControlDecision, FeedbackController};
-use crate::experiments::{ControllerFactory, PlantKind};
+use crate::experiments::ControllerFactory;
 use crate::spec_ocp::SpecOcp;
 
 /// The generated paper-faithful fish controller.
@@ -215,37 +215,6 @@ pub fn build_dyn(name: &str, config: Config) -> Result<Box<dyn FishNmpc>, NmpcEr
         Ok(Box::new(build_default(name)?))
     } else {
         Ok(Box::new(build_generated(name, config)?))
-    }
-}
-
-/// The default spec's beat-model parameters identified on the periodic tail-beat plant
-/// (`cargo run --release -p tsov-sim --example identify_periodic -- fit`: steady
-/// beat-averaged surge speed and yaw rate over a grid of held inputs, 41 points; fitted yaw
-/// rates within 10 %, surge speeds within 8 mm/s; the mean tail thrust matches (4) by
-/// construction, so `k_thrust = 1` and the thrust lost to the beat is the damping `d_surge`). Their spec defaults make the physics
-/// exactly the averaged model (4), so on the averaged plant nothing changes.
-pub const PERIODIC_BEAT_PARAMS: [(&str, f64); 6] = [
-    ("k_thrust", 1.0),
-    ("k_turn", 0.4012),
-    ("d_surge", 0.196),
-    ("d_yaw", 1.8102),
-    ("d_sway", 0.3785),
-    ("k_couple", 1.0),
-];
-
-/// The spec parameters that describe `plant` to controller `name` of `config`: the
-/// [`PERIODIC_BEAT_PARAMS`] for the default spec's controllers on the periodic plant, none
-/// otherwise (the averaged plant is what the specs model already). Callers put their own
-/// overrides after these, so an explicit `--param` still wins.
-pub fn plant_params(name: &str, config: Config, plant: PlantKind) -> Vec<(String, f64)> {
-    let beats = matches!(plant, PlantKind::Periodic);
-    if beats && config.spec_path_for(name) == fish_default::SPEC_PATH {
-        PERIODIC_BEAT_PARAMS
-            .iter()
-            .map(|(n, v)| ((*n).to_owned(), *v))
-            .collect()
-    } else {
-        Vec::new()
     }
 }
 

@@ -52,17 +52,6 @@
 //! effects scale with the tail forces in the same way, so no choice of the scaling removes
 //! them. The plant is therefore a hard robustness test, not a replica of (4).
 //!
-//! # Measurement
-//!
-//! [`Plant::measurement`] is the state averaged over the last beat, as a tracker of a
-//! swimming fish reports it and as the averaged model describes it: the control instants are
-//! beat-synchronous, so the instantaneous `v`, `ω`, `ψ` there are biased by the within-beat
-//! oscillation (at full thrust and steering the instantaneous yaw rate at the control instant
-//! is ≈ +0.13 rad/s while the mean is −0.016 rad/s). The velocities are the beat means; the
-//! pose is the beat mean plus half a beat of the mean pose rate (the displacement over the
-//! beat divided by two), so it is not half a beat stale. Before one beat has passed since
-//! [`Plant::reset`] the mean is over the time so far.
-//!
 //! Integration: classical RK4 with the explicit time dependence of `α̈`, step
 //! `h = T_beat / 200 = 0.005 s` (the brief asks for at most `T_beat / 50`).
 
@@ -178,10 +167,6 @@ impl TailBeatMap {
 #[derive(Clone, Debug)]
 pub struct PeriodicPlant {
     x: [f64; 6],
-    /// The states after the last RK4 steps (at most one beat of them), oldest first from
-    /// `head`: a ring buffer for [`Plant::measurement`].
-    history: Vec<[f64; 6]>,
-    head: usize,
     t: f64,
     map: TailBeatMap,
     beat: TailBeat,
@@ -196,8 +181,6 @@ impl PeriodicPlant {
     pub fn new() -> Self {
         PeriodicPlant {
             x: [0.0; 6],
-            history: Vec::new(),
-            head: 0,
             t: 0.0,
             map: TailBeatMap::default(),
             beat: TailBeat {
@@ -275,8 +258,6 @@ impl Plant for PeriodicPlant {
 
     fn reset(&mut self, state: [f64; 6]) {
         self.x = state;
-        self.history.clear();
-        self.head = 0;
         self.t = 0.0;
         self.beat = TailBeat {
             omega: self.map.omega,
@@ -292,38 +273,10 @@ impl Plant for PeriodicPlant {
         }
         let h = duration / n as f64;
         let (beat, current) = (self.beat, self.current);
-        let window = Self::STEPS_PER_BEAT as usize;
         for _ in 0..n {
             self.x = rk4_step(|t, x| Self::rhs(t, x, &beat, current), self.t, &self.x, h);
             self.t += h;
-            if self.history.len() < window {
-                self.history.push(self.x);
-            } else {
-                self.history[self.head] = self.x;
-                self.head = (self.head + 1) % window;
-            }
         }
-    }
-
-    fn measurement(&self) -> [f64; 6] {
-        let n = self.history.len();
-        if n == 0 {
-            return self.x;
-        }
-        let mut mean = [0.0; 6];
-        for s in &self.history {
-            for (m, v) in mean.iter_mut().zip(s) {
-                *m += v / n as f64;
-            }
-        }
-        // The oldest sample is one window before the newest; the window mean of a pose
-        // moving at a steady mean rate lags the present by half the window.
-        let oldest = self.history[self.head % n];
-        let mut out = mean;
-        for i in 0..3 {
-            out[i] = mean[i] + 0.5 * (self.x[i] - oldest[i]);
-        }
-        out
     }
 }
 

@@ -25,13 +25,6 @@ pub trait Plant {
     fn reset(&mut self, state: [f64; 6]);
     /// Advances by `duration` seconds with the input `u = [u1, u2]` held constant.
     fn advance(&mut self, u: [f64; 2], duration: f64);
-    /// What a tracker measures of the state, `[X, Y, ψ, u, v, ω]`: the state itself unless the
-    /// plant oscillates within a control period (a beating tail), where a tracker reports the
-    /// motion averaged over the oscillation. Success and every record are judged on
-    /// [`Plant::state`], the true state.
-    fn measurement(&self) -> [f64; 6] {
-        self.state()
-    }
 }
 
 /// A constant water current, added to the kinematics (1) as a world-frame drift (m/s).
