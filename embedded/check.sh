@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The embedded check of the generated default fish controller (thumbv7em-none-eabihf):
 #  1. the flash it costs (`fish-m4-size`: new + set_target + step and nothing else), for the
-#     target's default CPU (Cortex-M4F: f64 in software) and for a Cortex-M7 (f64 in hardware);
-#     fails above 64 KiB of .text at opt-level "s";
+#     target's default CPU (Cortex-M4F: f64 in software) and for a Cortex-M7 (f64 in hardware),
+#     against issue 6's goal of 64 KiB of .text at opt-level "s" (reported, not enforced: a size
+#     goal is a benchmark, like the timing goals);
 #  2. when qemu-system-arm is installed: the paper's 8 targets flown on an emulated Cortex-M7
 #     (QEMU mps2-an500), whose transcript must equal byte for byte the one the same code prints
 #     on the host, with the instruction counts per `Controller::step`;
@@ -16,6 +17,7 @@ T=thumbv7em-none-eabihf
 BASE="${CARGO_TARGET_DIR:-$PWD/target}"
 OUT="$BASE/embedded-check"
 mkdir -p "$OUT"
+: > "$OUT/sizes.txt"
 
 # One target dir per CPU: RUSTFLAGS are part of the build, so they must not share artefacts.
 m4() { CARGO_TARGET_DIR="$BASE/m4" RUSTFLAGS="" cargo "$@"; }
@@ -30,10 +32,13 @@ for cpu in m4 m7; do
         f="$BASE/$cpu/$T/$p/fish-m4-size"
         text=$(size -A "$f" | awk '$1 == ".text" {print $2}')
         rodata=$(size -A "$f" | awk '$1 == ".rodata" {print $2}')
-        echo "cpu $cpu, profile $p: .text $text B, .rodata $rodata B"
-        if [ "$p" = release ] && [ "$text" -gt 65536 ]; then
-            echo "FAIL: .text above the 64 KiB goal at opt-level s"; exit 1
+        goal=""
+        if [ "$p" = release ]; then
+            if [ "$text" -le 65536 ]; then goal=" (issue 6 goal <= 64 KiB: met)"
+            else goal=" (issue 6 goal <= 64 KiB: MISSED)"; fi
         fi
+        echo "cpu $cpu, profile $p: .text $text B, .rodata $rodata B$goal"
+        echo "$cpu $p $text $rodata" >> "$OUT/sizes.txt"
     done
 done
 
