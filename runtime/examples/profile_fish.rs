@@ -21,6 +21,12 @@
 //! `tol_newton_switch`, `TSOV_TOL_STAT` and `TSOV_TOL_STEP` set
 //! `tol_stat` and `tol_step`, `TSOV_PROFILE_DUMP=<file>` appends one line per step (`u`, cost, last step norm, status,
 //! iterations, linearisations) for comparing the closed loops of two solver versions.
+//!
+//! Built with `--features trace`, the solver also writes one `TRACE` line per SQP iteration to
+//! stderr (Hessian kind `gn`/`fresh`/`reused`/`fellback`, Levenberg shift, step norm,
+//! stationarity, merit, predicted decrease, line-search step and backtracks, QP active-set
+//! changes and active count), the test that ended each solve (`step`, `stat`, `floor`) and
+//! the controls before and after it: the data of PERFORMANCE.md, "Where the iterations go".
 #![allow(missing_docs)]
 
 use tsov_runtime::Settings;

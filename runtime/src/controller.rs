@@ -23,11 +23,23 @@
 use core::fmt;
 
 use crate::hessian;
+
 use crate::integrator::{Rk4, Sensitivities};
 use crate::linalg::norm_inf;
 use crate::model::{InputConstraintInfo, Model};
 use crate::qp::{DenseQp, QpSettings, QpStatus};
 use crate::settings::{CostParts, Settings, SettingsError, SolveInfo, SqpStatus};
+
+/// Per-iteration analysis output (feature `trace`); compiles to nothing otherwise, so the
+/// release hot path is unchanged.
+#[cfg(feature = "trace")]
+macro_rules! trace {
+    ($($t:tt)*) => { std::eprintln!($($t)*) };
+}
+#[cfg(not(feature = "trace"))]
+macro_rules! trace {
+    ($($t:tt)*) => {};
+}
 
 /// The input applied for one control period, with what the solver did to get it.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -1275,6 +1287,14 @@ where
             .chain(&self.qt)
             .all(|v| v.is_finite());
         let (mut cost, mut hard) = self.relinearize();
+        trace!("TRACE w0 {:?}", self.w);
+        trace!(
+            "TRACE start newton={} reuse_ok={} merit={:.12e} grad={:.3e}",
+            newton,
+            reuse_ok,
+            cost.total + self.hard_penalty * hard,
+            norm_inf(&self.grad)
+        );
         info.status = SqpStatus::MaxIterations;
         if !params_ok
             || !weights_ok
@@ -1368,6 +1388,29 @@ where
                     || info.res_stat <= self.settings.tol_stat)
                     && hard <= self.settings.tol_ineq
                 {
+                    trace!(
+                        "TRACE end iter={} test={} step={:.3e} stat={:.3e} reg={:.1e} hess={} qpit={} act={}",
+                        iter,
+                        if info.res_stat <= self.settings.tol_stat {
+                            "stat"
+                        } else {
+                            "step"
+                        },
+                        step_norm,
+                        info.res_stat,
+                        self.reg,
+                        if !newton {
+                            "gn"
+                        } else if reused {
+                            "reused"
+                        } else if fell_back {
+                            "fellback"
+                        } else {
+                            "fresh"
+                        },
+                        self.qp.iterations,
+                        self.qp.active_count()
+                    );
                     info.status = SqpStatus::Solved;
                     break;
                 }
@@ -1396,6 +1439,10 @@ where
                     && -predicted <= noise
                     && hard <= self.settings.tol_ineq
                 {
+                    trace!(
+                        "TRACE end iter={} test=floor step={:.3e} stat={:.3e} pred={:.3e}",
+                        iter, step_norm, info.res_stat, predicted
+                    );
                     info.status = SqpStatus::Solved;
                     break;
                 }
@@ -1455,6 +1502,29 @@ where
                     info.status = SqpStatus::MinStep;
                     break;
                 }
+                trace!(
+                    "TRACE it={} hess={} reg={:.1e} step={:.3e} stat={:.3e} merit={:.12e} pred={:.3e} alpha={:.3e} bt={} qpit={} act={} clean={}",
+                    iter,
+                    if !newton {
+                        "gn"
+                    } else if reused {
+                        "reused"
+                    } else if fell_back {
+                        "fellback"
+                    } else {
+                        "fresh"
+                    },
+                    self.reg,
+                    step_norm,
+                    info.res_stat,
+                    merit,
+                    predicted,
+                    alpha,
+                    (libm::log(alpha) / libm::log(self.settings.ls_backtrack) + 0.5) as i32,
+                    self.qp.iterations,
+                    self.qp.active_count(),
+                    clean
+                );
                 // Levenberg update: trust the model more after a full step.
                 self.reg = if alpha == 1.0 {
                     (self.reg * 0.1).max(self.settings.reg_min)
@@ -1527,6 +1597,11 @@ where
                 self.w[m * NU..(m + 1) * NU].copy_from_slice(&u);
             }
         }
+        trace!(
+            "TRACE done status={} iterations={} linearizations={}",
+            info.status, info.iterations, self.lin_count
+        );
+        trace!("TRACE w1 {:?}", self.w);
         info.cost = cost;
         info.res_ineq = hard;
         info.linearizations = self.lin_count;
