@@ -122,7 +122,12 @@ impl Default for Settings {
             // A difference Hessian costs 2·NW linearisations; a step that contracts by 0.25
             // still gains a digit every 1.7 iterations at one linearisation each.
             newton_refresh: 0.25,
-            tol_reuse: 1e-4,
+            // Measured (PERFORMANCE.md, "Where the iterations go"): with 1e-4 most first
+            // Newton steps (median 1.9e-3) were followed by a fresh exact Hessian (≈ 4
+            // linearisations); 1e-3 reuses the correction there: −6.9 % (default spec) and
+            // −1.3 % (paper spec) instructions per step, same closed loops (max |Δu| 3.8e-7).
+            // 3e-3 moved the paper loop by 2.3e-5.
+            tol_reuse: 1e-3,
             max_time: f64::INFINITY,
             clock: default_clock(),
             warm_start: true,
