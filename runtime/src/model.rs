@@ -323,7 +323,6 @@ pub trait Model<const NX: usize, const NU: usize, const NP: usize, const NY: usi
     /// `hxx = Σ_i mu_i ∂²y_i/∂x²` (symmetric, both triangles; structural non-zeros only), the
     /// output curvature of the exact Hessian (`mu_i = 2 weight_i y_i`). The default is central
     /// differences of [`Model::outputs_jacobian`] (as [`Model::dynamics_hessian`]'s).
-    #[allow(clippy::indexing_slicing, clippy::needless_range_loop)]
     fn outputs_hessian(
         &self,
         x: &[f64; NX],
@@ -332,32 +331,12 @@ pub trait Model<const NX: usize, const NU: usize, const NP: usize, const NY: usi
         hxx: &mut [[f64; NX]; NX],
     ) {
         let mut y = [0.0; NY];
-        let mut g = [[0.0; NX]; NX];
-        for b in 0..NX {
-            let d = 1e-5 * (1.0 + x[b].abs());
-            let (mut xp, mut xm) = (*x, *x);
-            xp[b] += d;
-            xm[b] -= d;
-            let (mut jp, mut jm) = ([[0.0; NX]; NY], [[0.0; NX]; NY]);
-            self.outputs_jacobian(&xp, p, &mut y, &mut jp);
-            self.outputs_jacobian(&xm, p, &mut y, &mut jm);
-            for (i, &m) in mu.iter().enumerate() {
-                for a in 0..NX {
-                    g[a][b] += m * (jp[i][a] - jm[i][a]) / (2.0 * d);
-                }
-            }
-        }
-        for a in 0..NX {
-            for b in 0..NX {
-                hxx[a][b] = 0.5 * (g[a][b] + g[b][a]);
-            }
-        }
+        row_curvature_by_differences(x, mu, hxx, |x, j| self.outputs_jacobian(x, p, &mut y, j));
     }
 
     /// `hxx = Σ_i mu_i ∂²h_i/∂x²` (symmetric, both triangles; structural non-zeros only), the
     /// constraint curvature of the exact Hessian (`mu`: the rows' multipliers). The default
     /// is central differences of [`Model::constraints_jacobian`].
-    #[allow(clippy::indexing_slicing, clippy::needless_range_loop)]
     fn constraints_hessian(
         &self,
         x: &[f64; NX],
@@ -366,26 +345,9 @@ pub trait Model<const NX: usize, const NU: usize, const NP: usize, const NY: usi
         hxx: &mut [[f64; NX]; NX],
     ) {
         let mut h = [0.0; NH];
-        let mut g = [[0.0; NX]; NX];
-        for b in 0..NX {
-            let d = 1e-5 * (1.0 + x[b].abs());
-            let (mut xp, mut xm) = (*x, *x);
-            xp[b] += d;
-            xm[b] -= d;
-            let (mut jp, mut jm) = ([[0.0; NX]; NH], [[0.0; NX]; NH]);
-            self.constraints_jacobian(&xp, p, &mut h, &mut jp);
-            self.constraints_jacobian(&xm, p, &mut h, &mut jm);
-            for (i, &m) in mu.iter().enumerate() {
-                for a in 0..NX {
-                    g[a][b] += m * (jp[i][a] - jm[i][a]) / (2.0 * d);
-                }
-            }
-        }
-        for a in 0..NX {
-            for b in 0..NX {
-                hxx[a][b] = 0.5 * (g[a][b] + g[b][a]);
-            }
-        }
+        row_curvature_by_differences(x, mu, hxx, |x, j| {
+            self.constraints_jacobian(x, p, &mut h, j)
+        });
     }
 
     /// Cost weights of `mode`: stage output weights `q` (k = 1..=N), input weights `r`
@@ -405,4 +367,37 @@ pub trait Model<const NX: usize, const NU: usize, const NP: usize, const NY: usi
     /// `mode` now: evaluates the spec's guards (and un-switches non-latching switches whose
     /// guard no longer holds). Unknown `controller` or `mode` returns `mode` unchanged.
     fn next_mode(&self, controller: usize, mode: usize, x: &[f64; NX], p: &[f64; NP]) -> usize;
+}
+
+/// `hxx = Σ_i mu_i ∂²r_i/∂x²` for rows `r(x)` whose Jacobian `jacobian(x, J)` writes, by
+/// central differences of that Jacobian, symmetrised: the default curvature of
+/// [`Model::outputs_hessian`] and [`Model::constraints_hessian`] for hand-written models
+/// (generated models emit exact kernels).
+#[allow(clippy::indexing_slicing, clippy::needless_range_loop)]
+fn row_curvature_by_differences<const NX: usize, const NR: usize>(
+    x: &[f64; NX],
+    mu: &[f64; NR],
+    hxx: &mut [[f64; NX]; NX],
+    mut jacobian: impl FnMut(&[f64; NX], &mut [[f64; NX]; NR]),
+) {
+    let mut g = [[0.0; NX]; NX];
+    for b in 0..NX {
+        let d = 1e-5 * (1.0 + x[b].abs());
+        let (mut xp, mut xm) = (*x, *x);
+        xp[b] += d;
+        xm[b] -= d;
+        let (mut jp, mut jm) = ([[0.0; NX]; NR], [[0.0; NX]; NR]);
+        jacobian(&xp, &mut jp);
+        jacobian(&xm, &mut jm);
+        for (i, &m) in mu.iter().enumerate() {
+            for a in 0..NX {
+                g[a][b] += m * (jp[i][a] - jm[i][a]) / (2.0 * d);
+            }
+        }
+    }
+    for a in 0..NX {
+        for b in 0..NX {
+            hxx[a][b] = 0.5 * (g[a][b] + g[b][a]);
+        }
+    }
 }
