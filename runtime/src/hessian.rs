@@ -34,6 +34,7 @@
 // over a const-length array, a substep `j < MAX_SUBSTEPS`, or a move offset `< NW`.
 #![allow(clippy::needless_range_loop)]
 
+use crate::integrator::Rk4;
 use crate::model::Model;
 
 /// Most RK4 substeps per interval the exact Hessian handles (its reverse sweep keeps the
@@ -75,23 +76,11 @@ fn interval_adjoint<
     // Substep start states.
     let mut xs = [[0.0; NX]; MAX_SUBSTEPS];
     let mut xc = *x;
-    let mut k = [[0.0; NX]; 4];
     let mut zs = [0.0; NX];
     for j in 0..n {
         xs[j] = xc;
-        for s in 0..4 {
-            for i in 0..NX {
-                zs[i] = if s == 0 {
-                    xc[i]
-                } else {
-                    xc[i] + C[s] * h * k[s - 1][i]
-                };
-            }
-            model.dynamics(&zs, u, p, &mut k[s]);
-        }
-        for i in 0..NX {
-            xc[i] += h / 6.0 * (k[0][i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i]);
-        }
+        // One substep of length `h`: the same operations as the linearisation's integrator.
+        Rk4::<NX, NU>::integrate(model, &mut xc, u, p, h, 1);
     }
     let mut pbar = *p_end;
     let mut jx = [[[0.0; NX]; NX]; 4];
