@@ -524,6 +524,20 @@ impl<'a> Emitter<'a> {
         (ts, body.reads)
     }
 
+    /// Whether some spec name (state, input, parameter, `let` or output) starts with `pre`: the
+    /// emitters pick their local-variable prefixes so that they never shadow a spec name.
+    fn name_taken(&self, pre: &str) -> bool {
+        let s = self.spec;
+        s.states
+            .iter()
+            .map(|v| &v.name)
+            .chain(s.inputs.iter().map(|v| &v.name))
+            .chain(s.params.iter().map(|v| &v.name))
+            .chain(s.lets.iter().map(|v| &v.name))
+            .chain(s.outputs.iter().map(|v| &v.name))
+            .any(|n| n.starts_with(pre))
+    }
+
     /// `dynamics_tangent`: the Jacobian kernel's tape with the Jacobian entries bound to
     /// locals, then the products `da = f_x ta`, `db = f_x tb + f_u` over the structural
     /// non-zeros only, one `from_fn` per state row (the compiler vectorises the columns).
@@ -535,16 +549,7 @@ impl<'a> Emitter<'a> {
         let (nx, nu) = (s.states.len(), s.inputs.len());
         // Local names of the Jacobian entries: `jx_i_m`, `ju_i_l` (state/input indices),
         // with a prefix no spec name starts with.
-        let taken = |pre: &str| {
-            s.states
-                .iter()
-                .map(|v| &v.name)
-                .chain(s.inputs.iter().map(|v| &v.name))
-                .chain(s.params.iter().map(|v| &v.name))
-                .chain(s.lets.iter().map(|v| &v.name))
-                .chain(s.outputs.iter().map(|v| &v.name))
-                .any(|n| n.starts_with(pre))
-        };
+        let taken = |pre: &str| self.name_taken(pre);
         let (px, pu) = if taken("jx_") || taken("ju_") {
             ("jac_x_", "jac_u_")
         } else {
@@ -677,16 +682,7 @@ impl<'a> Emitter<'a> {
         let nx = s.states.len();
         let body = self.body(kernel);
         let mut ts = body.stmts;
-        let taken = |pre: &str| {
-            s.states
-                .iter()
-                .map(|v| &v.name)
-                .chain(s.inputs.iter().map(|v| &v.name))
-                .chain(s.params.iter().map(|v| &v.name))
-                .chain(s.lets.iter().map(|v| &v.name))
-                .chain(s.outputs.iter().map(|v| &v.name))
-                .any(|n| n.starts_with(pre))
-        };
+        let taken = |pre: &str| self.name_taken(pre);
         let pre = if taken("d2_") { "second_" } else { "d2_" };
         // (a, b) -> [(multiplier row, local)]
         let mut entries: BTreeMap<(usize, usize), Vec<(usize, Ident)>> = BTreeMap::new();
@@ -868,16 +864,7 @@ impl<'a> Emitter<'a> {
         }
         // Local prefix no spec name starts with (the tape's names live in their own block,
         // but the arguments `u`, `p` it reads must not be shadowed by ours).
-        let taken = |pre: &str| {
-            s.states
-                .iter()
-                .map(|v| &v.name)
-                .chain(s.inputs.iter().map(|v| &v.name))
-                .chain(s.params.iter().map(|v| &v.name))
-                .chain(s.lets.iter().map(|v| &v.name))
-                .chain(s.outputs.iter().map(|v| &v.name))
-                .any(|n| n.starts_with(pre))
-        };
+        let taken = |pre: &str| self.name_taken(pre);
         let pre = ["rk_", "rk4_", "fused_rk_"]
             .into_iter()
             .find(|p| !taken(p))
