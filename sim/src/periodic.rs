@@ -20,14 +20,20 @@
 //!   `g(P) = P − u2² / (2P) − P² / (8ωα²) − u1 = 0`. `g` is increasing on `(0, 4ωα²)` and
 //!   changes sign there for every `u1 >= 0`, so the root is unique; it is found by bisection
 //!   to machine precision (60 halvings); `u1 = u2 = 0` gives no beat (`αA = 0`);
-//! - actuator limits: `|α0| <= 1.0 rad` and `αA <= 0.5 rad` (so `|α| <= 1.5 rad < π/2`).
-//!   The corner `u1 = 0.5, |u2| = 0.2` needs `α0 = 0.37 rad, αA = 0.117 rad`, well inside.
-//!   What is *not* reachable is steering without thrust: as `u1 → 0` with `u2 ≠ 0` the
-//!   inversion needs `α0 → √2 rad`. When the solved `|α0|` exceeds its limit, steering has
-//!   priority: `α0 = ±1.0 rad` and `P = |u2| / 1.0`, so `u2` is kept exactly and the thrust is
-//!   the smallest the tail can give with that side force (`u1 ≈ 0.5 |u2|`). If `αA` would
+//! - actuator limits: `|α0| <= √2 rad` and `αA <= 0.5 rad`. For `u1 >= 0` the inversion gives
+//!   `α0² = 2(1 − αA²/8) − 2u1/P < 2`, so the bias limit never binds and every input of the
+//!   paper's box is realised exactly, including the twist-braking inputs `u1 = 0, u2 ≠ 0` the
+//!   paper's simulations use (`α0 → √2 rad` with a small amplitude: `(0, ±0.2)` needs
+//!   `α0 = ±1.414 rad, αA = 0.060 rad`). The tail stays short of perpendicular over the whole
+//!   box (`|α0| + αA <= 1.48 rad < π/2`, tested). The corner `u1 = 0.5, |u2| = 0.2` needs
+//!   `α0 = 0.37 rad, αA = 0.117 rad`. (Until the fourth session the bias was limited to
+//!   1.0 rad, with steering priority beyond it: steering without thrust was then not
+//!   reachable, every `|u2|` brought a thrust of at least `≈ 0.5 |u2|`, and the fish could not
+//!   twist-brake; docs/faithful-limits.md 4.3 has the results of both rules.) If `αA` would
 //!   exceed 0.5 rad it is clamped (this needs `u1` far above 0.5 and never happens with the
-//!   paper's input box).
+//!   paper's input box); a bias limit below √2 (a field of [`TailBeatMap`]) gives steering
+//!   priority: `α0` at the limit and `P = |u2| / α0max`, so `u2` is kept and the thrust is the
+//!   least the tail can give with that side force.
 //!
 //! # Scaling of the tail forces
 //!
@@ -113,7 +119,7 @@ impl Default for TailBeatMap {
     fn default() -> Self {
         TailBeatMap {
             omega: 2.0 * PI,
-            alpha0_max: 1.0,
+            alpha0_max: std::f64::consts::SQRT_2,
             amplitude_max: 0.5,
             phase: 0.5 * PI,
         }
@@ -309,9 +315,40 @@ mod tests {
     }
 
     #[test]
-    fn map_no_beat_and_steering_priority() {
+    fn map_realises_the_whole_input_box_with_the_tail_short_of_perpendicular() {
         let map = TailBeatMap::default();
         assert_eq!(map.beat([0.0, 0.0]).amplitude, 0.0);
+        let mut widest: f64 = 0.0;
+        for i in 0..=50 {
+            for j in -40..=40 {
+                let u = [0.5 * f64::from(i) / 50.0, 0.2 * f64::from(j) / 40.0];
+                if u == [0.0, 0.0] {
+                    continue;
+                }
+                let b = map.beat(u);
+                let back = b.averaged_inputs();
+                assert!(
+                    (back[0] - u[0]).abs() < 1e-12 && (back[1] - u[1]).abs() < 1e-12,
+                    "u {u:?} → {b:?} → {back:?}"
+                );
+                widest = widest.max(b.alpha0.abs() + b.amplitude);
+            }
+        }
+        assert!(widest < 1.48, "widest tail angle {widest} rad");
+        // Twist-braking: full steering without thrust.
+        let b = map.beat([0.0, 0.2]);
+        assert!(
+            (b.alpha0 - 1.414).abs() < 1e-3 && (b.amplitude - 0.060).abs() < 1e-3,
+            "{b:?}"
+        );
+    }
+
+    #[test]
+    fn map_with_a_bias_limit_gives_steering_priority() {
+        let map = TailBeatMap {
+            alpha0_max: 1.0,
+            ..TailBeatMap::default()
+        };
         // Steering without thrust is not reachable: u2 is kept, thrust is the least possible.
         let b = map.beat([0.0, 0.2]);
         let back = b.averaged_inputs();
