@@ -8,7 +8,11 @@
 #     (QEMU mps2-an500), whose transcript must equal byte for byte the one the same code prints
 #     on the host, with the instruction counts per `Controller::step`;
 #  3. with TSOV_EMBEDDED_M4=1 also on an emulated Cortex-M4 (mps2-an386; about 5 CPU-minutes);
-#     with TSOV_EMBEDDED_SPEED=1 the sizes also at opt-level 3 (profile `speed`).
+#     with TSOV_EMBEDDED_SPEED=1 the sizes also at opt-level 3 (profile `speed`); with
+#     TSOV_EMBEDDED_FULL=1 also the sizes with the full kernels (`--no-default-features`: the
+#     fused RK4 and symbolic Hessian kernels the crate's default leaves out to fit 64 KiB).
+# Every build uses the crate's default features unless said otherwise, the host transcript's too,
+# so the firmware and the host run the same generated kernels.
 # Needs `rustup target add thumbv7em-none-eabihf`; qemu-system-arm is the Debian package of that
 # name. Exits non-zero on any failure.
 set -euo pipefail
@@ -20,27 +24,37 @@ mkdir -p "$OUT"
 : > "$OUT/sizes.txt"
 
 # One target dir per CPU: RUSTFLAGS are part of the build, so they must not share artefacts.
-m4() { CARGO_TARGET_DIR="$BASE/m4" RUSTFLAGS="" cargo "$@"; }
-m7() { CARGO_TARGET_DIR="$BASE/m7" RUSTFLAGS="-C target-cpu=cortex-m7" cargo "$@"; }
+# KDIR: a suffix for the full-kernel builds, so the default ones stay cached.
+m4() { CARGO_TARGET_DIR="$BASE/m4${KDIR:-}" RUSTFLAGS="" cargo "$@"; }
+m7() { CARGO_TARGET_DIR="$BASE/m7${KDIR:-}" RUSTFLAGS="-C target-cpu=cortex-m7" cargo "$@"; }
 
 echo "== flash of the controller alone (fish-m4-size: new + set_target + step)"
 PROFILES="release"
 [ -n "${TSOV_EMBEDDED_SPEED:-}" ] && PROFILES="release speed"   # speed = opt-level 3
+KERNELS="compact"
+[ -n "${TSOV_EMBEDDED_FULL:-}" ] && KERNELS="compact full"
 for cpu in m4 m7; do
-    for p in $PROFILES; do
-        $cpu build --locked --profile "$p" --target "$T" --bin fish-m4-size
-        f="$BASE/$cpu/$T/$p/fish-m4-size"
-        text=$(size -A "$f" | awk '$1 == ".text" {print $2}')
-        rodata=$(size -A "$f" | awk '$1 == ".rodata" {print $2}')
-        goal=""
-        if [ "$p" = release ]; then
-            if [ "$text" -le 65536 ]; then goal=" (issue 6 goal <= 64 KiB: met)"
-            else goal=" (issue 6 goal <= 64 KiB: MISSED)"; fi
-        fi
-        echo "cpu $cpu, profile $p: .text $text B, .rodata $rodata B$goal"
-        echo "$cpu $p $text $rodata" >> "$OUT/sizes.txt"
+    for k in $KERNELS; do
+        flags=""
+        [ "$k" = full ] && flags="--no-default-features"
+        for p in $PROFILES; do
+            KDIR=""
+            [ "$k" = full ] && KDIR="-full"
+            KDIR="$KDIR" $cpu build --locked --profile "$p" --target "$T" --bin fish-m4-size $flags
+            f="$BASE/$cpu$KDIR/$T/$p/fish-m4-size"
+            text=$(size -A "$f" | awk '$1 == ".text" {print $2}')
+            rodata=$(size -A "$f" | awk '$1 == ".rodata" {print $2}')
+            goal=""
+            if [ "$p" = release ]; then
+                if [ "$text" -le 65536 ]; then goal=" (issue 6 goal <= 64 KiB: met)"
+                else goal=" (issue 6 goal <= 64 KiB: MISSED)"; fi
+            fi
+            echo "cpu $cpu, kernels $k, profile $p: .text $text B, .rodata $rodata B$goal"
+            echo "$cpu $k $p $text $rodata" >> "$OUT/sizes.txt"
+        done
     done
 done
+KDIR=""
 
 if ! command -v qemu-system-arm > /dev/null; then
     echo "== QEMU runs skipped: qemu-system-arm is not installed"

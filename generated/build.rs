@@ -11,6 +11,10 @@
 //! - `mod_list.rs` — one `include!` per generated module, included by `src/lib.rs`, so
 //!   adding a spec needs no other step.
 //!
+//! Features `compact-rk4` and `compact-hessian` (`compact`: both) leave the fused RK4 kernel
+//! and the symbolic Hessian kernels out of every module (`tsov_codegen::Options`), trading
+//! controller speed for flash; cargo reruns this script when the features change.
+//!
 //! A spec error prints the front end's `file:line:col: error: ...` message and exits with
 //! status 1 (no panic, no backtrace).
 
@@ -44,6 +48,13 @@ fn main() {
         .collect();
     specs.sort();
 
+    // Cargo sets `CARGO_FEATURE_<NAME>` for each enabled feature (`compact` enables both).
+    let feature = |name: &str| std::env::var_os(format!("CARGO_FEATURE_{name}")).is_some();
+    let options = tsov_codegen::Options {
+        fused_rk4: !feature("COMPACT_RK4"),
+        hessian_kernels: !feature("COMPACT_HESSIAN"),
+    };
+
     let mut modules = std::collections::BTreeMap::new();
     for path in &specs {
         println!("cargo:rerun-if-changed={}", path.display());
@@ -63,7 +74,7 @@ fn main() {
                 spec.name
             ));
         }
-        let generated = tsov_codegen::generate(&spec, &rel, &source)
+        let generated = tsov_codegen::generate_with(&spec, &rel, &source, options)
             .unwrap_or_else(|e| fail(&format!("{rel}: {e}")));
         let out = out_dir.join(format!("{}.rs", spec.name));
         tsov_codegen::write_if_changed(&out, &generated.code)

@@ -12,11 +12,11 @@ use proc_macro2::{Ident, TokenStream};
 use quote::{ToTokens, format_ident, quote};
 use tsov_model_spec::spec::{CmpOp, Expr, Func, Guard, IntegratorKind, ModelSpec, Weight};
 
-use crate::CodegenError;
 use crate::graph::{Id, Node, Var};
 use crate::literal::{doc, f64_is_negated, f64_tokens, ident, usize_tokens};
 use crate::lower::{Kernel, Lowered, Target, const_expr_is_const_evaluable};
 use crate::text::{expr_text, guard_text};
+use crate::{CodegenError, Options};
 
 /// Item names the generated module defines itself; no spec name may take them.
 const RESERVED: [&str; 16] = [
@@ -64,6 +64,7 @@ pub struct Emitter<'a> {
     consts: Vec<Ident>,
     arg: BTreeMap<&'static str, Ident>,
     temp_prefix: &'static str,
+    options: Options,
 }
 
 /// A Markdown list item: `- ` then `text`, continuation lines indented.
@@ -80,7 +81,11 @@ fn paren(ts: TokenStream, prec: u8, min: u8) -> TokenStream {
 
 impl<'a> Emitter<'a> {
     /// Checks names and picks argument names that no spec name shadows.
-    pub fn new(spec: &'a ModelSpec, low: &'a Lowered) -> Result<Self, CodegenError> {
+    pub fn new(
+        spec: &'a ModelSpec,
+        low: &'a Lowered,
+        options: Options,
+    ) -> Result<Self, CodegenError> {
         let locals: BTreeSet<String> = spec
             .states
             .iter()
@@ -193,6 +198,7 @@ impl<'a> Emitter<'a> {
             consts: spec.consts.iter().map(|c| ident(&upper(&c.name))).collect(),
             arg,
             temp_prefix,
+            options,
         })
     }
 
@@ -1311,7 +1317,13 @@ impl<'a> Emitter<'a> {
         };
 
         let dynamics_tangent = self.dynamics_tangent_fn();
-        let rk4_sensitivities = self.rk4_sensitivities_fn();
+        // Left out, the trait's default (`rk4_sensitivities_generic` over `dynamics_tangent`)
+        // computes the same products in a loop: the size option's trade.
+        let rk4_sensitivities = if self.options.fused_rk4 {
+            self.rk4_sensitivities_fn()
+        } else {
+            TokenStream::new()
+        };
 
         let xp_kernel = |kernel: &Kernel,
                          method: &str,
@@ -1406,7 +1418,12 @@ impl<'a> Emitter<'a> {
         );
 
         let cost_outputs_jacobian = self.cost_outputs_jacobian_fn();
-        let hessians = self.hessian_fns();
+        // Left out, the trait's defaults take central differences of the Jacobian kernels.
+        let hessians = if self.options.hessian_kernels {
+            self.hessian_fns()
+        } else {
+            TokenStream::new()
+        };
         let weights = self.weights_fn();
         let next_mode = self.next_mode_fn();
         quote! {

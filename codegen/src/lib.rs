@@ -230,17 +230,69 @@ pub fn sha256_hex(text: &str) -> String {
         .collect()
 }
 
+/// Which optional kernels [`generate_with`] emits: a flash-for-speed choice for small targets.
+///
+/// Each optional kernel overrides a `Model` method whose trait default computes the same
+/// quantity from the required kernels (`f`, the Jacobians), so leaving one out changes the
+/// cost of a controller step and, for the Hessians, the rounding of the result, never what is
+/// solved. The [`Default`] emits everything (what [`generate`] does); [`Options::COMPACT`]
+/// nothing optional.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Options {
+    /// Emit `rk4_sensitivities`, the fused kernel with the four RK4 stages written out over
+    /// the structural non-zeros. Without it the trait default
+    /// `integrator::rk4_sensitivities_generic` loops over the stages calling the emitted
+    /// `dynamics_tangent`; the two agree to rounding.
+    pub fused_rk4: bool,
+    /// Emit `dynamics_hessian`, `outputs_hessian` and `constraints_hessian`, the symbolic
+    /// second derivatives of the exact Hessian. Without them the trait defaults take central
+    /// differences of the Jacobian kernels (an `O(δ²)` approximation, `δ = 1e-5 (1 + |z|)`,
+    /// at `2 (NX + NU)` Jacobian evaluations per call).
+    pub hessian_kernels: bool,
+}
+
+impl Options {
+    /// Every optional kernel: the fastest controller, and the most flash.
+    pub const FULL: Options = Options {
+        fused_rk4: true,
+        hessian_kernels: true,
+    };
+    /// No optional kernel: the least flash (the trait defaults do their work).
+    pub const COMPACT: Options = Options {
+        fused_rk4: false,
+        hessian_kernels: false,
+    };
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options::FULL
+    }
+}
+
 /// Compiles `spec` (parsed from `source`, found at `spec_rel_path` relative to the
-/// workspace root) into one formatted Rust module. Pure and deterministic.
+/// workspace root) into one formatted Rust module with every kernel ([`Options::FULL`]).
+/// Pure and deterministic.
 pub fn generate(
     spec: &ModelSpec,
     spec_rel_path: &str,
     source: &str,
 ) -> Result<Generated, CodegenError> {
+    generate_with(spec, spec_rel_path, source, Options::default())
+}
+
+/// [`generate`] with a choice of the optional kernels (`options`); with
+/// [`Options::FULL`] the output is byte-identical to [`generate`]'s.
+pub fn generate_with(
+    spec: &ModelSpec,
+    spec_rel_path: &str,
+    source: &str,
+    options: Options,
+) -> Result<Generated, CodegenError> {
     let sha = sha256_hex(source);
     let low = lower::lower(spec, true);
     let stats = stats_of(&lower::lower(spec, false), &low);
-    let emitter = emit::Emitter::new(spec, &low)?;
+    let emitter = emit::Emitter::new(spec, &low, options)?;
     let h = &spec.horizon;
     let module_doc = ModuleDoc {
         title: format!("The `{}` model, compiled from its spec.", spec.name),

@@ -27,10 +27,26 @@ fn generate(name: &str) -> tsov_codegen::Generated {
     tsov_codegen::generate(&spec, &rel(name), &source).unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// The pendulum again with no optional kernel (`tsov_codegen::Options::COMPACT`):
+/// `golden/pendulum_compact.rs`, which `tests/golden_runs.rs` runs against the full module.
+fn generate_compact() -> tsov_codegen::Generated {
+    let source = source("pendulum");
+    let spec =
+        tsov_model_spec::parse_str(&source, &rel("pendulum")).unwrap_or_else(|e| panic!("{e}"));
+    tsov_codegen::generate_with(
+        &spec,
+        &rel("pendulum"),
+        &source,
+        tsov_codegen::Options::COMPACT,
+    )
+    .unwrap_or_else(|e| panic!("{e}"))
+}
+
 #[test]
 fn fixtures_match_golden_files() {
-    for name in FIXTURES {
-        let code = generate(name).code;
+    let compact = ("pendulum_compact", generate_compact().code);
+    let full = FIXTURES.map(|name| (name, generate(name).code));
+    for (name, code) in full.into_iter().chain([compact]) {
         let golden = dir().join(format!("golden/{name}.rs"));
         if std::env::var_os("UPDATE_GOLDEN").is_some() {
             std::fs::write(&golden, &code).expect("golden file writable");
@@ -88,6 +104,62 @@ fn generated_code_is_no_std_safe_and_heap_free() {
                 "{name}: `{banned}` in generated code: {hits:?}"
             );
         }
+    }
+}
+
+/// `Options::FULL` is what `generate` emits, byte for byte; `Options::COMPACT` drops exactly
+/// the optional kernels (their trait defaults take over) and keeps the tangent kernel the
+/// generic RK4 recursion calls.
+#[test]
+fn compact_option_drops_only_the_optional_kernels() {
+    let source = source("pendulum");
+    let spec =
+        tsov_model_spec::parse_str(&source, &rel("pendulum")).unwrap_or_else(|e| panic!("{e}"));
+    let with = |o| {
+        tsov_codegen::generate_with(&spec, &rel("pendulum"), &source, o)
+            .unwrap_or_else(|e| panic!("{e}"))
+            .code
+    };
+    let full = generate("pendulum").code;
+    assert_eq!(with(tsov_codegen::Options::FULL), full);
+    assert_eq!(
+        tsov_codegen::Options::default(),
+        tsov_codegen::Options::FULL
+    );
+    let optional = [
+        ("fn rk4_sensitivities(", false),
+        ("fn dynamics_hessian(", true),
+        ("fn outputs_hessian(", true),
+        ("fn constraints_hessian(", true),
+    ];
+    for (fused_rk4, hessian_kernels) in [(false, true), (true, false), (false, false)] {
+        let code = with(tsov_codegen::Options {
+            fused_rk4,
+            hessian_kernels,
+        });
+        for (item, is_hessian) in optional {
+            let kept = if is_hessian {
+                hessian_kernels
+            } else {
+                fused_rk4
+            };
+            assert!(full.contains(item));
+            assert_eq!(
+                code.contains(item),
+                kept,
+                "{item} with fused_rk4 {fused_rk4}, hessian_kernels {hessian_kernels}"
+            );
+        }
+        for item in [
+            "fn dynamics(",
+            "fn dynamics_jacobian(",
+            "fn dynamics_tangent(",
+            "fn outputs_jacobian(",
+            "fn constraints_jacobian(",
+        ] {
+            assert!(code.contains(item), "{item} is always emitted");
+        }
+        assert!(code.len() < full.len());
     }
 }
 

@@ -13,6 +13,12 @@ include!("golden/pendulum.rs");
 // Compiled (and so checked by `cargo clippy --all-targets -D warnings`) for its edge cases:
 // no parameters, no constraints, an all-zero ∂f/∂x.
 include!("golden/minimal.rs");
+/// The pendulum generated with `Options::COMPACT` (no fused RK4 kernel, no Hessian kernels),
+/// in its own module since it defines the same `pendulum` module; only its kernels are used.
+#[allow(dead_code)]
+mod compact {
+    include!("golden/pendulum_compact.rs");
+}
 
 use pendulum::{Model, NH, NU, NX, NY};
 use tsov_runtime::model::Model as _;
@@ -244,4 +250,122 @@ fn fused_rk4_kernels_equal_the_generic_recursion() {
             );
         }
     }
+}
+
+/// The compact pendulum (`Options::COMPACT`) computes what the full one does: its sensitivities
+/// (the trait's generic recursion) equal the fused kernel's bit for bit, and its Hessians (the
+/// trait's central differences of the Jacobian kernels) the symbolic kernels' to the
+/// differences' accuracy: truncation `δ² |∂⁴| / 6` with `δ = 1e-5 (1 + |z|)` plus rounding
+/// `ε |J| / δ ≈ 1e-11 |J|`, checked at `1e-6 (1 + |H| + |muᵀJ|)` (as `tsov-tests`' `hessian`).
+/// Points within `1e-3` of the saturation kinks of `rate` (|ω| = 1) and `|ω| < 0.1` (the
+/// `1e-6` regularisation of `speed` has a fourth derivative of order `l / |ω|⁵` there) are
+/// not compared.
+#[test]
+fn compact_pendulum_equals_the_full_kernels() {
+    use compact::pendulum::Model as Compact;
+    let mut rng = Rng(0xC0_4AC7_5EED);
+    let p = Model::DEFAULT_PARAMS;
+    let mut compared = 0usize;
+    for k in 0..300 {
+        let x: [f64; NX] = [rng.uniform(-7.0, 7.0), rng.uniform(-3.0, 3.0)];
+        let u: [f64; NU] = [rng.uniform(-2.0, 2.0)];
+        for n in [1, 3] {
+            let h = 0.7 / n as f64;
+            let (mut xf, mut xc) = (x, x);
+            let (mut af, mut bf) = ([[f64::NAN; NX]; NX], [[f64::NAN; NU]; NX]);
+            let (mut ac, mut bc) = ([[f64::NAN; NX]; NX], [[f64::NAN; NU]; NX]);
+            Model.rk4_sensitivities(&mut xf, &u, &p, h, n, &mut af, &mut bf);
+            Compact.rk4_sensitivities(&mut xc, &u, &p, h, n, &mut ac, &mut bc);
+            assert_eq!(
+                (xf, af, bf),
+                (xc, ac, bc),
+                "point #{k}, x {x:?}, u {u:?}, n {n}"
+            );
+        }
+        if (x[1].abs() - 1.0).abs() < 1e-3 || x[1].abs() < 0.1 {
+            continue;
+        }
+        let mu: [f64; NX] = core::array::from_fn(|_| rng.uniform(-2.0, 2.0));
+        let cy: [f64; NY] = core::array::from_fn(|_| rng.uniform(-2.0, 2.0));
+        let ch: [f64; NH] = core::array::from_fn(|_| rng.uniform(-2.0, 2.0));
+        let close = |what: &str, ex: f64, fd: f64, scale: f64| {
+            assert!(
+                (ex - fd).abs() <= 1e-6 * (1.0 + ex.abs() + scale),
+                "point #{k} x {x:?} u {u:?}: {what}: symbolic {ex:e} vs compact {fd:e}"
+            );
+        };
+        let (mut f, mut jx, mut ju) = ([0.0; NX], [[0.0; NX]; NX], [[0.0; NU]; NX]);
+        Model.dynamics_jacobian(&x, &u, &p, &mut f, &mut jx, &mut ju);
+        let gscale = (0..NX)
+            .map(|a| (0..NX).map(|i| (mu[i] * jx[i][a]).abs()).sum::<f64>())
+            .chain((0..NU).map(|a| (0..NX).map(|i| (mu[i] * ju[i][a]).abs()).sum::<f64>()))
+            .fold(0.0, f64::max);
+        let full = {
+            let mut hs = ([[0.0; NX]; NX], [[0.0; NU]; NX], [[0.0; NU]; NU]);
+            Model.dynamics_hessian(&x, &u, &p, &mu, &mut hs.0, &mut hs.1, &mut hs.2);
+            hs
+        };
+        let comp = {
+            let mut hs = ([[0.0; NX]; NX], [[0.0; NU]; NX], [[0.0; NU]; NU]);
+            Compact.dynamics_hessian(&x, &u, &p, &mu, &mut hs.0, &mut hs.1, &mut hs.2);
+            hs
+        };
+        for a in 0..NX {
+            for b in 0..NX {
+                close(
+                    &format!("hxx[{a}][{b}]"),
+                    full.0[a][b],
+                    comp.0[a][b],
+                    gscale,
+                );
+            }
+            for b in 0..NU {
+                close(
+                    &format!("hxu[{a}][{b}]"),
+                    full.1[a][b],
+                    comp.1[a][b],
+                    gscale,
+                );
+            }
+        }
+        for a in 0..NU {
+            for b in 0..NU {
+                close(
+                    &format!("huu[{a}][{b}]"),
+                    full.2[a][b],
+                    comp.2[a][b],
+                    gscale,
+                );
+            }
+        }
+        let (mut y, mut jy) = ([0.0; NY], [[0.0; NX]; NY]);
+        Model.outputs_jacobian(&x, &p, &mut y, &mut jy);
+        let (mut hc, mut jh) = ([0.0; NH], [[0.0; NX]; NH]);
+        Model.constraints_jacobian(&x, &p, &mut hc, &mut jh);
+        let row_scale = |c: &[f64], j: &[[f64; NX]]| {
+            (0..NX)
+                .map(|a| c.iter().zip(j).map(|(c, r)| (c * r[a]).abs()).sum::<f64>())
+                .fold(0.0, f64::max)
+        };
+        let (sy, sh) = (row_scale(&cy, &jy), row_scale(&ch, &jh));
+        let (mut hyf, mut hyc) = ([[0.0; NX]; NX], [[0.0; NX]; NX]);
+        Model.outputs_hessian(&x, &p, &cy, &mut hyf);
+        Compact.outputs_hessian(&x, &p, &cy, &mut hyc);
+        let (mut hhf, mut hhc) = ([[0.0; NX]; NX], [[0.0; NX]; NX]);
+        Model.constraints_hessian(&x, &p, &ch, &mut hhf);
+        Compact.constraints_hessian(&x, &p, &ch, &mut hhc);
+        for a in 0..NX {
+            for b in 0..NX {
+                close(&format!("outputs hxx[{a}][{b}]"), hyf[a][b], hyc[a][b], sy);
+                close(
+                    &format!("constraints hxx[{a}][{b}]"),
+                    hhf[a][b],
+                    hhc[a][b],
+                    sh,
+                );
+            }
+        }
+        compared += 1;
+    }
+    assert!(compared >= 200, "only {compared} Hessian points compared");
 }
