@@ -11,9 +11,11 @@
 //! - `mod_list.rs` — one `include!` per generated module, included by `src/lib.rs`, so
 //!   adding a spec needs no other step.
 //!
-//! Features `compact-rk4` and `compact-hessian` (`compact`: both) leave the fused RK4 kernel
-//! and the symbolic Hessian kernels out of every module (`tsov_codegen::Options`), trading
-//! controller speed for flash; cargo reruns this script when the features change.
+//! Features `compact-rk4`, `compact-dynamics-hessian` and `compact-row-hessians`
+//! (`compact-hessian`: both Hessian ones; `compact`: all) leave the fused RK4 kernel, the
+//! symbolic `dynamics_hessian`, and the symbolic `outputs_hessian` and `constraints_hessian`
+//! out of every module (`tsov_codegen::Options`), trading controller speed for flash; cargo
+//! reruns this script when the features change.
 //!
 //! A spec error prints the front end's `file:line:col: error: ...` message and exits with
 //! status 1 (no panic, no backtrace).
@@ -52,7 +54,8 @@ fn main() {
     let feature = |name: &str| std::env::var_os(format!("CARGO_FEATURE_{name}")).is_some();
     let options = tsov_codegen::Options {
         fused_rk4: !feature("COMPACT_RK4"),
-        hessian_kernels: !feature("COMPACT_HESSIAN"),
+        dynamics_hessian: !feature("COMPACT_DYNAMICS_HESSIAN"),
+        row_hessians: !feature("COMPACT_ROW_HESSIANS"),
     };
 
     let mut modules = std::collections::BTreeMap::new();

@@ -832,7 +832,11 @@ impl<'a> Emitter<'a> {
             "NH",
             "h",
         );
-        quote!(#dynamics #outputs #constraints)
+        // Left out, the trait's defaults take central differences of the Jacobian kernels.
+        let keep = |on: bool, ts: TokenStream| if on { ts } else { TokenStream::new() };
+        let dynamics = keep(self.options.dynamics_hessian, dynamics);
+        let rows = keep(self.options.row_hessians, quote!(#outputs #constraints));
+        quote!(#dynamics #rows)
     }
 
     /// `rk4_sensitivities`: one fused kernel for `n` RK4 substeps with their forward
@@ -1418,12 +1422,7 @@ impl<'a> Emitter<'a> {
         );
 
         let cost_outputs_jacobian = self.cost_outputs_jacobian_fn();
-        // Left out, the trait's defaults take central differences of the Jacobian kernels.
-        let hessians = if self.options.hessian_kernels {
-            self.hessian_fns()
-        } else {
-            TokenStream::new()
-        };
+        let hessians = self.hessian_fns();
         let weights = self.weights_fn();
         let next_mode = self.next_mode_fn();
         quote! {

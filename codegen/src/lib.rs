@@ -244,23 +244,29 @@ pub struct Options {
     /// `integrator::rk4_sensitivities_generic` loops over the stages calling the emitted
     /// `dynamics_tangent`; the two agree to rounding.
     pub fused_rk4: bool,
-    /// Emit `dynamics_hessian`, `outputs_hessian` and `constraints_hessian`, the symbolic
-    /// second derivatives of the exact Hessian. Without them the trait defaults take central
-    /// differences of the Jacobian kernels (an `O(δ²)` approximation, `δ = 1e-5 (1 + |z|)`,
-    /// at `2 (NX + NU)` Jacobian evaluations per call).
-    pub hessian_kernels: bool,
+    /// Emit `dynamics_hessian`, the symbolic second derivatives of `f` the exact Hessian calls
+    /// at every RK4 stage point. Without it the trait default takes central differences of
+    /// `dynamics_jacobian` (an `O(δ²)` approximation, `δ = 1e-5 (1 + |z|)`, at `2 (NX + NU)`
+    /// Jacobian evaluations per call).
+    pub dynamics_hessian: bool,
+    /// Emit `outputs_hessian` and `constraints_hessian`, the symbolic output and constraint
+    /// curvatures the exact Hessian calls once per interval. Without them the trait defaults
+    /// take central differences of the Jacobian kernels (`2 NX` evaluations per call).
+    pub row_hessians: bool,
 }
 
 impl Options {
     /// Every optional kernel: the fastest controller, and the most flash.
     pub const FULL: Options = Options {
         fused_rk4: true,
-        hessian_kernels: true,
+        dynamics_hessian: true,
+        row_hessians: true,
     };
     /// No optional kernel: the least flash (the trait defaults do their work).
     pub const COMPACT: Options = Options {
         fused_rk4: false,
-        hessian_kernels: false,
+        dynamics_hessian: false,
+        row_hessians: false,
     };
 }
 

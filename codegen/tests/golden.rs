@@ -126,29 +126,24 @@ fn compact_option_drops_only_the_optional_kernels() {
         tsov_codegen::Options::default(),
         tsov_codegen::Options::FULL
     );
+    // (item, which option keeps it: 0 fused_rk4, 1 dynamics_hessian, 2 row_hessians)
     let optional = [
-        ("fn rk4_sensitivities(", false),
-        ("fn dynamics_hessian(", true),
-        ("fn outputs_hessian(", true),
-        ("fn constraints_hessian(", true),
+        ("fn rk4_sensitivities(", 0),
+        ("fn dynamics_hessian(", 1),
+        ("fn outputs_hessian(", 2),
+        ("fn constraints_hessian(", 2),
     ];
-    for (fused_rk4, hessian_kernels) in [(false, true), (true, false), (false, false)] {
-        let code = with(tsov_codegen::Options {
-            fused_rk4,
-            hessian_kernels,
-        });
-        for (item, is_hessian) in optional {
-            let kept = if is_hessian {
-                hessian_kernels
-            } else {
-                fused_rk4
-            };
+    for bits in 0..7u8 {
+        let on = [bits & 1 != 0, bits & 2 != 0, bits & 4 != 0];
+        let options = tsov_codegen::Options {
+            fused_rk4: on[0],
+            dynamics_hessian: on[1],
+            row_hessians: on[2],
+        };
+        let code = with(options);
+        for (item, by) in optional {
             assert!(full.contains(item));
-            assert_eq!(
-                code.contains(item),
-                kept,
-                "{item} with fused_rk4 {fused_rk4}, hessian_kernels {hessian_kernels}"
-            );
+            assert_eq!(code.contains(item), on[by], "{item} with {options:?}");
         }
         for item in [
             "fn dynamics(",
