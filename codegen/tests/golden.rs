@@ -27,10 +27,26 @@ fn generate(name: &str) -> tsov_codegen::Generated {
     tsov_codegen::generate(&spec, &rel(name), &source).unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// The pendulum again with no optional kernel (`tsov_codegen::Options::COMPACT`):
+/// `golden/pendulum_compact.rs`, which `tests/golden_runs.rs` runs against the full module.
+fn generate_compact() -> tsov_codegen::Generated {
+    let source = source("pendulum");
+    let spec =
+        tsov_model_spec::parse_str(&source, &rel("pendulum")).unwrap_or_else(|e| panic!("{e}"));
+    tsov_codegen::generate_with(
+        &spec,
+        &rel("pendulum"),
+        &source,
+        tsov_codegen::Options::COMPACT,
+    )
+    .unwrap_or_else(|e| panic!("{e}"))
+}
+
 #[test]
 fn fixtures_match_golden_files() {
-    for name in FIXTURES {
-        let code = generate(name).code;
+    let compact = ("pendulum_compact", generate_compact().code);
+    let full = FIXTURES.map(|name| (name, generate(name).code));
+    for (name, code) in full.into_iter().chain([compact]) {
         let golden = dir().join(format!("golden/{name}.rs"));
         if std::env::var_os("UPDATE_GOLDEN").is_some() {
             std::fs::write(&golden, &code).expect("golden file writable");
@@ -88,6 +104,57 @@ fn generated_code_is_no_std_safe_and_heap_free() {
                 "{name}: `{banned}` in generated code: {hits:?}"
             );
         }
+    }
+}
+
+/// `Options::FULL` is what `generate` emits, byte for byte; `Options::COMPACT` drops exactly
+/// the optional kernels (their trait defaults take over) and keeps the tangent kernel the
+/// generic RK4 recursion calls.
+#[test]
+fn compact_option_drops_only_the_optional_kernels() {
+    let source = source("pendulum");
+    let spec =
+        tsov_model_spec::parse_str(&source, &rel("pendulum")).unwrap_or_else(|e| panic!("{e}"));
+    let with = |o| {
+        tsov_codegen::generate_with(&spec, &rel("pendulum"), &source, o)
+            .unwrap_or_else(|e| panic!("{e}"))
+            .code
+    };
+    let full = generate("pendulum").code;
+    assert_eq!(with(tsov_codegen::Options::FULL), full);
+    assert_eq!(
+        tsov_codegen::Options::default(),
+        tsov_codegen::Options::FULL
+    );
+    // (item, which option keeps it: 0 fused_rk4, 1 dynamics_hessian, 2 row_hessians)
+    let optional = [
+        ("fn rk4_sensitivities(", 0),
+        ("fn dynamics_hessian(", 1),
+        ("fn outputs_hessian(", 2),
+        ("fn constraints_hessian(", 2),
+    ];
+    for bits in 0..7u8 {
+        let on = [bits & 1 != 0, bits & 2 != 0, bits & 4 != 0];
+        let options = tsov_codegen::Options {
+            fused_rk4: on[0],
+            dynamics_hessian: on[1],
+            row_hessians: on[2],
+        };
+        let code = with(options);
+        for (item, by) in optional {
+            assert!(full.contains(item));
+            assert_eq!(code.contains(item), on[by], "{item} with {options:?}");
+        }
+        for item in [
+            "fn dynamics(",
+            "fn dynamics_jacobian(",
+            "fn dynamics_tangent(",
+            "fn outputs_jacobian(",
+            "fn constraints_jacobian(",
+        ] {
+            assert!(code.contains(item), "{item} is always emitted");
+        }
+        assert!(code.len() < full.len());
     }
 }
 
