@@ -132,9 +132,18 @@ fn interval_adjoint<
     out.p_start = pbar;
 }
 
-/// `acc += Tᵀ H T` (upper blocks) for the stage tangent `T = [[ta, tb], [0, I]]` of `z = (x, u)` and the
-/// stage Hessian `H = [[hxx, hxu], [hxuᵀ, huu]]`; `acc` in the same block form (`hxx`, `hxu`,
-/// `huu`, symmetric blocks both triangles).
+/// `acc += Tᵀ H T` for the stage tangent `T = [[ta, tb], [0, I]]` of `z = (x, u)` and the
+/// stage Hessian `H = [[hxx, hxu], [hxuᵀ, huu]]` (symmetric blocks both triangles). `acc` in
+/// the same block form: `axx` whole, `axu` whole, `auu` upper triangle (the caller mirrors
+/// it once per interval). `act[..na]` lists the state directions that are not inert: a
+/// state row with curvature is never inert (no derivative depends on an inert state), and
+/// such a row's tangent is zero along the inert directions, so the inert rows of `axx` get
+/// nothing and are not visited.
+///
+/// The exact Hessian's innermost loop (a quarter of the paper spec's instructions): per
+/// stage only the rows of `H` with a non-zero are formed, `(H T)_a` once per such row.
+/// Measured alternatives that cost more: the upper triangle of `axx` only (a variable trip
+/// count that does not vectorise), dense rows with branch-free zero tests.
 #[allow(clippy::too_many_arguments)]
 fn add_congruence<const NX: usize, const NU: usize>(
     ta: &[[f64; NX]; NX],
@@ -142,76 +151,74 @@ fn add_congruence<const NX: usize, const NU: usize>(
     hxx: &[[f64; NX]; NX],
     hxu: &[[f64; NU]; NX],
     huu: &[[f64; NU]; NU],
+    act: &[usize; NX],
+    na: usize,
     axx: &mut [[f64; NX]; NX],
     axu: &mut [[f64; NU]; NX],
     auu: &mut [[f64; NU]; NU],
 ) {
-    // M = hxx [ta | tb] + hxu [0 | I] (state rows of H T); rows of hxx that are zero (the
-    // stage Hessian is structurally sparse) contribute nothing and are skipped below.
-    let mut ma = [[0.0; NX]; NX];
-    let mut mb = [[0.0; NU]; NX];
-    let mut live = [false; NX];
+    let act = &act[..na.min(NX)];
+    // The input rows of H T contribute `hxuᵀ tb + huu` to the uu block (their x-columns feed
+    // the block below the diagonal only); the fish has `hxu = huu = 0` structurally.
+    let mut input_curvature = false;
     for a in 0..NX {
+        // (H T)_a = Σ_b hxx[a][b] T_b + Σ_l hxu[a][l] e_l; a zero `hxx[a][b]` is skipped (the
+        // stage Hessian is mostly structural zeros), the row itself is over all columns (a
+        // fixed trip count; inert columns of `ta` are zero in the rows that have curvature).
+        let mut vx = [0.0; NX];
+        let mut vu = [0.0; NU];
+        let mut live = false;
         for b in 0..NX {
             let v = hxx[a][b];
             if v != 0.0 {
-                live[a] = true;
+                live = true;
                 for c in 0..NX {
-                    ma[a][c] += v * ta[b][c];
+                    vx[c] += v * ta[b][c];
                 }
                 for c in 0..NU {
-                    mb[a][c] += v * tb[b][c];
+                    vu[c] += v * tb[b][c];
                 }
             }
         }
         for c in 0..NU {
             if hxu[a][c] != 0.0 {
-                live[a] = true;
-                mb[a][c] += hxu[a][c];
+                live = true;
+                input_curvature = true;
+                vu[c] += hxu[a][c];
             }
         }
-    }
-    // The u-columns of the input rows of H T: hxuᵀ tb + huu (their x-columns only feed the
-    // block below the diagonal, which symmetry gives).
-    let mut nb = *huu;
-    for b in 0..NX {
-        for l in 0..NU {
-            let v = hxu[b][l];
-            if v != 0.0 {
-                for c in 0..NU {
-                    nb[l][c] += v * tb[b][c];
-                }
-            }
-        }
-    }
-    // Tᵀ (H T): the x-columns of T are [ta; 0], the u-columns [tb; I].
-    for a in 0..NX {
-        if !live[a] {
+        if !live {
             continue;
         }
-        for r in 0..NX {
+        for &r in act {
             let t = ta[a][r];
             if t != 0.0 {
                 for c in 0..NX {
-                    axx[r][c] += t * ma[a][c];
+                    axx[r][c] += t * vx[c];
                 }
                 for c in 0..NU {
-                    axu[r][c] += t * mb[a][c];
+                    axu[r][c] += t * vu[c];
                 }
             }
         }
         for r in 0..NU {
             let t = tb[a][r];
             if t != 0.0 {
-                for c in 0..NU {
-                    auu[r][c] += t * mb[a][c];
+                for c in r..NU {
+                    auu[r][c] += t * vu[c];
                 }
             }
         }
     }
-    for l in 0..NU {
-        for c in 0..NU {
-            auu[l][c] += nb[l][c];
+    if input_curvature || huu.iter().any(|r| r.iter().any(|&v| v != 0.0)) {
+        for l in 0..NU {
+            for c in l..NU {
+                let mut v = huu[l][c];
+                for b in 0..NX {
+                    v += hxu[b][l] * tb[b][c];
+                }
+                auu[l][c] += v;
+            }
         }
     }
 }
@@ -252,6 +259,14 @@ fn interval_hessian<
     let (mut ta, mut tb) = (sa, sb);
     let mut k = [0.0; NX];
     let (mut da, mut db) = ([[0.0; NX]; NX], [[0.0; NU]; NX]);
+    let mut act = [0usize; NX];
+    let mut na = 0;
+    for l in 0..NX {
+        if !M::INERT_STATES[l] {
+            act[na] = l;
+            na += 1;
+        }
+    }
     for j in 0..n {
         let mut acc_x = [0.0; NX];
         let mut acc_a = [[0.0; NX]; NX];
@@ -275,7 +290,9 @@ fn interval_hessian<
             }
             let (mut hxx, mut hxu, mut huu) = ([[0.0; NX]; NX], [[0.0; NU]; NX], [[0.0; NU]; NU]);
             model.dynamics_hessian(&xs, u, p, &adj.mu[j][s], &mut hxx, &mut hxu, &mut huu);
-            add_congruence(&ta, &tb, &hxx, &hxu, &huu, &mut axx, &mut axu, &mut auu);
+            add_congruence(
+                &ta, &tb, &hxx, &hxu, &huu, &act, na, &mut axx, &mut axu, &mut auu,
+            );
             model.dynamics_tangent(&xs, u, p, &mut k, &ta, &tb, &mut da, &mut db);
             // Inert columns of `ta` stay `e_j`: the tangent kernel may leave their `da` as
             // zero without reading them, which is what the recursion gives.
@@ -305,6 +322,12 @@ fn interval_hessian<
             for l in 0..NU {
                 sb[i][l] += w * acc_b[i][l];
             }
+        }
+    }
+    // The congruences filled the upper triangle of `auu`.
+    for r in 0..NU {
+        for c in 0..r {
+            auu[r][c] = auu[c][r];
         }
     }
     (axx, axu, auu, sa, sb)
