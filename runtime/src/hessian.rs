@@ -77,10 +77,12 @@ fn interval_adjoint<
     let mut xs = [[0.0; NX]; MAX_SUBSTEPS];
     let mut xc = *x;
     let mut zs = [0.0; NX];
-    for j in 0..n {
-        xs[j] = xc;
+    xs[0] = xc;
+    for j in 1..n {
         // One substep of length `h`: the same operations as the linearisation's integrator.
+        // (The last substep's end is the next interval's start, not needed here.)
         Rk4::<NX, NU>::integrate(model, &mut xc, u, p, h, 1);
+        xs[j] = xc;
     }
     let mut pbar = *p_end;
     let mut jx = [[[0.0; NX]; NX]; 4];
@@ -503,23 +505,34 @@ pub(crate) fn second_order_part<
         store[k] = interval_hessian(model, state(k), &u, pt.p, h, n, &adj);
     }
 
-    // Forward sweep.
+    // Forward sweep. The state curvature at x_{k+1} (outputs and constraint rows) is
+    // contracted with S_{k+1}, as is interval k+1's `hxx`: the two are added first, so each
+    // sample costs one `Sᵀ G S` instead of two.
     *soc = [[0.0; NW]; NW];
     let mut s = [[0.0; NW]; NX];
+    // The state curvature at x_k (none at the fixed x_0).
+    let mut g_at = [[0.0; NX]; NX];
     for k in 0..N {
         let m = k.min(TC - 1);
         let off = m * NU;
         let (hxx, hxu, huu, a, b) = &store[k];
         // Z_kᵀ H Z_k with Z_k = [S_k; E_m]: S_kᵀ hxx S_k + (S_kᵀ hxu E_m + transpose) + E_mᵀ huu E_m.
-        add_state_curvature(hxx, &s, soc);
-        for c in 0..NW {
-            for l in 0..NU {
-                let mut v = 0.0;
-                for i in 0..NX {
-                    v += s[i][c] * hxu[i][l];
+        for i in 0..NX {
+            for l in 0..NX {
+                g_at[i][l] += hxx[i][l];
+            }
+        }
+        add_state_curvature(&g_at, &s, soc);
+        if hxu.iter().any(|r| r.iter().any(|&v| v != 0.0)) {
+            for c in 0..NW {
+                for l in 0..NU {
+                    let mut v = 0.0;
+                    for i in 0..NX {
+                        v += s[i][c] * hxu[i][l];
+                    }
+                    soc[c][off + l] += v;
+                    soc[off + l][c] += v;
                 }
-                soc[c][off + l] += v;
-                soc[off + l][c] += v;
             }
         }
         for l in 0..NU {
@@ -544,9 +557,9 @@ pub(crate) fn second_order_part<
         s = sn;
         // The state curvature at x_{k+1}: outputs with their multipliers, constraint rows
         // with theirs.
-        let mut gk = [[0.0; NX]; NX];
+        g_at = [[0.0; NX]; NX];
         if cys[k].iter().any(|&c| c != 0.0) {
-            model.outputs_hessian(&pt.xs[k], pt.p, &cys[k], &mut gk);
+            model.outputs_hessian(&pt.xs[k], pt.p, &cys[k], &mut g_at);
         }
         let lk = lam_at(k);
         if lk.iter().any(|&l| l != 0.0) {
@@ -554,12 +567,12 @@ pub(crate) fn second_order_part<
             model.constraints_hessian(&pt.xs[k], pt.p, &lk, &mut gh);
             for i in 0..NX {
                 for l in 0..NX {
-                    gk[i][l] -= gh[i][l];
+                    g_at[i][l] -= gh[i][l];
                 }
             }
         }
-        add_state_curvature(&gk, &s, soc);
     }
+    add_state_curvature(&g_at, &s, soc);
     soc.iter().all(|r| r.iter().all(|v| v.is_finite()))
 }
 
