@@ -176,6 +176,9 @@ impl<'a> Emitter<'a> {
             "hxx",
             "hxu",
             "huu",
+            "axx",
+            "axu",
+            "auu",
         ] {
             arg.insert(a, pick(&[a, &format!("{a}_out")]));
         }
@@ -789,6 +792,7 @@ impl<'a> Emitter<'a> {
                 #b
             }
         };
+        let congruence = self.congruence_fn();
         let xp = |kernel: &Kernel, method: &str, mult: &str, rows: &str, what: &str| {
             let (b, r, w) = self.hessian_body(kernel, mult);
             let (xa, pa) = (self.arg_used("x", r.x), self.arg_used("p", r.p));
@@ -826,7 +830,207 @@ impl<'a> Emitter<'a> {
             "NH",
             "h",
         );
-        quote!(#dynamics #outputs #constraints)
+        quote!(#dynamics #congruence #outputs #constraints)
+    }
+
+    /// `dynamics_hessian_congruence`: the exact Hessian's stage kernel `acc += Tᵀ H T`, with
+    /// the entries of `H = ∇²(muᵀ f)` as locals (from [`Emitter::hessian_body`], the same
+    /// tape as `dynamics_hessian`) and the congruence unrolled over their structural
+    /// non-zeros: `(H T)_a = Σ_b H_ab T_b` only for the state rows `a` with curvature
+    /// (rows of literal width, so the compiler vectorises them), then `T_aᵀ (H T)_a` into
+    /// the rows of the non-inert states (an inert state's row of `T` is zero in every row
+    /// with curvature). The runtime's default does the same with a zero test per entry.
+    fn congruence_fn(&self) -> TokenStream {
+        let s = self.spec;
+        let (nx, nu) = (s.states.len(), s.inputs.len());
+        let dh = &self.low.dynamics_hessian;
+        let (body, r, w) = self.hessian_body(dh, "state");
+        // Structural non-zeros of H in z = (x, u), upper triangle.
+        let mut nz: BTreeSet<(usize, usize)> = BTreeSet::new();
+        for (t, _) in &dh.roots {
+            if let Target::Fzz(_, a, b) = *t {
+                nz.insert((a.min(b), a.max(b)));
+            }
+        }
+        let has = |a: usize, b: usize| nz.contains(&(a.min(b), a.max(b)));
+        let inert: Vec<bool> = (0..nx)
+            .map(|j| {
+                !self
+                    .low
+                    .dynamics_jacobian
+                    .roots
+                    .iter()
+                    .any(|(t, _)| matches!(*t, Target::Jx(_, m) if m == j))
+            })
+            .collect();
+        let st = |i: usize| self.index("state", &s.states[i].name);
+        let inp = |i: usize| self.index("input", &s.inputs[i].name);
+        let (hxx, hxu, huu) = (self.a("hxx"), self.a("hxu"), self.a("huu"));
+        let (ta, tb) = (self.a("ta"), self.a("tb"));
+        let (axx, axu, auu) = (self.a("axx"), self.a("axu"), self.a("auu"));
+        let mut ts = TokenStream::new();
+        // The entry locals, written by the shared Hessian body (unwritten entries stay 0.0 and
+        // are never read below).
+        if w[1] {
+            ts.extend(quote!(let mut #hxx = [[0.0; NX]; NX];));
+        }
+        if w[2] {
+            ts.extend(quote!(let mut #hxu = [[0.0; NU]; NX];));
+        }
+        if w[3] {
+            ts.extend(quote!(let mut #huu = [[0.0; NU]; NU];));
+        }
+        ts.extend(body);
+        let entry = |a: usize, b: usize| -> TokenStream {
+            if b < nx {
+                let (sa, sb) = (st(a), st(b));
+                quote!(#hxx[#sa][#sb])
+            } else {
+                let (sa, ib) = (st(a), inp(b - nx));
+                quote!(#hxu[#sa][#ib])
+            }
+        };
+        // (H T)_a for the state rows with curvature: `vx_a` over the state directions,
+        // `vu_a` over the input directions.
+        let pre = if self.name_taken("ht") {
+            "stage_ht"
+        } else {
+            "ht"
+        };
+        let vx_name = |a: usize| format_ident!("{pre}x_{a}");
+        let vu_name = |a: usize| format_ident!("{pre}u_{a}");
+        let mut live: Vec<usize> = Vec::new();
+        let mut reads_t = false;
+        for a in 0..nx {
+            let bx: Vec<usize> = (0..nx).filter(|&b| has(a, b)).collect();
+            let bu: Vec<usize> = (0..nu).filter(|&l| has(a, nx + l)).collect();
+            if bx.is_empty() && bu.is_empty() {
+                continue;
+            }
+            live.push(a);
+            let (vx, vu) = (vx_name(a), vu_name(a));
+            let tx = bx.iter().map(|&b| {
+                let (e, sb) = (entry(a, b), st(b));
+                quote!(#e * #ta[#sb][j])
+            });
+            let tu = bx.iter().map(|&b| {
+                let (e, sb) = (entry(a, b), st(b));
+                quote!(#e * #tb[#sb][j])
+            });
+            let m = if bu.is_empty() { quote!() } else { quote!(mut) };
+            if bx.is_empty() {
+                ts.extend(quote!(let #vx = [0.0; NX]; let #m #vu = [0.0; NU];));
+            } else {
+                reads_t = true;
+                ts.extend(quote! {
+                    let #vx: [f64; NX] = core::array::from_fn(|j| #(#tx)+*);
+                    let #m #vu: [f64; NU] = core::array::from_fn(|j| #(#tu)+*);
+                });
+            }
+            for &l in &bu {
+                let (e, il) = (entry(a, nx + l), inp(l));
+                ts.extend(quote!(#vu[#il] += #e;));
+            }
+        }
+        // T_aᵀ (H T)_a into the non-inert state rows and the input rows.
+        let input_rows = (0..nu).any(|l| (0..nx + nu).any(|b| has(nx + l, b)));
+        if !live.is_empty() {
+            reads_t = true;
+            for r in (0..nx).filter(|&r| !inert[r]) {
+                let sr = st(r);
+                let px = live.iter().map(|&a| {
+                    let (sa, vx) = (st(a), vx_name(a));
+                    quote!(#ta[#sa][#sr] * #vx[j])
+                });
+                let pu = live.iter().map(|&a| {
+                    let (sa, vu) = (st(a), vu_name(a));
+                    quote!(#ta[#sa][#sr] * #vu[j])
+                });
+                ts.extend(quote! {
+                    #axx[#sr] = core::array::from_fn(|j| #axx[#sr][j] + #(#px)+*);
+                    #axu[#sr] = core::array::from_fn(|j| #axu[#sr][j] + #(#pu)+*);
+                });
+            }
+        }
+        for r in 0..nu {
+            let ir = inp(r);
+            let mut terms: Vec<TokenStream> = live
+                .iter()
+                .map(|&a| {
+                    let (sa, vu) = (st(a), vu_name(a));
+                    quote!(#tb[#sa][#ir] * #vu[j])
+                })
+                .collect();
+            // The input row r of H T (its input columns): Σ_b hxu[b][r] tb[b] + huu[r].
+            if input_rows {
+                for b in (0..nx).filter(|&b| has(b, nx + r)) {
+                    let sb = st(b);
+                    reads_t = true;
+                    terms.push(quote!(#hxu[#sb][#ir] * #tb[#sb][j]));
+                }
+                for l in (0..nu).filter(|&l| has(nx + r, nx + l)) {
+                    let il = inp(l);
+                    terms.push(quote!(if j == #il { #huu[#ir][#il] } else { 0.0 }));
+                }
+            }
+            if !terms.is_empty() {
+                ts.extend(quote! {
+                    #auu[#ir] = core::array::from_fn(|j| #auu[#ir][j] + #(#terms)+*);
+                });
+            }
+        }
+        let writes = !live.is_empty() || input_rows;
+        let (xa, ua, pa) = (
+            self.arg_used("x", r.x),
+            self.arg_used("u", r.u),
+            self.arg_used("p", r.p),
+        );
+        let mu = self.arg_used("mu", w[0]);
+        let (ta, tb) = (self.arg_used("ta", reads_t), self.arg_used("tb", reads_t));
+        let (axx, axu, auu) = (
+            self.arg_used("axx", writes),
+            self.arg_used("axu", writes),
+            self.arg_used("auu", writes),
+        );
+        let rows: Vec<String> = live
+            .iter()
+            .map(|&a| format!("`{}`", s.states[a].name))
+            .collect();
+        let d = doc(&format!(
+            "`{axx_n} += Tᵀ ∇²(muᵀ f) T` and its `{axu_n}`, `{auu_n}` blocks for the stage tangent \
+             `T = [[ta, tb], [0, I]]` (the exact Hessian's kernel per RK4 stage): the second \
+             derivatives of \
+             [`Model::dynamics_hessian`](tsov_runtime::model::Model::dynamics_hessian) as \
+             locals, `(H T)_a` only for the {} state rows with curvature ({}), as straight-line \
+             code.",
+            live.len(),
+            if rows.is_empty() {
+                "none".to_string()
+            } else {
+                rows.join(", ")
+            },
+            axx_n = self.a("axx"),
+            axu_n = self.a("axu"),
+            auu_n = self.a("auu"),
+        ));
+        quote! {
+            #d
+            #[allow(clippy::too_many_arguments)]
+            fn dynamics_hessian_congruence(
+                &self,
+                #xa: &[f64; NX],
+                #ua: &[f64; NU],
+                #pa: &[f64; NP],
+                #mu: &[f64; NX],
+                #ta: &[[f64; NX]; NX],
+                #tb: &[[f64; NU]; NX],
+                #axx: &mut [[f64; NX]; NX],
+                #axu: &mut [[f64; NU]; NX],
+                #auu: &mut [[f64; NU]; NU],
+            ) {
+                #ts
+            }
+        }
     }
 
     /// `rk4_sensitivities`: one fused kernel for `n` RK4 substeps with their forward

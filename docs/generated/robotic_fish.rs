@@ -1575,6 +1575,164 @@ pub mod robotic_fish {
             hxx[state::OMEGA][state::V] = hxx[state::V][state::OMEGA];
             hxx[state::OMEGA][state::OMEGA] = mu[state::OMEGA] * d2_5_5_5;
         }
+        /// `axx += Tᵀ ∇²(muᵀ f) T` and its `axu`, `auu` blocks for the stage tangent `T = [[ta, tb], [0, I]]` (the exact Hessian's kernel per RK4 stage): the second derivatives of [`Model::dynamics_hessian`](tsov_runtime::model::Model::dynamics_hessian) as locals, `(H T)_a` only for the 4 state rows with curvature (`psi`, `u`, `v`, `omega`), as straight-line code.
+        #[allow(clippy::too_many_arguments)]
+        fn dynamics_hessian_congruence(
+            &self,
+            x: &[f64; NX],
+            _input: &[f64; NU],
+            _p: &[f64; NP],
+            mu: &[f64; NX],
+            ta: &[[f64; NX]; NX],
+            tb: &[[f64; NU]; NX],
+            axx: &mut [[f64; NX]; NX],
+            axu: &mut [[f64; NU]; NX],
+            auu: &mut [[f64; NU]; NU],
+        ) {
+            let mut hxx = [[0.0; NX]; NX];
+            let [_, _, psi, u, v, omega] = *x;
+            let (t0, t1) = libm::sincos(psi);
+            let t2 = -t0;
+            let t3 = K_X / M_X
+                * (if u > 0.0 { 1.0 } else if u < 0.0 { -1.0 } else { 0.0 });
+            let t4 = K_Y / M_Y
+                * (if v > 0.0 { 1.0 } else if v < 0.0 { -1.0 } else { 0.0 });
+            let t5 = K_TAU / LAMBDA_Z
+                * (if omega > 0.0 { 1.0 } else if omega < 0.0 { -1.0 } else { 0.0 });
+            let d2_0_2_2 = t0 * v - t1 * u;
+            let d2_0_2_3 = t2;
+            let d2_0_2_4 = -t1;
+            let d2_1_2_2 = -(t0 * u) - t1 * v;
+            let d2_1_2_3 = t1;
+            let d2_1_2_4 = t2;
+            let d2_3_3_3 = -(t3 + t3);
+            let d2_3_4_5 = 1.0;
+            let d2_4_3_5 = -1.0;
+            let d2_4_4_4 = -(t4 + t4);
+            let d2_5_3_4 = (M_Y - M_X) / LAMBDA_Z;
+            let d2_5_5_5 = -(t5 + t5);
+            hxx[state::PSI][state::PSI] = mu[state::X] * d2_0_2_2
+                + mu[state::Y] * d2_1_2_2;
+            hxx[state::PSI][state::U] = mu[state::X] * d2_0_2_3
+                + mu[state::Y] * d2_1_2_3;
+            hxx[state::U][state::PSI] = hxx[state::PSI][state::U];
+            hxx[state::PSI][state::V] = mu[state::X] * d2_0_2_4
+                + mu[state::Y] * d2_1_2_4;
+            hxx[state::V][state::PSI] = hxx[state::PSI][state::V];
+            hxx[state::U][state::U] = mu[state::U] * d2_3_3_3;
+            hxx[state::U][state::V] = mu[state::OMEGA] * d2_5_3_4;
+            hxx[state::V][state::U] = hxx[state::U][state::V];
+            hxx[state::U][state::OMEGA] = mu[state::V] * d2_4_3_5;
+            hxx[state::OMEGA][state::U] = hxx[state::U][state::OMEGA];
+            hxx[state::V][state::V] = mu[state::V] * d2_4_4_4;
+            hxx[state::V][state::OMEGA] = mu[state::U] * d2_3_4_5;
+            hxx[state::OMEGA][state::V] = hxx[state::V][state::OMEGA];
+            hxx[state::OMEGA][state::OMEGA] = mu[state::OMEGA] * d2_5_5_5;
+            let htx_2: [f64; NX] = core::array::from_fn(|j| {
+                hxx[state::PSI][state::PSI] * ta[state::PSI][j]
+                    + hxx[state::PSI][state::U] * ta[state::U][j]
+                    + hxx[state::PSI][state::V] * ta[state::V][j]
+            });
+            let htu_2: [f64; NU] = core::array::from_fn(|j| {
+                hxx[state::PSI][state::PSI] * tb[state::PSI][j]
+                    + hxx[state::PSI][state::U] * tb[state::U][j]
+                    + hxx[state::PSI][state::V] * tb[state::V][j]
+            });
+            let htx_3: [f64; NX] = core::array::from_fn(|j| {
+                hxx[state::U][state::PSI] * ta[state::PSI][j]
+                    + hxx[state::U][state::U] * ta[state::U][j]
+                    + hxx[state::U][state::V] * ta[state::V][j]
+                    + hxx[state::U][state::OMEGA] * ta[state::OMEGA][j]
+            });
+            let htu_3: [f64; NU] = core::array::from_fn(|j| {
+                hxx[state::U][state::PSI] * tb[state::PSI][j]
+                    + hxx[state::U][state::U] * tb[state::U][j]
+                    + hxx[state::U][state::V] * tb[state::V][j]
+                    + hxx[state::U][state::OMEGA] * tb[state::OMEGA][j]
+            });
+            let htx_4: [f64; NX] = core::array::from_fn(|j| {
+                hxx[state::V][state::PSI] * ta[state::PSI][j]
+                    + hxx[state::V][state::U] * ta[state::U][j]
+                    + hxx[state::V][state::V] * ta[state::V][j]
+                    + hxx[state::V][state::OMEGA] * ta[state::OMEGA][j]
+            });
+            let htu_4: [f64; NU] = core::array::from_fn(|j| {
+                hxx[state::V][state::PSI] * tb[state::PSI][j]
+                    + hxx[state::V][state::U] * tb[state::U][j]
+                    + hxx[state::V][state::V] * tb[state::V][j]
+                    + hxx[state::V][state::OMEGA] * tb[state::OMEGA][j]
+            });
+            let htx_5: [f64; NX] = core::array::from_fn(|j| {
+                hxx[state::OMEGA][state::U] * ta[state::U][j]
+                    + hxx[state::OMEGA][state::V] * ta[state::V][j]
+                    + hxx[state::OMEGA][state::OMEGA] * ta[state::OMEGA][j]
+            });
+            let htu_5: [f64; NU] = core::array::from_fn(|j| {
+                hxx[state::OMEGA][state::U] * tb[state::U][j]
+                    + hxx[state::OMEGA][state::V] * tb[state::V][j]
+                    + hxx[state::OMEGA][state::OMEGA] * tb[state::OMEGA][j]
+            });
+            axx[state::PSI] = core::array::from_fn(|j| {
+                axx[state::PSI][j] + ta[state::PSI][state::PSI] * htx_2[j]
+                    + ta[state::U][state::PSI] * htx_3[j]
+                    + ta[state::V][state::PSI] * htx_4[j]
+                    + ta[state::OMEGA][state::PSI] * htx_5[j]
+            });
+            axu[state::PSI] = core::array::from_fn(|j| {
+                axu[state::PSI][j] + ta[state::PSI][state::PSI] * htu_2[j]
+                    + ta[state::U][state::PSI] * htu_3[j]
+                    + ta[state::V][state::PSI] * htu_4[j]
+                    + ta[state::OMEGA][state::PSI] * htu_5[j]
+            });
+            axx[state::U] = core::array::from_fn(|j| {
+                axx[state::U][j] + ta[state::PSI][state::U] * htx_2[j]
+                    + ta[state::U][state::U] * htx_3[j]
+                    + ta[state::V][state::U] * htx_4[j]
+                    + ta[state::OMEGA][state::U] * htx_5[j]
+            });
+            axu[state::U] = core::array::from_fn(|j| {
+                axu[state::U][j] + ta[state::PSI][state::U] * htu_2[j]
+                    + ta[state::U][state::U] * htu_3[j]
+                    + ta[state::V][state::U] * htu_4[j]
+                    + ta[state::OMEGA][state::U] * htu_5[j]
+            });
+            axx[state::V] = core::array::from_fn(|j| {
+                axx[state::V][j] + ta[state::PSI][state::V] * htx_2[j]
+                    + ta[state::U][state::V] * htx_3[j]
+                    + ta[state::V][state::V] * htx_4[j]
+                    + ta[state::OMEGA][state::V] * htx_5[j]
+            });
+            axu[state::V] = core::array::from_fn(|j| {
+                axu[state::V][j] + ta[state::PSI][state::V] * htu_2[j]
+                    + ta[state::U][state::V] * htu_3[j]
+                    + ta[state::V][state::V] * htu_4[j]
+                    + ta[state::OMEGA][state::V] * htu_5[j]
+            });
+            axx[state::OMEGA] = core::array::from_fn(|j| {
+                axx[state::OMEGA][j] + ta[state::PSI][state::OMEGA] * htx_2[j]
+                    + ta[state::U][state::OMEGA] * htx_3[j]
+                    + ta[state::V][state::OMEGA] * htx_4[j]
+                    + ta[state::OMEGA][state::OMEGA] * htx_5[j]
+            });
+            axu[state::OMEGA] = core::array::from_fn(|j| {
+                axu[state::OMEGA][j] + ta[state::PSI][state::OMEGA] * htu_2[j]
+                    + ta[state::U][state::OMEGA] * htu_3[j]
+                    + ta[state::V][state::OMEGA] * htu_4[j]
+                    + ta[state::OMEGA][state::OMEGA] * htu_5[j]
+            });
+            auu[input::U1] = core::array::from_fn(|j| {
+                auu[input::U1][j] + tb[state::PSI][input::U1] * htu_2[j]
+                    + tb[state::U][input::U1] * htu_3[j]
+                    + tb[state::V][input::U1] * htu_4[j]
+                    + tb[state::OMEGA][input::U1] * htu_5[j]
+            });
+            auu[input::U2] = core::array::from_fn(|j| {
+                auu[input::U2][j] + tb[state::PSI][input::U2] * htu_2[j]
+                    + tb[state::U][input::U2] * htu_3[j]
+                    + tb[state::V][input::U2] * htu_4[j]
+                    + tb[state::OMEGA][input::U2] * htu_5[j]
+            });
+        }
         /// `hxx = Σ_i mu_i ∂²y_i/∂x²` (both triangles), from 30 structural non-zero second derivatives (of 126 in the upper triangles), differentiated symbolically; entries not written are structurally zero.
         fn outputs_hessian(
             &self,

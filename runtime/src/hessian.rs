@@ -135,33 +135,30 @@ fn interval_adjoint<
 }
 
 /// `acc += Tᵀ H T` for the stage tangent `T = [[ta, tb], [0, I]]` of `z = (x, u)` and the
-/// stage Hessian `H = [[hxx, hxu], [hxuᵀ, huu]]` (symmetric blocks both triangles). `acc` in
-/// the same block form: `axx` whole, `axu` whole, `auu` upper triangle (the caller mirrors
-/// it once per interval). `act[..na]` lists the state directions that are not inert: a
-/// state row with curvature is never inert (no derivative depends on an inert state), and
-/// such a row's tangent is zero along the inert directions, so the inert rows of `axx` get
-/// nothing and are not visited.
+/// stage Hessian `H = [[hxx, hxu], [hxuᵀ, huu]]` (symmetric blocks both triangles), `acc`
+/// in the same block form (both triangles): the default of
+/// [`Model::dynamics_hessian_congruence`]. A state row with curvature is never inert (no
+/// derivative depends on an inert state), and such a row's tangent is zero along the inert
+/// directions, so the inert rows of `axx` get nothing and are not visited.
 ///
-/// The exact Hessian's innermost loop (a quarter of the paper spec's instructions): per
-/// stage only the rows of `H` with a non-zero are formed, `(H T)_a` once per such row.
+/// Per stage only the rows of `H` with a non-zero are formed, `(H T)_a` once per such row.
 /// Measured alternatives that cost more: the upper triangle of `axx` only (a variable trip
 /// count that does not vectorise), dense rows with branch-free zero tests.
 #[allow(clippy::too_many_arguments)]
-fn add_congruence<const NX: usize, const NU: usize>(
+pub(crate) fn add_congruence<const NX: usize, const NU: usize>(
     ta: &[[f64; NX]; NX],
     tb: &[[f64; NU]; NX],
     hxx: &[[f64; NX]; NX],
     hxu: &[[f64; NU]; NX],
     huu: &[[f64; NU]; NU],
-    act: &[usize; NX],
-    na: usize,
+    inert: &[bool; NX],
     axx: &mut [[f64; NX]; NX],
     axu: &mut [[f64; NU]; NX],
     auu: &mut [[f64; NU]; NU],
 ) {
-    let act = &act[..na.min(NX)];
     // The input rows of H T contribute `hxuᵀ tb + huu` to the uu block (their x-columns feed
-    // the block below the diagonal only); the fish has `hxu = huu = 0` structurally.
+    // the block below the diagonal, which symmetry gives); the fish has `hxu = huu = 0`
+    // structurally.
     let mut input_curvature = false;
     for a in 0..NX {
         // (H T)_a = Σ_b hxx[a][b] T_b + Σ_l hxu[a][l] e_l; a zero `hxx[a][b]` is skipped (the
@@ -192,7 +189,10 @@ fn add_congruence<const NX: usize, const NU: usize>(
         if !live {
             continue;
         }
-        for &r in act {
+        for r in 0..NX {
+            if inert[r] {
+                continue;
+            }
             let t = ta[a][r];
             if t != 0.0 {
                 for c in 0..NX {
@@ -206,7 +206,7 @@ fn add_congruence<const NX: usize, const NU: usize>(
         for r in 0..NU {
             let t = tb[a][r];
             if t != 0.0 {
-                for c in r..NU {
+                for c in 0..NU {
                     auu[r][c] += t * vu[c];
                 }
             }
@@ -214,7 +214,7 @@ fn add_congruence<const NX: usize, const NU: usize>(
     }
     if input_curvature || huu.iter().any(|r| r.iter().any(|&v| v != 0.0)) {
         for l in 0..NU {
-            for c in l..NU {
+            for c in 0..NU {
                 let mut v = huu[l][c];
                 for b in 0..NX {
                     v += hxu[b][l] * tb[b][c];
@@ -261,14 +261,6 @@ fn interval_hessian<
     let (mut ta, mut tb) = (sa, sb);
     let mut k = [0.0; NX];
     let (mut da, mut db) = ([[0.0; NX]; NX], [[0.0; NU]; NX]);
-    let mut act = [0usize; NX];
-    let mut na = 0;
-    for l in 0..NX {
-        if !M::INERT_STATES[l] {
-            act[na] = l;
-            na += 1;
-        }
-    }
     for j in 0..n {
         let mut acc_x = [0.0; NX];
         let mut acc_a = [[0.0; NX]; NX];
@@ -290,10 +282,16 @@ fn interval_hessian<
                     }
                 }
             }
-            let (mut hxx, mut hxu, mut huu) = ([[0.0; NX]; NX], [[0.0; NU]; NX], [[0.0; NU]; NU]);
-            model.dynamics_hessian(&xs, u, p, &adj.mu[j][s], &mut hxx, &mut hxu, &mut huu);
-            add_congruence(
-                &ta, &tb, &hxx, &hxu, &huu, &act, na, &mut axx, &mut axu, &mut auu,
+            model.dynamics_hessian_congruence(
+                &xs,
+                u,
+                p,
+                &adj.mu[j][s],
+                &ta,
+                &tb,
+                &mut axx,
+                &mut axu,
+                &mut auu,
             );
             model.dynamics_tangent(&xs, u, p, &mut k, &ta, &tb, &mut da, &mut db);
             // Inert columns of `ta` stay `e_j`: the tangent kernel may leave their `da` as
@@ -324,12 +322,6 @@ fn interval_hessian<
             for l in 0..NU {
                 sb[i][l] += w * acc_b[i][l];
             }
-        }
-    }
-    // The congruences filled the upper triangle of `auu`.
-    for r in 0..NU {
-        for c in 0..r {
-            auu[r][c] = auu[c][r];
         }
     }
     (axx, axu, auu, sa, sb)

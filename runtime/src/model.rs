@@ -320,6 +320,44 @@ pub trait Model<const NX: usize, const NU: usize, const NP: usize, const NY: usi
         }
     }
 
+    /// `acc += Tᵀ ∇²_{(x,u)}(muᵀ f)(x, u) T` for the stage tangent `T = [[ta, tb], [0, I]]`
+    /// (`ta`, `tb`: the stage point's sensitivities to the interval's initial state and input,
+    /// as [`Model::dynamics_tangent`] takes them; the columns of `ta` along
+    /// [`Model::INERT_STATES`] are the unit vectors `e_j`): the exact Hessian's contribution of
+    /// one RK4 stage, accumulated into `axx` (`∂²/∂x₀²`), `axu` and `auu` (both triangles; the
+    /// rows and columns of `axx` along inert states receive nothing, as they are zero). It is
+    /// the innermost kernel of the exact Hessian, called at every stage of every interval:
+    /// generated models emit it as straight-line code over the structural non-zeros of the
+    /// second derivatives (no zero tests, no `hxx` array); the default calls
+    /// [`Model::dynamics_hessian`] and forms the congruence with zero tests.
+    #[allow(clippy::too_many_arguments)]
+    fn dynamics_hessian_congruence(
+        &self,
+        x: &[f64; NX],
+        u: &[f64; NU],
+        p: &[f64; NP],
+        mu: &[f64; NX],
+        ta: &[[f64; NX]; NX],
+        tb: &[[f64; NU]; NX],
+        axx: &mut [[f64; NX]; NX],
+        axu: &mut [[f64; NU]; NX],
+        auu: &mut [[f64; NU]; NU],
+    ) {
+        let (mut hxx, mut hxu, mut huu) = ([[0.0; NX]; NX], [[0.0; NU]; NX], [[0.0; NU]; NU]);
+        self.dynamics_hessian(x, u, p, mu, &mut hxx, &mut hxu, &mut huu);
+        crate::hessian::add_congruence(
+            ta,
+            tb,
+            &hxx,
+            &hxu,
+            &huu,
+            &Self::INERT_STATES,
+            axx,
+            axu,
+            auu,
+        );
+    }
+
     /// `hxx = Σ_i mu_i ∂²y_i/∂x²` (symmetric, both triangles; structural non-zeros only), the
     /// output curvature of the exact Hessian (`mu_i = 2 weight_i y_i`). The default is central
     /// differences of [`Model::outputs_jacobian`] (as [`Model::dynamics_hessian`]'s).

@@ -1,5 +1,6 @@
 //! The exact-Hessian path: the generated second-derivative kernels against central
-//! differences of the generated first-derivative kernels, and the controller's exact
+//! differences of the generated first-derivative kernels, the generated stage congruence
+//! kernel against the dense `Tᵀ H T` of the checked second derivatives, and the controller's exact
 //! Lagrangian Hessian (second-order adjoint of RK4) against its forward-difference Hessian.
 //!
 //! Kernel points (seeded, `TSOV_SEED` replays) are drawn away from the non-smooth points of
@@ -126,6 +127,85 @@ macro_rules! kernel_test {
                         assert!(
                             close(ex, fd, ex.abs() + gscale, 1e-6),
                             "dynamics_hessian[{a}][{b}] = {ex:e}, central difference {fd:e}; {ctx}"
+                        );
+                    }
+                }
+
+                // The stage congruence kernel: acc + Tᵀ H T with H the (just checked) dense
+                // dynamics Hessian, for a random tangent whose inert columns are `e_j` (what the
+                // RK4 recursion passes) and a random accumulator.
+                let mut ta = [[0.0; NX]; NX];
+                let mut tb = [[0.0; NU]; NX];
+                for i in 0..NX {
+                    for j in 0..NX {
+                        ta[i][j] = if M::INERT_STATES[j] {
+                            if i == j { 1.0 } else { 0.0 }
+                        } else {
+                            rng.random_range(-2.0..2.0)
+                        };
+                    }
+                    for j in 0..NU {
+                        tb[i][j] = rng.random_range(-2.0..2.0);
+                    }
+                }
+                let (mut axx, mut axu, mut auu) = ([[0.0; NX]; NX], [[0.0; NU]; NX], [[0.0; NU]; NU]);
+                for r in 0..NX {
+                    for c in 0..NX {
+                        axx[r][c] = rng.random_range(-1.0..1.0);
+                    }
+                    for c in 0..NU {
+                        axu[r][c] = rng.random_range(-1.0..1.0);
+                    }
+                }
+                for r in 0..NU {
+                    for c in 0..NU {
+                        auu[r][c] = rng.random_range(-1.0..1.0);
+                    }
+                }
+                let (axx0, axu0, auu0) = (axx, axu, auu);
+                m.dynamics_hessian_congruence(
+                    &x, &u, &p, &mu, &ta, &tb, &mut axx, &mut axu, &mut auu,
+                );
+                // T as a dense (NX + NU) × (NX + NU) matrix, H likewise.
+                let tz = |i: usize, d: usize| -> f64 {
+                    match (i < NX, d < NX) {
+                        (true, true) => ta[i][d],
+                        (true, false) => tb[i][d - NX],
+                        (false, true) => 0.0,
+                        (false, false) => f64::from(u8::from(i == d)),
+                    }
+                };
+                let hz = |a: usize, b: usize| -> f64 {
+                    match (a < NX, b < NX) {
+                        (true, true) => hxx[a][b],
+                        (true, false) => hxu[a][b - NX],
+                        (false, true) => hxu[b][a - NX],
+                        (false, false) => huu[a - NX][b - NX],
+                    }
+                };
+                let hscale = (0..NX + NU)
+                    .flat_map(|a| (0..NX + NU).map(move |b| (a, b)))
+                    .fold(0.0f64, |s, (a, b)| s.max(hz(a, b).abs()));
+                for r in 0..NX + NU {
+                    for c in 0..NX + NU {
+                        let mut want = 0.0;
+                        for a in 0..NX + NU {
+                            for b in 0..NX + NU {
+                                want += tz(a, r) * hz(a, b) * tz(b, c);
+                            }
+                        }
+                        let (got, base) = match (r < NX, c < NX) {
+                            (true, true) => (axx[r][c], axx0[r][c]),
+                            (true, false) => (axu[r][c - NX], axu0[r][c - NX]),
+                            // The ux block is not a separate output (the xu block's transpose).
+                            (false, true) => continue,
+                            (false, false) => (auu[r - NX][c - NX], auu0[r - NX][c - NX]),
+                        };
+                        // Sums of ≤ 64 products of O(4 |H|): rounding ~1e-14 of the scale.
+                        assert!(
+                            close(got - base, want, 16.0 * hscale, 1e-12),
+                            "dynamics_hessian_congruence[{r}][{c}] adds {:e}, dense Tᵀ H T {want:e}; {ctx}",
+                            got - base
                         );
                     }
                 }

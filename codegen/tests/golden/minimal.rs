@@ -302,6 +302,20 @@ pub mod minimal {
             _hxu: &mut [[f64; NU]; NX],
             _huu: &mut [[f64; NU]; NU],
         ) {}
+        /// `axx += Tᵀ ∇²(muᵀ f) T` and its `axu`, `auu` blocks for the stage tangent `T = [[ta, tb], [0, I]]` (the exact Hessian's kernel per RK4 stage): the second derivatives of [`Model::dynamics_hessian`](tsov_runtime::model::Model::dynamics_hessian) as locals, `(H T)_a` only for the 0 state rows with curvature (none), as straight-line code.
+        #[allow(clippy::too_many_arguments)]
+        fn dynamics_hessian_congruence(
+            &self,
+            _state: &[f64; NX],
+            _u: &[f64; NU],
+            _p: &[f64; NP],
+            _mu: &[f64; NX],
+            _ta: &[[f64; NX]; NX],
+            _tb: &[[f64; NU]; NX],
+            _axx: &mut [[f64; NX]; NX],
+            _axu: &mut [[f64; NU]; NX],
+            _auu: &mut [[f64; NU]; NU],
+        ) {}
         /// `hxx = Σ_i mu_i ∂²y_i/∂x²` (both triangles), from 0 structural non-zero second derivatives (of 1 in the upper triangles), differentiated symbolically; entries not written are structurally zero.
         fn outputs_hessian(
             &self,

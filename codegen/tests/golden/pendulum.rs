@@ -587,6 +587,46 @@ pub mod pendulum {
             let d2_1_0_0 = G / L * libm::sin(theta);
             hxx[state::THETA][state::THETA] = mu[state::OMEGA] * d2_1_0_0;
         }
+        /// `axx += Tᵀ ∇²(muᵀ f) T` and its `axu`, `auu` blocks for the stage tangent `T = [[ta, tb], [0, I]]` (the exact Hessian's kernel per RK4 stage): the second derivatives of [`Model::dynamics_hessian`](tsov_runtime::model::Model::dynamics_hessian) as locals, `(H T)_a` only for the 1 state rows with curvature (`theta`), as straight-line code.
+        #[allow(clippy::too_many_arguments)]
+        fn dynamics_hessian_congruence(
+            &self,
+            x: &[f64; NX],
+            _u: &[f64; NU],
+            _p: &[f64; NP],
+            mu: &[f64; NX],
+            ta: &[[f64; NX]; NX],
+            tb: &[[f64; NU]; NX],
+            axx: &mut [[f64; NX]; NX],
+            axu: &mut [[f64; NU]; NX],
+            auu: &mut [[f64; NU]; NU],
+        ) {
+            let mut hxx = [[0.0; NX]; NX];
+            let [theta, _] = *x;
+            let d2_1_0_0 = G / L * libm::sin(theta);
+            hxx[state::THETA][state::THETA] = mu[state::OMEGA] * d2_1_0_0;
+            let htx_0: [f64; NX] = core::array::from_fn(|j| {
+                hxx[state::THETA][state::THETA] * ta[state::THETA][j]
+            });
+            let htu_0: [f64; NU] = core::array::from_fn(|j| {
+                hxx[state::THETA][state::THETA] * tb[state::THETA][j]
+            });
+            axx[state::THETA] = core::array::from_fn(|j| {
+                axx[state::THETA][j] + ta[state::THETA][state::THETA] * htx_0[j]
+            });
+            axu[state::THETA] = core::array::from_fn(|j| {
+                axu[state::THETA][j] + ta[state::THETA][state::THETA] * htu_0[j]
+            });
+            axx[state::OMEGA] = core::array::from_fn(|j| {
+                axx[state::OMEGA][j] + ta[state::THETA][state::OMEGA] * htx_0[j]
+            });
+            axu[state::OMEGA] = core::array::from_fn(|j| {
+                axu[state::OMEGA][j] + ta[state::THETA][state::OMEGA] * htu_0[j]
+            });
+            auu[input::TAU] = core::array::from_fn(|j| {
+                auu[input::TAU][j] + tb[state::THETA][input::TAU] * htu_0[j]
+            });
+        }
         /// `hxx = Σ_i mu_i ∂²y_i/∂x²` (both triangles), from 1 structural non-zero second derivatives (of 12 in the upper triangles), differentiated symbolically; entries not written are structurally zero.
         fn outputs_hessian(
             &self,
