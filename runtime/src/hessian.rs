@@ -26,9 +26,10 @@
 //! reverse sweep (measured: 8.4 % fewer instructions per paper closed-loop step, 3.3 % default).
 //!
 //! Cost: one reverse sweep over the horizon (each interval: a re-simulation, the stage
-//! Jacobians, the adjoints, then the tangents and the stage Hessians), about 3–4
-//! linearisations' worth of kernel calls, against one linearisation per free coordinate for
-//! the forward-difference Hessian it replaces.
+//! Jacobians, the adjoints, then the tangents and, per stage, the generated congruence
+//! `Tᵀ ∇²(μᵀ f) T` of [`Model::dynamics_hessian_congruence`]), about 3 linearisations' worth
+//! of kernel calls (measured: 474 k instructions default spec, 1.23 M paper), against one
+//! linearisation per free coordinate for the forward-difference Hessian it replaces.
 #![allow(clippy::indexing_slicing)]
 // Matrix code reads best with explicit row/column counters; every index is a loop counter
 // over a const-length array, a substep `j < MAX_SUBSTEPS`, or a move offset `< NW`.
