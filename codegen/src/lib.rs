@@ -245,9 +245,10 @@ pub struct Options {
     /// `dynamics_tangent`; the two agree to rounding.
     pub fused_rk4: bool,
     /// Emit `dynamics_hessian`, the symbolic second derivatives of `f` the exact Hessian calls
-    /// at every RK4 stage point. Without it the trait default takes central differences of
+    /// at every RK4 stage point, and `dynamics_hessian_congruence`, the same entries contracted
+    /// with the stage tangents. Without them the trait defaults take central differences of
     /// `dynamics_jacobian` (an `O(δ²)` approximation, `δ = 1e-5 (1 + |z|)`, at `2 (NX + NU)`
-    /// Jacobian evaluations per call).
+    /// Jacobian evaluations per call) and contract them generically.
     pub dynamics_hessian: bool,
     /// Emit `outputs_hessian` and `constraints_hessian`, the symbolic output and constraint
     /// curvatures the exact Hessian calls once per interval. Without them the trait defaults

@@ -130,6 +130,7 @@ fn compact_option_drops_only_the_optional_kernels() {
     let optional = [
         ("fn rk4_sensitivities(", 0),
         ("fn dynamics_hessian(", 1),
+        ("fn dynamics_hessian_congruence(", 1),
         ("fn outputs_hessian(", 2),
         ("fn constraints_hessian(", 2),
     ];

@@ -26,9 +26,10 @@
 //! reverse sweep (measured: 8.4 % fewer instructions per paper closed-loop step, 3.3 % default).
 //!
 //! Cost: one reverse sweep over the horizon (each interval: a re-simulation, the stage
-//! Jacobians, the adjoints, then the tangents and the stage Hessians), about 3–4
-//! linearisations' worth of kernel calls, against one linearisation per free coordinate for
-//! the forward-difference Hessian it replaces.
+//! Jacobians, the adjoints, then the tangents and, per stage, the generated congruence
+//! `Tᵀ ∇²(μᵀ f) T` of [`Model::dynamics_hessian_congruence`]), about 3 linearisations' worth
+//! of kernel calls (measured: 474 k instructions default spec, 1.23 M paper), against one
+//! linearisation per free coordinate for the forward-difference Hessian it replaces.
 #![allow(clippy::indexing_slicing)]
 // Matrix code reads best with explicit row/column counters; every index is a loop counter
 // over a const-length array, a substep `j < MAX_SUBSTEPS`, or a move offset `< NW`.
@@ -77,10 +78,12 @@ fn interval_adjoint<
     let mut xs = [[0.0; NX]; MAX_SUBSTEPS];
     let mut xc = *x;
     let mut zs = [0.0; NX];
-    for j in 0..n {
-        xs[j] = xc;
+    xs[0] = xc;
+    for j in 1..n {
         // One substep of length `h`: the same operations as the linearisation's integrator.
+        // (The last substep's end is the next interval's start, not needed here.)
         Rk4::<NX, NU>::integrate(model, &mut xc, u, p, h, 1);
+        xs[j] = xc;
     }
     let mut pbar = *p_end;
     let mut jx = [[[0.0; NX]; NX]; 4];
@@ -132,71 +135,72 @@ fn interval_adjoint<
     out.p_start = pbar;
 }
 
-/// `acc += Tᵀ H T` (upper blocks) for the stage tangent `T = [[ta, tb], [0, I]]` of `z = (x, u)` and the
-/// stage Hessian `H = [[hxx, hxu], [hxuᵀ, huu]]`; `acc` in the same block form (`hxx`, `hxu`,
-/// `huu`, symmetric blocks both triangles).
+/// `acc += Tᵀ H T` for the stage tangent `T = [[ta, tb], [0, I]]` of `z = (x, u)` and the
+/// stage Hessian `H = [[hxx, hxu], [hxuᵀ, huu]]` (symmetric blocks both triangles), `acc`
+/// in the same block form (both triangles): the default of
+/// [`Model::dynamics_hessian_congruence`]. A state row with curvature is never inert (no
+/// derivative depends on an inert state), and such a row's tangent is zero along the inert
+/// directions, so the inert rows of `axx` get nothing and are not visited.
+///
+/// Per stage only the rows of `H` with a non-zero are formed, `(H T)_a` once per such row.
+/// Measured alternatives that cost more: the upper triangle of `axx` only (a variable trip
+/// count that does not vectorise), dense rows with branch-free zero tests.
 #[allow(clippy::too_many_arguments)]
-fn add_congruence<const NX: usize, const NU: usize>(
+pub(crate) fn add_congruence<const NX: usize, const NU: usize>(
     ta: &[[f64; NX]; NX],
     tb: &[[f64; NU]; NX],
     hxx: &[[f64; NX]; NX],
     hxu: &[[f64; NU]; NX],
     huu: &[[f64; NU]; NU],
+    inert: &[bool; NX],
     axx: &mut [[f64; NX]; NX],
     axu: &mut [[f64; NU]; NX],
     auu: &mut [[f64; NU]; NU],
 ) {
-    // M = hxx [ta | tb] + hxu [0 | I] (state rows of H T); rows of hxx that are zero (the
-    // stage Hessian is structurally sparse) contribute nothing and are skipped below.
-    let mut ma = [[0.0; NX]; NX];
-    let mut mb = [[0.0; NU]; NX];
-    let mut live = [false; NX];
+    // The input rows of H T contribute `hxuᵀ tb + huu` to the uu block (their x-columns feed
+    // the block below the diagonal, which symmetry gives); the fish has `hxu = huu = 0`
+    // structurally.
+    let mut input_curvature = false;
     for a in 0..NX {
+        // (H T)_a = Σ_b hxx[a][b] T_b + Σ_l hxu[a][l] e_l; a zero `hxx[a][b]` is skipped (the
+        // stage Hessian is mostly structural zeros), the row itself is over all columns (a
+        // fixed trip count; inert columns of `ta` are zero in the rows that have curvature).
+        let mut vx = [0.0; NX];
+        let mut vu = [0.0; NU];
+        let mut live = false;
         for b in 0..NX {
             let v = hxx[a][b];
             if v != 0.0 {
-                live[a] = true;
+                live = true;
                 for c in 0..NX {
-                    ma[a][c] += v * ta[b][c];
+                    vx[c] += v * ta[b][c];
                 }
                 for c in 0..NU {
-                    mb[a][c] += v * tb[b][c];
+                    vu[c] += v * tb[b][c];
                 }
             }
         }
         for c in 0..NU {
             if hxu[a][c] != 0.0 {
-                live[a] = true;
-                mb[a][c] += hxu[a][c];
+                live = true;
+                input_curvature = true;
+                vu[c] += hxu[a][c];
             }
         }
-    }
-    // The u-columns of the input rows of H T: hxuᵀ tb + huu (their x-columns only feed the
-    // block below the diagonal, which symmetry gives).
-    let mut nb = *huu;
-    for b in 0..NX {
-        for l in 0..NU {
-            let v = hxu[b][l];
-            if v != 0.0 {
-                for c in 0..NU {
-                    nb[l][c] += v * tb[b][c];
-                }
-            }
-        }
-    }
-    // Tᵀ (H T): the x-columns of T are [ta; 0], the u-columns [tb; I].
-    for a in 0..NX {
-        if !live[a] {
+        if !live {
             continue;
         }
         for r in 0..NX {
+            if inert[r] {
+                continue;
+            }
             let t = ta[a][r];
             if t != 0.0 {
                 for c in 0..NX {
-                    axx[r][c] += t * ma[a][c];
+                    axx[r][c] += t * vx[c];
                 }
                 for c in 0..NU {
-                    axu[r][c] += t * mb[a][c];
+                    axu[r][c] += t * vu[c];
                 }
             }
         }
@@ -204,14 +208,20 @@ fn add_congruence<const NX: usize, const NU: usize>(
             let t = tb[a][r];
             if t != 0.0 {
                 for c in 0..NU {
-                    auu[r][c] += t * mb[a][c];
+                    auu[r][c] += t * vu[c];
                 }
             }
         }
     }
-    for l in 0..NU {
-        for c in 0..NU {
-            auu[l][c] += nb[l][c];
+    if input_curvature || huu.iter().any(|r| r.iter().any(|&v| v != 0.0)) {
+        for l in 0..NU {
+            for c in 0..NU {
+                let mut v = huu[l][c];
+                for b in 0..NX {
+                    v += hxu[b][l] * tb[b][c];
+                }
+                auu[l][c] += v;
+            }
         }
     }
 }
@@ -273,9 +283,17 @@ fn interval_hessian<
                     }
                 }
             }
-            let (mut hxx, mut hxu, mut huu) = ([[0.0; NX]; NX], [[0.0; NU]; NX], [[0.0; NU]; NU]);
-            model.dynamics_hessian(&xs, u, p, &adj.mu[j][s], &mut hxx, &mut hxu, &mut huu);
-            add_congruence(&ta, &tb, &hxx, &hxu, &huu, &mut axx, &mut axu, &mut auu);
+            model.dynamics_hessian_congruence(
+                &xs,
+                u,
+                p,
+                &adj.mu[j][s],
+                &ta,
+                &tb,
+                &mut axx,
+                &mut axu,
+                &mut auu,
+            );
             model.dynamics_tangent(&xs, u, p, &mut k, &ta, &tb, &mut da, &mut db);
             // Inert columns of `ta` stay `e_j`: the tangent kernel may leave their `da` as
             // zero without reading them, which is what the recursion gives.
@@ -480,23 +498,34 @@ pub(crate) fn second_order_part<
         store[k] = interval_hessian(model, state(k), &u, pt.p, h, n, &adj);
     }
 
-    // Forward sweep.
+    // Forward sweep. The state curvature at x_{k+1} (outputs and constraint rows) is
+    // contracted with S_{k+1}, as is interval k+1's `hxx`: the two are added first, so each
+    // sample costs one `Sᵀ G S` instead of two.
     *soc = [[0.0; NW]; NW];
     let mut s = [[0.0; NW]; NX];
+    // The state curvature at x_k (none at the fixed x_0).
+    let mut g_at = [[0.0; NX]; NX];
     for k in 0..N {
         let m = k.min(TC - 1);
         let off = m * NU;
         let (hxx, hxu, huu, a, b) = &store[k];
         // Z_kᵀ H Z_k with Z_k = [S_k; E_m]: S_kᵀ hxx S_k + (S_kᵀ hxu E_m + transpose) + E_mᵀ huu E_m.
-        add_state_curvature(hxx, &s, soc);
-        for c in 0..NW {
-            for l in 0..NU {
-                let mut v = 0.0;
-                for i in 0..NX {
-                    v += s[i][c] * hxu[i][l];
+        for i in 0..NX {
+            for l in 0..NX {
+                g_at[i][l] += hxx[i][l];
+            }
+        }
+        add_state_curvature(&g_at, &s, soc);
+        if hxu.iter().any(|r| r.iter().any(|&v| v != 0.0)) {
+            for c in 0..NW {
+                for l in 0..NU {
+                    let mut v = 0.0;
+                    for i in 0..NX {
+                        v += s[i][c] * hxu[i][l];
+                    }
+                    soc[c][off + l] += v;
+                    soc[off + l][c] += v;
                 }
-                soc[c][off + l] += v;
-                soc[off + l][c] += v;
             }
         }
         for l in 0..NU {
@@ -521,9 +550,9 @@ pub(crate) fn second_order_part<
         s = sn;
         // The state curvature at x_{k+1}: outputs with their multipliers, constraint rows
         // with theirs.
-        let mut gk = [[0.0; NX]; NX];
+        g_at = [[0.0; NX]; NX];
         if cys[k].iter().any(|&c| c != 0.0) {
-            model.outputs_hessian(&pt.xs[k], pt.p, &cys[k], &mut gk);
+            model.outputs_hessian(&pt.xs[k], pt.p, &cys[k], &mut g_at);
         }
         let lk = lam_at(k);
         if lk.iter().any(|&l| l != 0.0) {
@@ -531,12 +560,12 @@ pub(crate) fn second_order_part<
             model.constraints_hessian(&pt.xs[k], pt.p, &lk, &mut gh);
             for i in 0..NX {
                 for l in 0..NX {
-                    gk[i][l] -= gh[i][l];
+                    g_at[i][l] -= gh[i][l];
                 }
             }
         }
-        add_state_curvature(&gk, &s, soc);
     }
+    add_state_curvature(&g_at, &s, soc);
     soc.iter().all(|r| r.iter().all(|v| v.is_finite()))
 }
 
