@@ -345,8 +345,8 @@ impl<'a> Emitter<'a> {
             uses[id.index()] += 1;
         }
         // `sin(a)` and `cos(a)` of the same argument share one argument reduction:
-        // `let (s, c) = libm::sincos(a);` (bit-identical to the two calls; libm computes
-        // both from the same reduced argument and kernels).
+        // `let (s, c) = tsov_runtime::math::sincos(a);` (bit-identical to the two libm calls:
+        // libm's sincos algorithm, inlined, so the kernel pays no out-of-line calls).
         let mut trig: BTreeMap<usize, (Option<usize>, Option<usize>)> = BTreeMap::new();
         for (i, node) in g.nodes().iter().enumerate() {
             match *node {
@@ -429,7 +429,7 @@ impl<'a> Emitter<'a> {
                     Node::Call1(_, a) => self.reference(a, &bound).0,
                     _ => unreachable!("partner nodes are sin/cos calls"),
                 };
-                stmts.extend(quote!(let (#sn, #cn) = libm::sincos(#arg);));
+                stmts.extend(quote!(let (#sn, #cn) = tsov_runtime::math::sincos(#arg);));
                 bound[si] = Some(sn);
                 bound[ci] = Some(cn);
                 continue;

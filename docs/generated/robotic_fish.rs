@@ -317,7 +317,7 @@ pub mod robotic_fish {
         ) {
             let [u1, u2] = *input;
             let [_, _, psi, u, v, omega] = *x;
-            let (t0, t1) = libm::sincos(psi);
+            let (t0, t1) = tsov_runtime::math::sincos(psi);
             let t2 = K_FORCE * K_T;
             xdot[state::X] = t1 * u - t0 * v;
             xdot[state::Y] = t0 * u + t1 * v;
@@ -342,7 +342,7 @@ pub mod robotic_fish {
         ) {
             let [u1, u2] = *input;
             let [_, _, psi, u, v, omega] = *x;
-            let (t0, t1) = libm::sincos(psi);
+            let (t0, t1) = tsov_runtime::math::sincos(psi);
             let t2 = t1 * u - t0 * v;
             let t3 = t0 * u;
             let t4 = t1 * v;
@@ -402,7 +402,7 @@ pub mod robotic_fish {
         ) {
             let [u1, u2] = *input;
             let [_, _, psi, u, v, omega] = *x;
-            let (t0, t1) = libm::sincos(psi);
+            let (t0, t1) = tsov_runtime::math::sincos(psi);
             let t2 = t1 * u - t0 * v;
             let t3 = t0 * u;
             let t4 = t1 * v;
@@ -546,7 +546,7 @@ pub mod robotic_fish {
                         let x: &[f64; NX] = &rk_xs;
                         let [u1, u2] = *input;
                         let [_, _, psi, u, v, omega] = *x;
-                        let (t0, t1) = libm::sincos(psi);
+                        let (t0, t1) = tsov_runtime::math::sincos(psi);
                         let t2 = t1 * u - t0 * v;
                         let t3 = t0 * u;
                         let t4 = t1 * v;
@@ -713,7 +713,7 @@ pub mod robotic_fish {
                         let x: &[f64; NX] = &rk_xs;
                         let [u1, u2] = *input;
                         let [_, _, psi, u, v, omega] = *x;
-                        let (t0, t1) = libm::sincos(psi);
+                        let (t0, t1) = tsov_runtime::math::sincos(psi);
                         let t2 = t1 * u - t0 * v;
                         let t3 = t0 * u;
                         let t4 = t1 * v;
@@ -893,7 +893,7 @@ pub mod robotic_fish {
                         let x: &[f64; NX] = &rk_xs;
                         let [u1, u2] = *input;
                         let [_, _, psi, u, v, omega] = *x;
-                        let (t0, t1) = libm::sincos(psi);
+                        let (t0, t1) = tsov_runtime::math::sincos(psi);
                         let t2 = t1 * u - t0 * v;
                         let t3 = t0 * u;
                         let t4 = t1 * v;
@@ -1073,7 +1073,7 @@ pub mod robotic_fish {
                         let x: &[f64; NX] = &rk_xs;
                         let [u1, u2] = *input;
                         let [_, _, psi, u, v, omega] = *x;
-                        let (t0, t1) = libm::sincos(psi);
+                        let (t0, t1) = tsov_runtime::math::sincos(psi);
                         let t2 = t1 * u - t0 * v;
                         let t3 = t0 * u;
                         let t4 = t1 * v;
@@ -1309,7 +1309,7 @@ pub mod robotic_fish {
         fn outputs(&self, x: &[f64; NX], p: &[f64; NP], y: &mut [f64; NY]) {
             let [X, Y, psi, u, v, _] = *x;
             let [X_T, Y_T, _, _, _, _, _, _, _, _, _] = *p;
-            let (t0, t1) = libm::sincos(psi);
+            let (t0, t1) = tsov_runtime::math::sincos(psi);
             let ex = X_T - X;
             let ey = Y_T - Y;
             let t2 = ex * ex + ey * ey;
@@ -1341,7 +1341,7 @@ pub mod robotic_fish {
         ) {
             let [X, Y, psi, u, v, _] = *x;
             let [X_T, Y_T, _, _, _, _, _, _, _, _, _] = *p;
-            let (t0, t1) = libm::sincos(psi);
+            let (t0, t1) = tsov_runtime::math::sincos(psi);
             let t2 = t1 * v;
             let t3 = M_X / (K_X * TAU);
             let ex = X_T - X;
@@ -1537,7 +1537,7 @@ pub mod robotic_fish {
             _huu: &mut [[f64; NU]; NU],
         ) {
             let [_, _, psi, u, v, omega] = *x;
-            let (t0, t1) = libm::sincos(psi);
+            let (t0, t1) = tsov_runtime::math::sincos(psi);
             let t2 = -t0;
             let t3 = K_X / M_X
                 * (if u > 0.0 { 1.0 } else if u < 0.0 { -1.0 } else { 0.0 });
@@ -1585,7 +1585,7 @@ pub mod robotic_fish {
         ) {
             let [X, Y, psi, u, v, _] = *x;
             let [X_T, Y_T, _, _, _, _, _, _, _, _, _] = *p;
-            let (t0, t1) = libm::sincos(psi);
+            let (t0, t1) = tsov_runtime::math::sincos(psi);
             let t2 = t0 * v;
             let t3 = t1 * v;
             let t4 = M_X / (K_X * TAU);
@@ -2031,7 +2031,7 @@ pub mod robotic_fish {
             let [u1, u2] = *input;
             let [X, Y, psi, u, v, omega] = *x;
             let [X_T, Y_T, _, _, _, _, _, _, _, _, _] = *p;
-            let (t0, t1) = libm::sincos(psi);
+            let (t0, t1) = tsov_runtime::math::sincos(psi);
             let t2 = t1 * u;
             let t3 = t0 * v;
             let t4 = t2 - t3;
@@ -2108,7 +2108,7 @@ pub mod robotic_fish {
     fn guard_tsov_0(x: &[f64; NX], p: &[f64; NP]) -> bool {
         let [X, Y, psi, _, _, _] = *x;
         let [X_T, Y_T, eta, _, _, _, _, _, _, _, _] = *p;
-        let (t0, t1) = libm::sincos(psi);
+        let (t0, t1) = tsov_runtime::math::sincos(psi);
         let ex = X_T - X;
         let ey = Y_T - Y;
         let y_b = t1 * ey - t0 * ex;
@@ -2125,7 +2125,7 @@ pub mod robotic_fish {
     ) {
         let [X, Y, psi, u, v, _] = *x;
         let [X_T, Y_T, _, _, _, _, _, _, _, _, _] = *p;
-        let (t0, t1) = libm::sincos(psi);
+        let (t0, t1) = tsov_runtime::math::sincos(psi);
         let t2 = t1 * v;
         let t3 = M_X / (K_X * TAU);
         let ex = X_T - X;
@@ -2228,7 +2228,7 @@ pub mod robotic_fish {
     ) {
         let [X, Y, psi, u, v, _] = *x;
         let [X_T, Y_T, _, _, _, _, _, _, _, _, _] = *p;
-        let (t0, t1) = libm::sincos(psi);
+        let (t0, t1) = tsov_runtime::math::sincos(psi);
         let t2 = M_X / (K_X * TAU);
         let ex = X_T - X;
         let ey = Y_T - Y;
@@ -2294,7 +2294,7 @@ pub mod robotic_fish {
     ) {
         let [X, Y, psi, u, v, _] = *x;
         let [X_T, Y_T, _, _, _, _, _, _, _, _, _] = *p;
-        let (t0, t1) = libm::sincos(psi);
+        let (t0, t1) = tsov_runtime::math::sincos(psi);
         let t2 = t1 * v;
         let t3 = M_X / (K_X * TAU);
         let ex = X_T - X;
@@ -2394,7 +2394,7 @@ pub mod robotic_fish {
     ) {
         let [X, Y, psi, _, _, _] = *x;
         let [X_T, Y_T, _, _, _, _, _, _, _, _, _] = *p;
-        let (t0, t1) = libm::sincos(psi);
+        let (t0, t1) = tsov_runtime::math::sincos(psi);
         let ex = X_T - X;
         let ey = Y_T - Y;
         let t2 = ex * ex + ey * ey;

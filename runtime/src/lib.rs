@@ -38,6 +38,7 @@ mod controller;
 mod hessian;
 pub mod integrator;
 pub mod linalg;
+pub mod math;
 pub mod model;
 pub mod qp;
 #[cfg(feature = "reference")]
