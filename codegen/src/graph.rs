@@ -418,9 +418,37 @@ impl ExprGraph {
                 (_, Node::Powi(x, n)) if x == a && n > 0 => return self.powi(x, n + 1),
                 _ => {}
             }
+            if let Some(m) = self
+                .sign_times_self(a, b)
+                .or_else(|| self.sign_times_self(b, a))
+            {
+                return m;
+            }
             return self.intern(Node::Mul(a, b));
         }
         self.intern(Node::Mul(a, b))
+    }
+
+    /// `sign(x)·x → |x|` and `(c·sign(x))·x → c·|x|`, the product rule's term in the
+    /// derivative of a drag `c·|x|·x` (the fish's three): the value's own `c·|x|` then serves
+    /// it, instead of an inline three-way sign test and two multiplications per evaluation.
+    /// Exact, not only to rounding: `c·(±1)·x` and `c·|x|` are the same rounded product, and
+    /// both are NaN for a NaN `x` (only the sign of a zero product can differ, at `x = −0`).
+    fn sign_times_self(&mut self, a: Id, b: Id) -> Option<Id> {
+        let is_sign_of_b =
+            |g: &Self, n: Id| matches!(g.node(n), Node::Call1(Func::Sign, x) if x == b);
+        match self.node(a) {
+            Node::Call1(Func::Sign, x) if x == b => Some(self.call1(Func::Abs, b)),
+            Node::Mul(l, r) if is_sign_of_b(self, r) => {
+                let abs = self.call1(Func::Abs, b);
+                Some(self.mul(l, abs))
+            }
+            Node::Mul(l, r) if is_sign_of_b(self, l) => {
+                let abs = self.call1(Func::Abs, b);
+                Some(self.mul(r, abs))
+            }
+            _ => None,
+        }
     }
 
     /// `a / b`
@@ -666,6 +694,52 @@ mod tests {
         let m1 = g.num(-1.0);
         let nx = g.neg(x);
         assert_eq!(g.mul(m1, x), nx);
+    }
+    #[test]
+    fn sign_times_itself_is_abs() {
+        let (mut g, x, y) = g();
+        let s = g.call1(Func::Sign, x);
+        let ax = g.call1(Func::Abs, x);
+        assert_eq!(g.mul(s, x), ax);
+        assert_eq!(g.mul(x, s), ax);
+        // The drag's derivative term `(c·sign x)·x` becomes the value's `c·|x|`.
+        let c = g.num(0.25);
+        let cs = g.mul(c, s);
+        let cax = g.mul(c, ax);
+        assert_eq!(g.mul(cs, x), cax);
+        let ys = g.mul(y, s);
+        let yax = g.mul(y, ax);
+        assert_eq!(g.mul(x, ys), yax);
+        // Not for another variable's sign.
+        let sy = g.call1(Func::Sign, y);
+        let m = g.mul(sy, x);
+        assert!(matches!(g.node(m), Node::Mul(..)));
+    }
+    #[test]
+    fn sign_times_itself_equals_abs_bitwise() {
+        // The rewrite is exact: (c·sign x)·x and c·|x| round to the same double.
+        let sign = |x: f64| {
+            if x > 0.0 {
+                1.0
+            } else if x < 0.0 {
+                -1.0
+            } else {
+                0.0
+            }
+        };
+        let mut state = 0x5eed_0004_u64;
+        for _ in 0..100_000 {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            let x = f64::from_bits(state);
+            let c = f64::from_bits(state.rotate_left(29) & 0xbfff_ffff_ffff_ffff);
+            let (a, b) = ((c * sign(x)) * x, c * x.abs());
+            assert!(
+                a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()) || (a == 0.0 && b == 0.0),
+                "{c:e} {x:e}"
+            );
+        }
     }
     #[test]
     fn double_negation() {

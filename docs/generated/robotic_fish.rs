@@ -29,7 +29,7 @@
 /// emitted after common-subexpression elimination):
 ///
 /// - `dynamics`: 49 → 48 → 45
-/// - `dynamics_jacobian`: 1465 → 110 → 67
+/// - `dynamics_jacobian`: 1465 → 107 → 58
 /// - `outputs`: 111 → 100 → 40
 /// - `outputs_jacobian`: 3633 → 974 → 126
 /// - `constraints`: 36 → 32 → 23
@@ -346,24 +346,21 @@ pub mod robotic_fish {
             let t2 = t1 * u - t0 * v;
             let t3 = t0 * u;
             let t4 = t1 * v;
-            let t5 = K_X / M_X;
-            let t6 = t5 * libm::fabs(u);
-            let t7 = K_FORCE * K_T;
-            let t8 = t7 / (2.0 * M_X);
-            let t9 = K_Y / M_Y;
-            let t10 = t9 * libm::fabs(v);
-            let t11 = t7 / (2.0 * M_Y);
-            let t12 = (M_Y - M_X) / LAMBDA_Z;
-            let t13 = t12 * u;
-            let t14 = K_TAU / LAMBDA_Z;
-            let t15 = t14 * libm::fabs(omega);
-            let t16 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
+            let t5 = K_X / M_X * libm::fabs(u);
+            let t6 = K_FORCE * K_T;
+            let t7 = t6 / (2.0 * M_X);
+            let t8 = K_Y / M_Y * libm::fabs(v);
+            let t9 = t6 / (2.0 * M_Y);
+            let t10 = (M_Y - M_X) / LAMBDA_Z;
+            let t11 = t10 * u;
+            let t12 = K_TAU / LAMBDA_Z * libm::fabs(omega);
+            let t13 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
             xdot[state::X] = t2;
             xdot[state::Y] = t3 + t4;
             xdot[state::PSI] = omega;
-            xdot[state::U] = v * omega - t6 * u + t8 * u1;
-            xdot[state::V] = -(u * omega) - t10 * v + t11 * u2;
-            xdot[state::OMEGA] = t13 * v - t15 * omega - t16 * u2;
+            xdot[state::U] = v * omega - t5 * u + t7 * u1;
+            xdot[state::V] = -(u * omega) - t8 * v + t9 * u2;
+            xdot[state::OMEGA] = t11 * v - t12 * omega - t13 * u2;
             jx[state::X][state::PSI] = -t3 - t4;
             jx[state::X][state::U] = t1;
             jx[state::X][state::V] = -t0;
@@ -371,22 +368,18 @@ pub mod robotic_fish {
             jx[state::Y][state::U] = t0;
             jx[state::Y][state::V] = t1;
             jx[state::PSI][state::OMEGA] = 1.0;
-            jx[state::U][state::U] = -(t5
-                * (if u > 0.0 { 1.0 } else if u < 0.0 { -1.0 } else { 0.0 }) * u + t6);
+            jx[state::U][state::U] = -(t5 + t5);
             jx[state::U][state::V] = omega;
             jx[state::U][state::OMEGA] = v;
             jx[state::V][state::U] = -omega;
-            jx[state::V][state::V] = -(t9
-                * (if v > 0.0 { 1.0 } else if v < 0.0 { -1.0 } else { 0.0 }) * v + t10);
+            jx[state::V][state::V] = -(t8 + t8);
             jx[state::V][state::OMEGA] = -u;
-            jx[state::OMEGA][state::U] = t12 * v;
-            jx[state::OMEGA][state::V] = t13;
-            jx[state::OMEGA][state::OMEGA] = -(t14
-                * (if omega > 0.0 { 1.0 } else if omega < 0.0 { -1.0 } else { 0.0 })
-                * omega + t15);
-            ju[state::U][input::U1] = t8;
-            ju[state::V][input::U2] = t11;
-            ju[state::OMEGA][input::U2] = -t16;
+            jx[state::OMEGA][state::U] = t10 * v;
+            jx[state::OMEGA][state::V] = t11;
+            jx[state::OMEGA][state::OMEGA] = -(t12 + t12);
+            ju[state::U][input::U1] = t7;
+            ju[state::V][input::U2] = t9;
+            ju[state::OMEGA][input::U2] = -t13;
         }
         /// `f` and its forward-mode tangents `da = ∂f/∂x · ta` and `db = ∂f/∂x · tb + ∂f/∂u` (the RK4 stage sensitivities), from the same tape as [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian): each row sums only over the 16 structural non-zeros of `∂f/∂x` (of 36), as straight-line code. The columns of `da` along the inert states `X`, `Y` (no derivative depends on them) are zero and not computed.
         fn dynamics_tangent(
@@ -406,24 +399,21 @@ pub mod robotic_fish {
             let t2 = t1 * u - t0 * v;
             let t3 = t0 * u;
             let t4 = t1 * v;
-            let t5 = K_X / M_X;
-            let t6 = t5 * libm::fabs(u);
-            let t7 = K_FORCE * K_T;
-            let t8 = t7 / (2.0 * M_X);
-            let t9 = K_Y / M_Y;
-            let t10 = t9 * libm::fabs(v);
-            let t11 = t7 / (2.0 * M_Y);
-            let t12 = (M_Y - M_X) / LAMBDA_Z;
-            let t13 = t12 * u;
-            let t14 = K_TAU / LAMBDA_Z;
-            let t15 = t14 * libm::fabs(omega);
-            let t16 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
+            let t5 = K_X / M_X * libm::fabs(u);
+            let t6 = K_FORCE * K_T;
+            let t7 = t6 / (2.0 * M_X);
+            let t8 = K_Y / M_Y * libm::fabs(v);
+            let t9 = t6 / (2.0 * M_Y);
+            let t10 = (M_Y - M_X) / LAMBDA_Z;
+            let t11 = t10 * u;
+            let t12 = K_TAU / LAMBDA_Z * libm::fabs(omega);
+            let t13 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
             xdot[state::X] = t2;
             xdot[state::Y] = t3 + t4;
             xdot[state::PSI] = omega;
-            xdot[state::U] = v * omega - t6 * u + t8 * u1;
-            xdot[state::V] = -(u * omega) - t10 * v + t11 * u2;
-            xdot[state::OMEGA] = t13 * v - t15 * omega - t16 * u2;
+            xdot[state::U] = v * omega - t5 * u + t7 * u1;
+            xdot[state::V] = -(u * omega) - t8 * v + t9 * u2;
+            xdot[state::OMEGA] = t11 * v - t12 * omega - t13 * u2;
             let jx_0_2 = -t3 - t4;
             let jx_0_3 = t1;
             let jx_0_4 = -t0;
@@ -431,22 +421,18 @@ pub mod robotic_fish {
             let jx_1_3 = t0;
             let jx_1_4 = t1;
             let jx_2_5 = 1.0;
-            let jx_3_3 = -(t5
-                * (if u > 0.0 { 1.0 } else if u < 0.0 { -1.0 } else { 0.0 }) * u + t6);
+            let jx_3_3 = -(t5 + t5);
             let jx_3_4 = omega;
             let jx_3_5 = v;
             let jx_4_3 = -omega;
-            let jx_4_4 = -(t9
-                * (if v > 0.0 { 1.0 } else if v < 0.0 { -1.0 } else { 0.0 }) * v + t10);
+            let jx_4_4 = -(t8 + t8);
             let jx_4_5 = -u;
-            let jx_5_3 = t12 * v;
-            let jx_5_4 = t13;
-            let jx_5_5 = -(t14
-                * (if omega > 0.0 { 1.0 } else if omega < 0.0 { -1.0 } else { 0.0 })
-                * omega + t15);
-            let ju_3_0 = t8;
-            let ju_4_1 = t11;
-            let ju_5_1 = -t16;
+            let jx_5_3 = t10 * v;
+            let jx_5_4 = t11;
+            let jx_5_5 = -(t12 + t12);
+            let ju_3_0 = t7;
+            let ju_4_1 = t9;
+            let ju_5_1 = -t13;
             const INERT: [bool; NX] = [true, true, false, false, false, false];
             da[state::X] = core::array::from_fn(|j| {
                 if INERT[j] {
@@ -550,26 +536,23 @@ pub mod robotic_fish {
                         let t2 = t1 * u - t0 * v;
                         let t3 = t0 * u;
                         let t4 = t1 * v;
-                        let t5 = K_X / M_X;
-                        let t6 = t5 * libm::fabs(u);
-                        let t7 = K_FORCE * K_T;
-                        let t8 = t7 / (2.0 * M_X);
-                        let t9 = K_Y / M_Y;
-                        let t10 = t9 * libm::fabs(v);
-                        let t11 = t7 / (2.0 * M_Y);
-                        let t12 = (M_Y - M_X) / LAMBDA_Z;
-                        let t13 = t12 * u;
-                        let t14 = K_TAU / LAMBDA_Z;
-                        let t15 = t14 * libm::fabs(omega);
-                        let t16 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
+                        let t5 = K_X / M_X * libm::fabs(u);
+                        let t6 = K_FORCE * K_T;
+                        let t7 = t6 / (2.0 * M_X);
+                        let t8 = K_Y / M_Y * libm::fabs(v);
+                        let t9 = t6 / (2.0 * M_Y);
+                        let t10 = (M_Y - M_X) / LAMBDA_Z;
+                        let t11 = t10 * u;
+                        let t12 = K_TAU / LAMBDA_Z * libm::fabs(omega);
+                        let t13 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
                         (
                             [
                                 t2,
                                 t3 + t4,
                                 omega,
-                                v * omega - t6 * u + t8 * u1,
-                                -(u * omega) - t10 * v + t11 * u2,
-                                t13 * v - t15 * omega - t16 * u2,
+                                v * omega - t5 * u + t7 * u1,
+                                -(u * omega) - t8 * v + t9 * u2,
+                                t11 * v - t12 * omega - t13 * u2,
                             ],
                             [
                                 -t3 - t4,
@@ -579,29 +562,18 @@ pub mod robotic_fish {
                                 t0,
                                 t1,
                                 1.0,
-                                -(t5
-                                    * (if u > 0.0 { 1.0 } else if u < 0.0 { -1.0 } else { 0.0 })
-                                    * u + t6),
+                                -(t5 + t5),
                                 omega,
                                 v,
                                 -omega,
-                                -(t9
-                                    * (if v > 0.0 { 1.0 } else if v < 0.0 { -1.0 } else { 0.0 })
-                                    * v + t10),
+                                -(t8 + t8),
                                 -u,
-                                t12 * v,
-                                t13,
-                                -(t14
-                                    * (if omega > 0.0 {
-                                        1.0
-                                    } else if omega < 0.0 {
-                                        -1.0
-                                    } else {
-                                        0.0
-                                    }) * omega + t15),
-                                t8,
+                                t10 * v,
                                 t11,
-                                -t16,
+                                -(t12 + t12),
+                                t7,
+                                t9,
+                                -t13,
                             ],
                         )
                     };
@@ -717,26 +689,23 @@ pub mod robotic_fish {
                         let t2 = t1 * u - t0 * v;
                         let t3 = t0 * u;
                         let t4 = t1 * v;
-                        let t5 = K_X / M_X;
-                        let t6 = t5 * libm::fabs(u);
-                        let t7 = K_FORCE * K_T;
-                        let t8 = t7 / (2.0 * M_X);
-                        let t9 = K_Y / M_Y;
-                        let t10 = t9 * libm::fabs(v);
-                        let t11 = t7 / (2.0 * M_Y);
-                        let t12 = (M_Y - M_X) / LAMBDA_Z;
-                        let t13 = t12 * u;
-                        let t14 = K_TAU / LAMBDA_Z;
-                        let t15 = t14 * libm::fabs(omega);
-                        let t16 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
+                        let t5 = K_X / M_X * libm::fabs(u);
+                        let t6 = K_FORCE * K_T;
+                        let t7 = t6 / (2.0 * M_X);
+                        let t8 = K_Y / M_Y * libm::fabs(v);
+                        let t9 = t6 / (2.0 * M_Y);
+                        let t10 = (M_Y - M_X) / LAMBDA_Z;
+                        let t11 = t10 * u;
+                        let t12 = K_TAU / LAMBDA_Z * libm::fabs(omega);
+                        let t13 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
                         (
                             [
                                 t2,
                                 t3 + t4,
                                 omega,
-                                v * omega - t6 * u + t8 * u1,
-                                -(u * omega) - t10 * v + t11 * u2,
-                                t13 * v - t15 * omega - t16 * u2,
+                                v * omega - t5 * u + t7 * u1,
+                                -(u * omega) - t8 * v + t9 * u2,
+                                t11 * v - t12 * omega - t13 * u2,
                             ],
                             [
                                 -t3 - t4,
@@ -746,29 +715,18 @@ pub mod robotic_fish {
                                 t0,
                                 t1,
                                 1.0,
-                                -(t5
-                                    * (if u > 0.0 { 1.0 } else if u < 0.0 { -1.0 } else { 0.0 })
-                                    * u + t6),
+                                -(t5 + t5),
                                 omega,
                                 v,
                                 -omega,
-                                -(t9
-                                    * (if v > 0.0 { 1.0 } else if v < 0.0 { -1.0 } else { 0.0 })
-                                    * v + t10),
+                                -(t8 + t8),
                                 -u,
-                                t12 * v,
-                                t13,
-                                -(t14
-                                    * (if omega > 0.0 {
-                                        1.0
-                                    } else if omega < 0.0 {
-                                        -1.0
-                                    } else {
-                                        0.0
-                                    }) * omega + t15),
-                                t8,
+                                t10 * v,
                                 t11,
-                                -t16,
+                                -(t12 + t12),
+                                t7,
+                                t9,
+                                -t13,
                             ],
                         )
                     };
@@ -897,26 +855,23 @@ pub mod robotic_fish {
                         let t2 = t1 * u - t0 * v;
                         let t3 = t0 * u;
                         let t4 = t1 * v;
-                        let t5 = K_X / M_X;
-                        let t6 = t5 * libm::fabs(u);
-                        let t7 = K_FORCE * K_T;
-                        let t8 = t7 / (2.0 * M_X);
-                        let t9 = K_Y / M_Y;
-                        let t10 = t9 * libm::fabs(v);
-                        let t11 = t7 / (2.0 * M_Y);
-                        let t12 = (M_Y - M_X) / LAMBDA_Z;
-                        let t13 = t12 * u;
-                        let t14 = K_TAU / LAMBDA_Z;
-                        let t15 = t14 * libm::fabs(omega);
-                        let t16 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
+                        let t5 = K_X / M_X * libm::fabs(u);
+                        let t6 = K_FORCE * K_T;
+                        let t7 = t6 / (2.0 * M_X);
+                        let t8 = K_Y / M_Y * libm::fabs(v);
+                        let t9 = t6 / (2.0 * M_Y);
+                        let t10 = (M_Y - M_X) / LAMBDA_Z;
+                        let t11 = t10 * u;
+                        let t12 = K_TAU / LAMBDA_Z * libm::fabs(omega);
+                        let t13 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
                         (
                             [
                                 t2,
                                 t3 + t4,
                                 omega,
-                                v * omega - t6 * u + t8 * u1,
-                                -(u * omega) - t10 * v + t11 * u2,
-                                t13 * v - t15 * omega - t16 * u2,
+                                v * omega - t5 * u + t7 * u1,
+                                -(u * omega) - t8 * v + t9 * u2,
+                                t11 * v - t12 * omega - t13 * u2,
                             ],
                             [
                                 -t3 - t4,
@@ -926,29 +881,18 @@ pub mod robotic_fish {
                                 t0,
                                 t1,
                                 1.0,
-                                -(t5
-                                    * (if u > 0.0 { 1.0 } else if u < 0.0 { -1.0 } else { 0.0 })
-                                    * u + t6),
+                                -(t5 + t5),
                                 omega,
                                 v,
                                 -omega,
-                                -(t9
-                                    * (if v > 0.0 { 1.0 } else if v < 0.0 { -1.0 } else { 0.0 })
-                                    * v + t10),
+                                -(t8 + t8),
                                 -u,
-                                t12 * v,
-                                t13,
-                                -(t14
-                                    * (if omega > 0.0 {
-                                        1.0
-                                    } else if omega < 0.0 {
-                                        -1.0
-                                    } else {
-                                        0.0
-                                    }) * omega + t15),
-                                t8,
+                                t10 * v,
                                 t11,
-                                -t16,
+                                -(t12 + t12),
+                                t7,
+                                t9,
+                                -t13,
                             ],
                         )
                     };
@@ -1077,26 +1021,23 @@ pub mod robotic_fish {
                         let t2 = t1 * u - t0 * v;
                         let t3 = t0 * u;
                         let t4 = t1 * v;
-                        let t5 = K_X / M_X;
-                        let t6 = t5 * libm::fabs(u);
-                        let t7 = K_FORCE * K_T;
-                        let t8 = t7 / (2.0 * M_X);
-                        let t9 = K_Y / M_Y;
-                        let t10 = t9 * libm::fabs(v);
-                        let t11 = t7 / (2.0 * M_Y);
-                        let t12 = (M_Y - M_X) / LAMBDA_Z;
-                        let t13 = t12 * u;
-                        let t14 = K_TAU / LAMBDA_Z;
-                        let t15 = t14 * libm::fabs(omega);
-                        let t16 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
+                        let t5 = K_X / M_X * libm::fabs(u);
+                        let t6 = K_FORCE * K_T;
+                        let t7 = t6 / (2.0 * M_X);
+                        let t8 = K_Y / M_Y * libm::fabs(v);
+                        let t9 = t6 / (2.0 * M_Y);
+                        let t10 = (M_Y - M_X) / LAMBDA_Z;
+                        let t11 = t10 * u;
+                        let t12 = K_TAU / LAMBDA_Z * libm::fabs(omega);
+                        let t13 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
                         (
                             [
                                 t2,
                                 t3 + t4,
                                 omega,
-                                v * omega - t6 * u + t8 * u1,
-                                -(u * omega) - t10 * v + t11 * u2,
-                                t13 * v - t15 * omega - t16 * u2,
+                                v * omega - t5 * u + t7 * u1,
+                                -(u * omega) - t8 * v + t9 * u2,
+                                t11 * v - t12 * omega - t13 * u2,
                             ],
                             [
                                 -t3 - t4,
@@ -1106,29 +1047,18 @@ pub mod robotic_fish {
                                 t0,
                                 t1,
                                 1.0,
-                                -(t5
-                                    * (if u > 0.0 { 1.0 } else if u < 0.0 { -1.0 } else { 0.0 })
-                                    * u + t6),
+                                -(t5 + t5),
                                 omega,
                                 v,
                                 -omega,
-                                -(t9
-                                    * (if v > 0.0 { 1.0 } else if v < 0.0 { -1.0 } else { 0.0 })
-                                    * v + t10),
+                                -(t8 + t8),
                                 -u,
-                                t12 * v,
-                                t13,
-                                -(t14
-                                    * (if omega > 0.0 {
-                                        1.0
-                                    } else if omega < 0.0 {
-                                        -1.0
-                                    } else {
-                                        0.0
-                                    }) * omega + t15),
-                                t8,
+                                t10 * v,
                                 t11,
-                                -t16,
+                                -(t12 + t12),
+                                t7,
+                                t9,
+                                -t13,
                             ],
                         )
                     };
