@@ -855,8 +855,11 @@ where
                     }
                 }
                 let two_w = 2.0 * weight;
-                for a in 0..ncols {
-                    self.grad[a] += two_w * y[i] * row[a];
+                // All NW entries (a fixed trip count): beyond `ncols` the row is zero and the
+                // gradient still +0, and +0 + (±0) = +0, so no value changes.
+                let gy = two_w * y[i];
+                for a in 0..NW {
+                    self.grad[a] += gy * row[a];
                 }
                 if let (Some(r), Some(t)) = (rows.get_mut(nr), tws.get_mut(nr)) {
                     *r = row;
