@@ -1521,7 +1521,7 @@ pub mod robotic_fish {
         ) {
             let mut hxx = [[0.0; NX]; NX];
             let [_, _, psi, u, v, omega] = *x;
-            let (t0, t1) = libm::sincos(psi);
+            let (t0, t1) = tsov_runtime::math::sincos(psi);
             let t2 = -t0;
             let t3 = K_X / M_X
                 * (if u > 0.0 { 1.0 } else if u < 0.0 { -1.0 } else { 0.0 });

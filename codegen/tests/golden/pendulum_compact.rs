@@ -208,7 +208,7 @@ pub mod pendulum {
             let [tau] = *u;
             let [theta, omega] = *x;
             let t0 = G / L;
-            let (t1, t2) = libm::sincos(theta);
+            let (t1, t2) = tsov_runtime::math::sincos(theta);
             xdot[state::THETA] = omega;
             xdot[state::OMEGA] = -(t0 * t1) - C * omega + tau / J;
             jx[state::THETA][state::OMEGA] = 1.0;
@@ -231,7 +231,7 @@ pub mod pendulum {
             let [tau] = *u;
             let [theta, omega] = *x;
             let t0 = G / L;
-            let (t1, t2) = libm::sincos(theta);
+            let (t1, t2) = tsov_runtime::math::sincos(theta);
             xdot[state::THETA] = omega;
             xdot[state::OMEGA] = -(t0 * t1) - C * omega + tau / J;
             let jx_0_1 = 1.0;
@@ -257,7 +257,7 @@ pub mod pendulum {
         fn outputs(&self, x: &[f64; NX], p: &[f64; NP], y: &mut [f64; NY]) {
             let [theta, omega] = *x;
             let [theta_ref, _] = *p;
-            let (t0, t1) = libm::sincos(theta);
+            let (t0, t1) = tsov_runtime::math::sincos(theta);
             let t2 = theta - theta_ref;
             let e = libm::atan2(libm::sin(t2), libm::cos(t2));
             let rate = libm::fmin(libm::fmax(omega, -1.0), 1.0);
@@ -280,7 +280,7 @@ pub mod pendulum {
         ) {
             let [theta, omega] = *x;
             let [theta_ref, _] = *p;
-            let (t0, t1) = libm::sincos(theta);
+            let (t0, t1) = tsov_runtime::math::sincos(theta);
             let t2 = theta - theta_ref;
             let e = libm::atan2(libm::sin(t2), libm::cos(t2));
             let t3 = libm::fmax(omega, -1.0);
@@ -342,7 +342,7 @@ pub mod pendulum {
             jh: &mut [[f64; NX]; NH],
         ) {
             let [theta, omega] = *x;
-            let (t0, t1) = libm::sincos(theta);
+            let (t0, t1) = tsov_runtime::math::sincos(theta);
             let bx = L * t0;
             let by = -(L * t1);
             h[constraint::RATE_LIMIT] = omega;
