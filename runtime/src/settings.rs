@@ -116,12 +116,11 @@ impl Default for Settings {
             // (default spec) and 10 % (paper spec) fewer instructions per step.
             exact_hessian: true,
             newton_warm_start: false,
-            // Measured (PERFORMANCE.md, "Fewer, cheaper iterations"): once the exact Hessian
-            // costs ≈ 3 linearisations (the generated stage congruence), switching to Newton
-            // after a Gauss–Newton step below 1e-3 saves 1.5 % (default spec) and 0.7 %
-            // (paper spec) instructions per step, same closed loops (max |Δu| 5.5e-7);
-            // 3e-3 saved 3.0 % on the default spec but moved its final distance by 1e-7.
-            tol_newton_local: 1e-3,
+            // Measured (PERFORMANCE.md, "Fewer, cheaper iterations"): 1e-3 saves 1.5 % (default
+            // spec) and 0.7 % (paper spec) instructions on the 320-step workload with the same
+            // statuses, but on the 800-step bench it moves the paper closed loop (772 → 762
+            // solved steps, final distance 2.6417 → 2.6407 m), so it stays off.
+            tol_newton_local: 0.0,
             warm_reuse: true,
             reuse_hessian: true,
             // A difference Hessian costs 2·NW linearisations; a step that contracts by 0.25
