@@ -533,6 +533,22 @@ impl<'a> Emitter<'a> {
         (ts, body.reads)
     }
 
+    /// The inert states: those no derivative depends on, i.e. whose column of `∂f/∂x` is
+    /// structurally zero (`Model::INERT_STATES`; the tangent, fused and Hessian kernels skip
+    /// their columns).
+    fn inert_states(&self) -> Vec<bool> {
+        (0..self.spec.states.len())
+            .map(|j| {
+                !self
+                    .low
+                    .dynamics_jacobian
+                    .roots
+                    .iter()
+                    .any(|(t, _)| matches!(*t, Target::Jx(_, m) if m == j))
+            })
+            .collect()
+    }
+
     /// Whether some spec name (state, input, parameter, `let` or output) starts with `pre`: the
     /// emitters pick their local-variable prefixes so that they never shadow a spec name.
     fn name_taken(&self, pre: &str) -> bool {
@@ -587,9 +603,7 @@ impl<'a> Emitter<'a> {
         let (ta, tb, da, db) = (self.a("ta"), self.a("tb"), self.a("da"), self.a("db"));
         // Columns of `da` along inert states (no derivative depends on them) are f_x e_j = 0:
         // written as zeros, not computed (`Model::INERT_STATES`; the integrator skips them).
-        let inert: Vec<bool> = (0..nx)
-            .map(|j| !fx.iter().any(|row| row.iter().any(|(m, _)| *m == j)))
-            .collect();
+        let inert = self.inert_states();
         // Only when some row has a product to skip (else the constant would be unused).
         let any_inert = inert.iter().any(|&b| b) && fx.iter().any(|row| !row.is_empty());
         if any_inert {
@@ -864,16 +878,7 @@ impl<'a> Emitter<'a> {
             }
         }
         let has = |a: usize, b: usize| nz.contains(&(a.min(b), a.max(b)));
-        let inert: Vec<bool> = (0..nx)
-            .map(|j| {
-                !self
-                    .low
-                    .dynamics_jacobian
-                    .roots
-                    .iter()
-                    .any(|(t, _)| matches!(*t, Target::Jx(_, m) if m == j))
-            })
-            .collect();
+        let inert = self.inert_states();
         let st = |i: usize| self.index("state", &s.states[i].name);
         let inp = |i: usize| self.index("input", &s.inputs[i].name);
         let (hxx, hxu, huu) = (self.a("hxx"), self.a("hxu"), self.a("huu"));
@@ -1097,9 +1102,7 @@ impl<'a> Emitter<'a> {
             l("sub"),
             l("col"),
         );
-        let inert: Vec<bool> = (0..nx)
-            .map(|j| !fx.iter().any(|row| row.iter().any(|(m, _)| *m == j)))
-            .collect();
+        let inert = self.inert_states();
         // Compact columns: the non-inert states, then the inputs.
         let mut col_x: Vec<Option<usize>> = vec![None; nx];
         let mut nc = 0usize;
@@ -1448,15 +1451,7 @@ impl<'a> Emitter<'a> {
             None => quote!(None),
         };
 
-        // States no derivative depends on (their column of ∂f/∂x is structurally zero).
-        let inert = (0..s.states.len()).map(|j| {
-            !self
-                .low
-                .dynamics_jacobian
-                .roots
-                .iter()
-                .any(|(t, _)| matches!(t, Target::Jx(_, m) if *m == j))
-        });
+        let inert = self.inert_states();
 
         let (x, u, p) = ("x", "u", "p");
         let (dyn_body, r) = self.assigning_body(&self.low.dynamics);
