@@ -188,6 +188,15 @@ fn make_controller(config: Config) -> Result<Box<dyn BenchController>, CliError>
                 .named(name)
                 .map_err(unknown)?,
         ),
+        // The beat model's state carries the beat phase; the bench's closed loops and PANOC
+        // comparison are written for the six-state fish.
+        Config::Beat => {
+            return Err(CliError::Usage(
+                "`bench` measures the `paper` and `default` configurations; the `beat` \
+                 configuration is measured by `sweep --config beat --plant periodic`"
+                    .into(),
+            ));
+        }
     })
 }
 

@@ -92,13 +92,15 @@ pub enum SolverKind {
     Reference,
 }
 
-/// `--config paper|default`.
+/// `--config paper|default|beat`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum ConfigArg {
     /// The paper-faithful problem.
     Paper,
     /// The configuration a user gets without asking.
     Default,
+    /// The default TSOV on the periodic tail-beat model (for `--plant periodic`).
+    Beat,
 }
 
 impl From<ConfigArg> for Config {
@@ -106,6 +108,7 @@ impl From<ConfigArg> for Config {
         match c {
             ConfigArg::Paper => Config::Paper,
             ConfigArg::Default => Config::Default,
+            ConfigArg::Beat => Config::Beat,
         }
     }
 }

@@ -2210,7 +2210,13 @@ impl<'a> Emitter<'a> {
         ));
         quote! {
             #mdoc
-            #[allow(non_snake_case, clippy::neg_cmp_op_on_partial_ord, clippy::excessive_precision)]
+            #[allow(
+                non_snake_case,
+                clippy::neg_cmp_op_on_partial_ord,
+                clippy::excessive_precision,
+                // Spec constants are the author's literals (2π or 1/√2 written out).
+                clippy::approx_constant
+            )]
             pub mod #m {
                 #(#dims)*
                 /// Decision variables of the condensed problem: `NU * TC` free inputs.

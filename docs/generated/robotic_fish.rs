@@ -35,7 +35,12 @@
 /// - `constraints`: 36 → 32 → 23
 /// - `constraints_jacobian`: 1392 → 220 → 57
 /// - `output_rates`: 3888 → 993 → 171
-#[allow(non_snake_case, clippy::neg_cmp_op_on_partial_ord, clippy::excessive_precision)]
+#[allow(
+    non_snake_case,
+    clippy::neg_cmp_op_on_partial_ord,
+    clippy::excessive_precision,
+    clippy::approx_constant
+)]
 pub mod robotic_fish {
     /// Number of states `x`.
     pub const NX: usize = 6;

@@ -15,6 +15,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 use tsov_generated::robotic_fish as fish;
+use tsov_generated::robotic_fish_beat as fish_beat;
 use tsov_generated::robotic_fish_default as fish_default;
 use tsov_runtime::reference::{self, ReferenceSettings, ReferenceStatus};
 use tsov_runtime::{Controller, Model, ParamError, Step, StepError};
@@ -29,7 +30,11 @@ pub type FishController = fish::Controller;
 /// The generated default-configuration fish controller (`robotic_fish_default.nmpc`).
 pub type DefaultFishController = fish_default::Controller;
 
-/// Controllers of the default spec (the others come from the paper spec).
+/// The generated beat-configuration fish controller (`robotic_fish_beat.nmpc`: the default
+/// cost on the periodic tail-beat model, state of 7 with the beat phase last).
+pub type BeatFishController = fish_beat::Controller;
+
+/// Controllers of the default and beat specs (the others come from the paper spec).
 pub const DEFAULT_SPEC_CONTROLLERS: [&str; 2] = ["tsov", "tsov_pose"];
 
 /// What the closed loop needs from a generated fish controller (state of 6, 2 inputs),
@@ -42,8 +47,8 @@ pub trait FishNmpc: Send {
     fn set_target(&mut self, x: f64, y: f64) -> Result<(), ParamError>;
     /// Sets a parameter by name.
     fn set_param_named(&mut self, name: &str, value: f64) -> Result<(), ParamError>;
-    /// One control period.
-    fn step(&mut self, x: &[f64; 6]) -> Result<Step<2>, StepError>;
+    /// One control period from the measured state `x` at plant time `t` (s).
+    fn step(&mut self, t: f64, x: &[f64; 6]) -> Result<Step<2>, StepError>;
     /// The current mode's name.
     fn mode_name(&self) -> &'static str;
     /// The predicted state one control period after the last solve's initial state.
@@ -74,7 +79,7 @@ where
     fn set_param_named(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
         Controller::set_param_named(self, name, value)
     }
-    fn step(&mut self, x: &[f64; 6]) -> Result<Step<2>, StepError> {
+    fn step(&mut self, _t: f64, x: &[f64; 6]) -> Result<Step<2>, StepError> {
         Controller::step(self, x)
     }
     fn mode_name(&self) -> &'static str {
@@ -82,6 +87,112 @@ where
     }
     fn predicted_next(&self) -> Option<[f64; 6]> {
         self.state_at(1).copied()
+    }
+}
+
+/// The beat phase `theta` of a spec whose state is the fish's six followed by the tail-beat
+/// phase (`robotic_fish_beat.nmpc`) at plant time `t`: the periodic plant's beat runs as
+/// `alpha0 + alphaA sin(omega t + phase)` ([`crate::periodic::TailBeatMap`]), so this is
+/// `omega t + phase`, reduced to `[0, 2 pi)` (the model uses `sin(theta)` only).
+pub fn beat_phase(t: f64) -> f64 {
+    let map = crate::periodic::TailBeatMap::default();
+    (map.omega * t + map.phase).rem_euclid(2.0 * std::f64::consts::PI)
+}
+
+/// The paper's averaged inputs `(u1, u2)` of the beat spec's inputs `(s, b)`
+/// (`robotic_fish_beat.nmpc`: `s = alpha_A omega_a`, `alpha_0 = b g(s)`), by the paper's
+/// definitions below (4): `u1 = s^2 (1 - alpha_0^2/2 - s^2/(8 omega_a^2))`,
+/// `u2 = s^2 alpha_0`. The periodic plant inverts them back to the same beat
+/// ([`crate::periodic::TailBeatMap::beat`]).
+pub fn beat_inputs(w: [f64; 2]) -> [f64; 2] {
+    let [s, b] = w;
+    let omega = crate::periodic::TailBeatMap::default().omega;
+    let s2 = s * s;
+    let g = 1.0
+        / ((1.0_f64 / 1.41).powi(8) + (5.0 * s2).powi(8))
+            .sqrt()
+            .sqrt()
+            .sqrt();
+    let alpha0 = b * g;
+    [
+        s2 * (1.0 - 0.5 * alpha0 * alpha0 - s2 / (8.0 * omega * omega)),
+        s2 * alpha0,
+    ]
+}
+
+/// The multi-start seeds of the beat controller, `(s, b)` held over every move: thrust
+/// straight, and the twist-braking beats to either side.
+const BEAT_SEEDS: [[f64; 2]; 3] = [[0.5, 0.0], [0.3, 1.0], [0.3, -1.0]];
+
+/// Below this beat `s` on the first move the warm-started solution is near "no beat", where
+/// the cost is flat to first order in `s`, and the seeds are tried.
+const BEAT_STUCK: f64 = 0.05;
+
+/// A controller whose model carries the tail-beat phase as a seventh state and whose inputs
+/// are the beat `(s, b)` (`robotic_fish_beat.nmpc`): the closed loop measures the fish's six
+/// states, the phase is the plant's clock ([`beat_phase`]), and the input returned is the
+/// paper's `(u1, u2)` of that beat ([`beat_inputs`]).
+impl<
+    M,
+    const NP: usize,
+    const NY: usize,
+    const NH: usize,
+    const N: usize,
+    const TC: usize,
+    const NW: usize,
+    const NZ: usize,
+    const NG: usize,
+    const NR: usize,
+> FishNmpc for Controller<M, 7, 2, NP, NY, NH, N, TC, NW, NZ, NG, NR>
+where
+    M: Model<7, 2, NP, NY, NH> + Send + Clone,
+{
+    fn reset(&mut self) {
+        Controller::reset(self);
+    }
+    fn set_target(&mut self, x: f64, y: f64) -> Result<(), ParamError> {
+        Controller::set_target(self, x, y)
+    }
+    fn set_param_named(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
+        Controller::set_param_named(self, name, value)
+    }
+    fn step(&mut self, t: f64, x: &[f64; 6]) -> Result<Step<2>, StepError> {
+        let [a, b, c, d, e, f] = *x;
+        let x7 = [a, b, c, d, e, f, beat_phase(t)];
+        // Multi-start: the warm start, and constant beats that thrust or twist-brake; the
+        // lowest predicted cost wins (at "no beat" every action is second order in s).
+        let mut best = self.clone();
+        let mut step = Controller::step(&mut best, &x7)?;
+        if step.u[0] >= BEAT_STUCK {
+            *self = best;
+            step.u = beat_inputs(step.u);
+            return Ok(step);
+        }
+        for seed in BEAT_SEEDS {
+            let mut c = self.clone();
+            let mut w = [0.0; NW];
+            for (i, v) in w.iter_mut().enumerate() {
+                *v = seed[i % 2];
+            }
+            c.set_controls(&w);
+            if let Ok(s) = Controller::step(&mut c, &x7)
+                && s.cost < step.cost
+            {
+                step = s;
+                best = c;
+            }
+        }
+        *self = best;
+        // The spec's inputs are the beat; the plant takes the paper's (u1, u2).
+        step.u = beat_inputs(step.u);
+        Ok(step)
+    }
+    fn mode_name(&self) -> &'static str {
+        Controller::mode_name(self)
+    }
+    fn predicted_next(&self) -> Option<[f64; 6]> {
+        self.state_at(1)
+            .map(|s| [s[0], s[1], s[2], s[3], s[4], s[5]])
     }
 }
 
@@ -100,24 +211,29 @@ pub enum Config {
     /// The configuration a user gets without asking.
     #[default]
     Default,
+    /// The default configuration's TSOV on a prediction model that beats its tail
+    /// (`robotic_fish_beat.nmpc`), for the periodic plant.
+    Beat,
 }
 
 impl Config {
-    /// `paper` or `default`.
+    /// `paper`, `default` or `beat`.
     pub fn name(self) -> &'static str {
         match self {
             Config::Paper => "paper",
             Config::Default => "default",
+            Config::Beat => "beat",
         }
     }
 
-    /// Parses `paper` or `default`.
+    /// Parses `paper`, `default` or `beat`.
     pub fn parse(s: &str) -> Result<Self, NmpcError> {
         match s {
             "paper" => Ok(Config::Paper),
             "default" => Ok(Config::Default),
+            "beat" => Ok(Config::Beat),
             other => Err(NmpcError(format!(
-                "unknown configuration `{other}` (expected `paper` or `default`)"
+                "unknown configuration `{other}` (expected `paper`, `default` or `beat`)"
             ))),
         }
     }
@@ -127,14 +243,17 @@ impl Config {
         match self {
             Config::Paper => fish::SPEC_PATH,
             Config::Default => fish_default::SPEC_PATH,
+            Config::Beat => fish_beat::SPEC_PATH,
         }
     }
 
-    /// The spec file that defines controller `name` in this configuration: the default spec
-    /// defines only [`DEFAULT_SPEC_CONTROLLERS`]; the paper's baselines stay in the paper spec.
+    /// The spec file that defines controller `name` in this configuration: the default and
+    /// beat specs define only [`DEFAULT_SPEC_CONTROLLERS`]; the paper's baselines stay in the
+    /// paper spec.
     pub fn spec_path_for(self, name: &str) -> &'static str {
         match self {
             Config::Default if DEFAULT_SPEC_CONTROLLERS.contains(&name) => fish_default::SPEC_PATH,
+            Config::Beat if DEFAULT_SPEC_CONTROLLERS.contains(&name) => fish_beat::SPEC_PATH,
             _ => fish::SPEC_PATH,
         }
     }
@@ -209,10 +328,24 @@ pub fn build_default(name: &str) -> Result<DefaultFishController, NmpcError> {
         .map_err(|e| NmpcError(e.to_string()))
 }
 
+/// Builds controller `name` of the beat spec (`robotic_fish_beat.nmpc`) with
+/// [`default_settings`].
+pub fn build_beat(name: &str) -> Result<BeatFishController, NmpcError> {
+    BeatFishController::new()
+        .named(name)
+        .map_err(|_| unknown_controller(name))?
+        .with_settings(default_settings())
+        .map_err(|e| NmpcError(e.to_string()))
+}
+
 /// Builds controller `name` of `config` behind the object-safe [`FishNmpc`] view.
 pub fn build_dyn(name: &str, config: Config) -> Result<Box<dyn FishNmpc>, NmpcError> {
-    if config.spec_path_for(name) == fish_default::SPEC_PATH {
+    let path = config.spec_path_for(name);
+    if path == fish_default::SPEC_PATH {
         Ok(Box::new(build_default(name)?))
+    } else if path == fish_beat::SPEC_PATH {
+        // The beat controller's workspace is large (16 substeps per interval): box it.
+        Ok(Box::new(build_beat(name)?))
     } else {
         Ok(Box::new(build_generated(name, config)?))
     }
@@ -303,7 +436,7 @@ impl FeedbackController for GeneratedNmpc {
         let _ = self.inner.set_target(x, y);
     }
 
-    fn control(&mut self, _t: f64, x: &[f64; 6]) -> ControlDecision {
+    fn control(&mut self, t: f64, x: &[f64; 6]) -> ControlDecision {
         let start = Instant::now();
         if let Some(e) = &mut self.estimator
             && let Some(p) = e.predicted
@@ -317,7 +450,7 @@ impl FeedbackController for GeneratedNmpc {
             let _ = self.inner.set_param_named("c_X", e.estimate[0]);
             let _ = self.inner.set_param_named("c_Y", e.estimate[1]);
         }
-        let result = self.inner.step(x);
+        let result = self.inner.step(t, x);
         if let Some(e) = &mut self.estimator {
             e.predicted = self.inner.predicted_next().map(|s| [s[0], s[1]]);
         }

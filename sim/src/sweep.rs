@@ -255,6 +255,9 @@ pub struct SweepSummary {
     pub successes: usize,
     /// `successes / cases`.
     pub success_rate: f64,
+    /// Cases that arrive at some time ([`CaseResult::time_to_arrive_s`] is `Some`), whether or
+    /// not they are still there at the end: on the periodic plant the two differ.
+    pub arrivals: usize,
     /// Over all control steps of all cases: the fraction ending `Solved`.
     pub solved_fraction: f64,
     /// Median terminal error (m).
@@ -456,6 +459,7 @@ pub fn summarise(results: &[CaseResult], wall_time_s: f64) -> SweepSummary {
         cases: n,
         successes,
         success_rate: successes as f64 / n.max(1) as f64,
+        arrivals: arrive.len(),
         solved_fraction: solved / steps.max(1) as f64,
         median_terminal_error_m: quantile(errs.clone(), 0.5).unwrap_or(f64::NAN),
         p95_terminal_error_m: quantile(errs.clone(), 0.95).unwrap_or(f64::NAN),

@@ -32,7 +32,12 @@
 /// - `constraints`: 0 → 0 → 0
 /// - `constraints_jacobian`: 0 → 0 → 0
 /// - `output_rates`: 2 → 0 → 0
-#[allow(non_snake_case, clippy::neg_cmp_op_on_partial_ord, clippy::excessive_precision)]
+#[allow(
+    non_snake_case,
+    clippy::neg_cmp_op_on_partial_ord,
+    clippy::excessive_precision,
+    clippy::approx_constant
+)]
 pub mod minimal {
     /// Number of states `x`.
     pub const NX: usize = 1;

@@ -34,7 +34,12 @@
 /// - `constraints`: 3 → 3 → 3
 /// - `constraints_jacobian`: 21 → 5 → 5
 /// - `output_rates`: 152 → 28 → 20
-#[allow(non_snake_case, clippy::neg_cmp_op_on_partial_ord, clippy::excessive_precision)]
+#[allow(
+    non_snake_case,
+    clippy::neg_cmp_op_on_partial_ord,
+    clippy::excessive_precision,
+    clippy::approx_constant
+)]
 pub mod pendulum {
     /// Number of states `x`.
     pub const NX: usize = 2;

@@ -1,0 +1,136 @@
+//! Issue 5, periodic plant: the beat configuration (`model-spec/specs/robotic_fish_beat.nmpc`)
+//! predicts with the periodic plant's own dynamics. Pinned here: its generated model equals the
+//! plant's right-hand side (the spec, the input map `beat_inputs` and the plant's inversion
+//! agree), every input of its box is an input of the paper's box, and on the periodic plant it
+//! makes the fish arrive where the averaged-model controller never does.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use tsov_generated::robotic_fish_beat as beat;
+use tsov_runtime::model::Model;
+use tsov_sim::experiments::PlantKind;
+use tsov_sim::nmpc::{self, Config, beat_inputs, beat_phase};
+use tsov_sim::periodic::{PeriodicPlant, TailBeatMap};
+use tsov_sim::{RunSummary, WaterCurrent, run_closed_loop};
+
+fn params() -> [f64; beat::NP] {
+    <beat::Model as Model<7, 2, { beat::NP }, { beat::NY }, { beat::NH }>>::DEFAULT_PARAMS
+}
+
+/// The spec's largest beat `s`.
+fn s_max() -> f64 {
+    <beat::Model as Model<7, 2, { beat::NP }, { beat::NY }, { beat::NH }>>::U_HI[0]
+}
+
+/// Over the spec's input box, `beat_inputs` lands in the paper's box `0 <= u1 <= 0.5`,
+/// `|u2| <= 0.2`, and the plant's inversion gives back the spec's beat: `alpha_A = s/omega`
+/// and the bias that makes `u2 = s^2 alpha_0`.
+#[test]
+fn beat_inputs_are_in_the_paper_box_and_invert_exactly() {
+    let map = TailBeatMap::default();
+    for i in 0..=40 {
+        for j in 0..=40 {
+            let s = s_max() * f64::from(i) / 40.0;
+            let b = -1.0 + 2.0 * f64::from(j) / 40.0;
+            let u = beat_inputs([s, b]);
+            assert!(
+                (0.0..=0.5).contains(&u[0]) && u[1].abs() <= 0.2,
+                "(s, b) = ({s}, {b}) gives {u:?}"
+            );
+            let beat = map.beat(u);
+            if s > 0.0 {
+                assert!(
+                    (beat.amplitude - s / map.omega).abs() < 1e-12,
+                    "(s, b) = ({s}, {b}): amplitude {} against {}",
+                    beat.amplitude,
+                    s / map.omega
+                );
+                assert!(
+                    (beat.alpha0 * s * s - u[1]).abs() < 1e-12,
+                    "(s, b) = ({s}, {b}): bias {}",
+                    beat.alpha0
+                );
+                assert_eq!(
+                    beat.averaged_inputs().map(|v| (v * 1e9).round()),
+                    u.map(|v| (v * 1e9).round())
+                );
+            }
+        }
+    }
+}
+
+/// The generated beat model's right-hand side equals the periodic plant's at 500 seeded
+/// points (state, phase, input), to rounding.
+#[test]
+fn generated_beat_model_is_the_periodic_plant() {
+    let seed = 5;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let model = beat::Model;
+    let p = params();
+    let map = TailBeatMap::default();
+    for k in 0..500 {
+        let x6 = [
+            rng.random_range(-5.0..5.0),
+            rng.random_range(-5.0..5.0),
+            rng.random_range(-4.0..4.0),
+            rng.random_range(-0.05..0.2),
+            rng.random_range(-0.05..0.05),
+            rng.random_range(-0.3..0.3),
+        ];
+        let t: f64 = rng.random_range(0.0..100.0);
+        let w = [rng.random_range(0.0..s_max()), rng.random_range(-1.0..1.0)];
+        let x7 = [x6[0], x6[1], x6[2], x6[3], x6[4], x6[5], beat_phase(t)];
+        let mut f = [0.0; 7];
+        model.dynamics(&x7, &w, &p, &mut f);
+        let beat = map.beat(beat_inputs(w));
+        let g = PeriodicPlant::rhs(t, &x6, &beat, WaterCurrent::default());
+        for i in 0..6 {
+            let scale = 1.0 + g[i].abs();
+            assert!(
+                (f[i] - g[i]).abs() < 1e-9 * scale,
+                "seed {seed}, point {k}, component {i}: model {} plant {} (x {x6:?}, t {t}, w {w:?})",
+                f[i],
+                g[i]
+            );
+        }
+        assert!((f[6] - map.omega).abs() < 1e-12);
+    }
+}
+
+fn run(config: Config, target: [f64; 2], duration: f64) -> RunSummary {
+    let factory = nmpc::factory("tsov", config).unwrap();
+    let mut c = factory.build();
+    let mut plant = PlantKind::Periodic.make(WaterCurrent::default());
+    run_closed_loop(
+        c.as_mut(),
+        plant.as_mut(),
+        target,
+        [0.0; 6],
+        duration,
+        1.0,
+        0.0,
+        0,
+    )
+    .summary
+}
+
+/// On the periodic plant, target (4, 0) from rest, 300 s: the beat configuration arrives
+/// (first within 5 cm below 1 cm/s) at the measured 180 s; the default configuration, whose
+/// averaged model turns and cruises faster than this fish, never arrives. Neither stops there
+/// (the periodic fish cannot brake: docs/faithful-limits.md 4.3), so neither is a success.
+#[test]
+fn beat_config_arrives_on_the_periodic_plant() {
+    let b = run(Config::Beat, [4.0, 0.0], 300.0);
+    let arrive = b.time_to_arrive_s.expect("the beat configuration arrives");
+    assert!(
+        (170.0..=190.0).contains(&arrive),
+        "beat arrival at {arrive} s"
+    );
+    assert!(
+        b.converged_fraction > 0.95,
+        "converged {}",
+        b.converged_fraction
+    );
+    let d = run(Config::Default, [4.0, 0.0], 300.0);
+    assert_eq!(d.time_to_arrive_s, None, "default: {d:?}");
+}
