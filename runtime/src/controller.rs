@@ -1443,8 +1443,20 @@ where
                     && hard <= self.settings.tol_ineq
                 {
                     trace!(
-                        "TRACE end iter={} test=floor step={:.3e} stat={:.3e} pred={:.3e}",
-                        iter, step_norm, info.res_stat, predicted
+                        "TRACE end iter={} test=floor step={:.3e} stat={:.3e} pred={:.3e} hess={}",
+                        iter,
+                        step_norm,
+                        info.res_stat,
+                        predicted,
+                        if !newton {
+                            "gn"
+                        } else if reused {
+                            "reused"
+                        } else if fell_back {
+                            "fellback"
+                        } else {
+                            "fresh"
+                        }
                     );
                     info.status = SqpStatus::Solved;
                     break;

@@ -425,6 +425,9 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
             self.z = [0.0; N];
             return QpStatus::Infeasible;
         }
+        if self.prev_nact > 0 && self.solve_on_previous_set(settings) {
+            return QpStatus::Solved;
+        }
         if !self.factor() {
             self.z = [0.0; N];
             return QpStatus::NotConvex;
@@ -577,6 +580,172 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
                 self.drop_constraint(drop_at);
             }
         }
+    }
+
+    /// The warm start's shortcut: when the previous active set holds bounds only, the
+    /// minimiser with exactly those bounds active is one Cholesky solve of the free block, and
+    /// when it is primal feasible (every other constraint within `tol_feas`, the test of the
+    /// dual method's own termination) and dual feasible (every multiplier `≥ 0`) it is the QP's
+    /// unique solution, which the dual method would only rebuild by re-adding the same
+    /// constraints one Givens-updated step at a time (in the SQP's late iterations and in
+    /// RTI the set rarely changes). `false` leaves `z`, the active set and the multipliers
+    /// unspecified, and the caller runs the dual method from scratch.
+    ///
+    /// The Cholesky runs over the whole coupled block (free variables first, then the fixed
+    /// ones), so `H` itself, not only its free block, must be positive definite: a `NotConvex`
+    /// problem never gets a `Solved` here. Separable variables are diagonal, as in
+    /// [`DenseQp::factor`].
+    fn solve_on_previous_set(&mut self, settings: &QpSettings) -> bool {
+        let q = self.prev_nact;
+        if q > N {
+            return false;
+        }
+        // fixed[i]: the bound value of variable i in the previous set (a row there, or both
+        // bounds of one variable, falls back to the dual method).
+        let mut fixed: [Option<f64>; N] = [None; N];
+        for &id in self.prev_active.iter().take(q) {
+            if id >= 2 * N {
+                return false;
+            }
+            let i = id % N;
+            let Some(b) = self.bound(id) else {
+                return false;
+            };
+            if fixed[i].is_some() {
+                return false;
+            }
+            // The stored bound value itself (`bound` negates an upper bound).
+            fixed[i] = Some(if id < N { b } else { -b });
+        }
+        let h = &self.data.h;
+        let mut coupled = [false; N];
+        for i in 0..ND {
+            for k in 0..i {
+                if h[i][k] != 0.0 {
+                    coupled[i] = true;
+                    coupled[k] = true;
+                }
+            }
+        }
+        // Coupled variables in the order free, then fixed; `nf` of them free.
+        let mut perm = [0usize; ND];
+        let mut nc = 0;
+        for i in 0..ND {
+            if coupled[i] && fixed[i].is_none() {
+                perm[nc] = i;
+                nc += 1;
+            }
+        }
+        let nf = nc;
+        for i in 0..ND {
+            if coupled[i] && fixed[i].is_some() {
+                perm[nc] = i;
+                nc += 1;
+            }
+        }
+        let data = &self.data;
+        // Both triangles from the lower one.
+        let entry = |a: usize, b: usize| -> f64 {
+            if a >= b {
+                data.hess(a, b)
+            } else {
+                data.hess(b, a)
+            }
+        };
+        // L of the permuted coupled block, by rows.
+        let mut l = [[0.0; ND]; ND];
+        for j in 0..nc {
+            let mut d = entry(perm[j], perm[j]);
+            for k in 0..j {
+                d -= l[j][k] * l[j][k];
+            }
+            if d.is_nan() || d <= 0.0 || d == f64::INFINITY {
+                return false;
+            }
+            let ljj = libm::sqrt(d);
+            l[j][j] = ljj;
+            for i in (j + 1)..nc {
+                let mut v = entry(perm[i], perm[j]);
+                for k in 0..j {
+                    v -= l[i][k] * l[j][k];
+                }
+                l[i][j] = v / ljj;
+            }
+        }
+        let mut z = [0.0; N];
+        for i in 0..N {
+            if let Some(b) = fixed[i] {
+                z[i] = b;
+            } else if !coupled[i] {
+                let hii = data.hess(i, i);
+                if hii.is_nan() || hii <= 0.0 || hii == f64::INFINITY {
+                    return false;
+                }
+                z[i] = -data.g[i] / hii;
+            }
+        }
+        // L_F L_Fᵀ z_F = −g_F − H_FA b_A.
+        let mut y = [0.0; ND];
+        for p in 0..nf {
+            let i = perm[p];
+            let mut v = -data.g[i];
+            for &k in perm.iter().take(nc).skip(nf) {
+                v -= entry(i, k) * z[k];
+            }
+            for m in 0..p {
+                v -= l[p][m] * y[m];
+            }
+            y[p] = v / l[p][p];
+        }
+        for p in (0..nf).rev() {
+            let mut v = y[p];
+            for m in (p + 1)..nf {
+                v -= l[m][p] * y[m];
+            }
+            y[p] = v / l[p][p];
+        }
+        for p in 0..nf {
+            z[perm[p]] = y[p];
+        }
+        if !z.iter().all(|v| v.is_finite()) {
+            return false;
+        }
+        // Dual feasibility: u = ±(H z + g)_i for the lower/upper bound of variable i.
+        let mut mult = [0.0; N];
+        for a in 0..q {
+            let id = self.prev_active[a];
+            let i = id % N;
+            let mut r = data.g[i] + data.hess(i, i) * z[i];
+            if coupled[i] {
+                for k in 0..ND {
+                    if k != i && coupled[k] {
+                        r += entry(i, k) * z[k];
+                    }
+                }
+            }
+            let u = if id < N { r } else { -r };
+            // NaN fails too.
+            if u.is_nan() || u < 0.0 {
+                return false;
+            }
+            mult[a] = u;
+        }
+        // Primal feasibility of everything else, by the dual method's own test.
+        self.z = z;
+        self.u = mult;
+        for id in 0..(2 * N + 2 * M) {
+            if id < 2 * N && fixed[id % N].is_some() {
+                continue;
+            }
+            let Some(b) = self.bound(id) else { continue };
+            let viol = b - self.normal_dot(id, &self.z);
+            if viol > settings.tol_feas * (1.0 + b.abs()) {
+                return false;
+            }
+        }
+        self.active[..q].copy_from_slice(&self.prev_active[..q]);
+        self.nact = q;
+        true
     }
 
     /// `H = L Lᵀ` (`L` packed by rows in `rp` for the moment) and `J = L⁻ᵀ` in `jc`; `false` when
@@ -782,5 +951,146 @@ fn rotate<const N: usize>(x: &mut [f64; N], y: &mut [f64; N], c: f64, s: f64) {
         let (a, b) = (*xi, *yi);
         *xi = c * a + s * b;
         *yi = -s * a + c * b;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A seeded linear congruential generator: uniform in `[-1, 1)`.
+    struct Lcg(u64);
+    impl Lcg {
+        fn next(&mut self) -> f64 {
+            self.0 = self
+                .0
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        }
+    }
+
+    /// A random SPD `H = BᵀB + 0.1 I` over the first `ND` variables (the rest separable with
+    /// curvature in `d`), box bounds `[-1, 1]` and plain rows `|a·z| ≤ 1.5`.
+    fn random_problem<const ND: usize, const N: usize, const M: usize, const NR: usize>(
+        rng: &mut Lcg,
+    ) -> DenseQp<ND, N, M, NR> {
+        let mut qp = DenseQp::<ND, N, M, NR>::new();
+        let mut b = [[0.0; ND]; ND];
+        for row in b.iter_mut() {
+            for v in row.iter_mut() {
+                *v = rng.next();
+            }
+        }
+        for i in 0..ND {
+            for k in 0..ND {
+                qp.data.h[i][k] = (0..ND).map(|m| b[m][i] * b[m][k]).sum::<f64>();
+            }
+        }
+        for i in 0..N {
+            qp.data.d[i] = if i < ND { 0.1 } else { 0.5 + rng.next().abs() };
+            qp.data.g[i] = 3.0 * rng.next();
+            qp.data.lb[i] = -1.0;
+            qp.data.ub[i] = 1.0;
+        }
+        for r in 0..M {
+            for k in 0..ND {
+                qp.data.a[r][k] = rng.next();
+            }
+            qp.data.al[r] = -1.5;
+            qp.data.au[r] = 1.5;
+        }
+        qp
+    }
+
+    /// A warm solve on slightly moved data (the SQP's situation) against a cold solve of the
+    /// same data: the shortcut over the previous bound set must give the dual method's
+    /// solution and multipliers, and be taken on some cases and refused on others (a
+    /// bound or row that became active, a multiplier that turned negative).
+    fn shortcut_matches<const ND: usize, const N: usize, const M: usize, const NR: usize>(
+        seed: u64,
+    ) {
+        let mut rng = Lcg(seed);
+        let (mut taken, mut refused) = (0, 0);
+        for case in 0..400 {
+            let mut warm = random_problem::<ND, N, M, NR>(&mut rng);
+            assert_eq!(warm.solve(&QpSettings::default()), QpStatus::Solved);
+            let scale = [1e-6, 1e-2, 1.0][case % 3];
+            for i in 0..N {
+                warm.data.g[i] += scale * rng.next();
+            }
+            for i in 0..ND {
+                for k in 0..=i {
+                    let v = 1e-3 * scale * rng.next();
+                    warm.data.h[i][k] += v;
+                    warm.data.h[k][i] = warm.data.h[i][k];
+                }
+            }
+            let mut cold = warm.clone();
+            cold.cold_start();
+            let prev_rows = warm.prev_active[..warm.prev_nact]
+                .iter()
+                .any(|&id| id >= 2 * N);
+            assert_eq!(warm.solve(&QpSettings::default()), QpStatus::Solved);
+            assert_eq!(cold.solve(&QpSettings::default()), QpStatus::Solved);
+            if warm.iterations == 0 && warm.prev_nact > 0 && !prev_rows {
+                taken += 1;
+            } else {
+                refused += 1;
+            }
+            for i in 0..N {
+                let (a, b) = (warm.z[i], cold.z[i]);
+                assert!(
+                    (a - b).abs() <= 1e-10 * (1.0 + b.abs()),
+                    "seed {seed:#x} case {case}: z[{i}] warm {a:e} cold {b:e}"
+                );
+                let (a, b) = (warm.lam_box[i], cold.lam_box[i]);
+                assert!(
+                    (a - b).abs() <= 1e-9 * (1.0 + b.abs()),
+                    "seed {seed:#x} case {case}: lam_box[{i}] warm {a:e} cold {b:e}"
+                );
+            }
+            for r in 0..M {
+                let (a, b) = (warm.lam_rows[r], cold.lam_rows[r]);
+                assert!(
+                    (a - b).abs() <= 1e-9 * (1.0 + b.abs()),
+                    "seed {seed:#x} case {case}: lam_rows[{r}] warm {a:e} cold {b:e}"
+                );
+            }
+            assert!(
+                (warm.objective - cold.objective).abs() <= 1e-10 * (1.0 + cold.objective.abs()),
+                "seed {seed:#x} case {case}: objective"
+            );
+        }
+        println!("seed {seed:#x}: shortcut taken {taken}, refused {refused}");
+        assert!(
+            taken > 50 && refused > 50,
+            "seed {seed:#x}: shortcut taken {taken}, refused {refused}"
+        );
+    }
+
+    #[test]
+    fn previous_bound_set_shortcut_matches_the_dual_method() {
+        // Dense box QP (the default fish's shape) and a structured one with separable
+        // variables and rows (the paper fish's shape).
+        shortcut_matches::<12, 12, 0, 78>(0x5EED_0C01);
+        shortcut_matches::<6, 10, 4, 55>(0x5EED_0C02);
+    }
+
+    #[test]
+    fn shortcut_never_hides_an_indefinite_hessian() {
+        // z0 free at 0.5, z1 at its lower bound with multiplier 4.
+        let mut qp = DenseQp::<2, 2, 0, 3>::new();
+        qp.data.h = [[1.0, 0.0], [0.0, 1.0]];
+        qp.data.g = [-0.5, 5.0];
+        qp.data.lb = [-1.0, -1.0];
+        qp.data.ub = [1.0, 1.0];
+        assert_eq!(qp.solve(&QpSettings::default()), QpStatus::Solved);
+        assert_eq!((qp.z[0], qp.z[1]), (0.5, -1.0));
+        // Indefinite (eigenvalues 3 and −1) while the free block [1] is definite; a KKT point
+        // on the previous set exists (z0 = 2.5 violates its bound, so move g too: z0 = 0.5).
+        qp.data.h = [[1.0, 2.0], [2.0, 1.0]];
+        qp.data.g = [1.5, 5.0];
+        assert_eq!(qp.solve(&QpSettings::default()), QpStatus::NotConvex);
     }
 }
