@@ -47,6 +47,10 @@ fn tri(major: usize, minor: usize) -> usize {
     major * (major + 1) / 2 + minor
 }
 
+/// Most primal–dual active-set rounds of the warm shortcut (`DenseQp::solve_on_previous_set`)
+/// before the dual method takes over.
+const SHORTCUT_ROUNDS: usize = 3;
+
 /// Outcome of a QP solve.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum QpStatus {
@@ -587,35 +591,29 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
     /// when it is primal feasible (every other constraint within `tol_feas`, the test of the
     /// dual method's own termination) and dual feasible (every multiplier `≥ 0`) it is the QP's
     /// unique solution, which the dual method would only rebuild by re-adding the same
-    /// constraints one Givens-updated step at a time (in the SQP's late iterations and in
-    /// RTI the set rarely changes). `false` leaves `z`, the active set and the multipliers
-    /// unspecified, and the caller runs the dual method from scratch.
+    /// constraints one Givens-updated step at a time. When it is not, the bounds with a
+    /// negative multiplier are released and the violated bounds fixed, and the test repeats
+    /// (a primal–dual active-set step), at most [`SHORTCUT_ROUNDS`] times: the SQP's late
+    /// iterations and the shifted RTI problem usually differ from the previous set by a bound
+    /// or two. `false` (a row violated or in the set, no verified set within the rounds)
+    /// leaves `z`, the active set and the multipliers unspecified, and the caller runs the
+    /// dual method, warm-started from the previous set as before.
     ///
-    /// The Cholesky runs over the whole coupled block (free variables first, then the fixed
-    /// ones), so `H` itself, not only its free block, must be positive definite: a `NotConvex`
-    /// problem never gets a `Solved` here. Separable variables are diagonal, as in
+    /// Every round's Cholesky runs over the whole coupled block (free variables first, then
+    /// the fixed ones), so `H` itself, not only its free block, must be positive definite: a
+    /// `NotConvex` problem never gets a `Solved` here. Separable variables are diagonal, as in
     /// [`DenseQp::factor`].
     fn solve_on_previous_set(&mut self, settings: &QpSettings) -> bool {
-        let q = self.prev_nact;
+        let mut q = self.prev_nact;
         if q > N {
             return false;
         }
-        // fixed[i]: the bound value of variable i in the previous set (a row there, or both
-        // bounds of one variable, falls back to the dual method).
-        let mut fixed: [Option<f64>; N] = [None; N];
-        for &id in self.prev_active.iter().take(q) {
+        let mut set = [0usize; N];
+        for (slot, &id) in set.iter_mut().zip(self.prev_active.iter().take(q)) {
             if id >= 2 * N {
                 return false;
             }
-            let i = id % N;
-            let Some(b) = self.bound(id) else {
-                return false;
-            };
-            if fixed[i].is_some() {
-                return false;
-            }
-            // The stored bound value itself (`bound` negates an upper bound).
-            fixed[i] = Some(if id < N { b } else { -b });
+            *slot = id;
         }
         let h = &self.data.h;
         let mut coupled = [false; N];
@@ -627,6 +625,89 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
                 }
             }
         }
+        for _ in 0..SHORTCUT_ROUNDS {
+            // fixed[i]: the bound value of variable i in the set (both bounds of one
+            // variable fall back to the dual method).
+            let mut fixed: [Option<f64>; N] = [None; N];
+            for &id in set.iter().take(q) {
+                let i = id % N;
+                let Some(b) = self.bound(id) else {
+                    return false;
+                };
+                if fixed[i].is_some() {
+                    return false;
+                }
+                // The stored bound value itself (`bound` negates an upper bound).
+                fixed[i] = Some(if id < N { b } else { -b });
+            }
+            let Some(z) = self.minimiser_on(&coupled, &fixed) else {
+                return false;
+            };
+            // Dual feasibility: u = ±(H z + g)_i for the lower/upper bound of variable i;
+            // a negative one is released.
+            let data = &self.data;
+            let mut next = [0usize; N];
+            let mut nq = 0;
+            let mut mult = [0.0; N];
+            let mut changed = false;
+            for a in 0..q {
+                let id = set[a];
+                let i = id % N;
+                let mut r = data.g[i] + data.hess(i, i) * z[i];
+                if coupled[i] {
+                    for k in 0..ND {
+                        if k != i && coupled[k] {
+                            r += sym(data, i, k) * z[k];
+                        }
+                    }
+                }
+                let u = if id < N { r } else { -r };
+                if u.is_nan() {
+                    return false;
+                }
+                if u < 0.0 {
+                    changed = true;
+                } else {
+                    next[nq] = id;
+                    mult[nq] = u;
+                    nq += 1;
+                }
+            }
+            // Primal feasibility of everything else, by the dual method's own test; a
+            // violated bound is fixed next round, a violated row ends the shortcut.
+            for id in 0..(2 * N + 2 * M) {
+                if id < 2 * N && fixed[id % N].is_some() {
+                    continue;
+                }
+                let Some(b) = self.bound(id) else { continue };
+                let viol = b - self.normal_dot(id, &z);
+                if viol > settings.tol_feas * (1.0 + b.abs()) {
+                    if id >= 2 * N || nq >= N {
+                        return false;
+                    }
+                    changed = true;
+                    next[nq] = id;
+                    nq += 1;
+                }
+            }
+            if !changed {
+                self.z = z;
+                self.u = mult;
+                self.active = set;
+                self.nact = q;
+                return true;
+            }
+            set = next;
+            q = nq;
+        }
+        false
+    }
+
+    /// The minimiser of the QP's objective with the variables of `fixed` held at those
+    /// values: `None` when the coupled block of `H` (fixed variables included) or a separable
+    /// curvature is not numerically positive definite, or the result is not finite.
+    fn minimiser_on(&self, coupled: &[bool; N], fixed: &[Option<f64>; N]) -> Option<[f64; N]> {
+        let data = &self.data;
         // Coupled variables in the order free, then fixed; `nf` of them free.
         let mut perm = [0usize; ND];
         let mut nc = 0;
@@ -643,29 +724,20 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
                 nc += 1;
             }
         }
-        let data = &self.data;
-        // Both triangles from the lower one.
-        let entry = |a: usize, b: usize| -> f64 {
-            if a >= b {
-                data.hess(a, b)
-            } else {
-                data.hess(b, a)
-            }
-        };
         // L of the permuted coupled block, by rows.
         let mut l = [[0.0; ND]; ND];
         for j in 0..nc {
-            let mut d = entry(perm[j], perm[j]);
+            let mut d = sym(data, perm[j], perm[j]);
             for k in 0..j {
                 d -= l[j][k] * l[j][k];
             }
             if d.is_nan() || d <= 0.0 || d == f64::INFINITY {
-                return false;
+                return None;
             }
             let ljj = libm::sqrt(d);
             l[j][j] = ljj;
             for i in (j + 1)..nc {
-                let mut v = entry(perm[i], perm[j]);
+                let mut v = sym(data, perm[i], perm[j]);
                 for k in 0..j {
                     v -= l[i][k] * l[j][k];
                 }
@@ -679,7 +751,7 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
             } else if !coupled[i] {
                 let hii = data.hess(i, i);
                 if hii.is_nan() || hii <= 0.0 || hii == f64::INFINITY {
-                    return false;
+                    return None;
                 }
                 z[i] = -data.g[i] / hii;
             }
@@ -690,7 +762,7 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
             let i = perm[p];
             let mut v = -data.g[i];
             for &k in perm.iter().take(nc).skip(nf) {
-                v -= entry(i, k) * z[k];
+                v -= sym(data, i, k) * z[k];
             }
             for m in 0..p {
                 v -= l[p][m] * y[m];
@@ -707,45 +779,7 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
         for p in 0..nf {
             z[perm[p]] = y[p];
         }
-        if !z.iter().all(|v| v.is_finite()) {
-            return false;
-        }
-        // Dual feasibility: u = ±(H z + g)_i for the lower/upper bound of variable i.
-        let mut mult = [0.0; N];
-        for a in 0..q {
-            let id = self.prev_active[a];
-            let i = id % N;
-            let mut r = data.g[i] + data.hess(i, i) * z[i];
-            if coupled[i] {
-                for k in 0..ND {
-                    if k != i && coupled[k] {
-                        r += entry(i, k) * z[k];
-                    }
-                }
-            }
-            let u = if id < N { r } else { -r };
-            // NaN fails too.
-            if u.is_nan() || u < 0.0 {
-                return false;
-            }
-            mult[a] = u;
-        }
-        // Primal feasibility of everything else, by the dual method's own test.
-        self.z = z;
-        self.u = mult;
-        for id in 0..(2 * N + 2 * M) {
-            if id < 2 * N && fixed[id % N].is_some() {
-                continue;
-            }
-            let Some(b) = self.bound(id) else { continue };
-            let viol = b - self.normal_dot(id, &self.z);
-            if viol > settings.tol_feas * (1.0 + b.abs()) {
-                return false;
-            }
-        }
-        self.active[..q].copy_from_slice(&self.prev_active[..q]);
-        self.nact = q;
-        true
+        z.iter().all(|v| v.is_finite()).then_some(z)
     }
 
     /// `H = L Lᵀ` (`L` packed by rows in `rp` for the moment) and `J = L⁻ᵀ` in `jc`; `false` when
@@ -922,6 +956,19 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
     }
 }
 
+/// Entry `(a, b)` of the full Hessian from its lower triangle.
+fn sym<const ND: usize, const N: usize, const M: usize>(
+    data: &QpData<ND, N, M>,
+    a: usize,
+    b: usize,
+) -> f64 {
+    if a >= b {
+        data.hess(a, b)
+    } else {
+        data.hess(b, a)
+    }
+}
+
 /// The flag byte of constraint `id` (its variable's or row's), `None` past the last id.
 fn side_flags<'a, const N: usize, const M: usize>(
     box_on: &'a mut [u8; N],
@@ -1015,13 +1062,13 @@ mod tests {
         for case in 0..400 {
             let mut warm = random_problem::<ND, N, M, NR>(&mut rng);
             assert_eq!(warm.solve(&QpSettings::default()), QpStatus::Solved);
-            let scale = [1e-6, 1e-2, 1.0][case % 3];
+            let scale = [1e-6, 1e-2, 1.0, 30.0][case % 4];
             for i in 0..N {
                 warm.data.g[i] += scale * rng.next();
             }
             for i in 0..ND {
                 for k in 0..=i {
-                    let v = 1e-3 * scale * rng.next();
+                    let v = 1e-3 * scale.min(1.0) * rng.next();
                     warm.data.h[i][k] += v;
                     warm.data.h[k][i] = warm.data.h[i][k];
                 }
@@ -1064,7 +1111,7 @@ mod tests {
         }
         println!("seed {seed:#x}: shortcut taken {taken}, refused {refused}");
         assert!(
-            taken > 50 && refused > 50,
+            taken > 50 && refused > 20,
             "seed {seed:#x}: shortcut taken {taken}, refused {refused}"
         );
     }
