@@ -1582,6 +1582,21 @@ where
                     Some(r) => r,
                     None => self.relinearize(),
                 };
+                // Issue 6, the confirming QP: the stationarity residual at the new point with
+                // this iteration's multipliers, the certificate a KKT test without the next
+                // QP would use (PERFORMANCE.md, "A cheaper converged step").
+                #[cfg(feature = "trace")]
+                {
+                    let mut stat_old = self.lagrangian_gradient(&lam);
+                    for a in 0..NW {
+                        stat_old[a] -= self.qp.lam_box[a];
+                    }
+                    trace!(
+                        "TRACE kkt stat_old={:.3e} hard={:.3e}",
+                        norm_inf(&stat_old),
+                        hard
+                    );
+                }
                 // Stagnation: the accepted move is below the step tolerance although the full
                 // step was not (μ or the line search shrank it). This happens where the problem
                 // is nearly non-smooth (alpha_v near zero speed makes the Jacobians blow up to
