@@ -517,12 +517,20 @@ pub(crate) fn second_order_part<
         }
         add_state_curvature(&g_at, &s, soc);
         if hxu.iter().any(|r| r.iter().any(|&v| v != 0.0)) {
+            // (S_kᵀ hxu)_{c,l} over contiguous rows of S (each sum still in the order
+            // i = 0, 1, …, so the values are those of the column-wise dot products).
+            let mut shu = [[0.0; NW]; NU];
+            for i in 0..NX {
+                for l in 0..NU {
+                    let hv = hxu[i][l];
+                    for c in 0..NW {
+                        shu[l][c] += s[i][c] * hv;
+                    }
+                }
+            }
             for c in 0..NW {
                 for l in 0..NU {
-                    let mut v = 0.0;
-                    for i in 0..NX {
-                        v += s[i][c] * hxu[i][l];
-                    }
+                    let v = shu[l][c];
                     soc[c][off + l] += v;
                     soc[off + l][c] += v;
                 }
@@ -570,33 +578,43 @@ pub(crate) fn second_order_part<
 }
 
 /// `soc += Sᵀ G S` for a symmetric state curvature `G` (sparse rows skipped).
+///
+/// Row by row of `soc`: each row is loaded once and gets the live rows' contributions in
+/// the order `i = 0, 1, …` (the values of one rank-one update per live row, with a row of
+/// `soc` read and written once instead of once per live row).
 fn add_state_curvature<const NX: usize, const NW: usize>(
     g: &[[f64; NX]; NX],
     s: &[[f64; NW]; NX],
     soc: &mut [[f64; NW]; NW],
 ) {
+    let mut gs = [[0.0; NW]; NX];
+    let mut live = [false; NX];
+    let mut any = false;
     for i in 0..NX {
-        let mut gs = [0.0; NW];
-        let mut live = false;
         for l in 0..NX {
             let v = g[i][l];
             if v != 0.0 {
-                live = true;
+                live[i] = true;
                 for c in 0..NW {
-                    gs[c] += v * s[l][c];
+                    gs[i][c] += v * s[l][c];
                 }
             }
         }
-        if !live {
-            continue;
-        }
-        for r in 0..NW {
+        any |= live[i];
+    }
+    if !any {
+        return;
+    }
+    for r in 0..NW {
+        let mut row = soc[r];
+        for i in 0..NX {
             let t = s[i][r];
-            if t != 0.0 {
+            if live[i] && t != 0.0 {
                 for c in 0..NW {
-                    soc[r][c] += t * gs[c];
+                    row[c] += t * gs[i][c];
                 }
             }
         }
+        soc[r] = row;
     }
 }
