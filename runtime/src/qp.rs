@@ -625,6 +625,16 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
                 }
             }
         }
+        // The dense block with both triangles and `d` on the diagonal, once for every round
+        // (the same numbers `QpData::hess` gives, without its branches in the inner loops).
+        let mut full = [[0.0; ND]; ND];
+        for i in 0..ND {
+            for k in 0..=i {
+                let v = self.data.hess(i, k);
+                full[i][k] = v;
+                full[k][i] = v;
+            }
+        }
         for _ in 0..SHORTCUT_ROUNDS {
             // fixed[i]: the bound value of variable i in the set (both bounds of one
             // variable fall back to the dual method).
@@ -640,7 +650,7 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
                 // The stored bound value itself (`bound` negates an upper bound).
                 fixed[i] = Some(if id < N { b } else { -b });
             }
-            let Some(z) = self.minimiser_on(&coupled, &fixed) else {
+            let Some(z) = self.minimiser_on(&full, &coupled, &fixed) else {
                 return false;
             };
             // Dual feasibility: u = ±(H z + g)_i for the lower/upper bound of variable i;
@@ -657,7 +667,7 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
                 if coupled[i] {
                     for k in 0..ND {
                         if k != i && coupled[k] {
-                            r += sym(data, i, k) * z[k];
+                            r += full[i][k] * z[k];
                         }
                     }
                 }
@@ -706,7 +716,12 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
     /// The minimiser of the QP's objective with the variables of `fixed` held at those
     /// values: `None` when the coupled block of `H` (fixed variables included) or a separable
     /// curvature is not numerically positive definite, or the result is not finite.
-    fn minimiser_on(&self, coupled: &[bool; N], fixed: &[Option<f64>; N]) -> Option<[f64; N]> {
+    fn minimiser_on(
+        &self,
+        full: &[[f64; ND]; ND],
+        coupled: &[bool; N],
+        fixed: &[Option<f64>; N],
+    ) -> Option<[f64; N]> {
         let data = &self.data;
         // Coupled variables in the order free, then fixed; `nf` of them free.
         let mut perm = [0usize; ND];
@@ -727,7 +742,7 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
         // L of the permuted coupled block, by rows.
         let mut l = [[0.0; ND]; ND];
         for j in 0..nc {
-            let mut d = sym(data, perm[j], perm[j]);
+            let mut d = full[perm[j]][perm[j]];
             for k in 0..j {
                 d -= l[j][k] * l[j][k];
             }
@@ -737,7 +752,7 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
             let ljj = libm::sqrt(d);
             l[j][j] = ljj;
             for i in (j + 1)..nc {
-                let mut v = sym(data, perm[i], perm[j]);
+                let mut v = full[perm[i]][perm[j]];
                 for k in 0..j {
                     v -= l[i][k] * l[j][k];
                 }
@@ -762,7 +777,7 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
             let i = perm[p];
             let mut v = -data.g[i];
             for &k in perm.iter().take(nc).skip(nf) {
-                v -= sym(data, i, k) * z[k];
+                v -= full[i][k] * z[k];
             }
             for m in 0..p {
                 v -= l[p][m] * y[m];
@@ -953,19 +968,6 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
             self.rp[tri(c, 0)..=tri(c, c)].copy_from_slice(&col[..=c]);
         }
         self.nact = q - 1;
-    }
-}
-
-/// Entry `(a, b)` of the full Hessian from its lower triangle.
-fn sym<const ND: usize, const N: usize, const M: usize>(
-    data: &QpData<ND, N, M>,
-    a: usize,
-    b: usize,
-) -> f64 {
-    if a >= b {
-        data.hess(a, b)
-    } else {
-        data.hess(b, a)
     }
 }
 
