@@ -24,7 +24,11 @@
 //! unconstrained minimiser and adds violated constraints), so there is no phase 1 to get wrong.
 //! Warm start: the caller's previous active set is tried first whenever one of its constraints
 //! is violated, which keeps the method's guarantees (any violated constraint may be chosen) and
-//! usually reproduces the previous working set in `|active|` iterations.
+//! usually reproduces the previous working set in `|active|` iterations. Before that, when
+//! the previous set holds bounds only, the minimiser on that set is computed directly (one
+//! Cholesky of the coupled block) and returned if it satisfies the KKT conditions, with a few
+//! primal–dual active-set corrections when it does not (`DenseQp::solve_on_previous_set`):
+//! the same unique solution without the `|active|` Givens-updated additions.
 //!
 //! The factorisation follows Goldfarb & Idnani (1983) and `quadprog`: with `H = L Lᵀ`,
 //! `J = L⁻ᵀ Q` and `Jᵀ N_A = [R; 0]` for the active normals `N_A`, updated by Givens rotations
@@ -135,7 +139,8 @@ impl<const ND: usize, const N: usize, const M: usize> QpData<ND, N, M> {
 /// Settings of the QP solver.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct QpSettings {
-    /// Maximum number of active-set changes (adds + drops).
+    /// Maximum number of active-set changes (adds + drops) of the dual method. A solution
+    /// the warm shortcut verifies (see [`DenseQp::solve`]) is not limited by it.
     pub max_iter: usize,
     /// A constraint counts as violated when it is violated by more than
     /// `tol_feas * (1 + |bound|)`.
@@ -170,8 +175,9 @@ pub struct DenseQp<const ND: usize, const N: usize, const M: usize, const NR: us
     pub lam_rows: [f64; M],
     /// Objective value `½ zᵀ H z + gᵀ z` at the solution.
     pub objective: f64,
-    /// Active-set changes in the last solve (the separable bounds the solve starts with, see
-    /// [`DenseQp::solve`], are not counted).
+    /// Active-set changes of the dual method in the last solve (the separable bounds the
+    /// solve starts with, see [`DenseQp::solve`], are not counted; 0 when the warm shortcut
+    /// solved it).
     pub iterations: usize,
     /// Status of the last solve.
     pub status: QpStatus,
@@ -323,6 +329,10 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
     /// the factorisation of that start is known in closed form. For the controller's slacks
     /// (`s ≥ 0`, linear cost `l1 > 0`, diagonal curvature) this replaces one Givens-updated
     /// addition per slack by nothing.
+    ///
+    /// Before the dual method, a warm solve whose previous active set holds bounds only tries
+    /// that set (and up to a few primal–dual corrections of it) directly and returns when
+    /// the KKT conditions hold to the same tolerances; see `solve_on_previous_set`.
     pub fn solve(&mut self, settings: &QpSettings) -> QpStatus {
         self.iterations = 0;
         self.nact = 0;
