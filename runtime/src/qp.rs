@@ -771,13 +771,14 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
         }
         let mut z = [0.0; N];
         for i in 0..N {
+            // Every separable curvature, fixed variables' too: `factor` rejects any.
+            let hii = data.hess(i, i);
+            if !coupled[i] && (hii.is_nan() || hii <= 0.0 || hii == f64::INFINITY) {
+                return None;
+            }
             if let Some(b) = fixed[i] {
                 z[i] = b;
             } else if !coupled[i] {
-                let hii = data.hess(i, i);
-                if hii.is_nan() || hii <= 0.0 || hii == f64::INFINITY {
-                    return None;
-                }
                 z[i] = -data.g[i] / hii;
             }
         }
@@ -1134,6 +1135,21 @@ mod tests {
         // variables and rows (the paper fish's shape).
         shortcut_matches::<12, 12, 0, 78>(0x5EED_0C01);
         shortcut_matches::<6, 10, 4, 55>(0x5EED_0C02);
+    }
+
+    #[test]
+    fn shortcut_never_hides_a_singular_separable_variable() {
+        // Variable 1 is separable and held at its lower bound; then its curvature vanishes.
+        let mut qp = DenseQp::<1, 2, 0, 3>::new();
+        qp.data.h = [[1.0]];
+        qp.data.d = [0.0, 1.0];
+        qp.data.g = [-0.5, 5.0];
+        qp.data.lb = [-1.0, -1.0];
+        qp.data.ub = [1.0, 1.0];
+        assert_eq!(qp.solve(&QpSettings::default()), QpStatus::Solved);
+        assert_eq!((qp.z[0], qp.z[1]), (0.5, -1.0));
+        qp.data.d = [0.0, 0.0];
+        assert_eq!(qp.solve(&QpSettings::default()), QpStatus::NotConvex);
     }
 
     #[test]
