@@ -53,6 +53,7 @@ fn tri(major: usize, minor: usize) -> usize {
 
 /// Most primal–dual active-set rounds of the warm shortcut (`DenseQp::solve_on_previous_set`)
 /// before the dual method takes over.
+#[cfg(not(feature = "compact-solver"))]
 const SHORTCUT_ROUNDS: usize = 3;
 
 /// Outcome of a QP solve.
@@ -332,7 +333,8 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
     ///
     /// Before the dual method, a warm solve whose previous active set holds bounds only tries
     /// that set (and up to a few primal–dual corrections of it) directly and returns when
-    /// the KKT conditions hold to the same tolerances; see `solve_on_previous_set`.
+    /// the KKT conditions hold to the same tolerances; see `solve_on_previous_set` (left out
+    /// with the crate feature `compact-solver`, which only the dual method then solves).
     pub fn solve(&mut self, settings: &QpSettings) -> QpStatus {
         self.iterations = 0;
         self.nact = 0;
@@ -439,6 +441,7 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
             self.z = [0.0; N];
             return QpStatus::Infeasible;
         }
+        #[cfg(not(feature = "compact-solver"))]
         if self.prev_nact > 0 && self.solve_on_previous_set(settings) {
             return QpStatus::Solved;
         }
@@ -613,6 +616,7 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
     /// the fixed ones), so `H` itself, not only its free block, must be positive definite: a
     /// `NotConvex` problem never gets a `Solved` here. Separable variables are diagonal, as in
     /// [`DenseQp::factor`].
+    #[cfg(not(feature = "compact-solver"))]
     fn solve_on_previous_set(&mut self, settings: &QpSettings) -> bool {
         let mut q = self.prev_nact;
         if q > N {
@@ -726,6 +730,7 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
     /// The minimiser of the QP's objective with the variables of `fixed` held at those
     /// values: `None` when the coupled block of `H` (fixed variables included) or a separable
     /// curvature is not numerically positive definite, or the result is not finite.
+    #[cfg(not(feature = "compact-solver"))]
     fn minimiser_on(
         &self,
         full: &[[f64; ND]; ND],
@@ -1014,7 +1019,7 @@ fn rotate<const N: usize>(x: &mut [f64; N], y: &mut [f64; N], c: f64, s: f64) {
     }
 }
 
-#[cfg(test)]
+#[cfg(all(test, not(feature = "compact-solver")))]
 mod tests {
     use super::*;
 
