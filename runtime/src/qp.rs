@@ -24,7 +24,11 @@
 //! unconstrained minimiser and adds violated constraints), so there is no phase 1 to get wrong.
 //! Warm start: the caller's previous active set is tried first whenever one of its constraints
 //! is violated, which keeps the method's guarantees (any violated constraint may be chosen) and
-//! usually reproduces the previous working set in `|active|` iterations.
+//! usually reproduces the previous working set in `|active|` iterations. Before that, when
+//! the previous set holds bounds only, the minimiser on that set is computed directly (one
+//! Cholesky of the coupled block) and returned if it satisfies the KKT conditions, with a few
+//! primal–dual active-set corrections when it does not (`DenseQp::solve_on_previous_set`):
+//! the same unique solution without the `|active|` Givens-updated additions.
 //!
 //! The factorisation follows Goldfarb & Idnani (1983) and `quadprog`: with `H = L Lᵀ`,
 //! `J = L⁻ᵀ Q` and `Jᵀ N_A = [R; 0]` for the active normals `N_A`, updated by Givens rotations
@@ -46,6 +50,11 @@ use crate::linalg::dot;
 fn tri(major: usize, minor: usize) -> usize {
     major * (major + 1) / 2 + minor
 }
+
+/// Most primal–dual active-set rounds of the warm shortcut (`DenseQp::solve_on_previous_set`)
+/// before the dual method takes over.
+#[cfg(not(feature = "compact-solver"))]
+const SHORTCUT_ROUNDS: usize = 3;
 
 /// Outcome of a QP solve.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -131,7 +140,8 @@ impl<const ND: usize, const N: usize, const M: usize> QpData<ND, N, M> {
 /// Settings of the QP solver.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct QpSettings {
-    /// Maximum number of active-set changes (adds + drops).
+    /// Maximum number of active-set changes (adds + drops) of the dual method. A solution
+    /// the warm shortcut verifies (see [`DenseQp::solve`]) is not limited by it.
     pub max_iter: usize,
     /// A constraint counts as violated when it is violated by more than
     /// `tol_feas * (1 + |bound|)`.
@@ -166,8 +176,9 @@ pub struct DenseQp<const ND: usize, const N: usize, const M: usize, const NR: us
     pub lam_rows: [f64; M],
     /// Objective value `½ zᵀ H z + gᵀ z` at the solution.
     pub objective: f64,
-    /// Active-set changes in the last solve (the separable bounds the solve starts with, see
-    /// [`DenseQp::solve`], are not counted).
+    /// Active-set changes of the dual method in the last solve (the separable bounds the
+    /// solve starts with, see [`DenseQp::solve`], are not counted; 0 when the warm shortcut
+    /// solved it).
     pub iterations: usize,
     /// Status of the last solve.
     pub status: QpStatus,
@@ -319,6 +330,11 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
     /// the factorisation of that start is known in closed form. For the controller's slacks
     /// (`s ≥ 0`, linear cost `l1 > 0`, diagonal curvature) this replaces one Givens-updated
     /// addition per slack by nothing.
+    ///
+    /// Before the dual method, a warm solve whose previous active set holds bounds only tries
+    /// that set (and up to a few primal–dual corrections of it) directly and returns when
+    /// the KKT conditions hold to the same tolerances; see `solve_on_previous_set` (left out
+    /// with the crate feature `compact-solver`, which only the dual method then solves).
     pub fn solve(&mut self, settings: &QpSettings) -> QpStatus {
         self.iterations = 0;
         self.nact = 0;
@@ -424,6 +440,10 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
         {
             self.z = [0.0; N];
             return QpStatus::Infeasible;
+        }
+        #[cfg(not(feature = "compact-solver"))]
+        if self.prev_nact > 0 && self.solve_on_previous_set(settings) {
+            return QpStatus::Solved;
         }
         if !self.factor() {
             self.z = [0.0; N];
@@ -577,6 +597,220 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
                 self.drop_constraint(drop_at);
             }
         }
+    }
+
+    /// The warm start's shortcut: when the previous active set holds bounds only, the
+    /// minimiser with exactly those bounds active is one Cholesky solve of the free block, and
+    /// when it is primal feasible (every other constraint within `tol_feas`, the test of the
+    /// dual method's own termination) and dual feasible (every multiplier `≥ 0`) it is the QP's
+    /// unique solution, which the dual method would only rebuild by re-adding the same
+    /// constraints one Givens-updated step at a time. When it is not, the bounds with a
+    /// negative multiplier are released and the violated bounds fixed, and the test repeats
+    /// (a primal–dual active-set step), at most [`SHORTCUT_ROUNDS`] times: the SQP's late
+    /// iterations and the shifted RTI problem usually differ from the previous set by a bound
+    /// or two. `false` (a row violated or in the set, no verified set within the rounds)
+    /// leaves `z`, the active set and the multipliers unspecified, and the caller runs the
+    /// dual method, warm-started from the previous set as before.
+    ///
+    /// Every round's Cholesky runs over the whole coupled block (free variables first, then
+    /// the fixed ones), so `H` itself, not only its free block, must be positive definite: a
+    /// `NotConvex` problem never gets a `Solved` here. Separable variables are diagonal, as in
+    /// [`DenseQp::factor`].
+    #[cfg(not(feature = "compact-solver"))]
+    fn solve_on_previous_set(&mut self, settings: &QpSettings) -> bool {
+        let mut q = self.prev_nact;
+        if q > N {
+            return false;
+        }
+        let mut set = [0usize; N];
+        for (slot, &id) in set.iter_mut().zip(self.prev_active.iter().take(q)) {
+            if id >= 2 * N {
+                return false;
+            }
+            *slot = id;
+        }
+        let h = &self.data.h;
+        let mut coupled = [false; N];
+        for i in 0..ND {
+            for k in 0..i {
+                if h[i][k] != 0.0 {
+                    coupled[i] = true;
+                    coupled[k] = true;
+                }
+            }
+        }
+        // The dense block with both triangles and `d` on the diagonal, once for every round
+        // (the same numbers `QpData::hess` gives, without its branches in the inner loops).
+        let mut full = [[0.0; ND]; ND];
+        for i in 0..ND {
+            for k in 0..=i {
+                let v = self.data.hess(i, k);
+                full[i][k] = v;
+                full[k][i] = v;
+            }
+        }
+        for _ in 0..SHORTCUT_ROUNDS {
+            // fixed[i]: the bound value of variable i in the set (both bounds of one
+            // variable fall back to the dual method).
+            let mut fixed: [Option<f64>; N] = [None; N];
+            for &id in set.iter().take(q) {
+                let i = id % N;
+                let Some(b) = self.bound(id) else {
+                    return false;
+                };
+                if fixed[i].is_some() {
+                    return false;
+                }
+                // The stored bound value itself (`bound` negates an upper bound).
+                fixed[i] = Some(if id < N { b } else { -b });
+            }
+            let Some(z) = self.minimiser_on(&full, &coupled, &fixed) else {
+                return false;
+            };
+            // Dual feasibility: u = ±(H z + g)_i for the lower/upper bound of variable i;
+            // a negative one is released.
+            let data = &self.data;
+            let mut next = [0usize; N];
+            let mut nq = 0;
+            let mut mult = [0.0; N];
+            let mut changed = false;
+            for a in 0..q {
+                let id = set[a];
+                let i = id % N;
+                let mut r = data.g[i] + data.hess(i, i) * z[i];
+                if coupled[i] {
+                    for k in 0..ND {
+                        if k != i && coupled[k] {
+                            r += full[i][k] * z[k];
+                        }
+                    }
+                }
+                let u = if id < N { r } else { -r };
+                if u.is_nan() {
+                    return false;
+                }
+                if u < 0.0 {
+                    changed = true;
+                } else {
+                    next[nq] = id;
+                    mult[nq] = u;
+                    nq += 1;
+                }
+            }
+            // Primal feasibility of everything else, by the dual method's own test; a
+            // violated bound is fixed next round, a violated row ends the shortcut.
+            for id in 0..(2 * N + 2 * M) {
+                if id < 2 * N && fixed[id % N].is_some() {
+                    continue;
+                }
+                let Some(b) = self.bound(id) else { continue };
+                let viol = b - self.normal_dot(id, &z);
+                if viol > settings.tol_feas * (1.0 + b.abs()) {
+                    if id >= 2 * N || nq >= N {
+                        return false;
+                    }
+                    changed = true;
+                    next[nq] = id;
+                    nq += 1;
+                }
+            }
+            if !changed {
+                self.z = z;
+                self.u = mult;
+                self.active = set;
+                self.nact = q;
+                return true;
+            }
+            set = next;
+            q = nq;
+        }
+        false
+    }
+
+    /// The minimiser of the QP's objective with the variables of `fixed` held at those
+    /// values: `None` when the coupled block of `H` (fixed variables included) or a separable
+    /// curvature is not numerically positive definite, or the result is not finite.
+    #[cfg(not(feature = "compact-solver"))]
+    fn minimiser_on(
+        &self,
+        full: &[[f64; ND]; ND],
+        coupled: &[bool; N],
+        fixed: &[Option<f64>; N],
+    ) -> Option<[f64; N]> {
+        let data = &self.data;
+        // Coupled variables in the order free, then fixed; `nf` of them free.
+        let mut perm = [0usize; ND];
+        let mut nc = 0;
+        for i in 0..ND {
+            if coupled[i] && fixed[i].is_none() {
+                perm[nc] = i;
+                nc += 1;
+            }
+        }
+        let nf = nc;
+        for i in 0..ND {
+            if coupled[i] && fixed[i].is_some() {
+                perm[nc] = i;
+                nc += 1;
+            }
+        }
+        // L of the permuted coupled block, by rows.
+        let mut l = [[0.0; ND]; ND];
+        for j in 0..nc {
+            let mut d = full[perm[j]][perm[j]];
+            for k in 0..j {
+                d -= l[j][k] * l[j][k];
+            }
+            if d.is_nan() || d <= 0.0 || d == f64::INFINITY {
+                return None;
+            }
+            let ljj = libm::sqrt(d);
+            l[j][j] = ljj;
+            for i in (j + 1)..nc {
+                let mut v = full[perm[i]][perm[j]];
+                for k in 0..j {
+                    v -= l[i][k] * l[j][k];
+                }
+                l[i][j] = v / ljj;
+            }
+        }
+        let mut z = [0.0; N];
+        for i in 0..N {
+            // Every separable curvature, fixed variables' too: `factor` rejects any.
+            let hii = data.hess(i, i);
+            if !coupled[i] && (hii.is_nan() || hii <= 0.0 || hii == f64::INFINITY) {
+                return None;
+            }
+            if let Some(b) = fixed[i] {
+                z[i] = b;
+            } else if !coupled[i] {
+                z[i] = -data.g[i] / hii;
+            }
+        }
+        // L_F L_Fᵀ z_F = −g_F − H_FA b_A.
+        let mut y = [0.0; ND];
+        for p in 0..nf {
+            let i = perm[p];
+            let mut v = -data.g[i];
+            for &k in perm.iter().take(nc).skip(nf) {
+                v -= full[i][k] * z[k];
+            }
+            for m in 0..p {
+                v -= l[p][m] * y[m];
+            }
+            y[p] = v / l[p][p];
+        }
+        for p in (0..nf).rev() {
+            let mut v = y[p];
+            for m in (p + 1)..nf {
+                v -= l[m][p] * y[m];
+            }
+            y[p] = v / l[p][p];
+        }
+        for p in 0..nf {
+            z[perm[p]] = y[p];
+        }
+        z.iter().all(|v| v.is_finite()).then_some(z)
     }
 
     /// `H = L Lᵀ` (`L` packed by rows in `rp` for the moment) and `J = L⁻ᵀ` in `jc`; `false` when
@@ -782,5 +1016,161 @@ fn rotate<const N: usize>(x: &mut [f64; N], y: &mut [f64; N], c: f64, s: f64) {
         let (a, b) = (*xi, *yi);
         *xi = c * a + s * b;
         *yi = -s * a + c * b;
+    }
+}
+
+#[cfg(all(test, not(feature = "compact-solver")))]
+mod tests {
+    use super::*;
+
+    /// A seeded linear congruential generator: uniform in `[-1, 1)`.
+    struct Lcg(u64);
+    impl Lcg {
+        fn next(&mut self) -> f64 {
+            self.0 = self
+                .0
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        }
+    }
+
+    /// A random SPD `H = BᵀB + 0.1 I` over the first `ND` variables (the rest separable with
+    /// curvature in `d`), box bounds `[-1, 1]` and plain rows `|a·z| ≤ 1.5`.
+    fn random_problem<const ND: usize, const N: usize, const M: usize, const NR: usize>(
+        rng: &mut Lcg,
+    ) -> DenseQp<ND, N, M, NR> {
+        let mut qp = DenseQp::<ND, N, M, NR>::new();
+        let mut b = [[0.0; ND]; ND];
+        for row in b.iter_mut() {
+            for v in row.iter_mut() {
+                *v = rng.next();
+            }
+        }
+        for i in 0..ND {
+            for k in 0..ND {
+                qp.data.h[i][k] = (0..ND).map(|m| b[m][i] * b[m][k]).sum::<f64>();
+            }
+        }
+        for i in 0..N {
+            qp.data.d[i] = if i < ND { 0.1 } else { 0.5 + rng.next().abs() };
+            qp.data.g[i] = 3.0 * rng.next();
+            qp.data.lb[i] = -1.0;
+            qp.data.ub[i] = 1.0;
+        }
+        for r in 0..M {
+            for k in 0..ND {
+                qp.data.a[r][k] = rng.next();
+            }
+            qp.data.al[r] = -1.5;
+            qp.data.au[r] = 1.5;
+        }
+        qp
+    }
+
+    /// A warm solve on slightly moved data (the SQP's situation) against a cold solve of the
+    /// same data: the shortcut over the previous bound set must give the dual method's
+    /// solution and multipliers, and be taken on some cases and refused on others (a
+    /// bound or row that became active, a multiplier that turned negative).
+    fn shortcut_matches<const ND: usize, const N: usize, const M: usize, const NR: usize>(
+        seed: u64,
+    ) {
+        let mut rng = Lcg(seed);
+        let (mut taken, mut refused) = (0, 0);
+        for case in 0..400 {
+            let mut warm = random_problem::<ND, N, M, NR>(&mut rng);
+            assert_eq!(warm.solve(&QpSettings::default()), QpStatus::Solved);
+            let scale = [1e-6, 1e-2, 1.0, 30.0][case % 4];
+            for i in 0..N {
+                warm.data.g[i] += scale * rng.next();
+            }
+            for i in 0..ND {
+                for k in 0..=i {
+                    let v = 1e-3 * scale.min(1.0) * rng.next();
+                    warm.data.h[i][k] += v;
+                    warm.data.h[k][i] = warm.data.h[i][k];
+                }
+            }
+            let mut cold = warm.clone();
+            cold.cold_start();
+            let prev_rows = warm.prev_active[..warm.prev_nact]
+                .iter()
+                .any(|&id| id >= 2 * N);
+            assert_eq!(warm.solve(&QpSettings::default()), QpStatus::Solved);
+            assert_eq!(cold.solve(&QpSettings::default()), QpStatus::Solved);
+            if warm.iterations == 0 && warm.prev_nact > 0 && !prev_rows {
+                taken += 1;
+            } else {
+                refused += 1;
+            }
+            for i in 0..N {
+                let (a, b) = (warm.z[i], cold.z[i]);
+                assert!(
+                    (a - b).abs() <= 1e-10 * (1.0 + b.abs()),
+                    "seed {seed:#x} case {case}: z[{i}] warm {a:e} cold {b:e}"
+                );
+                let (a, b) = (warm.lam_box[i], cold.lam_box[i]);
+                assert!(
+                    (a - b).abs() <= 1e-9 * (1.0 + b.abs()),
+                    "seed {seed:#x} case {case}: lam_box[{i}] warm {a:e} cold {b:e}"
+                );
+            }
+            for r in 0..M {
+                let (a, b) = (warm.lam_rows[r], cold.lam_rows[r]);
+                assert!(
+                    (a - b).abs() <= 1e-9 * (1.0 + b.abs()),
+                    "seed {seed:#x} case {case}: lam_rows[{r}] warm {a:e} cold {b:e}"
+                );
+            }
+            assert!(
+                (warm.objective - cold.objective).abs() <= 1e-10 * (1.0 + cold.objective.abs()),
+                "seed {seed:#x} case {case}: objective"
+            );
+        }
+        println!("seed {seed:#x}: shortcut taken {taken}, refused {refused}");
+        assert!(
+            taken > 50 && refused > 20,
+            "seed {seed:#x}: shortcut taken {taken}, refused {refused}"
+        );
+    }
+
+    #[test]
+    fn previous_bound_set_shortcut_matches_the_dual_method() {
+        // Dense box QP (the default fish's shape) and a structured one with separable
+        // variables and rows (the paper fish's shape).
+        shortcut_matches::<12, 12, 0, 78>(0x5EED_0C01);
+        shortcut_matches::<6, 10, 4, 55>(0x5EED_0C02);
+    }
+
+    #[test]
+    fn shortcut_never_hides_a_singular_separable_variable() {
+        // Variable 1 is separable and held at its lower bound; then its curvature vanishes.
+        let mut qp = DenseQp::<1, 2, 0, 3>::new();
+        qp.data.h = [[1.0]];
+        qp.data.d = [0.0, 1.0];
+        qp.data.g = [-0.5, 5.0];
+        qp.data.lb = [-1.0, -1.0];
+        qp.data.ub = [1.0, 1.0];
+        assert_eq!(qp.solve(&QpSettings::default()), QpStatus::Solved);
+        assert_eq!((qp.z[0], qp.z[1]), (0.5, -1.0));
+        qp.data.d = [0.0, 0.0];
+        assert_eq!(qp.solve(&QpSettings::default()), QpStatus::NotConvex);
+    }
+
+    #[test]
+    fn shortcut_never_hides_an_indefinite_hessian() {
+        // z0 free at 0.5, z1 at its lower bound with multiplier 4.
+        let mut qp = DenseQp::<2, 2, 0, 3>::new();
+        qp.data.h = [[1.0, 0.0], [0.0, 1.0]];
+        qp.data.g = [-0.5, 5.0];
+        qp.data.lb = [-1.0, -1.0];
+        qp.data.ub = [1.0, 1.0];
+        assert_eq!(qp.solve(&QpSettings::default()), QpStatus::Solved);
+        assert_eq!((qp.z[0], qp.z[1]), (0.5, -1.0));
+        // Indefinite (eigenvalues 3 and −1) while the free block [1] is definite; a KKT point
+        // on the previous set exists (z0 = 2.5 violates its bound, so move g too: z0 = 0.5).
+        qp.data.h = [[1.0, 2.0], [2.0, 1.0]];
+        qp.data.g = [1.5, 5.0];
+        assert_eq!(qp.solve(&QpSettings::default()), QpStatus::NotConvex);
     }
 }
