@@ -118,8 +118,10 @@ impl From<ConfigArg> for Config {
 pub enum PlantArg {
     /// The averaged model (1) + (4), RK4 at 0.01 s.
     Averaged,
-    /// The periodic tail-beat model (3).
+    /// The periodic tail-beat model (3), tail forces scaled whole.
     Periodic,
+    /// The periodic tail-beat model (3), only the beat means scaled to (4).
+    PeriodicMean,
 }
 
 impl From<PlantArg> for PlantKind {
@@ -127,6 +129,7 @@ impl From<PlantArg> for PlantKind {
         match p {
             PlantArg::Averaged => PlantKind::Averaged,
             PlantArg::Periodic => PlantKind::Periodic,
+            PlantArg::PeriodicMean => PlantKind::PeriodicMean,
         }
     }
 }

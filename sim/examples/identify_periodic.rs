@@ -1,7 +1,8 @@
-//! Steady beat-averaged responses of the periodic tail-beat plant against the averaged model
+//! Steady beat-averaged responses of the periodic tail-beat plant (both tail scalings,
+//! `TailScaling::Whole` and `MeanOnly`) against the averaged model
 //! (issue 5): mean surge speed and mean yaw rate for held inputs, after a 60 s transient,
 //! averaged over 20 whole beats. `cargo run --release -p tsov-sim --example identify_periodic`
-use tsov_sim::periodic::PeriodicPlant;
+use tsov_sim::periodic::{PeriodicPlant, TailScaling};
 use tsov_sim::plant::{AveragedPlant, Plant};
 
 fn steady(p: &mut dyn Plant, u: [f64; 2]) -> (f64, f64, f64) {
@@ -21,7 +22,9 @@ fn steady(p: &mut dyn Plant, u: [f64; 2]) -> (f64, f64, f64) {
 }
 
 fn main() {
-    println!("u1,u2,periodic_rate,averaged_rate,periodic_u,averaged_u,periodic_v,averaged_v");
+    println!(
+        "u1,u2,periodic_rate,mean_only_rate,averaged_rate,periodic_u,mean_only_u,averaged_u,periodic_v,mean_only_v,averaged_v"
+    );
     for u in [
         [0.05, 0.0],
         [0.1, 0.0],
@@ -37,9 +40,13 @@ fn main() {
         [0.25, 0.2],
     ] {
         let (pr, pu, pv) = steady(&mut PeriodicPlant::new(), u);
+        let (mr, mu, mv) = steady(
+            &mut PeriodicPlant::new().with_scaling(TailScaling::MeanOnly),
+            u,
+        );
         let (ar, au, av) = steady(&mut AveragedPlant::new(), u);
         println!(
-            "{},{},{pr:.5},{ar:.5},{pu:.5},{au:.5},{pv:.5},{av:.5}",
+            "{},{},{pr:.5},{mr:.5},{ar:.5},{pu:.5},{mu:.5},{au:.5},{pv:.5},{mv:.5},{av:.5}",
             u[0], u[1]
         );
     }

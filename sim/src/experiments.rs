@@ -9,7 +9,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::closed_loop::{FeedbackController, RunRecord, RunSummary, run_closed_loop};
-use crate::periodic::PeriodicPlant;
+use crate::periodic::{PeriodicPlant, TailScaling};
 use crate::pid::PidController;
 use crate::plant::{AveragedPlant, Plant, WaterCurrent};
 use crate::{SimError, ensure_dir, write_json};
@@ -70,13 +70,16 @@ impl std::fmt::Debug for ControllerFactory {
 
 /// Which plant a run uses.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "lowercase")]
+#[serde(rename_all = "kebab-case")]
 pub enum PlantKind {
     /// [`AveragedPlant`]: (1) + (4), RK4 at 0.01 s.
     #[default]
     Averaged,
     /// [`PeriodicPlant`]: (3) with the tail beat, RK4 at 0.005 s.
     Periodic,
+    /// [`PeriodicPlant`] with [`TailScaling::MeanOnly`]: the oscillation of (3), the beat
+    /// means of (4).
+    PeriodicMean,
 }
 
 impl PlantKind {
@@ -85,6 +88,11 @@ impl PlantKind {
         match self {
             PlantKind::Averaged => Box::new(AveragedPlant::new().with_current(current)),
             PlantKind::Periodic => Box::new(PeriodicPlant::new().with_current(current)),
+            PlantKind::PeriodicMean => Box::new(
+                PeriodicPlant::new()
+                    .with_current(current)
+                    .with_scaling(TailScaling::MeanOnly),
+            ),
         }
     }
 }
@@ -95,8 +103,9 @@ impl std::str::FromStr for PlantKind {
         match s {
             "averaged" => Ok(PlantKind::Averaged),
             "periodic" => Ok(PlantKind::Periodic),
+            "periodic-mean" => Ok(PlantKind::PeriodicMean),
             other => Err(format!(
-                "unknown plant `{other}` (expected `averaged` or `periodic`)"
+                "unknown plant `{other}` (expected `averaged`, `periodic` or `periodic-mean`)"
             )),
         }
     }

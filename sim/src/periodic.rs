@@ -58,6 +58,14 @@
 //! effects scale with the tail forces in the same way, so no choice of the scaling removes
 //! them. The plant is therefore a hard robustness test, not a replica of (4).
 //!
+//! The paper does not say which part of (3) the scaling belongs to. [`TailScaling::MeanOnly`]
+//! (`--plant periodic-mean`) is the other reading: the tail terms of (3) as written, plus
+//! `K − 1` times their beat mean (`K_t u1/2`, ...), so that the oscillation is that of (3)
+//! and only the mean is (4)'s. Its steady beat means follow (4) closely (cruise 0.16263
+//! against 0.16279 m/s, full-thrust turn 0.096 against 0.103 rad/s;
+//! `examples/identify_periodic`). [`TailScaling::Whole`] stays the default `periodic` plant;
+//! docs/faithful-limits.md 4.3 has the closed loops on both.
+//!
 //! Integration: classical RK4 with the explicit time dependence of `α̈`, step
 //! `h = T_beat / 200 = 0.005 s` (the brief asks for at most `T_beat / 50`).
 
@@ -167,6 +175,23 @@ impl TailBeatMap {
     }
 }
 
+/// How [`PeriodicPlant`] scales the tail forces of (3) so that their beat means are those of
+/// (4) (module docs, "Scaling of the tail forces"). Model (3) has no `K_force`/`K_moment`;
+/// (4) is its *scaled* average, and the paper does not say which part of (3) the scaling
+/// belongs to.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TailScaling {
+    /// The whole tail terms of (3) times `K_force` (forces) and `−K_moment` (moment): the
+    /// within-beat oscillation is scaled with the mean.
+    #[default]
+    Whole,
+    /// The tail terms of (3) as they are, plus `(K − 1)` times their beat mean to second
+    /// order (`K_t u1/2`, `K_t u2/2`, `K_t r_bt u2/2` with the beat's `u1`, `u2`): the
+    /// oscillation is that of (3), the mean that of (4).
+    MeanOnly,
+}
+
 /// The periodic model (3), with the tail forces scaled to match (4) (module docs), driven by
 /// the beat [`TailBeatMap::beat`] of the held input, integrated with RK4 at
 /// [`PeriodicPlant::STEPS_PER_BEAT`] steps per beat.
@@ -177,6 +202,7 @@ pub struct PeriodicPlant {
     map: TailBeatMap,
     beat: TailBeat,
     current: WaterCurrent,
+    scaling: TailScaling,
 }
 
 impl PeriodicPlant {
@@ -194,7 +220,19 @@ impl PeriodicPlant {
                 ..TailBeat::default()
             },
             current: WaterCurrent::default(),
+            scaling: TailScaling::Whole,
         }
+    }
+
+    /// The same plant with another [`TailScaling`].
+    pub fn with_scaling(mut self, scaling: TailScaling) -> Self {
+        self.scaling = scaling;
+        self
+    }
+
+    /// The tail-force scaling.
+    pub fn scaling(&self) -> TailScaling {
+        self.scaling
     }
 
     /// The same plant with a constant water current.
@@ -224,22 +262,41 @@ impl PeriodicPlant {
         2.0 * PI / self.map.omega / Self::STEPS_PER_BEAT
     }
 
-    /// The right-hand side of (1) + scaled (3) at time `t` for the beat `beat`.
+    /// The right-hand side of (1) + scaled (3) at time `t` for the beat `beat`, with the
+    /// default [`TailScaling::Whole`].
     pub fn rhs(t: f64, x: &[f64; 6], beat: &TailBeat, current: WaterCurrent) -> [f64; 6] {
+        Self::rhs_scaled(t, x, beat, current, TailScaling::Whole)
+    }
+
+    /// The right-hand side of (1) + (3) with the tail forces scaled by `scaling`.
+    pub fn rhs_scaled(
+        t: f64,
+        x: &[f64; 6],
+        beat: &TailBeat,
+        current: WaterCurrent,
+        scaling: TailScaling,
+    ) -> [f64; 6] {
         let [xd, yd, psid] = kinematics(x, current);
         let [ud, vd, wd] = body_dynamics(x);
         let (alpha, alpha_dd) = beat.angle_and_acceleration(t);
         let (sa, ca) = alpha.sin_cos();
         let moment_scale = -K_MOMENT;
-        [
-            xd,
-            yd,
-            psid,
-            ud - K_FORCE * K_T / M_X * alpha_dd * sa,
-            vd + K_FORCE * K_T / M_Y * alpha_dd * ca,
-            wd - moment_scale * K_T / LAMBDA_Z
-                * (-R_BT * alpha_dd * ca + 2.0 / 3.0 * TAIL_LENGTH * alpha_dd),
-        ]
+        // The unscaled tail terms of (3).
+        let fu = -K_T / M_X * alpha_dd * sa;
+        let fv = K_T / M_Y * alpha_dd * ca;
+        let fw = -K_T / LAMBDA_Z * (-R_BT * alpha_dd * ca + 2.0 / 3.0 * TAIL_LENGTH * alpha_dd);
+        let [tu, tv, tw] = match scaling {
+            TailScaling::Whole => [K_FORCE * fu, K_FORCE * fv, moment_scale * fw],
+            TailScaling::MeanOnly => {
+                let [u1, u2] = beat.averaged_inputs();
+                [
+                    fu + (K_FORCE - 1.0) * K_T * u1 / (2.0 * M_X),
+                    fv + (K_FORCE - 1.0) * K_T * u2 / (2.0 * M_Y),
+                    fw + (moment_scale - 1.0) * K_T * R_BT * u2 / (2.0 * LAMBDA_Z),
+                ]
+            }
+        };
+        [xd, yd, psid, ud + tu, vd + tv, wd + tw]
     }
 }
 
@@ -278,9 +335,14 @@ impl Plant for PeriodicPlant {
             return;
         }
         let h = duration / n as f64;
-        let (beat, current) = (self.beat, self.current);
+        let (beat, current, scaling) = (self.beat, self.current, self.scaling);
         for _ in 0..n {
-            self.x = rk4_step(|t, x| Self::rhs(t, x, &beat, current), self.t, &self.x, h);
+            self.x = rk4_step(
+                |t, x| Self::rhs_scaled(t, x, &beat, current, scaling),
+                self.t,
+                &self.x,
+                h,
+            );
             self.t += h;
         }
     }
@@ -378,25 +440,75 @@ mod tests {
         for &u in &[[0.5, 0.0], [0.3, 0.05], [0.5, -0.2], [0.1, 0.02]] {
             let beat = map.beat(u);
             let n = 2000;
+            // [surge whole, surge mean-only, sway whole, sway mean-only, yaw whole, yaw mean-only]
             let mut mean = [0.0; 6];
             for k in 0..n {
                 let t = (f64::from(k) + 0.5) / f64::from(n) * 2.0 * PI / beat.omega;
-                let f = PeriodicPlant::rhs(t, &[0.0; 6], &beat, WaterCurrent::default());
-                for i in 0..6 {
-                    mean[i] += f[i] / f64::from(n);
+                for (j, scaling) in [TailScaling::Whole, TailScaling::MeanOnly]
+                    .into_iter()
+                    .enumerate()
+                {
+                    let f = PeriodicPlant::rhs_scaled(
+                        t,
+                        &[0.0; 6],
+                        &beat,
+                        WaterCurrent::default(),
+                        scaling,
+                    );
+                    for i in 0..3 {
+                        mean[2 * i + j] += f[3 + i] / f64::from(n);
+                    }
                 }
             }
             let avg = crate::plant::AveragedPlant::rhs(&[0.0; 6], u, WaterCurrent::default());
-            for i in 3..6 {
-                let tol = 0.03 * avg[i].abs() + 1e-9;
-                assert!(
-                    (mean[i] - avg[i]).abs() <= tol,
-                    "u {u:?}, component {i}: beat mean {} vs (4) {}",
-                    mean[i],
-                    avg[i]
-                );
+            for i in 0..3 {
+                let tol = 0.03 * avg[3 + i].abs() + 1e-9;
+                for (j, name) in ["whole", "mean-only"].iter().enumerate() {
+                    assert!(
+                        (mean[2 * i + j] - avg[3 + i]).abs() <= tol,
+                        "u {u:?}, component {}, {name}: beat mean {} vs (4) {}",
+                        3 + i,
+                        mean[2 * i + j],
+                        avg[3 + i]
+                    );
+                }
             }
         }
+    }
+
+    #[test]
+    fn mean_only_scaling_moves_like_the_averaged_model() {
+        // With only the beat means scaled, the oscillation is that of (3) (40 and 10 times
+        // smaller than with `Whole`), and the steady beat means follow (4): cruise within 1 %,
+        // the full-thrust turn within 10 % (measured 0.16263 against 0.16279 m/s and 0.0960
+        // against 0.1030 rad/s by `examples/identify_periodic`), where `Whole` gives 0.56x and
+        // 0.15x.
+        let steady = |p: &mut dyn Plant, u: [f64; 2]| {
+            p.reset([0.0; 6]);
+            p.advance(u, 60.0);
+            let s0 = p.state();
+            let mut um = 0.0;
+            for _ in 0..400 {
+                p.advance(u, 0.05);
+                um += p.state()[3] / 400.0;
+            }
+            ((p.state()[2] - s0[2]) / 20.0, um)
+        };
+        let mean_only = || PeriodicPlant::new().with_scaling(TailScaling::MeanOnly);
+        let (_, cruise) = steady(&mut mean_only(), [0.5, 0.0]);
+        let (_, cruise_avg) = steady(&mut crate::plant::AveragedPlant::new(), [0.5, 0.0]);
+        assert!(
+            (cruise - cruise_avg).abs() < 0.01 * cruise_avg,
+            "{cruise} vs {cruise_avg}"
+        );
+        let (turn, _) = steady(&mut mean_only(), [0.5, 0.2]);
+        let (turn_avg, _) = steady(&mut crate::plant::AveragedPlant::new(), [0.5, 0.2]);
+        assert!(
+            turn < 0.0 && (turn - turn_avg).abs() < 0.1 * turn_avg.abs(),
+            "{turn} vs {turn_avg}"
+        );
+        let (turn_whole, _) = steady(&mut PeriodicPlant::new(), [0.5, 0.2]);
+        assert!(turn_whole.abs() < 0.2 * turn_avg.abs(), "{turn_whole}");
     }
 
     #[test]

@@ -506,11 +506,12 @@ impl SweepResults {
     }
 }
 
-/// `averaged` or `periodic`.
+/// `averaged`, `periodic` or `periodic-mean`.
 pub fn plant_name(p: PlantKind) -> &'static str {
     match p {
         PlantKind::Averaged => "averaged",
         PlantKind::Periodic => "periodic",
+        PlantKind::PeriodicMean => "periodic-mean",
     }
 }
 

@@ -2,7 +2,8 @@
 //! predicts with the periodic plant's own dynamics. Pinned here: its generated model equals the
 //! plant's right-hand side (the spec, the input map `beat_inputs` and the plant's inversion
 //! agree), every input of its box is an input of the paper's box, and on the periodic plant it
-//! makes the fish arrive where the averaged-model controller never does.
+//! makes the fish arrive where the averaged-model controller never does; and on the other
+//! reading of the tail scaling (`periodic-mean`) the default configuration succeeds.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -11,6 +12,7 @@ use tsov_runtime::model::Model;
 use tsov_sim::experiments::PlantKind;
 use tsov_sim::nmpc::{self, Config, beat_inputs, beat_phase};
 use tsov_sim::periodic::{PeriodicPlant, TailBeatMap};
+use tsov_sim::sweep::{self, SweepSpec};
 use tsov_sim::{RunSummary, WaterCurrent, run_closed_loop};
 
 fn params() -> [f64; beat::NP] {
@@ -133,4 +135,33 @@ fn beat_config_arrives_on_the_periodic_plant() {
     );
     let d = run(Config::Default, [4.0, 0.0], 300.0);
     assert_eq!(d.time_to_arrive_s, None, "default: {d:?}");
+}
+
+/// The other reading of the tail scaling (`--plant periodic-mean`: the oscillation of (3),
+/// only the beat means scaled to (4)): the default configuration, unchanged, succeeds on the
+/// first 8 cases of the seed-1 sweep, as on the averaged plant, within 1 cm (measured
+/// ≤ 7.5 mm) and with every solve `Solved`.
+#[test]
+fn default_config_succeeds_on_the_mean_scaled_periodic_plant() {
+    let factory = nmpc::factory("tsov", Config::Default).unwrap();
+    let mut spec = SweepSpec::new(8, 1);
+    spec.plant = PlantKind::PeriodicMean;
+    spec.min_time_cases = 0;
+    let res = sweep::run_sweep(&factory, "default", &spec);
+    for r in &res.results {
+        assert!(
+            r.success && r.terminal_error_m < 0.01,
+            "seed {}, case {}: success {}, {} m, {} m/s",
+            spec.seed,
+            r.case.index,
+            r.success,
+            r.terminal_error_m,
+            r.final_speed_mps
+        );
+    }
+    assert!(
+        res.summary.solved_fraction >= 0.99,
+        "{}",
+        res.summary.solved_fraction
+    );
 }
