@@ -55,41 +55,6 @@ pub trait FishNmpc: Send {
     fn predicted_next(&self) -> Option<[f64; 6]>;
 }
 
-impl<
-    M,
-    const NP: usize,
-    const NY: usize,
-    const NH: usize,
-    const N: usize,
-    const TC: usize,
-    const NW: usize,
-    const NZ: usize,
-    const NG: usize,
-    const NR: usize,
-> FishNmpc for Controller<M, 6, 2, NP, NY, NH, N, TC, NW, NZ, NG, NR>
-where
-    M: Model<6, 2, NP, NY, NH> + Send,
-{
-    fn reset(&mut self) {
-        Controller::reset(self);
-    }
-    fn set_target(&mut self, x: f64, y: f64) -> Result<(), ParamError> {
-        Controller::set_target(self, x, y)
-    }
-    fn set_param_named(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
-        Controller::set_param_named(self, name, value)
-    }
-    fn step(&mut self, _t: f64, x: &[f64; 6]) -> Result<Step<2>, StepError> {
-        Controller::step(self, x)
-    }
-    fn mode_name(&self) -> &'static str {
-        Controller::mode_name(self)
-    }
-    fn predicted_next(&self) -> Option<[f64; 6]> {
-        self.state_at(1).copied()
-    }
-}
-
 /// The beat phase `theta` of a spec whose state is the fish's six followed by the tail-beat
 /// phase (`robotic_fish_beat.nmpc`) at plant time `t`: the periodic plant's beat runs as
 /// `alpha0 + alphaA sin(omega t + phase)` ([`crate::periodic::TailBeatMap`]), so this is
@@ -128,12 +93,24 @@ const BEAT_SEEDS: [[f64; 2]; 3] = [[0.5, 0.0], [0.3, 1.0], [0.3, -1.0]];
 /// the cost is flat to first order in `s`, and the seeds are tried.
 const BEAT_STUCK: f64 = 0.05;
 
-/// A controller whose model carries the tail-beat phase as a seventh state and whose inputs
-/// are the beat `(s, b)` (`robotic_fish_beat.nmpc`): the closed loop measures the fish's six
-/// states, the phase is the plant's clock ([`beat_phase`]), and the input returned is the
-/// paper's `(u1, u2)` of that beat ([`beat_inputs`]).
+/// Whether the spec's state is the fish's six followed by the tail-beat phase `theta`.
+fn has_beat_phase<const NX: usize>(names: &[&str; NX]) -> bool {
+    NX == 7 && names.last() == Some(&"theta")
+}
+
+/// Whether the spec's inputs are the beat `(s, b)` instead of the paper's `(u1, u2)`.
+fn has_beat_inputs(names: &[&str; 2]) -> bool {
+    *names == ["s", "b"]
+}
+
+/// A generated fish controller in the closed loop, whatever its spec's other dimensions: the
+/// state is the fish's six `[X, Y, psi, u, v, omega]`, for the beat spec
+/// (`robotic_fish_beat.nmpc`) followed by the beat phase, which is the plant's clock
+/// ([`beat_phase`]); inputs are the paper's `(u1, u2)` or, for the beat spec, the beat
+/// `(s, b)`, returned to the plant as the paper's `(u1, u2)` of that beat ([`beat_inputs`]).
 impl<
     M,
+    const NX: usize,
     const NP: usize,
     const NY: usize,
     const NH: usize,
@@ -143,9 +120,9 @@ impl<
     const NZ: usize,
     const NG: usize,
     const NR: usize,
-> FishNmpc for Controller<M, 7, 2, NP, NY, NH, N, TC, NW, NZ, NG, NR>
+> FishNmpc for Controller<M, NX, 2, NP, NY, NH, N, TC, NW, NZ, NG, NR>
 where
-    M: Model<7, 2, NP, NY, NH> + Send + Clone,
+    M: Model<NX, 2, NP, NY, NH> + Send + Clone,
 {
     fn reset(&mut self) {
         Controller::reset(self);
@@ -157,29 +134,36 @@ where
         Controller::set_param_named(self, name, value)
     }
     fn step(&mut self, t: f64, x: &[f64; 6]) -> Result<Step<2>, StepError> {
-        let [a, b, c, d, e, f] = *x;
-        let x7 = [a, b, c, d, e, f, beat_phase(t)];
+        let mut xs = [0.0; NX];
+        for (d, v) in xs.iter_mut().zip(x) {
+            *d = *v;
+        }
+        if has_beat_phase(&M::STATE_NAMES)
+            && let Some(theta) = xs.last_mut()
+        {
+            *theta = beat_phase(t);
+        }
+        if !has_beat_inputs(&M::INPUT_NAMES) {
+            return Controller::step(self, &xs);
+        }
         // Multi-start: the warm start, and constant beats that thrust or twist-brake; the
         // lowest predicted cost wins (at "no beat" every action is second order in s).
         let mut best = self.clone();
-        let mut step = Controller::step(&mut best, &x7)?;
-        if step.u[0] >= BEAT_STUCK {
-            *self = best;
-            step.u = beat_inputs(step.u);
-            return Ok(step);
-        }
-        for seed in BEAT_SEEDS {
-            let mut c = self.clone();
-            let mut w = [0.0; NW];
-            for (i, v) in w.iter_mut().enumerate() {
-                *v = seed[i % 2];
-            }
-            c.set_controls(&w);
-            if let Ok(s) = Controller::step(&mut c, &x7)
-                && s.cost < step.cost
-            {
-                step = s;
-                best = c;
+        let mut step = Controller::step(&mut best, &xs)?;
+        if step.u[0] < BEAT_STUCK {
+            for seed in BEAT_SEEDS {
+                let mut c = self.clone();
+                let mut w = [0.0; NW];
+                for (i, v) in w.iter_mut().enumerate() {
+                    *v = seed[i % 2];
+                }
+                c.set_controls(&w);
+                if let Ok(s) = Controller::step(&mut c, &xs)
+                    && s.cost < step.cost
+                {
+                    step = s;
+                    best = c;
+                }
             }
         }
         *self = best;
@@ -192,7 +176,8 @@ where
     }
     fn predicted_next(&self) -> Option<[f64; 6]> {
         self.state_at(1)
-            .map(|s| [s[0], s[1], s[2], s[3], s[4], s[5]])
+            .and_then(|s| s.get(..6))
+            .and_then(|s| <[f64; 6]>::try_from(s).ok())
     }
 }
 
