@@ -148,11 +148,11 @@ where
         }
         // Multi-start: the warm start, and constant beats that thrust or twist-brake; the
         // lowest predicted cost wins (at "no beat" every action is second order in s).
-        let mut best = self.clone();
-        let mut step = Controller::step(&mut best, &xs)?;
+        let before = self.clone();
+        let mut step = Controller::step(self, &xs)?;
         if step.u[0] < BEAT_STUCK {
             for seed in BEAT_SEEDS {
-                let mut c = self.clone();
+                let mut c = before.clone();
                 let mut w = [0.0; NW];
                 for (i, v) in w.iter_mut().enumerate() {
                     *v = seed[i % 2];
@@ -162,11 +162,10 @@ where
                     && s.cost < step.cost
                 {
                     step = s;
-                    best = c;
+                    *self = c;
                 }
             }
         }
-        *self = best;
         // The spec's inputs are the beat; the plant takes the paper's (u1, u2).
         step.u = beat_inputs(step.u);
         Ok(step)

@@ -52,9 +52,10 @@ fn beat_inputs_are_in_the_paper_box_and_invert_exactly() {
                     "(s, b) = ({s}, {b}): bias {}",
                     beat.alpha0
                 );
-                assert_eq!(
-                    beat.averaged_inputs().map(|v| (v * 1e9).round()),
-                    u.map(|v| (v * 1e9).round())
+                let back = beat.averaged_inputs();
+                assert!(
+                    (back[0] - u[0]).abs() < 1e-12 && (back[1] - u[1]).abs() < 1e-12,
+                    "(s, b) = ({s}, {b}): {u:?} realised as {back:?}"
                 );
             }
         }
@@ -62,14 +63,17 @@ fn beat_inputs_are_in_the_paper_box_and_invert_exactly() {
 }
 
 /// The generated beat model's right-hand side equals the periodic plant's at 500 seeded
-/// points (state, phase, input), to rounding.
+/// points (state, phase, input), to rounding: the largest scaled difference measured is
+/// 7.7e-14 (the two sides order their operations differently), `TOL` is 2e-13.
 #[test]
 fn generated_beat_model_is_the_periodic_plant() {
+    const TOL: f64 = 2e-13;
     let seed = 5;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let model = beat::Model;
     let p = params();
     let map = TailBeatMap::default();
+    let mut worst = 0.0_f64;
     for k in 0..500 {
         let x6 = [
             rng.random_range(-5.0..5.0),
@@ -88,8 +92,9 @@ fn generated_beat_model_is_the_periodic_plant() {
         let g = PeriodicPlant::rhs(t, &x6, &beat, WaterCurrent::default());
         for i in 0..6 {
             let scale = 1.0 + g[i].abs();
+            worst = worst.max((f[i] - g[i]).abs() / scale);
             assert!(
-                (f[i] - g[i]).abs() < 1e-9 * scale,
+                (f[i] - g[i]).abs() < TOL * scale,
                 "seed {seed}, point {k}, component {i}: model {} plant {} (x {x6:?}, t {t}, w {w:?})",
                 f[i],
                 g[i]
@@ -97,6 +102,7 @@ fn generated_beat_model_is_the_periodic_plant() {
         }
         assert!((f[6] - map.omega).abs() < 1e-12);
     }
+    println!("seed {seed}: largest scaled difference {worst:e} (tolerance {TOL:e})");
 }
 
 fn run(config: Config, target: [f64; 2], duration: f64) -> RunSummary {
