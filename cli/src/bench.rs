@@ -193,7 +193,7 @@ fn make_controller(config: Config) -> Result<Box<dyn BenchController>, CliError>
         Config::Beat => {
             return Err(CliError::Usage(
                 "`bench` measures the `paper` and `default` configurations; the `beat` \
-                 configuration is measured by `sweep --config beat --plant periodic`"
+                 configuration is measured by `sweep --config beat --plant periodic-whole`"
                     .into(),
             ));
         }

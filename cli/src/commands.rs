@@ -99,7 +99,8 @@ pub enum ConfigArg {
     Paper,
     /// The configuration a user gets without asking.
     Default,
-    /// The default TSOV on the periodic tail-beat model (for `--plant periodic`).
+    /// The default TSOV predicting with the whole-scaled periodic tail-beat model (for
+    /// `--plant periodic-whole`).
     Beat,
 }
 
@@ -113,15 +114,16 @@ impl From<ConfigArg> for Config {
     }
 }
 
-/// `--plant averaged|periodic`.
+/// `--plant averaged|periodic|periodic-whole`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum PlantArg {
     /// The averaged model (1) + (4), RK4 at 0.01 s.
     Averaged,
-    /// The periodic tail-beat model (3), tail forces scaled whole.
+    /// The periodic tail-beat model (3): its own oscillation, the beat means scaled to (4).
+    #[value(alias = "periodic-mean")]
     Periodic,
-    /// The periodic tail-beat model (3), only the beat means scaled to (4).
-    PeriodicMean,
+    /// The periodic tail-beat model (3) with the whole tail forces scaled (a stress test).
+    PeriodicWhole,
 }
 
 impl From<PlantArg> for PlantKind {
@@ -129,7 +131,7 @@ impl From<PlantArg> for PlantKind {
         match p {
             PlantArg::Averaged => PlantKind::Averaged,
             PlantArg::Periodic => PlantKind::Periodic,
-            PlantArg::PeriodicMean => PlantKind::PeriodicMean,
+            PlantArg::PeriodicWhole => PlantKind::PeriodicWhole,
         }
     }
 }

@@ -1,4 +1,4 @@
-//! Can the periodic fish brake? From 1 cm/s straight ahead (heading 0, world X), held tail
+//! Can the whole-scaled periodic fish (`--plant periodic-whole`) brake? From 1 cm/s straight ahead (heading 0, world X), held tail
 //! beats `(s, b)` of the beat configuration for 60 s (`b` switching side every 5 s so that
 //! the fish does not turn away, or held on one side): the world-frame X velocity and the
 //! distance travelled, against coasting (`s = 0`).
@@ -7,6 +7,7 @@
 
 use tsov_sim::PeriodicPlant;
 use tsov_sim::nmpc::beat_inputs;
+use tsov_sim::periodic::TailScaling;
 use tsov_sim::plant::Plant;
 
 fn main() {
@@ -22,7 +23,7 @@ fn main() {
         (0.45, 1.0, false),
     ];
     for (s, b, alternate) in probes {
-        let mut p = PeriodicPlant::new();
+        let mut p = PeriodicPlant::new().with_scaling(TailScaling::Whole);
         p.reset([0.0, 0.0, 0.0, 0.01, 0.0, 0.0]);
         let mut line = String::new();
         let mut reversed = None;

@@ -1,4 +1,4 @@
-//! How well the beat model (`robotic_fish_beat.nmpc`) predicts the periodic plant, against
+//! How well the beat model (`robotic_fish_beat.nmpc`) predicts the whole-scaled periodic plant, against
 //! the averaged model of the default configuration: the same held inputs for 20 s from the
 //! same state, through the plant and through each model with its spec's integrator settings
 //! (RK4, the spec's substeps per 1 s interval).
@@ -10,6 +10,7 @@ use tsov_runtime::integrator::Rk4;
 use tsov_runtime::model::Model;
 use tsov_sim::PeriodicPlant;
 use tsov_sim::nmpc::{beat_inputs, beat_phase};
+use tsov_sim::periodic::TailScaling;
 use tsov_sim::plant::Plant;
 
 fn main() {
@@ -31,7 +32,8 @@ fn main() {
     );
     for (x0, w) in cases {
         let u = beat_inputs(w);
-        let mut plant = PeriodicPlant::new();
+        // The beat spec models the whole-scaled plant.
+        let mut plant = PeriodicPlant::new().with_scaling(TailScaling::Whole);
         plant.reset(x0);
         let [a, b, c, d, e, f] = x0;
         let mut xb = [a, b, c, d, e, f, beat_phase(0.0)];

@@ -1,5 +1,5 @@
-//! Steady beat-averaged responses of the periodic tail-beat plant (both tail scalings,
-//! `TailScaling::Whole` and `MeanOnly`) against the averaged model
+//! Steady beat-averaged responses of the periodic tail-beat plant (both tail scalings:
+//! `whole` = `TailScaling::Whole`, `periodic` = the default `MeanOnly`) against the averaged model
 //! (issue 5): mean surge speed and mean yaw rate for held inputs, after a 60 s transient,
 //! averaged over 20 whole beats. `cargo run --release -p tsov-sim --example identify_periodic`
 use tsov_sim::periodic::{PeriodicPlant, TailScaling};
@@ -23,7 +23,7 @@ fn steady(p: &mut dyn Plant, u: [f64; 2]) -> (f64, f64, f64) {
 
 fn main() {
     println!(
-        "u1,u2,periodic_rate,mean_only_rate,averaged_rate,periodic_u,mean_only_u,averaged_u,periodic_v,mean_only_v,averaged_v"
+        "u1,u2,whole_rate,periodic_rate,averaged_rate,whole_u,periodic_u,averaged_u,whole_v,periodic_v,averaged_v"
     );
     for u in [
         [0.05, 0.0],
@@ -39,7 +39,10 @@ fn main() {
         [0.5, 0.2],
         [0.25, 0.2],
     ] {
-        let (pr, pu, pv) = steady(&mut PeriodicPlant::new(), u);
+        let (pr, pu, pv) = steady(
+            &mut PeriodicPlant::new().with_scaling(TailScaling::Whole),
+            u,
+        );
         let (mr, mu, mv) = steady(
             &mut PeriodicPlant::new().with_scaling(TailScaling::MeanOnly),
             u,

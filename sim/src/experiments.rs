@@ -75,11 +75,12 @@ pub enum PlantKind {
     /// [`AveragedPlant`]: (1) + (4), RK4 at 0.01 s.
     #[default]
     Averaged,
-    /// [`PeriodicPlant`]: (3) with the tail beat, RK4 at 0.005 s.
+    /// [`PeriodicPlant`] with [`TailScaling::MeanOnly`]: (3) with the tail beat, its
+    /// oscillation that of (3) and its beat means those of (4); RK4 at 0.005 s.
     Periodic,
-    /// [`PeriodicPlant`] with [`TailScaling::MeanOnly`]: the oscillation of (3), the beat
-    /// means of (4).
-    PeriodicMean,
+    /// [`PeriodicPlant`] with [`TailScaling::Whole`]: the whole tail terms of (3) scaled by
+    /// `K_force`/`K_moment`, a stress test whose beat average is not (4).
+    PeriodicWhole,
 }
 
 impl PlantKind {
@@ -87,11 +88,15 @@ impl PlantKind {
     pub fn make(self, current: WaterCurrent) -> Box<dyn Plant + Send> {
         match self {
             PlantKind::Averaged => Box::new(AveragedPlant::new().with_current(current)),
-            PlantKind::Periodic => Box::new(PeriodicPlant::new().with_current(current)),
-            PlantKind::PeriodicMean => Box::new(
+            PlantKind::Periodic => Box::new(
                 PeriodicPlant::new()
                     .with_current(current)
                     .with_scaling(TailScaling::MeanOnly),
+            ),
+            PlantKind::PeriodicWhole => Box::new(
+                PeriodicPlant::new()
+                    .with_current(current)
+                    .with_scaling(TailScaling::Whole),
             ),
         }
     }
@@ -102,10 +107,11 @@ impl std::str::FromStr for PlantKind {
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         match s {
             "averaged" => Ok(PlantKind::Averaged),
-            "periodic" => Ok(PlantKind::Periodic),
-            "periodic-mean" => Ok(PlantKind::PeriodicMean),
+            // `periodic-mean` was this plant's name in the fifth session.
+            "periodic" | "periodic-mean" => Ok(PlantKind::Periodic),
+            "periodic-whole" => Ok(PlantKind::PeriodicWhole),
             other => Err(format!(
-                "unknown plant `{other}` (expected `averaged`, `periodic` or `periodic-mean`)"
+                "unknown plant `{other}` (expected `averaged`, `periodic` or `periodic-whole`)"
             )),
         }
     }

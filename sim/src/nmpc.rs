@@ -196,7 +196,8 @@ pub enum Config {
     #[default]
     Default,
     /// The default configuration's TSOV on a prediction model that beats its tail
-    /// (`robotic_fish_beat.nmpc`), for the periodic plant.
+    /// (`robotic_fish_beat.nmpc`), for the whole-scaled periodic plant
+    /// ([`crate::periodic::TailScaling::Whole`], `--plant periodic-whole`).
     Beat,
 }
 

@@ -167,7 +167,12 @@ mod tests {
 
     #[test]
     fn open_loop_comparison_table() {
-        let rows = compare_open_loop(&InputProfile::standard(60), 1.0, &PeriodicPlant::new());
+        // The whole-scaled plant, whose mean motion departs from (4) (crate::periodic).
+        let rows = compare_open_loop(
+            &InputProfile::standard(60),
+            1.0,
+            &PeriodicPlant::new().with_scaling(crate::periodic::TailScaling::Whole),
+        );
         println!(
             "averaged vs periodic plant, 60 s, sampled every 0.1 s:\n{}",
             comparison_table(&rows)

@@ -41,30 +41,31 @@
 //! (paper Sect. 2, ref. 29). Averaging (3) over one beat with the expansion the paper uses
 //! gives the tail's mean surge force `K_t u1 / 2`, sway force `K_t u2 / 2` and yaw moment
 //! `K_t r_bt u2 / 2`, while (4a)–(4c) have `K_force K_t u1 / 2`, `K_force K_t u2 / 2` and
-//! `−K_moment K_t r_bt u2 / 2`. So this plant multiplies the tail *force* terms of (3) by
-//! `K_force = 40` and the whole tail *moment* term (the `r_bt` part and the `2L/3` part, whose
-//! mean is zero) by `−K_moment = 10`. Then the beat-averaged forces match (4) to second order
-//! in the tail angles, and everything else that differs is what averaging neglects: the
-//! within-beat oscillation of `v` and `ω`, the mean effect of the coupling terms `vω`, `uω`
-//! and of the quadratic damping on the oscillating velocities, and the higher-order terms of
-//! `sin α`/`cos α` (the exact means use Bessel `J1(αA)` and `cos α0`, `sin α0`).
+//! `−K_moment K_t r_bt u2 / 2`. The paper does not say which part of (3) the scaling
+//! belongs to; [`TailScaling`] has the two readings.
 //!
-//! These neglected effects are large with Table 1 (measured in the tests and by
-//! [`crate::open_loop::compare_open_loop`]): the sway force and yaw moment of the tail
-//! oscillate in opposite directions, so `vω` has a negative mean that eats about 70 % of the
-//! mean thrust at `u1 = 0.5` (cruise 0.09 m/s instead of 0.16 m/s); and the yaw rate
-//! oscillates by ≈ ±0.5 rad/s within a beat, so the quadratic yaw damping acts on the mean yaw
-//! rate as a strong linear damping and steady turns are ≈ 6 times slower than in (4). Both
-//! effects scale with the tail forces in the same way, so no choice of the scaling removes
-//! them. The plant is therefore a hard robustness test, not a replica of (4).
+//! **[`TailScaling::MeanOnly`], the default (`--plant periodic`).** The tail terms of (3) as
+//! written, plus `K − 1` times their beat mean (`K_t u1/2`, `K_t u2/2`, `K_t r_bt u2/2`), so
+//! the fish still beats its tail with the oscillation of (3) and the beat means are (4)'s.
+//! This is the reading under which (4) *is* the plant's average, which is what the paper
+//! states and what the scaled averaging of its ref. 29 is for (the scaling makes the averaged
+//! model reproduce the periodic fish's mean motion): the steady beat means follow (4) (cruise
+//! 0.16263 against 0.16279 m/s, full-thrust turn 0.096 against 0.103 rad/s;
+//! `examples/identify_periodic`, pinned by the tests below).
 //!
-//! The paper does not say which part of (3) the scaling belongs to. [`TailScaling::MeanOnly`]
-//! (`--plant periodic-mean`) is the other reading: the tail terms of (3) as written, plus
-//! `K − 1` times their beat mean (`K_t u1/2`, ...), so that the oscillation is that of (3)
-//! and only the mean is (4)'s. Its steady beat means follow (4) closely (cruise 0.16263
-//! against 0.16279 m/s, full-thrust turn 0.096 against 0.103 rad/s;
-//! `examples/identify_periodic`). [`TailScaling::Whole`] stays the default `periodic` plant;
-//! docs/faithful-limits.md 4.3 has the closed loops on both.
+//! **[`TailScaling::Whole`] (`--plant periodic-whole`, the `periodic` plant until the sixth
+//! session).** The tail *force* terms of (3) times `K_force = 40` and the whole tail *moment*
+//! term (the `r_bt` part and the `2L/3` part, whose mean is zero) times `−K_moment = 10`.
+//! The beat-averaged forces still match (4) to second order in the tail angles, but the
+//! within-beat oscillation is 40 and 10 times that of (3), and what averaging neglects
+//! becomes large (measured in the tests and by [`crate::open_loop::compare_open_loop`]): the
+//! sway force and yaw moment of the tail oscillate in opposite directions, so `vω` has a
+//! negative mean that eats about 70 % of the mean thrust at `u1 = 0.5` (cruise 0.09 m/s
+//! instead of 0.16 m/s); and the yaw rate oscillates by ≈ ±0.5 rad/s within a beat, so the
+//! quadratic yaw damping acts on the mean yaw rate as a strong linear damping and steady
+//! turns are ≈ 6 times slower than in (4). Averaging this plant does not give (4), so it is
+//! kept as a stress test, not as the plant (4) describes; docs/faithful-limits.md 4.3 has
+//! the closed loops on both.
 //!
 //! Integration: classical RK4 with the explicit time dependence of `α̈`, step
 //! `h = T_beat / 200 = 0.005 s` (the brief asks for at most `T_beat / 50`).
@@ -183,12 +184,13 @@ impl TailBeatMap {
 #[serde(rename_all = "kebab-case")]
 pub enum TailScaling {
     /// The whole tail terms of (3) times `K_force` (forces) and `−K_moment` (moment): the
-    /// within-beat oscillation is scaled with the mean.
-    #[default]
+    /// within-beat oscillation is scaled with the mean (`--plant periodic-whole`, a stress
+    /// test whose beat average is not (4); module docs).
     Whole,
     /// The tail terms of (3) as they are, plus `(K − 1)` times their beat mean to second
     /// order (`K_t u1/2`, `K_t u2/2`, `K_t r_bt u2/2` with the beat's `u1`, `u2`): the
-    /// oscillation is that of (3), the mean that of (4).
+    /// oscillation is that of (3), the mean that of (4) (`--plant periodic`).
+    #[default]
     MeanOnly,
 }
 
@@ -209,7 +211,8 @@ impl PeriodicPlant {
     /// RK4 steps per beat period (200, i.e. `h = 0.005 s` at 1 Hz).
     pub const STEPS_PER_BEAT: f64 = 200.0;
 
-    /// A plant at rest at the origin with the default [`TailBeatMap`], no current.
+    /// A plant at rest at the origin with the default [`TailBeatMap`] and
+    /// [`TailScaling::MeanOnly`], no current.
     pub fn new() -> Self {
         PeriodicPlant {
             x: [0.0; 6],
@@ -220,7 +223,7 @@ impl PeriodicPlant {
                 ..TailBeat::default()
             },
             current: WaterCurrent::default(),
-            scaling: TailScaling::Whole,
+            scaling: TailScaling::MeanOnly,
         }
     }
 
@@ -263,9 +266,9 @@ impl PeriodicPlant {
     }
 
     /// The right-hand side of (1) + scaled (3) at time `t` for the beat `beat`, with the
-    /// default [`TailScaling::Whole`].
+    /// default [`TailScaling::MeanOnly`].
     pub fn rhs(t: f64, x: &[f64; 6], beat: &TailBeat, current: WaterCurrent) -> [f64; 6] {
-        Self::rhs_scaled(t, x, beat, current, TailScaling::Whole)
+        Self::rhs_scaled(t, x, beat, current, TailScaling::MeanOnly)
     }
 
     /// The right-hand side of (1) + (3) with the tail forces scaled by `scaling`.
@@ -308,7 +311,10 @@ impl Default for PeriodicPlant {
 
 impl Plant for PeriodicPlant {
     fn name(&self) -> &str {
-        "periodic"
+        match self.scaling {
+            TailScaling::MeanOnly => "periodic",
+            TailScaling::Whole => "periodic-whole",
+        }
     }
 
     fn state(&self) -> [f64; 6] {
@@ -425,10 +431,12 @@ mod tests {
 
     #[test]
     fn rest_stays_at_rest_without_beat() {
-        let mut p = PeriodicPlant::new();
-        p.advance([0.0, 0.0], 10.0);
-        assert_eq!(p.state(), [0.0; 6]);
-        assert!((p.time() - 10.0).abs() < 1e-9);
+        for scaling in [TailScaling::MeanOnly, TailScaling::Whole] {
+            let mut p = PeriodicPlant::new().with_scaling(scaling);
+            p.advance([0.0, 0.0], 10.0);
+            assert_eq!(p.state(), [0.0; 6], "{scaling:?}");
+            assert!((p.time() - 10.0).abs() < 1e-9);
+        }
     }
 
     #[test]
@@ -507,7 +515,10 @@ mod tests {
             turn < 0.0 && (turn - turn_avg).abs() < 0.1 * turn_avg.abs(),
             "{turn} vs {turn_avg}"
         );
-        let (turn_whole, _) = steady(&mut PeriodicPlant::new(), [0.5, 0.2]);
+        let (turn_whole, _) = steady(
+            &mut PeriodicPlant::new().with_scaling(TailScaling::Whole),
+            [0.5, 0.2],
+        );
         assert!(turn_whole.abs() < 0.2 * turn_avg.abs(), "{turn_whole}");
     }
 
@@ -515,8 +526,9 @@ mod tests {
     fn cruise_is_slowed_by_the_mean_of_v_omega() {
         // Straight cruise (α0 = 0): the tail's sway force and yaw moment oscillate in
         // opposite directions, so v·ω has a negative mean that (4a) neglects. In the
-        // periodic steady state the mean of u̇ is zero: thrust + mean(vω) = drag.
-        let mut p = PeriodicPlant::new();
+        // periodic steady state the mean of u̇ is zero: thrust + mean(vω) = drag. This is the
+        // whole-scaled plant: its oscillation is 40 times that of (3).
+        let mut p = PeriodicPlant::new().with_scaling(TailScaling::Whole);
         p.advance([0.5, 0.0], 60.0);
         let (mut u_mean, mut vw, mut drag) = (0.0, 0.0, 0.0);
         let n = 400;
@@ -548,12 +560,12 @@ mod tests {
 
     #[test]
     fn steady_turn_has_the_averaged_sign_and_is_symmetric() {
-        // u2 > 0 turns clockwise in (4c); the periodic plant must agree in sign and be mirror
+        // u2 > 0 turns clockwise in (4c); the whole-scaled plant must agree in sign and be mirror
         // symmetric once the start-up transient (a one-off heading offset) is over. It turns
         // several times slower: the yaw damping K_τ|ω|ω acts on the within-beat yaw
         // oscillation and so damps the mean yaw rate linearly and strongly.
         let rate = |u: [f64; 2]| {
-            let mut p = PeriodicPlant::new();
+            let mut p = PeriodicPlant::new().with_scaling(TailScaling::Whole);
             p.advance(u, 5.0);
             let psi0 = p.state()[2];
             p.advance(u, 25.0);

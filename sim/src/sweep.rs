@@ -506,12 +506,12 @@ impl SweepResults {
     }
 }
 
-/// `averaged`, `periodic` or `periodic-mean`.
+/// `averaged`, `periodic` or `periodic-whole`.
 pub fn plant_name(p: PlantKind) -> &'static str {
     match p {
         PlantKind::Averaged => "averaged",
         PlantKind::Periodic => "periodic",
-        PlantKind::PeriodicMean => "periodic-mean",
+        PlantKind::PeriodicWhole => "periodic-whole",
     }
 }
 

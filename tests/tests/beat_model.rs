@@ -1,9 +1,10 @@
-//! Issue 5, periodic plant: the beat configuration (`model-spec/specs/robotic_fish_beat.nmpc`)
-//! predicts with the periodic plant's own dynamics. Pinned here: its generated model equals the
-//! plant's right-hand side (the spec, the input map `beat_inputs` and the plant's inversion
-//! agree), every input of its box is an input of the paper's box, and on the periodic plant it
-//! makes the fish arrive where the averaged-model controller never does; and on the other
-//! reading of the tail scaling (`periodic-mean`) the default configuration succeeds.
+//! Issue 5, periodic plants. On the periodic plant (`--plant periodic`, the beat means of (4))
+//! the default configuration succeeds. The beat configuration
+//! (`model-spec/specs/robotic_fish_beat.nmpc`) predicts with the whole-scaled plant's own
+//! dynamics (`--plant periodic-whole`); pinned here: its generated model equals that plant's
+//! right-hand side (the spec, the input map `beat_inputs` and the plant's inversion agree),
+//! every input of its box is an input of the paper's box, and on that plant it makes the fish
+//! arrive where the averaged-model controller never does.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -11,7 +12,7 @@ use tsov_generated::robotic_fish_beat as beat;
 use tsov_runtime::model::Model;
 use tsov_sim::experiments::PlantKind;
 use tsov_sim::nmpc::{self, Config, beat_inputs, beat_phase};
-use tsov_sim::periodic::{PeriodicPlant, TailBeatMap};
+use tsov_sim::periodic::{PeriodicPlant, TailBeatMap, TailScaling};
 use tsov_sim::sweep::{self, SweepSpec};
 use tsov_sim::{RunSummary, WaterCurrent, run_closed_loop};
 
@@ -66,7 +67,7 @@ fn beat_inputs_are_in_the_paper_box_and_invert_exactly() {
 /// points (state, phase, input), to rounding: the largest scaled difference measured is
 /// 7.7e-14 (the two sides order their operations differently), `TOL` is 2e-13.
 #[test]
-fn generated_beat_model_is_the_periodic_plant() {
+fn generated_beat_model_is_the_whole_scaled_periodic_plant() {
     const TOL: f64 = 2e-13;
     let seed = 5;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -89,7 +90,8 @@ fn generated_beat_model_is_the_periodic_plant() {
         let mut f = [0.0; 7];
         model.dynamics(&x7, &w, &p, &mut f);
         let beat = map.beat(beat_inputs(w));
-        let g = PeriodicPlant::rhs(t, &x6, &beat, WaterCurrent::default());
+        let g =
+            PeriodicPlant::rhs_scaled(t, &x6, &beat, WaterCurrent::default(), TailScaling::Whole);
         for i in 0..6 {
             let scale = 1.0 + g[i].abs();
             worst = worst.max((f[i] - g[i]).abs() / scale);
@@ -108,7 +110,7 @@ fn generated_beat_model_is_the_periodic_plant() {
 fn run(config: Config, target: [f64; 2], duration: f64) -> RunSummary {
     let factory = nmpc::factory("tsov", config).unwrap();
     let mut c = factory.build();
-    let mut plant = PlantKind::Periodic.make(WaterCurrent::default());
+    let mut plant = PlantKind::PeriodicWhole.make(WaterCurrent::default());
     run_closed_loop(
         c.as_mut(),
         plant.as_mut(),
@@ -122,12 +124,13 @@ fn run(config: Config, target: [f64; 2], duration: f64) -> RunSummary {
     .summary
 }
 
-/// On the periodic plant, target (4, 0) from rest, 300 s: the beat configuration arrives
+/// On the whole-scaled periodic plant (`--plant periodic-whole`), target (4, 0) from rest,
+/// 300 s: the beat configuration arrives
 /// (first within 5 cm below 1 cm/s) at the measured 180 s; the default configuration, whose
 /// averaged model turns and cruises faster than this fish, never arrives. Neither stops there
 /// (the periodic fish cannot brake: docs/faithful-limits.md 4.3), so neither is a success.
 #[test]
-fn beat_config_arrives_on_the_periodic_plant() {
+fn beat_config_arrives_on_the_whole_scaled_periodic_plant() {
     let b = run(Config::Beat, [4.0, 0.0], 300.0);
     let arrive = b.time_to_arrive_s.expect("the beat configuration arrives");
     assert!(
@@ -143,15 +146,15 @@ fn beat_config_arrives_on_the_periodic_plant() {
     assert_eq!(d.time_to_arrive_s, None, "default: {d:?}");
 }
 
-/// The other reading of the tail scaling (`--plant periodic-mean`: the oscillation of (3),
-/// only the beat means scaled to (4)): the default configuration, unchanged, succeeds on the
+/// The periodic plant (`--plant periodic`: the oscillation of (3), only the beat means scaled
+/// to (4), `TailScaling::MeanOnly`): the default configuration, unchanged, succeeds on the
 /// first 8 cases of the seed-1 sweep, as on the averaged plant, within 1 cm (measured
 /// ≤ 7.5 mm) and with every solve `Solved`.
 #[test]
-fn default_config_succeeds_on_the_mean_scaled_periodic_plant() {
+fn default_config_succeeds_on_the_periodic_plant() {
     let factory = nmpc::factory("tsov", Config::Default).unwrap();
     let mut spec = SweepSpec::new(8, 1);
-    spec.plant = PlantKind::PeriodicMean;
+    spec.plant = PlantKind::Periodic;
     spec.min_time_cases = 0;
     let res = sweep::run_sweep(&factory, "default", &spec);
     for r in &res.results {
