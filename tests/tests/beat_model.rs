@@ -152,15 +152,28 @@ fn beat_config_arrives_on_the_whole_scaled_periodic_plant() {
 /// ≤ 7.5 mm) and with every solve `Solved`.
 #[test]
 fn default_config_succeeds_on_the_periodic_plant() {
+    periodic_subset(0.0, 0.01);
+}
+
+/// The same 8 cases with the 2 cm/s current of the sweep (`--plant periodic
+/// --current 0.02`, 476/500 over the whole sweep): all succeed, within 2 cm (measured
+/// 8.0–13.1 mm; final speeds 2.7–9.9 mm/s, so case 6 is 0.1 mm/s inside the 1 cm/s rule).
+#[test]
+fn default_config_succeeds_on_the_periodic_plant_in_a_current() {
+    periodic_subset(0.02, 0.02);
+}
+
+fn periodic_subset(current: f64, max_error: f64) {
     let factory = nmpc::factory("tsov", Config::Default).unwrap();
     let mut spec = SweepSpec::new(8, 1);
     spec.plant = PlantKind::Periodic;
+    spec.current_speed_mps = current;
     spec.min_time_cases = 0;
     let res = sweep::run_sweep(&factory, "default", &spec);
     for r in &res.results {
         assert!(
-            r.success && r.terminal_error_m < 0.01,
-            "seed {}, case {}: success {}, {} m, {} m/s",
+            r.success && r.terminal_error_m < max_error,
+            "seed {}, current {current}, case {}: success {}, {} m, {} m/s",
             spec.seed,
             r.case.index,
             r.success,
