@@ -783,11 +783,17 @@ where
     /// the total hard-constraint violation.
     fn linearize(&mut self) -> (CostParts, f64) {
         let mut x = self.x0;
-        let mut s = [[0.0; NW]; NX];
+        // S and its successor, swapped each interval (instead of copying `S_{k+1}` into `S_k`).
+        let mut s_bufs = ([[0.0; NW]; NX], [[0.0; NW]; NX]);
+        let (mut s, mut sn) = (&mut s_bufs.0, &mut s_bufs.1);
         let mut cost = CostParts::default();
         let mut hard = 0.0;
         self.grad = [0.0; NW];
         self.qp.data.h = [[0.0; NW]; NW];
+        // The weighted rows of one stage and their `2 w_i`, for one rank-`nr` update of H. Only
+        // rows `..nr` written at that stage are read, so they are zeroed once, not per stage.
+        let mut rows = [[0.0; NW]; NY];
+        let mut tws = [0.0; NY];
         for k in 0..N {
             let m = k.min(TC - 1);
             let off = m * NU;
@@ -810,22 +816,24 @@ where
             // S ← A S + B E_m. Columns beyond the moves used so far stay zero. The row
             // products run over all NW columns: the trailing ones add `a · 0`, which changes
             // no value, and a fixed trip count is unrolled and vectorised (a bound of `ncols`
-            // cost more in loop control than it saved in multiplications).
+            // cost more in loop control than it saved in multiplications). Each row is summed
+            // in a local (registers) and stored once; `B E_m` is added after, as before.
             let ncols = (m + 1) * NU;
-            let mut sn = [[0.0; NW]; NX];
             for i in 0..NX {
+                let mut acc = [0.0; NW];
                 for (l, &a) in self.sens.a[i].iter().enumerate() {
                     if a != 0.0 {
                         for c in 0..NW {
-                            sn[i][c] += a * s[l][c];
+                            acc[c] += a * s[l][c];
                         }
                     }
                 }
+                sn[i] = acc;
                 for j in 0..NU {
                     sn[i][off + j] += self.sens.b[i][j];
                 }
             }
-            s = sn;
+            core::mem::swap(&mut s, &mut sn);
             self.xs[k] = x;
 
             // Outputs: residual rows J_i = ∂y_i/∂w = jy_i S. Only the outputs this mode
@@ -833,13 +841,14 @@ where
             let mut y = [0.0; NY];
             self.model
                 .cost_outputs_jacobian(self.mode, &x, &self.params, &mut y, &mut self.jy);
-            // The weighted rows of this stage and their `2 w_i`, for one rank-`nr` update of
-            // H below.
-            let mut rows = [[0.0; NW]; NY];
-            let mut tws = [0.0; NY];
             let mut nr = 0;
             for i in 0..NY {
                 let terminal = if k == N - 1 { self.qt[i] } else { 0.0 };
+                // An output with both weights 0 adds `0 · y²` = +0 to each sum (finite `y`),
+                // and a sum that starts at +0 never becomes -0, so skipping it changes no value.
+                if self.q[i] == 0.0 && terminal == 0.0 {
+                    continue;
+                }
                 cost.outputs += self.q[i] * y[i] * y[i];
                 cost.terminal += terminal * y[i] * y[i];
                 let weight = self.q[i] + terminal;
