@@ -302,6 +302,32 @@ fn make_feasible<const NU: usize>(
     }
 }
 
+/// `h += Σ_i (tws_i rows_i[a]) rows_i[..W]` (one row of the Gauss–Newton Hessian, on its
+/// first `W` columns): the row is held in a local and every weighted output adds to it in
+/// order, skipping the outputs whose row is 0 in column `a`. `W` is a const so the update is
+/// unrolled and vectorised.
+#[inline(always)]
+fn rank_update<const W: usize, const NW: usize>(
+    h: &mut [f64; W],
+    rows: &[[f64; NW]],
+    tws: &[f64],
+    a: usize,
+) {
+    let mut acc = *h;
+    for (row, &two_w) in rows.iter().zip(tws) {
+        let (Some(&ra), Some(prefix)) = (row.get(a), row.first_chunk::<W>()) else {
+            continue;
+        };
+        let ra = two_w * ra;
+        if ra != 0.0 {
+            for b in 0..W {
+                acc[b] += ra * prefix[b];
+            }
+        }
+    }
+    *h = acc;
+}
+
 /// Violation of `lo ≤ h ≤ hi` (0 when satisfied).
 fn violation(h: f64, lo: f64, hi: f64) -> f64 {
     if h < lo {
@@ -794,6 +820,19 @@ where
         // rows `..nr` written at that stage are read, so they are zeroed once, not per stage.
         let mut rows = [[0.0; NW]; NY];
         let mut tws = [0.0; NY];
+        // The outputs with a stage or terminal weight (fixed over the linearisation): an
+        // output with both weights 0 adds `0 · y²` = +0 to each sum (finite `y`), and a sum
+        // that starts at +0 never becomes -0, so leaving it out changes no value.
+        let mut live = [0usize; NY];
+        let mut nlive = 0;
+        for i in 0..NY {
+            if self.q[i] != 0.0 || self.qt[i] != 0.0 {
+                if let Some(slot) = live.get_mut(nlive) {
+                    *slot = i;
+                    nlive += 1;
+                }
+            }
+        }
         for k in 0..N {
             let m = k.min(TC - 1);
             let off = m * NU;
@@ -842,10 +881,9 @@ where
             self.model
                 .cost_outputs_jacobian(self.mode, &x, &self.params, &mut y, &mut self.jy);
             let mut nr = 0;
-            for i in 0..NY {
+            for &i in live.iter().take(nlive) {
                 let terminal = if k == N - 1 { self.qt[i] } else { 0.0 };
-                // An output with both weights 0 adds `0 · y²` = +0 to each sum (finite `y`),
-                // and a sum that starts at +0 never becomes -0, so skipping it changes no value.
+                // A terminal-only output before the last stage (see `live`).
                 if self.q[i] == 0.0 && terminal == 0.0 {
                     continue;
                 }
@@ -879,29 +917,38 @@ where
             // H += Σ_i 2 w_i J_iᵀ J_i, one row of H at a time (loaded once, updated by every
             // weighted output in output order, so each entry sees the same additions in the
             // same order as output-by-output rank-one updates). Rows `a >= ncols` of J are
-            // zero (moves not used yet). Whole rows, not the lower triangle `0..=a`: the fixed
-            // trip count is vectorised, and the entries above the diagonal are overwritten by
-            // the symmetrisation below.
-            for a in 0..ncols {
-                let mut hrow = self.qp.data.h[a];
-                // Rows in the first half of H need only the first half of their columns
-                // (`b <= a`): two fixed trip counts instead of one.
-                let half = a < NW / 2;
-                for (row, &two_w) in rows.iter().zip(&tws).take(nr) {
-                    let ra = two_w * row[a];
-                    if ra != 0.0 {
-                        if half {
-                            for b in 0..NW / 2 {
-                                hrow[b] += ra * row[b];
-                            }
-                        } else {
-                            for b in 0..NW {
-                                hrow[b] += ra * row[b];
+            // zero (moves not used yet). Row `a` needs only its lower triangle `b <= a`; it is
+            // updated on the prefix `b < 2 (a/2 + 1)` (whole xmm pairs), a const width per row
+            // so each update is unrolled and vectorised; the entries above the diagonal are
+            // overwritten by the symmetrisation below.
+            let (rows_k, tws_k) = (rows.get(..nr).unwrap_or(&[]), tws.get(..nr).unwrap_or(&[]));
+            let h = &mut self.qp.data.h;
+            macro_rules! pair {
+                ($p:literal) => {
+                    for a in 2 * $p..2 * $p + 2 {
+                        if a < ncols {
+                            if let Some(hrow) = h.get_mut(a) {
+                                match hrow.first_chunk_mut::<{ 2 * $p + 2 }>() {
+                                    Some(prefix) => rank_update(prefix, rows_k, tws_k, a),
+                                    None => rank_update(hrow, rows_k, tws_k, a),
+                                }
                             }
                         }
                     }
+                };
+            }
+            pair!(0);
+            pair!(1);
+            pair!(2);
+            pair!(3);
+            pair!(4);
+            pair!(5);
+            pair!(6);
+            pair!(7);
+            for a in 16..ncols {
+                if let Some(hrow) = h.get_mut(a) {
+                    rank_update(hrow, rows_k, tws_k, a);
                 }
-                self.qp.data.h[a] = hrow;
             }
 
             // Constraints: value and ∂h/∂w.
