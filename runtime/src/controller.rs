@@ -302,27 +302,48 @@ fn make_feasible<const NU: usize>(
     }
 }
 
-/// `h += Σ_i (tws_i rows_i[a]) rows_i[..W]` (one row of the Gauss–Newton Hessian, on its
-/// first `W` columns): the row is held in a local and every weighted output adds to it in
-/// order, skipping the outputs whose row is 0 in column `a`. `W` is a const so the update is
-/// unrolled and vectorised.
+/// `h += Σ_i scaled_i[a] rows_i[..W]` with `scaled_i = 2 w_i rows_i` (one row of the
+/// Gauss–Newton Hessian, on its first `W` columns): the row is held in a local and every
+/// weighted output adds to it in output order, two outputs per trip. `W` is a const so the
+/// update is unrolled and vectorised.
+///
+/// No output is skipped where its `scaled_i[a]` is 0: its products are ±0, and an entry of `H`
+/// (a sum from +0) is never -0, so adding them changes no value (finite rows); the zero test
+/// cost more than the rare skip saved.
 #[inline(always)]
 fn rank_update<const W: usize, const NW: usize>(
     h: &mut [f64; W],
     rows: &[[f64; NW]],
-    tws: &[f64],
+    scaled: &[[f64; NW]],
     a: usize,
 ) {
     let mut acc = *h;
-    for (row, &two_w) in rows.iter().zip(tws) {
-        let (Some(&ra), Some(prefix)) = (row.get(a), row.first_chunk::<W>()) else {
+    let whole = rows.len() - rows.len() % 2;
+    let (rows2, rows1) = rows.split_at(whole.min(rows.len()));
+    let (scaled2, scaled1) = scaled.split_at(whole.min(scaled.len()));
+    for (r, s) in rows2.chunks_exact(2).zip(scaled2.chunks_exact(2)) {
+        let ([r0, r1], [s0, s1]) = (r, s) else {
             continue;
         };
-        let ra = two_w * ra;
-        if ra != 0.0 {
-            for b in 0..W {
-                acc[b] += ra * prefix[b];
-            }
+        let (Some(&ra0), Some(&ra1), Some(p0), Some(p1)) = (
+            s0.get(a),
+            s1.get(a),
+            r0.first_chunk::<W>(),
+            r1.first_chunk::<W>(),
+        ) else {
+            continue;
+        };
+        for b in 0..W {
+            acc[b] += ra0 * p0[b];
+            acc[b] += ra1 * p1[b];
+        }
+    }
+    for (r, s) in rows1.iter().zip(scaled1) {
+        let (Some(&ra), Some(p)) = (s.get(a), r.first_chunk::<W>()) else {
+            continue;
+        };
+        for b in 0..W {
+            acc[b] += ra * p[b];
         }
     }
     *h = acc;
@@ -819,18 +840,16 @@ where
         // The weighted rows of one stage and their `2 w_i`, for one rank-`nr` update of H. Only
         // rows `..nr` written at that stage are read, so they are zeroed once, not per stage.
         let mut rows = [[0.0; NW]; NY];
-        let mut tws = [0.0; NY];
+        let mut scaled = [[0.0; NW]; NY];
         // The outputs with a stage or terminal weight (fixed over the linearisation): an
         // output with both weights 0 adds `0 · y²` = +0 to each sum (finite `y`), and a sum
         // that starts at +0 never becomes -0, so leaving it out changes no value.
         let mut live = [0usize; NY];
         let mut nlive = 0;
-        for i in 0..NY {
-            if self.q[i] != 0.0 || self.qt[i] != 0.0 {
-                if let Some(slot) = live.get_mut(nlive) {
-                    *slot = i;
-                    nlive += 1;
-                }
+        for i in (0..NY).filter(|&i| self.q[i] != 0.0 || self.qt[i] != 0.0) {
+            if let Some(slot) = live.get_mut(nlive) {
+                *slot = i;
+                nlive += 1;
             }
         }
         for k in 0..N {
@@ -908,9 +927,11 @@ where
                 for a in 0..NW {
                     self.grad[a] += gy * row[a];
                 }
-                if let (Some(r), Some(t)) = (rows.get_mut(nr), tws.get_mut(nr)) {
+                if let (Some(r), Some(sr)) = (rows.get_mut(nr), scaled.get_mut(nr)) {
                     *r = row;
-                    *t = two_w;
+                    for c in 0..NW {
+                        sr[c] = two_w * row[c];
+                    }
                     nr += 1;
                 }
             }
@@ -921,7 +942,10 @@ where
             // updated on the prefix `b < 2 (a/2 + 1)` (whole xmm pairs), a const width per row
             // so each update is unrolled and vectorised; the entries above the diagonal are
             // overwritten by the symmetrisation below.
-            let (rows_k, tws_k) = (rows.get(..nr).unwrap_or(&[]), tws.get(..nr).unwrap_or(&[]));
+            let (rows_k, scaled_k) = (
+                rows.get(..nr).unwrap_or(&[]),
+                scaled.get(..nr).unwrap_or(&[]),
+            );
             let h = &mut self.qp.data.h;
             macro_rules! pair {
                 ($p:literal) => {
@@ -929,8 +953,8 @@ where
                         if a < ncols {
                             if let Some(hrow) = h.get_mut(a) {
                                 match hrow.first_chunk_mut::<{ 2 * $p + 2 }>() {
-                                    Some(prefix) => rank_update(prefix, rows_k, tws_k, a),
-                                    None => rank_update(hrow, rows_k, tws_k, a),
+                                    Some(prefix) => rank_update(prefix, rows_k, scaled_k, a),
+                                    None => rank_update(hrow, rows_k, scaled_k, a),
                                 }
                             }
                         }
@@ -947,7 +971,7 @@ where
             pair!(7);
             for a in 16..ncols {
                 if let Some(hrow) = h.get_mut(a) {
-                    rank_update(hrow, rows_k, tws_k, a);
+                    rank_update(hrow, rows_k, scaled_k, a);
                 }
             }
 
