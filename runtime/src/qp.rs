@@ -43,6 +43,14 @@
 
 use crate::linalg::dot;
 
+/// `v` in `(0, ∞)`: a usable Cholesky pivot (false for NaN, `≤ 0` and `+∞`). Two float
+/// compares; the equivalent `is_nan() || v <= 0 || v == ∞` compiled to integer
+/// classification code, a few dozen instructions per pivot.
+#[inline]
+fn positive_finite(v: f64) -> bool {
+    v > 0.0 && v < f64::INFINITY
+}
+
 /// Offset of entry `minor ≤ major` in a packed triangle: `L[major][minor]` of a lower
 /// triangle stored by rows, or `R[minor][major]` of an upper triangle stored by columns (the
 /// same layout).
@@ -754,31 +762,43 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
                 nc += 1;
             }
         }
-        // L of the permuted coupled block, by rows.
+        // L of the permuted coupled block, by rows (`l`, for the solves below), one column at
+        // a time: column `j` is column `perm[j]` of the block less `L_{·k} l_jk` for every
+        // earlier column `k`, all its entries at once over the block's original indices (`lt[k]`
+        // is column `k` of `L` there, 0 at variables not below `k`, whose entries of `v` are
+        // never read). Each entry sees the same subtractions in the same order as the
+        // dot-product form `full − Σ_k l_ik l_jk`, so `L` is the same to the bit, but the
+        // inner loop is a fixed-length vectorised update instead of a short scalar one.
         let mut l = [[0.0; ND]; ND];
+        let mut lt = [[0.0; ND]; ND];
         for j in 0..nc {
-            let mut d = full[perm[j]][perm[j]];
+            let pj = perm[j];
+            // Column `pj` of the (exactly symmetric) block.
+            let mut v = full[pj];
             for k in 0..j {
-                d -= l[j][k] * l[j][k];
+                let ljk = l[j][k];
+                for c in 0..ND {
+                    v[c] -= lt[k][c] * ljk;
+                }
             }
-            if d.is_nan() || d <= 0.0 || d == f64::INFINITY {
+            let d = v[pj];
+            if !positive_finite(d) {
                 return None;
             }
             let ljj = libm::sqrt(d);
             l[j][j] = ljj;
             for i in (j + 1)..nc {
-                let mut v = full[perm[i]][perm[j]];
-                for k in 0..j {
-                    v -= l[i][k] * l[j][k];
-                }
-                l[i][j] = v / ljj;
+                let pi = perm[i];
+                let lij = v[pi] / ljj;
+                l[i][j] = lij;
+                lt[j][pi] = lij;
             }
         }
         let mut z = [0.0; N];
         for i in 0..N {
             // Every separable curvature, fixed variables' too: `factor` rejects any.
             let hii = data.hess(i, i);
-            if !coupled[i] && (hii.is_nan() || hii <= 0.0 || hii == f64::INFINITY) {
+            if !coupled[i] && !positive_finite(hii) {
                 return None;
             }
             if let Some(b) = fixed[i] {
@@ -840,8 +860,7 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
                     }
                 }
             }
-            // `!(d > 0)` also catches NaN.
-            if d.is_nan() || d <= 0.0 || d == f64::INFINITY {
+            if !positive_finite(d) {
                 return false;
             }
             let ljj = libm::sqrt(d);
