@@ -302,6 +302,75 @@ fn make_feasible<const NU: usize>(
     }
 }
 
+/// `sn_i[..W] = Σ_l a_il s_l[..W]` for every row `i`: the product `A S` on the first `W`
+/// columns, each row summed in a local (registers) and stored once. Columns `W..` of `sn` are
+/// left as they are: the caller keeps them zero (`W` is the live column count, which never
+/// decreases, and both buffers start zero).
+#[inline(always)]
+fn condense<const W: usize, const NX: usize, const NW: usize>(
+    a: &[[f64; NX]; NX],
+    s: &[[f64; NW]; NX],
+    sn: &mut [[f64; NW]; NX],
+) {
+    for (a_i, sn_i) in a.iter().zip(sn.iter_mut()) {
+        let mut acc = [0.0; W];
+        for (&al, s_l) in a_i.iter().zip(s) {
+            let Some(p) = s_l.first_chunk::<W>() else {
+                continue;
+            };
+            if al != 0.0 {
+                for c in 0..W {
+                    acc[c] += al * p[c];
+                }
+            }
+        }
+        if let Some(dst) = sn_i.first_chunk_mut::<W>() {
+            *dst = acc;
+        }
+    }
+}
+
+/// One weighted output's residual row `J_i = jy_i S` on the first `W` columns (the live ones)
+/// into `row`, `2 w_i J_i` into `scaled`, and the gradient term `grad += 2 w_i y_i J_i`
+/// there. Columns `W..` of `row` and `scaled` stay as they are (zero: earlier stages have no
+/// more live columns), and the gradient's would only add `gy · 0` (+0 to a sum from +0: no
+/// change).
+#[inline(always)]
+fn weighted_row<const W: usize, const NX: usize, const NW: usize>(
+    jy_i: &[f64; NX],
+    s: &[[f64; NW]; NX],
+    two_w: f64,
+    gy: f64,
+    grad: &mut [f64; NW],
+    row: &mut [f64; NW],
+    scaled: &mut [f64; NW],
+) {
+    let mut acc = [0.0; W];
+    for (&d, s_l) in jy_i.iter().zip(s) {
+        let Some(p) = s_l.first_chunk::<W>() else {
+            continue;
+        };
+        if d != 0.0 {
+            for c in 0..W {
+                acc[c] += d * p[c];
+            }
+        }
+    }
+    if let (Some(g), Some(r), Some(sr)) = (
+        grad.first_chunk_mut::<W>(),
+        row.first_chunk_mut::<W>(),
+        scaled.first_chunk_mut::<W>(),
+    ) {
+        for c in 0..W {
+            g[c] += gy * acc[c];
+        }
+        *r = acc;
+        for c in 0..W {
+            sr[c] = two_w * acc[c];
+        }
+    }
+}
+
 /// `h += Σ_i scaled_i[a] rows_i[..W]` with `scaled_i = 2 w_i rows_i` (one row of the
 /// Gauss–Newton Hessian, on its first `W` columns): the row is held in a local and every
 /// weighted output adds to it in output order, two outputs per trip. `W` is a const so the
@@ -871,22 +940,32 @@ where
                 M::SUBSTEPS,
                 &mut self.sens,
             );
-            // S ← A S + B E_m. Columns beyond the moves used so far stay zero. The row
-            // products run over all NW columns: the trailing ones add `a · 0`, which changes
-            // no value, and a fixed trip count is unrolled and vectorised (a bound of `ncols`
-            // cost more in loop control than it saved in multiplications). Each row is summed
-            // in a local (registers) and stored once; `B E_m` is added after, as before.
+            // S ← A S + B E_m. Columns beyond the moves used so far stay zero. The helpers
+            // below run on the first `W = ncols` columns with `W` a const per arm (a runtime
+            // bound of `ncols` cost more in loop control than it saved in multiplications;
+            // a fixed trip count is unrolled and vectorised), so the intervals before the last
+            // move (2, 4, … live columns) are not charged the full width. Any other `ncols`
+            // takes the full width: the zero columns then add `a · 0`, which changes no value.
+            // `B E_m` is added after `A S`, as before.
             let ncols = (m + 1) * NU;
-            for i in 0..NX {
-                let mut acc = [0.0; NW];
-                for (l, &a) in self.sens.a[i].iter().enumerate() {
-                    if a != 0.0 {
-                        for c in 0..NW {
-                            acc[c] += a * s[l][c];
+            macro_rules! by_width {
+                ($f:ident($($arg:expr),*)) => {
+                    if ncols >= NW {
+                        $f::<NW, NX, NW>($($arg),*)
+                    } else {
+                        match ncols {
+                            2 => $f::<2, NX, NW>($($arg),*),
+                            4 => $f::<4, NX, NW>($($arg),*),
+                            6 => $f::<6, NX, NW>($($arg),*),
+                            8 => $f::<8, NX, NW>($($arg),*),
+                            10 => $f::<10, NX, NW>($($arg),*),
+                            _ => $f::<NW, NX, NW>($($arg),*),
                         }
                     }
-                }
-                sn[i] = acc;
+                };
+            }
+            by_width!(condense(&self.sens.a, s, sn));
+            for i in 0..NX {
                 for j in 0..NU {
                     sn[i][off + j] += self.sens.b[i][j];
                 }
@@ -912,26 +991,18 @@ where
                 if weight == 0.0 {
                     continue;
                 }
-                let mut row = [0.0; NW];
-                for (l, &d) in self.jy[i].iter().enumerate() {
-                    if d != 0.0 {
-                        for c in 0..NW {
-                            row[c] += d * s[l][c];
-                        }
-                    }
-                }
                 let two_w = 2.0 * weight;
-                // All NW entries (a fixed trip count): beyond `ncols` the row is zero and the
-                // gradient still +0, and +0 + (±0) = +0, so no value changes.
                 let gy = two_w * y[i];
-                for a in 0..NW {
-                    self.grad[a] += gy * row[a];
-                }
                 if let (Some(r), Some(sr)) = (rows.get_mut(nr), scaled.get_mut(nr)) {
-                    *r = row;
-                    for c in 0..NW {
-                        sr[c] = two_w * row[c];
-                    }
+                    by_width!(weighted_row(
+                        &self.jy[i],
+                        s,
+                        two_w,
+                        gy,
+                        &mut self.grad,
+                        r,
+                        sr
+                    ));
                     nr += 1;
                 }
             }
