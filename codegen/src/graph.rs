@@ -36,6 +36,20 @@
 //! stay zero, so that a derivative through an inactive branch or a constant factor never
 //! becomes `0 · NaN` at run time. All other operations keep IEEE semantics.
 //!
+//! # Constant subexpressions that are exactly zero
+//!
+//! Built with [`ExprGraph::with_consts`], the graph also knows the values of the spec's named
+//! constants ([`Var::Const`]) and evaluates every node whose leaves are all literals or named
+//! constants (never runtime parameters, states or inputs) as it is built. A node whose value
+//! is exactly zero (either sign) becomes the literal `0`, a structural zero, so that the
+//! rules above remove its products and sums and the Jacobian and Hessian sparsity patterns
+//! lose the entries it would keep (the fish's `(M_y − M_x) / Λ_z` with `M_x = M_y`). A
+//! constant subexpression with any other value stays symbolic (`K_x / M_x`, not its folded
+//! value): the output stays readable and rounds as the spec's expression does. Replacing an
+//! exact zero changes no result except the sign of a zero (`0 · v` is `±0`, `a + ±0` is
+//! `a` for `a ≠ 0`) and, by the NaN semantics below, a product of that zero with a NaN or
+//! infinite runtime value.
+//!
 //! Built with [`ExprGraph::raw`], the graph applies no rule at all (only hash-consing); the
 //! compiler uses that to count the operations of the naive expressions in [`crate::Stats`].
 
@@ -194,6 +208,10 @@ pub struct ExprGraph {
     nodes: Vec<Node>,
     memo: HashMap<Node, Id>,
     simplify: bool,
+    /// Values of the named constants (empty: unknown, nothing is evaluated).
+    consts: Vec<f64>,
+    /// Per node, its value when every leaf below it is a literal or a known constant.
+    cval: Vec<Option<f64>>,
 }
 
 impl Default for ExprGraph {
@@ -209,6 +227,18 @@ impl ExprGraph {
             nodes: Vec::new(),
             memo: HashMap::new(),
             simplify: true,
+            consts: Vec::new(),
+            cval: Vec::new(),
+        }
+    }
+
+    /// An empty simplifying graph that knows the values of the named constants
+    /// (`consts[i]` is [`Var::Const`]`(i)`): constant subexpressions that evaluate to exactly
+    /// zero become structural zeros (see the [module docs](self)).
+    pub fn with_consts(consts: Vec<f64>) -> Self {
+        ExprGraph {
+            consts,
+            ..Self::new()
         }
     }
 
@@ -250,10 +280,51 @@ impl ExprGraph {
             return id;
         }
         debug_assert!(node.children().iter().all(|c| c.index() < self.nodes.len()));
+        let cval = self.constant_value(&node);
+        // An exact zero computed from constants alone is a structural zero. Literals are
+        // left alone (`-0.0` stays a literal), and so is everything of a raw graph.
+        if self.simplify && !matches!(node, Node::Num(_)) && cval == Some(0.0) {
+            return self.num(0.0);
+        }
         let id = Id(u32::try_from(self.nodes.len()).expect("expression graph exceeds u32 ids"));
         self.nodes.push(node);
+        self.cval.push(cval);
         self.memo.insert(node, id);
         id
+    }
+
+    /// The value of `node` if all its leaves are literals or known named constants, with the
+    /// semantics of [`ExprGraph::eval`].
+    fn constant_value(&self, node: &Node) -> Option<f64> {
+        let v = |id: Id| self.cval[id.index()];
+        Some(match *node {
+            Node::Num(b) => f64::from_bits(b),
+            Node::Var(Var::Const(i)) => *self.consts.get(i)?,
+            Node::Var(_) => return None,
+            Node::Neg(a) => -v(a)?,
+            Node::Add(a, b) => v(a)? + v(b)?,
+            Node::Sub(a, b) => v(a)? - v(b)?,
+            Node::Mul(a, b) => v(a)? * v(b)?,
+            Node::Div(a, b) => v(a)? / v(b)?,
+            Node::SafeDiv(a, b) => safe_div(v(a)?, v(b)?),
+            Node::Powi(a, n) => v(a)?.powi(n),
+            Node::Call1(f, a) => eval_call1(f, v(a)?),
+            Node::Call2(f, a, b) => eval_call2(f, v(a)?, v(b)?),
+            Node::Select { a, b, t, e } => {
+                if v(a)? <= v(b)? {
+                    v(t)?
+                } else {
+                    v(e)?
+                }
+            }
+        })
+    }
+
+    /// The value of `id` when it depends on literals and named constants only (a graph built
+    /// by [`ExprGraph::with_consts`]; `None` for anything reading a parameter, state or
+    /// input, and for every named constant of a graph that does not know their values).
+    pub fn constant(&self, id: Id) -> Option<f64> {
+        self.cval[id.index()]
     }
 
     /// The literal value of `id`, if it is a literal.
@@ -925,6 +996,57 @@ mod tests {
         let z = g.num(0.0);
         let d = g.safe_div(x, z);
         assert!(g.is_zero(d));
+    }
+    #[test]
+    fn constant_zero_is_structural_and_nonzero_constant_stays_symbolic() {
+        // Constants 0: a = 3, 1: b = 3, 2: c = 2, 3: z = 0 (the fish's M_x = M_y).
+        let mut g = ExprGraph::with_consts(vec![3.0, 3.0, 2.0, 0.0]);
+        let x = g.var(Var::State(0));
+        let (a, b, c) = (
+            g.var(Var::Const(0)),
+            g.var(Var::Const(1)),
+            g.var(Var::Const(2)),
+        );
+        let d = g.sub(b, a);
+        assert!(g.is_zero(d), "b - a = 0 exactly");
+        let q = g.div(d, c);
+        let dx = g.mul(q, x);
+        assert!(g.is_zero(dx), "its products vanish");
+        let plus = g.add(dx, x);
+        assert_eq!(plus, x, "and its sums are the other operand");
+        // A zero-valued constant is itself a structural zero.
+        let z = g.var(Var::Const(3));
+        assert!(g.is_zero(z));
+        // A non-zero constant subexpression keeps its symbols (c - a = -1, not `-1.0`).
+        let e = g.sub(c, a);
+        assert!(matches!(g.node(e), Node::Sub(l, r) if l == c && r == a));
+        assert_eq!(g.constant(e), Some(-1.0));
+        let ex = g.mul(e, x);
+        assert!(matches!(g.node(ex), Node::Mul(l, r) if l == e && r == x));
+        assert_eq!(g.constant(ex), None, "a state is not constant");
+    }
+    #[test]
+    fn constants_are_not_evaluated_without_values_or_in_a_raw_graph() {
+        let mut g = ExprGraph::new();
+        let (a, b) = (g.var(Var::Const(0)), g.var(Var::Const(1)));
+        let d = g.sub(b, a);
+        assert!(matches!(g.node(d), Node::Sub(..)));
+        let mut r = ExprGraph::raw();
+        let x = r.var(Var::State(0));
+        let z = r.num(0.0);
+        let zz = r.add(z, z);
+        let m = r.mul(zz, x);
+        assert!(matches!(r.node(zz), Node::Add(..)));
+        assert!(matches!(r.node(m), Node::Mul(..)));
+    }
+    #[test]
+    fn parameters_are_never_constant() {
+        // `p - p` folds by the `x - x` rule, but `p0 - p1` does not, whatever the values.
+        let mut g = ExprGraph::with_consts(vec![1.0]);
+        let (p0, p1) = (g.var(Var::Param(0)), g.var(Var::Param(1)));
+        let d = g.sub(p0, p1);
+        assert!(matches!(g.node(d), Node::Sub(..)));
+        assert_eq!(g.constant(d), None);
     }
     #[test]
     fn raw_graph_keeps_everything() {

@@ -6,6 +6,8 @@ use std::collections::BTreeMap;
 use tsov_model_spec::spec::{BinOp, Expr, Guard, ModelSpec, UnOp};
 
 use crate::diff::Differentiator;
+#[cfg(test)]
+use crate::graph::Node;
 use crate::graph::{ExprGraph, Id, Var};
 
 /// Where a kernel writes one root.
@@ -241,8 +243,10 @@ fn hessian(
 pub fn lower(spec: &ModelSpec, simplify: bool) -> Lowered {
     let mut l = Lowerer {
         spec,
+        // The constants' values let exact zeros among constant subexpressions become
+        // structural (`graph` module docs); the naive baseline keeps everything.
         g: if simplify {
-            ExprGraph::new()
+            ExprGraph::with_consts(spec.consts.iter().map(|c| c.value).collect())
         } else {
             ExprGraph::raw()
         },
@@ -406,5 +410,89 @@ pub fn const_expr_is_const_evaluable(e: &Expr) -> bool {
         }
         Expr::Powi(a, n) => (1..=4).contains(n) && const_expr_is_const_evaluable(a),
         _ => false,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A two-state spec whose `der v` has the fish's structure `(M_y − M_x)/Λ · u·v`, and a
+    /// parameter whose default is zero (parameters are runtime values: never folded).
+    fn spec(m_y: &str) -> ModelSpec {
+        let src = format!(
+            "model zero_fold;\n\
+             const M_x = 3.0;\n\
+             const M_y = {m_y};\n\
+             const Lz = 0.02;\n\
+             param k = 0.0;\n\
+             state u;\n\
+             state v;\n\
+             input w in -1.0..=1.0;\n\
+             der u = w - k * u;\n\
+             der v = (M_y - M_x) / Lz * u * v - v + w;\n\
+             output y = u;\n\
+             horizon {{ N = 3, dt = 0.1, Tc = 1, integrator = rk4, substeps = 1 }}\n\
+             mode only {{ outputs {{ y: 1.0 }} inputs {{ w: 0.1 }} }}\n\
+             controller c {{ modes only; }}\n"
+        );
+        tsov_model_spec::parse_str(&src, "zero_fold.nmpc").unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    fn jx(l: &Lowered) -> Vec<(usize, usize)> {
+        l.dynamics_jacobian
+            .roots
+            .iter()
+            .filter_map(|(t, _)| match *t {
+                Target::Jx(i, j) => Some((i, j)),
+                _ => None,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn an_exactly_zero_constant_difference_removes_its_products() {
+        let l = lower(&spec("1.0 + 2.0"), true);
+        // ∂v̇/∂u = 0·v and ∂v̇/∂v = 0·u − 1: only the `−1` remains; ∂u̇/∂u = −k stays
+        // although k's default is 0.
+        assert_eq!(jx(&l), vec![(0, 0), (1, 1)]);
+        let (_, dvv) = l.dynamics_jacobian.roots[..]
+            .iter()
+            .find(|(t, _)| *t == Target::Jx(1, 1))
+            .copied()
+            .unwrap();
+        assert_eq!(l.graph.num_value(dvv), Some(-1.0));
+        // ∂²v̇/∂u∂v was the constant itself: gone from the Hessian as well.
+        assert!(
+            l.dynamics_hessian
+                .roots
+                .iter()
+                .all(|(t, _)| !matches!(t, Target::Fzz(1, ..)))
+        );
+    }
+
+    #[test]
+    fn a_nonzero_constant_difference_stays_symbolic() {
+        let l = lower(&spec("2.5"), true);
+        assert_eq!(jx(&l), vec![(0, 0), (1, 0), (1, 1)]);
+        let (_, dvu) = l.dynamics_jacobian.roots[..]
+            .iter()
+            .find(|(t, _)| *t == Target::Jx(1, 0))
+            .copied()
+            .unwrap();
+        // (M_y − M_x)/Lz · v: the quotient is a node over the named constants, not −25.0.
+        let Node::Mul(q, _) = l.graph.node(dvu) else {
+            panic!("{:?}", l.graph.node(dvu))
+        };
+        assert!(matches!(l.graph.node(q), Node::Div(..)));
+        let Node::Div(diff, _) = l.graph.node(q) else {
+            unreachable!()
+        };
+        assert!(matches!(
+            l.graph.node(diff),
+            Node::Sub(a, b) if l.graph.node(a) == Node::Var(Var::Const(1))
+                && l.graph.node(b) == Node::Var(Var::Const(0))
+        ));
+        assert_eq!(l.graph.constant(q), Some((2.5 - 3.0) / 0.02));
     }
 }

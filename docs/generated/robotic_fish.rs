@@ -28,8 +28,8 @@
 /// Kernel sizes in arithmetic operations (naive expression trees → after simplification →
 /// emitted after common-subexpression elimination):
 ///
-/// - `dynamics`: 49 → 48 → 45
-/// - `dynamics_jacobian`: 1465 → 107 → 58
+/// - `dynamics`: 49 → 44 → 41
+/// - `dynamics_jacobian`: 1465 → 97 → 53
 /// - `outputs`: 111 → 100 → 40
 /// - `outputs_jacobian`: 3633 → 974 → 126
 /// - `constraints`: 36 → 32 → 23
@@ -331,11 +331,10 @@ pub mod robotic_fish {
                 + t2 / (2.0 * M_X) * u1;
             xdot[state::V] = -(u * omega) - K_Y / M_Y * libm::fabs(v) * v
                 + t2 / (2.0 * M_Y) * u2;
-            xdot[state::OMEGA] = (M_Y - M_X) / LAMBDA_Z * u * v
-                - K_TAU / LAMBDA_Z * libm::fabs(omega) * omega
+            xdot[state::OMEGA] = -(K_TAU / LAMBDA_Z * libm::fabs(omega) * omega)
                 - K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z) * u2;
         }
-        /// `f` with its Jacobians `jx = ∂f/∂x` (16 structural non-zeros of 36) and `ju = ∂f/∂u` (3 of 12), differentiated symbolically from the rows of [`Model::dynamics`](tsov_runtime::model::Model::dynamics); entries not written are structurally zero.
+        /// `f` with its Jacobians `jx = ∂f/∂x` (14 structural non-zeros of 36) and `ju = ∂f/∂u` (3 of 12), differentiated symbolically from the rows of [`Model::dynamics`](tsov_runtime::model::Model::dynamics); entries not written are structurally zero.
         fn dynamics_jacobian(
             &self,
             x: &[f64; NX],
@@ -356,16 +355,14 @@ pub mod robotic_fish {
             let t7 = t6 / (2.0 * M_X);
             let t8 = K_Y / M_Y * libm::fabs(v);
             let t9 = t6 / (2.0 * M_Y);
-            let t10 = (M_Y - M_X) / LAMBDA_Z;
-            let t11 = t10 * u;
-            let t12 = K_TAU / LAMBDA_Z * libm::fabs(omega);
-            let t13 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
+            let t10 = K_TAU / LAMBDA_Z * libm::fabs(omega);
+            let t11 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
             xdot[state::X] = t2;
             xdot[state::Y] = t3 + t4;
             xdot[state::PSI] = omega;
             xdot[state::U] = v * omega - t5 * u + t7 * u1;
             xdot[state::V] = -(u * omega) - t8 * v + t9 * u2;
-            xdot[state::OMEGA] = t11 * v - t12 * omega - t13 * u2;
+            xdot[state::OMEGA] = -(t10 * omega) - t11 * u2;
             jx[state::X][state::PSI] = -t3 - t4;
             jx[state::X][state::U] = t1;
             jx[state::X][state::V] = -t0;
@@ -379,14 +376,12 @@ pub mod robotic_fish {
             jx[state::V][state::U] = -omega;
             jx[state::V][state::V] = -(t8 + t8);
             jx[state::V][state::OMEGA] = -u;
-            jx[state::OMEGA][state::U] = t10 * v;
-            jx[state::OMEGA][state::V] = t11;
-            jx[state::OMEGA][state::OMEGA] = -(t12 + t12);
+            jx[state::OMEGA][state::OMEGA] = -(t10 + t10);
             ju[state::U][input::U1] = t7;
             ju[state::V][input::U2] = t9;
-            ju[state::OMEGA][input::U2] = -t13;
+            ju[state::OMEGA][input::U2] = -t11;
         }
-        /// `f` and its forward-mode tangents `da = ∂f/∂x · ta` and `db = ∂f/∂x · tb + ∂f/∂u` (the RK4 stage sensitivities), from the same tape as [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian): each row sums only over the 16 structural non-zeros of `∂f/∂x` (of 36), as straight-line code. The columns of `da` along the inert states `X`, `Y` (no derivative depends on them) are zero and not computed.
+        /// `f` and its forward-mode tangents `da = ∂f/∂x · ta` and `db = ∂f/∂x · tb + ∂f/∂u` (the RK4 stage sensitivities), from the same tape as [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian): each row sums only over the 14 structural non-zeros of `∂f/∂x` (of 36), as straight-line code. The columns of `da` along the inert states `X`, `Y` (no derivative depends on them) are zero and not computed.
         fn dynamics_tangent(
             &self,
             x: &[f64; NX],
@@ -409,16 +404,14 @@ pub mod robotic_fish {
             let t7 = t6 / (2.0 * M_X);
             let t8 = K_Y / M_Y * libm::fabs(v);
             let t9 = t6 / (2.0 * M_Y);
-            let t10 = (M_Y - M_X) / LAMBDA_Z;
-            let t11 = t10 * u;
-            let t12 = K_TAU / LAMBDA_Z * libm::fabs(omega);
-            let t13 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
+            let t10 = K_TAU / LAMBDA_Z * libm::fabs(omega);
+            let t11 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
             xdot[state::X] = t2;
             xdot[state::Y] = t3 + t4;
             xdot[state::PSI] = omega;
             xdot[state::U] = v * omega - t5 * u + t7 * u1;
             xdot[state::V] = -(u * omega) - t8 * v + t9 * u2;
-            xdot[state::OMEGA] = t11 * v - t12 * omega - t13 * u2;
+            xdot[state::OMEGA] = -(t10 * omega) - t11 * u2;
             let jx_0_2 = -t3 - t4;
             let jx_0_3 = t1;
             let jx_0_4 = -t0;
@@ -432,12 +425,10 @@ pub mod robotic_fish {
             let jx_4_3 = -omega;
             let jx_4_4 = -(t8 + t8);
             let jx_4_5 = -u;
-            let jx_5_3 = t10 * v;
-            let jx_5_4 = t11;
-            let jx_5_5 = -(t12 + t12);
+            let jx_5_5 = -(t10 + t10);
             let ju_3_0 = t7;
             let ju_4_1 = t9;
-            let ju_5_1 = -t13;
+            let ju_5_1 = -t11;
             const INERT: [bool; NX] = [true, true, false, false, false, false];
             da[state::X] = core::array::from_fn(|j| {
                 if INERT[j] {
@@ -494,20 +485,12 @@ pub mod robotic_fish {
             });
             db[state::V][input::U2] += ju_4_1;
             da[state::OMEGA] = core::array::from_fn(|j| {
-                if INERT[j] {
-                    0.0
-                } else {
-                    jx_5_3 * ta[state::U][j] + jx_5_4 * ta[state::V][j]
-                        + jx_5_5 * ta[state::OMEGA][j]
-                }
+                if INERT[j] { 0.0 } else { jx_5_5 * ta[state::OMEGA][j] }
             });
-            db[state::OMEGA] = core::array::from_fn(|j| {
-                jx_5_3 * tb[state::U][j] + jx_5_4 * tb[state::V][j]
-                    + jx_5_5 * tb[state::OMEGA][j]
-            });
+            db[state::OMEGA] = core::array::from_fn(|j| jx_5_5 * tb[state::OMEGA][j]);
             db[state::OMEGA][input::U2] += ju_5_1;
         }
-        /// `n` RK4 substeps of length `h` with their forward sensitivities, fused: per stage the tape of [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian), then straight-line rows over 6 sensitivity columns (the non-inert states and the inputs; inert columns stay `e_j`) summing only the 16 structural non-zeros of `∂f/∂x` (of 36) and adding the 3 of `∂f/∂u` (of 12). Equal to `rk4_sensitivities_generic` to rounding.
+        /// `n` RK4 substeps of length `h` with their forward sensitivities, fused: per stage the tape of [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian), then straight-line rows over 6 sensitivity columns (the non-inert states and the inputs; inert columns stay `e_j`) summing only the 14 structural non-zeros of `∂f/∂x` (of 36) and adding the 3 of `∂f/∂u` (of 12). Equal to `rk4_sensitivities_generic` to rounding.
         fn rk4_sensitivities(
             &self,
             rk_x: &mut [f64; NX],
@@ -533,7 +516,7 @@ pub mod robotic_fish {
                 let mut rk_t = rk_s;
                 let mut rk_tn = [[0.0; 6]; NX];
                 {
-                    let (rk_k, rk_j): ([f64; NX], [f64; 19]) = {
+                    let (rk_k, rk_j): ([f64; NX], [f64; 17]) = {
                         let x: &[f64; NX] = &rk_xs;
                         let [u1, u2] = *input;
                         let [_, _, psi, u, v, omega] = *x;
@@ -546,10 +529,8 @@ pub mod robotic_fish {
                         let t7 = t6 / (2.0 * M_X);
                         let t8 = K_Y / M_Y * libm::fabs(v);
                         let t9 = t6 / (2.0 * M_Y);
-                        let t10 = (M_Y - M_X) / LAMBDA_Z;
-                        let t11 = t10 * u;
-                        let t12 = K_TAU / LAMBDA_Z * libm::fabs(omega);
-                        let t13 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
+                        let t10 = K_TAU / LAMBDA_Z * libm::fabs(omega);
+                        let t11 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
                         (
                             [
                                 t2,
@@ -557,7 +538,7 @@ pub mod robotic_fish {
                                 omega,
                                 v * omega - t5 * u + t7 * u1,
                                 -(u * omega) - t8 * v + t9 * u2,
-                                t11 * v - t12 * omega - t13 * u2,
+                                -(t10 * omega) - t11 * u2,
                             ],
                             [
                                 -t3 - t4,
@@ -573,12 +554,10 @@ pub mod robotic_fish {
                                 -omega,
                                 -(t8 + t8),
                                 -u,
-                                t10 * v,
-                                t11,
-                                -(t12 + t12),
+                                -(t10 + t10),
                                 t7,
                                 t9,
-                                -t13,
+                                -t11,
                             ],
                         )
                     };
@@ -618,42 +597,40 @@ pub mod robotic_fish {
                     rk_as[state::PSI] = rk_d;
                     rk_tn[state::PSI] = rk_d;
                     let rk_d: [f64; 6] = if rk_id {
-                        [0.0, rk_j[7], rk_j[8], rk_j[9], rk_j[16], 0.0]
+                        [0.0, rk_j[7], rk_j[8], rk_j[9], rk_j[14], 0.0]
                     } else {
                         let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
                             rk_j[7] * rk_t[state::U][rk_col]
                                 + rk_j[8] * rk_t[state::V][rk_col]
                                 + rk_j[9] * rk_t[state::OMEGA][rk_col]
                         });
-                        rk_d[4] += rk_j[16];
+                        rk_d[4] += rk_j[14];
                         rk_d
                     };
                     rk_ax[state::U] = rk_k[3];
                     rk_as[state::U] = rk_d;
                     rk_tn[state::U] = rk_d;
                     let rk_d: [f64; 6] = if rk_id {
-                        [0.0, rk_j[10], rk_j[11], rk_j[12], 0.0, rk_j[17]]
+                        [0.0, rk_j[10], rk_j[11], rk_j[12], 0.0, rk_j[15]]
                     } else {
                         let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
                             rk_j[10] * rk_t[state::U][rk_col]
                                 + rk_j[11] * rk_t[state::V][rk_col]
                                 + rk_j[12] * rk_t[state::OMEGA][rk_col]
                         });
-                        rk_d[5] += rk_j[17];
+                        rk_d[5] += rk_j[15];
                         rk_d
                     };
                     rk_ax[state::V] = rk_k[4];
                     rk_as[state::V] = rk_d;
                     rk_tn[state::V] = rk_d;
                     let rk_d: [f64; 6] = if rk_id {
-                        [0.0, rk_j[13], rk_j[14], rk_j[15], 0.0, rk_j[18]]
+                        [0.0, 0.0, 0.0, rk_j[13], 0.0, rk_j[16]]
                     } else {
                         let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
-                            rk_j[13] * rk_t[state::U][rk_col]
-                                + rk_j[14] * rk_t[state::V][rk_col]
-                                + rk_j[15] * rk_t[state::OMEGA][rk_col]
+                            rk_j[13] * rk_t[state::OMEGA][rk_col]
                         });
-                        rk_d[5] += rk_j[18];
+                        rk_d[5] += rk_j[16];
                         rk_d
                     };
                     rk_ax[state::OMEGA] = rk_k[5];
@@ -686,7 +663,7 @@ pub mod robotic_fish {
                     });
                 }
                 {
-                    let (rk_k, rk_j): ([f64; NX], [f64; 19]) = {
+                    let (rk_k, rk_j): ([f64; NX], [f64; 17]) = {
                         let x: &[f64; NX] = &rk_xs;
                         let [u1, u2] = *input;
                         let [_, _, psi, u, v, omega] = *x;
@@ -699,10 +676,8 @@ pub mod robotic_fish {
                         let t7 = t6 / (2.0 * M_X);
                         let t8 = K_Y / M_Y * libm::fabs(v);
                         let t9 = t6 / (2.0 * M_Y);
-                        let t10 = (M_Y - M_X) / LAMBDA_Z;
-                        let t11 = t10 * u;
-                        let t12 = K_TAU / LAMBDA_Z * libm::fabs(omega);
-                        let t13 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
+                        let t10 = K_TAU / LAMBDA_Z * libm::fabs(omega);
+                        let t11 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
                         (
                             [
                                 t2,
@@ -710,7 +685,7 @@ pub mod robotic_fish {
                                 omega,
                                 v * omega - t5 * u + t7 * u1,
                                 -(u * omega) - t8 * v + t9 * u2,
-                                t11 * v - t12 * omega - t13 * u2,
+                                -(t10 * omega) - t11 * u2,
                             ],
                             [
                                 -t3 - t4,
@@ -726,12 +701,10 @@ pub mod robotic_fish {
                                 -omega,
                                 -(t8 + t8),
                                 -u,
-                                t10 * v,
-                                t11,
-                                -(t12 + t12),
+                                -(t10 + t10),
                                 t7,
                                 t9,
-                                -t13,
+                                -t11,
                             ],
                         )
                     };
@@ -778,14 +751,14 @@ pub mod robotic_fish {
                     });
                     rk_tn[state::PSI] = rk_d;
                     let rk_d: [f64; 6] = if rk_id {
-                        [0.0, rk_j[7], rk_j[8], rk_j[9], rk_j[16], 0.0]
+                        [0.0, rk_j[7], rk_j[8], rk_j[9], rk_j[14], 0.0]
                     } else {
                         let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
                             rk_j[7] * rk_t[state::U][rk_col]
                                 + rk_j[8] * rk_t[state::V][rk_col]
                                 + rk_j[9] * rk_t[state::OMEGA][rk_col]
                         });
-                        rk_d[4] += rk_j[16];
+                        rk_d[4] += rk_j[14];
                         rk_d
                     };
                     rk_ax[state::U] += rk_wt * rk_k[3];
@@ -794,14 +767,14 @@ pub mod robotic_fish {
                     });
                     rk_tn[state::U] = rk_d;
                     let rk_d: [f64; 6] = if rk_id {
-                        [0.0, rk_j[10], rk_j[11], rk_j[12], 0.0, rk_j[17]]
+                        [0.0, rk_j[10], rk_j[11], rk_j[12], 0.0, rk_j[15]]
                     } else {
                         let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
                             rk_j[10] * rk_t[state::U][rk_col]
                                 + rk_j[11] * rk_t[state::V][rk_col]
                                 + rk_j[12] * rk_t[state::OMEGA][rk_col]
                         });
-                        rk_d[5] += rk_j[17];
+                        rk_d[5] += rk_j[15];
                         rk_d
                     };
                     rk_ax[state::V] += rk_wt * rk_k[4];
@@ -810,14 +783,12 @@ pub mod robotic_fish {
                     });
                     rk_tn[state::V] = rk_d;
                     let rk_d: [f64; 6] = if rk_id {
-                        [0.0, rk_j[13], rk_j[14], rk_j[15], 0.0, rk_j[18]]
+                        [0.0, 0.0, 0.0, rk_j[13], 0.0, rk_j[16]]
                     } else {
                         let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
-                            rk_j[13] * rk_t[state::U][rk_col]
-                                + rk_j[14] * rk_t[state::V][rk_col]
-                                + rk_j[15] * rk_t[state::OMEGA][rk_col]
+                            rk_j[13] * rk_t[state::OMEGA][rk_col]
                         });
-                        rk_d[5] += rk_j[18];
+                        rk_d[5] += rk_j[16];
                         rk_d
                     };
                     rk_ax[state::OMEGA] += rk_wt * rk_k[5];
@@ -852,7 +823,7 @@ pub mod robotic_fish {
                     });
                 }
                 {
-                    let (rk_k, rk_j): ([f64; NX], [f64; 19]) = {
+                    let (rk_k, rk_j): ([f64; NX], [f64; 17]) = {
                         let x: &[f64; NX] = &rk_xs;
                         let [u1, u2] = *input;
                         let [_, _, psi, u, v, omega] = *x;
@@ -865,10 +836,8 @@ pub mod robotic_fish {
                         let t7 = t6 / (2.0 * M_X);
                         let t8 = K_Y / M_Y * libm::fabs(v);
                         let t9 = t6 / (2.0 * M_Y);
-                        let t10 = (M_Y - M_X) / LAMBDA_Z;
-                        let t11 = t10 * u;
-                        let t12 = K_TAU / LAMBDA_Z * libm::fabs(omega);
-                        let t13 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
+                        let t10 = K_TAU / LAMBDA_Z * libm::fabs(omega);
+                        let t11 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
                         (
                             [
                                 t2,
@@ -876,7 +845,7 @@ pub mod robotic_fish {
                                 omega,
                                 v * omega - t5 * u + t7 * u1,
                                 -(u * omega) - t8 * v + t9 * u2,
-                                t11 * v - t12 * omega - t13 * u2,
+                                -(t10 * omega) - t11 * u2,
                             ],
                             [
                                 -t3 - t4,
@@ -892,12 +861,10 @@ pub mod robotic_fish {
                                 -omega,
                                 -(t8 + t8),
                                 -u,
-                                t10 * v,
-                                t11,
-                                -(t12 + t12),
+                                -(t10 + t10),
                                 t7,
                                 t9,
-                                -t13,
+                                -t11,
                             ],
                         )
                     };
@@ -944,14 +911,14 @@ pub mod robotic_fish {
                     });
                     rk_tn[state::PSI] = rk_d;
                     let rk_d: [f64; 6] = if rk_id {
-                        [0.0, rk_j[7], rk_j[8], rk_j[9], rk_j[16], 0.0]
+                        [0.0, rk_j[7], rk_j[8], rk_j[9], rk_j[14], 0.0]
                     } else {
                         let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
                             rk_j[7] * rk_t[state::U][rk_col]
                                 + rk_j[8] * rk_t[state::V][rk_col]
                                 + rk_j[9] * rk_t[state::OMEGA][rk_col]
                         });
-                        rk_d[4] += rk_j[16];
+                        rk_d[4] += rk_j[14];
                         rk_d
                     };
                     rk_ax[state::U] += rk_wt * rk_k[3];
@@ -960,14 +927,14 @@ pub mod robotic_fish {
                     });
                     rk_tn[state::U] = rk_d;
                     let rk_d: [f64; 6] = if rk_id {
-                        [0.0, rk_j[10], rk_j[11], rk_j[12], 0.0, rk_j[17]]
+                        [0.0, rk_j[10], rk_j[11], rk_j[12], 0.0, rk_j[15]]
                     } else {
                         let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
                             rk_j[10] * rk_t[state::U][rk_col]
                                 + rk_j[11] * rk_t[state::V][rk_col]
                                 + rk_j[12] * rk_t[state::OMEGA][rk_col]
                         });
-                        rk_d[5] += rk_j[17];
+                        rk_d[5] += rk_j[15];
                         rk_d
                     };
                     rk_ax[state::V] += rk_wt * rk_k[4];
@@ -976,14 +943,12 @@ pub mod robotic_fish {
                     });
                     rk_tn[state::V] = rk_d;
                     let rk_d: [f64; 6] = if rk_id {
-                        [0.0, rk_j[13], rk_j[14], rk_j[15], 0.0, rk_j[18]]
+                        [0.0, 0.0, 0.0, rk_j[13], 0.0, rk_j[16]]
                     } else {
                         let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
-                            rk_j[13] * rk_t[state::U][rk_col]
-                                + rk_j[14] * rk_t[state::V][rk_col]
-                                + rk_j[15] * rk_t[state::OMEGA][rk_col]
+                            rk_j[13] * rk_t[state::OMEGA][rk_col]
                         });
-                        rk_d[5] += rk_j[18];
+                        rk_d[5] += rk_j[16];
                         rk_d
                     };
                     rk_ax[state::OMEGA] += rk_wt * rk_k[5];
@@ -1018,7 +983,7 @@ pub mod robotic_fish {
                     });
                 }
                 {
-                    let (rk_k, rk_j): ([f64; NX], [f64; 19]) = {
+                    let (rk_k, rk_j): ([f64; NX], [f64; 17]) = {
                         let x: &[f64; NX] = &rk_xs;
                         let [u1, u2] = *input;
                         let [_, _, psi, u, v, omega] = *x;
@@ -1031,10 +996,8 @@ pub mod robotic_fish {
                         let t7 = t6 / (2.0 * M_X);
                         let t8 = K_Y / M_Y * libm::fabs(v);
                         let t9 = t6 / (2.0 * M_Y);
-                        let t10 = (M_Y - M_X) / LAMBDA_Z;
-                        let t11 = t10 * u;
-                        let t12 = K_TAU / LAMBDA_Z * libm::fabs(omega);
-                        let t13 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
+                        let t10 = K_TAU / LAMBDA_Z * libm::fabs(omega);
+                        let t11 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
                         (
                             [
                                 t2,
@@ -1042,7 +1005,7 @@ pub mod robotic_fish {
                                 omega,
                                 v * omega - t5 * u + t7 * u1,
                                 -(u * omega) - t8 * v + t9 * u2,
-                                t11 * v - t12 * omega - t13 * u2,
+                                -(t10 * omega) - t11 * u2,
                             ],
                             [
                                 -t3 - t4,
@@ -1058,12 +1021,10 @@ pub mod robotic_fish {
                                 -omega,
                                 -(t8 + t8),
                                 -u,
-                                t10 * v,
-                                t11,
-                                -(t12 + t12),
+                                -(t10 + t10),
                                 t7,
                                 t9,
-                                -t13,
+                                -t11,
                             ],
                         )
                     };
@@ -1107,14 +1068,14 @@ pub mod robotic_fish {
                         rk_as[state::PSI][rk_col] + rk_wt * rk_d[rk_col]
                     });
                     let rk_d: [f64; 6] = if rk_id {
-                        [0.0, rk_j[7], rk_j[8], rk_j[9], rk_j[16], 0.0]
+                        [0.0, rk_j[7], rk_j[8], rk_j[9], rk_j[14], 0.0]
                     } else {
                         let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
                             rk_j[7] * rk_t[state::U][rk_col]
                                 + rk_j[8] * rk_t[state::V][rk_col]
                                 + rk_j[9] * rk_t[state::OMEGA][rk_col]
                         });
-                        rk_d[4] += rk_j[16];
+                        rk_d[4] += rk_j[14];
                         rk_d
                     };
                     rk_ax[state::U] += rk_wt * rk_k[3];
@@ -1122,14 +1083,14 @@ pub mod robotic_fish {
                         rk_as[state::U][rk_col] + rk_wt * rk_d[rk_col]
                     });
                     let rk_d: [f64; 6] = if rk_id {
-                        [0.0, rk_j[10], rk_j[11], rk_j[12], 0.0, rk_j[17]]
+                        [0.0, rk_j[10], rk_j[11], rk_j[12], 0.0, rk_j[15]]
                     } else {
                         let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
                             rk_j[10] * rk_t[state::U][rk_col]
                                 + rk_j[11] * rk_t[state::V][rk_col]
                                 + rk_j[12] * rk_t[state::OMEGA][rk_col]
                         });
-                        rk_d[5] += rk_j[17];
+                        rk_d[5] += rk_j[15];
                         rk_d
                     };
                     rk_ax[state::V] += rk_wt * rk_k[4];
@@ -1137,14 +1098,12 @@ pub mod robotic_fish {
                         rk_as[state::V][rk_col] + rk_wt * rk_d[rk_col]
                     });
                     let rk_d: [f64; 6] = if rk_id {
-                        [0.0, rk_j[13], rk_j[14], rk_j[15], 0.0, rk_j[18]]
+                        [0.0, 0.0, 0.0, rk_j[13], 0.0, rk_j[16]]
                     } else {
                         let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
-                            rk_j[13] * rk_t[state::U][rk_col]
-                                + rk_j[14] * rk_t[state::V][rk_col]
-                                + rk_j[15] * rk_t[state::OMEGA][rk_col]
+                            rk_j[13] * rk_t[state::OMEGA][rk_col]
                         });
-                        rk_d[5] += rk_j[18];
+                        rk_d[5] += rk_j[16];
                         rk_d
                     };
                     rk_ax[state::OMEGA] += rk_wt * rk_k[5];
@@ -1459,7 +1418,7 @@ pub mod robotic_fish {
             jh[constraint::VE_SOFT][state::V] = -((t12
                 - V_abs * (if t11 == 0.0 { 0.0 } else { t12 / t11 })) / t6);
         }
-        /// The Hessian of `muᵀ f` in `(x, u)`: `hxx = ∂²/∂x²` and `huu = ∂²/∂u²` (both triangles), `hxu = ∂²/∂x∂u`, from 12 structural non-zero second derivatives of the rows of `f` (of 216 in the upper triangles), differentiated symbolically from the entries of [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian); entries not written are structurally zero.
+        /// The Hessian of `muᵀ f` in `(x, u)`: `hxx = ∂²/∂x²` and `huu = ∂²/∂u²` (both triangles), `hxu = ∂²/∂x∂u`, from 11 structural non-zero second derivatives of the rows of `f` (of 216 in the upper triangles), differentiated symbolically from the entries of [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian); entries not written are structurally zero.
         #[allow(clippy::too_many_arguments)]
         fn dynamics_hessian(
             &self,
@@ -1490,7 +1449,6 @@ pub mod robotic_fish {
             let d2_3_4_5 = 1.0;
             let d2_4_3_5 = -1.0;
             let d2_4_4_4 = -(t4 + t4);
-            let d2_5_3_4 = (M_Y - M_X) / LAMBDA_Z;
             let d2_5_5_5 = -(t5 + t5);
             hxx[state::PSI][state::PSI] = mu[state::X] * d2_0_2_2
                 + mu[state::Y] * d2_1_2_2;
@@ -1501,8 +1459,6 @@ pub mod robotic_fish {
                 + mu[state::Y] * d2_1_2_4;
             hxx[state::V][state::PSI] = hxx[state::PSI][state::V];
             hxx[state::U][state::U] = mu[state::U] * d2_3_3_3;
-            hxx[state::U][state::V] = mu[state::OMEGA] * d2_5_3_4;
-            hxx[state::V][state::U] = hxx[state::U][state::V];
             hxx[state::U][state::OMEGA] = mu[state::V] * d2_4_3_5;
             hxx[state::OMEGA][state::U] = hxx[state::U][state::OMEGA];
             hxx[state::V][state::V] = mu[state::V] * d2_4_4_4;
@@ -1544,7 +1500,6 @@ pub mod robotic_fish {
             let d2_3_4_5 = 1.0;
             let d2_4_3_5 = -1.0;
             let d2_4_4_4 = -(t4 + t4);
-            let d2_5_3_4 = (M_Y - M_X) / LAMBDA_Z;
             let d2_5_5_5 = -(t5 + t5);
             hxx[state::PSI][state::PSI] = mu[state::X] * d2_0_2_2
                 + mu[state::Y] * d2_1_2_2;
@@ -1555,8 +1510,6 @@ pub mod robotic_fish {
                 + mu[state::Y] * d2_1_2_4;
             hxx[state::V][state::PSI] = hxx[state::PSI][state::V];
             hxx[state::U][state::U] = mu[state::U] * d2_3_3_3;
-            hxx[state::U][state::V] = mu[state::OMEGA] * d2_5_3_4;
-            hxx[state::V][state::U] = hxx[state::U][state::V];
             hxx[state::U][state::OMEGA] = mu[state::V] * d2_4_3_5;
             hxx[state::OMEGA][state::U] = hxx[state::U][state::OMEGA];
             hxx[state::V][state::V] = mu[state::V] * d2_4_4_4;
@@ -1576,24 +1529,20 @@ pub mod robotic_fish {
             let htx_3: [f64; NX] = core::array::from_fn(|j| {
                 hxx[state::U][state::PSI] * ta[state::PSI][j]
                     + hxx[state::U][state::U] * ta[state::U][j]
-                    + hxx[state::U][state::V] * ta[state::V][j]
                     + hxx[state::U][state::OMEGA] * ta[state::OMEGA][j]
             });
             let htu_3: [f64; NU] = core::array::from_fn(|j| {
                 hxx[state::U][state::PSI] * tb[state::PSI][j]
                     + hxx[state::U][state::U] * tb[state::U][j]
-                    + hxx[state::U][state::V] * tb[state::V][j]
                     + hxx[state::U][state::OMEGA] * tb[state::OMEGA][j]
             });
             let htx_4: [f64; NX] = core::array::from_fn(|j| {
                 hxx[state::V][state::PSI] * ta[state::PSI][j]
-                    + hxx[state::V][state::U] * ta[state::U][j]
                     + hxx[state::V][state::V] * ta[state::V][j]
                     + hxx[state::V][state::OMEGA] * ta[state::OMEGA][j]
             });
             let htu_4: [f64; NU] = core::array::from_fn(|j| {
                 hxx[state::V][state::PSI] * tb[state::PSI][j]
-                    + hxx[state::V][state::U] * tb[state::U][j]
                     + hxx[state::V][state::V] * tb[state::V][j]
                     + hxx[state::V][state::OMEGA] * tb[state::OMEGA][j]
             });
