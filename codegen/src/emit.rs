@@ -537,16 +537,7 @@ impl<'a> Emitter<'a> {
     /// structurally zero (`Model::INERT_STATES`; the tangent, fused and Hessian kernels skip
     /// their columns).
     fn inert_states(&self) -> Vec<bool> {
-        (0..self.spec.states.len())
-            .map(|j| {
-                !self
-                    .low
-                    .dynamics_jacobian
-                    .roots
-                    .iter()
-                    .any(|(t, _)| matches!(*t, Target::Jx(_, m) if m == j))
-            })
-            .collect()
+        inert_states(self.low, self.spec.states.len())
     }
 
     /// Whether some spec name (state, input, parameter, `let` or output) starts with `pre`: the
@@ -1093,27 +1084,10 @@ impl<'a> Emitter<'a> {
         let (lx, lh, ln, la, lb) = (l("x"), l("h"), l("n"), l("a"), l("b"));
         let (ls, lt, ltn, lxs, lk, lj, ld) =
             (l("s"), l("t"), l("tn"), l("xs"), l("k"), l("j"), l("d"));
-        let (lax, las, lwt, lc, lid, lsub, lcol) = (
-            l("ax"),
-            l("as"),
-            l("wt"),
-            l("c"),
-            l("id"),
-            l("sub"),
-            l("col"),
-        );
-        let inert = self.inert_states();
-        // Compact columns: the non-inert states, then the inputs.
-        let mut col_x: Vec<Option<usize>> = vec![None; nx];
-        let mut nc = 0usize;
-        for j in 0..nx {
-            if !inert[j] {
-                col_x[j] = Some(nc);
-                nc += 1;
-            }
-        }
-        let col_u: Vec<usize> = (0..nu).map(|l| nc + l).collect();
-        nc += nu;
+        let (lax, las, lwt, lc, lid, lsub) = (l("ax"), l("as"), l("wt"), l("c"), l("id"), l("sub"));
+        let lcol = l("col");
+        let tc = tangent_columns_of(self.low, nx, nu);
+        let (col_x, col_u, nc) = (&tc.col_x, &tc.col_u, tc.nc);
         let ncl = usize_tokens(nc);
         let nj = usize_tokens(jac.len());
         let lj_bind = if jac.is_empty() {
@@ -1149,16 +1123,71 @@ impl<'a> Emitter<'a> {
             });
             quote!([#(#row),*])
         });
-        let mut rows = TokenStream::new();
-        let mut keep = TokenStream::new();
-        let mut first = TokenStream::new();
-        let mut next = TokenStream::new();
-        let mut fin = TokenStream::new();
-        let mut out = TokenStream::new();
-        for i in 0..nx {
-            let (si, ii) = (st(i), idx(i));
-            // The stage derivative's row at `T = [I | 0]`: the Jacobian row itself.
-            let id_row = (0..nc).map(|c| {
+        let dcols: Vec<Vec<usize>> = (0..nx)
+            .map(|i| (0..nc).filter(|&c| tc.d[i][c]).collect())
+            .collect();
+        // A row that can be non-zero in every column is stored whole (`from_fn` over the
+        // literal width, which the compiler vectorises); if every tangent row it reads is
+        // dense too, its derivative is one `from_fn` as well.
+        let full = |i: usize| dcols[i].len() == nc;
+        let dense = |i: usize| {
+            full(i) && !fx[i].is_empty() && fx[i].iter().all(|(m, _)| dcols[*m].len() == nc)
+        };
+        // The stage derivative's row `Σ_m f_x[i][m] T[m] (+ f_u)` over its columns, each entry
+        // summing only the products whose tangent entry can be non-zero, in the order of the
+        // generic recursion (which adds the others' zeros). Outside the columns a stage
+        // derivative can reach, every stage tangent is `S` itself (`S + c·0`, the same value up
+        // to the sign of a zero), so those entries are read from `S`.
+        let general = |i: usize, k: usize| {
+            if dense(i) {
+                let buf = if k > 0 { &lt } else { &ls };
+                let terms = fx[i].iter().map(|(m, kk)| {
+                    let (sm, kk) = (st(*m), idx(*kk));
+                    quote!(#lj[#kk] * #buf[#sm][#lcol])
+                });
+                let sum = quote!(core::array::from_fn(|#lcol| #(#terms)+*));
+                if fu[i].is_empty() {
+                    return sum;
+                }
+                let adds = fu[i].iter().map(|(l, kk)| {
+                    let (c, kk) = (idx(col_u[*l]), idx(*kk));
+                    quote!(#ld[#c] += #lj[#kk];)
+                });
+                // Statements, not an expression: the caller puts them in a block.
+                return quote! {
+                    let mut #ld: [f64; #ncl] = #sum;
+                    #(#adds)*
+                    #ld
+                };
+            }
+            let entries = dcols[i].iter().map(|&c| {
+                let terms: Vec<TokenStream> = fx[i]
+                    .iter()
+                    .filter(|(m, _)| tc.s[*m][c])
+                    .map(|(m, kk)| {
+                        let kk = idx(*kk);
+                        let (sm, cc) = (st(*m), idx(c));
+                        let buf = if k > 0 && tc.d[*m][c] { &lt } else { &ls };
+                        quote!(#lj[#kk] * #buf[#sm][#cc])
+                    })
+                    .collect();
+                let input = fu[i].iter().find(|(l, _)| col_u[*l] == c).map(|(_, kk)| {
+                    let kk = idx(*kk);
+                    quote!(#lj[#kk])
+                });
+                match (terms.is_empty(), input) {
+                    (false, None) => quote!(#(#terms)+*),
+                    (false, Some(e)) => quote!(#(#terms)+* + #e),
+                    (true, Some(e)) => e,
+                    // Not reached: a column of `d` comes from a tangent or an input.
+                    (true, None) => quote!(0.0),
+                }
+            });
+            quote!([#(#entries),*])
+        };
+        // At `T = [I | 0]` (the first stage of the first substep) the row is the Jacobian row.
+        let id_row = |i: usize| {
+            let entries = dcols[i].iter().map(|&c| {
                 let e = if c < col_u.first().copied().unwrap_or(nc) {
                     fx[i]
                         .iter()
@@ -1175,73 +1204,110 @@ impl<'a> Emitter<'a> {
                     None => quote!(0.0),
                 }
             });
-            let terms = fx[i].iter().map(|(m, k)| {
-                let (m, k) = (st(*m), idx(*k));
-                quote!(#lj[#k] * #lt[#m][#lcol])
-            });
-            let sum = if fx[i].is_empty() {
-                quote!([0.0; #ncl])
-            } else {
-                quote!(core::array::from_fn(|#lcol| #(#terms)+*))
-            };
-            let adds = fu[i].iter().map(|(l, k)| {
-                let (c, k) = (idx(col_u[*l]), idx(*k));
-                quote!(#ld[#c] += #lj[#k];)
-            });
-            let general = if fu[i].is_empty() {
-                sum
-            } else {
-                quote! {
-                    let mut #ld: [f64; #ncl] = #sum;
-                    #(#adds)*
-                    #ld
+            quote!([#(#entries),*])
+        };
+        // Where the identity changes nothing (no product with a tangent), one branch.
+        let uses_id = (0..nx)
+            .any(|i| !dcols[i].is_empty() && id_row(i).to_string() != general(i, 0).to_string());
+        let stage_rows = |k: usize| {
+            let mut ts = TokenStream::new();
+            for i in 0..nx {
+                let (si, ii) = (st(i), idx(i));
+                if k == 0 {
+                    ts.extend(quote!(#lax[#si] = #lk[#ii];));
+                } else {
+                    ts.extend(quote!(#lax[#si] += #lwt * #lk[#ii];));
                 }
-            };
-            let def = quote!(let #ld: [f64; #ncl] = if #lid { [#(#id_row),*] } else { #general };);
-            // The first stage starts the weighted sums (`0 + 1·k` is `k` up to the sign of a
-            // zero), the others add to them.
-            first.extend(quote! {
-                #def
-                #lax[#si] = #lk[#ii];
-                #las[#si] = #ld;
-            });
-            let row = quote! {
-                #def
-                #lax[#si] += #lwt * #lk[#ii];
-                #las[#si] = core::array::from_fn(|#lcol| #las[#si][#lcol] + #lwt * #ld[#lcol]);
-            };
-            rows.extend(row.clone());
-            // Stages 1-3 keep the row for the next stage's point (in `tn`, not `t`: later
-            // rows still read this stage's tangent); the last stage has no next point.
-            keep.extend(row);
-            if reads_t {
-                let keep_tn = quote!(#ltn[#si] = #ld;);
-                keep.extend(keep_tn.clone());
-                first.extend(keep_tn);
+                if dcols[i].is_empty() {
+                    continue;
+                }
+                let nd = usize_tokens(dcols[i].len());
+                let g = general(i, k);
+                let block = dense(i) && !fu[i].is_empty();
+                let def = if k == 0 && uses_id && id_row(i).to_string() != g.to_string() {
+                    let id = id_row(i);
+                    quote!(let #ld: [f64; #nd] = if #lid { #id } else { #g };)
+                } else if block {
+                    quote!(let #ld: [f64; #nd] = { #g };)
+                } else {
+                    quote!(let #ld: [f64; #nd] = #g;)
+                };
+                ts.extend(def);
+                if full(i) {
+                    if k == 0 {
+                        ts.extend(quote!(#las[#si] = #ld;));
+                    } else {
+                        ts.extend(quote! {
+                            #las[#si] = core::array::from_fn(|#lcol| #las[#si][#lcol] + #lwt * #ld[#lcol]);
+                        });
+                    }
+                    if k < 3 && reads_t {
+                        ts.extend(quote!(#ltn[#si] = #ld;));
+                    }
+                    continue;
+                }
+                for (q, &c) in dcols[i].iter().enumerate() {
+                    let (cc, q) = (idx(c), idx(q));
+                    // The first stage starts the weighted sums (`0 + 1·k` is `k` up to the
+                    // sign of a zero), the others add to them.
+                    if k == 0 {
+                        ts.extend(quote!(#las[#si][#cc] = #ld[#q];));
+                    } else {
+                        ts.extend(quote!(#las[#si][#cc] += #lwt * #ld[#q];));
+                    }
+                    // Stages 1-3 keep the row for the next stage's tangent (in `tn`, not `t`:
+                    // later rows still read this stage's tangent).
+                    if k < 3 && reads_t {
+                        ts.extend(quote!(#ltn[#si][#cc] = #ld[#q];));
+                    }
+                }
             }
+            ts
+        };
+        let mut next = TokenStream::new();
+        let mut fin = TokenStream::new();
+        let mut out = TokenStream::new();
+        for (i, cols) in dcols.iter().enumerate() {
+            let (si, ii) = (st(i), idx(i));
             if reads_x {
                 next.extend(quote!(#lxs[#si] = #lx[#si] + #lc * #lk[#ii];));
             }
-            if reads_t {
+            if reads_t && full(i) {
                 next.extend(quote! {
                     #lt[#si] = core::array::from_fn(|#lcol| #ls[#si][#lcol] + #lc * #ltn[#si][#lcol]);
                 });
+            } else if reads_t {
+                for &c in cols {
+                    let cc = idx(c);
+                    next.extend(quote!(#lt[#si][#cc] = #ls[#si][#cc] + #lc * #ltn[#si][#cc];));
+                }
             }
-            fin.extend(quote! {
-                #lx[#si] += #lwt * #lax[#si];
-                #ls[#si] = core::array::from_fn(|#lcol| #ls[#si][#lcol] + #lwt * #las[#si][#lcol]);
-            });
+            fin.extend(quote!(#lx[#si] += #lwt * #lax[#si];));
+            if full(i) {
+                fin.extend(quote! {
+                    #ls[#si] = core::array::from_fn(|#lcol| #ls[#si][#lcol] + #lwt * #las[#si][#lcol]);
+                });
+            } else {
+                for &c in cols {
+                    let cc = idx(c);
+                    fin.extend(quote!(#ls[#si][#cc] += #lwt * #las[#si][#cc];));
+                }
+            }
             let arow = (0..nx).map(|j| match col_x[j] {
-                Some(c) => {
+                Some(c) if tc.s[i][c] => {
                     let c = idx(c);
                     quote!(#ls[#si][#c])
                 }
                 None if i == j => quote!(1.0),
-                None => quote!(0.0),
+                _ => quote!(0.0),
             });
             let brow = (0..nu).map(|l| {
-                let c = idx(col_u[l]);
-                quote!(#ls[#si][#c])
+                if tc.s[i][col_u[l]] {
+                    let c = idx(col_u[l]);
+                    quote!(#ls[#si][#c])
+                } else {
+                    quote!(0.0)
+                }
             });
             out.extend(quote! {
                 #la[#si] = [#(#arow),*];
@@ -1252,7 +1318,7 @@ impl<'a> Emitter<'a> {
         // first one's identity test folds into the substep index and the last one computes no
         // next point.
         let mut stages = TokenStream::new();
-        for (i, (wt, c)) in [
+        for (k, (wt, c)) in [
             (quote!(1.0), Some(quote!(0.5 * #lh))),
             (quote!(2.0), Some(quote!(0.5 * #lh))),
             (quote!(2.0), Some(quote!(#lh))),
@@ -1261,25 +1327,25 @@ impl<'a> Emitter<'a> {
         .into_iter()
         .enumerate()
         {
-            let id = if i == 0 {
-                quote!(#lsub == 0)
+            let id = if k == 0 && uses_id {
+                quote!(let #lid = #lsub == 0;)
             } else {
-                quote!(false)
+                TokenStream::new()
             };
-            let rows_i = if i == 0 { &first } else { &keep };
-            let wt_bind = if i == 0 {
+            let wt_bind = if k == 0 {
                 TokenStream::new()
             } else {
                 quote!(let #lwt = #wt;)
             };
+            let rows_k = stage_rows(k);
             let body = match c {
-                Some(_) if next.is_empty() => rows_i.clone(),
+                Some(_) if next.is_empty() => rows_k,
                 Some(c) => quote! {
-                    #rows_i
+                    #rows_k
                     let #lc = #c;
                     #next
                 },
-                None => rows.clone(),
+                None => rows_k,
             };
             stages.extend(quote! {
                 {
@@ -1288,7 +1354,7 @@ impl<'a> Emitter<'a> {
                         #stmts
                         ([#(#xdot),*], [#(#jac),*])
                     };
-                    let #lid = #id;
+                    #id
                     #wt_bind
                     #body
                 }
@@ -1296,26 +1362,62 @@ impl<'a> Emitter<'a> {
         }
         let nnz: usize = fx.iter().map(Vec::len).sum();
         let nnzu: usize = fu.iter().map(Vec::len).sum();
+        let s_entries: usize = tc.s.iter().flatten().filter(|&&b| b).count();
+        let d_entries: usize = tc.d.iter().flatten().filter(|&&b| b).count();
+        let products: usize = (0..nx)
+            .map(|i| {
+                (0..nc)
+                    .filter(|&c| tc.d[i][c])
+                    .map(|c| fx[i].iter().filter(|(m, _)| tc.s[*m][c]).count())
+                    .sum::<usize>()
+            })
+            .sum();
         let d = doc(&format!(
             "`n` RK4 substeps of length `h` with their forward sensitivities, fused: per \
              stage the tape of [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian), \
              then straight-line rows over {nc} sensitivity columns (the non-inert states and \
              the inputs; inert columns stay `e_j`) summing only the {nnz} structural \
-             non-zeros of `∂f/∂x` (of {}) and adding the {nnzu} of `∂f/∂u` (of {}). Equal to \
-             `rk4_sensitivities_generic` to rounding.",
+             non-zeros of `∂f/∂x` (of {}) and adding the {nnzu} of `∂f/∂u` (of {}). Each row \
+             is computed only in the columns where it can be non-zero (found at codegen time \
+             from `S = [I | 0]` through the stage rule to a fixed point over stages and \
+             substeps): {s_entries} of the {} entries of `S` and the stage tangents, {d_entries} \
+             of the stage derivatives, {products} products per stage instead of {}; the other \
+             entries are zero and written as `0.0` to `a` and `b`. Equal to \
+             `rk4_sensitivities_generic` up to the sign of a zero.",
             nx * nx,
-            nx * nu
+            nx * nu,
+            nx * nc,
+            nnz * nc,
         ));
+        let any_d = d_entries > 0;
         let mut decl = TokenStream::new();
         if reads_x {
             decl.extend(quote!(let mut #lxs = *#lx;));
         }
+        // Every entry of these that a stage reads was written earlier in the same substep
+        // (the first stage assigns the sums and the next tangents), so they are zeroed once,
+        // not per substep.
+        let mut init = TokenStream::new();
+        if any_d {
+            init.extend(quote!(let mut #las = [[0.0; #ncl]; NX];));
+        }
         if reads_t {
-            decl.extend(quote! {
-                let mut #lt = #ls;
+            init.extend(quote! {
+                let mut #lt = [[0.0; #ncl]; NX];
                 let mut #ltn = [[0.0; #ncl]; NX];
             });
         }
+        let s_mut = if any_d {
+            quote!(mut)
+        } else {
+            TokenStream::new()
+        };
+        // The substep index is read only by the first stage's identity test.
+        let lsub_bind = if uses_id {
+            lsub.clone()
+        } else {
+            format_ident!("_{lsub}")
+        };
         quote! {
             #d
             fn rk4_sensitivities(
@@ -1328,10 +1430,10 @@ impl<'a> Emitter<'a> {
                 #la: &mut [[f64; NX]; NX],
                 #lb: &mut [[f64; NU]; NX],
             ) {
-                let mut #ls: [[f64; #ncl]; NX] = [#(#ident_rows),*];
-                for #lsub in 0..#ln {
+                let #s_mut #ls: [[f64; #ncl]; NX] = [#(#ident_rows),*];
+                #init
+                for #lsub_bind in 0..#ln {
                     let mut #lax = [0.0; NX];
-                    let mut #las = [[0.0; #ncl]; NX];
                     #decl
                     #stages
                     let #lwt = #lh / 6.0;
@@ -2249,6 +2351,107 @@ impl<'a> Emitter<'a> {
 }
 
 /// Rows of the function `what` names (`y`: outputs, `h`: constraints), for docs.
+/// The inert states of a lowered model: those no derivative depends on, i.e. whose column of
+/// `∂f/∂x` is structurally zero.
+fn inert_states(low: &Lowered, nx: usize) -> Vec<bool> {
+    (0..nx)
+        .map(|j| {
+            !low.dynamics_jacobian
+                .roots
+                .iter()
+                .any(|(t, _)| matches!(*t, Target::Jx(_, m) if m == j))
+        })
+        .collect()
+}
+
+/// [`tangent_columns`] of a lowered model (`nx` states, `nu` inputs), from the structural
+/// non-zeros of its `dynamics_jacobian` kernel.
+fn tangent_columns_of(low: &Lowered, nx: usize, nu: usize) -> TangentColumns {
+    let mut fx = vec![Vec::new(); nx];
+    let mut fu = vec![Vec::new(); nx];
+    for (t, _) in &low.dynamics_jacobian.roots {
+        match *t {
+            Target::Jx(i, m) => fx[i].push(m),
+            Target::Ju(i, l) => fu[i].push(l),
+            _ => {}
+        }
+    }
+    tangent_columns(&inert_states(low, nx), nu, &fx, &fu)
+}
+
+/// The sensitivity columns of the fused RK4 kernel and where its rows can be non-zero.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub(crate) struct TangentColumns {
+    /// Compact column of each state; `None` for an inert state (its column stays `e_j`).
+    pub col_x: Vec<Option<usize>>,
+    /// Compact column of each input (after the non-inert states).
+    pub col_u: Vec<usize>,
+    /// Number of compact columns.
+    pub nc: usize,
+    /// `s[i][c]`: row `i` of the accumulated sensitivity `S`, hence of every stage tangent,
+    /// can be non-zero in compact column `c`.
+    pub s: Vec<Vec<bool>>,
+    /// `d[i][c]`: row `i` of a stage derivative `f_x T + f_u` can be non-zero in column `c`.
+    pub d: Vec<Vec<bool>>,
+}
+
+/// The column sets of the stage tangents of RK4 with sensitivities, from the structural
+/// non-zeros of `∂f/∂x` (`fx[i]`: the states row `i` depends on) and `∂f/∂u` (`fu[i]`: the
+/// inputs). `S` starts as `[I | 0]`; a stage derivative's row `i` is
+/// `Σ_{m ∈ fx[i]} f_x[i][m] T[m] + f_u[i]`, so it can be non-zero where some `T[m]` or `f_u[i]`
+/// can; a stage tangent `S + c·d` and the next substep's `S + h/6 Σ w d` are non-zero where
+/// `S` or a `d` is. Iterated to the least fixed point, the sets hold at every stage of every
+/// substep, whatever their number (the kernel's `n` is a runtime value), and are exact for the
+/// structure: a column left out is zero for every value of `x`, `u`, `p` and `h`.
+pub(crate) fn tangent_columns(
+    inert: &[bool],
+    nu: usize,
+    fx: &[Vec<usize>],
+    fu: &[Vec<usize>],
+) -> TangentColumns {
+    let nx = inert.len();
+    let mut col_x = vec![None; nx];
+    let mut nc = 0usize;
+    for j in 0..nx {
+        if !inert[j] {
+            col_x[j] = Some(nc);
+            nc += 1;
+        }
+    }
+    let col_u: Vec<usize> = (0..nu).map(|l| nc + l).collect();
+    nc += nu;
+    let mut s: Vec<Vec<bool>> = (0..nx)
+        .map(|i| (0..nc).map(|c| col_x[i] == Some(c)).collect())
+        .collect();
+    let derivative = |s: &[Vec<bool>], i: usize| -> Vec<bool> {
+        (0..nc)
+            .map(|c| fx[i].iter().any(|&m| s[m][c]) || fu[i].iter().any(|&l| col_u[l] == c))
+            .collect()
+    };
+    loop {
+        let mut changed = false;
+        for i in 0..nx {
+            for (c, nz) in derivative(&s, i).into_iter().enumerate() {
+                if nz && !s[i][c] {
+                    s[i][c] = true;
+                    changed = true;
+                }
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+    let d = (0..nx).map(|i| derivative(&s, i)).collect();
+    TangentColumns {
+        col_x,
+        col_u,
+        nc,
+        s,
+        d,
+    }
+}
+
 fn rows_len(what: &str, s: &ModelSpec) -> usize {
     if what == "y" {
         s.outputs.len()
@@ -2276,4 +2479,103 @@ fn libm_name(f: Func) -> Ident {
         Func::Sign | Func::Wrap => unreachable!("emitted inline"),
     };
     ident(n)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two decoupled subsystems (`v` driven by `w1`; `th`, `om` by `w2`) and an inert `x`
+    /// reading both, like the fish's kinematics; the coefficient of `om` in `der v` is a
+    /// difference of two constants.
+    fn lowered(m_y: &str) -> Lowered {
+        let src = format!(
+            "model cols;\n\
+             const M_x = 3.0;\n\
+             const M_y = {m_y};\n\
+             param k = 0.5;\n\
+             state x;\n\
+             state v;\n\
+             state th;\n\
+             state om;\n\
+             input w1 in -1.0..=1.0;\n\
+             input w2 in -1.0..=1.0;\n\
+             der x = v * th;\n\
+             der v = -k * v + (M_y - M_x) * om + w1;\n\
+             der th = om;\n\
+             der om = -om + w2;\n\
+             output y = x;\n\
+             horizon {{ N = 3, dt = 0.1, Tc = 1, integrator = rk4, substeps = 1 }}\n\
+             mode only {{ outputs {{ y: 1.0 }} inputs {{ w1: 0.1, w2: 0.1 }} }}\n\
+             controller c {{ modes only; }}\n"
+        );
+        let spec = tsov_model_spec::parse_str(&src, "cols.nmpc").unwrap_or_else(|e| panic!("{e}"));
+        crate::lower::lower(&spec, true)
+    }
+
+    /// The columns (compact indices) set in each row.
+    fn sets(rows: &[Vec<bool>]) -> Vec<Vec<usize>> {
+        rows.iter()
+            .map(|r| (0..r.len()).filter(|&c| r[c]).collect())
+            .collect()
+    }
+
+    #[test]
+    fn tangent_columns_follow_the_dependencies_to_a_fixed_point() {
+        // M_x = M_y: `v` does not see `om`. Compact columns: v 0, th 1, om 2, w1 3, w2 4
+        // (`x` is inert).
+        let tc = tangent_columns_of(&lowered("3.0"), 4, 2);
+        assert_eq!(tc.col_x, vec![None, Some(0), Some(1), Some(2)]);
+        assert_eq!((tc.col_u.clone(), tc.nc), (vec![3, 4], 5));
+        // v ← (v, w1); th ← om ← (om, w2): each subsystem's rows only in its own columns;
+        // x reads both.
+        assert_eq!(
+            sets(&tc.s),
+            vec![vec![0, 1, 2, 3, 4], vec![0, 3], vec![1, 2, 4], vec![2, 4]]
+        );
+        // A stage derivative's row reaches its dependencies' columns only: `th`'s never its
+        // own identity column (no derivative of `th` depends on `th`).
+        assert_eq!(
+            sets(&tc.d),
+            vec![vec![0, 1, 2, 3, 4], vec![0, 3], vec![2, 4], vec![2, 4]]
+        );
+    }
+
+    #[test]
+    fn a_coupling_adds_the_columns_it_carries() {
+        // M_y ≠ M_x: `v` now depends on `om`, hence on `om`'s columns.
+        let tc = tangent_columns_of(&lowered("2.0"), 4, 2);
+        assert_eq!(
+            sets(&tc.s),
+            vec![
+                vec![0, 1, 2, 3, 4],
+                vec![0, 2, 3, 4],
+                vec![1, 2, 4],
+                vec![2, 4]
+            ]
+        );
+        assert_eq!(
+            sets(&tc.d),
+            vec![
+                vec![0, 1, 2, 3, 4],
+                vec![0, 2, 3, 4],
+                vec![2, 4],
+                vec![2, 4]
+            ]
+        );
+    }
+
+    #[test]
+    fn columns_reached_only_through_a_chain_need_the_fixed_point() {
+        // a ← b ← c ← w: one pass in row order (a, b, c) misses `a`'s dependence on `w`.
+        let inert = [false, false, false];
+        let fx = vec![vec![1], vec![2], vec![2]];
+        let fu = vec![vec![], vec![], vec![0]];
+        let tc = tangent_columns(&inert, 1, &fx, &fu);
+        assert_eq!(
+            sets(&tc.s),
+            vec![vec![0, 1, 2, 3], vec![1, 2, 3], vec![2, 3]]
+        );
+        assert_eq!(sets(&tc.d), vec![vec![1, 2, 3], vec![2, 3], vec![2, 3]]);
+    }
 }

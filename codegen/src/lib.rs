@@ -15,8 +15,10 @@
 //! - **Simplify while building** (CasADi style) rather than in a later pass: the
 //!   differentiator produces many `0 · a` and `1 · a` terms, and folding them on
 //!   construction keeps the graph small and the zeros structural, which is what lets the
-//!   Jacobian kernels write only their structural non-zeros. The rules and their NaN
-//!   semantics are in [`graph`].
+//!   Jacobian kernels write only their structural non-zeros. The graph knows the spec
+//!   constants' values, so a constant subexpression that is exactly zero (`M_y − M_x` with
+//!   equal masses) is a structural zero too, while non-zero ones stay symbolic. The rules and
+//!   their NaN semantics are in [`graph`].
 //! - **Readable output.** The generated fish file should be recognisable next to the paper:
 //!   Table 1 values stay named `const`s (`K_X / M_X`, not `0.6666666666666666`), the arrays
 //!   are destructured into the spec's names, and every item carries doc text saying which

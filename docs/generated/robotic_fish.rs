@@ -490,7 +490,7 @@ pub mod robotic_fish {
             db[state::OMEGA] = core::array::from_fn(|j| jx_5_5 * tb[state::OMEGA][j]);
             db[state::OMEGA][input::U2] += ju_5_1;
         }
-        /// `n` RK4 substeps of length `h` with their forward sensitivities, fused: per stage the tape of [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian), then straight-line rows over 6 sensitivity columns (the non-inert states and the inputs; inert columns stay `e_j`) summing only the 14 structural non-zeros of `∂f/∂x` (of 36) and adding the 3 of `∂f/∂u` (of 12). Equal to `rk4_sensitivities_generic` to rounding.
+        /// `n` RK4 substeps of length `h` with their forward sensitivities, fused: per stage the tape of [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian), then straight-line rows over 6 sensitivity columns (the non-inert states and the inputs; inert columns stay `e_j`) summing only the 14 structural non-zeros of `∂f/∂x` (of 36) and adding the 3 of `∂f/∂u` (of 12). Each row is computed only in the columns where it can be non-zero (found at codegen time from `S = [I | 0]` through the stage rule to a fixed point over stages and substeps): 27 of the 36 entries of `S` and the stage tangents, 26 of the stage derivatives, 54 products per stage instead of 84; the other entries are zero and written as `0.0` to `a` and `b`. Equal to `rk4_sensitivities_generic` up to the sign of a zero.
         fn rk4_sensitivities(
             &self,
             rk_x: &mut [f64; NX],
@@ -509,12 +509,12 @@ pub mod robotic_fish {
                 [0.0, 0.0, 1.0, 0.0, 0.0, 0.0],
                 [0.0, 0.0, 0.0, 1.0, 0.0, 0.0],
             ];
+            let mut rk_as = [[0.0; 6]; NX];
+            let mut rk_t = [[0.0; 6]; NX];
+            let mut rk_tn = [[0.0; 6]; NX];
             for rk_sub in 0..rk_n {
                 let mut rk_ax = [0.0; NX];
-                let mut rk_as = [[0.0; 6]; NX];
                 let mut rk_xs = *rk_x;
-                let mut rk_t = rk_s;
-                let mut rk_tn = [[0.0; 6]; NX];
                 {
                     let (rk_k, rk_j): ([f64; NX], [f64; 17]) = {
                         let x: &[f64; NX] = &rk_xs;
@@ -562,80 +562,115 @@ pub mod robotic_fish {
                         )
                     };
                     let rk_id = rk_sub == 0;
+                    rk_ax[state::X] = rk_k[0];
                     let rk_d: [f64; 6] = if rk_id {
                         [rk_j[0], rk_j[1], rk_j[2], 0.0, 0.0, 0.0]
                     } else {
-                        core::array::from_fn(|rk_col| {
-                            rk_j[0] * rk_t[state::PSI][rk_col]
-                                + rk_j[1] * rk_t[state::U][rk_col]
-                                + rk_j[2] * rk_t[state::V][rk_col]
-                        })
+                        [
+                            rk_j[0] * rk_s[state::PSI][0],
+                            rk_j[1] * rk_s[state::U][1] + rk_j[2] * rk_s[state::V][1],
+                            rk_j[1] * rk_s[state::U][2] + rk_j[2] * rk_s[state::V][2],
+                            rk_j[0] * rk_s[state::PSI][3] + rk_j[1] * rk_s[state::U][3]
+                                + rk_j[2] * rk_s[state::V][3],
+                            rk_j[1] * rk_s[state::U][4] + rk_j[2] * rk_s[state::V][4],
+                            rk_j[0] * rk_s[state::PSI][5] + rk_j[1] * rk_s[state::U][5]
+                                + rk_j[2] * rk_s[state::V][5],
+                        ]
                     };
-                    rk_ax[state::X] = rk_k[0];
                     rk_as[state::X] = rk_d;
                     rk_tn[state::X] = rk_d;
+                    rk_ax[state::Y] = rk_k[1];
                     let rk_d: [f64; 6] = if rk_id {
                         [rk_j[3], rk_j[4], rk_j[5], 0.0, 0.0, 0.0]
                     } else {
-                        core::array::from_fn(|rk_col| {
-                            rk_j[3] * rk_t[state::PSI][rk_col]
-                                + rk_j[4] * rk_t[state::U][rk_col]
-                                + rk_j[5] * rk_t[state::V][rk_col]
-                        })
+                        [
+                            rk_j[3] * rk_s[state::PSI][0],
+                            rk_j[4] * rk_s[state::U][1] + rk_j[5] * rk_s[state::V][1],
+                            rk_j[4] * rk_s[state::U][2] + rk_j[5] * rk_s[state::V][2],
+                            rk_j[3] * rk_s[state::PSI][3] + rk_j[4] * rk_s[state::U][3]
+                                + rk_j[5] * rk_s[state::V][3],
+                            rk_j[4] * rk_s[state::U][4] + rk_j[5] * rk_s[state::V][4],
+                            rk_j[3] * rk_s[state::PSI][5] + rk_j[4] * rk_s[state::U][5]
+                                + rk_j[5] * rk_s[state::V][5],
+                        ]
                     };
-                    rk_ax[state::Y] = rk_k[1];
                     rk_as[state::Y] = rk_d;
                     rk_tn[state::Y] = rk_d;
-                    let rk_d: [f64; 6] = if rk_id {
-                        [0.0, 0.0, 0.0, rk_j[6], 0.0, 0.0]
-                    } else {
-                        core::array::from_fn(|rk_col| {
-                            rk_j[6] * rk_t[state::OMEGA][rk_col]
-                        })
-                    };
                     rk_ax[state::PSI] = rk_k[2];
-                    rk_as[state::PSI] = rk_d;
-                    rk_tn[state::PSI] = rk_d;
-                    let rk_d: [f64; 6] = if rk_id {
-                        [0.0, rk_j[7], rk_j[8], rk_j[9], rk_j[14], 0.0]
+                    let rk_d: [f64; 2] = if rk_id {
+                        [rk_j[6], 0.0]
                     } else {
-                        let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
-                            rk_j[7] * rk_t[state::U][rk_col]
-                                + rk_j[8] * rk_t[state::V][rk_col]
-                                + rk_j[9] * rk_t[state::OMEGA][rk_col]
-                        });
-                        rk_d[4] += rk_j[14];
-                        rk_d
+                        [
+                            rk_j[6] * rk_s[state::OMEGA][3],
+                            rk_j[6] * rk_s[state::OMEGA][5],
+                        ]
                     };
+                    rk_as[state::PSI][3] = rk_d[0];
+                    rk_tn[state::PSI][3] = rk_d[0];
+                    rk_as[state::PSI][5] = rk_d[1];
+                    rk_tn[state::PSI][5] = rk_d[1];
                     rk_ax[state::U] = rk_k[3];
-                    rk_as[state::U] = rk_d;
-                    rk_tn[state::U] = rk_d;
-                    let rk_d: [f64; 6] = if rk_id {
-                        [0.0, rk_j[10], rk_j[11], rk_j[12], 0.0, rk_j[15]]
+                    let rk_d: [f64; 5] = if rk_id {
+                        [rk_j[7], rk_j[8], rk_j[9], rk_j[14], 0.0]
                     } else {
-                        let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
-                            rk_j[10] * rk_t[state::U][rk_col]
-                                + rk_j[11] * rk_t[state::V][rk_col]
-                                + rk_j[12] * rk_t[state::OMEGA][rk_col]
-                        });
-                        rk_d[5] += rk_j[15];
-                        rk_d
+                        [
+                            rk_j[7] * rk_s[state::U][1] + rk_j[8] * rk_s[state::V][1],
+                            rk_j[7] * rk_s[state::U][2] + rk_j[8] * rk_s[state::V][2],
+                            rk_j[7] * rk_s[state::U][3] + rk_j[8] * rk_s[state::V][3]
+                                + rk_j[9] * rk_s[state::OMEGA][3],
+                            rk_j[7] * rk_s[state::U][4] + rk_j[8] * rk_s[state::V][4]
+                                + rk_j[14],
+                            rk_j[7] * rk_s[state::U][5] + rk_j[8] * rk_s[state::V][5]
+                                + rk_j[9] * rk_s[state::OMEGA][5],
+                        ]
                     };
+                    rk_as[state::U][1] = rk_d[0];
+                    rk_tn[state::U][1] = rk_d[0];
+                    rk_as[state::U][2] = rk_d[1];
+                    rk_tn[state::U][2] = rk_d[1];
+                    rk_as[state::U][3] = rk_d[2];
+                    rk_tn[state::U][3] = rk_d[2];
+                    rk_as[state::U][4] = rk_d[3];
+                    rk_tn[state::U][4] = rk_d[3];
+                    rk_as[state::U][5] = rk_d[4];
+                    rk_tn[state::U][5] = rk_d[4];
                     rk_ax[state::V] = rk_k[4];
-                    rk_as[state::V] = rk_d;
-                    rk_tn[state::V] = rk_d;
-                    let rk_d: [f64; 6] = if rk_id {
-                        [0.0, 0.0, 0.0, rk_j[13], 0.0, rk_j[16]]
+                    let rk_d: [f64; 5] = if rk_id {
+                        [rk_j[10], rk_j[11], rk_j[12], 0.0, rk_j[15]]
                     } else {
-                        let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
-                            rk_j[13] * rk_t[state::OMEGA][rk_col]
-                        });
-                        rk_d[5] += rk_j[16];
-                        rk_d
+                        [
+                            rk_j[10] * rk_s[state::U][1] + rk_j[11] * rk_s[state::V][1],
+                            rk_j[10] * rk_s[state::U][2] + rk_j[11] * rk_s[state::V][2],
+                            rk_j[10] * rk_s[state::U][3] + rk_j[11] * rk_s[state::V][3]
+                                + rk_j[12] * rk_s[state::OMEGA][3],
+                            rk_j[10] * rk_s[state::U][4] + rk_j[11] * rk_s[state::V][4],
+                            rk_j[10] * rk_s[state::U][5] + rk_j[11] * rk_s[state::V][5]
+                                + rk_j[12] * rk_s[state::OMEGA][5] + rk_j[15],
+                        ]
                     };
+                    rk_as[state::V][1] = rk_d[0];
+                    rk_tn[state::V][1] = rk_d[0];
+                    rk_as[state::V][2] = rk_d[1];
+                    rk_tn[state::V][2] = rk_d[1];
+                    rk_as[state::V][3] = rk_d[2];
+                    rk_tn[state::V][3] = rk_d[2];
+                    rk_as[state::V][4] = rk_d[3];
+                    rk_tn[state::V][4] = rk_d[3];
+                    rk_as[state::V][5] = rk_d[4];
+                    rk_tn[state::V][5] = rk_d[4];
                     rk_ax[state::OMEGA] = rk_k[5];
-                    rk_as[state::OMEGA] = rk_d;
-                    rk_tn[state::OMEGA] = rk_d;
+                    let rk_d: [f64; 2] = if rk_id {
+                        [rk_j[13], rk_j[16]]
+                    } else {
+                        [
+                            rk_j[13] * rk_s[state::OMEGA][3],
+                            rk_j[13] * rk_s[state::OMEGA][5] + rk_j[16],
+                        ]
+                    };
+                    rk_as[state::OMEGA][3] = rk_d[0];
+                    rk_tn[state::OMEGA][3] = rk_d[0];
+                    rk_as[state::OMEGA][5] = rk_d[1];
+                    rk_tn[state::OMEGA][5] = rk_d[1];
                     let rk_c = 0.5 * rk_h;
                     rk_xs[state::X] = rk_x[state::X] + rk_c * rk_k[0];
                     rk_t[state::X] = core::array::from_fn(|rk_col| {
@@ -646,21 +681,27 @@ pub mod robotic_fish {
                         rk_s[state::Y][rk_col] + rk_c * rk_tn[state::Y][rk_col]
                     });
                     rk_xs[state::PSI] = rk_x[state::PSI] + rk_c * rk_k[2];
-                    rk_t[state::PSI] = core::array::from_fn(|rk_col| {
-                        rk_s[state::PSI][rk_col] + rk_c * rk_tn[state::PSI][rk_col]
-                    });
+                    rk_t[state::PSI][3] = rk_s[state::PSI][3]
+                        + rk_c * rk_tn[state::PSI][3];
+                    rk_t[state::PSI][5] = rk_s[state::PSI][5]
+                        + rk_c * rk_tn[state::PSI][5];
                     rk_xs[state::U] = rk_x[state::U] + rk_c * rk_k[3];
-                    rk_t[state::U] = core::array::from_fn(|rk_col| {
-                        rk_s[state::U][rk_col] + rk_c * rk_tn[state::U][rk_col]
-                    });
+                    rk_t[state::U][1] = rk_s[state::U][1] + rk_c * rk_tn[state::U][1];
+                    rk_t[state::U][2] = rk_s[state::U][2] + rk_c * rk_tn[state::U][2];
+                    rk_t[state::U][3] = rk_s[state::U][3] + rk_c * rk_tn[state::U][3];
+                    rk_t[state::U][4] = rk_s[state::U][4] + rk_c * rk_tn[state::U][4];
+                    rk_t[state::U][5] = rk_s[state::U][5] + rk_c * rk_tn[state::U][5];
                     rk_xs[state::V] = rk_x[state::V] + rk_c * rk_k[4];
-                    rk_t[state::V] = core::array::from_fn(|rk_col| {
-                        rk_s[state::V][rk_col] + rk_c * rk_tn[state::V][rk_col]
-                    });
+                    rk_t[state::V][1] = rk_s[state::V][1] + rk_c * rk_tn[state::V][1];
+                    rk_t[state::V][2] = rk_s[state::V][2] + rk_c * rk_tn[state::V][2];
+                    rk_t[state::V][3] = rk_s[state::V][3] + rk_c * rk_tn[state::V][3];
+                    rk_t[state::V][4] = rk_s[state::V][4] + rk_c * rk_tn[state::V][4];
+                    rk_t[state::V][5] = rk_s[state::V][5] + rk_c * rk_tn[state::V][5];
                     rk_xs[state::OMEGA] = rk_x[state::OMEGA] + rk_c * rk_k[5];
-                    rk_t[state::OMEGA] = core::array::from_fn(|rk_col| {
-                        rk_s[state::OMEGA][rk_col] + rk_c * rk_tn[state::OMEGA][rk_col]
-                    });
+                    rk_t[state::OMEGA][3] = rk_s[state::OMEGA][3]
+                        + rk_c * rk_tn[state::OMEGA][3];
+                    rk_t[state::OMEGA][5] = rk_s[state::OMEGA][5]
+                        + rk_c * rk_tn[state::OMEGA][5];
                 }
                 {
                     let (rk_k, rk_j): ([f64; NX], [f64; 17]) = {
@@ -708,94 +749,96 @@ pub mod robotic_fish {
                             ],
                         )
                     };
-                    let rk_id = false;
                     let rk_wt = 2.0;
-                    let rk_d: [f64; 6] = if rk_id {
-                        [rk_j[0], rk_j[1], rk_j[2], 0.0, 0.0, 0.0]
-                    } else {
-                        core::array::from_fn(|rk_col| {
-                            rk_j[0] * rk_t[state::PSI][rk_col]
-                                + rk_j[1] * rk_t[state::U][rk_col]
-                                + rk_j[2] * rk_t[state::V][rk_col]
-                        })
-                    };
                     rk_ax[state::X] += rk_wt * rk_k[0];
+                    let rk_d: [f64; 6] = [
+                        rk_j[0] * rk_s[state::PSI][0],
+                        rk_j[1] * rk_t[state::U][1] + rk_j[2] * rk_t[state::V][1],
+                        rk_j[1] * rk_t[state::U][2] + rk_j[2] * rk_t[state::V][2],
+                        rk_j[0] * rk_t[state::PSI][3] + rk_j[1] * rk_t[state::U][3]
+                            + rk_j[2] * rk_t[state::V][3],
+                        rk_j[1] * rk_t[state::U][4] + rk_j[2] * rk_t[state::V][4],
+                        rk_j[0] * rk_t[state::PSI][5] + rk_j[1] * rk_t[state::U][5]
+                            + rk_j[2] * rk_t[state::V][5],
+                    ];
                     rk_as[state::X] = core::array::from_fn(|rk_col| {
                         rk_as[state::X][rk_col] + rk_wt * rk_d[rk_col]
                     });
                     rk_tn[state::X] = rk_d;
-                    let rk_d: [f64; 6] = if rk_id {
-                        [rk_j[3], rk_j[4], rk_j[5], 0.0, 0.0, 0.0]
-                    } else {
-                        core::array::from_fn(|rk_col| {
-                            rk_j[3] * rk_t[state::PSI][rk_col]
-                                + rk_j[4] * rk_t[state::U][rk_col]
-                                + rk_j[5] * rk_t[state::V][rk_col]
-                        })
-                    };
                     rk_ax[state::Y] += rk_wt * rk_k[1];
+                    let rk_d: [f64; 6] = [
+                        rk_j[3] * rk_s[state::PSI][0],
+                        rk_j[4] * rk_t[state::U][1] + rk_j[5] * rk_t[state::V][1],
+                        rk_j[4] * rk_t[state::U][2] + rk_j[5] * rk_t[state::V][2],
+                        rk_j[3] * rk_t[state::PSI][3] + rk_j[4] * rk_t[state::U][3]
+                            + rk_j[5] * rk_t[state::V][3],
+                        rk_j[4] * rk_t[state::U][4] + rk_j[5] * rk_t[state::V][4],
+                        rk_j[3] * rk_t[state::PSI][5] + rk_j[4] * rk_t[state::U][5]
+                            + rk_j[5] * rk_t[state::V][5],
+                    ];
                     rk_as[state::Y] = core::array::from_fn(|rk_col| {
                         rk_as[state::Y][rk_col] + rk_wt * rk_d[rk_col]
                     });
                     rk_tn[state::Y] = rk_d;
-                    let rk_d: [f64; 6] = if rk_id {
-                        [0.0, 0.0, 0.0, rk_j[6], 0.0, 0.0]
-                    } else {
-                        core::array::from_fn(|rk_col| {
-                            rk_j[6] * rk_t[state::OMEGA][rk_col]
-                        })
-                    };
                     rk_ax[state::PSI] += rk_wt * rk_k[2];
-                    rk_as[state::PSI] = core::array::from_fn(|rk_col| {
-                        rk_as[state::PSI][rk_col] + rk_wt * rk_d[rk_col]
-                    });
-                    rk_tn[state::PSI] = rk_d;
-                    let rk_d: [f64; 6] = if rk_id {
-                        [0.0, rk_j[7], rk_j[8], rk_j[9], rk_j[14], 0.0]
-                    } else {
-                        let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
-                            rk_j[7] * rk_t[state::U][rk_col]
-                                + rk_j[8] * rk_t[state::V][rk_col]
-                                + rk_j[9] * rk_t[state::OMEGA][rk_col]
-                        });
-                        rk_d[4] += rk_j[14];
-                        rk_d
-                    };
+                    let rk_d: [f64; 2] = [
+                        rk_j[6] * rk_t[state::OMEGA][3],
+                        rk_j[6] * rk_t[state::OMEGA][5],
+                    ];
+                    rk_as[state::PSI][3] += rk_wt * rk_d[0];
+                    rk_tn[state::PSI][3] = rk_d[0];
+                    rk_as[state::PSI][5] += rk_wt * rk_d[1];
+                    rk_tn[state::PSI][5] = rk_d[1];
                     rk_ax[state::U] += rk_wt * rk_k[3];
-                    rk_as[state::U] = core::array::from_fn(|rk_col| {
-                        rk_as[state::U][rk_col] + rk_wt * rk_d[rk_col]
-                    });
-                    rk_tn[state::U] = rk_d;
-                    let rk_d: [f64; 6] = if rk_id {
-                        [0.0, rk_j[10], rk_j[11], rk_j[12], 0.0, rk_j[15]]
-                    } else {
-                        let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
-                            rk_j[10] * rk_t[state::U][rk_col]
-                                + rk_j[11] * rk_t[state::V][rk_col]
-                                + rk_j[12] * rk_t[state::OMEGA][rk_col]
-                        });
-                        rk_d[5] += rk_j[15];
-                        rk_d
-                    };
+                    let rk_d: [f64; 5] = [
+                        rk_j[7] * rk_t[state::U][1] + rk_j[8] * rk_t[state::V][1],
+                        rk_j[7] * rk_t[state::U][2] + rk_j[8] * rk_t[state::V][2],
+                        rk_j[7] * rk_t[state::U][3] + rk_j[8] * rk_t[state::V][3]
+                            + rk_j[9] * rk_t[state::OMEGA][3],
+                        rk_j[7] * rk_t[state::U][4] + rk_j[8] * rk_t[state::V][4]
+                            + rk_j[14],
+                        rk_j[7] * rk_t[state::U][5] + rk_j[8] * rk_t[state::V][5]
+                            + rk_j[9] * rk_t[state::OMEGA][5],
+                    ];
+                    rk_as[state::U][1] += rk_wt * rk_d[0];
+                    rk_tn[state::U][1] = rk_d[0];
+                    rk_as[state::U][2] += rk_wt * rk_d[1];
+                    rk_tn[state::U][2] = rk_d[1];
+                    rk_as[state::U][3] += rk_wt * rk_d[2];
+                    rk_tn[state::U][3] = rk_d[2];
+                    rk_as[state::U][4] += rk_wt * rk_d[3];
+                    rk_tn[state::U][4] = rk_d[3];
+                    rk_as[state::U][5] += rk_wt * rk_d[4];
+                    rk_tn[state::U][5] = rk_d[4];
                     rk_ax[state::V] += rk_wt * rk_k[4];
-                    rk_as[state::V] = core::array::from_fn(|rk_col| {
-                        rk_as[state::V][rk_col] + rk_wt * rk_d[rk_col]
-                    });
-                    rk_tn[state::V] = rk_d;
-                    let rk_d: [f64; 6] = if rk_id {
-                        [0.0, 0.0, 0.0, rk_j[13], 0.0, rk_j[16]]
-                    } else {
-                        let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
-                            rk_j[13] * rk_t[state::OMEGA][rk_col]
-                        });
-                        rk_d[5] += rk_j[16];
-                        rk_d
-                    };
+                    let rk_d: [f64; 5] = [
+                        rk_j[10] * rk_t[state::U][1] + rk_j[11] * rk_t[state::V][1],
+                        rk_j[10] * rk_t[state::U][2] + rk_j[11] * rk_t[state::V][2],
+                        rk_j[10] * rk_t[state::U][3] + rk_j[11] * rk_t[state::V][3]
+                            + rk_j[12] * rk_t[state::OMEGA][3],
+                        rk_j[10] * rk_t[state::U][4] + rk_j[11] * rk_t[state::V][4],
+                        rk_j[10] * rk_t[state::U][5] + rk_j[11] * rk_t[state::V][5]
+                            + rk_j[12] * rk_t[state::OMEGA][5] + rk_j[15],
+                    ];
+                    rk_as[state::V][1] += rk_wt * rk_d[0];
+                    rk_tn[state::V][1] = rk_d[0];
+                    rk_as[state::V][2] += rk_wt * rk_d[1];
+                    rk_tn[state::V][2] = rk_d[1];
+                    rk_as[state::V][3] += rk_wt * rk_d[2];
+                    rk_tn[state::V][3] = rk_d[2];
+                    rk_as[state::V][4] += rk_wt * rk_d[3];
+                    rk_tn[state::V][4] = rk_d[3];
+                    rk_as[state::V][5] += rk_wt * rk_d[4];
+                    rk_tn[state::V][5] = rk_d[4];
                     rk_ax[state::OMEGA] += rk_wt * rk_k[5];
-                    rk_as[state::OMEGA] = core::array::from_fn(|rk_col| {
-                        rk_as[state::OMEGA][rk_col] + rk_wt * rk_d[rk_col]
-                    });
-                    rk_tn[state::OMEGA] = rk_d;
+                    let rk_d: [f64; 2] = [
+                        rk_j[13] * rk_t[state::OMEGA][3],
+                        rk_j[13] * rk_t[state::OMEGA][5] + rk_j[16],
+                    ];
+                    rk_as[state::OMEGA][3] += rk_wt * rk_d[0];
+                    rk_tn[state::OMEGA][3] = rk_d[0];
+                    rk_as[state::OMEGA][5] += rk_wt * rk_d[1];
+                    rk_tn[state::OMEGA][5] = rk_d[1];
                     let rk_c = 0.5 * rk_h;
                     rk_xs[state::X] = rk_x[state::X] + rk_c * rk_k[0];
                     rk_t[state::X] = core::array::from_fn(|rk_col| {
@@ -806,21 +849,27 @@ pub mod robotic_fish {
                         rk_s[state::Y][rk_col] + rk_c * rk_tn[state::Y][rk_col]
                     });
                     rk_xs[state::PSI] = rk_x[state::PSI] + rk_c * rk_k[2];
-                    rk_t[state::PSI] = core::array::from_fn(|rk_col| {
-                        rk_s[state::PSI][rk_col] + rk_c * rk_tn[state::PSI][rk_col]
-                    });
+                    rk_t[state::PSI][3] = rk_s[state::PSI][3]
+                        + rk_c * rk_tn[state::PSI][3];
+                    rk_t[state::PSI][5] = rk_s[state::PSI][5]
+                        + rk_c * rk_tn[state::PSI][5];
                     rk_xs[state::U] = rk_x[state::U] + rk_c * rk_k[3];
-                    rk_t[state::U] = core::array::from_fn(|rk_col| {
-                        rk_s[state::U][rk_col] + rk_c * rk_tn[state::U][rk_col]
-                    });
+                    rk_t[state::U][1] = rk_s[state::U][1] + rk_c * rk_tn[state::U][1];
+                    rk_t[state::U][2] = rk_s[state::U][2] + rk_c * rk_tn[state::U][2];
+                    rk_t[state::U][3] = rk_s[state::U][3] + rk_c * rk_tn[state::U][3];
+                    rk_t[state::U][4] = rk_s[state::U][4] + rk_c * rk_tn[state::U][4];
+                    rk_t[state::U][5] = rk_s[state::U][5] + rk_c * rk_tn[state::U][5];
                     rk_xs[state::V] = rk_x[state::V] + rk_c * rk_k[4];
-                    rk_t[state::V] = core::array::from_fn(|rk_col| {
-                        rk_s[state::V][rk_col] + rk_c * rk_tn[state::V][rk_col]
-                    });
+                    rk_t[state::V][1] = rk_s[state::V][1] + rk_c * rk_tn[state::V][1];
+                    rk_t[state::V][2] = rk_s[state::V][2] + rk_c * rk_tn[state::V][2];
+                    rk_t[state::V][3] = rk_s[state::V][3] + rk_c * rk_tn[state::V][3];
+                    rk_t[state::V][4] = rk_s[state::V][4] + rk_c * rk_tn[state::V][4];
+                    rk_t[state::V][5] = rk_s[state::V][5] + rk_c * rk_tn[state::V][5];
                     rk_xs[state::OMEGA] = rk_x[state::OMEGA] + rk_c * rk_k[5];
-                    rk_t[state::OMEGA] = core::array::from_fn(|rk_col| {
-                        rk_s[state::OMEGA][rk_col] + rk_c * rk_tn[state::OMEGA][rk_col]
-                    });
+                    rk_t[state::OMEGA][3] = rk_s[state::OMEGA][3]
+                        + rk_c * rk_tn[state::OMEGA][3];
+                    rk_t[state::OMEGA][5] = rk_s[state::OMEGA][5]
+                        + rk_c * rk_tn[state::OMEGA][5];
                 }
                 {
                     let (rk_k, rk_j): ([f64; NX], [f64; 17]) = {
@@ -868,94 +917,96 @@ pub mod robotic_fish {
                             ],
                         )
                     };
-                    let rk_id = false;
                     let rk_wt = 2.0;
-                    let rk_d: [f64; 6] = if rk_id {
-                        [rk_j[0], rk_j[1], rk_j[2], 0.0, 0.0, 0.0]
-                    } else {
-                        core::array::from_fn(|rk_col| {
-                            rk_j[0] * rk_t[state::PSI][rk_col]
-                                + rk_j[1] * rk_t[state::U][rk_col]
-                                + rk_j[2] * rk_t[state::V][rk_col]
-                        })
-                    };
                     rk_ax[state::X] += rk_wt * rk_k[0];
+                    let rk_d: [f64; 6] = [
+                        rk_j[0] * rk_s[state::PSI][0],
+                        rk_j[1] * rk_t[state::U][1] + rk_j[2] * rk_t[state::V][1],
+                        rk_j[1] * rk_t[state::U][2] + rk_j[2] * rk_t[state::V][2],
+                        rk_j[0] * rk_t[state::PSI][3] + rk_j[1] * rk_t[state::U][3]
+                            + rk_j[2] * rk_t[state::V][3],
+                        rk_j[1] * rk_t[state::U][4] + rk_j[2] * rk_t[state::V][4],
+                        rk_j[0] * rk_t[state::PSI][5] + rk_j[1] * rk_t[state::U][5]
+                            + rk_j[2] * rk_t[state::V][5],
+                    ];
                     rk_as[state::X] = core::array::from_fn(|rk_col| {
                         rk_as[state::X][rk_col] + rk_wt * rk_d[rk_col]
                     });
                     rk_tn[state::X] = rk_d;
-                    let rk_d: [f64; 6] = if rk_id {
-                        [rk_j[3], rk_j[4], rk_j[5], 0.0, 0.0, 0.0]
-                    } else {
-                        core::array::from_fn(|rk_col| {
-                            rk_j[3] * rk_t[state::PSI][rk_col]
-                                + rk_j[4] * rk_t[state::U][rk_col]
-                                + rk_j[5] * rk_t[state::V][rk_col]
-                        })
-                    };
                     rk_ax[state::Y] += rk_wt * rk_k[1];
+                    let rk_d: [f64; 6] = [
+                        rk_j[3] * rk_s[state::PSI][0],
+                        rk_j[4] * rk_t[state::U][1] + rk_j[5] * rk_t[state::V][1],
+                        rk_j[4] * rk_t[state::U][2] + rk_j[5] * rk_t[state::V][2],
+                        rk_j[3] * rk_t[state::PSI][3] + rk_j[4] * rk_t[state::U][3]
+                            + rk_j[5] * rk_t[state::V][3],
+                        rk_j[4] * rk_t[state::U][4] + rk_j[5] * rk_t[state::V][4],
+                        rk_j[3] * rk_t[state::PSI][5] + rk_j[4] * rk_t[state::U][5]
+                            + rk_j[5] * rk_t[state::V][5],
+                    ];
                     rk_as[state::Y] = core::array::from_fn(|rk_col| {
                         rk_as[state::Y][rk_col] + rk_wt * rk_d[rk_col]
                     });
                     rk_tn[state::Y] = rk_d;
-                    let rk_d: [f64; 6] = if rk_id {
-                        [0.0, 0.0, 0.0, rk_j[6], 0.0, 0.0]
-                    } else {
-                        core::array::from_fn(|rk_col| {
-                            rk_j[6] * rk_t[state::OMEGA][rk_col]
-                        })
-                    };
                     rk_ax[state::PSI] += rk_wt * rk_k[2];
-                    rk_as[state::PSI] = core::array::from_fn(|rk_col| {
-                        rk_as[state::PSI][rk_col] + rk_wt * rk_d[rk_col]
-                    });
-                    rk_tn[state::PSI] = rk_d;
-                    let rk_d: [f64; 6] = if rk_id {
-                        [0.0, rk_j[7], rk_j[8], rk_j[9], rk_j[14], 0.0]
-                    } else {
-                        let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
-                            rk_j[7] * rk_t[state::U][rk_col]
-                                + rk_j[8] * rk_t[state::V][rk_col]
-                                + rk_j[9] * rk_t[state::OMEGA][rk_col]
-                        });
-                        rk_d[4] += rk_j[14];
-                        rk_d
-                    };
+                    let rk_d: [f64; 2] = [
+                        rk_j[6] * rk_t[state::OMEGA][3],
+                        rk_j[6] * rk_t[state::OMEGA][5],
+                    ];
+                    rk_as[state::PSI][3] += rk_wt * rk_d[0];
+                    rk_tn[state::PSI][3] = rk_d[0];
+                    rk_as[state::PSI][5] += rk_wt * rk_d[1];
+                    rk_tn[state::PSI][5] = rk_d[1];
                     rk_ax[state::U] += rk_wt * rk_k[3];
-                    rk_as[state::U] = core::array::from_fn(|rk_col| {
-                        rk_as[state::U][rk_col] + rk_wt * rk_d[rk_col]
-                    });
-                    rk_tn[state::U] = rk_d;
-                    let rk_d: [f64; 6] = if rk_id {
-                        [0.0, rk_j[10], rk_j[11], rk_j[12], 0.0, rk_j[15]]
-                    } else {
-                        let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
-                            rk_j[10] * rk_t[state::U][rk_col]
-                                + rk_j[11] * rk_t[state::V][rk_col]
-                                + rk_j[12] * rk_t[state::OMEGA][rk_col]
-                        });
-                        rk_d[5] += rk_j[15];
-                        rk_d
-                    };
+                    let rk_d: [f64; 5] = [
+                        rk_j[7] * rk_t[state::U][1] + rk_j[8] * rk_t[state::V][1],
+                        rk_j[7] * rk_t[state::U][2] + rk_j[8] * rk_t[state::V][2],
+                        rk_j[7] * rk_t[state::U][3] + rk_j[8] * rk_t[state::V][3]
+                            + rk_j[9] * rk_t[state::OMEGA][3],
+                        rk_j[7] * rk_t[state::U][4] + rk_j[8] * rk_t[state::V][4]
+                            + rk_j[14],
+                        rk_j[7] * rk_t[state::U][5] + rk_j[8] * rk_t[state::V][5]
+                            + rk_j[9] * rk_t[state::OMEGA][5],
+                    ];
+                    rk_as[state::U][1] += rk_wt * rk_d[0];
+                    rk_tn[state::U][1] = rk_d[0];
+                    rk_as[state::U][2] += rk_wt * rk_d[1];
+                    rk_tn[state::U][2] = rk_d[1];
+                    rk_as[state::U][3] += rk_wt * rk_d[2];
+                    rk_tn[state::U][3] = rk_d[2];
+                    rk_as[state::U][4] += rk_wt * rk_d[3];
+                    rk_tn[state::U][4] = rk_d[3];
+                    rk_as[state::U][5] += rk_wt * rk_d[4];
+                    rk_tn[state::U][5] = rk_d[4];
                     rk_ax[state::V] += rk_wt * rk_k[4];
-                    rk_as[state::V] = core::array::from_fn(|rk_col| {
-                        rk_as[state::V][rk_col] + rk_wt * rk_d[rk_col]
-                    });
-                    rk_tn[state::V] = rk_d;
-                    let rk_d: [f64; 6] = if rk_id {
-                        [0.0, 0.0, 0.0, rk_j[13], 0.0, rk_j[16]]
-                    } else {
-                        let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
-                            rk_j[13] * rk_t[state::OMEGA][rk_col]
-                        });
-                        rk_d[5] += rk_j[16];
-                        rk_d
-                    };
+                    let rk_d: [f64; 5] = [
+                        rk_j[10] * rk_t[state::U][1] + rk_j[11] * rk_t[state::V][1],
+                        rk_j[10] * rk_t[state::U][2] + rk_j[11] * rk_t[state::V][2],
+                        rk_j[10] * rk_t[state::U][3] + rk_j[11] * rk_t[state::V][3]
+                            + rk_j[12] * rk_t[state::OMEGA][3],
+                        rk_j[10] * rk_t[state::U][4] + rk_j[11] * rk_t[state::V][4],
+                        rk_j[10] * rk_t[state::U][5] + rk_j[11] * rk_t[state::V][5]
+                            + rk_j[12] * rk_t[state::OMEGA][5] + rk_j[15],
+                    ];
+                    rk_as[state::V][1] += rk_wt * rk_d[0];
+                    rk_tn[state::V][1] = rk_d[0];
+                    rk_as[state::V][2] += rk_wt * rk_d[1];
+                    rk_tn[state::V][2] = rk_d[1];
+                    rk_as[state::V][3] += rk_wt * rk_d[2];
+                    rk_tn[state::V][3] = rk_d[2];
+                    rk_as[state::V][4] += rk_wt * rk_d[3];
+                    rk_tn[state::V][4] = rk_d[3];
+                    rk_as[state::V][5] += rk_wt * rk_d[4];
+                    rk_tn[state::V][5] = rk_d[4];
                     rk_ax[state::OMEGA] += rk_wt * rk_k[5];
-                    rk_as[state::OMEGA] = core::array::from_fn(|rk_col| {
-                        rk_as[state::OMEGA][rk_col] + rk_wt * rk_d[rk_col]
-                    });
-                    rk_tn[state::OMEGA] = rk_d;
+                    let rk_d: [f64; 2] = [
+                        rk_j[13] * rk_t[state::OMEGA][3],
+                        rk_j[13] * rk_t[state::OMEGA][5] + rk_j[16],
+                    ];
+                    rk_as[state::OMEGA][3] += rk_wt * rk_d[0];
+                    rk_tn[state::OMEGA][3] = rk_d[0];
+                    rk_as[state::OMEGA][5] += rk_wt * rk_d[1];
+                    rk_tn[state::OMEGA][5] = rk_d[1];
                     let rk_c = rk_h;
                     rk_xs[state::X] = rk_x[state::X] + rk_c * rk_k[0];
                     rk_t[state::X] = core::array::from_fn(|rk_col| {
@@ -966,21 +1017,27 @@ pub mod robotic_fish {
                         rk_s[state::Y][rk_col] + rk_c * rk_tn[state::Y][rk_col]
                     });
                     rk_xs[state::PSI] = rk_x[state::PSI] + rk_c * rk_k[2];
-                    rk_t[state::PSI] = core::array::from_fn(|rk_col| {
-                        rk_s[state::PSI][rk_col] + rk_c * rk_tn[state::PSI][rk_col]
-                    });
+                    rk_t[state::PSI][3] = rk_s[state::PSI][3]
+                        + rk_c * rk_tn[state::PSI][3];
+                    rk_t[state::PSI][5] = rk_s[state::PSI][5]
+                        + rk_c * rk_tn[state::PSI][5];
                     rk_xs[state::U] = rk_x[state::U] + rk_c * rk_k[3];
-                    rk_t[state::U] = core::array::from_fn(|rk_col| {
-                        rk_s[state::U][rk_col] + rk_c * rk_tn[state::U][rk_col]
-                    });
+                    rk_t[state::U][1] = rk_s[state::U][1] + rk_c * rk_tn[state::U][1];
+                    rk_t[state::U][2] = rk_s[state::U][2] + rk_c * rk_tn[state::U][2];
+                    rk_t[state::U][3] = rk_s[state::U][3] + rk_c * rk_tn[state::U][3];
+                    rk_t[state::U][4] = rk_s[state::U][4] + rk_c * rk_tn[state::U][4];
+                    rk_t[state::U][5] = rk_s[state::U][5] + rk_c * rk_tn[state::U][5];
                     rk_xs[state::V] = rk_x[state::V] + rk_c * rk_k[4];
-                    rk_t[state::V] = core::array::from_fn(|rk_col| {
-                        rk_s[state::V][rk_col] + rk_c * rk_tn[state::V][rk_col]
-                    });
+                    rk_t[state::V][1] = rk_s[state::V][1] + rk_c * rk_tn[state::V][1];
+                    rk_t[state::V][2] = rk_s[state::V][2] + rk_c * rk_tn[state::V][2];
+                    rk_t[state::V][3] = rk_s[state::V][3] + rk_c * rk_tn[state::V][3];
+                    rk_t[state::V][4] = rk_s[state::V][4] + rk_c * rk_tn[state::V][4];
+                    rk_t[state::V][5] = rk_s[state::V][5] + rk_c * rk_tn[state::V][5];
                     rk_xs[state::OMEGA] = rk_x[state::OMEGA] + rk_c * rk_k[5];
-                    rk_t[state::OMEGA] = core::array::from_fn(|rk_col| {
-                        rk_s[state::OMEGA][rk_col] + rk_c * rk_tn[state::OMEGA][rk_col]
-                    });
+                    rk_t[state::OMEGA][3] = rk_s[state::OMEGA][3]
+                        + rk_c * rk_tn[state::OMEGA][3];
+                    rk_t[state::OMEGA][5] = rk_s[state::OMEGA][5]
+                        + rk_c * rk_tn[state::OMEGA][5];
                 }
                 {
                     let (rk_k, rk_j): ([f64; NX], [f64; 17]) = {
@@ -1028,88 +1085,80 @@ pub mod robotic_fish {
                             ],
                         )
                     };
-                    let rk_id = false;
                     let rk_wt = 1.0;
-                    let rk_d: [f64; 6] = if rk_id {
-                        [rk_j[0], rk_j[1], rk_j[2], 0.0, 0.0, 0.0]
-                    } else {
-                        core::array::from_fn(|rk_col| {
-                            rk_j[0] * rk_t[state::PSI][rk_col]
-                                + rk_j[1] * rk_t[state::U][rk_col]
-                                + rk_j[2] * rk_t[state::V][rk_col]
-                        })
-                    };
                     rk_ax[state::X] += rk_wt * rk_k[0];
+                    let rk_d: [f64; 6] = [
+                        rk_j[0] * rk_s[state::PSI][0],
+                        rk_j[1] * rk_t[state::U][1] + rk_j[2] * rk_t[state::V][1],
+                        rk_j[1] * rk_t[state::U][2] + rk_j[2] * rk_t[state::V][2],
+                        rk_j[0] * rk_t[state::PSI][3] + rk_j[1] * rk_t[state::U][3]
+                            + rk_j[2] * rk_t[state::V][3],
+                        rk_j[1] * rk_t[state::U][4] + rk_j[2] * rk_t[state::V][4],
+                        rk_j[0] * rk_t[state::PSI][5] + rk_j[1] * rk_t[state::U][5]
+                            + rk_j[2] * rk_t[state::V][5],
+                    ];
                     rk_as[state::X] = core::array::from_fn(|rk_col| {
                         rk_as[state::X][rk_col] + rk_wt * rk_d[rk_col]
                     });
-                    let rk_d: [f64; 6] = if rk_id {
-                        [rk_j[3], rk_j[4], rk_j[5], 0.0, 0.0, 0.0]
-                    } else {
-                        core::array::from_fn(|rk_col| {
-                            rk_j[3] * rk_t[state::PSI][rk_col]
-                                + rk_j[4] * rk_t[state::U][rk_col]
-                                + rk_j[5] * rk_t[state::V][rk_col]
-                        })
-                    };
                     rk_ax[state::Y] += rk_wt * rk_k[1];
+                    let rk_d: [f64; 6] = [
+                        rk_j[3] * rk_s[state::PSI][0],
+                        rk_j[4] * rk_t[state::U][1] + rk_j[5] * rk_t[state::V][1],
+                        rk_j[4] * rk_t[state::U][2] + rk_j[5] * rk_t[state::V][2],
+                        rk_j[3] * rk_t[state::PSI][3] + rk_j[4] * rk_t[state::U][3]
+                            + rk_j[5] * rk_t[state::V][3],
+                        rk_j[4] * rk_t[state::U][4] + rk_j[5] * rk_t[state::V][4],
+                        rk_j[3] * rk_t[state::PSI][5] + rk_j[4] * rk_t[state::U][5]
+                            + rk_j[5] * rk_t[state::V][5],
+                    ];
                     rk_as[state::Y] = core::array::from_fn(|rk_col| {
                         rk_as[state::Y][rk_col] + rk_wt * rk_d[rk_col]
                     });
-                    let rk_d: [f64; 6] = if rk_id {
-                        [0.0, 0.0, 0.0, rk_j[6], 0.0, 0.0]
-                    } else {
-                        core::array::from_fn(|rk_col| {
-                            rk_j[6] * rk_t[state::OMEGA][rk_col]
-                        })
-                    };
                     rk_ax[state::PSI] += rk_wt * rk_k[2];
-                    rk_as[state::PSI] = core::array::from_fn(|rk_col| {
-                        rk_as[state::PSI][rk_col] + rk_wt * rk_d[rk_col]
-                    });
-                    let rk_d: [f64; 6] = if rk_id {
-                        [0.0, rk_j[7], rk_j[8], rk_j[9], rk_j[14], 0.0]
-                    } else {
-                        let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
-                            rk_j[7] * rk_t[state::U][rk_col]
-                                + rk_j[8] * rk_t[state::V][rk_col]
-                                + rk_j[9] * rk_t[state::OMEGA][rk_col]
-                        });
-                        rk_d[4] += rk_j[14];
-                        rk_d
-                    };
+                    let rk_d: [f64; 2] = [
+                        rk_j[6] * rk_t[state::OMEGA][3],
+                        rk_j[6] * rk_t[state::OMEGA][5],
+                    ];
+                    rk_as[state::PSI][3] += rk_wt * rk_d[0];
+                    rk_as[state::PSI][5] += rk_wt * rk_d[1];
                     rk_ax[state::U] += rk_wt * rk_k[3];
-                    rk_as[state::U] = core::array::from_fn(|rk_col| {
-                        rk_as[state::U][rk_col] + rk_wt * rk_d[rk_col]
-                    });
-                    let rk_d: [f64; 6] = if rk_id {
-                        [0.0, rk_j[10], rk_j[11], rk_j[12], 0.0, rk_j[15]]
-                    } else {
-                        let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
-                            rk_j[10] * rk_t[state::U][rk_col]
-                                + rk_j[11] * rk_t[state::V][rk_col]
-                                + rk_j[12] * rk_t[state::OMEGA][rk_col]
-                        });
-                        rk_d[5] += rk_j[15];
-                        rk_d
-                    };
+                    let rk_d: [f64; 5] = [
+                        rk_j[7] * rk_t[state::U][1] + rk_j[8] * rk_t[state::V][1],
+                        rk_j[7] * rk_t[state::U][2] + rk_j[8] * rk_t[state::V][2],
+                        rk_j[7] * rk_t[state::U][3] + rk_j[8] * rk_t[state::V][3]
+                            + rk_j[9] * rk_t[state::OMEGA][3],
+                        rk_j[7] * rk_t[state::U][4] + rk_j[8] * rk_t[state::V][4]
+                            + rk_j[14],
+                        rk_j[7] * rk_t[state::U][5] + rk_j[8] * rk_t[state::V][5]
+                            + rk_j[9] * rk_t[state::OMEGA][5],
+                    ];
+                    rk_as[state::U][1] += rk_wt * rk_d[0];
+                    rk_as[state::U][2] += rk_wt * rk_d[1];
+                    rk_as[state::U][3] += rk_wt * rk_d[2];
+                    rk_as[state::U][4] += rk_wt * rk_d[3];
+                    rk_as[state::U][5] += rk_wt * rk_d[4];
                     rk_ax[state::V] += rk_wt * rk_k[4];
-                    rk_as[state::V] = core::array::from_fn(|rk_col| {
-                        rk_as[state::V][rk_col] + rk_wt * rk_d[rk_col]
-                    });
-                    let rk_d: [f64; 6] = if rk_id {
-                        [0.0, 0.0, 0.0, rk_j[13], 0.0, rk_j[16]]
-                    } else {
-                        let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
-                            rk_j[13] * rk_t[state::OMEGA][rk_col]
-                        });
-                        rk_d[5] += rk_j[16];
-                        rk_d
-                    };
+                    let rk_d: [f64; 5] = [
+                        rk_j[10] * rk_t[state::U][1] + rk_j[11] * rk_t[state::V][1],
+                        rk_j[10] * rk_t[state::U][2] + rk_j[11] * rk_t[state::V][2],
+                        rk_j[10] * rk_t[state::U][3] + rk_j[11] * rk_t[state::V][3]
+                            + rk_j[12] * rk_t[state::OMEGA][3],
+                        rk_j[10] * rk_t[state::U][4] + rk_j[11] * rk_t[state::V][4],
+                        rk_j[10] * rk_t[state::U][5] + rk_j[11] * rk_t[state::V][5]
+                            + rk_j[12] * rk_t[state::OMEGA][5] + rk_j[15],
+                    ];
+                    rk_as[state::V][1] += rk_wt * rk_d[0];
+                    rk_as[state::V][2] += rk_wt * rk_d[1];
+                    rk_as[state::V][3] += rk_wt * rk_d[2];
+                    rk_as[state::V][4] += rk_wt * rk_d[3];
+                    rk_as[state::V][5] += rk_wt * rk_d[4];
                     rk_ax[state::OMEGA] += rk_wt * rk_k[5];
-                    rk_as[state::OMEGA] = core::array::from_fn(|rk_col| {
-                        rk_as[state::OMEGA][rk_col] + rk_wt * rk_d[rk_col]
-                    });
+                    let rk_d: [f64; 2] = [
+                        rk_j[13] * rk_t[state::OMEGA][3],
+                        rk_j[13] * rk_t[state::OMEGA][5] + rk_j[16],
+                    ];
+                    rk_as[state::OMEGA][3] += rk_wt * rk_d[0];
+                    rk_as[state::OMEGA][5] += rk_wt * rk_d[1];
                 }
                 let rk_wt = rk_h / 6.0;
                 rk_x[state::X] += rk_wt * rk_ax[state::X];
@@ -1121,21 +1170,23 @@ pub mod robotic_fish {
                     rk_s[state::Y][rk_col] + rk_wt * rk_as[state::Y][rk_col]
                 });
                 rk_x[state::PSI] += rk_wt * rk_ax[state::PSI];
-                rk_s[state::PSI] = core::array::from_fn(|rk_col| {
-                    rk_s[state::PSI][rk_col] + rk_wt * rk_as[state::PSI][rk_col]
-                });
+                rk_s[state::PSI][3] += rk_wt * rk_as[state::PSI][3];
+                rk_s[state::PSI][5] += rk_wt * rk_as[state::PSI][5];
                 rk_x[state::U] += rk_wt * rk_ax[state::U];
-                rk_s[state::U] = core::array::from_fn(|rk_col| {
-                    rk_s[state::U][rk_col] + rk_wt * rk_as[state::U][rk_col]
-                });
+                rk_s[state::U][1] += rk_wt * rk_as[state::U][1];
+                rk_s[state::U][2] += rk_wt * rk_as[state::U][2];
+                rk_s[state::U][3] += rk_wt * rk_as[state::U][3];
+                rk_s[state::U][4] += rk_wt * rk_as[state::U][4];
+                rk_s[state::U][5] += rk_wt * rk_as[state::U][5];
                 rk_x[state::V] += rk_wt * rk_ax[state::V];
-                rk_s[state::V] = core::array::from_fn(|rk_col| {
-                    rk_s[state::V][rk_col] + rk_wt * rk_as[state::V][rk_col]
-                });
+                rk_s[state::V][1] += rk_wt * rk_as[state::V][1];
+                rk_s[state::V][2] += rk_wt * rk_as[state::V][2];
+                rk_s[state::V][3] += rk_wt * rk_as[state::V][3];
+                rk_s[state::V][4] += rk_wt * rk_as[state::V][4];
+                rk_s[state::V][5] += rk_wt * rk_as[state::V][5];
                 rk_x[state::OMEGA] += rk_wt * rk_ax[state::OMEGA];
-                rk_s[state::OMEGA] = core::array::from_fn(|rk_col| {
-                    rk_s[state::OMEGA][rk_col] + rk_wt * rk_as[state::OMEGA][rk_col]
-                });
+                rk_s[state::OMEGA][3] += rk_wt * rk_as[state::OMEGA][3];
+                rk_s[state::OMEGA][5] += rk_wt * rk_as[state::OMEGA][5];
             }
             rk_a[state::X] = [
                 1.0,
@@ -1159,15 +1210,15 @@ pub mod robotic_fish {
                 0.0,
                 0.0,
                 rk_s[state::PSI][0],
-                rk_s[state::PSI][1],
-                rk_s[state::PSI][2],
+                0.0,
+                0.0,
                 rk_s[state::PSI][3],
             ];
-            rk_b[state::PSI] = [rk_s[state::PSI][4], rk_s[state::PSI][5]];
+            rk_b[state::PSI] = [0.0, rk_s[state::PSI][5]];
             rk_a[state::U] = [
                 0.0,
                 0.0,
-                rk_s[state::U][0],
+                0.0,
                 rk_s[state::U][1],
                 rk_s[state::U][2],
                 rk_s[state::U][3],
@@ -1176,21 +1227,14 @@ pub mod robotic_fish {
             rk_a[state::V] = [
                 0.0,
                 0.0,
-                rk_s[state::V][0],
+                0.0,
                 rk_s[state::V][1],
                 rk_s[state::V][2],
                 rk_s[state::V][3],
             ];
             rk_b[state::V] = [rk_s[state::V][4], rk_s[state::V][5]];
-            rk_a[state::OMEGA] = [
-                0.0,
-                0.0,
-                rk_s[state::OMEGA][0],
-                rk_s[state::OMEGA][1],
-                rk_s[state::OMEGA][2],
-                rk_s[state::OMEGA][3],
-            ];
-            rk_b[state::OMEGA] = [rk_s[state::OMEGA][4], rk_s[state::OMEGA][5]];
+            rk_a[state::OMEGA] = [0.0, 0.0, 0.0, 0.0, 0.0, rk_s[state::OMEGA][3]];
+            rk_b[state::OMEGA] = [0.0, rk_s[state::OMEGA][5]];
         }
         /// The error outputs `y = g(x, p)` the cost weighs:
         ///

@@ -253,7 +253,7 @@ pub mod pendulum {
             });
             db[state::OMEGA][input::TAU] += ju_1_0;
         }
-        /// `n` RK4 substeps of length `h` with their forward sensitivities, fused: per stage the tape of [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian), then straight-line rows over 3 sensitivity columns (the non-inert states and the inputs; inert columns stay `e_j`) summing only the 3 structural non-zeros of `∂f/∂x` (of 4) and adding the 1 of `∂f/∂u` (of 2). Equal to `rk4_sensitivities_generic` to rounding.
+        /// `n` RK4 substeps of length `h` with their forward sensitivities, fused: per stage the tape of [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian), then straight-line rows over 3 sensitivity columns (the non-inert states and the inputs; inert columns stay `e_j`) summing only the 3 structural non-zeros of `∂f/∂x` (of 4) and adding the 1 of `∂f/∂u` (of 2). Each row is computed only in the columns where it can be non-zero (found at codegen time from `S = [I | 0]` through the stage rule to a fixed point over stages and substeps): 6 of the 6 entries of `S` and the stage tangents, 6 of the stage derivatives, 9 products per stage instead of 9; the other entries are zero and written as `0.0` to `a` and `b`. Equal to `rk4_sensitivities_generic` up to the sign of a zero.
         fn rk4_sensitivities(
             &self,
             rk_x: &mut [f64; NX],
@@ -265,12 +265,12 @@ pub mod pendulum {
             rk_b: &mut [[f64; NU]; NX],
         ) {
             let mut rk_s: [[f64; 3]; NX] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
+            let mut rk_as = [[0.0; 3]; NX];
+            let mut rk_t = [[0.0; 3]; NX];
+            let mut rk_tn = [[0.0; 3]; NX];
             for rk_sub in 0..rk_n {
                 let mut rk_ax = [0.0; NX];
-                let mut rk_as = [[0.0; 3]; NX];
                 let mut rk_xs = *rk_x;
-                let mut rk_t = rk_s;
-                let mut rk_tn = [[0.0; 3]; NX];
                 {
                     let (rk_k, rk_j): ([f64; NX], [f64; 4]) = {
                         let x: &[f64; NX] = &rk_xs;
@@ -284,27 +284,27 @@ pub mod pendulum {
                         )
                     };
                     let rk_id = rk_sub == 0;
+                    rk_ax[state::THETA] = rk_k[0];
                     let rk_d: [f64; 3] = if rk_id {
                         [0.0, rk_j[0], 0.0]
                     } else {
                         core::array::from_fn(|rk_col| {
-                            rk_j[0] * rk_t[state::OMEGA][rk_col]
+                            rk_j[0] * rk_s[state::OMEGA][rk_col]
                         })
                     };
-                    rk_ax[state::THETA] = rk_k[0];
                     rk_as[state::THETA] = rk_d;
                     rk_tn[state::THETA] = rk_d;
+                    rk_ax[state::OMEGA] = rk_k[1];
                     let rk_d: [f64; 3] = if rk_id {
                         [rk_j[1], rk_j[2], rk_j[3]]
                     } else {
                         let mut rk_d: [f64; 3] = core::array::from_fn(|rk_col| {
-                            rk_j[1] * rk_t[state::THETA][rk_col]
-                                + rk_j[2] * rk_t[state::OMEGA][rk_col]
+                            rk_j[1] * rk_s[state::THETA][rk_col]
+                                + rk_j[2] * rk_s[state::OMEGA][rk_col]
                         });
                         rk_d[2] += rk_j[3];
                         rk_d
                     };
-                    rk_ax[state::OMEGA] = rk_k[1];
                     rk_as[state::OMEGA] = rk_d;
                     rk_tn[state::OMEGA] = rk_d;
                     let rk_c = 0.5 * rk_h;
@@ -329,23 +329,17 @@ pub mod pendulum {
                             [1.0, -(t0 * t2), -C, 1.0 / J],
                         )
                     };
-                    let rk_id = false;
                     let rk_wt = 2.0;
-                    let rk_d: [f64; 3] = if rk_id {
-                        [0.0, rk_j[0], 0.0]
-                    } else {
-                        core::array::from_fn(|rk_col| {
-                            rk_j[0] * rk_t[state::OMEGA][rk_col]
-                        })
-                    };
                     rk_ax[state::THETA] += rk_wt * rk_k[0];
+                    let rk_d: [f64; 3] = core::array::from_fn(|rk_col| {
+                        rk_j[0] * rk_t[state::OMEGA][rk_col]
+                    });
                     rk_as[state::THETA] = core::array::from_fn(|rk_col| {
                         rk_as[state::THETA][rk_col] + rk_wt * rk_d[rk_col]
                     });
                     rk_tn[state::THETA] = rk_d;
-                    let rk_d: [f64; 3] = if rk_id {
-                        [rk_j[1], rk_j[2], rk_j[3]]
-                    } else {
+                    rk_ax[state::OMEGA] += rk_wt * rk_k[1];
+                    let rk_d: [f64; 3] = {
                         let mut rk_d: [f64; 3] = core::array::from_fn(|rk_col| {
                             rk_j[1] * rk_t[state::THETA][rk_col]
                                 + rk_j[2] * rk_t[state::OMEGA][rk_col]
@@ -353,7 +347,6 @@ pub mod pendulum {
                         rk_d[2] += rk_j[3];
                         rk_d
                     };
-                    rk_ax[state::OMEGA] += rk_wt * rk_k[1];
                     rk_as[state::OMEGA] = core::array::from_fn(|rk_col| {
                         rk_as[state::OMEGA][rk_col] + rk_wt * rk_d[rk_col]
                     });
@@ -380,23 +373,17 @@ pub mod pendulum {
                             [1.0, -(t0 * t2), -C, 1.0 / J],
                         )
                     };
-                    let rk_id = false;
                     let rk_wt = 2.0;
-                    let rk_d: [f64; 3] = if rk_id {
-                        [0.0, rk_j[0], 0.0]
-                    } else {
-                        core::array::from_fn(|rk_col| {
-                            rk_j[0] * rk_t[state::OMEGA][rk_col]
-                        })
-                    };
                     rk_ax[state::THETA] += rk_wt * rk_k[0];
+                    let rk_d: [f64; 3] = core::array::from_fn(|rk_col| {
+                        rk_j[0] * rk_t[state::OMEGA][rk_col]
+                    });
                     rk_as[state::THETA] = core::array::from_fn(|rk_col| {
                         rk_as[state::THETA][rk_col] + rk_wt * rk_d[rk_col]
                     });
                     rk_tn[state::THETA] = rk_d;
-                    let rk_d: [f64; 3] = if rk_id {
-                        [rk_j[1], rk_j[2], rk_j[3]]
-                    } else {
+                    rk_ax[state::OMEGA] += rk_wt * rk_k[1];
+                    let rk_d: [f64; 3] = {
                         let mut rk_d: [f64; 3] = core::array::from_fn(|rk_col| {
                             rk_j[1] * rk_t[state::THETA][rk_col]
                                 + rk_j[2] * rk_t[state::OMEGA][rk_col]
@@ -404,7 +391,6 @@ pub mod pendulum {
                         rk_d[2] += rk_j[3];
                         rk_d
                     };
-                    rk_ax[state::OMEGA] += rk_wt * rk_k[1];
                     rk_as[state::OMEGA] = core::array::from_fn(|rk_col| {
                         rk_as[state::OMEGA][rk_col] + rk_wt * rk_d[rk_col]
                     });
@@ -431,22 +417,16 @@ pub mod pendulum {
                             [1.0, -(t0 * t2), -C, 1.0 / J],
                         )
                     };
-                    let rk_id = false;
                     let rk_wt = 1.0;
-                    let rk_d: [f64; 3] = if rk_id {
-                        [0.0, rk_j[0], 0.0]
-                    } else {
-                        core::array::from_fn(|rk_col| {
-                            rk_j[0] * rk_t[state::OMEGA][rk_col]
-                        })
-                    };
                     rk_ax[state::THETA] += rk_wt * rk_k[0];
+                    let rk_d: [f64; 3] = core::array::from_fn(|rk_col| {
+                        rk_j[0] * rk_t[state::OMEGA][rk_col]
+                    });
                     rk_as[state::THETA] = core::array::from_fn(|rk_col| {
                         rk_as[state::THETA][rk_col] + rk_wt * rk_d[rk_col]
                     });
-                    let rk_d: [f64; 3] = if rk_id {
-                        [rk_j[1], rk_j[2], rk_j[3]]
-                    } else {
+                    rk_ax[state::OMEGA] += rk_wt * rk_k[1];
+                    let rk_d: [f64; 3] = {
                         let mut rk_d: [f64; 3] = core::array::from_fn(|rk_col| {
                             rk_j[1] * rk_t[state::THETA][rk_col]
                                 + rk_j[2] * rk_t[state::OMEGA][rk_col]
@@ -454,7 +434,6 @@ pub mod pendulum {
                         rk_d[2] += rk_j[3];
                         rk_d
                     };
-                    rk_ax[state::OMEGA] += rk_wt * rk_k[1];
                     rk_as[state::OMEGA] = core::array::from_fn(|rk_col| {
                         rk_as[state::OMEGA][rk_col] + rk_wt * rk_d[rk_col]
                     });
