@@ -637,3 +637,32 @@ fn fused_rk4_kernel_equals_the_generic_recursion() {
     }
     assert!(compared > 0);
 }
+
+/// The beat spec's fused kernel (7 states with the tail phase, inputs `s`, `b`: 77 products
+/// per stage of the 119 of its 17 `∂f/∂x` non-zeros over 7 columns) against the generic
+/// recursion, bit for bit up to the sign of a zero, as the two fish specs above.
+#[test]
+fn fused_rk4_kernel_of_the_beat_spec_equals_the_generic_recursion() {
+    use std::f64::consts::PI;
+    use tsov_generated::robotic_fish_beat as beat;
+    let seed = seed() ^ 0xbea7;
+    println!("seed {seed:#x}");
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut compared = 0;
+    for k in 0..200 {
+        let pt = sample(&mut rng, k);
+        let mut x = [0.0; beat::NX];
+        x[..fish::NX].copy_from_slice(&pt.x);
+        x[beat::state::THETA] = rng.random_range(0.0..2.0 * PI);
+        let u = [rng.random_range(0.0..0.7), rng.random_range(-1.0..1.0)];
+        let mut p = beat::Model::DEFAULT_PARAMS;
+        p[beat::param::X_T] = pt.p[fish::param::X_T];
+        p[beat::param::Y_T] = pt.p[fish::param::Y_T];
+        if k % 2 == 1 {
+            p[beat::param::C_X] = rng.random_range(-0.05..0.05);
+            p[beat::param::C_Y] = rng.random_range(-0.05..0.05);
+        }
+        compared += fused_rk4_equals_generic(&beat::Model, &x, &u, &p, "robotic_fish_beat");
+    }
+    assert!(compared > 0);
+}
