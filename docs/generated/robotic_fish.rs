@@ -28,8 +28,8 @@
 /// Kernel sizes in arithmetic operations (naive expression trees → after simplification →
 /// emitted after common-subexpression elimination):
 ///
-/// - `dynamics`: 49 → 48 → 45
-/// - `dynamics_jacobian`: 1465 → 107 → 58
+/// - `dynamics`: 49 → 44 → 41
+/// - `dynamics_jacobian`: 1465 → 97 → 53
 /// - `outputs`: 111 → 100 → 40
 /// - `outputs_jacobian`: 3633 → 974 → 126
 /// - `constraints`: 36 → 32 → 23
@@ -331,11 +331,10 @@ pub mod robotic_fish {
                 + t2 / (2.0 * M_X) * u1;
             xdot[state::V] = -(u * omega) - K_Y / M_Y * libm::fabs(v) * v
                 + t2 / (2.0 * M_Y) * u2;
-            xdot[state::OMEGA] = (M_Y - M_X) / LAMBDA_Z * u * v
-                - K_TAU / LAMBDA_Z * libm::fabs(omega) * omega
+            xdot[state::OMEGA] = -(K_TAU / LAMBDA_Z * libm::fabs(omega) * omega)
                 - K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z) * u2;
         }
-        /// `f` with its Jacobians `jx = ∂f/∂x` (16 structural non-zeros of 36) and `ju = ∂f/∂u` (3 of 12), differentiated symbolically from the rows of [`Model::dynamics`](tsov_runtime::model::Model::dynamics); entries not written are structurally zero.
+        /// `f` with its Jacobians `jx = ∂f/∂x` (14 structural non-zeros of 36) and `ju = ∂f/∂u` (3 of 12), differentiated symbolically from the rows of [`Model::dynamics`](tsov_runtime::model::Model::dynamics); entries not written are structurally zero.
         fn dynamics_jacobian(
             &self,
             x: &[f64; NX],
@@ -356,16 +355,14 @@ pub mod robotic_fish {
             let t7 = t6 / (2.0 * M_X);
             let t8 = K_Y / M_Y * libm::fabs(v);
             let t9 = t6 / (2.0 * M_Y);
-            let t10 = (M_Y - M_X) / LAMBDA_Z;
-            let t11 = t10 * u;
-            let t12 = K_TAU / LAMBDA_Z * libm::fabs(omega);
-            let t13 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
+            let t10 = K_TAU / LAMBDA_Z * libm::fabs(omega);
+            let t11 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
             xdot[state::X] = t2;
             xdot[state::Y] = t3 + t4;
             xdot[state::PSI] = omega;
             xdot[state::U] = v * omega - t5 * u + t7 * u1;
             xdot[state::V] = -(u * omega) - t8 * v + t9 * u2;
-            xdot[state::OMEGA] = t11 * v - t12 * omega - t13 * u2;
+            xdot[state::OMEGA] = -(t10 * omega) - t11 * u2;
             jx[state::X][state::PSI] = -t3 - t4;
             jx[state::X][state::U] = t1;
             jx[state::X][state::V] = -t0;
@@ -379,14 +376,12 @@ pub mod robotic_fish {
             jx[state::V][state::U] = -omega;
             jx[state::V][state::V] = -(t8 + t8);
             jx[state::V][state::OMEGA] = -u;
-            jx[state::OMEGA][state::U] = t10 * v;
-            jx[state::OMEGA][state::V] = t11;
-            jx[state::OMEGA][state::OMEGA] = -(t12 + t12);
+            jx[state::OMEGA][state::OMEGA] = -(t10 + t10);
             ju[state::U][input::U1] = t7;
             ju[state::V][input::U2] = t9;
-            ju[state::OMEGA][input::U2] = -t13;
+            ju[state::OMEGA][input::U2] = -t11;
         }
-        /// `f` and its forward-mode tangents `da = ∂f/∂x · ta` and `db = ∂f/∂x · tb + ∂f/∂u` (the RK4 stage sensitivities), from the same tape as [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian): each row sums only over the 16 structural non-zeros of `∂f/∂x` (of 36), as straight-line code. The columns of `da` along the inert states `X`, `Y` (no derivative depends on them) are zero and not computed.
+        /// `f` and its forward-mode tangents `da = ∂f/∂x · ta` and `db = ∂f/∂x · tb + ∂f/∂u` (the RK4 stage sensitivities), from the same tape as [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian): each row sums only over the 14 structural non-zeros of `∂f/∂x` (of 36), as straight-line code. The columns of `da` along the inert states `X`, `Y` (no derivative depends on them) are zero and not computed.
         fn dynamics_tangent(
             &self,
             x: &[f64; NX],
@@ -409,16 +404,14 @@ pub mod robotic_fish {
             let t7 = t6 / (2.0 * M_X);
             let t8 = K_Y / M_Y * libm::fabs(v);
             let t9 = t6 / (2.0 * M_Y);
-            let t10 = (M_Y - M_X) / LAMBDA_Z;
-            let t11 = t10 * u;
-            let t12 = K_TAU / LAMBDA_Z * libm::fabs(omega);
-            let t13 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
+            let t10 = K_TAU / LAMBDA_Z * libm::fabs(omega);
+            let t11 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
             xdot[state::X] = t2;
             xdot[state::Y] = t3 + t4;
             xdot[state::PSI] = omega;
             xdot[state::U] = v * omega - t5 * u + t7 * u1;
             xdot[state::V] = -(u * omega) - t8 * v + t9 * u2;
-            xdot[state::OMEGA] = t11 * v - t12 * omega - t13 * u2;
+            xdot[state::OMEGA] = -(t10 * omega) - t11 * u2;
             let jx_0_2 = -t3 - t4;
             let jx_0_3 = t1;
             let jx_0_4 = -t0;
@@ -432,12 +425,10 @@ pub mod robotic_fish {
             let jx_4_3 = -omega;
             let jx_4_4 = -(t8 + t8);
             let jx_4_5 = -u;
-            let jx_5_3 = t10 * v;
-            let jx_5_4 = t11;
-            let jx_5_5 = -(t12 + t12);
+            let jx_5_5 = -(t10 + t10);
             let ju_3_0 = t7;
             let ju_4_1 = t9;
-            let ju_5_1 = -t13;
+            let ju_5_1 = -t11;
             const INERT: [bool; NX] = [true, true, false, false, false, false];
             da[state::X] = core::array::from_fn(|j| {
                 if INERT[j] {
@@ -494,20 +485,12 @@ pub mod robotic_fish {
             });
             db[state::V][input::U2] += ju_4_1;
             da[state::OMEGA] = core::array::from_fn(|j| {
-                if INERT[j] {
-                    0.0
-                } else {
-                    jx_5_3 * ta[state::U][j] + jx_5_4 * ta[state::V][j]
-                        + jx_5_5 * ta[state::OMEGA][j]
-                }
+                if INERT[j] { 0.0 } else { jx_5_5 * ta[state::OMEGA][j] }
             });
-            db[state::OMEGA] = core::array::from_fn(|j| {
-                jx_5_3 * tb[state::U][j] + jx_5_4 * tb[state::V][j]
-                    + jx_5_5 * tb[state::OMEGA][j]
-            });
+            db[state::OMEGA] = core::array::from_fn(|j| jx_5_5 * tb[state::OMEGA][j]);
             db[state::OMEGA][input::U2] += ju_5_1;
         }
-        /// `n` RK4 substeps of length `h` with their forward sensitivities, fused: per stage the tape of [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian), then straight-line rows over 6 sensitivity columns (the non-inert states and the inputs; inert columns stay `e_j`) summing only the 16 structural non-zeros of `∂f/∂x` (of 36) and adding the 3 of `∂f/∂u` (of 12). Equal to `rk4_sensitivities_generic` to rounding.
+        /// `n` RK4 substeps of length `h` with their forward sensitivities, fused: per stage the tape of [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian), then straight-line rows over 6 sensitivity columns (the non-inert states and the inputs; inert columns stay `e_j`) summing only the 14 structural non-zeros of `∂f/∂x` (of 36) and adding the 3 of `∂f/∂u` (of 12). Each row is computed only in the columns where it can be non-zero (found at codegen time from `S = [I | 0]` through the stage rule to a fixed point over stages and substeps): 27 of the 36 entries of `S` and the stage tangents, 26 of the stage derivatives, 54 products per stage instead of 84; the other entries are zero and written as `0.0` to `a` and `b`. Equal to `rk4_sensitivities_generic` up to the sign of a zero.
         fn rk4_sensitivities(
             &self,
             rk_x: &mut [f64; NX],
@@ -526,14 +509,14 @@ pub mod robotic_fish {
                 [0.0, 0.0, 1.0, 0.0, 0.0, 0.0],
                 [0.0, 0.0, 0.0, 1.0, 0.0, 0.0],
             ];
+            let mut rk_as = [[0.0; 6]; NX];
+            let mut rk_t = [[0.0; 6]; NX];
+            let mut rk_tn = [[0.0; 6]; NX];
             for rk_sub in 0..rk_n {
                 let mut rk_ax = [0.0; NX];
-                let mut rk_as = [[0.0; 6]; NX];
                 let mut rk_xs = *rk_x;
-                let mut rk_t = rk_s;
-                let mut rk_tn = [[0.0; 6]; NX];
                 {
-                    let (rk_k, rk_j): ([f64; NX], [f64; 19]) = {
+                    let (rk_k, rk_j): ([f64; NX], [f64; 17]) = {
                         let x: &[f64; NX] = &rk_xs;
                         let [u1, u2] = *input;
                         let [_, _, psi, u, v, omega] = *x;
@@ -546,10 +529,8 @@ pub mod robotic_fish {
                         let t7 = t6 / (2.0 * M_X);
                         let t8 = K_Y / M_Y * libm::fabs(v);
                         let t9 = t6 / (2.0 * M_Y);
-                        let t10 = (M_Y - M_X) / LAMBDA_Z;
-                        let t11 = t10 * u;
-                        let t12 = K_TAU / LAMBDA_Z * libm::fabs(omega);
-                        let t13 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
+                        let t10 = K_TAU / LAMBDA_Z * libm::fabs(omega);
+                        let t11 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
                         (
                             [
                                 t2,
@@ -557,7 +538,7 @@ pub mod robotic_fish {
                                 omega,
                                 v * omega - t5 * u + t7 * u1,
                                 -(u * omega) - t8 * v + t9 * u2,
-                                t11 * v - t12 * omega - t13 * u2,
+                                -(t10 * omega) - t11 * u2,
                             ],
                             [
                                 -t3 - t4,
@@ -573,92 +554,123 @@ pub mod robotic_fish {
                                 -omega,
                                 -(t8 + t8),
                                 -u,
-                                t10 * v,
-                                t11,
-                                -(t12 + t12),
+                                -(t10 + t10),
                                 t7,
                                 t9,
-                                -t13,
+                                -t11,
                             ],
                         )
                     };
                     let rk_id = rk_sub == 0;
+                    rk_ax[state::X] = rk_k[0];
                     let rk_d: [f64; 6] = if rk_id {
                         [rk_j[0], rk_j[1], rk_j[2], 0.0, 0.0, 0.0]
                     } else {
-                        core::array::from_fn(|rk_col| {
-                            rk_j[0] * rk_t[state::PSI][rk_col]
-                                + rk_j[1] * rk_t[state::U][rk_col]
-                                + rk_j[2] * rk_t[state::V][rk_col]
-                        })
+                        [
+                            rk_j[0] * rk_s[state::PSI][0],
+                            rk_j[1] * rk_s[state::U][1] + rk_j[2] * rk_s[state::V][1],
+                            rk_j[1] * rk_s[state::U][2] + rk_j[2] * rk_s[state::V][2],
+                            rk_j[0] * rk_s[state::PSI][3] + rk_j[1] * rk_s[state::U][3]
+                                + rk_j[2] * rk_s[state::V][3],
+                            rk_j[1] * rk_s[state::U][4] + rk_j[2] * rk_s[state::V][4],
+                            rk_j[0] * rk_s[state::PSI][5] + rk_j[1] * rk_s[state::U][5]
+                                + rk_j[2] * rk_s[state::V][5],
+                        ]
                     };
-                    rk_ax[state::X] = rk_k[0];
                     rk_as[state::X] = rk_d;
                     rk_tn[state::X] = rk_d;
+                    rk_ax[state::Y] = rk_k[1];
                     let rk_d: [f64; 6] = if rk_id {
                         [rk_j[3], rk_j[4], rk_j[5], 0.0, 0.0, 0.0]
                     } else {
-                        core::array::from_fn(|rk_col| {
-                            rk_j[3] * rk_t[state::PSI][rk_col]
-                                + rk_j[4] * rk_t[state::U][rk_col]
-                                + rk_j[5] * rk_t[state::V][rk_col]
-                        })
+                        [
+                            rk_j[3] * rk_s[state::PSI][0],
+                            rk_j[4] * rk_s[state::U][1] + rk_j[5] * rk_s[state::V][1],
+                            rk_j[4] * rk_s[state::U][2] + rk_j[5] * rk_s[state::V][2],
+                            rk_j[3] * rk_s[state::PSI][3] + rk_j[4] * rk_s[state::U][3]
+                                + rk_j[5] * rk_s[state::V][3],
+                            rk_j[4] * rk_s[state::U][4] + rk_j[5] * rk_s[state::V][4],
+                            rk_j[3] * rk_s[state::PSI][5] + rk_j[4] * rk_s[state::U][5]
+                                + rk_j[5] * rk_s[state::V][5],
+                        ]
                     };
-                    rk_ax[state::Y] = rk_k[1];
                     rk_as[state::Y] = rk_d;
                     rk_tn[state::Y] = rk_d;
-                    let rk_d: [f64; 6] = if rk_id {
-                        [0.0, 0.0, 0.0, rk_j[6], 0.0, 0.0]
-                    } else {
-                        core::array::from_fn(|rk_col| {
-                            rk_j[6] * rk_t[state::OMEGA][rk_col]
-                        })
-                    };
                     rk_ax[state::PSI] = rk_k[2];
-                    rk_as[state::PSI] = rk_d;
-                    rk_tn[state::PSI] = rk_d;
-                    let rk_d: [f64; 6] = if rk_id {
-                        [0.0, rk_j[7], rk_j[8], rk_j[9], rk_j[16], 0.0]
+                    let rk_d: [f64; 2] = if rk_id {
+                        [rk_j[6], 0.0]
                     } else {
-                        let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
-                            rk_j[7] * rk_t[state::U][rk_col]
-                                + rk_j[8] * rk_t[state::V][rk_col]
-                                + rk_j[9] * rk_t[state::OMEGA][rk_col]
-                        });
-                        rk_d[4] += rk_j[16];
-                        rk_d
+                        [
+                            rk_j[6] * rk_s[state::OMEGA][3],
+                            rk_j[6] * rk_s[state::OMEGA][5],
+                        ]
                     };
+                    rk_as[state::PSI][3] = rk_d[0];
+                    rk_tn[state::PSI][3] = rk_d[0];
+                    rk_as[state::PSI][5] = rk_d[1];
+                    rk_tn[state::PSI][5] = rk_d[1];
                     rk_ax[state::U] = rk_k[3];
-                    rk_as[state::U] = rk_d;
-                    rk_tn[state::U] = rk_d;
-                    let rk_d: [f64; 6] = if rk_id {
-                        [0.0, rk_j[10], rk_j[11], rk_j[12], 0.0, rk_j[17]]
+                    let rk_d: [f64; 5] = if rk_id {
+                        [rk_j[7], rk_j[8], rk_j[9], rk_j[14], 0.0]
                     } else {
-                        let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
-                            rk_j[10] * rk_t[state::U][rk_col]
-                                + rk_j[11] * rk_t[state::V][rk_col]
-                                + rk_j[12] * rk_t[state::OMEGA][rk_col]
-                        });
-                        rk_d[5] += rk_j[17];
-                        rk_d
+                        [
+                            rk_j[7] * rk_s[state::U][1] + rk_j[8] * rk_s[state::V][1],
+                            rk_j[7] * rk_s[state::U][2] + rk_j[8] * rk_s[state::V][2],
+                            rk_j[7] * rk_s[state::U][3] + rk_j[8] * rk_s[state::V][3]
+                                + rk_j[9] * rk_s[state::OMEGA][3],
+                            rk_j[7] * rk_s[state::U][4] + rk_j[8] * rk_s[state::V][4]
+                                + rk_j[14],
+                            rk_j[7] * rk_s[state::U][5] + rk_j[8] * rk_s[state::V][5]
+                                + rk_j[9] * rk_s[state::OMEGA][5],
+                        ]
                     };
+                    rk_as[state::U][1] = rk_d[0];
+                    rk_tn[state::U][1] = rk_d[0];
+                    rk_as[state::U][2] = rk_d[1];
+                    rk_tn[state::U][2] = rk_d[1];
+                    rk_as[state::U][3] = rk_d[2];
+                    rk_tn[state::U][3] = rk_d[2];
+                    rk_as[state::U][4] = rk_d[3];
+                    rk_tn[state::U][4] = rk_d[3];
+                    rk_as[state::U][5] = rk_d[4];
+                    rk_tn[state::U][5] = rk_d[4];
                     rk_ax[state::V] = rk_k[4];
-                    rk_as[state::V] = rk_d;
-                    rk_tn[state::V] = rk_d;
-                    let rk_d: [f64; 6] = if rk_id {
-                        [0.0, rk_j[13], rk_j[14], rk_j[15], 0.0, rk_j[18]]
+                    let rk_d: [f64; 5] = if rk_id {
+                        [rk_j[10], rk_j[11], rk_j[12], 0.0, rk_j[15]]
                     } else {
-                        let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
-                            rk_j[13] * rk_t[state::U][rk_col]
-                                + rk_j[14] * rk_t[state::V][rk_col]
-                                + rk_j[15] * rk_t[state::OMEGA][rk_col]
-                        });
-                        rk_d[5] += rk_j[18];
-                        rk_d
+                        [
+                            rk_j[10] * rk_s[state::U][1] + rk_j[11] * rk_s[state::V][1],
+                            rk_j[10] * rk_s[state::U][2] + rk_j[11] * rk_s[state::V][2],
+                            rk_j[10] * rk_s[state::U][3] + rk_j[11] * rk_s[state::V][3]
+                                + rk_j[12] * rk_s[state::OMEGA][3],
+                            rk_j[10] * rk_s[state::U][4] + rk_j[11] * rk_s[state::V][4],
+                            rk_j[10] * rk_s[state::U][5] + rk_j[11] * rk_s[state::V][5]
+                                + rk_j[12] * rk_s[state::OMEGA][5] + rk_j[15],
+                        ]
                     };
+                    rk_as[state::V][1] = rk_d[0];
+                    rk_tn[state::V][1] = rk_d[0];
+                    rk_as[state::V][2] = rk_d[1];
+                    rk_tn[state::V][2] = rk_d[1];
+                    rk_as[state::V][3] = rk_d[2];
+                    rk_tn[state::V][3] = rk_d[2];
+                    rk_as[state::V][4] = rk_d[3];
+                    rk_tn[state::V][4] = rk_d[3];
+                    rk_as[state::V][5] = rk_d[4];
+                    rk_tn[state::V][5] = rk_d[4];
                     rk_ax[state::OMEGA] = rk_k[5];
-                    rk_as[state::OMEGA] = rk_d;
-                    rk_tn[state::OMEGA] = rk_d;
+                    let rk_d: [f64; 2] = if rk_id {
+                        [rk_j[13], rk_j[16]]
+                    } else {
+                        [
+                            rk_j[13] * rk_s[state::OMEGA][3],
+                            rk_j[13] * rk_s[state::OMEGA][5] + rk_j[16],
+                        ]
+                    };
+                    rk_as[state::OMEGA][3] = rk_d[0];
+                    rk_tn[state::OMEGA][3] = rk_d[0];
+                    rk_as[state::OMEGA][5] = rk_d[1];
+                    rk_tn[state::OMEGA][5] = rk_d[1];
                     let rk_c = 0.5 * rk_h;
                     rk_xs[state::X] = rk_x[state::X] + rk_c * rk_k[0];
                     rk_t[state::X] = core::array::from_fn(|rk_col| {
@@ -669,24 +681,30 @@ pub mod robotic_fish {
                         rk_s[state::Y][rk_col] + rk_c * rk_tn[state::Y][rk_col]
                     });
                     rk_xs[state::PSI] = rk_x[state::PSI] + rk_c * rk_k[2];
-                    rk_t[state::PSI] = core::array::from_fn(|rk_col| {
-                        rk_s[state::PSI][rk_col] + rk_c * rk_tn[state::PSI][rk_col]
-                    });
+                    rk_t[state::PSI][3] = rk_s[state::PSI][3]
+                        + rk_c * rk_tn[state::PSI][3];
+                    rk_t[state::PSI][5] = rk_s[state::PSI][5]
+                        + rk_c * rk_tn[state::PSI][5];
                     rk_xs[state::U] = rk_x[state::U] + rk_c * rk_k[3];
-                    rk_t[state::U] = core::array::from_fn(|rk_col| {
-                        rk_s[state::U][rk_col] + rk_c * rk_tn[state::U][rk_col]
-                    });
+                    rk_t[state::U][1] = rk_s[state::U][1] + rk_c * rk_tn[state::U][1];
+                    rk_t[state::U][2] = rk_s[state::U][2] + rk_c * rk_tn[state::U][2];
+                    rk_t[state::U][3] = rk_s[state::U][3] + rk_c * rk_tn[state::U][3];
+                    rk_t[state::U][4] = rk_s[state::U][4] + rk_c * rk_tn[state::U][4];
+                    rk_t[state::U][5] = rk_s[state::U][5] + rk_c * rk_tn[state::U][5];
                     rk_xs[state::V] = rk_x[state::V] + rk_c * rk_k[4];
-                    rk_t[state::V] = core::array::from_fn(|rk_col| {
-                        rk_s[state::V][rk_col] + rk_c * rk_tn[state::V][rk_col]
-                    });
+                    rk_t[state::V][1] = rk_s[state::V][1] + rk_c * rk_tn[state::V][1];
+                    rk_t[state::V][2] = rk_s[state::V][2] + rk_c * rk_tn[state::V][2];
+                    rk_t[state::V][3] = rk_s[state::V][3] + rk_c * rk_tn[state::V][3];
+                    rk_t[state::V][4] = rk_s[state::V][4] + rk_c * rk_tn[state::V][4];
+                    rk_t[state::V][5] = rk_s[state::V][5] + rk_c * rk_tn[state::V][5];
                     rk_xs[state::OMEGA] = rk_x[state::OMEGA] + rk_c * rk_k[5];
-                    rk_t[state::OMEGA] = core::array::from_fn(|rk_col| {
-                        rk_s[state::OMEGA][rk_col] + rk_c * rk_tn[state::OMEGA][rk_col]
-                    });
+                    rk_t[state::OMEGA][3] = rk_s[state::OMEGA][3]
+                        + rk_c * rk_tn[state::OMEGA][3];
+                    rk_t[state::OMEGA][5] = rk_s[state::OMEGA][5]
+                        + rk_c * rk_tn[state::OMEGA][5];
                 }
                 {
-                    let (rk_k, rk_j): ([f64; NX], [f64; 19]) = {
+                    let (rk_k, rk_j): ([f64; NX], [f64; 17]) = {
                         let x: &[f64; NX] = &rk_xs;
                         let [u1, u2] = *input;
                         let [_, _, psi, u, v, omega] = *x;
@@ -699,10 +717,8 @@ pub mod robotic_fish {
                         let t7 = t6 / (2.0 * M_X);
                         let t8 = K_Y / M_Y * libm::fabs(v);
                         let t9 = t6 / (2.0 * M_Y);
-                        let t10 = (M_Y - M_X) / LAMBDA_Z;
-                        let t11 = t10 * u;
-                        let t12 = K_TAU / LAMBDA_Z * libm::fabs(omega);
-                        let t13 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
+                        let t10 = K_TAU / LAMBDA_Z * libm::fabs(omega);
+                        let t11 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
                         (
                             [
                                 t2,
@@ -710,7 +726,7 @@ pub mod robotic_fish {
                                 omega,
                                 v * omega - t5 * u + t7 * u1,
                                 -(u * omega) - t8 * v + t9 * u2,
-                                t11 * v - t12 * omega - t13 * u2,
+                                -(t10 * omega) - t11 * u2,
                             ],
                             [
                                 -t3 - t4,
@@ -726,105 +742,103 @@ pub mod robotic_fish {
                                 -omega,
                                 -(t8 + t8),
                                 -u,
-                                t10 * v,
-                                t11,
-                                -(t12 + t12),
+                                -(t10 + t10),
                                 t7,
                                 t9,
-                                -t13,
+                                -t11,
                             ],
                         )
                     };
-                    let rk_id = false;
                     let rk_wt = 2.0;
-                    let rk_d: [f64; 6] = if rk_id {
-                        [rk_j[0], rk_j[1], rk_j[2], 0.0, 0.0, 0.0]
-                    } else {
-                        core::array::from_fn(|rk_col| {
-                            rk_j[0] * rk_t[state::PSI][rk_col]
-                                + rk_j[1] * rk_t[state::U][rk_col]
-                                + rk_j[2] * rk_t[state::V][rk_col]
-                        })
-                    };
                     rk_ax[state::X] += rk_wt * rk_k[0];
+                    let rk_d: [f64; 6] = [
+                        rk_j[0] * rk_s[state::PSI][0],
+                        rk_j[1] * rk_t[state::U][1] + rk_j[2] * rk_t[state::V][1],
+                        rk_j[1] * rk_t[state::U][2] + rk_j[2] * rk_t[state::V][2],
+                        rk_j[0] * rk_t[state::PSI][3] + rk_j[1] * rk_t[state::U][3]
+                            + rk_j[2] * rk_t[state::V][3],
+                        rk_j[1] * rk_t[state::U][4] + rk_j[2] * rk_t[state::V][4],
+                        rk_j[0] * rk_t[state::PSI][5] + rk_j[1] * rk_t[state::U][5]
+                            + rk_j[2] * rk_t[state::V][5],
+                    ];
                     rk_as[state::X] = core::array::from_fn(|rk_col| {
                         rk_as[state::X][rk_col] + rk_wt * rk_d[rk_col]
                     });
                     rk_tn[state::X] = rk_d;
-                    let rk_d: [f64; 6] = if rk_id {
-                        [rk_j[3], rk_j[4], rk_j[5], 0.0, 0.0, 0.0]
-                    } else {
-                        core::array::from_fn(|rk_col| {
-                            rk_j[3] * rk_t[state::PSI][rk_col]
-                                + rk_j[4] * rk_t[state::U][rk_col]
-                                + rk_j[5] * rk_t[state::V][rk_col]
-                        })
-                    };
                     rk_ax[state::Y] += rk_wt * rk_k[1];
+                    let rk_d: [f64; 6] = [
+                        rk_j[3] * rk_s[state::PSI][0],
+                        rk_j[4] * rk_t[state::U][1] + rk_j[5] * rk_t[state::V][1],
+                        rk_j[4] * rk_t[state::U][2] + rk_j[5] * rk_t[state::V][2],
+                        rk_j[3] * rk_t[state::PSI][3] + rk_j[4] * rk_t[state::U][3]
+                            + rk_j[5] * rk_t[state::V][3],
+                        rk_j[4] * rk_t[state::U][4] + rk_j[5] * rk_t[state::V][4],
+                        rk_j[3] * rk_t[state::PSI][5] + rk_j[4] * rk_t[state::U][5]
+                            + rk_j[5] * rk_t[state::V][5],
+                    ];
                     rk_as[state::Y] = core::array::from_fn(|rk_col| {
                         rk_as[state::Y][rk_col] + rk_wt * rk_d[rk_col]
                     });
                     rk_tn[state::Y] = rk_d;
-                    let rk_d: [f64; 6] = if rk_id {
-                        [0.0, 0.0, 0.0, rk_j[6], 0.0, 0.0]
-                    } else {
-                        core::array::from_fn(|rk_col| {
-                            rk_j[6] * rk_t[state::OMEGA][rk_col]
-                        })
-                    };
                     rk_ax[state::PSI] += rk_wt * rk_k[2];
-                    rk_as[state::PSI] = core::array::from_fn(|rk_col| {
-                        rk_as[state::PSI][rk_col] + rk_wt * rk_d[rk_col]
-                    });
-                    rk_tn[state::PSI] = rk_d;
-                    let rk_d: [f64; 6] = if rk_id {
-                        [0.0, rk_j[7], rk_j[8], rk_j[9], rk_j[16], 0.0]
-                    } else {
-                        let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
-                            rk_j[7] * rk_t[state::U][rk_col]
-                                + rk_j[8] * rk_t[state::V][rk_col]
-                                + rk_j[9] * rk_t[state::OMEGA][rk_col]
-                        });
-                        rk_d[4] += rk_j[16];
-                        rk_d
-                    };
+                    let rk_d: [f64; 2] = [
+                        rk_j[6] * rk_t[state::OMEGA][3],
+                        rk_j[6] * rk_t[state::OMEGA][5],
+                    ];
+                    rk_as[state::PSI][3] += rk_wt * rk_d[0];
+                    rk_tn[state::PSI][3] = rk_d[0];
+                    rk_as[state::PSI][5] += rk_wt * rk_d[1];
+                    rk_tn[state::PSI][5] = rk_d[1];
                     rk_ax[state::U] += rk_wt * rk_k[3];
-                    rk_as[state::U] = core::array::from_fn(|rk_col| {
-                        rk_as[state::U][rk_col] + rk_wt * rk_d[rk_col]
-                    });
-                    rk_tn[state::U] = rk_d;
-                    let rk_d: [f64; 6] = if rk_id {
-                        [0.0, rk_j[10], rk_j[11], rk_j[12], 0.0, rk_j[17]]
-                    } else {
-                        let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
-                            rk_j[10] * rk_t[state::U][rk_col]
-                                + rk_j[11] * rk_t[state::V][rk_col]
-                                + rk_j[12] * rk_t[state::OMEGA][rk_col]
-                        });
-                        rk_d[5] += rk_j[17];
-                        rk_d
-                    };
+                    let rk_d: [f64; 5] = [
+                        rk_j[7] * rk_t[state::U][1] + rk_j[8] * rk_t[state::V][1],
+                        rk_j[7] * rk_t[state::U][2] + rk_j[8] * rk_t[state::V][2],
+                        rk_j[7] * rk_t[state::U][3] + rk_j[8] * rk_t[state::V][3]
+                            + rk_j[9] * rk_t[state::OMEGA][3],
+                        rk_j[7] * rk_t[state::U][4] + rk_j[8] * rk_t[state::V][4]
+                            + rk_j[14],
+                        rk_j[7] * rk_t[state::U][5] + rk_j[8] * rk_t[state::V][5]
+                            + rk_j[9] * rk_t[state::OMEGA][5],
+                    ];
+                    rk_as[state::U][1] += rk_wt * rk_d[0];
+                    rk_tn[state::U][1] = rk_d[0];
+                    rk_as[state::U][2] += rk_wt * rk_d[1];
+                    rk_tn[state::U][2] = rk_d[1];
+                    rk_as[state::U][3] += rk_wt * rk_d[2];
+                    rk_tn[state::U][3] = rk_d[2];
+                    rk_as[state::U][4] += rk_wt * rk_d[3];
+                    rk_tn[state::U][4] = rk_d[3];
+                    rk_as[state::U][5] += rk_wt * rk_d[4];
+                    rk_tn[state::U][5] = rk_d[4];
                     rk_ax[state::V] += rk_wt * rk_k[4];
-                    rk_as[state::V] = core::array::from_fn(|rk_col| {
-                        rk_as[state::V][rk_col] + rk_wt * rk_d[rk_col]
-                    });
-                    rk_tn[state::V] = rk_d;
-                    let rk_d: [f64; 6] = if rk_id {
-                        [0.0, rk_j[13], rk_j[14], rk_j[15], 0.0, rk_j[18]]
-                    } else {
-                        let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
-                            rk_j[13] * rk_t[state::U][rk_col]
-                                + rk_j[14] * rk_t[state::V][rk_col]
-                                + rk_j[15] * rk_t[state::OMEGA][rk_col]
-                        });
-                        rk_d[5] += rk_j[18];
-                        rk_d
-                    };
+                    let rk_d: [f64; 5] = [
+                        rk_j[10] * rk_t[state::U][1] + rk_j[11] * rk_t[state::V][1],
+                        rk_j[10] * rk_t[state::U][2] + rk_j[11] * rk_t[state::V][2],
+                        rk_j[10] * rk_t[state::U][3] + rk_j[11] * rk_t[state::V][3]
+                            + rk_j[12] * rk_t[state::OMEGA][3],
+                        rk_j[10] * rk_t[state::U][4] + rk_j[11] * rk_t[state::V][4],
+                        rk_j[10] * rk_t[state::U][5] + rk_j[11] * rk_t[state::V][5]
+                            + rk_j[12] * rk_t[state::OMEGA][5] + rk_j[15],
+                    ];
+                    rk_as[state::V][1] += rk_wt * rk_d[0];
+                    rk_tn[state::V][1] = rk_d[0];
+                    rk_as[state::V][2] += rk_wt * rk_d[1];
+                    rk_tn[state::V][2] = rk_d[1];
+                    rk_as[state::V][3] += rk_wt * rk_d[2];
+                    rk_tn[state::V][3] = rk_d[2];
+                    rk_as[state::V][4] += rk_wt * rk_d[3];
+                    rk_tn[state::V][4] = rk_d[3];
+                    rk_as[state::V][5] += rk_wt * rk_d[4];
+                    rk_tn[state::V][5] = rk_d[4];
                     rk_ax[state::OMEGA] += rk_wt * rk_k[5];
-                    rk_as[state::OMEGA] = core::array::from_fn(|rk_col| {
-                        rk_as[state::OMEGA][rk_col] + rk_wt * rk_d[rk_col]
-                    });
-                    rk_tn[state::OMEGA] = rk_d;
+                    let rk_d: [f64; 2] = [
+                        rk_j[13] * rk_t[state::OMEGA][3],
+                        rk_j[13] * rk_t[state::OMEGA][5] + rk_j[16],
+                    ];
+                    rk_as[state::OMEGA][3] += rk_wt * rk_d[0];
+                    rk_tn[state::OMEGA][3] = rk_d[0];
+                    rk_as[state::OMEGA][5] += rk_wt * rk_d[1];
+                    rk_tn[state::OMEGA][5] = rk_d[1];
                     let rk_c = 0.5 * rk_h;
                     rk_xs[state::X] = rk_x[state::X] + rk_c * rk_k[0];
                     rk_t[state::X] = core::array::from_fn(|rk_col| {
@@ -835,24 +849,30 @@ pub mod robotic_fish {
                         rk_s[state::Y][rk_col] + rk_c * rk_tn[state::Y][rk_col]
                     });
                     rk_xs[state::PSI] = rk_x[state::PSI] + rk_c * rk_k[2];
-                    rk_t[state::PSI] = core::array::from_fn(|rk_col| {
-                        rk_s[state::PSI][rk_col] + rk_c * rk_tn[state::PSI][rk_col]
-                    });
+                    rk_t[state::PSI][3] = rk_s[state::PSI][3]
+                        + rk_c * rk_tn[state::PSI][3];
+                    rk_t[state::PSI][5] = rk_s[state::PSI][5]
+                        + rk_c * rk_tn[state::PSI][5];
                     rk_xs[state::U] = rk_x[state::U] + rk_c * rk_k[3];
-                    rk_t[state::U] = core::array::from_fn(|rk_col| {
-                        rk_s[state::U][rk_col] + rk_c * rk_tn[state::U][rk_col]
-                    });
+                    rk_t[state::U][1] = rk_s[state::U][1] + rk_c * rk_tn[state::U][1];
+                    rk_t[state::U][2] = rk_s[state::U][2] + rk_c * rk_tn[state::U][2];
+                    rk_t[state::U][3] = rk_s[state::U][3] + rk_c * rk_tn[state::U][3];
+                    rk_t[state::U][4] = rk_s[state::U][4] + rk_c * rk_tn[state::U][4];
+                    rk_t[state::U][5] = rk_s[state::U][5] + rk_c * rk_tn[state::U][5];
                     rk_xs[state::V] = rk_x[state::V] + rk_c * rk_k[4];
-                    rk_t[state::V] = core::array::from_fn(|rk_col| {
-                        rk_s[state::V][rk_col] + rk_c * rk_tn[state::V][rk_col]
-                    });
+                    rk_t[state::V][1] = rk_s[state::V][1] + rk_c * rk_tn[state::V][1];
+                    rk_t[state::V][2] = rk_s[state::V][2] + rk_c * rk_tn[state::V][2];
+                    rk_t[state::V][3] = rk_s[state::V][3] + rk_c * rk_tn[state::V][3];
+                    rk_t[state::V][4] = rk_s[state::V][4] + rk_c * rk_tn[state::V][4];
+                    rk_t[state::V][5] = rk_s[state::V][5] + rk_c * rk_tn[state::V][5];
                     rk_xs[state::OMEGA] = rk_x[state::OMEGA] + rk_c * rk_k[5];
-                    rk_t[state::OMEGA] = core::array::from_fn(|rk_col| {
-                        rk_s[state::OMEGA][rk_col] + rk_c * rk_tn[state::OMEGA][rk_col]
-                    });
+                    rk_t[state::OMEGA][3] = rk_s[state::OMEGA][3]
+                        + rk_c * rk_tn[state::OMEGA][3];
+                    rk_t[state::OMEGA][5] = rk_s[state::OMEGA][5]
+                        + rk_c * rk_tn[state::OMEGA][5];
                 }
                 {
-                    let (rk_k, rk_j): ([f64; NX], [f64; 19]) = {
+                    let (rk_k, rk_j): ([f64; NX], [f64; 17]) = {
                         let x: &[f64; NX] = &rk_xs;
                         let [u1, u2] = *input;
                         let [_, _, psi, u, v, omega] = *x;
@@ -865,10 +885,8 @@ pub mod robotic_fish {
                         let t7 = t6 / (2.0 * M_X);
                         let t8 = K_Y / M_Y * libm::fabs(v);
                         let t9 = t6 / (2.0 * M_Y);
-                        let t10 = (M_Y - M_X) / LAMBDA_Z;
-                        let t11 = t10 * u;
-                        let t12 = K_TAU / LAMBDA_Z * libm::fabs(omega);
-                        let t13 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
+                        let t10 = K_TAU / LAMBDA_Z * libm::fabs(omega);
+                        let t11 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
                         (
                             [
                                 t2,
@@ -876,7 +894,7 @@ pub mod robotic_fish {
                                 omega,
                                 v * omega - t5 * u + t7 * u1,
                                 -(u * omega) - t8 * v + t9 * u2,
-                                t11 * v - t12 * omega - t13 * u2,
+                                -(t10 * omega) - t11 * u2,
                             ],
                             [
                                 -t3 - t4,
@@ -892,105 +910,103 @@ pub mod robotic_fish {
                                 -omega,
                                 -(t8 + t8),
                                 -u,
-                                t10 * v,
-                                t11,
-                                -(t12 + t12),
+                                -(t10 + t10),
                                 t7,
                                 t9,
-                                -t13,
+                                -t11,
                             ],
                         )
                     };
-                    let rk_id = false;
                     let rk_wt = 2.0;
-                    let rk_d: [f64; 6] = if rk_id {
-                        [rk_j[0], rk_j[1], rk_j[2], 0.0, 0.0, 0.0]
-                    } else {
-                        core::array::from_fn(|rk_col| {
-                            rk_j[0] * rk_t[state::PSI][rk_col]
-                                + rk_j[1] * rk_t[state::U][rk_col]
-                                + rk_j[2] * rk_t[state::V][rk_col]
-                        })
-                    };
                     rk_ax[state::X] += rk_wt * rk_k[0];
+                    let rk_d: [f64; 6] = [
+                        rk_j[0] * rk_s[state::PSI][0],
+                        rk_j[1] * rk_t[state::U][1] + rk_j[2] * rk_t[state::V][1],
+                        rk_j[1] * rk_t[state::U][2] + rk_j[2] * rk_t[state::V][2],
+                        rk_j[0] * rk_t[state::PSI][3] + rk_j[1] * rk_t[state::U][3]
+                            + rk_j[2] * rk_t[state::V][3],
+                        rk_j[1] * rk_t[state::U][4] + rk_j[2] * rk_t[state::V][4],
+                        rk_j[0] * rk_t[state::PSI][5] + rk_j[1] * rk_t[state::U][5]
+                            + rk_j[2] * rk_t[state::V][5],
+                    ];
                     rk_as[state::X] = core::array::from_fn(|rk_col| {
                         rk_as[state::X][rk_col] + rk_wt * rk_d[rk_col]
                     });
                     rk_tn[state::X] = rk_d;
-                    let rk_d: [f64; 6] = if rk_id {
-                        [rk_j[3], rk_j[4], rk_j[5], 0.0, 0.0, 0.0]
-                    } else {
-                        core::array::from_fn(|rk_col| {
-                            rk_j[3] * rk_t[state::PSI][rk_col]
-                                + rk_j[4] * rk_t[state::U][rk_col]
-                                + rk_j[5] * rk_t[state::V][rk_col]
-                        })
-                    };
                     rk_ax[state::Y] += rk_wt * rk_k[1];
+                    let rk_d: [f64; 6] = [
+                        rk_j[3] * rk_s[state::PSI][0],
+                        rk_j[4] * rk_t[state::U][1] + rk_j[5] * rk_t[state::V][1],
+                        rk_j[4] * rk_t[state::U][2] + rk_j[5] * rk_t[state::V][2],
+                        rk_j[3] * rk_t[state::PSI][3] + rk_j[4] * rk_t[state::U][3]
+                            + rk_j[5] * rk_t[state::V][3],
+                        rk_j[4] * rk_t[state::U][4] + rk_j[5] * rk_t[state::V][4],
+                        rk_j[3] * rk_t[state::PSI][5] + rk_j[4] * rk_t[state::U][5]
+                            + rk_j[5] * rk_t[state::V][5],
+                    ];
                     rk_as[state::Y] = core::array::from_fn(|rk_col| {
                         rk_as[state::Y][rk_col] + rk_wt * rk_d[rk_col]
                     });
                     rk_tn[state::Y] = rk_d;
-                    let rk_d: [f64; 6] = if rk_id {
-                        [0.0, 0.0, 0.0, rk_j[6], 0.0, 0.0]
-                    } else {
-                        core::array::from_fn(|rk_col| {
-                            rk_j[6] * rk_t[state::OMEGA][rk_col]
-                        })
-                    };
                     rk_ax[state::PSI] += rk_wt * rk_k[2];
-                    rk_as[state::PSI] = core::array::from_fn(|rk_col| {
-                        rk_as[state::PSI][rk_col] + rk_wt * rk_d[rk_col]
-                    });
-                    rk_tn[state::PSI] = rk_d;
-                    let rk_d: [f64; 6] = if rk_id {
-                        [0.0, rk_j[7], rk_j[8], rk_j[9], rk_j[16], 0.0]
-                    } else {
-                        let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
-                            rk_j[7] * rk_t[state::U][rk_col]
-                                + rk_j[8] * rk_t[state::V][rk_col]
-                                + rk_j[9] * rk_t[state::OMEGA][rk_col]
-                        });
-                        rk_d[4] += rk_j[16];
-                        rk_d
-                    };
+                    let rk_d: [f64; 2] = [
+                        rk_j[6] * rk_t[state::OMEGA][3],
+                        rk_j[6] * rk_t[state::OMEGA][5],
+                    ];
+                    rk_as[state::PSI][3] += rk_wt * rk_d[0];
+                    rk_tn[state::PSI][3] = rk_d[0];
+                    rk_as[state::PSI][5] += rk_wt * rk_d[1];
+                    rk_tn[state::PSI][5] = rk_d[1];
                     rk_ax[state::U] += rk_wt * rk_k[3];
-                    rk_as[state::U] = core::array::from_fn(|rk_col| {
-                        rk_as[state::U][rk_col] + rk_wt * rk_d[rk_col]
-                    });
-                    rk_tn[state::U] = rk_d;
-                    let rk_d: [f64; 6] = if rk_id {
-                        [0.0, rk_j[10], rk_j[11], rk_j[12], 0.0, rk_j[17]]
-                    } else {
-                        let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
-                            rk_j[10] * rk_t[state::U][rk_col]
-                                + rk_j[11] * rk_t[state::V][rk_col]
-                                + rk_j[12] * rk_t[state::OMEGA][rk_col]
-                        });
-                        rk_d[5] += rk_j[17];
-                        rk_d
-                    };
+                    let rk_d: [f64; 5] = [
+                        rk_j[7] * rk_t[state::U][1] + rk_j[8] * rk_t[state::V][1],
+                        rk_j[7] * rk_t[state::U][2] + rk_j[8] * rk_t[state::V][2],
+                        rk_j[7] * rk_t[state::U][3] + rk_j[8] * rk_t[state::V][3]
+                            + rk_j[9] * rk_t[state::OMEGA][3],
+                        rk_j[7] * rk_t[state::U][4] + rk_j[8] * rk_t[state::V][4]
+                            + rk_j[14],
+                        rk_j[7] * rk_t[state::U][5] + rk_j[8] * rk_t[state::V][5]
+                            + rk_j[9] * rk_t[state::OMEGA][5],
+                    ];
+                    rk_as[state::U][1] += rk_wt * rk_d[0];
+                    rk_tn[state::U][1] = rk_d[0];
+                    rk_as[state::U][2] += rk_wt * rk_d[1];
+                    rk_tn[state::U][2] = rk_d[1];
+                    rk_as[state::U][3] += rk_wt * rk_d[2];
+                    rk_tn[state::U][3] = rk_d[2];
+                    rk_as[state::U][4] += rk_wt * rk_d[3];
+                    rk_tn[state::U][4] = rk_d[3];
+                    rk_as[state::U][5] += rk_wt * rk_d[4];
+                    rk_tn[state::U][5] = rk_d[4];
                     rk_ax[state::V] += rk_wt * rk_k[4];
-                    rk_as[state::V] = core::array::from_fn(|rk_col| {
-                        rk_as[state::V][rk_col] + rk_wt * rk_d[rk_col]
-                    });
-                    rk_tn[state::V] = rk_d;
-                    let rk_d: [f64; 6] = if rk_id {
-                        [0.0, rk_j[13], rk_j[14], rk_j[15], 0.0, rk_j[18]]
-                    } else {
-                        let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
-                            rk_j[13] * rk_t[state::U][rk_col]
-                                + rk_j[14] * rk_t[state::V][rk_col]
-                                + rk_j[15] * rk_t[state::OMEGA][rk_col]
-                        });
-                        rk_d[5] += rk_j[18];
-                        rk_d
-                    };
+                    let rk_d: [f64; 5] = [
+                        rk_j[10] * rk_t[state::U][1] + rk_j[11] * rk_t[state::V][1],
+                        rk_j[10] * rk_t[state::U][2] + rk_j[11] * rk_t[state::V][2],
+                        rk_j[10] * rk_t[state::U][3] + rk_j[11] * rk_t[state::V][3]
+                            + rk_j[12] * rk_t[state::OMEGA][3],
+                        rk_j[10] * rk_t[state::U][4] + rk_j[11] * rk_t[state::V][4],
+                        rk_j[10] * rk_t[state::U][5] + rk_j[11] * rk_t[state::V][5]
+                            + rk_j[12] * rk_t[state::OMEGA][5] + rk_j[15],
+                    ];
+                    rk_as[state::V][1] += rk_wt * rk_d[0];
+                    rk_tn[state::V][1] = rk_d[0];
+                    rk_as[state::V][2] += rk_wt * rk_d[1];
+                    rk_tn[state::V][2] = rk_d[1];
+                    rk_as[state::V][3] += rk_wt * rk_d[2];
+                    rk_tn[state::V][3] = rk_d[2];
+                    rk_as[state::V][4] += rk_wt * rk_d[3];
+                    rk_tn[state::V][4] = rk_d[3];
+                    rk_as[state::V][5] += rk_wt * rk_d[4];
+                    rk_tn[state::V][5] = rk_d[4];
                     rk_ax[state::OMEGA] += rk_wt * rk_k[5];
-                    rk_as[state::OMEGA] = core::array::from_fn(|rk_col| {
-                        rk_as[state::OMEGA][rk_col] + rk_wt * rk_d[rk_col]
-                    });
-                    rk_tn[state::OMEGA] = rk_d;
+                    let rk_d: [f64; 2] = [
+                        rk_j[13] * rk_t[state::OMEGA][3],
+                        rk_j[13] * rk_t[state::OMEGA][5] + rk_j[16],
+                    ];
+                    rk_as[state::OMEGA][3] += rk_wt * rk_d[0];
+                    rk_tn[state::OMEGA][3] = rk_d[0];
+                    rk_as[state::OMEGA][5] += rk_wt * rk_d[1];
+                    rk_tn[state::OMEGA][5] = rk_d[1];
                     let rk_c = rk_h;
                     rk_xs[state::X] = rk_x[state::X] + rk_c * rk_k[0];
                     rk_t[state::X] = core::array::from_fn(|rk_col| {
@@ -1001,24 +1017,30 @@ pub mod robotic_fish {
                         rk_s[state::Y][rk_col] + rk_c * rk_tn[state::Y][rk_col]
                     });
                     rk_xs[state::PSI] = rk_x[state::PSI] + rk_c * rk_k[2];
-                    rk_t[state::PSI] = core::array::from_fn(|rk_col| {
-                        rk_s[state::PSI][rk_col] + rk_c * rk_tn[state::PSI][rk_col]
-                    });
+                    rk_t[state::PSI][3] = rk_s[state::PSI][3]
+                        + rk_c * rk_tn[state::PSI][3];
+                    rk_t[state::PSI][5] = rk_s[state::PSI][5]
+                        + rk_c * rk_tn[state::PSI][5];
                     rk_xs[state::U] = rk_x[state::U] + rk_c * rk_k[3];
-                    rk_t[state::U] = core::array::from_fn(|rk_col| {
-                        rk_s[state::U][rk_col] + rk_c * rk_tn[state::U][rk_col]
-                    });
+                    rk_t[state::U][1] = rk_s[state::U][1] + rk_c * rk_tn[state::U][1];
+                    rk_t[state::U][2] = rk_s[state::U][2] + rk_c * rk_tn[state::U][2];
+                    rk_t[state::U][3] = rk_s[state::U][3] + rk_c * rk_tn[state::U][3];
+                    rk_t[state::U][4] = rk_s[state::U][4] + rk_c * rk_tn[state::U][4];
+                    rk_t[state::U][5] = rk_s[state::U][5] + rk_c * rk_tn[state::U][5];
                     rk_xs[state::V] = rk_x[state::V] + rk_c * rk_k[4];
-                    rk_t[state::V] = core::array::from_fn(|rk_col| {
-                        rk_s[state::V][rk_col] + rk_c * rk_tn[state::V][rk_col]
-                    });
+                    rk_t[state::V][1] = rk_s[state::V][1] + rk_c * rk_tn[state::V][1];
+                    rk_t[state::V][2] = rk_s[state::V][2] + rk_c * rk_tn[state::V][2];
+                    rk_t[state::V][3] = rk_s[state::V][3] + rk_c * rk_tn[state::V][3];
+                    rk_t[state::V][4] = rk_s[state::V][4] + rk_c * rk_tn[state::V][4];
+                    rk_t[state::V][5] = rk_s[state::V][5] + rk_c * rk_tn[state::V][5];
                     rk_xs[state::OMEGA] = rk_x[state::OMEGA] + rk_c * rk_k[5];
-                    rk_t[state::OMEGA] = core::array::from_fn(|rk_col| {
-                        rk_s[state::OMEGA][rk_col] + rk_c * rk_tn[state::OMEGA][rk_col]
-                    });
+                    rk_t[state::OMEGA][3] = rk_s[state::OMEGA][3]
+                        + rk_c * rk_tn[state::OMEGA][3];
+                    rk_t[state::OMEGA][5] = rk_s[state::OMEGA][5]
+                        + rk_c * rk_tn[state::OMEGA][5];
                 }
                 {
-                    let (rk_k, rk_j): ([f64; NX], [f64; 19]) = {
+                    let (rk_k, rk_j): ([f64; NX], [f64; 17]) = {
                         let x: &[f64; NX] = &rk_xs;
                         let [u1, u2] = *input;
                         let [_, _, psi, u, v, omega] = *x;
@@ -1031,10 +1053,8 @@ pub mod robotic_fish {
                         let t7 = t6 / (2.0 * M_X);
                         let t8 = K_Y / M_Y * libm::fabs(v);
                         let t9 = t6 / (2.0 * M_Y);
-                        let t10 = (M_Y - M_X) / LAMBDA_Z;
-                        let t11 = t10 * u;
-                        let t12 = K_TAU / LAMBDA_Z * libm::fabs(omega);
-                        let t13 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
+                        let t10 = K_TAU / LAMBDA_Z * libm::fabs(omega);
+                        let t11 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
                         (
                             [
                                 t2,
@@ -1042,7 +1062,7 @@ pub mod robotic_fish {
                                 omega,
                                 v * omega - t5 * u + t7 * u1,
                                 -(u * omega) - t8 * v + t9 * u2,
-                                t11 * v - t12 * omega - t13 * u2,
+                                -(t10 * omega) - t11 * u2,
                             ],
                             [
                                 -t3 - t4,
@@ -1058,99 +1078,87 @@ pub mod robotic_fish {
                                 -omega,
                                 -(t8 + t8),
                                 -u,
-                                t10 * v,
-                                t11,
-                                -(t12 + t12),
+                                -(t10 + t10),
                                 t7,
                                 t9,
-                                -t13,
+                                -t11,
                             ],
                         )
                     };
-                    let rk_id = false;
                     let rk_wt = 1.0;
-                    let rk_d: [f64; 6] = if rk_id {
-                        [rk_j[0], rk_j[1], rk_j[2], 0.0, 0.0, 0.0]
-                    } else {
-                        core::array::from_fn(|rk_col| {
-                            rk_j[0] * rk_t[state::PSI][rk_col]
-                                + rk_j[1] * rk_t[state::U][rk_col]
-                                + rk_j[2] * rk_t[state::V][rk_col]
-                        })
-                    };
                     rk_ax[state::X] += rk_wt * rk_k[0];
+                    let rk_d: [f64; 6] = [
+                        rk_j[0] * rk_s[state::PSI][0],
+                        rk_j[1] * rk_t[state::U][1] + rk_j[2] * rk_t[state::V][1],
+                        rk_j[1] * rk_t[state::U][2] + rk_j[2] * rk_t[state::V][2],
+                        rk_j[0] * rk_t[state::PSI][3] + rk_j[1] * rk_t[state::U][3]
+                            + rk_j[2] * rk_t[state::V][3],
+                        rk_j[1] * rk_t[state::U][4] + rk_j[2] * rk_t[state::V][4],
+                        rk_j[0] * rk_t[state::PSI][5] + rk_j[1] * rk_t[state::U][5]
+                            + rk_j[2] * rk_t[state::V][5],
+                    ];
                     rk_as[state::X] = core::array::from_fn(|rk_col| {
                         rk_as[state::X][rk_col] + rk_wt * rk_d[rk_col]
                     });
-                    let rk_d: [f64; 6] = if rk_id {
-                        [rk_j[3], rk_j[4], rk_j[5], 0.0, 0.0, 0.0]
-                    } else {
-                        core::array::from_fn(|rk_col| {
-                            rk_j[3] * rk_t[state::PSI][rk_col]
-                                + rk_j[4] * rk_t[state::U][rk_col]
-                                + rk_j[5] * rk_t[state::V][rk_col]
-                        })
-                    };
                     rk_ax[state::Y] += rk_wt * rk_k[1];
+                    let rk_d: [f64; 6] = [
+                        rk_j[3] * rk_s[state::PSI][0],
+                        rk_j[4] * rk_t[state::U][1] + rk_j[5] * rk_t[state::V][1],
+                        rk_j[4] * rk_t[state::U][2] + rk_j[5] * rk_t[state::V][2],
+                        rk_j[3] * rk_t[state::PSI][3] + rk_j[4] * rk_t[state::U][3]
+                            + rk_j[5] * rk_t[state::V][3],
+                        rk_j[4] * rk_t[state::U][4] + rk_j[5] * rk_t[state::V][4],
+                        rk_j[3] * rk_t[state::PSI][5] + rk_j[4] * rk_t[state::U][5]
+                            + rk_j[5] * rk_t[state::V][5],
+                    ];
                     rk_as[state::Y] = core::array::from_fn(|rk_col| {
                         rk_as[state::Y][rk_col] + rk_wt * rk_d[rk_col]
                     });
-                    let rk_d: [f64; 6] = if rk_id {
-                        [0.0, 0.0, 0.0, rk_j[6], 0.0, 0.0]
-                    } else {
-                        core::array::from_fn(|rk_col| {
-                            rk_j[6] * rk_t[state::OMEGA][rk_col]
-                        })
-                    };
                     rk_ax[state::PSI] += rk_wt * rk_k[2];
-                    rk_as[state::PSI] = core::array::from_fn(|rk_col| {
-                        rk_as[state::PSI][rk_col] + rk_wt * rk_d[rk_col]
-                    });
-                    let rk_d: [f64; 6] = if rk_id {
-                        [0.0, rk_j[7], rk_j[8], rk_j[9], rk_j[16], 0.0]
-                    } else {
-                        let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
-                            rk_j[7] * rk_t[state::U][rk_col]
-                                + rk_j[8] * rk_t[state::V][rk_col]
-                                + rk_j[9] * rk_t[state::OMEGA][rk_col]
-                        });
-                        rk_d[4] += rk_j[16];
-                        rk_d
-                    };
+                    let rk_d: [f64; 2] = [
+                        rk_j[6] * rk_t[state::OMEGA][3],
+                        rk_j[6] * rk_t[state::OMEGA][5],
+                    ];
+                    rk_as[state::PSI][3] += rk_wt * rk_d[0];
+                    rk_as[state::PSI][5] += rk_wt * rk_d[1];
                     rk_ax[state::U] += rk_wt * rk_k[3];
-                    rk_as[state::U] = core::array::from_fn(|rk_col| {
-                        rk_as[state::U][rk_col] + rk_wt * rk_d[rk_col]
-                    });
-                    let rk_d: [f64; 6] = if rk_id {
-                        [0.0, rk_j[10], rk_j[11], rk_j[12], 0.0, rk_j[17]]
-                    } else {
-                        let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
-                            rk_j[10] * rk_t[state::U][rk_col]
-                                + rk_j[11] * rk_t[state::V][rk_col]
-                                + rk_j[12] * rk_t[state::OMEGA][rk_col]
-                        });
-                        rk_d[5] += rk_j[17];
-                        rk_d
-                    };
+                    let rk_d: [f64; 5] = [
+                        rk_j[7] * rk_t[state::U][1] + rk_j[8] * rk_t[state::V][1],
+                        rk_j[7] * rk_t[state::U][2] + rk_j[8] * rk_t[state::V][2],
+                        rk_j[7] * rk_t[state::U][3] + rk_j[8] * rk_t[state::V][3]
+                            + rk_j[9] * rk_t[state::OMEGA][3],
+                        rk_j[7] * rk_t[state::U][4] + rk_j[8] * rk_t[state::V][4]
+                            + rk_j[14],
+                        rk_j[7] * rk_t[state::U][5] + rk_j[8] * rk_t[state::V][5]
+                            + rk_j[9] * rk_t[state::OMEGA][5],
+                    ];
+                    rk_as[state::U][1] += rk_wt * rk_d[0];
+                    rk_as[state::U][2] += rk_wt * rk_d[1];
+                    rk_as[state::U][3] += rk_wt * rk_d[2];
+                    rk_as[state::U][4] += rk_wt * rk_d[3];
+                    rk_as[state::U][5] += rk_wt * rk_d[4];
                     rk_ax[state::V] += rk_wt * rk_k[4];
-                    rk_as[state::V] = core::array::from_fn(|rk_col| {
-                        rk_as[state::V][rk_col] + rk_wt * rk_d[rk_col]
-                    });
-                    let rk_d: [f64; 6] = if rk_id {
-                        [0.0, rk_j[13], rk_j[14], rk_j[15], 0.0, rk_j[18]]
-                    } else {
-                        let mut rk_d: [f64; 6] = core::array::from_fn(|rk_col| {
-                            rk_j[13] * rk_t[state::U][rk_col]
-                                + rk_j[14] * rk_t[state::V][rk_col]
-                                + rk_j[15] * rk_t[state::OMEGA][rk_col]
-                        });
-                        rk_d[5] += rk_j[18];
-                        rk_d
-                    };
+                    let rk_d: [f64; 5] = [
+                        rk_j[10] * rk_t[state::U][1] + rk_j[11] * rk_t[state::V][1],
+                        rk_j[10] * rk_t[state::U][2] + rk_j[11] * rk_t[state::V][2],
+                        rk_j[10] * rk_t[state::U][3] + rk_j[11] * rk_t[state::V][3]
+                            + rk_j[12] * rk_t[state::OMEGA][3],
+                        rk_j[10] * rk_t[state::U][4] + rk_j[11] * rk_t[state::V][4],
+                        rk_j[10] * rk_t[state::U][5] + rk_j[11] * rk_t[state::V][5]
+                            + rk_j[12] * rk_t[state::OMEGA][5] + rk_j[15],
+                    ];
+                    rk_as[state::V][1] += rk_wt * rk_d[0];
+                    rk_as[state::V][2] += rk_wt * rk_d[1];
+                    rk_as[state::V][3] += rk_wt * rk_d[2];
+                    rk_as[state::V][4] += rk_wt * rk_d[3];
+                    rk_as[state::V][5] += rk_wt * rk_d[4];
                     rk_ax[state::OMEGA] += rk_wt * rk_k[5];
-                    rk_as[state::OMEGA] = core::array::from_fn(|rk_col| {
-                        rk_as[state::OMEGA][rk_col] + rk_wt * rk_d[rk_col]
-                    });
+                    let rk_d: [f64; 2] = [
+                        rk_j[13] * rk_t[state::OMEGA][3],
+                        rk_j[13] * rk_t[state::OMEGA][5] + rk_j[16],
+                    ];
+                    rk_as[state::OMEGA][3] += rk_wt * rk_d[0];
+                    rk_as[state::OMEGA][5] += rk_wt * rk_d[1];
                 }
                 let rk_wt = rk_h / 6.0;
                 rk_x[state::X] += rk_wt * rk_ax[state::X];
@@ -1162,21 +1170,23 @@ pub mod robotic_fish {
                     rk_s[state::Y][rk_col] + rk_wt * rk_as[state::Y][rk_col]
                 });
                 rk_x[state::PSI] += rk_wt * rk_ax[state::PSI];
-                rk_s[state::PSI] = core::array::from_fn(|rk_col| {
-                    rk_s[state::PSI][rk_col] + rk_wt * rk_as[state::PSI][rk_col]
-                });
+                rk_s[state::PSI][3] += rk_wt * rk_as[state::PSI][3];
+                rk_s[state::PSI][5] += rk_wt * rk_as[state::PSI][5];
                 rk_x[state::U] += rk_wt * rk_ax[state::U];
-                rk_s[state::U] = core::array::from_fn(|rk_col| {
-                    rk_s[state::U][rk_col] + rk_wt * rk_as[state::U][rk_col]
-                });
+                rk_s[state::U][1] += rk_wt * rk_as[state::U][1];
+                rk_s[state::U][2] += rk_wt * rk_as[state::U][2];
+                rk_s[state::U][3] += rk_wt * rk_as[state::U][3];
+                rk_s[state::U][4] += rk_wt * rk_as[state::U][4];
+                rk_s[state::U][5] += rk_wt * rk_as[state::U][5];
                 rk_x[state::V] += rk_wt * rk_ax[state::V];
-                rk_s[state::V] = core::array::from_fn(|rk_col| {
-                    rk_s[state::V][rk_col] + rk_wt * rk_as[state::V][rk_col]
-                });
+                rk_s[state::V][1] += rk_wt * rk_as[state::V][1];
+                rk_s[state::V][2] += rk_wt * rk_as[state::V][2];
+                rk_s[state::V][3] += rk_wt * rk_as[state::V][3];
+                rk_s[state::V][4] += rk_wt * rk_as[state::V][4];
+                rk_s[state::V][5] += rk_wt * rk_as[state::V][5];
                 rk_x[state::OMEGA] += rk_wt * rk_ax[state::OMEGA];
-                rk_s[state::OMEGA] = core::array::from_fn(|rk_col| {
-                    rk_s[state::OMEGA][rk_col] + rk_wt * rk_as[state::OMEGA][rk_col]
-                });
+                rk_s[state::OMEGA][3] += rk_wt * rk_as[state::OMEGA][3];
+                rk_s[state::OMEGA][5] += rk_wt * rk_as[state::OMEGA][5];
             }
             rk_a[state::X] = [
                 1.0,
@@ -1200,15 +1210,15 @@ pub mod robotic_fish {
                 0.0,
                 0.0,
                 rk_s[state::PSI][0],
-                rk_s[state::PSI][1],
-                rk_s[state::PSI][2],
+                0.0,
+                0.0,
                 rk_s[state::PSI][3],
             ];
-            rk_b[state::PSI] = [rk_s[state::PSI][4], rk_s[state::PSI][5]];
+            rk_b[state::PSI] = [0.0, rk_s[state::PSI][5]];
             rk_a[state::U] = [
                 0.0,
                 0.0,
-                rk_s[state::U][0],
+                0.0,
                 rk_s[state::U][1],
                 rk_s[state::U][2],
                 rk_s[state::U][3],
@@ -1217,21 +1227,14 @@ pub mod robotic_fish {
             rk_a[state::V] = [
                 0.0,
                 0.0,
-                rk_s[state::V][0],
+                0.0,
                 rk_s[state::V][1],
                 rk_s[state::V][2],
                 rk_s[state::V][3],
             ];
             rk_b[state::V] = [rk_s[state::V][4], rk_s[state::V][5]];
-            rk_a[state::OMEGA] = [
-                0.0,
-                0.0,
-                rk_s[state::OMEGA][0],
-                rk_s[state::OMEGA][1],
-                rk_s[state::OMEGA][2],
-                rk_s[state::OMEGA][3],
-            ];
-            rk_b[state::OMEGA] = [rk_s[state::OMEGA][4], rk_s[state::OMEGA][5]];
+            rk_a[state::OMEGA] = [0.0, 0.0, 0.0, 0.0, 0.0, rk_s[state::OMEGA][3]];
+            rk_b[state::OMEGA] = [0.0, rk_s[state::OMEGA][5]];
         }
         /// The error outputs `y = g(x, p)` the cost weighs:
         ///
@@ -1459,7 +1462,7 @@ pub mod robotic_fish {
             jh[constraint::VE_SOFT][state::V] = -((t12
                 - V_abs * (if t11 == 0.0 { 0.0 } else { t12 / t11 })) / t6);
         }
-        /// The Hessian of `muᵀ f` in `(x, u)`: `hxx = ∂²/∂x²` and `huu = ∂²/∂u²` (both triangles), `hxu = ∂²/∂x∂u`, from 12 structural non-zero second derivatives of the rows of `f` (of 216 in the upper triangles), differentiated symbolically from the entries of [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian); entries not written are structurally zero.
+        /// The Hessian of `muᵀ f` in `(x, u)`: `hxx = ∂²/∂x²` and `huu = ∂²/∂u²` (both triangles), `hxu = ∂²/∂x∂u`, from 11 structural non-zero second derivatives of the rows of `f` (of 216 in the upper triangles), differentiated symbolically from the entries of [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian); entries not written are structurally zero.
         #[allow(clippy::too_many_arguments)]
         fn dynamics_hessian(
             &self,
@@ -1490,7 +1493,6 @@ pub mod robotic_fish {
             let d2_3_4_5 = 1.0;
             let d2_4_3_5 = -1.0;
             let d2_4_4_4 = -(t4 + t4);
-            let d2_5_3_4 = (M_Y - M_X) / LAMBDA_Z;
             let d2_5_5_5 = -(t5 + t5);
             hxx[state::PSI][state::PSI] = mu[state::X] * d2_0_2_2
                 + mu[state::Y] * d2_1_2_2;
@@ -1501,8 +1503,6 @@ pub mod robotic_fish {
                 + mu[state::Y] * d2_1_2_4;
             hxx[state::V][state::PSI] = hxx[state::PSI][state::V];
             hxx[state::U][state::U] = mu[state::U] * d2_3_3_3;
-            hxx[state::U][state::V] = mu[state::OMEGA] * d2_5_3_4;
-            hxx[state::V][state::U] = hxx[state::U][state::V];
             hxx[state::U][state::OMEGA] = mu[state::V] * d2_4_3_5;
             hxx[state::OMEGA][state::U] = hxx[state::U][state::OMEGA];
             hxx[state::V][state::V] = mu[state::V] * d2_4_4_4;
@@ -1544,7 +1544,6 @@ pub mod robotic_fish {
             let d2_3_4_5 = 1.0;
             let d2_4_3_5 = -1.0;
             let d2_4_4_4 = -(t4 + t4);
-            let d2_5_3_4 = (M_Y - M_X) / LAMBDA_Z;
             let d2_5_5_5 = -(t5 + t5);
             hxx[state::PSI][state::PSI] = mu[state::X] * d2_0_2_2
                 + mu[state::Y] * d2_1_2_2;
@@ -1555,8 +1554,6 @@ pub mod robotic_fish {
                 + mu[state::Y] * d2_1_2_4;
             hxx[state::V][state::PSI] = hxx[state::PSI][state::V];
             hxx[state::U][state::U] = mu[state::U] * d2_3_3_3;
-            hxx[state::U][state::V] = mu[state::OMEGA] * d2_5_3_4;
-            hxx[state::V][state::U] = hxx[state::U][state::V];
             hxx[state::U][state::OMEGA] = mu[state::V] * d2_4_3_5;
             hxx[state::OMEGA][state::U] = hxx[state::U][state::OMEGA];
             hxx[state::V][state::V] = mu[state::V] * d2_4_4_4;
@@ -1576,24 +1573,20 @@ pub mod robotic_fish {
             let htx_3: [f64; NX] = core::array::from_fn(|j| {
                 hxx[state::U][state::PSI] * ta[state::PSI][j]
                     + hxx[state::U][state::U] * ta[state::U][j]
-                    + hxx[state::U][state::V] * ta[state::V][j]
                     + hxx[state::U][state::OMEGA] * ta[state::OMEGA][j]
             });
             let htu_3: [f64; NU] = core::array::from_fn(|j| {
                 hxx[state::U][state::PSI] * tb[state::PSI][j]
                     + hxx[state::U][state::U] * tb[state::U][j]
-                    + hxx[state::U][state::V] * tb[state::V][j]
                     + hxx[state::U][state::OMEGA] * tb[state::OMEGA][j]
             });
             let htx_4: [f64; NX] = core::array::from_fn(|j| {
                 hxx[state::V][state::PSI] * ta[state::PSI][j]
-                    + hxx[state::V][state::U] * ta[state::U][j]
                     + hxx[state::V][state::V] * ta[state::V][j]
                     + hxx[state::V][state::OMEGA] * ta[state::OMEGA][j]
             });
             let htu_4: [f64; NU] = core::array::from_fn(|j| {
                 hxx[state::V][state::PSI] * tb[state::PSI][j]
-                    + hxx[state::V][state::U] * tb[state::U][j]
                     + hxx[state::V][state::V] * tb[state::V][j]
                     + hxx[state::V][state::OMEGA] * tb[state::OMEGA][j]
             });
