@@ -948,6 +948,16 @@ where
             // takes the full width: the zero columns then add `a · 0`, which changes no value.
             // `B E_m` is added after `A S`, as before.
             let ncols = (m + 1) * NU;
+            // With `compact-solver` (the firmware) one full-width instance of each helper: the
+            // per-width instances cost ≈ 5 KB of soft-float code on a Cortex-M4F, and the
+            // values are the same either way.
+            #[cfg(feature = "compact-solver")]
+            macro_rules! by_width {
+                ($f:ident($($arg:expr),*)) => {
+                    $f::<NW, NX, NW>($($arg),*)
+                };
+            }
+            #[cfg(not(feature = "compact-solver"))]
             macro_rules! by_width {
                 ($f:ident($($arg:expr),*)) => {
                     if ncols >= NW {
@@ -1018,6 +1028,14 @@ where
                 scaled.get(..nr).unwrap_or(&[]),
             );
             let h = &mut self.qp.data.h;
+            // The firmware (`compact-solver`): whole rows, one instance (see `by_width`).
+            #[cfg(feature = "compact-solver")]
+            for a in 0..ncols {
+                if let Some(hrow) = h.get_mut(a) {
+                    rank_update(hrow, rows_k, scaled_k, a);
+                }
+            }
+            #[cfg(not(feature = "compact-solver"))]
             macro_rules! pair {
                 ($p:literal) => {
                     for a in 2 * $p..2 * $p + 2 {
@@ -1032,17 +1050,20 @@ where
                     }
                 };
             }
-            pair!(0);
-            pair!(1);
-            pair!(2);
-            pair!(3);
-            pair!(4);
-            pair!(5);
-            pair!(6);
-            pair!(7);
-            for a in 16..ncols {
-                if let Some(hrow) = h.get_mut(a) {
-                    rank_update(hrow, rows_k, scaled_k, a);
+            #[cfg(not(feature = "compact-solver"))]
+            {
+                pair!(0);
+                pair!(1);
+                pair!(2);
+                pair!(3);
+                pair!(4);
+                pair!(5);
+                pair!(6);
+                pair!(7);
+                for a in 16..ncols {
+                    if let Some(hrow) = h.get_mut(a) {
+                        rank_update(hrow, rows_k, scaled_k, a);
+                    }
                 }
             }
 
