@@ -10,10 +10,14 @@
 //! started from its own previous solution shifted), so all three are timed on the same steps.
 //! The RTI controller flies its own closed loop (its trajectory differs), reported with its
 //! closed-loop result. Times are wall clock on a shared machine: quote medians, not single
-//! runs; instruction counts come from callgrind (`PERFORMANCE.md`), not from this command.
+//! runs. Instruction counts, which are repeatable on a shared machine, come from callgrind: when
+//! `valgrind` is on `PATH` the bench runs itself under it (the hidden `--callgrind-workload`)
+//! on the same closed loops and counts the instructions inside `Controller::step` only.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::RefCell;
+use std::path::Path;
+use std::process::Command;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Instant;
 
@@ -90,6 +94,132 @@ pub struct BenchArgs {
     /// PANOC iteration limit per step.
     #[arg(long, default_value_t = 20_000)]
     pub panoc_max_iter: usize,
+    /// Count the instructions inside `Controller::step` with callgrind (when `valgrind` is on
+    /// `PATH`) over the 8 targets × this many steps, converged SQP and RTI; 0 skips it.
+    #[arg(long, default_value_t = 40)]
+    pub instruction_steps: usize,
+    /// Internal: run only the generated closed loops of this mode (`sqp` or `rti`) for the
+    /// 8 targets × `--steps` steps and print the step count: the workload the bench runs under
+    /// callgrind.
+    #[arg(long, hide = true)]
+    pub callgrind_workload: Option<String>,
+}
+
+/// The function whose instructions the callgrind workload counts (callgrind's
+/// `--toggle-collect` pattern): the bench's `BenchController::step`, which only forwards to
+/// `Controller::step`. It is named rather than `Controller::step` itself because the compiler
+/// inlines that into this wrapper, and a pattern matching both would toggle twice on a nested
+/// call and switch the counting off inside the solver.
+const STEP_PATTERN: &str = "*as tsov::bench::BenchController>::step";
+
+/// Instructions per `Controller::step` counted by callgrind over a workload.
+struct InstructionCount {
+    per_step: f64,
+    steps: usize,
+}
+
+/// Runs `tsov bench --callgrind-workload MODE` under callgrind and reads the instruction total
+/// of the collected function from its output file. `Err` carries why it could not (no valgrind,
+/// a failed run, an unreadable file), reported in the JSON instead of a number.
+fn count_instructions(
+    config: Config,
+    mode: &str,
+    steps: usize,
+) -> Result<InstructionCount, String> {
+    let exe = std::env::current_exe().map_err(|e| format!("own executable: {e}"))?;
+    let out = std::env::temp_dir().join(format!(
+        "tsov-bench-{}-{}-{mode}.callgrind",
+        std::process::id(),
+        config.name()
+    ));
+    let run = Command::new("valgrind")
+        .arg("--tool=callgrind")
+        .arg(format!("--toggle-collect={STEP_PATTERN}"))
+        .arg(format!("--callgrind-out-file={}", out.display()))
+        .arg(&exe)
+        .args([
+            "bench",
+            "--config",
+            config.name(),
+            "--callgrind-workload",
+            mode,
+        ])
+        .args(["--steps", &steps.to_string()])
+        .output()
+        .map_err(|e| format!("valgrind not runnable ({e}): instruction counts skipped"))?;
+    let total = read_callgrind_total(&out);
+    let _ = std::fs::remove_file(&out);
+    if !run.status.success() {
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        let last = stderr.lines().last().unwrap_or("");
+        return Err(format!("callgrind run failed ({}): {last}", run.status));
+    }
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    let counted: usize = stdout
+        .lines()
+        .find_map(|l| l.strip_prefix("steps "))
+        .and_then(|n| n.trim().parse().ok())
+        .ok_or_else(|| format!("the workload printed no step count: {stdout}"))?;
+    let total = total?;
+    if counted == 0 || total == 0 {
+        return Err(format!(
+            "nothing counted ({total} instructions over {counted} steps): is `{STEP_PATTERN}` the step's symbol?"
+        ));
+    }
+    Ok(InstructionCount {
+        per_step: total as f64 / counted as f64,
+        steps: counted,
+    })
+}
+
+/// The `totals:` (or, without it, `summary:`) line of a callgrind output file: the events of
+/// the collected functions only.
+fn read_callgrind_total(path: &Path) -> Result<u64, String> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("callgrind output {}: {e}", path.display()))?;
+    let field = |key: &str| {
+        text.lines()
+            .find_map(|l| l.strip_prefix(key))
+            .and_then(|v| v.split_whitespace().next())
+            .and_then(|v| v.parse::<u64>().ok())
+    };
+    field("totals:")
+        .or_else(|| field("summary:"))
+        .ok_or_else(|| format!("no totals in {}", path.display()))
+}
+
+/// The generated closed loops of one mode, nothing else: the process callgrind measures.
+fn callgrind_workload(config: Config, mode: &str, steps: usize) -> Result<(), CliError> {
+    let settings = match mode {
+        "sqp" => Settings::default(),
+        "rti" => Settings {
+            rti: true,
+            ..Settings::default()
+        },
+        other => {
+            return Err(CliError::Usage(format!(
+                "--callgrind-workload takes `sqp` or `rti`, not `{other}`"
+            )));
+        }
+    };
+    let mut counted = 0;
+    for &target in PAPER_TARGETS.iter() {
+        counted += closed_loop(config, settings, target, steps)?.us.len();
+    }
+    println!("steps {counted}");
+    Ok(())
+}
+
+/// Whether this binary was compiled for x86-64 SIMD beyond the portable baseline (SSE2): the
+/// counts and times depend on it (`-C target-cpu=x86-64-v3` measured −22 % instructions).
+fn build_features() -> serde_json::Value {
+    json!({
+        "arch": std::env::consts::ARCH,
+        "avx": cfg!(target_feature = "avx"),
+        "avx2": cfg!(target_feature = "avx2"),
+        "fma": cfg!(target_feature = "fma"),
+        "opt_level_release": !cfg!(debug_assertions),
+    })
 }
 
 /// Median, p99 and max of `v` (µs), nearest-rank percentiles.
@@ -134,6 +264,8 @@ impl<
 where
     M: Model<6, 2, NP, NY, NH>,
 {
+    // Kept out of line: it is the function callgrind's `STEP_PATTERN` counts.
+    #[inline(never)]
     fn step(&mut self, x: &[f64; 6]) -> Result<Step<2>, StepError> {
         Controller::step(self, x)
     }
@@ -333,6 +465,9 @@ fn panoc_replay(
 /// `tsov bench`.
 pub fn bench_cmd(a: &BenchArgs) -> Result<(), CliError> {
     let config: Config = a.config.into();
+    if let Some(mode) = &a.callgrind_workload {
+        return callgrind_workload(config, mode, a.steps);
+    }
     let sqp = Settings::default();
     let rti = Settings {
         rti: true,
@@ -404,6 +539,26 @@ pub fn bench_cmd(a: &BenchArgs) -> Result<(), CliError> {
     let (_, pd99, pdmax) = percentiles(&mut pan_diff);
     let (pc50, _, pcmax) = percentiles(&mut pan_cost);
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    let instructions = if a.instruction_steps == 0 {
+        json!({ "note": "skipped (--instruction-steps 0)" })
+    } else {
+        let counts = ["sqp", "rti"].map(|m| count_instructions(config, m, a.instruction_steps));
+        let entry = |c: &Result<InstructionCount, String>| match c {
+            Ok(c) => json!({ "per_step": c.per_step, "steps": c.steps }),
+            Err(e) => json!({ "error": e }),
+        };
+        json!({
+            "tool": "valgrind --tool=callgrind",
+            "counted": format!("instructions inside `{STEP_PATTERN}` (= Controller::step), mean per step"),
+            "workload": format!(
+                "the generated closed loops of this bench (averaged plant, {} targets × {} steps, cold start at each target)",
+                PAPER_TARGETS.len(),
+                a.instruction_steps
+            ),
+            "sqp": entry(&counts[0]),
+            "rti": entry(&counts[1]),
+        })
+    };
     let out = json!({
         "config": config.name(),
         "targets": PAPER_TARGETS.len(),
@@ -445,7 +600,8 @@ pub fn bench_cmd(a: &BenchArgs) -> Result<(), CliError> {
         "ratio_panoc_over_generated": ppp / pgp,
         "allocations_per_step": allocations as f64 / steps_counted.max(1) as f64,
         "workspace_bytes": workspace,
-        "instruction_counts": "callgrind, not measured here: see PERFORMANCE.md (runtime/examples/profile_fish.rs)",
+        "instructions": instructions,
+        "build": build_features(),
     });
     if a.json {
         let text = serde_json::to_string_pretty(&out).map_err(|e| CliError::Run(e.to_string()))?;
@@ -469,6 +625,20 @@ pub fn bench_cmd(a: &BenchArgs) -> Result<(), CliError> {
             ppp / pgp,
             allocations as f64 / steps_counted.max(1) as f64
         );
+        for mode in ["sqp", "rti"] {
+            let c = &out["instructions"][mode];
+            match c["per_step"].as_f64() {
+                Some(n) => println!(
+                    "instructions inside step ({mode}, callgrind): {:.1} k per step over {} steps",
+                    n / 1e3,
+                    c["steps"]
+                ),
+                None => println!(
+                    "instructions inside step ({mode}): {}",
+                    c["error"].as_str().unwrap_or("not counted")
+                ),
+            }
+        }
     }
     Ok(())
 }

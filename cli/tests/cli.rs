@@ -204,3 +204,56 @@ fn gen_prints_the_generated_fish_with_its_header_and_stats() {
     assert_eq!(code, 2);
     assert!(stderr.contains("no/such.nmpc"), "{stderr}");
 }
+
+/// `bench --json` reports the fields issue 6 asks for: timings of both modes, allocations,
+/// workspace, and (when valgrind is installed) callgrind instruction counts of `step`.
+#[test]
+fn bench_json_reports_timings_allocations_and_instruction_counts() {
+    let v = json(&[
+        "bench",
+        "--json",
+        "--config",
+        "default",
+        "--steps",
+        "2",
+        "--reference-targets",
+        "0",
+        "--panoc-targets",
+        "0",
+        "--instruction-steps",
+        "2",
+    ]);
+    assert_eq!(v["generated"]["steps"], 16, "{v}");
+    assert_eq!(v["generated_rti"]["steps"], 16, "{v}");
+    assert!(
+        v["generated"]["median_us"]
+            .as_f64()
+            .is_some_and(|t| t > 0.0),
+        "{v}"
+    );
+    assert_eq!(v["allocations_per_step"].as_f64(), Some(0.0), "{v}");
+    assert!(
+        v["workspace_bytes"]
+            .as_u64()
+            .is_some_and(|b| b <= 16 * 1024),
+        "{v}"
+    );
+    assert_eq!(v["build"]["arch"], std::env::consts::ARCH, "{v}");
+    let valgrind = Command::new("valgrind")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    let ins = &v["instructions"];
+    if valgrind {
+        let sqp = ins["sqp"]["per_step"].as_f64();
+        let rti = ins["rti"]["per_step"].as_f64();
+        assert_eq!(ins["sqp"]["steps"], 16, "{ins}");
+        // A converged step is several linearisations and QPs, an RTI step exactly one of
+        // each, and one default-spec linearisation is ~10^5 instructions: counts far off
+        // these mean the wrong function (or nothing) was counted.
+        assert!(rti.is_some_and(|n| n > 2e4), "{ins}");
+        assert!(sqp.zip(rti).is_some_and(|(s, r)| s > 2.0 * r), "{ins}");
+    } else {
+        assert!(ins["sqp"]["error"].is_string(), "{ins}");
+    }
+}
