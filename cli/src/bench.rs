@@ -337,6 +337,9 @@ struct LoopRun {
     us: Vec<f64>,
     converged: usize,
     iterations: usize,
+    /// SQP iterations of each step, and whether the supervisor changed mode before it.
+    step_iterations: Vec<f64>,
+    mode_switch: Vec<bool>,
     allocations: u64,
     states: Vec<[f64; 6]>,
     modes: Vec<usize>,
@@ -359,6 +362,8 @@ fn closed_loop(
         us: Vec::with_capacity(steps),
         converged: 0,
         iterations: 0,
+        step_iterations: Vec::with_capacity(steps),
+        mode_switch: Vec::with_capacity(steps),
         allocations: 0,
         states: Vec::with_capacity(steps),
         modes: Vec::with_capacity(steps),
@@ -378,6 +383,9 @@ fn closed_loop(
         let step = step.map_err(|e| CliError::Run(format!("step failed: {e}")))?;
         run.converged += usize::from(step.status.is_converged());
         run.iterations += step.iterations;
+        run.step_iterations.push(step.iterations as f64);
+        run.mode_switch
+            .push(run.modes.last().is_some_and(|&m| m != ctl.mode()));
         run.modes.push(ctl.mode());
         run.solutions.push((ctl.controls_vec(), step.cost));
         run.us.push(dt);
@@ -478,6 +486,9 @@ pub fn bench_cmd(a: &BenchArgs) -> Result<(), CliError> {
     let (mut gen_conv, mut rti_conv, mut ref_conv, mut pan_conv) = (0, 0, 0, 0);
     let (mut gen_iters, mut allocations, mut steps_counted) = (0usize, 0u64, 0u64);
     let (mut gen_dist, mut rti_dist) = (vec![], vec![]);
+    // The converged loop's steps other than each target's first (cold) step and the steps
+    // right after a mode switch (a new OCP): where the tail of the step times comes from.
+    let (mut gen_us_steady, mut gen_iters_each, mut gen_first_or_switch) = (vec![], vec![], 0);
     let (mut pan_iters, mut pan_diff, mut pan_cost) = (vec![], vec![], vec![]);
     // Same-step pairs for the ratios.
     let (mut paired_gen_ref, mut paired_ref) = (vec![], vec![]);
@@ -516,6 +527,13 @@ pub fn bench_cmd(a: &BenchArgs) -> Result<(), CliError> {
             pan_diff.extend(p.control_diff);
             pan_cost.extend(p.cost_rel);
         }
+        for (k, (&us, &it)) in run.us.iter().zip(&run.step_iterations).enumerate() {
+            gen_iters_each.push(it);
+            if k > 0 && !run.mode_switch[k] {
+                gen_us_steady.push(us);
+            }
+        }
+        gen_first_or_switch += 1 + run.mode_switch.iter().filter(|&&s| s).count();
         gen_us.extend(run.us);
     }
 
@@ -528,6 +546,8 @@ pub fn bench_cmd(a: &BenchArgs) -> Result<(), CliError> {
     };
     let (n_gen, n_rti, n_ref, n_pan) = (gen_us.len(), rti_us.len(), ref_us.len(), pan_us.len());
     let (g50, g99, gmax) = percentiles(&mut gen_us);
+    let (gs50, gs99, gsmax) = percentiles(&mut gen_us_steady);
+    let (gi50, gi99, gimax) = percentiles(&mut gen_iters_each);
     let (t50, t99, tmax) = percentiles(&mut rti_us);
     let (r50, r99, rmax) = percentiles(&mut ref_us);
     let (p50, p99, pmax) = percentiles(&mut pan_us);
@@ -567,8 +587,14 @@ pub fn bench_cmd(a: &BenchArgs) -> Result<(), CliError> {
             "median_us": g50, "p99_us": g99, "max_us": gmax,
             "converged_fraction": frac(gen_conv, n_gen),
             "iterations_per_step": gen_iters as f64 / n_gen.max(1) as f64,
+            "iterations_median_p99_max": [gi50, gi99, gimax],
             "mean_final_distance_m": mean(&gen_dist),
             "steps": n_gen,
+            "steady": {
+                "median_us": gs50, "p99_us": gs99, "max_us": gsmax,
+                "steps": n_gen - gen_first_or_switch,
+                "note": "the same steps without each target's first (cold-start) step and the steps right after a supervisor mode switch",
+            },
         },
         "generated_rti": {
             "median_us": t50, "p99_us": t99, "max_us": tmax,
