@@ -4,7 +4,6 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -12,6 +11,7 @@ use crate::closed_loop::{FeedbackController, RunRecord, RunSummary, run_closed_l
 use crate::periodic::{PeriodicPlant, TailScaling};
 use crate::pid::PidController;
 use crate::plant::{AveragedPlant, Plant, WaterCurrent};
+use crate::progress::Progress;
 use crate::{SimError, ensure_dir, write_json};
 
 /// The eight targets of Sect. 4.1, in the paper's order.
@@ -218,16 +218,7 @@ pub fn paper_sweep(
         .enumerate()
         .map(|(i, (c, t))| (i, c, t))
         .collect();
-    let bar = if config.progress {
-        ProgressBar::with_draw_target(Some(jobs.len() as u64), ProgressDrawTarget::stderr())
-    } else {
-        ProgressBar::hidden()
-    };
-    if let Ok(style) = ProgressStyle::with_template(
-        "{spinner} sweep [{bar:30}] {pos}/{len} runs, {elapsed} ({eta} left) {msg}",
-    ) {
-        bar.set_style(style.progress_chars("=> "));
-    }
+    let bar = Progress::new(config.progress, "runs", "runs", jobs.len());
     let runs: Vec<RunRecord> = jobs
         .par_iter()
         .map(|&(i, factory, target)| {
@@ -245,12 +236,14 @@ pub fn paper_sweep(
             );
             // The factory's name is the one the sweep reports under.
             rec.summary.controller.clone_from(&factory.name);
-            bar.inc(1);
-            bar.set_message(format!("{} → ({}, {})", factory.name, target[0], target[1]));
+            bar.inc(Some(format!(
+                "{} → ({}, {})",
+                factory.name, target[0], target[1]
+            )));
             rec
         })
         .collect();
-    bar.finish_and_clear();
+    bar.finish();
     let names: Vec<String> = controllers.iter().map(|c| c.name.clone()).collect();
     let mut results = PaperResults::from_runs(config.clone(), targets.to_vec(), names, runs);
     results.wall_time_s = started.elapsed().as_secs_f64();

@@ -32,6 +32,7 @@ pub mod open_loop;
 pub mod periodic;
 pub mod pid;
 pub mod plant;
+pub mod progress;
 pub mod report;
 pub mod spec_ocp;
 pub mod sweep;

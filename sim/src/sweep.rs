@@ -35,7 +35,6 @@
 
 use std::path::{Path, PathBuf};
 
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use rand::{Rng, SeedableRng};
@@ -50,6 +49,7 @@ use crate::figures::{DrawResult, Figure, save_figure};
 use crate::fish::{K_FORCE, K_T, K_X, K_Y, M_X};
 use crate::min_time::{InputSeed, MinTimeSettings, min_time};
 use crate::plant::WaterCurrent;
+use crate::progress::Progress;
 
 /// Success: within this distance of the target at the end of the run (m).
 pub const SUCCESS_DISTANCE_M: f64 = 0.05;
@@ -409,25 +409,16 @@ pub fn run_case(factory: &ControllerFactory, spec: &SweepSpec, case: &Case) -> C
 pub fn run_sweep(factory: &ControllerFactory, config: &str, spec: &SweepSpec) -> SweepResults {
     let started = std::time::Instant::now();
     let all = cases(spec);
-    let bar = if spec.progress {
-        ProgressBar::with_draw_target(Some(all.len() as u64), ProgressDrawTarget::stderr())
-    } else {
-        ProgressBar::hidden()
-    };
-    if let Ok(style) = ProgressStyle::with_template(
-        "{spinner} sweep [{bar:30}] {pos}/{len} cases, {elapsed} ({eta} left)",
-    ) {
-        bar.set_style(style.progress_chars("=> "));
-    }
+    let bar = Progress::new(spec.progress, "sweep", "cases", all.len());
     let results: Vec<CaseResult> = all
         .par_iter()
         .map(|c| {
             let r = run_case(factory, spec, c);
-            bar.inc(1);
+            bar.inc(None);
             r
         })
         .collect();
-    bar.finish_and_clear();
+    bar.finish();
     let summary = summarise(&results, started.elapsed().as_secs_f64());
     SweepResults {
         controller: factory.name.clone(),
