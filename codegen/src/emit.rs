@@ -906,6 +906,16 @@ impl<'a> Emitter<'a> {
         };
         let vx_name = |a: usize| format_ident!("{pre}x_{a}");
         let vu_name = |a: usize| format_ident!("{pre}u_{a}");
+        // With inert states, `(H T)_a` and the `axx` rows run over the other states' columns
+        // only (`cols`): an inert column of `ta` is zero in every row with curvature, so the
+        // skipped terms are exact zeros and the inert columns of `axx` stay zero.
+        let cols_name = format_ident!("{pre}_cols");
+        let cols: Vec<TokenStream> = (0..nx).filter(|&j| !inert[j]).map(st).collect();
+        let compact = cols.len() < nx;
+        if compact {
+            ts.extend(quote!(let #cols_name = [#(#cols),*];));
+        }
+        let ncols = usize_tokens(cols.len());
         let mut live: Vec<usize> = Vec::new();
         let mut reads_t = false;
         for a in 0..nx {
@@ -926,11 +936,22 @@ impl<'a> Emitter<'a> {
             });
             let m = if bu.is_empty() { quote!() } else { quote!(mut) };
             if bx.is_empty() {
-                ts.extend(quote!(let #vx = [0.0; NX]; let #m #vu = [0.0; NU];));
+                let w = if compact { quote!(#ncols) } else { quote!(NX) };
+                ts.extend(quote!(let #vx = [0.0; #w]; let #m #vu = [0.0; NU];));
             } else {
                 reads_t = true;
+                let vx_def = if compact {
+                    quote! {
+                        let #vx: [f64; #ncols] = core::array::from_fn(|c| {
+                            let j = #cols_name[c];
+                            #(#tx)+*
+                        });
+                    }
+                } else {
+                    quote!(let #vx: [f64; NX] = core::array::from_fn(|j| #(#tx)+*);)
+                };
                 ts.extend(quote! {
-                    let #vx: [f64; NX] = core::array::from_fn(|j| #(#tx)+*);
+                    #vx_def
                     let #m #vu: [f64; NU] = core::array::from_fn(|j| #(#tu)+*);
                 });
             }
@@ -945,16 +966,27 @@ impl<'a> Emitter<'a> {
             reads_t = true;
             for r in (0..nx).filter(|&r| !inert[r]) {
                 let sr = st(r);
+                let idx = if compact { quote!(c) } else { quote!(j) };
                 let px = live.iter().map(|&a| {
                     let (sa, vx) = (st(a), vx_name(a));
-                    quote!(#ta[#sa][#sr] * #vx[j])
+                    quote!(#ta[#sa][#sr] * #vx[#idx])
                 });
                 let pu = live.iter().map(|&a| {
                     let (sa, vu) = (st(a), vu_name(a));
                     quote!(#ta[#sa][#sr] * #vu[j])
                 });
+                if compact {
+                    ts.extend(quote! {
+                        for (c, &j) in #cols_name.iter().enumerate() {
+                            #axx[#sr][j] = #axx[#sr][j] + #(#px)+*;
+                        }
+                    });
+                } else {
+                    ts.extend(quote! {
+                        #axx[#sr] = core::array::from_fn(|j| #axx[#sr][j] + #(#px)+*);
+                    });
+                }
                 ts.extend(quote! {
-                    #axx[#sr] = core::array::from_fn(|j| #axx[#sr][j] + #(#px)+*);
                     #axu[#sr] = core::array::from_fn(|j| #axu[#sr][j] + #(#pu)+*);
                 });
             }

@@ -276,6 +276,10 @@ fn interval_hessian<
                 for i in 0..NX {
                     xs[i] = xc[i] + c * k[i];
                     for l in 0..NX {
+                        // Inert columns keep the `e_l` copied from `sa` at `s == 0`.
+                        if M::INERT_STATES[l] {
+                            continue;
+                        }
                         ta[i][l] = sa[i][l] + c * da[i][l];
                     }
                     for l in 0..NU {
