@@ -120,6 +120,11 @@ fn interval_adjoint<
                 let m = mu[i];
                 if m != 0.0 {
                     for l in 0..NX {
+                        // No derivative depends on an inert state: its column of `jx` is
+                        // zero and its `zbar` stays +0.
+                        if M::INERT_STATES[l] {
+                            continue;
+                        }
                         zbar[l] += jx[s][i][l] * m;
                     }
                 }
@@ -267,16 +272,15 @@ fn interval_hessian<
         let mut acc_a = [[0.0; NX]; NX];
         let mut acc_b = [[0.0; NU]; NX];
         for s in 0..4 {
-            if s == 0 {
-                xs = xc;
-                ta = sa;
-                tb = sb;
+            // The first stage is at the substep's start, with its sensitivities as tangent.
+            let (zx, za, zb) = if s == 0 {
+                (&xc, &sa, &sb)
             } else {
                 let c = C[s] * h;
                 for i in 0..NX {
                     xs[i] = xc[i] + c * k[i];
                     for l in 0..NX {
-                        // Inert columns keep the `e_l` copied from `sa` at `s == 0`.
+                        // Inert columns stay the `e_l` of the initial copy of `sa`.
                         if M::INERT_STATES[l] {
                             continue;
                         }
@@ -286,19 +290,20 @@ fn interval_hessian<
                         tb[i][l] = sb[i][l] + c * db[i][l];
                     }
                 }
-            }
+                (&xs, &ta, &tb)
+            };
             model.dynamics_hessian_congruence(
-                &xs,
+                zx,
                 u,
                 p,
                 &adj.mu[j][s],
-                &ta,
-                &tb,
+                za,
+                zb,
                 &mut axx,
                 &mut axu,
                 &mut auu,
             );
-            model.dynamics_tangent(&xs, u, p, &mut k, &ta, &tb, &mut da, &mut db);
+            model.dynamics_tangent(zx, u, p, &mut k, za, zb, &mut da, &mut db);
             // Inert columns of `ta` stay `e_j`: the tangent kernel may leave their `da` as
             // zero without reading them, which is what the recursion gives.
             let wt = W[s];
