@@ -562,6 +562,66 @@ impl<'a> Emitter<'a> {
         let dj = &self.low.dynamics_jacobian;
         let body = self.body(dj);
         let mut ts = body.stmts;
+        let (products, reads_t, any_inert, nnz) = self.tangent_products(body.roots);
+        ts.extend(products);
+        let nx = s.states.len();
+        let inert = self.inert_states();
+        let (da, db) = (self.a("da"), self.a("db"));
+        let r = body.reads;
+        let (xa, ua, pa) = (
+            self.arg_used("x", r.x),
+            self.arg_used("u", r.u),
+            self.arg_used("p", r.p),
+        );
+        let xdot = &self.out_arg(dj, "xdot", |t| matches!(t, Target::Xdot(_)));
+        let (ta, tb) = (self.arg_used("ta", reads_t), self.arg_used("tb", reads_t));
+        let d = doc(&format!(
+            "`f` and its forward-mode tangents `{da} = ∂f/∂x · {ta}` and \
+             `{db} = ∂f/∂x · {tb} + ∂f/∂u` (the RK4 stage sensitivities), from the same tape \
+             as [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian): \
+             each row sums only over the {nnz} structural non-zeros of `∂f/∂x` (of {}), \
+             as straight-line code.{}",
+            nx * nx,
+            if any_inert {
+                let names: Vec<String> = (0..nx)
+                    .filter(|&j| inert[j])
+                    .map(|j| format!("`{}`", s.states[j].name))
+                    .collect();
+                format!(
+                    " The columns of `{da}` along the inert states {} (no derivative depends \
+                     on them) are zero and not computed.",
+                    names.join(", ")
+                )
+            } else {
+                String::new()
+            }
+        ));
+        quote! {
+            #d
+            fn dynamics_tangent(
+                &self,
+                #xa: &[f64; NX],
+                #ua: &[f64; NU],
+                #pa: &[f64; NP],
+                #xdot: &mut [f64; NX],
+                #ta: &[[f64; NX]; NX],
+                #tb: &[[f64; NU]; NX],
+                #da: &mut [[f64; NX]; NX],
+                #db: &mut [[f64; NU]; NX],
+            ) {
+                #ts
+            }
+        }
+    }
+
+    /// The statements of [`Emitter::dynamics_tangent_fn`] after the Jacobian kernel's tape
+    /// (`exprs`: its roots' expressions): the entries bound to locals, `xdot` written, the
+    /// products. Also returns whether `ta`/`tb` are read, whether inert columns are
+    /// skipped, and the structural non-zeros of `∂f/∂x`.
+    fn tangent_products(&self, exprs: Vec<TokenStream>) -> (TokenStream, bool, bool, usize) {
+        let s = self.spec;
+        let dj = &self.low.dynamics_jacobian;
+        let mut ts = TokenStream::new();
         let (nx, nu) = (s.states.len(), s.inputs.len());
         // Local names of the Jacobian entries: `jx_i_m`, `ju_i_l` (state/input indices),
         // with a prefix no spec name starts with.
@@ -573,7 +633,7 @@ impl<'a> Emitter<'a> {
         };
         let mut fx: Vec<Vec<(usize, Ident)>> = vec![Vec::new(); nx];
         let mut fu: Vec<Vec<(usize, Ident)>> = vec![Vec::new(); nx];
-        for ((t, _), e) in dj.roots.iter().zip(body.roots) {
+        for ((t, _), e) in dj.roots.iter().zip(exprs) {
             match *t {
                 Target::Jx(i, m) => {
                     let name = format_ident!("{px}{i}_{m}");
@@ -632,57 +692,9 @@ impl<'a> Emitter<'a> {
                 ts.extend(quote!(#db[#si][#sl] += #c;));
             }
         }
-        let r = body.reads;
-        let (xa, ua, pa) = (
-            self.arg_used("x", r.x),
-            self.arg_used("u", r.u),
-            self.arg_used("p", r.p),
-        );
-        let xdot = &self.out_arg(dj, "xdot", |t| matches!(t, Target::Xdot(_)));
-        let (ta, tb) = if reads_t {
-            (ta.clone(), tb.clone())
-        } else {
-            (format_ident!("_{ta}"), format_ident!("_{tb}"))
-        };
-        let nnz: usize = fx.iter().map(Vec::len).sum();
-        let d = doc(&format!(
-            "`f` and its forward-mode tangents `{da} = ∂f/∂x · {ta}` and \
-             `{db} = ∂f/∂x · {tb} + ∂f/∂u` (the RK4 stage sensitivities), from the same tape \
-             as [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian): \
-             each row sums only over the {nnz} structural non-zeros of `∂f/∂x` (of {}), \
-             as straight-line code.{}",
-            nx * nx,
-            if any_inert {
-                let names: Vec<String> = (0..nx)
-                    .filter(|&j| inert[j])
-                    .map(|j| format!("`{}`", s.states[j].name))
-                    .collect();
-                format!(
-                    " The columns of `{da}` along the inert states {} (no derivative depends \
-                     on them) are zero and not computed.",
-                    names.join(", ")
-                )
-            } else {
-                String::new()
-            }
-        ));
         let _ = nu;
-        quote! {
-            #d
-            fn dynamics_tangent(
-                &self,
-                #xa: &[f64; NX],
-                #ua: &[f64; NU],
-                #pa: &[f64; NP],
-                #xdot: &mut [f64; NX],
-                #ta: &[[f64; NX]; NX],
-                #tb: &[[f64; NU]; NX],
-                #da: &mut [[f64; NX]; NX],
-                #db: &mut [[f64; NU]; NX],
-            ) {
-                #ts
-            }
-        }
+        let nnz: usize = fx.iter().map(Vec::len).sum();
+        (ts, reads_t, any_inert, nnz)
     }
 
     /// A second-derivative kernel contracted with a runtime multiplier `mu`:
@@ -692,15 +704,30 @@ impl<'a> Emitter<'a> {
     /// Returns the statements and whether the body reads `x`, `u`, `p`, `mu`, and writes
     /// `hxx`, `hxu`, `huu`.
     fn hessian_body(&self, kernel: &Kernel, mult: &str) -> (TokenStream, Reads, [bool; 4]) {
-        let s = self.spec;
-        let nx = s.states.len();
         let body = self.body(kernel);
         let mut ts = body.stmts;
+        let (entries, writes) = self.hessian_entries(kernel, body.roots, mult);
+        ts.extend(entries);
+        (ts, body.reads, writes)
+    }
+
+    /// The second half of [`Emitter::hessian_body`]: the kernel's roots (their expressions
+    /// `exprs`, from a tape emitted before) bound to locals and contracted with the
+    /// multipliers into the entries.
+    fn hessian_entries(
+        &self,
+        kernel: &Kernel,
+        exprs: Vec<TokenStream>,
+        mult: &str,
+    ) -> (TokenStream, [bool; 4]) {
+        let s = self.spec;
+        let nx = s.states.len();
+        let mut ts = TokenStream::new();
         let taken = |pre: &str| self.name_taken(pre);
         let pre = if taken("d2_") { "second_" } else { "d2_" };
         // (a, b) -> [(multiplier row, local)]
         let mut entries: BTreeMap<(usize, usize), Vec<(usize, Ident)>> = BTreeMap::new();
-        for ((t, _), e) in kernel.roots.iter().zip(body.roots) {
+        for ((t, _), e) in kernel.roots.iter().zip(exprs) {
             let (i, a, b) = match *t {
                 Target::Fzz(i, a, b) | Target::Yxx(i, a, b) | Target::Hxx(i, a, b) => (i, a, b),
                 _ => unreachable!("hessian kernels hold second derivatives only"),
@@ -753,7 +780,7 @@ impl<'a> Emitter<'a> {
                 }
             }
         }
-        (ts, body.reads, writes)
+        (ts, writes)
     }
 
     /// `dynamics_hessian`, `outputs_hessian` and `constraints_hessian`: the contracted second
@@ -804,6 +831,7 @@ impl<'a> Emitter<'a> {
             }
         };
         let congruence = self.congruence_fn();
+        let fused = self.tangent_congruence_fn();
         let xp = |kernel: &Kernel, method: &str, mult: &str, rows: &str, what: &str| {
             let (b, r, w) = self.hessian_body(kernel, mult);
             let (xa, pa) = (self.arg_used("x", r.x), self.arg_used("p", r.p));
@@ -844,7 +872,10 @@ impl<'a> Emitter<'a> {
         // Left out, the trait's defaults take central differences of the Jacobian kernels (and
         // the congruence the generic zero-testing product of the dynamics Hessian).
         let keep = |on: bool, ts: TokenStream| if on { ts } else { TokenStream::new() };
-        let dynamics = keep(self.options.dynamics_hessian, quote!(#dynamics #congruence));
+        let dynamics = keep(
+            self.options.dynamics_hessian,
+            quote!(#dynamics #congruence #fused),
+        );
         let rows = keep(self.options.row_hessians, quote!(#outputs #constraints));
         quote!(#dynamics #rows)
     }
@@ -858,9 +889,138 @@ impl<'a> Emitter<'a> {
     /// with curvature). The runtime's default does the same with a zero test per entry.
     fn congruence_fn(&self) -> TokenStream {
         let s = self.spec;
+        let (body, r, w) = self.hessian_body(&self.low.dynamics_hessian, "state");
+        let (ts, live, reads_t, writes) = self.congruence_products(body, w);
+        let (xa, ua, pa) = (
+            self.arg_used("x", r.x),
+            self.arg_used("u", r.u),
+            self.arg_used("p", r.p),
+        );
+        let mu = self.arg_used("mu", w[0]);
+        let (ta, tb) = (self.arg_used("ta", reads_t), self.arg_used("tb", reads_t));
+        let (axx, axu, auu) = (
+            self.arg_used("axx", writes),
+            self.arg_used("axu", writes),
+            self.arg_used("auu", writes),
+        );
+        let rows: Vec<String> = live
+            .iter()
+            .map(|&a| format!("`{}`", s.states[a].name))
+            .collect();
+        let d = doc(&format!(
+            "`{axx_n} += Tᵀ ∇²(muᵀ f) T` and its `{axu_n}`, `{auu_n}` blocks for the stage tangent \
+             `T = [[ta, tb], [0, I]]` (the exact Hessian's kernel per RK4 stage): the second \
+             derivatives of \
+             [`Model::dynamics_hessian`](tsov_runtime::model::Model::dynamics_hessian) as \
+             locals, `(H T)_a` only for the {} state rows with curvature ({}), as straight-line \
+             code.",
+            live.len(),
+            if rows.is_empty() {
+                "none".to_string()
+            } else {
+                rows.join(", ")
+            },
+            axx_n = self.a("axx"),
+            axu_n = self.a("axu"),
+            auu_n = self.a("auu"),
+        ));
+        quote! {
+            #d
+            #[allow(clippy::too_many_arguments)]
+            fn dynamics_hessian_congruence(
+                &self,
+                #xa: &[f64; NX],
+                #ua: &[f64; NU],
+                #pa: &[f64; NP],
+                #mu: &[f64; NX],
+                #ta: &[[f64; NX]; NX],
+                #tb: &[[f64; NU]; NX],
+                #axx: &mut [[f64; NX]; NX],
+                #axu: &mut [[f64; NU]; NX],
+                #auu: &mut [[f64; NU]; NU],
+            ) {
+                #ts
+            }
+        }
+    }
+
+    /// `dynamics_tangent_congruence`: [`Emitter::congruence_fn`] and
+    /// [`Emitter::dynamics_tangent_fn`] at one stage point over one tape, the union of the
+    /// Hessian's and the Jacobian's (their common subexpressions, e.g. a `sincos` of the
+    /// heading, evaluated once). Every root is the same expression as in the two kernels, so
+    /// the results are theirs bit for bit.
+    fn tangent_congruence_fn(&self) -> TokenStream {
+        let (dh, dj) = (&self.low.dynamics_hessian, &self.low.dynamics_jacobian);
+        let union = Kernel {
+            roots: dh.roots.iter().chain(&dj.roots).copied().collect(),
+        };
+        let body = self.body(&union);
+        let mut exprs = body.roots;
+        let jac_exprs = exprs.split_off(dh.roots.len());
+        let mut tape = body.stmts;
+        let (entries, w) = self.hessian_entries(dh, exprs, "state");
+        tape.extend(entries);
+        let (mut ts, _, reads_tc, writes) = self.congruence_products(tape, w);
+        let (products, reads_tt, _, _) = self.tangent_products(jac_exprs);
+        ts.extend(products);
+        let r = body.reads;
+        let (xa, ua, pa) = (
+            self.arg_used("x", r.x),
+            self.arg_used("u", r.u),
+            self.arg_used("p", r.p),
+        );
+        let mu = self.arg_used("mu", w[0]);
+        let reads_t = reads_tc || reads_tt;
+        let (ta, tb) = (self.arg_used("ta", reads_t), self.arg_used("tb", reads_t));
+        let xdot = &self.out_arg(dj, "xdot", |t| matches!(t, Target::Xdot(_)));
+        let (da, db) = (self.a("da"), self.a("db"));
+        let (axx, axu, auu) = (
+            self.arg_used("axx", writes),
+            self.arg_used("axu", writes),
+            self.arg_used("auu", writes),
+        );
+        let d = doc(
+            "[`Model::dynamics_hessian_congruence`](tsov_runtime::model::Model::dynamics_hessian_congruence) \
+             and [`Model::dynamics_tangent`](tsov_runtime::model::Model::dynamics_tangent) at \
+             one stage point, from one tape (the union of the second and first derivatives' \
+             tapes, their common subexpressions evaluated once): the same statements as the \
+             two kernels, so the same values.",
+        );
+        quote! {
+            #d
+            #[allow(clippy::too_many_arguments)]
+            fn dynamics_tangent_congruence(
+                &self,
+                #xa: &[f64; NX],
+                #ua: &[f64; NU],
+                #pa: &[f64; NP],
+                #mu: &[f64; NX],
+                #ta: &[[f64; NX]; NX],
+                #tb: &[[f64; NU]; NX],
+                #xdot: &mut [f64; NX],
+                #da: &mut [[f64; NX]; NX],
+                #db: &mut [[f64; NU]; NX],
+                #axx: &mut [[f64; NX]; NX],
+                #axu: &mut [[f64; NU]; NX],
+                #auu: &mut [[f64; NU]; NU],
+            ) {
+                #ts
+            }
+        }
+    }
+
+    /// The statements of [`Emitter::congruence_fn`] after a tape `body` that binds the
+    /// dynamics Hessian's entries (as [`Emitter::hessian_body`] does, which wrote `w`): the
+    /// entry arrays, the body, then the products. Also returns the state rows with
+    /// curvature, whether `ta`/`tb` are read and whether the accumulators are written.
+    fn congruence_products(
+        &self,
+        body: TokenStream,
+        w: [bool; 4],
+    ) -> (TokenStream, Vec<usize>, bool, bool) {
+        let s = self.spec;
         let (nx, nu) = (s.states.len(), s.inputs.len());
         let dh = &self.low.dynamics_hessian;
-        let (body, r, w) = self.hessian_body(dh, "state");
         // Structural non-zeros of H in z = (x, u), upper triangle.
         let mut nz: BTreeSet<(usize, usize)> = BTreeSet::new();
         for (t, _) in &dh.roots {
@@ -1019,57 +1179,7 @@ impl<'a> Emitter<'a> {
             }
         }
         let writes = !live.is_empty() || input_rows;
-        let (xa, ua, pa) = (
-            self.arg_used("x", r.x),
-            self.arg_used("u", r.u),
-            self.arg_used("p", r.p),
-        );
-        let mu = self.arg_used("mu", w[0]);
-        let (ta, tb) = (self.arg_used("ta", reads_t), self.arg_used("tb", reads_t));
-        let (axx, axu, auu) = (
-            self.arg_used("axx", writes),
-            self.arg_used("axu", writes),
-            self.arg_used("auu", writes),
-        );
-        let rows: Vec<String> = live
-            .iter()
-            .map(|&a| format!("`{}`", s.states[a].name))
-            .collect();
-        let d = doc(&format!(
-            "`{axx_n} += Tᵀ ∇²(muᵀ f) T` and its `{axu_n}`, `{auu_n}` blocks for the stage tangent \
-             `T = [[ta, tb], [0, I]]` (the exact Hessian's kernel per RK4 stage): the second \
-             derivatives of \
-             [`Model::dynamics_hessian`](tsov_runtime::model::Model::dynamics_hessian) as \
-             locals, `(H T)_a` only for the {} state rows with curvature ({}), as straight-line \
-             code.",
-            live.len(),
-            if rows.is_empty() {
-                "none".to_string()
-            } else {
-                rows.join(", ")
-            },
-            axx_n = self.a("axx"),
-            axu_n = self.a("axu"),
-            auu_n = self.a("auu"),
-        ));
-        quote! {
-            #d
-            #[allow(clippy::too_many_arguments)]
-            fn dynamics_hessian_congruence(
-                &self,
-                #xa: &[f64; NX],
-                #ua: &[f64; NU],
-                #pa: &[f64; NP],
-                #mu: &[f64; NX],
-                #ta: &[[f64; NX]; NX],
-                #tb: &[[f64; NU]; NX],
-                #axx: &mut [[f64; NX]; NX],
-                #axu: &mut [[f64; NU]; NX],
-                #auu: &mut [[f64; NU]; NU],
-            ) {
-                #ts
-            }
-        }
+        (ts, live, reads_t, writes)
     }
 
     /// `rk4_sensitivities`: one fused kernel for `n` RK4 substeps with their forward

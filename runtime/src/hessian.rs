@@ -292,18 +292,38 @@ fn interval_hessian<
                 }
                 (&xs, &ta, &tb)
             };
-            model.dynamics_hessian_congruence(
+            // One kernel for both (a shared tape); the firmware (`compact-solver`) calls the
+            // two it has anyway, so that the fused one costs it no flash.
+            #[cfg(not(feature = "compact-solver"))]
+            model.dynamics_tangent_congruence(
                 zx,
                 u,
                 p,
                 &adj.mu[j][s],
                 za,
                 zb,
+                &mut k,
+                &mut da,
+                &mut db,
                 &mut axx,
                 &mut axu,
                 &mut auu,
             );
-            model.dynamics_tangent(zx, u, p, &mut k, za, zb, &mut da, &mut db);
+            #[cfg(feature = "compact-solver")]
+            {
+                model.dynamics_hessian_congruence(
+                    zx,
+                    u,
+                    p,
+                    &adj.mu[j][s],
+                    za,
+                    zb,
+                    &mut axx,
+                    &mut axu,
+                    &mut auu,
+                );
+                model.dynamics_tangent(zx, u, p, &mut k, za, zb, &mut da, &mut db);
+            }
             // Inert columns of `ta` stay `e_j`: the tangent kernel may leave their `da` as
             // zero without reading them, which is what the recursion gives.
             let wt = W[s];

@@ -358,6 +358,31 @@ pub trait Model<const NX: usize, const NU: usize, const NP: usize, const NY: usi
         );
     }
 
+    /// [`Model::dynamics_hessian_congruence`] and [`Model::dynamics_tangent`] at one stage
+    /// point (`xdot`, `da`, `db` as the latter writes them): the exact Hessian's forward sweep
+    /// needs both at every stage. Generated models evaluate the two kernels' expressions from
+    /// one tape, so what they have in common (the trigonometry of a heading, say) is computed
+    /// once, with the same values as the two kernels; the default calls them in turn.
+    #[allow(clippy::too_many_arguments)]
+    fn dynamics_tangent_congruence(
+        &self,
+        x: &[f64; NX],
+        u: &[f64; NU],
+        p: &[f64; NP],
+        mu: &[f64; NX],
+        ta: &[[f64; NX]; NX],
+        tb: &[[f64; NU]; NX],
+        xdot: &mut [f64; NX],
+        da: &mut [[f64; NX]; NX],
+        db: &mut [[f64; NU]; NX],
+        axx: &mut [[f64; NX]; NX],
+        axu: &mut [[f64; NU]; NX],
+        auu: &mut [[f64; NU]; NU],
+    ) {
+        self.dynamics_hessian_congruence(x, u, p, mu, ta, tb, axx, axu, auu);
+        self.dynamics_tangent(x, u, p, xdot, ta, tb, da, db);
+    }
+
     /// `hxx = Σ_i mu_i ∂²y_i/∂x²` (symmetric, both triangles; structural non-zeros only), the
     /// output curvature of the exact Hessian (`mu_i = 2 weight_i y_i`). The default is central
     /// differences of [`Model::outputs_jacobian`] (as [`Model::dynamics_hessian`]'s).
