@@ -1560,7 +1560,9 @@ pub mod robotic_fish {
             hxx[state::V][state::OMEGA] = mu[state::U] * d2_3_4_5;
             hxx[state::OMEGA][state::V] = hxx[state::V][state::OMEGA];
             hxx[state::OMEGA][state::OMEGA] = mu[state::OMEGA] * d2_5_5_5;
-            let htx_2: [f64; NX] = core::array::from_fn(|j| {
+            let ht_cols = [state::PSI, state::U, state::V, state::OMEGA];
+            let htx_2: [f64; 4] = core::array::from_fn(|c| {
+                let j = ht_cols[c];
                 hxx[state::PSI][state::PSI] * ta[state::PSI][j]
                     + hxx[state::PSI][state::U] * ta[state::U][j]
                     + hxx[state::PSI][state::V] * ta[state::V][j]
@@ -1570,7 +1572,8 @@ pub mod robotic_fish {
                     + hxx[state::PSI][state::U] * tb[state::U][j]
                     + hxx[state::PSI][state::V] * tb[state::V][j]
             });
-            let htx_3: [f64; NX] = core::array::from_fn(|j| {
+            let htx_3: [f64; 4] = core::array::from_fn(|c| {
+                let j = ht_cols[c];
                 hxx[state::U][state::PSI] * ta[state::PSI][j]
                     + hxx[state::U][state::U] * ta[state::U][j]
                     + hxx[state::U][state::OMEGA] * ta[state::OMEGA][j]
@@ -1580,7 +1583,8 @@ pub mod robotic_fish {
                     + hxx[state::U][state::U] * tb[state::U][j]
                     + hxx[state::U][state::OMEGA] * tb[state::OMEGA][j]
             });
-            let htx_4: [f64; NX] = core::array::from_fn(|j| {
+            let htx_4: [f64; 4] = core::array::from_fn(|c| {
+                let j = ht_cols[c];
                 hxx[state::V][state::PSI] * ta[state::PSI][j]
                     + hxx[state::V][state::V] * ta[state::V][j]
                     + hxx[state::V][state::OMEGA] * ta[state::OMEGA][j]
@@ -1590,7 +1594,8 @@ pub mod robotic_fish {
                     + hxx[state::V][state::V] * tb[state::V][j]
                     + hxx[state::V][state::OMEGA] * tb[state::OMEGA][j]
             });
-            let htx_5: [f64; NX] = core::array::from_fn(|j| {
+            let htx_5: [f64; 4] = core::array::from_fn(|c| {
+                let j = ht_cols[c];
                 hxx[state::OMEGA][state::U] * ta[state::U][j]
                     + hxx[state::OMEGA][state::V] * ta[state::V][j]
                     + hxx[state::OMEGA][state::OMEGA] * ta[state::OMEGA][j]
@@ -1600,48 +1605,50 @@ pub mod robotic_fish {
                     + hxx[state::OMEGA][state::V] * tb[state::V][j]
                     + hxx[state::OMEGA][state::OMEGA] * tb[state::OMEGA][j]
             });
-            axx[state::PSI] = core::array::from_fn(|j| {
-                axx[state::PSI][j] + ta[state::PSI][state::PSI] * htx_2[j]
-                    + ta[state::U][state::PSI] * htx_3[j]
-                    + ta[state::V][state::PSI] * htx_4[j]
-                    + ta[state::OMEGA][state::PSI] * htx_5[j]
-            });
+            for (c, &j) in ht_cols.iter().enumerate() {
+                axx[state::PSI][j] = axx[state::PSI][j]
+                    + ta[state::PSI][state::PSI] * htx_2[c]
+                    + ta[state::U][state::PSI] * htx_3[c]
+                    + ta[state::V][state::PSI] * htx_4[c]
+                    + ta[state::OMEGA][state::PSI] * htx_5[c];
+            }
             axu[state::PSI] = core::array::from_fn(|j| {
                 axu[state::PSI][j] + ta[state::PSI][state::PSI] * htu_2[j]
                     + ta[state::U][state::PSI] * htu_3[j]
                     + ta[state::V][state::PSI] * htu_4[j]
                     + ta[state::OMEGA][state::PSI] * htu_5[j]
             });
-            axx[state::U] = core::array::from_fn(|j| {
-                axx[state::U][j] + ta[state::PSI][state::U] * htx_2[j]
-                    + ta[state::U][state::U] * htx_3[j]
-                    + ta[state::V][state::U] * htx_4[j]
-                    + ta[state::OMEGA][state::U] * htx_5[j]
-            });
+            for (c, &j) in ht_cols.iter().enumerate() {
+                axx[state::U][j] = axx[state::U][j] + ta[state::PSI][state::U] * htx_2[c]
+                    + ta[state::U][state::U] * htx_3[c]
+                    + ta[state::V][state::U] * htx_4[c]
+                    + ta[state::OMEGA][state::U] * htx_5[c];
+            }
             axu[state::U] = core::array::from_fn(|j| {
                 axu[state::U][j] + ta[state::PSI][state::U] * htu_2[j]
                     + ta[state::U][state::U] * htu_3[j]
                     + ta[state::V][state::U] * htu_4[j]
                     + ta[state::OMEGA][state::U] * htu_5[j]
             });
-            axx[state::V] = core::array::from_fn(|j| {
-                axx[state::V][j] + ta[state::PSI][state::V] * htx_2[j]
-                    + ta[state::U][state::V] * htx_3[j]
-                    + ta[state::V][state::V] * htx_4[j]
-                    + ta[state::OMEGA][state::V] * htx_5[j]
-            });
+            for (c, &j) in ht_cols.iter().enumerate() {
+                axx[state::V][j] = axx[state::V][j] + ta[state::PSI][state::V] * htx_2[c]
+                    + ta[state::U][state::V] * htx_3[c]
+                    + ta[state::V][state::V] * htx_4[c]
+                    + ta[state::OMEGA][state::V] * htx_5[c];
+            }
             axu[state::V] = core::array::from_fn(|j| {
                 axu[state::V][j] + ta[state::PSI][state::V] * htu_2[j]
                     + ta[state::U][state::V] * htu_3[j]
                     + ta[state::V][state::V] * htu_4[j]
                     + ta[state::OMEGA][state::V] * htu_5[j]
             });
-            axx[state::OMEGA] = core::array::from_fn(|j| {
-                axx[state::OMEGA][j] + ta[state::PSI][state::OMEGA] * htx_2[j]
-                    + ta[state::U][state::OMEGA] * htx_3[j]
-                    + ta[state::V][state::OMEGA] * htx_4[j]
-                    + ta[state::OMEGA][state::OMEGA] * htx_5[j]
-            });
+            for (c, &j) in ht_cols.iter().enumerate() {
+                axx[state::OMEGA][j] = axx[state::OMEGA][j]
+                    + ta[state::PSI][state::OMEGA] * htx_2[c]
+                    + ta[state::U][state::OMEGA] * htx_3[c]
+                    + ta[state::V][state::OMEGA] * htx_4[c]
+                    + ta[state::OMEGA][state::OMEGA] * htx_5[c];
+            }
             axu[state::OMEGA] = core::array::from_fn(|j| {
                 axu[state::OMEGA][j] + ta[state::PSI][state::OMEGA] * htu_2[j]
                     + ta[state::U][state::OMEGA] * htu_3[j]
@@ -1660,6 +1667,265 @@ pub mod robotic_fish {
                     + tb[state::V][input::U2] * htu_4[j]
                     + tb[state::OMEGA][input::U2] * htu_5[j]
             });
+        }
+        /// [`Model::dynamics_hessian_congruence`](tsov_runtime::model::Model::dynamics_hessian_congruence) and [`Model::dynamics_tangent`](tsov_runtime::model::Model::dynamics_tangent) at one stage point, from one tape (the union of the second and first derivatives' tapes, their common subexpressions evaluated once): the same statements as the two kernels, so the same values.
+        #[allow(clippy::too_many_arguments)]
+        fn dynamics_tangent_congruence(
+            &self,
+            x: &[f64; NX],
+            input: &[f64; NU],
+            _p: &[f64; NP],
+            mu: &[f64; NX],
+            ta: &[[f64; NX]; NX],
+            tb: &[[f64; NU]; NX],
+            xdot: &mut [f64; NX],
+            da: &mut [[f64; NX]; NX],
+            db: &mut [[f64; NU]; NX],
+            axx: &mut [[f64; NX]; NX],
+            axu: &mut [[f64; NU]; NX],
+            auu: &mut [[f64; NU]; NU],
+        ) {
+            let mut hxx = [[0.0; NX]; NX];
+            let [u1, u2] = *input;
+            let [_, _, psi, u, v, omega] = *x;
+            let (t0, t1) = tsov_runtime::math::sincos(psi);
+            let t2 = t1 * u;
+            let t3 = t0 * v;
+            let t4 = t2 - t3;
+            let t5 = t0 * u;
+            let t6 = t1 * v;
+            let t7 = K_X / M_X;
+            let t8 = t7 * libm::fabs(u);
+            let t9 = K_FORCE * K_T;
+            let t10 = t9 / (2.0 * M_X);
+            let t11 = K_Y / M_Y;
+            let t12 = t11 * libm::fabs(v);
+            let t13 = t9 / (2.0 * M_Y);
+            let t14 = K_TAU / LAMBDA_Z;
+            let t15 = t14 * libm::fabs(omega);
+            let t16 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
+            let t17 = -t0;
+            let t18 = -t5 - t6;
+            let t19 = t7 * (if u > 0.0 { 1.0 } else if u < 0.0 { -1.0 } else { 0.0 });
+            let t20 = t11 * (if v > 0.0 { 1.0 } else if v < 0.0 { -1.0 } else { 0.0 });
+            let t21 = t14
+                * (if omega > 0.0 { 1.0 } else if omega < 0.0 { -1.0 } else { 0.0 });
+            let d2_0_2_2 = t3 - t2;
+            let d2_0_2_3 = t17;
+            let d2_0_2_4 = -t1;
+            let d2_1_2_2 = t18;
+            let d2_1_2_3 = t1;
+            let d2_1_2_4 = t17;
+            let d2_3_3_3 = -(t19 + t19);
+            let d2_3_4_5 = 1.0;
+            let d2_4_3_5 = -1.0;
+            let d2_4_4_4 = -(t20 + t20);
+            let d2_5_5_5 = -(t21 + t21);
+            hxx[state::PSI][state::PSI] = mu[state::X] * d2_0_2_2
+                + mu[state::Y] * d2_1_2_2;
+            hxx[state::PSI][state::U] = mu[state::X] * d2_0_2_3
+                + mu[state::Y] * d2_1_2_3;
+            hxx[state::U][state::PSI] = hxx[state::PSI][state::U];
+            hxx[state::PSI][state::V] = mu[state::X] * d2_0_2_4
+                + mu[state::Y] * d2_1_2_4;
+            hxx[state::V][state::PSI] = hxx[state::PSI][state::V];
+            hxx[state::U][state::U] = mu[state::U] * d2_3_3_3;
+            hxx[state::U][state::OMEGA] = mu[state::V] * d2_4_3_5;
+            hxx[state::OMEGA][state::U] = hxx[state::U][state::OMEGA];
+            hxx[state::V][state::V] = mu[state::V] * d2_4_4_4;
+            hxx[state::V][state::OMEGA] = mu[state::U] * d2_3_4_5;
+            hxx[state::OMEGA][state::V] = hxx[state::V][state::OMEGA];
+            hxx[state::OMEGA][state::OMEGA] = mu[state::OMEGA] * d2_5_5_5;
+            let ht_cols = [state::PSI, state::U, state::V, state::OMEGA];
+            let htx_2: [f64; 4] = core::array::from_fn(|c| {
+                let j = ht_cols[c];
+                hxx[state::PSI][state::PSI] * ta[state::PSI][j]
+                    + hxx[state::PSI][state::U] * ta[state::U][j]
+                    + hxx[state::PSI][state::V] * ta[state::V][j]
+            });
+            let htu_2: [f64; NU] = core::array::from_fn(|j| {
+                hxx[state::PSI][state::PSI] * tb[state::PSI][j]
+                    + hxx[state::PSI][state::U] * tb[state::U][j]
+                    + hxx[state::PSI][state::V] * tb[state::V][j]
+            });
+            let htx_3: [f64; 4] = core::array::from_fn(|c| {
+                let j = ht_cols[c];
+                hxx[state::U][state::PSI] * ta[state::PSI][j]
+                    + hxx[state::U][state::U] * ta[state::U][j]
+                    + hxx[state::U][state::OMEGA] * ta[state::OMEGA][j]
+            });
+            let htu_3: [f64; NU] = core::array::from_fn(|j| {
+                hxx[state::U][state::PSI] * tb[state::PSI][j]
+                    + hxx[state::U][state::U] * tb[state::U][j]
+                    + hxx[state::U][state::OMEGA] * tb[state::OMEGA][j]
+            });
+            let htx_4: [f64; 4] = core::array::from_fn(|c| {
+                let j = ht_cols[c];
+                hxx[state::V][state::PSI] * ta[state::PSI][j]
+                    + hxx[state::V][state::V] * ta[state::V][j]
+                    + hxx[state::V][state::OMEGA] * ta[state::OMEGA][j]
+            });
+            let htu_4: [f64; NU] = core::array::from_fn(|j| {
+                hxx[state::V][state::PSI] * tb[state::PSI][j]
+                    + hxx[state::V][state::V] * tb[state::V][j]
+                    + hxx[state::V][state::OMEGA] * tb[state::OMEGA][j]
+            });
+            let htx_5: [f64; 4] = core::array::from_fn(|c| {
+                let j = ht_cols[c];
+                hxx[state::OMEGA][state::U] * ta[state::U][j]
+                    + hxx[state::OMEGA][state::V] * ta[state::V][j]
+                    + hxx[state::OMEGA][state::OMEGA] * ta[state::OMEGA][j]
+            });
+            let htu_5: [f64; NU] = core::array::from_fn(|j| {
+                hxx[state::OMEGA][state::U] * tb[state::U][j]
+                    + hxx[state::OMEGA][state::V] * tb[state::V][j]
+                    + hxx[state::OMEGA][state::OMEGA] * tb[state::OMEGA][j]
+            });
+            for (c, &j) in ht_cols.iter().enumerate() {
+                axx[state::PSI][j] = axx[state::PSI][j]
+                    + ta[state::PSI][state::PSI] * htx_2[c]
+                    + ta[state::U][state::PSI] * htx_3[c]
+                    + ta[state::V][state::PSI] * htx_4[c]
+                    + ta[state::OMEGA][state::PSI] * htx_5[c];
+            }
+            axu[state::PSI] = core::array::from_fn(|j| {
+                axu[state::PSI][j] + ta[state::PSI][state::PSI] * htu_2[j]
+                    + ta[state::U][state::PSI] * htu_3[j]
+                    + ta[state::V][state::PSI] * htu_4[j]
+                    + ta[state::OMEGA][state::PSI] * htu_5[j]
+            });
+            for (c, &j) in ht_cols.iter().enumerate() {
+                axx[state::U][j] = axx[state::U][j] + ta[state::PSI][state::U] * htx_2[c]
+                    + ta[state::U][state::U] * htx_3[c]
+                    + ta[state::V][state::U] * htx_4[c]
+                    + ta[state::OMEGA][state::U] * htx_5[c];
+            }
+            axu[state::U] = core::array::from_fn(|j| {
+                axu[state::U][j] + ta[state::PSI][state::U] * htu_2[j]
+                    + ta[state::U][state::U] * htu_3[j]
+                    + ta[state::V][state::U] * htu_4[j]
+                    + ta[state::OMEGA][state::U] * htu_5[j]
+            });
+            for (c, &j) in ht_cols.iter().enumerate() {
+                axx[state::V][j] = axx[state::V][j] + ta[state::PSI][state::V] * htx_2[c]
+                    + ta[state::U][state::V] * htx_3[c]
+                    + ta[state::V][state::V] * htx_4[c]
+                    + ta[state::OMEGA][state::V] * htx_5[c];
+            }
+            axu[state::V] = core::array::from_fn(|j| {
+                axu[state::V][j] + ta[state::PSI][state::V] * htu_2[j]
+                    + ta[state::U][state::V] * htu_3[j]
+                    + ta[state::V][state::V] * htu_4[j]
+                    + ta[state::OMEGA][state::V] * htu_5[j]
+            });
+            for (c, &j) in ht_cols.iter().enumerate() {
+                axx[state::OMEGA][j] = axx[state::OMEGA][j]
+                    + ta[state::PSI][state::OMEGA] * htx_2[c]
+                    + ta[state::U][state::OMEGA] * htx_3[c]
+                    + ta[state::V][state::OMEGA] * htx_4[c]
+                    + ta[state::OMEGA][state::OMEGA] * htx_5[c];
+            }
+            axu[state::OMEGA] = core::array::from_fn(|j| {
+                axu[state::OMEGA][j] + ta[state::PSI][state::OMEGA] * htu_2[j]
+                    + ta[state::U][state::OMEGA] * htu_3[j]
+                    + ta[state::V][state::OMEGA] * htu_4[j]
+                    + ta[state::OMEGA][state::OMEGA] * htu_5[j]
+            });
+            auu[input::U1] = core::array::from_fn(|j| {
+                auu[input::U1][j] + tb[state::PSI][input::U1] * htu_2[j]
+                    + tb[state::U][input::U1] * htu_3[j]
+                    + tb[state::V][input::U1] * htu_4[j]
+                    + tb[state::OMEGA][input::U1] * htu_5[j]
+            });
+            auu[input::U2] = core::array::from_fn(|j| {
+                auu[input::U2][j] + tb[state::PSI][input::U2] * htu_2[j]
+                    + tb[state::U][input::U2] * htu_3[j]
+                    + tb[state::V][input::U2] * htu_4[j]
+                    + tb[state::OMEGA][input::U2] * htu_5[j]
+            });
+            xdot[state::X] = t4;
+            xdot[state::Y] = t5 + t6;
+            xdot[state::PSI] = omega;
+            xdot[state::U] = v * omega - t8 * u + t10 * u1;
+            xdot[state::V] = -(u * omega) - t12 * v + t13 * u2;
+            xdot[state::OMEGA] = -(t15 * omega) - t16 * u2;
+            let jx_0_2 = t18;
+            let jx_0_3 = t1;
+            let jx_0_4 = t17;
+            let jx_1_2 = t4;
+            let jx_1_3 = t0;
+            let jx_1_4 = t1;
+            let jx_2_5 = 1.0;
+            let jx_3_3 = -(t8 + t8);
+            let jx_3_4 = omega;
+            let jx_3_5 = v;
+            let jx_4_3 = -omega;
+            let jx_4_4 = -(t12 + t12);
+            let jx_4_5 = -u;
+            let jx_5_5 = -(t15 + t15);
+            let ju_3_0 = t10;
+            let ju_4_1 = t13;
+            let ju_5_1 = -t16;
+            const INERT: [bool; NX] = [true, true, false, false, false, false];
+            da[state::X] = core::array::from_fn(|j| {
+                if INERT[j] {
+                    0.0
+                } else {
+                    jx_0_2 * ta[state::PSI][j] + jx_0_3 * ta[state::U][j]
+                        + jx_0_4 * ta[state::V][j]
+                }
+            });
+            db[state::X] = core::array::from_fn(|j| {
+                jx_0_2 * tb[state::PSI][j] + jx_0_3 * tb[state::U][j]
+                    + jx_0_4 * tb[state::V][j]
+            });
+            da[state::Y] = core::array::from_fn(|j| {
+                if INERT[j] {
+                    0.0
+                } else {
+                    jx_1_2 * ta[state::PSI][j] + jx_1_3 * ta[state::U][j]
+                        + jx_1_4 * ta[state::V][j]
+                }
+            });
+            db[state::Y] = core::array::from_fn(|j| {
+                jx_1_2 * tb[state::PSI][j] + jx_1_3 * tb[state::U][j]
+                    + jx_1_4 * tb[state::V][j]
+            });
+            da[state::PSI] = core::array::from_fn(|j| {
+                if INERT[j] { 0.0 } else { jx_2_5 * ta[state::OMEGA][j] }
+            });
+            db[state::PSI] = core::array::from_fn(|j| jx_2_5 * tb[state::OMEGA][j]);
+            da[state::U] = core::array::from_fn(|j| {
+                if INERT[j] {
+                    0.0
+                } else {
+                    jx_3_3 * ta[state::U][j] + jx_3_4 * ta[state::V][j]
+                        + jx_3_5 * ta[state::OMEGA][j]
+                }
+            });
+            db[state::U] = core::array::from_fn(|j| {
+                jx_3_3 * tb[state::U][j] + jx_3_4 * tb[state::V][j]
+                    + jx_3_5 * tb[state::OMEGA][j]
+            });
+            db[state::U][input::U1] += ju_3_0;
+            da[state::V] = core::array::from_fn(|j| {
+                if INERT[j] {
+                    0.0
+                } else {
+                    jx_4_3 * ta[state::U][j] + jx_4_4 * ta[state::V][j]
+                        + jx_4_5 * ta[state::OMEGA][j]
+                }
+            });
+            db[state::V] = core::array::from_fn(|j| {
+                jx_4_3 * tb[state::U][j] + jx_4_4 * tb[state::V][j]
+                    + jx_4_5 * tb[state::OMEGA][j]
+            });
+            db[state::V][input::U2] += ju_4_1;
+            da[state::OMEGA] = core::array::from_fn(|j| {
+                if INERT[j] { 0.0 } else { jx_5_5 * ta[state::OMEGA][j] }
+            });
+            db[state::OMEGA] = core::array::from_fn(|j| jx_5_5 * tb[state::OMEGA][j]);
+            db[state::OMEGA][input::U2] += ju_5_1;
         }
         /// `hxx = Σ_i mu_i ∂²y_i/∂x²` (both triangles), from 30 structural non-zero second derivatives (of 126 in the upper triangles), differentiated symbolically; entries not written are structurally zero.
         fn outputs_hessian(

@@ -292,7 +292,34 @@ pub mod minimal {
             _axx: &mut [[f64; NX]; NX],
             _axu: &mut [[f64; NU]; NX],
             _auu: &mut [[f64; NU]; NU],
-        ) {}
+        ) {
+            let ht_cols = [];
+        }
+        /// [`Model::dynamics_hessian_congruence`](tsov_runtime::model::Model::dynamics_hessian_congruence) and [`Model::dynamics_tangent`](tsov_runtime::model::Model::dynamics_tangent) at one stage point, from one tape (the union of the second and first derivatives' tapes, their common subexpressions evaluated once): the same statements as the two kernels, so the same values.
+        #[allow(clippy::too_many_arguments)]
+        fn dynamics_tangent_congruence(
+            &self,
+            _state: &[f64; NX],
+            u: &[f64; NU],
+            _p: &[f64; NP],
+            _mu: &[f64; NX],
+            _ta: &[[f64; NX]; NX],
+            _tb: &[[f64; NU]; NX],
+            xdot: &mut [f64; NX],
+            da: &mut [[f64; NX]; NX],
+            db: &mut [[f64; NU]; NX],
+            _axx: &mut [[f64; NX]; NX],
+            _axu: &mut [[f64; NU]; NX],
+            _auu: &mut [[f64; NU]; NU],
+        ) {
+            let [w] = *u;
+            let ht_cols = [];
+            xdot[state::X] = w;
+            let ju_0_0 = 1.0;
+            da[state::X] = [0.0; NX];
+            db[state::X] = [0.0; NU];
+            db[state::X][input::W] += ju_0_0;
+        }
         /// `hxx = Σ_i mu_i ∂²y_i/∂x²` (both triangles), from 0 structural non-zero second derivatives (of 1 in the upper triangles), differentiated symbolically; entries not written are structurally zero.
         fn outputs_hessian(
             &self,

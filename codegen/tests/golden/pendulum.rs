@@ -611,6 +611,68 @@ pub mod pendulum {
                 auu[input::TAU][j] + tb[state::THETA][input::TAU] * htu_0[j]
             });
         }
+        /// [`Model::dynamics_hessian_congruence`](tsov_runtime::model::Model::dynamics_hessian_congruence) and [`Model::dynamics_tangent`](tsov_runtime::model::Model::dynamics_tangent) at one stage point, from one tape (the union of the second and first derivatives' tapes, their common subexpressions evaluated once): the same statements as the two kernels, so the same values.
+        #[allow(clippy::too_many_arguments)]
+        fn dynamics_tangent_congruence(
+            &self,
+            x: &[f64; NX],
+            u: &[f64; NU],
+            _p: &[f64; NP],
+            mu: &[f64; NX],
+            ta: &[[f64; NX]; NX],
+            tb: &[[f64; NU]; NX],
+            xdot: &mut [f64; NX],
+            da: &mut [[f64; NX]; NX],
+            db: &mut [[f64; NU]; NX],
+            axx: &mut [[f64; NX]; NX],
+            axu: &mut [[f64; NU]; NX],
+            auu: &mut [[f64; NU]; NU],
+        ) {
+            let mut hxx = [[0.0; NX]; NX];
+            let [tau] = *u;
+            let [theta, omega] = *x;
+            let t0 = G / L;
+            let (t1, t2) = tsov_runtime::math::sincos(theta);
+            let t3 = t0 * t1;
+            let d2_1_0_0 = t3;
+            hxx[state::THETA][state::THETA] = mu[state::OMEGA] * d2_1_0_0;
+            let htx_0: [f64; NX] = core::array::from_fn(|j| {
+                hxx[state::THETA][state::THETA] * ta[state::THETA][j]
+            });
+            let htu_0: [f64; NU] = core::array::from_fn(|j| {
+                hxx[state::THETA][state::THETA] * tb[state::THETA][j]
+            });
+            axx[state::THETA] = core::array::from_fn(|j| {
+                axx[state::THETA][j] + ta[state::THETA][state::THETA] * htx_0[j]
+            });
+            axu[state::THETA] = core::array::from_fn(|j| {
+                axu[state::THETA][j] + ta[state::THETA][state::THETA] * htu_0[j]
+            });
+            axx[state::OMEGA] = core::array::from_fn(|j| {
+                axx[state::OMEGA][j] + ta[state::THETA][state::OMEGA] * htx_0[j]
+            });
+            axu[state::OMEGA] = core::array::from_fn(|j| {
+                axu[state::OMEGA][j] + ta[state::THETA][state::OMEGA] * htu_0[j]
+            });
+            auu[input::TAU] = core::array::from_fn(|j| {
+                auu[input::TAU][j] + tb[state::THETA][input::TAU] * htu_0[j]
+            });
+            xdot[state::THETA] = omega;
+            xdot[state::OMEGA] = -t3 - C * omega + tau / J;
+            let jx_0_1 = 1.0;
+            let jx_1_0 = -(t0 * t2);
+            let jx_1_1 = -C;
+            let ju_1_0 = 1.0 / J;
+            da[state::THETA] = core::array::from_fn(|j| jx_0_1 * ta[state::OMEGA][j]);
+            db[state::THETA] = core::array::from_fn(|j| jx_0_1 * tb[state::OMEGA][j]);
+            da[state::OMEGA] = core::array::from_fn(|j| {
+                jx_1_0 * ta[state::THETA][j] + jx_1_1 * ta[state::OMEGA][j]
+            });
+            db[state::OMEGA] = core::array::from_fn(|j| {
+                jx_1_0 * tb[state::THETA][j] + jx_1_1 * tb[state::OMEGA][j]
+            });
+            db[state::OMEGA][input::TAU] += ju_1_0;
+        }
         /// `hxx = Σ_i mu_i ∂²y_i/∂x²` (both triangles), from 1 structural non-zero second derivatives (of 12 in the upper triangles), differentiated symbolically; entries not written are structurally zero.
         fn outputs_hessian(
             &self,
