@@ -184,6 +184,7 @@ impl<'a> Emitter<'a> {
             "axx",
             "axu",
             "auu",
+            "xbar",
         ] {
             arg.insert(a, pick(&[a, &format!("{a}_out")]));
         }
@@ -832,6 +833,7 @@ impl<'a> Emitter<'a> {
         };
         let congruence = self.congruence_fn();
         let fused = self.tangent_congruence_fn();
+        let vjp = self.dynamics_vjp_fn();
         let xp = |kernel: &Kernel, method: &str, mult: &str, rows: &str, what: &str| {
             let (b, r, w) = self.hessian_body(kernel, mult);
             let (xa, pa) = (self.arg_used("x", r.x), self.arg_used("p", r.p));
@@ -874,7 +876,7 @@ impl<'a> Emitter<'a> {
         let keep = |on: bool, ts: TokenStream| if on { ts } else { TokenStream::new() };
         let dynamics = keep(
             self.options.dynamics_hessian,
-            quote!(#dynamics #congruence #fused),
+            quote!(#dynamics #congruence #fused #vjp),
         );
         let rows = keep(self.options.row_hessians, quote!(#outputs #constraints));
         quote!(#dynamics #rows)
@@ -938,6 +940,98 @@ impl<'a> Emitter<'a> {
                 #axx: &mut [[f64; NX]; NX],
                 #axu: &mut [[f64; NU]; NX],
                 #auu: &mut [[f64; NU]; NU],
+            ) {
+                #ts
+            }
+        }
+    }
+
+    /// `dynamics_vjp`: the Jacobian kernel's tape (without the input columns) with the
+    /// entries of `∂f/∂x` bound to locals, then `xbar = (∂f/∂x)ᵀ mu` column by column over
+    /// the structural non-zeros only, each sum in increasing row order (the exact Hessian's
+    /// reverse sweep through one RK4 stage; the trait's default multiplies the dense
+    /// Jacobian in the same order).
+    fn dynamics_vjp_fn(&self) -> TokenStream {
+        let s = self.spec;
+        let nx = s.states.len();
+        let dj = Kernel {
+            roots: self
+                .low
+                .dynamics_jacobian
+                .roots
+                .iter()
+                .filter(|(t, _)| !matches!(t, Target::Ju(..)))
+                .copied()
+                .collect(),
+        };
+        let body = self.body(&dj);
+        let mut ts = body.stmts;
+        let px = if self.name_taken("jx_") {
+            "jac_x_"
+        } else {
+            "jx_"
+        };
+        // Per column `m` of `∂f/∂x`: its structural non-zeros `(row, local)`.
+        let mut cols: Vec<Vec<(usize, Ident)>> = vec![Vec::new(); nx];
+        for ((t, _), e) in dj.roots.iter().zip(body.roots) {
+            match *t {
+                Target::Jx(i, m) => {
+                    let name = format_ident!("{px}{i}_{m}");
+                    ts.extend(quote!(let #name = #e;));
+                    cols[m].push((i, name));
+                }
+                other => {
+                    let t = self.target(other);
+                    ts.extend(quote!(#t = #e;));
+                }
+            }
+        }
+        let (mu, xbar) = (self.a("mu"), self.a("xbar"));
+        let st = |i: usize| self.index("state", &s.states[i].name);
+        let mut reads_mu = false;
+        for (m, col) in cols.iter_mut().enumerate() {
+            col.sort_by_key(|(i, _)| *i);
+            let sm = st(m);
+            if col.is_empty() {
+                ts.extend(quote!(#xbar[#sm] = 0.0;));
+            } else {
+                reads_mu = true;
+                let terms = col.iter().map(|(i, c)| {
+                    let si = st(*i);
+                    quote!(#c * #mu[#si])
+                });
+                ts.extend(quote!(#xbar[#sm] = #(#terms)+*;));
+            }
+        }
+        let r = body.reads;
+        let (xa, ua, pa) = (
+            self.arg_used("x", r.x),
+            self.arg_used("u", r.u),
+            self.arg_used("p", r.p),
+        );
+        let xdot = &self.out_arg(&dj, "xdot", |t| matches!(t, Target::Xdot(_)));
+        let mu = self.arg_used("mu", reads_mu);
+        let nnz: usize = cols.iter().map(Vec::len).sum();
+        let d = doc(&format!(
+            "`{xdot} = f` and `{xbar} = (∂f/∂x)ᵀ {mu_n}` (the exact Hessian's adjoint of one RK4 \
+             stage), from the tape of \
+             [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian): each \
+             entry sums only over the {nnz} structural non-zeros of `∂f/∂x` (of {}), in \
+             increasing row order, as straight-line code.",
+            nx * nx,
+            xbar = self.a("xbar"),
+            mu_n = self.a("mu"),
+        ));
+        quote! {
+            #d
+            fn dynamics_vjp(
+                &self,
+                #xa: &[f64; NX],
+                #ua: &[f64; NU],
+                #pa: &[f64; NP],
+                #mu: &[f64; NX],
+                #xdot: &mut [f64; NX],
+                #xbar: &mut [f64; NX],
             ) {
                 #ts
             }

@@ -358,6 +358,42 @@ pub trait Model<const NX: usize, const NU: usize, const NP: usize, const NY: usi
         );
     }
 
+    /// `xdot = f(x, u, p)` and the vector-Jacobian product `xbar = (∂f/∂x)ᵀ mu`: the exact
+    /// Hessian's reverse sweep through one RK4 stage (`mu`: the stage derivative's adjoint).
+    /// Each `xbar[l]` is the sum over the rows `i` in increasing order of `∂f_i/∂x_l · mu_i`
+    /// (structural zeros, zero `mu_i` and inert columns contributing nothing), so that
+    /// implementations agree but for the sign of a zero. Generated models emit it as
+    /// straight-line code over the structural non-zeros; the default calls
+    /// [`Model::dynamics_jacobian`] and multiplies densely.
+    // Loop counters over const-length arrays.
+    #[allow(clippy::indexing_slicing, clippy::needless_range_loop)]
+    fn dynamics_vjp(
+        &self,
+        x: &[f64; NX],
+        u: &[f64; NU],
+        p: &[f64; NP],
+        mu: &[f64; NX],
+        xdot: &mut [f64; NX],
+        xbar: &mut [f64; NX],
+    ) {
+        let mut jx = [[0.0; NX]; NX];
+        let mut ju = [[0.0; NU]; NX];
+        self.dynamics_jacobian(x, u, p, xdot, &mut jx, &mut ju);
+        *xbar = [0.0; NX];
+        for i in 0..NX {
+            let m = mu[i];
+            if m != 0.0 {
+                for l in 0..NX {
+                    // No derivative depends on an inert state: its column is zero.
+                    if Self::INERT_STATES[l] {
+                        continue;
+                    }
+                    xbar[l] += jx[i][l] * m;
+                }
+            }
+        }
+    }
+
     /// [`Model::dynamics_hessian_congruence`] and [`Model::dynamics_tangent`] at one stage
     /// point (`xdot`, `da`, `db` as the latter writes them): the exact Hessian's forward sweep
     /// needs both at every stage. Generated models evaluate the two kernels' expressions from
