@@ -1214,18 +1214,28 @@ impl<'a> Emitter<'a> {
                 ts.extend(quote!(#vu[#il] += #e;));
             }
         }
-        // T_aᵀ (H T)_a into the non-inert state rows and the input rows.
+        // T_aᵀ (H T)_a into the non-inert state rows and the input rows, over the rows `a`
+        // whose tangent entry can be non-zero: the stage tangents of the RK4 recursion from
+        // `[I | 0]` have the structural zeros of the fused kernel's sensitivities
+        // (`tangent_columns`), and a skipped term is an exact zero.
+        let tc = tangent_columns_of(self.low, nx, nu);
+        let t_x = |a: usize, r: usize| tc.col_x[r].is_none_or(|c| tc.s[a][c]);
+        let t_u = |a: usize, l: usize| tc.s[a][tc.col_u[l]];
         let input_rows = (0..nu).any(|l| (0..nx + nu).any(|b| has(nx + l, b)));
         if !live.is_empty() {
             reads_t = true;
             for r in (0..nx).filter(|&r| !inert[r]) {
                 let sr = st(r);
                 let idx = if compact { quote!(c) } else { quote!(j) };
-                let px = live.iter().map(|&a| {
+                let rows: Vec<usize> = live.iter().copied().filter(|&a| t_x(a, r)).collect();
+                if rows.is_empty() {
+                    continue;
+                }
+                let px = rows.iter().map(|&a| {
                     let (sa, vx) = (st(a), vx_name(a));
                     quote!(#ta[#sa][#sr] * #vx[#idx])
                 });
-                let pu = live.iter().map(|&a| {
+                let pu = rows.iter().map(|&a| {
                     let (sa, vu) = (st(a), vu_name(a));
                     quote!(#ta[#sa][#sr] * #vu[j])
                 });
@@ -1249,6 +1259,7 @@ impl<'a> Emitter<'a> {
             let ir = inp(r);
             let mut terms: Vec<TokenStream> = live
                 .iter()
+                .filter(|&&a| t_u(a, r))
                 .map(|&a| {
                     let (sa, vu) = (st(a), vu_name(a));
                     quote!(#tb[#sa][#ir] * #vu[j])

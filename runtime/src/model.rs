@@ -328,8 +328,11 @@ pub trait Model<const NX: usize, const NU: usize, const NP: usize, const NY: usi
     /// rows and columns of `axx` along inert states receive nothing, as they are zero). It is
     /// the innermost kernel of the exact Hessian, called at every stage of every interval:
     /// generated models emit it as straight-line code over the structural non-zeros of the
-    /// second derivatives (no zero tests, no `hxx` array); the default calls
-    /// [`Model::dynamics_hessian`] and forms the congruence with zero tests.
+    /// second derivatives (no zero tests, no `hxx` array) and of the stage tangents: `ta`,
+    /// `tb` must be tangents of the RK4 recursion from `[I | 0]`, whose entries are zero
+    /// wherever the state does not depend on that initial state or input (the generated
+    /// kernel skips their products). The default calls [`Model::dynamics_hessian`] and forms
+    /// the congruence with zero tests.
     #[allow(clippy::too_many_arguments)]
     fn dynamics_hessian_congruence(
         &self,

@@ -1,6 +1,8 @@
 //! The exact-Hessian path: the generated second-derivative kernels against central
 //! differences of the generated first-derivative kernels, the generated stage congruence
-//! kernel against the dense `Tᵀ H T` of the checked second derivatives, and the controller's exact
+//! kernel against the dense `Tᵀ H T` of the checked second derivatives (for an RK4 tangent),
+//! the fused tangent-congruence kernel and the vector-Jacobian product against the kernels
+//! they replace (bit for bit), and the controller's exact
 //! Lagrangian Hessian (second-order adjoint of RK4) against its forward-difference Hessian.
 //!
 //! Kernel points (seeded, `TSOV_SEED` replays) are drawn away from the non-smooth points of
@@ -132,22 +134,13 @@ macro_rules! kernel_test {
                 }
 
                 // The stage congruence kernel: acc + Tᵀ H T with H the (just checked) dense
-                // dynamics Hessian, for a random tangent whose inert columns are `e_j` (what the
-                // RK4 recursion passes) and a random accumulator.
-                let mut ta = [[0.0; NX]; NX];
-                let mut tb = [[0.0; NU]; NX];
-                for i in 0..NX {
-                    for j in 0..NX {
-                        ta[i][j] = if M::INERT_STATES[j] {
-                            if i == j { 1.0 } else { 0.0 }
-                        } else {
-                            rng.random_range(-2.0..2.0)
-                        };
-                    }
-                    for j in 0..NU {
-                        tb[i][j] = rng.random_range(-2.0..2.0);
-                    }
-                }
+                // dynamics Hessian, for a tangent of the RK4 recursion (the kernel's contract:
+                // inert columns `e_j`, zeros where no dependency path exists), here the
+                // sensitivities of one substep of random length from the point, and a random
+                // accumulator.
+                let (mut ta, mut tb) = ([[0.0; NX]; NX], [[0.0; NU]; NX]);
+                let mut xr = x;
+                m.rk4_sensitivities(&mut xr, &u, &p, rng.random_range(0.05..0.5), 1, &mut ta, &mut tb);
                 let (mut axx, mut axu, mut auu) = ([[0.0; NX]; NX], [[0.0; NU]; NX], [[0.0; NU]; NU]);
                 for r in 0..NX {
                     for c in 0..NX {
@@ -208,6 +201,32 @@ macro_rules! kernel_test {
                             got - base
                         );
                     }
+                }
+
+                // The fused stage kernel is the congruence and tangent kernels, bit for bit.
+                let (mut fd, mut fda, mut fdb) = ([0.0; NX], [[0.0; NX]; NX], [[0.0; NU]; NX]);
+                let (mut fxx, mut fxu, mut fuu) = (axx0, axu0, auu0);
+                m.dynamics_tangent_congruence(
+                    &x, &u, &p, &mu, &ta, &tb, &mut fd, &mut fda, &mut fdb, &mut fxx, &mut fxu,
+                    &mut fuu,
+                );
+                let (mut gd, mut gda, mut gdb) = ([0.0; NX], [[0.0; NX]; NX], [[0.0; NU]; NX]);
+                m.dynamics_tangent(&x, &u, &p, &mut gd, &ta, &tb, &mut gda, &mut gdb);
+                assert_eq!((fxx, fxu, fuu), (axx, axu, auu), "dynamics_tangent_congruence; {ctx}");
+                assert_eq!((fd, fda, fdb), (gd, gda, gdb), "dynamics_tangent_congruence; {ctx}");
+
+                // The vector-Jacobian product is the dense (∂f/∂x)ᵀ mu, summed in row order.
+                let (mut vd, mut vbar) = ([0.0; NX], [0.0; NX]);
+                m.dynamics_vjp(&x, &u, &p, &mu, &mut vd, &mut vbar);
+                let (mut f, mut jx, mut ju) = ([0.0; NX], [[0.0; NX]; NX], [[0.0; NU]; NX]);
+                m.dynamics_jacobian(&x, &u, &p, &mut f, &mut jx, &mut ju);
+                assert_eq!(vd, f, "dynamics_vjp xdot; {ctx}");
+                for l in 0..NX {
+                    let mut want = 0.0;
+                    for i in 0..NX {
+                        want += jx[i][l] * mu[i];
+                    }
+                    assert_eq!(vbar[l], want, "dynamics_vjp[{l}]; {ctx}");
                 }
 
                 // Outputs and constraints: Σ_i c_i ∂²(row i)/∂x².
