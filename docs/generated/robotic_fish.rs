@@ -1607,40 +1607,26 @@ pub mod robotic_fish {
             });
             for (c, &j) in ht_cols.iter().enumerate() {
                 axx[state::PSI][j] = axx[state::PSI][j]
-                    + ta[state::PSI][state::PSI] * htx_2[c]
-                    + ta[state::U][state::PSI] * htx_3[c]
-                    + ta[state::V][state::PSI] * htx_4[c]
-                    + ta[state::OMEGA][state::PSI] * htx_5[c];
+                    + ta[state::PSI][state::PSI] * htx_2[c];
             }
             axu[state::PSI] = core::array::from_fn(|j| {
                 axu[state::PSI][j] + ta[state::PSI][state::PSI] * htu_2[j]
-                    + ta[state::U][state::PSI] * htu_3[j]
-                    + ta[state::V][state::PSI] * htu_4[j]
-                    + ta[state::OMEGA][state::PSI] * htu_5[j]
             });
             for (c, &j) in ht_cols.iter().enumerate() {
-                axx[state::U][j] = axx[state::U][j] + ta[state::PSI][state::U] * htx_2[c]
-                    + ta[state::U][state::U] * htx_3[c]
-                    + ta[state::V][state::U] * htx_4[c]
-                    + ta[state::OMEGA][state::U] * htx_5[c];
+                axx[state::U][j] = axx[state::U][j] + ta[state::U][state::U] * htx_3[c]
+                    + ta[state::V][state::U] * htx_4[c];
             }
             axu[state::U] = core::array::from_fn(|j| {
-                axu[state::U][j] + ta[state::PSI][state::U] * htu_2[j]
-                    + ta[state::U][state::U] * htu_3[j]
+                axu[state::U][j] + ta[state::U][state::U] * htu_3[j]
                     + ta[state::V][state::U] * htu_4[j]
-                    + ta[state::OMEGA][state::U] * htu_5[j]
             });
             for (c, &j) in ht_cols.iter().enumerate() {
-                axx[state::V][j] = axx[state::V][j] + ta[state::PSI][state::V] * htx_2[c]
-                    + ta[state::U][state::V] * htx_3[c]
-                    + ta[state::V][state::V] * htx_4[c]
-                    + ta[state::OMEGA][state::V] * htx_5[c];
+                axx[state::V][j] = axx[state::V][j] + ta[state::U][state::V] * htx_3[c]
+                    + ta[state::V][state::V] * htx_4[c];
             }
             axu[state::V] = core::array::from_fn(|j| {
-                axu[state::V][j] + ta[state::PSI][state::V] * htu_2[j]
-                    + ta[state::U][state::V] * htu_3[j]
+                axu[state::V][j] + ta[state::U][state::V] * htu_3[j]
                     + ta[state::V][state::V] * htu_4[j]
-                    + ta[state::OMEGA][state::V] * htu_5[j]
             });
             for (c, &j) in ht_cols.iter().enumerate() {
                 axx[state::OMEGA][j] = axx[state::OMEGA][j]
@@ -1656,10 +1642,8 @@ pub mod robotic_fish {
                     + ta[state::OMEGA][state::OMEGA] * htu_5[j]
             });
             auu[input::U1] = core::array::from_fn(|j| {
-                auu[input::U1][j] + tb[state::PSI][input::U1] * htu_2[j]
-                    + tb[state::U][input::U1] * htu_3[j]
+                auu[input::U1][j] + tb[state::U][input::U1] * htu_3[j]
                     + tb[state::V][input::U1] * htu_4[j]
-                    + tb[state::OMEGA][input::U1] * htu_5[j]
             });
             auu[input::U2] = core::array::from_fn(|j| {
                 auu[input::U2][j] + tb[state::PSI][input::U2] * htu_2[j]
@@ -1783,40 +1767,26 @@ pub mod robotic_fish {
             });
             for (c, &j) in ht_cols.iter().enumerate() {
                 axx[state::PSI][j] = axx[state::PSI][j]
-                    + ta[state::PSI][state::PSI] * htx_2[c]
-                    + ta[state::U][state::PSI] * htx_3[c]
-                    + ta[state::V][state::PSI] * htx_4[c]
-                    + ta[state::OMEGA][state::PSI] * htx_5[c];
+                    + ta[state::PSI][state::PSI] * htx_2[c];
             }
             axu[state::PSI] = core::array::from_fn(|j| {
                 axu[state::PSI][j] + ta[state::PSI][state::PSI] * htu_2[j]
-                    + ta[state::U][state::PSI] * htu_3[j]
-                    + ta[state::V][state::PSI] * htu_4[j]
-                    + ta[state::OMEGA][state::PSI] * htu_5[j]
             });
             for (c, &j) in ht_cols.iter().enumerate() {
-                axx[state::U][j] = axx[state::U][j] + ta[state::PSI][state::U] * htx_2[c]
-                    + ta[state::U][state::U] * htx_3[c]
-                    + ta[state::V][state::U] * htx_4[c]
-                    + ta[state::OMEGA][state::U] * htx_5[c];
+                axx[state::U][j] = axx[state::U][j] + ta[state::U][state::U] * htx_3[c]
+                    + ta[state::V][state::U] * htx_4[c];
             }
             axu[state::U] = core::array::from_fn(|j| {
-                axu[state::U][j] + ta[state::PSI][state::U] * htu_2[j]
-                    + ta[state::U][state::U] * htu_3[j]
+                axu[state::U][j] + ta[state::U][state::U] * htu_3[j]
                     + ta[state::V][state::U] * htu_4[j]
-                    + ta[state::OMEGA][state::U] * htu_5[j]
             });
             for (c, &j) in ht_cols.iter().enumerate() {
-                axx[state::V][j] = axx[state::V][j] + ta[state::PSI][state::V] * htx_2[c]
-                    + ta[state::U][state::V] * htx_3[c]
-                    + ta[state::V][state::V] * htx_4[c]
-                    + ta[state::OMEGA][state::V] * htx_5[c];
+                axx[state::V][j] = axx[state::V][j] + ta[state::U][state::V] * htx_3[c]
+                    + ta[state::V][state::V] * htx_4[c];
             }
             axu[state::V] = core::array::from_fn(|j| {
-                axu[state::V][j] + ta[state::PSI][state::V] * htu_2[j]
-                    + ta[state::U][state::V] * htu_3[j]
+                axu[state::V][j] + ta[state::U][state::V] * htu_3[j]
                     + ta[state::V][state::V] * htu_4[j]
-                    + ta[state::OMEGA][state::V] * htu_5[j]
             });
             for (c, &j) in ht_cols.iter().enumerate() {
                 axx[state::OMEGA][j] = axx[state::OMEGA][j]
@@ -1832,10 +1802,8 @@ pub mod robotic_fish {
                     + ta[state::OMEGA][state::OMEGA] * htu_5[j]
             });
             auu[input::U1] = core::array::from_fn(|j| {
-                auu[input::U1][j] + tb[state::PSI][input::U1] * htu_2[j]
-                    + tb[state::U][input::U1] * htu_3[j]
+                auu[input::U1][j] + tb[state::U][input::U1] * htu_3[j]
                     + tb[state::V][input::U1] * htu_4[j]
-                    + tb[state::OMEGA][input::U1] * htu_5[j]
             });
             auu[input::U2] = core::array::from_fn(|j| {
                 auu[input::U2][j] + tb[state::PSI][input::U2] * htu_2[j]
@@ -1926,6 +1894,57 @@ pub mod robotic_fish {
             });
             db[state::OMEGA] = core::array::from_fn(|j| jx_5_5 * tb[state::OMEGA][j]);
             db[state::OMEGA][input::U2] += ju_5_1;
+        }
+        /// `xdot = f` and `xbar = (∂f/∂x)ᵀ mu` (the exact Hessian's adjoint of one RK4 stage), from the tape of [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian): each entry sums only over the 14 structural non-zeros of `∂f/∂x` (of 36), in increasing row order, as straight-line code.
+        fn dynamics_vjp(
+            &self,
+            x: &[f64; NX],
+            input: &[f64; NU],
+            _p: &[f64; NP],
+            mu: &[f64; NX],
+            xdot: &mut [f64; NX],
+            xbar: &mut [f64; NX],
+        ) {
+            let [u1, u2] = *input;
+            let [_, _, psi, u, v, omega] = *x;
+            let (t0, t1) = tsov_runtime::math::sincos(psi);
+            let t2 = t1 * u - t0 * v;
+            let t3 = t0 * u;
+            let t4 = t1 * v;
+            let t5 = K_X / M_X * libm::fabs(u);
+            let t6 = K_FORCE * K_T;
+            let t7 = K_Y / M_Y * libm::fabs(v);
+            let t8 = K_TAU / LAMBDA_Z * libm::fabs(omega);
+            xdot[state::X] = t2;
+            xdot[state::Y] = t3 + t4;
+            xdot[state::PSI] = omega;
+            xdot[state::U] = v * omega - t5 * u + t6 / (2.0 * M_X) * u1;
+            xdot[state::V] = -(u * omega) - t7 * v + t6 / (2.0 * M_Y) * u2;
+            xdot[state::OMEGA] = -(t8 * omega)
+                - K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z) * u2;
+            let jx_0_2 = -t3 - t4;
+            let jx_0_3 = t1;
+            let jx_0_4 = -t0;
+            let jx_1_2 = t2;
+            let jx_1_3 = t0;
+            let jx_1_4 = t1;
+            let jx_2_5 = 1.0;
+            let jx_3_3 = -(t5 + t5);
+            let jx_3_4 = omega;
+            let jx_3_5 = v;
+            let jx_4_3 = -omega;
+            let jx_4_4 = -(t7 + t7);
+            let jx_4_5 = -u;
+            let jx_5_5 = -(t8 + t8);
+            xbar[state::X] = 0.0;
+            xbar[state::Y] = 0.0;
+            xbar[state::PSI] = jx_0_2 * mu[state::X] + jx_1_2 * mu[state::Y];
+            xbar[state::U] = jx_0_3 * mu[state::X] + jx_1_3 * mu[state::Y]
+                + jx_3_3 * mu[state::U] + jx_4_3 * mu[state::V];
+            xbar[state::V] = jx_0_4 * mu[state::X] + jx_1_4 * mu[state::Y]
+                + jx_3_4 * mu[state::U] + jx_4_4 * mu[state::V];
+            xbar[state::OMEGA] = jx_2_5 * mu[state::PSI] + jx_3_5 * mu[state::U]
+                + jx_4_5 * mu[state::V] + jx_5_5 * mu[state::OMEGA];
         }
         /// `hxx = Σ_i mu_i ∂²y_i/∂x²` (both triangles), from 30 structural non-zero second derivatives (of 126 in the upper triangles), differentiated symbolically; entries not written are structurally zero.
         fn outputs_hessian(

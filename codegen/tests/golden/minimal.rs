@@ -320,6 +320,20 @@ pub mod minimal {
             db[state::X] = [0.0; NU];
             db[state::X][input::W] += ju_0_0;
         }
+        /// `xdot = f` and `xbar = (∂f/∂x)ᵀ mu` (the exact Hessian's adjoint of one RK4 stage), from the tape of [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian): each entry sums only over the 0 structural non-zeros of `∂f/∂x` (of 1), in increasing row order, as straight-line code.
+        fn dynamics_vjp(
+            &self,
+            _state: &[f64; NX],
+            u: &[f64; NU],
+            _p: &[f64; NP],
+            _mu: &[f64; NX],
+            xdot: &mut [f64; NX],
+            xbar: &mut [f64; NX],
+        ) {
+            let [w] = *u;
+            xdot[state::X] = w;
+            xbar[state::X] = 0.0;
+        }
         /// `hxx = Σ_i mu_i ∂²y_i/∂x²` (both triangles), from 0 structural non-zero second derivatives (of 1 in the upper triangles), differentiated symbolically; entries not written are structurally zero.
         fn outputs_hessian(
             &self,

@@ -673,6 +673,28 @@ pub mod pendulum {
             });
             db[state::OMEGA][input::TAU] += ju_1_0;
         }
+        /// `xdot = f` and `xbar = (∂f/∂x)ᵀ mu` (the exact Hessian's adjoint of one RK4 stage), from the tape of [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian): each entry sums only over the 3 structural non-zeros of `∂f/∂x` (of 4), in increasing row order, as straight-line code.
+        fn dynamics_vjp(
+            &self,
+            x: &[f64; NX],
+            u: &[f64; NU],
+            _p: &[f64; NP],
+            mu: &[f64; NX],
+            xdot: &mut [f64; NX],
+            xbar: &mut [f64; NX],
+        ) {
+            let [tau] = *u;
+            let [theta, omega] = *x;
+            let t0 = G / L;
+            let (t1, t2) = tsov_runtime::math::sincos(theta);
+            xdot[state::THETA] = omega;
+            xdot[state::OMEGA] = -(t0 * t1) - C * omega + tau / J;
+            let jx_0_1 = 1.0;
+            let jx_1_0 = -(t0 * t2);
+            let jx_1_1 = -C;
+            xbar[state::THETA] = jx_1_0 * mu[state::OMEGA];
+            xbar[state::OMEGA] = jx_0_1 * mu[state::THETA] + jx_1_1 * mu[state::OMEGA];
+        }
         /// `hxx = Σ_i mu_i ∂²y_i/∂x²` (both triangles), from 1 structural non-zero second derivatives (of 12 in the upper triangles), differentiated symbolically; entries not written are structurally zero.
         fn outputs_hessian(
             &self,
