@@ -19,17 +19,23 @@
 //! with the same recursion as the integrator's sensitivities).
 //!
 //! Nothing is stored across calls, so the controller's workspace does not grow. Within a
-//! call, the reverse sweep keeps one interval's substep states and stage adjoints and, per
+//! call, the reverse sweep keeps one interval's stage points and stage adjoints and, per
 //! interval, the interval Hessian and sensitivities `(∇²(pᵀΦ), A, B)`: `N (2 NX² + 2 NX NU +
 //! NU²)` numbers on the stack (16 000 B for the default fish spec, 12 000 B for the paper's),
 //! so the forward sweep only contracts them with `Z_k` instead of repeating each interval's
 //! reverse sweep (measured: 8.4 % fewer instructions per paper closed-loop step, 3.3 % default).
 //!
-//! Cost: one reverse sweep over the horizon (each interval: a re-simulation, the stage
-//! Jacobians, the adjoints, then the tangents and, per stage, the generated congruence
-//! `Tᵀ ∇²(μᵀ f) T` of [`Model::dynamics_hessian_congruence`]), about 3 linearisations' worth
-//! of kernel calls (measured: 474 k instructions default spec, 1.23 M paper), against one
-//! linearisation per free coordinate for the forward-difference Hessian it replaces.
+//! Cost: one reverse sweep over the horizon (each interval: a re-simulation keeping the stage
+//! points, the stage adjoints by the generated [`Model::dynamics_vjp`], then per stage one
+//! generated kernel for the tangent and the congruence `Tᵀ ∇²(μᵀ f) T`,
+//! [`Model::dynamics_tangent_congruence`], over the non-inert columns and the structural
+//! non-zeros of `T`), about 3 linearisations' worth of instructions (measured per exact
+//! Hessian on the `profile_fish sqp 8 40` workloads: 379 k instructions default spec, 919 k
+//! paper; 425 k and 1.12 M with separate congruence and tangent kernels over every column and
+//! the stage Jacobians evaluated for the adjoints), against one linearisation per free
+//! coordinate for the forward-difference Hessian it replaces. The firmware's build
+//! (`compact-solver`) keeps the separate kernels and the Jacobian-based reverse sweep, which
+//! take less flash.
 #![allow(clippy::indexing_slicing)]
 // Matrix code reads best with explicit row/column counters; every index is a loop counter
 // over a const-length array, a substep `j < MAX_SUBSTEPS`, or a move offset `< NW`.
