@@ -1166,9 +1166,10 @@ impl<'a> Emitter<'a> {
         let cols_name = format_ident!("{pre}_cols");
         let cols: Vec<TokenStream> = (0..nx).filter(|&j| !inert[j]).map(st).collect();
         let compact = cols.len() < nx;
-        if compact {
-            ts.extend(quote!(let #cols_name = [#(#cols),*];));
-        }
+        // The products, after the column table if they read it (a spec whose states are all
+        // inert has no curvature rows and no table).
+        let mut prod = TokenStream::new();
+        let mut cols_used = false;
         let ncols = usize_tokens(cols.len());
         let mut live: Vec<usize> = Vec::new();
         let mut reads_t = false;
@@ -1191,10 +1192,11 @@ impl<'a> Emitter<'a> {
             let m = if bu.is_empty() { quote!() } else { quote!(mut) };
             if bx.is_empty() {
                 let w = if compact { quote!(#ncols) } else { quote!(NX) };
-                ts.extend(quote!(let #vx = [0.0; #w]; let #m #vu = [0.0; NU];));
+                prod.extend(quote!(let #vx = [0.0; #w]; let #m #vu = [0.0; NU];));
             } else {
                 reads_t = true;
                 let vx_def = if compact {
+                    cols_used = true;
                     quote! {
                         let #vx: [f64; #ncols] = core::array::from_fn(|c| {
                             let j = #cols_name[c];
@@ -1204,14 +1206,14 @@ impl<'a> Emitter<'a> {
                 } else {
                     quote!(let #vx: [f64; NX] = core::array::from_fn(|j| #(#tx)+*);)
                 };
-                ts.extend(quote! {
+                prod.extend(quote! {
                     #vx_def
                     let #m #vu: [f64; NU] = core::array::from_fn(|j| #(#tu)+*);
                 });
             }
             for &l in &bu {
                 let (e, il) = (entry(a, nx + l), inp(l));
-                ts.extend(quote!(#vu[#il] += #e;));
+                prod.extend(quote!(#vu[#il] += #e;));
             }
         }
         // T_aᵀ (H T)_a into the non-inert state rows and the input rows, over the rows `a`
@@ -1240,17 +1242,18 @@ impl<'a> Emitter<'a> {
                     quote!(#ta[#sa][#sr] * #vu[j])
                 });
                 if compact {
-                    ts.extend(quote! {
+                    cols_used = true;
+                    prod.extend(quote! {
                         for (c, &j) in #cols_name.iter().enumerate() {
                             #axx[#sr][j] = #axx[#sr][j] + #(#px)+*;
                         }
                     });
                 } else {
-                    ts.extend(quote! {
+                    prod.extend(quote! {
                         #axx[#sr] = core::array::from_fn(|j| #axx[#sr][j] + #(#px)+*);
                     });
                 }
-                ts.extend(quote! {
+                prod.extend(quote! {
                     #axu[#sr] = core::array::from_fn(|j| #axu[#sr][j] + #(#pu)+*);
                 });
             }
@@ -1278,12 +1281,16 @@ impl<'a> Emitter<'a> {
                 }
             }
             if !terms.is_empty() {
-                ts.extend(quote! {
+                prod.extend(quote! {
                     #auu[#ir] = core::array::from_fn(|j| #auu[#ir][j] + #(#terms)+*);
                 });
             }
         }
         let writes = !live.is_empty() || input_rows;
+        if cols_used {
+            ts.extend(quote!(let #cols_name = [#(#cols),*];));
+        }
+        ts.extend(prod);
         (ts, live, reads_t, writes)
     }
 

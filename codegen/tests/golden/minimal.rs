@@ -292,9 +292,7 @@ pub mod minimal {
             _axx: &mut [[f64; NX]; NX],
             _axu: &mut [[f64; NU]; NX],
             _auu: &mut [[f64; NU]; NU],
-        ) {
-            let ht_cols = [];
-        }
+        ) {}
         /// [`Model::dynamics_hessian_congruence`](tsov_runtime::model::Model::dynamics_hessian_congruence) and [`Model::dynamics_tangent`](tsov_runtime::model::Model::dynamics_tangent) at one stage point, from one tape (the union of the second and first derivatives' tapes, their common subexpressions evaluated once): the same statements as the two kernels, so the same values.
         #[allow(clippy::too_many_arguments)]
         fn dynamics_tangent_congruence(
@@ -313,7 +311,6 @@ pub mod minimal {
             _auu: &mut [[f64; NU]; NU],
         ) {
             let [w] = *u;
-            let ht_cols = [];
             xdot[state::X] = w;
             let ju_0_0 = 1.0;
             da[state::X] = [0.0; NX];
