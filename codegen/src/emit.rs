@@ -1243,9 +1243,15 @@ impl<'a> Emitter<'a> {
                 });
                 if compact {
                     cols_used = true;
+                    // `a = a + t` with one term is `a += t` (clippy's `assign_op_pattern`).
+                    let update = if rows.len() == 1 {
+                        quote!(#axx[#sr][j] += #(#px)+*;)
+                    } else {
+                        quote!(#axx[#sr][j] = #axx[#sr][j] + #(#px)+*;)
+                    };
                     prod.extend(quote! {
                         for (c, &j) in #cols_name.iter().enumerate() {
-                            #axx[#sr][j] = #axx[#sr][j] + #(#px)+*;
+                            #update
                         }
                     });
                 } else {

@@ -1606,8 +1606,7 @@ pub mod robotic_fish {
                     + hxx[state::OMEGA][state::OMEGA] * tb[state::OMEGA][j]
             });
             for (c, &j) in ht_cols.iter().enumerate() {
-                axx[state::PSI][j] = axx[state::PSI][j]
-                    + ta[state::PSI][state::PSI] * htx_2[c];
+                axx[state::PSI][j] += ta[state::PSI][state::PSI] * htx_2[c];
             }
             axu[state::PSI] = core::array::from_fn(|j| {
                 axu[state::PSI][j] + ta[state::PSI][state::PSI] * htu_2[j]
@@ -1766,8 +1765,7 @@ pub mod robotic_fish {
                     + hxx[state::OMEGA][state::OMEGA] * tb[state::OMEGA][j]
             });
             for (c, &j) in ht_cols.iter().enumerate() {
-                axx[state::PSI][j] = axx[state::PSI][j]
-                    + ta[state::PSI][state::PSI] * htx_2[c];
+                axx[state::PSI][j] += ta[state::PSI][state::PSI] * htx_2[c];
             }
             axu[state::PSI] = core::array::from_fn(|j| {
                 axu[state::PSI][j] + ta[state::PSI][state::PSI] * htu_2[j]
