@@ -184,6 +184,7 @@ impl<'a> Emitter<'a> {
             "axx",
             "axu",
             "auu",
+            "xbar",
         ] {
             arg.insert(a, pick(&[a, &format!("{a}_out")]));
         }
@@ -562,6 +563,66 @@ impl<'a> Emitter<'a> {
         let dj = &self.low.dynamics_jacobian;
         let body = self.body(dj);
         let mut ts = body.stmts;
+        let (products, reads_t, any_inert, nnz) = self.tangent_products(body.roots);
+        ts.extend(products);
+        let nx = s.states.len();
+        let inert = self.inert_states();
+        let (da, db) = (self.a("da"), self.a("db"));
+        let r = body.reads;
+        let (xa, ua, pa) = (
+            self.arg_used("x", r.x),
+            self.arg_used("u", r.u),
+            self.arg_used("p", r.p),
+        );
+        let xdot = &self.out_arg(dj, "xdot", |t| matches!(t, Target::Xdot(_)));
+        let (ta, tb) = (self.arg_used("ta", reads_t), self.arg_used("tb", reads_t));
+        let d = doc(&format!(
+            "`f` and its forward-mode tangents `{da} = ∂f/∂x · {ta}` and \
+             `{db} = ∂f/∂x · {tb} + ∂f/∂u` (the RK4 stage sensitivities), from the same tape \
+             as [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian): \
+             each row sums only over the {nnz} structural non-zeros of `∂f/∂x` (of {}), \
+             as straight-line code.{}",
+            nx * nx,
+            if any_inert {
+                let names: Vec<String> = (0..nx)
+                    .filter(|&j| inert[j])
+                    .map(|j| format!("`{}`", s.states[j].name))
+                    .collect();
+                format!(
+                    " The columns of `{da}` along the inert states {} (no derivative depends \
+                     on them) are zero and not computed.",
+                    names.join(", ")
+                )
+            } else {
+                String::new()
+            }
+        ));
+        quote! {
+            #d
+            fn dynamics_tangent(
+                &self,
+                #xa: &[f64; NX],
+                #ua: &[f64; NU],
+                #pa: &[f64; NP],
+                #xdot: &mut [f64; NX],
+                #ta: &[[f64; NX]; NX],
+                #tb: &[[f64; NU]; NX],
+                #da: &mut [[f64; NX]; NX],
+                #db: &mut [[f64; NU]; NX],
+            ) {
+                #ts
+            }
+        }
+    }
+
+    /// The statements of [`Emitter::dynamics_tangent_fn`] after the Jacobian kernel's tape
+    /// (`exprs`: its roots' expressions): the entries bound to locals, `xdot` written, the
+    /// products. Also returns whether `ta`/`tb` are read, whether inert columns are
+    /// skipped, and the structural non-zeros of `∂f/∂x`.
+    fn tangent_products(&self, exprs: Vec<TokenStream>) -> (TokenStream, bool, bool, usize) {
+        let s = self.spec;
+        let dj = &self.low.dynamics_jacobian;
+        let mut ts = TokenStream::new();
         let (nx, nu) = (s.states.len(), s.inputs.len());
         // Local names of the Jacobian entries: `jx_i_m`, `ju_i_l` (state/input indices),
         // with a prefix no spec name starts with.
@@ -573,7 +634,7 @@ impl<'a> Emitter<'a> {
         };
         let mut fx: Vec<Vec<(usize, Ident)>> = vec![Vec::new(); nx];
         let mut fu: Vec<Vec<(usize, Ident)>> = vec![Vec::new(); nx];
-        for ((t, _), e) in dj.roots.iter().zip(body.roots) {
+        for ((t, _), e) in dj.roots.iter().zip(exprs) {
             match *t {
                 Target::Jx(i, m) => {
                     let name = format_ident!("{px}{i}_{m}");
@@ -632,57 +693,9 @@ impl<'a> Emitter<'a> {
                 ts.extend(quote!(#db[#si][#sl] += #c;));
             }
         }
-        let r = body.reads;
-        let (xa, ua, pa) = (
-            self.arg_used("x", r.x),
-            self.arg_used("u", r.u),
-            self.arg_used("p", r.p),
-        );
-        let xdot = &self.out_arg(dj, "xdot", |t| matches!(t, Target::Xdot(_)));
-        let (ta, tb) = if reads_t {
-            (ta.clone(), tb.clone())
-        } else {
-            (format_ident!("_{ta}"), format_ident!("_{tb}"))
-        };
-        let nnz: usize = fx.iter().map(Vec::len).sum();
-        let d = doc(&format!(
-            "`f` and its forward-mode tangents `{da} = ∂f/∂x · {ta}` and \
-             `{db} = ∂f/∂x · {tb} + ∂f/∂u` (the RK4 stage sensitivities), from the same tape \
-             as [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian): \
-             each row sums only over the {nnz} structural non-zeros of `∂f/∂x` (of {}), \
-             as straight-line code.{}",
-            nx * nx,
-            if any_inert {
-                let names: Vec<String> = (0..nx)
-                    .filter(|&j| inert[j])
-                    .map(|j| format!("`{}`", s.states[j].name))
-                    .collect();
-                format!(
-                    " The columns of `{da}` along the inert states {} (no derivative depends \
-                     on them) are zero and not computed.",
-                    names.join(", ")
-                )
-            } else {
-                String::new()
-            }
-        ));
         let _ = nu;
-        quote! {
-            #d
-            fn dynamics_tangent(
-                &self,
-                #xa: &[f64; NX],
-                #ua: &[f64; NU],
-                #pa: &[f64; NP],
-                #xdot: &mut [f64; NX],
-                #ta: &[[f64; NX]; NX],
-                #tb: &[[f64; NU]; NX],
-                #da: &mut [[f64; NX]; NX],
-                #db: &mut [[f64; NU]; NX],
-            ) {
-                #ts
-            }
-        }
+        let nnz: usize = fx.iter().map(Vec::len).sum();
+        (ts, reads_t, any_inert, nnz)
     }
 
     /// A second-derivative kernel contracted with a runtime multiplier `mu`:
@@ -692,15 +705,30 @@ impl<'a> Emitter<'a> {
     /// Returns the statements and whether the body reads `x`, `u`, `p`, `mu`, and writes
     /// `hxx`, `hxu`, `huu`.
     fn hessian_body(&self, kernel: &Kernel, mult: &str) -> (TokenStream, Reads, [bool; 4]) {
-        let s = self.spec;
-        let nx = s.states.len();
         let body = self.body(kernel);
         let mut ts = body.stmts;
+        let (entries, writes) = self.hessian_entries(kernel, body.roots, mult);
+        ts.extend(entries);
+        (ts, body.reads, writes)
+    }
+
+    /// The second half of [`Emitter::hessian_body`]: the kernel's roots (their expressions
+    /// `exprs`, from a tape emitted before) bound to locals and contracted with the
+    /// multipliers into the entries.
+    fn hessian_entries(
+        &self,
+        kernel: &Kernel,
+        exprs: Vec<TokenStream>,
+        mult: &str,
+    ) -> (TokenStream, [bool; 4]) {
+        let s = self.spec;
+        let nx = s.states.len();
+        let mut ts = TokenStream::new();
         let taken = |pre: &str| self.name_taken(pre);
         let pre = if taken("d2_") { "second_" } else { "d2_" };
         // (a, b) -> [(multiplier row, local)]
         let mut entries: BTreeMap<(usize, usize), Vec<(usize, Ident)>> = BTreeMap::new();
-        for ((t, _), e) in kernel.roots.iter().zip(body.roots) {
+        for ((t, _), e) in kernel.roots.iter().zip(exprs) {
             let (i, a, b) = match *t {
                 Target::Fzz(i, a, b) | Target::Yxx(i, a, b) | Target::Hxx(i, a, b) => (i, a, b),
                 _ => unreachable!("hessian kernels hold second derivatives only"),
@@ -753,7 +781,7 @@ impl<'a> Emitter<'a> {
                 }
             }
         }
-        (ts, body.reads, writes)
+        (ts, writes)
     }
 
     /// `dynamics_hessian`, `outputs_hessian` and `constraints_hessian`: the contracted second
@@ -804,6 +832,8 @@ impl<'a> Emitter<'a> {
             }
         };
         let congruence = self.congruence_fn();
+        let fused = self.tangent_congruence_fn();
+        let vjp = self.dynamics_vjp_fn();
         let xp = |kernel: &Kernel, method: &str, mult: &str, rows: &str, what: &str| {
             let (b, r, w) = self.hessian_body(kernel, mult);
             let (xa, pa) = (self.arg_used("x", r.x), self.arg_used("p", r.p));
@@ -844,7 +874,10 @@ impl<'a> Emitter<'a> {
         // Left out, the trait's defaults take central differences of the Jacobian kernels (and
         // the congruence the generic zero-testing product of the dynamics Hessian).
         let keep = |on: bool, ts: TokenStream| if on { ts } else { TokenStream::new() };
-        let dynamics = keep(self.options.dynamics_hessian, quote!(#dynamics #congruence));
+        let dynamics = keep(
+            self.options.dynamics_hessian,
+            quote!(#dynamics #congruence #fused #vjp),
+        );
         let rows = keep(self.options.row_hessians, quote!(#outputs #constraints));
         quote!(#dynamics #rows)
     }
@@ -858,135 +891,8 @@ impl<'a> Emitter<'a> {
     /// with curvature). The runtime's default does the same with a zero test per entry.
     fn congruence_fn(&self) -> TokenStream {
         let s = self.spec;
-        let (nx, nu) = (s.states.len(), s.inputs.len());
-        let dh = &self.low.dynamics_hessian;
-        let (body, r, w) = self.hessian_body(dh, "state");
-        // Structural non-zeros of H in z = (x, u), upper triangle.
-        let mut nz: BTreeSet<(usize, usize)> = BTreeSet::new();
-        for (t, _) in &dh.roots {
-            if let Target::Fzz(_, a, b) = *t {
-                nz.insert((a.min(b), a.max(b)));
-            }
-        }
-        let has = |a: usize, b: usize| nz.contains(&(a.min(b), a.max(b)));
-        let inert = self.inert_states();
-        let st = |i: usize| self.index("state", &s.states[i].name);
-        let inp = |i: usize| self.index("input", &s.inputs[i].name);
-        let (hxx, hxu, huu) = (self.a("hxx"), self.a("hxu"), self.a("huu"));
-        let (ta, tb) = (self.a("ta"), self.a("tb"));
-        let (axx, axu, auu) = (self.a("axx"), self.a("axu"), self.a("auu"));
-        let mut ts = TokenStream::new();
-        // The entry locals, written by the shared Hessian body (unwritten entries stay 0.0 and
-        // are never read below).
-        if w[1] {
-            ts.extend(quote!(let mut #hxx = [[0.0; NX]; NX];));
-        }
-        if w[2] {
-            ts.extend(quote!(let mut #hxu = [[0.0; NU]; NX];));
-        }
-        if w[3] {
-            ts.extend(quote!(let mut #huu = [[0.0; NU]; NU];));
-        }
-        ts.extend(body);
-        let entry = |a: usize, b: usize| -> TokenStream {
-            if b < nx {
-                let (sa, sb) = (st(a), st(b));
-                quote!(#hxx[#sa][#sb])
-            } else {
-                let (sa, ib) = (st(a), inp(b - nx));
-                quote!(#hxu[#sa][#ib])
-            }
-        };
-        // (H T)_a for the state rows with curvature: `vx_a` over the state directions,
-        // `vu_a` over the input directions.
-        let pre = if self.name_taken("ht") {
-            "stage_ht"
-        } else {
-            "ht"
-        };
-        let vx_name = |a: usize| format_ident!("{pre}x_{a}");
-        let vu_name = |a: usize| format_ident!("{pre}u_{a}");
-        let mut live: Vec<usize> = Vec::new();
-        let mut reads_t = false;
-        for a in 0..nx {
-            let bx: Vec<usize> = (0..nx).filter(|&b| has(a, b)).collect();
-            let bu: Vec<usize> = (0..nu).filter(|&l| has(a, nx + l)).collect();
-            if bx.is_empty() && bu.is_empty() {
-                continue;
-            }
-            live.push(a);
-            let (vx, vu) = (vx_name(a), vu_name(a));
-            let tx = bx.iter().map(|&b| {
-                let (e, sb) = (entry(a, b), st(b));
-                quote!(#e * #ta[#sb][j])
-            });
-            let tu = bx.iter().map(|&b| {
-                let (e, sb) = (entry(a, b), st(b));
-                quote!(#e * #tb[#sb][j])
-            });
-            let m = if bu.is_empty() { quote!() } else { quote!(mut) };
-            if bx.is_empty() {
-                ts.extend(quote!(let #vx = [0.0; NX]; let #m #vu = [0.0; NU];));
-            } else {
-                reads_t = true;
-                ts.extend(quote! {
-                    let #vx: [f64; NX] = core::array::from_fn(|j| #(#tx)+*);
-                    let #m #vu: [f64; NU] = core::array::from_fn(|j| #(#tu)+*);
-                });
-            }
-            for &l in &bu {
-                let (e, il) = (entry(a, nx + l), inp(l));
-                ts.extend(quote!(#vu[#il] += #e;));
-            }
-        }
-        // T_aᵀ (H T)_a into the non-inert state rows and the input rows.
-        let input_rows = (0..nu).any(|l| (0..nx + nu).any(|b| has(nx + l, b)));
-        if !live.is_empty() {
-            reads_t = true;
-            for r in (0..nx).filter(|&r| !inert[r]) {
-                let sr = st(r);
-                let px = live.iter().map(|&a| {
-                    let (sa, vx) = (st(a), vx_name(a));
-                    quote!(#ta[#sa][#sr] * #vx[j])
-                });
-                let pu = live.iter().map(|&a| {
-                    let (sa, vu) = (st(a), vu_name(a));
-                    quote!(#ta[#sa][#sr] * #vu[j])
-                });
-                ts.extend(quote! {
-                    #axx[#sr] = core::array::from_fn(|j| #axx[#sr][j] + #(#px)+*);
-                    #axu[#sr] = core::array::from_fn(|j| #axu[#sr][j] + #(#pu)+*);
-                });
-            }
-        }
-        for r in 0..nu {
-            let ir = inp(r);
-            let mut terms: Vec<TokenStream> = live
-                .iter()
-                .map(|&a| {
-                    let (sa, vu) = (st(a), vu_name(a));
-                    quote!(#tb[#sa][#ir] * #vu[j])
-                })
-                .collect();
-            // The input row r of H T (its input columns): Σ_b hxu[b][r] tb[b] + huu[r].
-            if input_rows {
-                for b in (0..nx).filter(|&b| has(b, nx + r)) {
-                    let sb = st(b);
-                    reads_t = true;
-                    terms.push(quote!(#hxu[#sb][#ir] * #tb[#sb][j]));
-                }
-                for l in (0..nu).filter(|&l| has(nx + r, nx + l)) {
-                    let il = inp(l);
-                    terms.push(quote!(if j == #il { #huu[#ir][#il] } else { 0.0 }));
-                }
-            }
-            if !terms.is_empty() {
-                ts.extend(quote! {
-                    #auu[#ir] = core::array::from_fn(|j| #auu[#ir][j] + #(#terms)+*);
-                });
-            }
-        }
-        let writes = !live.is_empty() || input_rows;
+        let (body, r, w) = self.hessian_body(&self.low.dynamics_hessian, "state");
+        let (ts, live, reads_t, writes) = self.congruence_products(body, w);
         let (xa, ua, pa) = (
             self.arg_used("x", r.x),
             self.arg_used("u", r.u),
@@ -1038,6 +944,360 @@ impl<'a> Emitter<'a> {
                 #ts
             }
         }
+    }
+
+    /// `dynamics_vjp`: the Jacobian kernel's tape (without the input columns) with the
+    /// entries of `∂f/∂x` bound to locals, then `xbar = (∂f/∂x)ᵀ mu` column by column over
+    /// the structural non-zeros only, each sum in increasing row order (the exact Hessian's
+    /// reverse sweep through one RK4 stage; the trait's default multiplies the dense
+    /// Jacobian in the same order).
+    fn dynamics_vjp_fn(&self) -> TokenStream {
+        let s = self.spec;
+        let nx = s.states.len();
+        let dj = Kernel {
+            roots: self
+                .low
+                .dynamics_jacobian
+                .roots
+                .iter()
+                .filter(|(t, _)| !matches!(t, Target::Ju(..)))
+                .copied()
+                .collect(),
+        };
+        let body = self.body(&dj);
+        let mut ts = body.stmts;
+        let px = if self.name_taken("jx_") {
+            "jac_x_"
+        } else {
+            "jx_"
+        };
+        // Per column `m` of `∂f/∂x`: its structural non-zeros `(row, local)`.
+        let mut cols: Vec<Vec<(usize, Ident)>> = vec![Vec::new(); nx];
+        for ((t, _), e) in dj.roots.iter().zip(body.roots) {
+            match *t {
+                Target::Jx(i, m) => {
+                    let name = format_ident!("{px}{i}_{m}");
+                    ts.extend(quote!(let #name = #e;));
+                    cols[m].push((i, name));
+                }
+                other => {
+                    let t = self.target(other);
+                    ts.extend(quote!(#t = #e;));
+                }
+            }
+        }
+        let (mu, xbar) = (self.a("mu"), self.a("xbar"));
+        let st = |i: usize| self.index("state", &s.states[i].name);
+        let mut reads_mu = false;
+        for (m, col) in cols.iter_mut().enumerate() {
+            col.sort_by_key(|(i, _)| *i);
+            let sm = st(m);
+            if col.is_empty() {
+                ts.extend(quote!(#xbar[#sm] = 0.0;));
+            } else {
+                reads_mu = true;
+                let terms = col.iter().map(|(i, c)| {
+                    let si = st(*i);
+                    quote!(#c * #mu[#si])
+                });
+                ts.extend(quote!(#xbar[#sm] = #(#terms)+*;));
+            }
+        }
+        let r = body.reads;
+        let (xa, ua, pa) = (
+            self.arg_used("x", r.x),
+            self.arg_used("u", r.u),
+            self.arg_used("p", r.p),
+        );
+        let xdot = &self.out_arg(&dj, "xdot", |t| matches!(t, Target::Xdot(_)));
+        let mu = self.arg_used("mu", reads_mu);
+        let nnz: usize = cols.iter().map(Vec::len).sum();
+        let d = doc(&format!(
+            "`{xdot} = f` and `{xbar} = (∂f/∂x)ᵀ {mu_n}` (the exact Hessian's adjoint of one RK4 \
+             stage), from the tape of \
+             [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian): each \
+             entry sums only over the {nnz} structural non-zeros of `∂f/∂x` (of {}), in \
+             increasing row order, as straight-line code.",
+            nx * nx,
+            xbar = self.a("xbar"),
+            mu_n = self.a("mu"),
+        ));
+        quote! {
+            #d
+            fn dynamics_vjp(
+                &self,
+                #xa: &[f64; NX],
+                #ua: &[f64; NU],
+                #pa: &[f64; NP],
+                #mu: &[f64; NX],
+                #xdot: &mut [f64; NX],
+                #xbar: &mut [f64; NX],
+            ) {
+                #ts
+            }
+        }
+    }
+
+    /// `dynamics_tangent_congruence`: [`Emitter::congruence_fn`] and
+    /// [`Emitter::dynamics_tangent_fn`] at one stage point over one tape, the union of the
+    /// Hessian's and the Jacobian's (their common subexpressions, e.g. a `sincos` of the
+    /// heading, evaluated once). Every root is the same expression as in the two kernels, so
+    /// the results are theirs bit for bit.
+    fn tangent_congruence_fn(&self) -> TokenStream {
+        let (dh, dj) = (&self.low.dynamics_hessian, &self.low.dynamics_jacobian);
+        let union = Kernel {
+            roots: dh.roots.iter().chain(&dj.roots).copied().collect(),
+        };
+        let body = self.body(&union);
+        let mut exprs = body.roots;
+        let jac_exprs = exprs.split_off(dh.roots.len());
+        let mut tape = body.stmts;
+        let (entries, w) = self.hessian_entries(dh, exprs, "state");
+        tape.extend(entries);
+        let (mut ts, _, reads_tc, writes) = self.congruence_products(tape, w);
+        let (products, reads_tt, _, _) = self.tangent_products(jac_exprs);
+        ts.extend(products);
+        let r = body.reads;
+        let (xa, ua, pa) = (
+            self.arg_used("x", r.x),
+            self.arg_used("u", r.u),
+            self.arg_used("p", r.p),
+        );
+        let mu = self.arg_used("mu", w[0]);
+        let reads_t = reads_tc || reads_tt;
+        let (ta, tb) = (self.arg_used("ta", reads_t), self.arg_used("tb", reads_t));
+        let xdot = &self.out_arg(dj, "xdot", |t| matches!(t, Target::Xdot(_)));
+        let (da, db) = (self.a("da"), self.a("db"));
+        let (axx, axu, auu) = (
+            self.arg_used("axx", writes),
+            self.arg_used("axu", writes),
+            self.arg_used("auu", writes),
+        );
+        let d = doc(
+            "[`Model::dynamics_hessian_congruence`](tsov_runtime::model::Model::dynamics_hessian_congruence) \
+             and [`Model::dynamics_tangent`](tsov_runtime::model::Model::dynamics_tangent) at \
+             one stage point, from one tape (the union of the second and first derivatives' \
+             tapes, their common subexpressions evaluated once): the same statements as the \
+             two kernels, so the same values.",
+        );
+        quote! {
+            #d
+            #[allow(clippy::too_many_arguments)]
+            fn dynamics_tangent_congruence(
+                &self,
+                #xa: &[f64; NX],
+                #ua: &[f64; NU],
+                #pa: &[f64; NP],
+                #mu: &[f64; NX],
+                #ta: &[[f64; NX]; NX],
+                #tb: &[[f64; NU]; NX],
+                #xdot: &mut [f64; NX],
+                #da: &mut [[f64; NX]; NX],
+                #db: &mut [[f64; NU]; NX],
+                #axx: &mut [[f64; NX]; NX],
+                #axu: &mut [[f64; NU]; NX],
+                #auu: &mut [[f64; NU]; NU],
+            ) {
+                #ts
+            }
+        }
+    }
+
+    /// The statements of [`Emitter::congruence_fn`] after a tape `body` that binds the
+    /// dynamics Hessian's entries (as [`Emitter::hessian_body`] does, which wrote `w`): the
+    /// entry arrays, the body, then the products. Also returns the state rows with
+    /// curvature, whether `ta`/`tb` are read and whether the accumulators are written.
+    fn congruence_products(
+        &self,
+        body: TokenStream,
+        w: [bool; 4],
+    ) -> (TokenStream, Vec<usize>, bool, bool) {
+        let s = self.spec;
+        let (nx, nu) = (s.states.len(), s.inputs.len());
+        let dh = &self.low.dynamics_hessian;
+        // Structural non-zeros of H in z = (x, u), upper triangle.
+        let mut nz: BTreeSet<(usize, usize)> = BTreeSet::new();
+        for (t, _) in &dh.roots {
+            if let Target::Fzz(_, a, b) = *t {
+                nz.insert((a.min(b), a.max(b)));
+            }
+        }
+        let has = |a: usize, b: usize| nz.contains(&(a.min(b), a.max(b)));
+        let inert = self.inert_states();
+        let st = |i: usize| self.index("state", &s.states[i].name);
+        let inp = |i: usize| self.index("input", &s.inputs[i].name);
+        let (hxx, hxu, huu) = (self.a("hxx"), self.a("hxu"), self.a("huu"));
+        let (ta, tb) = (self.a("ta"), self.a("tb"));
+        let (axx, axu, auu) = (self.a("axx"), self.a("axu"), self.a("auu"));
+        let mut ts = TokenStream::new();
+        // The entry locals, written by the shared Hessian body (unwritten entries stay 0.0 and
+        // are never read below).
+        if w[1] {
+            ts.extend(quote!(let mut #hxx = [[0.0; NX]; NX];));
+        }
+        if w[2] {
+            ts.extend(quote!(let mut #hxu = [[0.0; NU]; NX];));
+        }
+        if w[3] {
+            ts.extend(quote!(let mut #huu = [[0.0; NU]; NU];));
+        }
+        ts.extend(body);
+        let entry = |a: usize, b: usize| -> TokenStream {
+            if b < nx {
+                let (sa, sb) = (st(a), st(b));
+                quote!(#hxx[#sa][#sb])
+            } else {
+                let (sa, ib) = (st(a), inp(b - nx));
+                quote!(#hxu[#sa][#ib])
+            }
+        };
+        // (H T)_a for the state rows with curvature: `vx_a` over the state directions,
+        // `vu_a` over the input directions.
+        let pre = if self.name_taken("ht") {
+            "stage_ht"
+        } else {
+            "ht"
+        };
+        let vx_name = |a: usize| format_ident!("{pre}x_{a}");
+        let vu_name = |a: usize| format_ident!("{pre}u_{a}");
+        // With inert states, `(H T)_a` and the `axx` rows run over the other states' columns
+        // only (`cols`): an inert column of `ta` is zero in every row with curvature, so the
+        // skipped terms are exact zeros and the inert columns of `axx` stay zero.
+        let cols_name = format_ident!("{pre}_cols");
+        let cols: Vec<TokenStream> = (0..nx).filter(|&j| !inert[j]).map(st).collect();
+        let compact = cols.len() < nx;
+        // The products, after the column table if they read it (a spec whose states are all
+        // inert has no curvature rows and no table).
+        let mut prod = TokenStream::new();
+        let mut cols_used = false;
+        let ncols = usize_tokens(cols.len());
+        let mut live: Vec<usize> = Vec::new();
+        let mut reads_t = false;
+        for a in 0..nx {
+            let bx: Vec<usize> = (0..nx).filter(|&b| has(a, b)).collect();
+            let bu: Vec<usize> = (0..nu).filter(|&l| has(a, nx + l)).collect();
+            if bx.is_empty() && bu.is_empty() {
+                continue;
+            }
+            live.push(a);
+            let (vx, vu) = (vx_name(a), vu_name(a));
+            let tx = bx.iter().map(|&b| {
+                let (e, sb) = (entry(a, b), st(b));
+                quote!(#e * #ta[#sb][j])
+            });
+            let tu = bx.iter().map(|&b| {
+                let (e, sb) = (entry(a, b), st(b));
+                quote!(#e * #tb[#sb][j])
+            });
+            let m = if bu.is_empty() { quote!() } else { quote!(mut) };
+            if bx.is_empty() {
+                let w = if compact { quote!(#ncols) } else { quote!(NX) };
+                prod.extend(quote!(let #vx = [0.0; #w]; let #m #vu = [0.0; NU];));
+            } else {
+                reads_t = true;
+                let vx_def = if compact {
+                    cols_used = true;
+                    quote! {
+                        let #vx: [f64; #ncols] = core::array::from_fn(|c| {
+                            let j = #cols_name[c];
+                            #(#tx)+*
+                        });
+                    }
+                } else {
+                    quote!(let #vx: [f64; NX] = core::array::from_fn(|j| #(#tx)+*);)
+                };
+                prod.extend(quote! {
+                    #vx_def
+                    let #m #vu: [f64; NU] = core::array::from_fn(|j| #(#tu)+*);
+                });
+            }
+            for &l in &bu {
+                let (e, il) = (entry(a, nx + l), inp(l));
+                prod.extend(quote!(#vu[#il] += #e;));
+            }
+        }
+        // T_aᵀ (H T)_a into the non-inert state rows and the input rows, over the rows `a`
+        // whose tangent entry can be non-zero: the stage tangents of the RK4 recursion from
+        // `[I | 0]` have the structural zeros of the fused kernel's sensitivities
+        // (`tangent_columns`), and a skipped term is an exact zero.
+        let tc = tangent_columns_of(self.low, nx, nu);
+        let t_x = |a: usize, r: usize| tc.col_x[r].is_none_or(|c| tc.s[a][c]);
+        let t_u = |a: usize, l: usize| tc.s[a][tc.col_u[l]];
+        let input_rows = (0..nu).any(|l| (0..nx + nu).any(|b| has(nx + l, b)));
+        if !live.is_empty() {
+            reads_t = true;
+            for r in (0..nx).filter(|&r| !inert[r]) {
+                let sr = st(r);
+                let idx = if compact { quote!(c) } else { quote!(j) };
+                let rows: Vec<usize> = live.iter().copied().filter(|&a| t_x(a, r)).collect();
+                if rows.is_empty() {
+                    continue;
+                }
+                let px = rows.iter().map(|&a| {
+                    let (sa, vx) = (st(a), vx_name(a));
+                    quote!(#ta[#sa][#sr] * #vx[#idx])
+                });
+                let pu = rows.iter().map(|&a| {
+                    let (sa, vu) = (st(a), vu_name(a));
+                    quote!(#ta[#sa][#sr] * #vu[j])
+                });
+                if compact {
+                    cols_used = true;
+                    // `a = a + t` with one term is `a += t` (clippy's `assign_op_pattern`).
+                    let update = if rows.len() == 1 {
+                        quote!(#axx[#sr][j] += #(#px)+*;)
+                    } else {
+                        quote!(#axx[#sr][j] = #axx[#sr][j] + #(#px)+*;)
+                    };
+                    prod.extend(quote! {
+                        for (c, &j) in #cols_name.iter().enumerate() {
+                            #update
+                        }
+                    });
+                } else {
+                    prod.extend(quote! {
+                        #axx[#sr] = core::array::from_fn(|j| #axx[#sr][j] + #(#px)+*);
+                    });
+                }
+                prod.extend(quote! {
+                    #axu[#sr] = core::array::from_fn(|j| #axu[#sr][j] + #(#pu)+*);
+                });
+            }
+        }
+        for r in 0..nu {
+            let ir = inp(r);
+            let mut terms: Vec<TokenStream> = live
+                .iter()
+                .filter(|&&a| t_u(a, r))
+                .map(|&a| {
+                    let (sa, vu) = (st(a), vu_name(a));
+                    quote!(#tb[#sa][#ir] * #vu[j])
+                })
+                .collect();
+            // The input row r of H T (its input columns): Σ_b hxu[b][r] tb[b] + huu[r].
+            if input_rows {
+                for b in (0..nx).filter(|&b| has(b, nx + r)) {
+                    let sb = st(b);
+                    reads_t = true;
+                    terms.push(quote!(#hxu[#sb][#ir] * #tb[#sb][j]));
+                }
+                for l in (0..nu).filter(|&l| has(nx + r, nx + l)) {
+                    let il = inp(l);
+                    terms.push(quote!(if j == #il { #huu[#ir][#il] } else { 0.0 }));
+                }
+            }
+            if !terms.is_empty() {
+                prod.extend(quote! {
+                    #auu[#ir] = core::array::from_fn(|j| #auu[#ir][j] + #(#terms)+*);
+                });
+            }
+        }
+        let writes = !live.is_empty() || input_rows;
+        if cols_used {
+            ts.extend(quote!(let #cols_name = [#(#cols),*];));
+        }
+        ts.extend(prod);
+        (ts, live, reads_t, writes)
     }
 
     /// `rk4_sensitivities`: one fused kernel for `n` RK4 substeps with their forward

@@ -19,22 +19,29 @@
 //! with the same recursion as the integrator's sensitivities).
 //!
 //! Nothing is stored across calls, so the controller's workspace does not grow. Within a
-//! call, the reverse sweep keeps one interval's substep states and stage adjoints and, per
+//! call, the reverse sweep keeps one interval's stage points and stage adjoints and, per
 //! interval, the interval Hessian and sensitivities `(∇²(pᵀΦ), A, B)`: `N (2 NX² + 2 NX NU +
 //! NU²)` numbers on the stack (16 000 B for the default fish spec, 12 000 B for the paper's),
 //! so the forward sweep only contracts them with `Z_k` instead of repeating each interval's
 //! reverse sweep (measured: 8.4 % fewer instructions per paper closed-loop step, 3.3 % default).
 //!
-//! Cost: one reverse sweep over the horizon (each interval: a re-simulation, the stage
-//! Jacobians, the adjoints, then the tangents and, per stage, the generated congruence
-//! `Tᵀ ∇²(μᵀ f) T` of [`Model::dynamics_hessian_congruence`]), about 3 linearisations' worth
-//! of kernel calls (measured: 474 k instructions default spec, 1.23 M paper), against one
-//! linearisation per free coordinate for the forward-difference Hessian it replaces.
+//! Cost: one reverse sweep over the horizon (each interval: a re-simulation keeping the stage
+//! points, the stage adjoints by the generated [`Model::dynamics_vjp`], then per stage one
+//! generated kernel for the tangent and the congruence `Tᵀ ∇²(μᵀ f) T`,
+//! [`Model::dynamics_tangent_congruence`], over the non-inert columns and the structural
+//! non-zeros of `T`), about 3 linearisations' worth of instructions (measured per exact
+//! Hessian on the `profile_fish sqp 8 40` workloads: 379 k instructions default spec, 919 k
+//! paper; 425 k and 1.12 M with separate congruence and tangent kernels over every column and
+//! the stage Jacobians evaluated for the adjoints), against one linearisation per free
+//! coordinate for the forward-difference Hessian it replaces. The firmware's build
+//! (`compact-solver`) keeps the separate kernels and the Jacobian-based reverse sweep, which
+//! take less flash.
 #![allow(clippy::indexing_slicing)]
 // Matrix code reads best with explicit row/column counters; every index is a loop counter
 // over a const-length array, a substep `j < MAX_SUBSTEPS`, or a move offset `< NW`.
 #![allow(clippy::needless_range_loop)]
 
+#[cfg(feature = "compact-solver")]
 use crate::integrator::Rk4;
 use crate::model::Model;
 
@@ -53,9 +60,93 @@ struct IntervalAdjoint<const NX: usize> {
     mu: [[[f64; NX]; 4]; MAX_SUBSTEPS],
     /// The adjoint of the interval's initial state, `A_kᵀ p_end`.
     p_start: [f64; NX],
+    /// Scratch: the stage points `z_{j,s}` of the interval (kept here, zeroed once per
+    /// exact Hessian rather than once per interval).
+    #[cfg(not(feature = "compact-solver"))]
+    z: [[[f64; NX]; 4]; MAX_SUBSTEPS],
 }
 
 /// The reverse sweep of one interval from `x` with input `u`: stage adjoints and `Aᵀ p_end`.
+///
+/// The re-simulation keeps every stage point (the integrator's operations, so the points
+/// of [`Rk4::integrate`](crate::integrator::Rk4::integrate); the last substep's too), and the reverse pass takes each stage's
+/// `(∂f/∂x)ᵀ μ` from [`Model::dynamics_vjp`] at the stored point: no Jacobian evaluated
+/// twice per stage, none stored (measured: −4.6 % of the paper spec's exact Hessian).
+#[cfg(not(feature = "compact-solver"))]
+#[allow(clippy::too_many_arguments)]
+fn interval_adjoint<
+    const NX: usize,
+    const NU: usize,
+    const NP: usize,
+    const NY: usize,
+    const NH: usize,
+    M: Model<NX, NU, NP, NY, NH>,
+>(
+    model: &M,
+    x: &[f64; NX],
+    u: &[f64; NU],
+    p: &[f64; NP],
+    h: f64,
+    n: usize,
+    p_end: &[f64; NX],
+    out: &mut IntervalAdjoint<NX>,
+) {
+    let mut xc = *x;
+    let (mut k1, mut k2, mut k3, mut k4) = ([0.0; NX], [0.0; NX], [0.0; NX], [0.0; NX]);
+    let axpy = |x: &[f64; NX], a: f64, k: &[f64; NX], out: &mut [f64; NX]| {
+        for i in 0..NX {
+            out[i] = x[i] + a * k[i];
+        }
+    };
+    for j in 0..n {
+        let z = &mut out.z[j];
+        z[0] = xc;
+        model.dynamics(&xc, u, p, &mut k1);
+        axpy(&xc, 0.5 * h, &k1, &mut z[1]);
+        model.dynamics(&z[1], u, p, &mut k2);
+        axpy(&xc, 0.5 * h, &k2, &mut z[2]);
+        model.dynamics(&z[2], u, p, &mut k3);
+        axpy(&xc, h, &k3, &mut z[3]);
+        // The last substep's end is the next interval's start, not needed here.
+        if j + 1 < n {
+            model.dynamics(&z[3], u, p, &mut k4);
+            for i in 0..NX {
+                xc[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            }
+        }
+    }
+    let mut pbar = *p_end;
+    let mut kd = [0.0; NX];
+    for j in (0..n).rev() {
+        // x⁺ = x + h/6 Σ W_s k_s, z_s = x + C_s h k_{s−1}: k̄_s = h/6 W_s x̄⁺ + C_{s+1} h z̄_{s+1}.
+        let mut zbar_next = [0.0; NX];
+        let mut xbar = pbar;
+        for s in (0..4).rev() {
+            let mut mu = [0.0; NX];
+            for i in 0..NX {
+                let from_next = if s < 3 {
+                    C[s + 1] * h * zbar_next[i]
+                } else {
+                    0.0
+                };
+                mu[i] = h / 6.0 * W[s] * pbar[i] + from_next;
+            }
+            let mut zbar = [0.0; NX];
+            model.dynamics_vjp(&out.z[j][s], u, p, &mu, &mut kd, &mut zbar);
+            for i in 0..NX {
+                xbar[i] += zbar[i];
+            }
+            out.mu[j][s] = mu;
+            zbar_next = zbar;
+        }
+        pbar = xbar;
+    }
+    out.p_start = pbar;
+}
+
+/// The reverse sweep of one interval from `x` with input `u`: stage adjoints and `Aᵀ p_end`
+/// (the firmware's: the stage Jacobians of one substep at a time, in less code).
+#[cfg(feature = "compact-solver")]
 #[allow(clippy::too_many_arguments)]
 fn interval_adjoint<
     const NX: usize,
@@ -120,6 +211,11 @@ fn interval_adjoint<
                 let m = mu[i];
                 if m != 0.0 {
                     for l in 0..NX {
+                        // No derivative depends on an inert state: its column of `jx` is
+                        // zero and its `zbar` stays +0.
+                        if M::INERT_STATES[l] {
+                            continue;
+                        }
                         zbar[l] += jx[s][i][l] * m;
                     }
                 }
@@ -267,34 +363,58 @@ fn interval_hessian<
         let mut acc_a = [[0.0; NX]; NX];
         let mut acc_b = [[0.0; NU]; NX];
         for s in 0..4 {
-            if s == 0 {
-                xs = xc;
-                ta = sa;
-                tb = sb;
+            // The first stage is at the substep's start, with its sensitivities as tangent.
+            let (zx, za, zb) = if s == 0 {
+                (&xc, &sa, &sb)
             } else {
                 let c = C[s] * h;
                 for i in 0..NX {
                     xs[i] = xc[i] + c * k[i];
                     for l in 0..NX {
+                        // Inert columns stay the `e_l` of the initial copy of `sa`.
+                        if M::INERT_STATES[l] {
+                            continue;
+                        }
                         ta[i][l] = sa[i][l] + c * da[i][l];
                     }
                     for l in 0..NU {
                         tb[i][l] = sb[i][l] + c * db[i][l];
                     }
                 }
-            }
-            model.dynamics_hessian_congruence(
-                &xs,
+                (&xs, &ta, &tb)
+            };
+            // One kernel for both (a shared tape); the firmware (`compact-solver`) calls the
+            // two it has anyway, so that the fused one costs it no flash.
+            #[cfg(not(feature = "compact-solver"))]
+            model.dynamics_tangent_congruence(
+                zx,
                 u,
                 p,
                 &adj.mu[j][s],
-                &ta,
-                &tb,
+                za,
+                zb,
+                &mut k,
+                &mut da,
+                &mut db,
                 &mut axx,
                 &mut axu,
                 &mut auu,
             );
-            model.dynamics_tangent(&xs, u, p, &mut k, &ta, &tb, &mut da, &mut db);
+            #[cfg(feature = "compact-solver")]
+            {
+                model.dynamics_hessian_congruence(
+                    zx,
+                    u,
+                    p,
+                    &adj.mu[j][s],
+                    za,
+                    zb,
+                    &mut axx,
+                    &mut axu,
+                    &mut auu,
+                );
+                model.dynamics_tangent(zx, u, p, &mut k, za, zb, &mut da, &mut db);
+            }
             // Inert columns of `ta` stay `e_j`: the tangent kernel may leave their `da` as
             // zero without reading them, which is what the recursion gives.
             let wt = W[s];
@@ -462,6 +582,8 @@ pub(crate) fn second_order_part<
     let mut adj = IntervalAdjoint {
         mu: [[[0.0; NX]; 4]; MAX_SUBSTEPS],
         p_start: [0.0; NX],
+        #[cfg(not(feature = "compact-solver"))]
+        z: [[[0.0; NX]; 4]; MAX_SUBSTEPS],
     };
     let mut carry = [0.0; NX];
     #[allow(clippy::type_complexity)]

@@ -328,8 +328,11 @@ pub trait Model<const NX: usize, const NU: usize, const NP: usize, const NY: usi
     /// rows and columns of `axx` along inert states receive nothing, as they are zero). It is
     /// the innermost kernel of the exact Hessian, called at every stage of every interval:
     /// generated models emit it as straight-line code over the structural non-zeros of the
-    /// second derivatives (no zero tests, no `hxx` array); the default calls
-    /// [`Model::dynamics_hessian`] and forms the congruence with zero tests.
+    /// second derivatives (no zero tests, no `hxx` array) and of the stage tangents: `ta`,
+    /// `tb` must be tangents of the RK4 recursion from `[I | 0]`, whose entries are zero
+    /// wherever the state does not depend on that initial state or input (the generated
+    /// kernel skips their products). The default calls [`Model::dynamics_hessian`] and forms
+    /// the congruence with zero tests.
     #[allow(clippy::too_many_arguments)]
     fn dynamics_hessian_congruence(
         &self,
@@ -356,6 +359,67 @@ pub trait Model<const NX: usize, const NU: usize, const NP: usize, const NY: usi
             axu,
             auu,
         );
+    }
+
+    /// `xdot = f(x, u, p)` and the vector-Jacobian product `xbar = (∂f/∂x)ᵀ mu`: the exact
+    /// Hessian's reverse sweep through one RK4 stage (`mu`: the stage derivative's adjoint).
+    /// Each `xbar[l]` is the sum over the rows `i` in increasing order of `∂f_i/∂x_l · mu_i`
+    /// (structural zeros, zero `mu_i` and inert columns contributing nothing), so that
+    /// implementations agree but for the sign of a zero. Generated models emit it as
+    /// straight-line code over the structural non-zeros; the default calls
+    /// [`Model::dynamics_jacobian`] and multiplies densely.
+    // Loop counters over const-length arrays.
+    #[allow(clippy::indexing_slicing, clippy::needless_range_loop)]
+    fn dynamics_vjp(
+        &self,
+        x: &[f64; NX],
+        u: &[f64; NU],
+        p: &[f64; NP],
+        mu: &[f64; NX],
+        xdot: &mut [f64; NX],
+        xbar: &mut [f64; NX],
+    ) {
+        let mut jx = [[0.0; NX]; NX];
+        let mut ju = [[0.0; NU]; NX];
+        self.dynamics_jacobian(x, u, p, xdot, &mut jx, &mut ju);
+        *xbar = [0.0; NX];
+        for i in 0..NX {
+            let m = mu[i];
+            if m != 0.0 {
+                for l in 0..NX {
+                    // No derivative depends on an inert state: its column is zero.
+                    if Self::INERT_STATES[l] {
+                        continue;
+                    }
+                    xbar[l] += jx[i][l] * m;
+                }
+            }
+        }
+    }
+
+    /// [`Model::dynamics_hessian_congruence`] and [`Model::dynamics_tangent`] at one stage
+    /// point (`xdot`, `da`, `db` as the latter writes them): the exact Hessian's forward sweep
+    /// needs both at every stage. Generated models evaluate the two kernels' expressions from
+    /// one tape, so what they have in common (the trigonometry of a heading, say) is computed
+    /// once, with the same values as the two kernels; the default calls them in turn.
+    #[allow(clippy::too_many_arguments)]
+    fn dynamics_tangent_congruence(
+        &self,
+        x: &[f64; NX],
+        u: &[f64; NU],
+        p: &[f64; NP],
+        mu: &[f64; NX],
+        ta: &[[f64; NX]; NX],
+        tb: &[[f64; NU]; NX],
+        xdot: &mut [f64; NX],
+        da: &mut [[f64; NX]; NX],
+        db: &mut [[f64; NU]; NX],
+        axx: &mut [[f64; NX]; NX],
+        axu: &mut [[f64; NU]; NX],
+        auu: &mut [[f64; NU]; NU],
+    ) {
+        self.dynamics_hessian_congruence(x, u, p, mu, ta, tb, axx, axu, auu);
+        self.dynamics_tangent(x, u, p, xdot, ta, tb, da, db);
     }
 
     /// `hxx = Σ_i mu_i ∂²y_i/∂x²` (symmetric, both triangles; structural non-zeros only), the
