@@ -607,23 +607,25 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
         }
     }
 
-    /// The warm start's shortcut: when the previous active set holds bounds only, the
-    /// minimiser with exactly those bounds active is one Cholesky solve of the free block, and
-    /// when it is primal feasible (every other constraint within `tol_feas`, the test of the
-    /// dual method's own termination) and dual feasible (every multiplier `≥ 0`) it is the QP's
-    /// unique solution, which the dual method would only rebuild by re-adding the same
-    /// constraints one Givens-updated step at a time. When it is not, the bounds with a
-    /// negative multiplier are released and the violated bounds fixed, and the test repeats
-    /// (a primal–dual active-set step), at most [`SHORTCUT_ROUNDS`] times: the SQP's late
-    /// iterations and the shifted RTI problem usually differ from the previous set by a bound
-    /// or two. `false` (a row violated or in the set, no verified set within the rounds)
+    /// The warm start's shortcut: the minimiser with exactly the previous active set active
+    /// (its bounds and row sides as equalities) is one Cholesky of the free block plus, when
+    /// the set holds rows, a range-space solve with that factor (`DenseQp::point_on_set`).
+    /// When it is primal feasible (every other constraint within `tol_feas`, the test of the
+    /// dual method's own termination) and dual feasible (every multiplier `≥ 0`) it is the
+    /// QP's unique solution, which the dual method would only rebuild by re-adding the same
+    /// constraints one Givens-updated step at a time. When it is not, the constraints with a
+    /// negative multiplier are released and the violated ones added, and the test repeats (a
+    /// primal–dual active-set step), at most [`SHORTCUT_ROUNDS`] times: the SQP's late
+    /// iterations and the shifted RTI problem usually differ from the previous set by a
+    /// constraint or two. `false` (a set this cannot solve: both bounds of a variable, both
+    /// sides of a row, numerically dependent normals; or no verified set within the rounds)
     /// leaves `z`, the active set and the multipliers unspecified, and the caller runs the
     /// dual method, warm-started from the previous set as before.
     ///
-    /// Every round's Cholesky runs over the whole coupled block (free variables first, then
-    /// the fixed ones), so `H` itself, not only its free block, must be positive definite: a
-    /// `NotConvex` problem never gets a `Solved` here. Separable variables are diagonal, as in
-    /// [`DenseQp::factor`].
+    /// The Cholesky of a verified set is completed over the whole coupled block (free
+    /// variables first, then the fixed ones), so `H` itself, not only its free block, must be
+    /// positive definite: a `NotConvex` problem never gets a `Solved` here. Separable
+    /// variables are diagonal, as in [`DenseQp::factor`].
     #[cfg(not(feature = "compact-solver"))]
     fn solve_on_previous_set(&mut self, settings: &QpSettings) -> bool {
         let mut q = self.prev_nact;
@@ -631,100 +633,100 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
             return false;
         }
         let mut set = [0usize; N];
-        for (slot, &id) in set.iter_mut().zip(self.prev_active.iter().take(q)) {
-            if id >= 2 * N {
-                return false;
-            }
-            *slot = id;
-        }
-        let h = &self.data.h;
+        set[..q].copy_from_slice(&self.prev_active[..q]);
+        let data = &self.data;
         let mut coupled = [false; N];
         for i in 0..ND {
             for k in 0..i {
-                if h[i][k] != 0.0 {
+                if data.h[i][k] != 0.0 {
                     coupled[i] = true;
                     coupled[k] = true;
                 }
             }
         }
         // The dense block with both triangles and `d` on the diagonal, once for every round
-        // (the same numbers `QpData::hess` gives, without its branches in the inner loops).
+        // (the numbers `QpData::hess` gives, without its branches in the inner loops).
         let mut full = [[0.0; ND]; ND];
         for i in 0..ND {
-            for k in 0..=i {
-                let v = self.data.hess(i, k);
+            for k in 0..i {
+                let v = data.h[i][k];
                 full[i][k] = v;
                 full[k][i] = v;
             }
+            full[i][i] = data.h[i][i] + data.d[i];
         }
+        let tol = settings.tol_feas;
+        let mut p = SetPoint::<ND, N, M>::new();
         for _ in 0..SHORTCUT_ROUNDS {
-            // fixed[i]: the bound value of variable i in the set (both bounds of one
-            // variable fall back to the dual method).
-            let mut fixed: [Option<f64>; N] = [None; N];
-            for &id in set.iter().take(q) {
-                let i = id % N;
-                let Some(b) = self.bound(id) else {
-                    return false;
-                };
-                if fixed[i].is_some() {
-                    return false;
-                }
-                // The stored bound value itself (`bound` negates an upper bound).
-                fixed[i] = Some(if id < N { b } else { -b });
-            }
-            let Some(z) = self.minimiser_on(&full, &coupled, &fixed) else {
+            if !self.point_on_set(&full, &coupled, &set[..q], &mut p) {
                 return false;
-            };
-            // Dual feasibility: u = ±(H z + g)_i for the lower/upper bound of variable i;
-            // a negative one is released.
-            let data = &self.data;
+            }
+            // Dual feasibility: a constraint with a negative multiplier is released.
             let mut next = [0usize; N];
             let mut nq = 0;
-            let mut mult = [0.0; N];
             let mut changed = false;
             for a in 0..q {
-                let id = set[a];
-                let i = id % N;
-                let mut r = data.g[i] + data.hess(i, i) * z[i];
-                if coupled[i] {
-                    for k in 0..ND {
-                        if k != i && coupled[k] {
-                            r += full[i][k] * z[k];
-                        }
-                    }
-                }
-                let u = if id < N { r } else { -r };
+                let u = p.mult[a];
                 if u.is_nan() {
                     return false;
                 }
                 if u < 0.0 {
                     changed = true;
                 } else {
-                    next[nq] = id;
-                    mult[nq] = u;
+                    next[nq] = set[a];
                     nq += 1;
                 }
             }
-            // Primal feasibility of everything else, by the dual method's own test; a
-            // violated bound is fixed next round, a violated row ends the shortcut.
-            for id in 0..(2 * N + 2 * M) {
-                if id < 2 * N && fixed[id % N].is_some() {
+            // Primal feasibility of everything else, by the dual method's own test (the
+            // `bound` and `normal_dot` of each id, spelled out); a violated constraint is
+            // added next round.
+            let z = &p.z;
+            for i in 0..N {
+                if p.fixed[i] {
                     continue;
                 }
-                let Some(b) = self.bound(id) else { continue };
-                let viol = b - self.normal_dot(id, &z);
-                if viol > settings.tol_feas * (1.0 + b.abs()) {
-                    if id >= 2 * N || nq >= N {
-                        return false;
+                for (id, b, nz) in [(i, data.lb[i], z[i]), (N + i, -data.ub[i], -z[i])] {
+                    if b != f64::NEG_INFINITY && b - nz > tol * (1.0 + b.abs()) {
+                        if nq >= N {
+                            return false;
+                        }
+                        changed = true;
+                        next[nq] = id;
+                        nq += 1;
                     }
-                    changed = true;
-                    next[nq] = id;
-                    nq += 1;
+                }
+            }
+            for r in 0..M {
+                let (al, au) = (data.al[r], data.au[r]);
+                if al == f64::NEG_INFINITY && au == f64::INFINITY {
+                    continue;
+                }
+                // One dense product for both sides.
+                let (dense, extra) = self.row_parts(r, z);
+                for (id, bit, b, nz) in [
+                    (2 * N + r, 1, al, dense + extra),
+                    (2 * N + M + r, 2, -au, extra - dense),
+                ] {
+                    if b == f64::NEG_INFINITY || p.sides[r] & bit != 0 {
+                        continue;
+                    }
+                    if b - nz > tol * (1.0 + b.abs()) {
+                        // Both sides of one row are the dual method's business.
+                        if p.sides[r] != 0 || nq >= N {
+                            return false;
+                        }
+                        changed = true;
+                        next[nq] = id;
+                        nq += 1;
+                    }
                 }
             }
             if !changed {
-                self.z = z;
-                self.u = mult;
+                if !p.fac.finish(&full) {
+                    return false;
+                }
+                self.z = p.z;
+                self.u = p.mult;
                 self.active = set;
                 self.nact = q;
                 return true;
@@ -735,102 +737,254 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
         false
     }
 
-    /// The minimiser of the QP's objective with the variables of `fixed` held at those
-    /// values: `None` when the coupled block of `H` (fixed variables included) or a separable
-    /// curvature is not numerically positive definite, or the result is not finite.
+    /// The minimiser of the QP's objective subject to the constraints of `set` as equalities,
+    /// and their multipliers (in `p.z`, `p.mult` in the order of `set`, with `p.fixed`,
+    /// `p.sides` and the free columns of `p.fac`). `false` when `set` holds both bounds of a
+    /// variable, both sides of a row or an absent constraint, when the free coupled block of
+    /// `H` or a separable curvature (fixed variables' too: `factor` rejects any) is not
+    /// numerically positive definite, when the set's row normals are numerically dependent on
+    /// the free variables, or when the result is not finite.
+    ///
+    /// Bounds fix their variables; with `H_FF = L Lᵀ` on the free ones and `z₀` the
+    /// minimiser with only the bounds, the rows `n_kᵀ z = b_k` get `λ = (YᵀY)⁻¹ (b − N z₀)`
+    /// with `Y = L⁻¹ N_F` (range space), `z = z₀ + L⁻ᵀ Y λ`, and a fixed variable's multiplier
+    /// is its component of `H z + g − N λ` (signed for an upper bound).
     #[cfg(not(feature = "compact-solver"))]
-    fn minimiser_on(
+    fn point_on_set(
         &self,
         full: &[[f64; ND]; ND],
         coupled: &[bool; N],
-        fixed: &[Option<f64>; N],
-    ) -> Option<[f64; N]> {
+        set: &[usize],
+        p: &mut SetPoint<ND, N, M>,
+    ) -> bool {
         let data = &self.data;
-        // Coupled variables in the order free, then fixed; `nf` of them free.
-        let mut perm = [0usize; ND];
+        p.fixed = [false; N];
+        p.sides = [0; M];
+        let mut value = [0.0; N];
+        // The set's row sides: slot in `set`, row, sign of the dense part.
+        let mut rows = [(0usize, 0usize, 0.0); M];
+        let mut m = 0;
+        for (a, &id) in set.iter().enumerate() {
+            let Some(b) = self.bound(id) else {
+                return false;
+            };
+            if id < 2 * N {
+                let i = id % N;
+                if p.fixed[i] {
+                    return false;
+                }
+                p.fixed[i] = true;
+                // The stored bound value itself (`bound` negates an upper bound).
+                value[i] = if id < N { b } else { -b };
+            } else {
+                let lower = id < 2 * N + M;
+                let r = if lower { id - 2 * N } else { id - 2 * N - M };
+                if p.sides[r] != 0 || m >= M {
+                    return false;
+                }
+                p.sides[r] = if lower { 1 } else { 2 };
+                rows[m] = (a, r, if lower { 1.0 } else { -1.0 });
+                m += 1;
+            }
+        }
+        // Coupled variables in the order free, then fixed; `nf` of them free. Only the free
+        // columns of `L` now: they are all the solves need (the others are the same numbers
+        // whenever computed, see `SetFactor::finish`).
+        let f = &mut p.fac;
         let mut nc = 0;
         for i in 0..ND {
-            if coupled[i] && fixed[i].is_none() {
-                perm[nc] = i;
+            if coupled[i] && !p.fixed[i] {
+                f.perm[nc] = i;
                 nc += 1;
             }
         }
         let nf = nc;
         for i in 0..ND {
-            if coupled[i] && fixed[i].is_some() {
-                perm[nc] = i;
+            if coupled[i] && p.fixed[i] {
+                f.perm[nc] = i;
                 nc += 1;
             }
         }
-        // L of the permuted coupled block, by rows (`l`, for the solves below), one column at
-        // a time: column `j` is column `perm[j]` of the block less `L_{·k} l_jk` for every
-        // earlier column `k`, all its entries at once over the block's original indices (`lt[k]`
-        // is column `k` of `L` there, 0 at variables not below `k`, whose entries of `v` are
-        // never read). Each entry sees the same subtractions in the same order as the
-        // dot-product form `full − Σ_k l_ik l_jk`, so `L` is the same to the bit, but the
-        // inner loop is a fixed-length vectorised update instead of a short scalar one.
-        let mut l = [[0.0; ND]; ND];
-        let mut lt = [[0.0; ND]; ND];
-        for j in 0..nc {
-            let pj = perm[j];
-            // Column `pj` of the (exactly symmetric) block.
-            let mut v = full[pj];
-            for k in 0..j {
-                let ljk = l[j][k];
-                for c in 0..ND {
-                    v[c] -= lt[k][c] * ljk;
-                }
-            }
-            let d = v[pj];
-            if !positive_finite(d) {
-                return None;
-            }
-            let ljj = libm::sqrt(d);
-            l[j][j] = ljj;
-            for i in (j + 1)..nc {
-                let pi = perm[i];
-                let lij = v[pi] / ljj;
-                l[i][j] = lij;
-                lt[j][pi] = lij;
+        f.nf = nf;
+        f.nc = nc;
+        for j in 0..nf {
+            if !f.column(full, j) {
+                return false;
             }
         }
-        let mut z = [0.0; N];
+        let (l, perm) = (&f.l, &f.perm);
+        let z = &mut p.z;
         for i in 0..N {
-            // Every separable curvature, fixed variables' too: `factor` rejects any.
             let hii = data.hess(i, i);
             if !coupled[i] && !positive_finite(hii) {
-                return None;
+                return false;
             }
-            if let Some(b) = fixed[i] {
-                z[i] = b;
+            if p.fixed[i] {
+                z[i] = value[i];
             } else if !coupled[i] {
                 z[i] = -data.g[i] / hii;
             }
         }
         // L_F L_Fᵀ z_F = −g_F − H_FA b_A.
         let mut y = [0.0; ND];
-        for p in 0..nf {
-            let i = perm[p];
+        for q in 0..nf {
+            let i = perm[q];
             let mut v = -data.g[i];
             for &k in perm.iter().take(nc).skip(nf) {
                 v -= full[i][k] * z[k];
             }
-            for m in 0..p {
-                v -= l[p][m] * y[m];
+            for t in 0..q {
+                v -= l[q][t] * y[t];
             }
-            y[p] = v / l[p][p];
+            y[q] = v / l[q][q];
         }
-        for p in (0..nf).rev() {
-            let mut v = y[p];
-            for m in (p + 1)..nf {
-                v -= l[m][p] * y[m];
+        for q in (0..nf).rev() {
+            let mut v = y[q];
+            for t in (q + 1)..nf {
+                v -= l[t][q] * y[t];
             }
-            y[p] = v / l[p][p];
+            y[q] = v / l[q][q];
         }
-        for p in 0..nf {
-            z[perm[p]] = y[p];
+        for q in 0..nf {
+            z[perm[q]] = y[q];
         }
-        z.iter().all(|v| v.is_finite()).then_some(z)
+        // Rows: y_k = L⁻¹ n_k on the free variables, the dense ones in `yd[k]` (by variable)
+        // and the extra entry of a separable column `j ≥ ND` in `ye[k]`.
+        let mut lam = [0.0; M];
+        if m > 0 {
+            let mut yd = [[0.0; ND]; M];
+            let mut ye = [(usize::MAX, 0.0); M];
+            let mut res = [0.0; M];
+            for k in 0..m {
+                let (a, r, s) = rows[k];
+                let (j, c) = (data.a_col[r], data.a_val[r]);
+                let mut n = [0.0; ND];
+                for i in 0..ND {
+                    n[i] = s * data.a[r][i];
+                }
+                if c != 0.0 && !p.fixed[j] {
+                    if j < ND {
+                        n[j] += c;
+                    } else {
+                        ye[k] = (j, c / libm::sqrt(data.hess(j, j)));
+                    }
+                }
+                let mut t = [0.0; ND];
+                for q in 0..nf {
+                    let mut v = n[perm[q]];
+                    for u in 0..q {
+                        v -= l[q][u] * t[u];
+                    }
+                    t[q] = v / l[q][q];
+                    yd[k][perm[q]] = t[q];
+                }
+                for i in 0..ND {
+                    if !coupled[i] && !p.fixed[i] {
+                        yd[k][i] = n[i] / libm::sqrt(data.hess(i, i));
+                    }
+                }
+                let Some(b) = self.bound(set[a]) else {
+                    return false;
+                };
+                res[k] = b - self.normal_dot(set[a], z);
+            }
+            // S = YᵀY = Ls Lsᵀ; a pivot that lost all but 1e-14 of its row's norm is a
+            // normal (numerically) in the span of the others, which the dual method never
+            // makes active together.
+            let mut ls = [[0.0; M]; M];
+            for k in 0..m {
+                for q in 0..=k {
+                    let mut v = dot(&yd[k], &yd[q]);
+                    if ye[k].0 == ye[q].0 {
+                        v += ye[k].1 * ye[q].1;
+                    }
+                    for t in 0..q {
+                        v -= ls[k][t] * ls[q][t];
+                    }
+                    if q < k {
+                        ls[k][q] = v / ls[q][q];
+                    } else {
+                        let skk = dot(&yd[k], &yd[k]) + ye[k].1 * ye[k].1;
+                        if !positive_finite(v) || v <= 1e-14 * skk {
+                            return false;
+                        }
+                        ls[k][k] = libm::sqrt(v);
+                    }
+                }
+            }
+            for k in 0..m {
+                let mut v = res[k];
+                for t in 0..k {
+                    v -= ls[k][t] * lam[t];
+                }
+                lam[k] = v / ls[k][k];
+            }
+            for k in (0..m).rev() {
+                let mut v = lam[k];
+                for t in (k + 1)..m {
+                    v -= ls[t][k] * lam[t];
+                }
+                lam[k] = v / ls[k][k];
+            }
+            // z += L⁻ᵀ Y λ.
+            let mut w = [0.0; ND];
+            for k in 0..m {
+                for i in 0..ND {
+                    w[i] += lam[k] * yd[k][i];
+                }
+                let (j, e) = ye[k];
+                if let Some(zj) = z.get_mut(j) {
+                    *zj += lam[k] * e / libm::sqrt(data.hess(j, j));
+                }
+            }
+            for q in (0..nf).rev() {
+                let mut v = w[perm[q]];
+                for t in (q + 1)..nf {
+                    v -= l[t][q] * y[t];
+                }
+                y[q] = v / l[q][q];
+            }
+            for q in 0..nf {
+                z[perm[q]] += y[q];
+            }
+            for i in 0..ND {
+                if !coupled[i] && !p.fixed[i] {
+                    z[i] += w[i] / libm::sqrt(data.hess(i, i));
+                }
+            }
+        }
+        if !z.iter().all(|v| v.is_finite()) {
+            return false;
+        }
+        // Multipliers: u = ±(H z + g − N λ)_i for the lower/upper bound of variable i, λ_k
+        // for row side k.
+        for (a, &id) in set.iter().enumerate() {
+            if id >= 2 * N {
+                continue;
+            }
+            let i = id % N;
+            let mut r = data.g[i] + data.hess(i, i) * z[i];
+            if coupled[i] {
+                for k in 0..ND {
+                    if k != i && coupled[k] {
+                        r += full[i][k] * z[k];
+                    }
+                }
+            }
+            for k in 0..m {
+                let (_, row, s) = rows[k];
+                let mut n = if i < ND { s * data.a[row][i] } else { 0.0 };
+                if data.a_col[row] == i {
+                    n += data.a_val[row];
+                }
+                r -= lam[k] * n;
+            }
+            p.mult[a] = if id < N { r } else { -r };
+        }
+        for k in 0..m {
+            p.mult[rows[k].0] = lam[k];
+        }
+        true
     }
 
     /// `H = L Lᵀ` (`L` packed by rows in `rp` for the moment) and `J = L⁻ᵀ` in `jc`; `false` when
@@ -1006,6 +1160,97 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
     }
 }
 
+/// The factor of the shortcut's permuted coupled block (`DenseQp::point_on_set`): free
+/// variables first, then the fixed ones.
+#[cfg(not(feature = "compact-solver"))]
+struct SetFactor<const ND: usize> {
+    /// `L` by rows, in the permuted order.
+    l: [[f64; ND]; ND],
+    /// `lt[k]` is column `k` of `L` over the block's original indices (0, or a stale value
+    /// of an earlier round, at variables not below `k`, whose entries of the update are never
+    /// read).
+    lt: [[f64; ND]; ND],
+    /// Variable of each position.
+    perm: [usize; ND],
+    /// Free (leading) positions.
+    nf: usize,
+    /// Coupled positions.
+    nc: usize,
+}
+
+#[cfg(not(feature = "compact-solver"))]
+impl<const ND: usize> SetFactor<ND> {
+    /// Column `j` of `L`: column `perm[j]` of the block less `L_{·k} l_jk` for every earlier
+    /// column `k`, all its entries at once over the block's original indices. Each entry sees
+    /// the same subtractions in the same order as the dot-product form `full − Σ_k l_ik l_jk`,
+    /// so `L` is the same to the bit, but the inner loop is a fixed-length vectorised update
+    /// instead of a short scalar one. `false` when the pivot is not positive and finite.
+    fn column(&mut self, full: &[[f64; ND]; ND], j: usize) -> bool {
+        let pj = self.perm[j];
+        // Column `pj` of the (exactly symmetric) block.
+        let mut v = full[pj];
+        for k in 0..j {
+            let ljk = self.l[j][k];
+            for c in 0..ND {
+                v[c] -= self.lt[k][c] * ljk;
+            }
+        }
+        let d = v[pj];
+        if !positive_finite(d) {
+            return false;
+        }
+        let ljj = libm::sqrt(d);
+        self.l[j][j] = ljj;
+        for i in (j + 1)..self.nc {
+            let pi = self.perm[i];
+            let lij = v[pi] / ljj;
+            self.l[i][j] = lij;
+            self.lt[j][pi] = lij;
+        }
+        true
+    }
+
+    /// The fixed variables' columns: `false` when the whole coupled block is not numerically
+    /// positive definite. Left-looking, so the free columns are not touched and the result
+    /// is the one of factoring the block in one go.
+    fn finish(&mut self, full: &[[f64; ND]; ND]) -> bool {
+        (self.nf..self.nc).all(|j| self.column(full, j))
+    }
+}
+
+/// The shortcut's point on one working set (`DenseQp::point_on_set`).
+#[cfg(not(feature = "compact-solver"))]
+struct SetPoint<const ND: usize, const N: usize, const M: usize> {
+    /// The minimiser on the set.
+    z: [f64; N],
+    /// The multiplier of each constraint of the set, in the set's order.
+    mult: [f64; N],
+    /// Variables the set holds at a bound.
+    fixed: [bool; N],
+    /// Sides of each row in the set (bit 1 lower, bit 2 upper).
+    sides: [u8; M],
+    fac: SetFactor<ND>,
+}
+
+#[cfg(not(feature = "compact-solver"))]
+impl<const ND: usize, const N: usize, const M: usize> SetPoint<ND, N, M> {
+    fn new() -> Self {
+        Self {
+            z: [0.0; N],
+            mult: [0.0; N],
+            fixed: [false; N],
+            sides: [0; M],
+            fac: SetFactor {
+                l: [[0.0; ND]; ND],
+                lt: [[0.0; ND]; ND],
+                perm: [0; ND],
+                nf: 0,
+                nc: 0,
+            },
+        }
+    }
+}
+
 /// The flag byte of constraint `id` (its variable's or row's), `None` past the last id.
 fn side_flags<'a, const N: usize, const M: usize>(
     box_on: &'a mut [u8; N],
@@ -1094,10 +1339,27 @@ mod tests {
     fn shortcut_matches<const ND: usize, const N: usize, const M: usize, const NR: usize>(
         seed: u64,
     ) {
+        let (taken, refused, _) = warm_matches_cold::<ND, N, M, NR>(seed, random_problem);
+        println!("seed {seed:#x}: shortcut taken {taken}, refused {refused}");
+        assert!(
+            taken > 50 && refused > 20,
+            "seed {seed:#x}: shortcut taken {taken}, refused {refused}"
+        );
+    }
+
+    /// 400 warm solves on slightly moved data against cold solves of the same data (same
+    /// solution and multipliers), from problems of `problem`: returns the warm solves the
+    /// shortcut took on a bound-only previous set, the others, and the ones it took with a
+    /// row in the solution's set (the dual method never ends with a row active after no
+    /// iteration: its start holds bounds only).
+    fn warm_matches_cold<const ND: usize, const N: usize, const M: usize, const NR: usize>(
+        seed: u64,
+        problem: fn(&mut Lcg) -> DenseQp<ND, N, M, NR>,
+    ) -> (usize, usize, usize) {
         let mut rng = Lcg(seed);
-        let (mut taken, mut refused) = (0, 0);
+        let (mut taken, mut refused, mut taken_rows) = (0, 0, 0);
         for case in 0..400 {
-            let mut warm = random_problem::<ND, N, M, NR>(&mut rng);
+            let mut warm = problem(&mut rng);
             assert_eq!(warm.solve(&QpSettings::default()), QpStatus::Solved);
             let scale = [1e-6, 1e-2, 1.0, 30.0][case % 4];
             for i in 0..N {
@@ -1121,6 +1383,10 @@ mod tests {
                 taken += 1;
             } else {
                 refused += 1;
+            }
+            let rows_now = warm.active[..warm.nact].iter().any(|&id| id >= 2 * N);
+            if warm.iterations == 0 && rows_now {
+                taken_rows += 1;
             }
             for i in 0..N {
                 let (a, b) = (warm.z[i], cold.z[i]);
@@ -1146,10 +1412,53 @@ mod tests {
                 "seed {seed:#x} case {case}: objective"
             );
         }
-        println!("seed {seed:#x}: shortcut taken {taken}, refused {refused}");
+        (taken, refused, taken_rows)
+    }
+
+    /// The paper fish's shape: `ND` dense moves in `[-1, 1]`, then one slack per row
+    /// (`s ≥ 0`, cost `l1 s + l2 s²`) relaxing both sides of its row
+    /// `lo − s ≤ a·z_D ≤ hi + s`, every fourth slack fixed at 0 (a hard row), the bounds
+    /// tight enough that rows are active at most solutions.
+    fn random_elastic_problem<const ND: usize, const N: usize, const M: usize, const NR: usize>(
+        rng: &mut Lcg,
+    ) -> DenseQp<ND, N, M, NR> {
+        let mut qp = random_problem::<ND, N, M, NR>(rng);
+        for i in ND..N {
+            qp.data.d[i] = 0.2 + 2.0 * rng.next().abs();
+            qp.data.g[i] = 0.5 + rng.next().abs();
+            qp.data.lb[i] = 0.0;
+            qp.data.ub[i] = if i % 4 == 0 { 0.0 } else { f64::INFINITY };
+        }
+        for r in 0..M {
+            if ND + r < N {
+                qp.data.a_col[r] = ND + r;
+                qp.data.a_val[r] = 1.0;
+            }
+            qp.data.al[r] = -0.3 - 0.5 * rng.next().abs();
+            qp.data.au[r] = 0.3 + 0.5 * rng.next().abs();
+        }
+        qp
+    }
+
+    #[test]
+    fn previous_row_set_shortcut_matches_the_dual_method() {
+        // Elastic rows (the paper fish's), and plain rows with separable variables.
+        for seed in [0x5EED_0C03, 0x5EED_0C04] {
+            let (taken, refused, rows) =
+                warm_matches_cold::<6, 16, 10, 136>(seed, random_elastic_problem);
+            println!(
+                "seed {seed:#x}: taken {taken} (bounds), {rows} (with rows), refused {refused}"
+            );
+            assert!(
+                rows > 50,
+                "seed {seed:#x}: shortcut taken with rows only {rows} times"
+            );
+        }
+        let (_, _, rows) = warm_matches_cold::<6, 10, 4, 55>(0x5EED_0C05, random_problem);
+        println!("seed 0x5eed0c05: {rows} with rows");
         assert!(
-            taken > 50 && refused > 20,
-            "seed {seed:#x}: shortcut taken {taken}, refused {refused}"
+            rows > 20,
+            "seed 0x5eed0c05: shortcut taken with rows only {rows} times"
         );
     }
 
