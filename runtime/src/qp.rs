@@ -51,6 +51,30 @@ fn positive_finite(v: f64) -> bool {
     v > 0.0 && v < f64::INFINITY
 }
 
+/// `true` when every value is finite: `x · 0` is `±0` for a finite `x` and NaN for `±∞` and
+/// NaN, so the sum is 0 exactly when all are. Branch-free in four lanes: the checks run on
+/// every solve (failing ones too), and the iterator form was a few instructions per value.
+#[inline]
+fn all_finite(values: &[f64]) -> bool {
+    let mut acc = [0.0; 4];
+    let mut chunks = values.chunks_exact(4);
+    for c in &mut chunks {
+        for (a, v) in acc.iter_mut().zip(c) {
+            *a += v * 0.0;
+        }
+    }
+    for v in chunks.remainder() {
+        acc[0] += v * 0.0;
+    }
+    acc.iter().sum::<f64>() == 0.0
+}
+
+/// `true` when some value is NaN (branch-free, as `all_finite`).
+#[inline]
+fn any_nan(values: &[f64]) -> bool {
+    values.iter().fold(false, |any, v| any | v.is_nan())
+}
+
 /// Offset of entry `minor ≤ major` in a packed triangle: `L[major][minor]` of a lower
 /// triangle stored by rows, or `R[minor][major]` of an upper triangle stored by columns (the
 /// same layout).
@@ -408,31 +432,25 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
 
     fn solve_inner(&mut self, settings: &QpSettings) -> QpStatus {
         let data = &self.data;
-        let finite_h = data
-            .h
-            .iter()
-            .enumerate()
-            .all(|(i, row)| row.iter().take(i + 1).all(|v| v.is_finite()))
-            && data.d.iter().all(|v| v.is_finite());
-        let finite_g = data
-            .g
-            .iter()
-            .chain(data.a.iter().flatten())
-            .chain(&data.a_val)
-            .all(|v| v.is_finite());
+        // The whole block first (contiguous, so vectorised); only when that fails, the lower
+        // triangle, the part that is read.
+        let finite_h = (all_finite(data.h.as_flattened())
+            || data
+                .h
+                .iter()
+                .enumerate()
+                .all(|(i, row)| row.iter().take(i + 1).all(|v| v.is_finite())))
+            && all_finite(&data.d);
+        let finite_g =
+            all_finite(&data.g) && all_finite(data.a.as_flattened()) && all_finite(&data.a_val);
         // An extra entry outside `z` is malformed data, reported like non-finite data.
         let cols_ok = data
             .a_col
             .iter()
             .zip(&data.a_val)
             .all(|(&j, &c)| j < N || c == 0.0);
-        let nan_bounds = data
-            .lb
-            .iter()
-            .chain(&data.ub)
-            .chain(&data.al)
-            .chain(&data.au)
-            .any(|v| v.is_nan());
+        let nan_bounds =
+            any_nan(&data.lb) | any_nan(&data.ub) | any_nan(&data.al) | any_nan(&data.au);
         if !finite_h || !finite_g || !cols_ok || nan_bounds {
             self.z = [0.0; N];
             return QpStatus::NonFinite;
@@ -1003,8 +1021,11 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
             }
         }
         let data = &self.data;
+        // Not cleared first: the zeros of `L` (the rows and columns of separable variables)
+        // are written where they are met, since clearing all `NR` entries (a `memset` past
+        // the size where it becomes a `rep stos`, one instruction per byte under callgrind)
+        // cost more than the factorisation of a failing (`NotConvex`) block.
         let l = &mut self.rp;
-        *l = [0.0; NR];
         for j in 0..N {
             let mut d = data.hess(j, j);
             if coupled[j] {
@@ -1020,6 +1041,12 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
             let ljj = libm::sqrt(d);
             l[tri(j, j)] = ljj;
             if !coupled[j] {
+                l[tri(j, 0)..tri(j, j)].fill(0.0);
+                for i in (j + 1)..N {
+                    if coupled[i] {
+                        l[tri(i, j)] = 0.0;
+                    }
+                }
                 continue;
             }
             for i in (j + 1)..N {
