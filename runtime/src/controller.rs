@@ -1508,7 +1508,8 @@ where
                     self.qp.data.h = gn_hess;
                     reused = false;
                     fell_back = true;
-                    self.qp.cold_start();
+                    // Warm from the last solved set (a `NotConvex` failure keeps it): only the
+                    // Hessian changed, and any set is a valid warm start.
                     self.build_qp();
                     qp_status = self.qp.solve(&qp_settings);
                     info.qp_iterations += self.qp.iterations;
@@ -1529,7 +1530,7 @@ where
                         // Give up on the difference Hessian for this iteration.
                         self.qp.data.h = gn_hess;
                     }
-                    self.qp.cold_start();
+                    // Warm, as above.
                     self.build_qp();
                     qp_status = self.qp.solve(&qp_settings);
                     info.qp_iterations += self.qp.iterations;

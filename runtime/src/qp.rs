@@ -352,8 +352,9 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
         d
     }
 
-    /// Solves the QP in `self.data`, warm-started from the previous active set unless
-    /// [`DenseQp::cold_start`] was called. Never panics; the outcome is `self.status`.
+    /// Solves the QP in `self.data`, warm-started from the active set of the last solve
+    /// unless [`DenseQp::cold_start`] was called or that solve failed (a `NotConvex` failure
+    /// keeps the set before it). Never panics; the outcome is `self.status`.
     ///
     /// Every *separable* variable (no off-diagonal entry in its row and column of `H`) whose
     /// own minimiser `−g_i / H_ii` lies on or beyond a finite bound starts with that bound
@@ -363,10 +364,10 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
     /// (`s ≥ 0`, linear cost `l1 > 0`, diagonal curvature) this replaces one Givens-updated
     /// addition per slack by nothing.
     ///
-    /// Before the dual method, a warm solve whose previous active set holds bounds only tries
-    /// that set (and up to a few primal–dual corrections of it) directly and returns when
-    /// the KKT conditions hold to the same tolerances; see `solve_on_previous_set` (left out
-    /// with the crate feature `compact-solver`, which only the dual method then solves).
+    /// Before the dual method, a warm solve tries the previous active set (bounds and row
+    /// sides, and up to a few primal–dual corrections of it) directly and returns when the
+    /// KKT conditions hold to the same tolerances; see `solve_on_previous_set` (left out with
+    /// the crate feature `compact-solver`, which only the dual method then solves).
     pub fn solve(&mut self, settings: &QpSettings) -> QpStatus {
         self.iterations = 0;
         self.nact = 0;
@@ -389,9 +390,11 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
                     self.lam_rows[id - 2 * N - M] -= u;
                 }
             }
-        } else {
+        } else if self.status != QpStatus::NotConvex {
             self.prev_nact = 0;
         }
+        // (A Hessian that is not positive definite says nothing about the constraints: the
+        // last solved set stays the warm start, e.g. of a retry with more regularisation.)
         // ½ zᵀ H z from the lower triangle: Σ_i z_i (½ H_ii z_i + Σ_{k<i} H_ik z_k).
         let mut quad = 0.0;
         for (i, row) in self.data.h.iter().enumerate() {
