@@ -54,6 +54,7 @@ fn positive_finite(v: f64) -> bool {
 /// `true` when every value is finite: `x · 0` is `±0` for a finite `x` and NaN for `±∞` and
 /// NaN, so the sum is 0 exactly when all are. Branch-free in four lanes: the checks run on
 /// every solve (failing ones too), and the iterator form was a few instructions per value.
+#[cfg(not(feature = "compact-solver"))]
 #[inline]
 fn all_finite(values: &[f64]) -> bool {
     let mut acc = [0.0; 4];
@@ -70,6 +71,7 @@ fn all_finite(values: &[f64]) -> bool {
 }
 
 /// `true` when some value is NaN (branch-free, as `all_finite`).
+#[cfg(not(feature = "compact-solver"))]
 #[inline]
 fn any_nan(values: &[f64]) -> bool {
     values.iter().fold(false, |any, v| any | v.is_nan())
@@ -433,7 +435,10 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
         }
     }
 
-    fn solve_inner(&mut self, settings: &QpSettings) -> QpStatus {
+    /// Every Hessian entry that is read (lower triangle, `d`), `g`, row entry and extra
+    /// entry finite, and no bound NaN.
+    #[cfg(not(feature = "compact-solver"))]
+    fn data_finite(&self) -> bool {
         let data = &self.data;
         // The whole block first (contiguous, so vectorised); only when that fails, the lower
         // triangle, the part that is read.
@@ -446,15 +451,46 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
             && all_finite(&data.d);
         let finite_g =
             all_finite(&data.g) && all_finite(data.a.as_flattened()) && all_finite(&data.a_val);
+        let nan_bounds =
+            any_nan(&data.lb) | any_nan(&data.ub) | any_nan(&data.al) | any_nan(&data.au);
+        finite_h && finite_g && !nan_bounds
+    }
+
+    /// [`DenseQp::data_finite`] in its shortest form, for flash (`compact-solver`).
+    #[cfg(feature = "compact-solver")]
+    fn data_finite(&self) -> bool {
+        let data = &self.data;
+        let finite_h = data
+            .h
+            .iter()
+            .enumerate()
+            .all(|(i, row)| row.iter().take(i + 1).all(|v| v.is_finite()))
+            && data.d.iter().all(|v| v.is_finite());
+        let finite_g = data
+            .g
+            .iter()
+            .chain(data.a.iter().flatten())
+            .chain(&data.a_val)
+            .all(|v| v.is_finite());
+        let nan_bounds = data
+            .lb
+            .iter()
+            .chain(&data.ub)
+            .chain(&data.al)
+            .chain(&data.au)
+            .any(|v| v.is_nan());
+        finite_h && finite_g && !nan_bounds
+    }
+
+    fn solve_inner(&mut self, settings: &QpSettings) -> QpStatus {
+        let data = &self.data;
         // An extra entry outside `z` is malformed data, reported like non-finite data.
         let cols_ok = data
             .a_col
             .iter()
             .zip(&data.a_val)
             .all(|(&j, &c)| j < N || c == 0.0);
-        let nan_bounds =
-            any_nan(&data.lb) | any_nan(&data.ub) | any_nan(&data.al) | any_nan(&data.au);
-        if !finite_h || !finite_g || !cols_ok || nan_bounds {
+        if !self.data_finite() || !cols_ok {
             self.z = [0.0; N];
             return QpStatus::NonFinite;
         }
@@ -1029,6 +1065,11 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
         // the size where it becomes a `rep stos`, one instruction per byte under callgrind)
         // cost more than the factorisation of a failing (`NotConvex`) block.
         let l = &mut self.rp;
+        // Flash before speed: one clear instead of the zero writes below.
+        #[cfg(feature = "compact-solver")]
+        {
+            *l = [0.0; NR];
+        }
         for j in 0..N {
             let mut d = data.hess(j, j);
             if coupled[j] {
@@ -1044,10 +1085,13 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
             let ljj = libm::sqrt(d);
             l[tri(j, j)] = ljj;
             if !coupled[j] {
-                l[tri(j, 0)..tri(j, j)].fill(0.0);
-                for i in (j + 1)..N {
-                    if coupled[i] {
-                        l[tri(i, j)] = 0.0;
+                #[cfg(not(feature = "compact-solver"))]
+                {
+                    l[tri(j, 0)..tri(j, j)].fill(0.0);
+                    for i in (j + 1)..N {
+                        if coupled[i] {
+                            l[tri(i, j)] = 0.0;
+                        }
                     }
                 }
                 continue;
