@@ -506,14 +506,27 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
             self.z = [0.0; N];
             return QpStatus::Infeasible;
         }
+        let coupled = self.coupled_vars();
+        // The warm shortcut certifies `H` itself with its own factor, so it usually comes
+        // first and a solve it finishes factors once. Right after a `NotConvex` failure (the
+        // controller's regularisation retries, mostly failing again) the cheaper `cholesky`
+        // test comes first instead. Either order gives the same result: the shortcut's
+        // solves use only the free columns, computed the same way in both.
         #[cfg(not(feature = "compact-solver"))]
-        if self.prev_nact > 0 && self.solve_on_previous_set(settings) {
+        let retry = self.status == QpStatus::NotConvex;
+        #[cfg(not(feature = "compact-solver"))]
+        if !retry && self.prev_nact > 0 && self.solve_on_previous_set(settings, &coupled, true) {
             return QpStatus::Solved;
         }
-        if !self.factor() {
+        if !self.cholesky(&coupled) {
             self.z = [0.0; N];
             return QpStatus::NotConvex;
         }
+        #[cfg(not(feature = "compact-solver"))]
+        if retry && self.prev_nact > 0 && self.solve_on_previous_set(settings, &coupled, false) {
+            return QpStatus::Solved;
+        }
+        self.inverse_factor(&coupled);
         // z = −L⁻ᵀ L⁻¹ g with the packed L.
         let l = &self.rp;
         let mut z = self.data.g;
@@ -679,12 +692,18 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
     /// leaves `z`, the active set and the multipliers unspecified, and the caller runs the
     /// dual method, warm-started from the previous set as before.
     ///
-    /// The Cholesky of a verified set is completed over the whole coupled block (free
-    /// variables first, then the fixed ones), so `H` itself, not only its free block, must be
-    /// positive definite: a `NotConvex` problem never gets a `Solved` here. Separable
-    /// variables are diagonal, as in [`DenseQp::factor`].
+    /// `H` itself, not only its free block, must be positive definite, so that a `NotConvex`
+    /// problem never gets a `Solved` here: with `certify`, the first round's factor is
+    /// completed over the fixed variables (free first, then fixed: the free columns are the
+    /// same numbers either way); without, [`DenseQp::cholesky`] has already checked `H`, the
+    /// dual method's own test. Separable variables are diagonal, as in `cholesky`.
     #[cfg(not(feature = "compact-solver"))]
-    fn solve_on_previous_set(&mut self, settings: &QpSettings) -> bool {
+    fn solve_on_previous_set(
+        &mut self,
+        settings: &QpSettings,
+        coupled: &[bool; N],
+        certify: bool,
+    ) -> bool {
         let mut q = self.prev_nact;
         if q > N {
             return false;
@@ -692,15 +711,6 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
         let mut set = [0usize; N];
         set[..q].copy_from_slice(&self.prev_active[..q]);
         let data = &self.data;
-        let mut coupled = [false; N];
-        for i in 0..ND {
-            for k in 0..i {
-                if data.h[i][k] != 0.0 {
-                    coupled[i] = true;
-                    coupled[k] = true;
-                }
-            }
-        }
         // The dense block with both triangles and `d` on the diagonal, once for every round
         // (the numbers `QpData::hess` gives, without its branches in the inner loops).
         let mut full = [[0.0; ND]; ND];
@@ -714,8 +724,13 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
         }
         let tol = settings.tol_feas;
         let mut p = SetPoint::<ND, N, M>::new();
-        for _ in 0..SHORTCUT_ROUNDS {
-            if !self.point_on_set(&full, &coupled, &set[..q], &mut p) {
+        for round in 0..SHORTCUT_ROUNDS {
+            if !self.point_on_set(&full, coupled, &set[..q], &mut p) {
+                return false;
+            }
+            // The whole coupled block positive definite, once (any order of the variables
+            // certifies `H`), unless `cholesky` has done it.
+            if certify && round == 0 && !p.fac.finish(&full) {
                 return false;
             }
             // Dual feasibility: a constraint with a negative multiplier is released.
@@ -779,9 +794,6 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
                 }
             }
             if !changed {
-                if !p.fac.finish(&full) {
-                    return false;
-                }
                 self.z = p.z;
                 self.u = p.mult;
                 self.active = set;
@@ -798,8 +810,8 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
     /// and their multipliers (in `p.z`, `p.mult` in the order of `set`, with `p.fixed`,
     /// `p.sides` and the free columns of `p.fac`). `false` when `set` holds both bounds of a
     /// variable, both sides of a row or an absent constraint, when the free coupled block of
-    /// `H` or a separable curvature (fixed variables' too: `factor` rejects any) is not
-    /// numerically positive definite, when the set's row normals are numerically dependent on
+    /// `H` is not numerically positive definite (in this order; the whole `H` is, see
+    /// [`DenseQp::cholesky`]), when the set's row normals are numerically dependent on
     /// the free variables, or when the result is not finite.
     ///
     /// Bounds fix their variables; with `H_FF = L Lᵀ` on the free ones and `z₀` the
@@ -844,9 +856,8 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
                 m += 1;
             }
         }
-        // Coupled variables in the order free, then fixed; `nf` of them free. Only the free
-        // columns of `L` now: they are all the solves need (the others are the same numbers
-        // whenever computed, see `SetFactor::finish`).
+        // Coupled variables in the order free, then fixed; `nf` of them free, and only
+        // their columns of `L` are needed.
         let f = &mut p.fac;
         let mut nc = 0;
         for i in 0..ND {
@@ -872,10 +883,8 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
         let (l, perm) = (&f.l, &f.perm);
         let z = &mut p.z;
         for i in 0..N {
+            // Every separable curvature is positive and finite: `cholesky` checked it.
             let hii = data.hess(i, i);
-            if !coupled[i] && !positive_finite(hii) {
-                return false;
-            }
             if p.fixed[i] {
                 z[i] = value[i];
             } else if !coupled[i] {
@@ -1044,32 +1053,17 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
         true
     }
 
-    /// `H = L Lᵀ` (`L` packed by rows in `rp` for the moment) and `J = L⁻ᵀ` in `jc`; `false` when
-    /// `H` is not numerically positive definite. Separable variables (see
-    /// [`DenseQp::solve`]) have a zero row and column in `L` and `L⁻ᵀ` apart from the
-    /// diagonal, so the inner products skip them: the result is the one of the dense
-    /// factorisation (only zero terms are left out), at the cost of the coupled block.
-    fn factor(&mut self) -> bool {
-        let mut coupled = [false; N];
-        for (i, row) in self.data.h.iter().enumerate() {
-            for k in 0..i {
-                if row[k] != 0.0 {
-                    coupled[i] = true;
-                    coupled[k] = true;
-                }
-            }
-        }
+    /// `H = L Lᵀ` (`L` packed by rows in `rp` for the moment); `false` when `H` is not
+    /// numerically positive definite. Separable variables (see [`DenseQp::solve`]) have a
+    /// zero row and column in `L` and `L⁻ᵀ` apart from the diagonal, so the inner products
+    /// skip them: the result is the one of the dense factorisation (only zero terms are left
+    /// out), at the cost of the coupled block. Split from [`DenseQp::inverse_factor`] so that
+    /// the `NotConvex` test comes first and a solve the warm shortcut finishes never forms `J`.
+    #[cfg(feature = "compact-solver")]
+    fn cholesky(&mut self, coupled: &[bool; N]) -> bool {
         let data = &self.data;
-        // Not cleared first: the zeros of `L` (the rows and columns of separable variables)
-        // are written where they are met, since clearing all `NR` entries (a `memset` past
-        // the size where it becomes a `rep stos`, one instruction per byte under callgrind)
-        // cost more than the factorisation of a failing (`NotConvex`) block.
         let l = &mut self.rp;
-        // Flash before speed: one clear instead of the zero writes below.
-        #[cfg(feature = "compact-solver")]
-        {
-            *l = [0.0; NR];
-        }
+        *l = [0.0; NR];
         for j in 0..N {
             let mut d = data.hess(j, j);
             if coupled[j] {
@@ -1085,15 +1079,6 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
             let ljj = libm::sqrt(d);
             l[tri(j, j)] = ljj;
             if !coupled[j] {
-                #[cfg(not(feature = "compact-solver"))]
-                {
-                    l[tri(j, 0)..tri(j, j)].fill(0.0);
-                    for i in (j + 1)..N {
-                        if coupled[i] {
-                            l[tri(i, j)] = 0.0;
-                        }
-                    }
-                }
                 continue;
             }
             for i in (j + 1)..N {
@@ -1109,6 +1094,80 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
                 l[tri(i, j)] = s / ljj;
             }
         }
+        true
+    }
+
+    /// [`DenseQp::cholesky`] left-looking by columns over the coupled block (as
+    /// `SetFactor::column`): each entry sees the same subtractions in the same order as the
+    /// dot-product form, so `L` is the same to the bit, with a fixed-length vectorised inner
+    /// loop instead of short scalar ones and no per-entry `QpData::hess`. `rp` is not cleared
+    /// first: the zeros of `L` (the rows and columns of separable variables) are written where
+    /// they are met, since clearing all `NR` entries (a `memset` past the size where it
+    /// becomes a `rep stos`, one instruction per byte under callgrind) cost more than the
+    /// factorisation of a failing (`NotConvex`) block.
+    #[cfg(not(feature = "compact-solver"))]
+    fn cholesky(&mut self, coupled: &[bool; N]) -> bool {
+        let data = &self.data;
+        let l = &mut self.rp;
+        // The coupled variables (all in the dense block), in order.
+        let mut perm = [0usize; ND];
+        let mut nc = 0;
+        for i in 0..ND {
+            if coupled[i] {
+                perm[nc] = i;
+                nc += 1;
+            }
+        }
+        // lt[k]: column k of L over the block's variables (entries not below k unread).
+        let mut lt = [[0.0; ND]; ND];
+        for j in 0..nc {
+            let pj = perm[j];
+            // Column pj of the lower triangle below the diagonal (what is read of it).
+            let mut v = [0.0; ND];
+            for i in (pj + 1)..ND {
+                v[i] = data.h[i][pj];
+            }
+            v[pj] = data.h[pj][pj] + data.d[pj];
+            for k in 0..j {
+                let ljk = lt[k][pj];
+                for c in 0..ND {
+                    v[c] -= lt[k][c] * ljk;
+                }
+            }
+            let d = v[pj];
+            if !positive_finite(d) {
+                return false;
+            }
+            let ljj = libm::sqrt(d);
+            l[tri(pj, pj)] = ljj;
+            for &pi in perm.iter().take(nc).skip(j + 1) {
+                let lij = v[pi] / ljj;
+                lt[j][pi] = lij;
+                l[tri(pi, pj)] = lij;
+            }
+        }
+        for j in 0..N {
+            if coupled[j] {
+                continue;
+            }
+            let d = data.hess(j, j);
+            if !positive_finite(d) {
+                return false;
+            }
+            l[tri(j, j)] = libm::sqrt(d);
+            l[tri(j, 0)..tri(j, j)].fill(0.0);
+            for i in (j + 1)..N {
+                if coupled[i] {
+                    l[tri(i, j)] = 0.0;
+                }
+            }
+        }
+        true
+    }
+
+    /// `J = L⁻ᵀ` in `jc` from the `L` of [`DenseQp::cholesky`] (the same `coupled`).
+    fn inverse_factor(&mut self, coupled: &[bool; N]) {
+        let l = &self.rp;
         // Column k of L⁻ᵀ solves Lᵀ x = e_k: zero below row k (L⁻ᵀ is upper triangular).
         for k in 0..N {
             let col = &mut self.jc[k];
@@ -1128,7 +1187,21 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
                 col[i] = s / l[tri(i, i)];
             }
         }
-        true
+    }
+
+    /// The variables with an off-diagonal entry in their row or column of `H` (the others
+    /// are separable, see [`DenseQp::solve`]).
+    fn coupled_vars(&self) -> [bool; N] {
+        let mut coupled = [false; N];
+        for (i, row) in self.data.h.iter().enumerate() {
+            for k in 0..i {
+                if row[k] != 0.0 {
+                    coupled[i] = true;
+                    coupled[k] = true;
+                }
+            }
+        }
+        coupled
     }
 
     /// Makes the separable bounds of [`DenseQp::solve`] active, with `z`, `J`, `R` and the
@@ -1234,8 +1307,8 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
     }
 }
 
-/// The factor of the shortcut's permuted coupled block (`DenseQp::point_on_set`): free
-/// variables first, then the fixed ones.
+/// The factor of the shortcut's free coupled block (`DenseQp::point_on_set`), the free
+/// variables in `perm[..nf]`, the fixed coupled ones after them.
 #[cfg(not(feature = "compact-solver"))]
 struct SetFactor<const ND: usize> {
     /// `L` by rows, in the permuted order.
@@ -1246,9 +1319,9 @@ struct SetFactor<const ND: usize> {
     lt: [[f64; ND]; ND],
     /// Variable of each position.
     perm: [usize; ND],
-    /// Free (leading) positions.
+    /// Free coupled variables (the factored positions).
     nf: usize,
-    /// Coupled positions.
+    /// Coupled variables.
     nc: usize,
 }
 
@@ -1285,8 +1358,7 @@ impl<const ND: usize> SetFactor<ND> {
     }
 
     /// The fixed variables' columns: `false` when the whole coupled block is not numerically
-    /// positive definite. Left-looking, so the free columns are not touched and the result
-    /// is the one of factoring the block in one go.
+    /// positive definite. Left-looking, so the free columns are not touched.
     fn finish(&mut self, full: &[[f64; ND]; ND]) -> bool {
         (self.nf..self.nc).all(|j| self.column(full, j))
     }
