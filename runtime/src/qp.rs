@@ -397,6 +397,12 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
         }
         // (A Hessian that is not positive definite says nothing about the constraints: the
         // last solved set stays the warm start, e.g. of a retry with more regularisation.)
+        if self.status == QpStatus::NotConvex {
+            // `z = 0` on finite data: the sums below are exactly +0 (starting from +0, adding
+            // ±0 terms). The controller's regularisation retries fail here often.
+            self.objective = 0.0;
+            return self.status;
+        }
         // ½ zᵀ H z from the lower triangle: Σ_i z_i (½ H_ii z_i + Σ_{k<i} H_ik z_k).
         let mut quad = 0.0;
         for (i, row) in self.data.h.iter().enumerate() {
@@ -695,8 +701,9 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
     /// `H` itself, not only its free block, must be positive definite, so that a `NotConvex`
     /// problem never gets a `Solved` here: with `certify`, the first round's factor is
     /// completed over the fixed variables (free first, then fixed: the free columns are the
-    /// same numbers either way); without, [`DenseQp::cholesky`] has already checked `H`, the
-    /// dual method's own test. Separable variables are diagonal, as in `cholesky`.
+    /// same numbers either way) before anything is solved; without, [`DenseQp::cholesky`]
+    /// has already checked `H`, the dual method's own test. Separable variables are
+    /// diagonal, as in `cholesky`.
     #[cfg(not(feature = "compact-solver"))]
     fn solve_on_previous_set(
         &mut self,
@@ -725,12 +732,8 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
         let tol = settings.tol_feas;
         let mut p = SetPoint::<ND, N, M>::new();
         for round in 0..SHORTCUT_ROUNDS {
-            if !self.point_on_set(&full, coupled, &set[..q], &mut p) {
-                return false;
-            }
-            // The whole coupled block positive definite, once (any order of the variables
-            // certifies `H`), unless `cholesky` has done it.
-            if certify && round == 0 && !p.fac.finish(&full) {
+            // The first round certifies `H` unless `cholesky` has.
+            if !self.point_on_set(&full, coupled, &set[..q], certify && round == 0, &mut p) {
                 return false;
             }
             // Dual feasibility: a constraint with a negative multiplier is released.
@@ -810,8 +813,8 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
     /// and their multipliers (in `p.z`, `p.mult` in the order of `set`, with `p.fixed`,
     /// `p.sides` and the free columns of `p.fac`). `false` when `set` holds both bounds of a
     /// variable, both sides of a row or an absent constraint, when the free coupled block of
-    /// `H` is not numerically positive definite (in this order; the whole `H` is, see
-    /// [`DenseQp::cholesky`]), when the set's row normals are numerically dependent on
+    /// `H` is not numerically positive definite (with `certify`, the whole coupled block),
+    /// when the set's row normals are numerically dependent on
     /// the free variables, or when the result is not finite.
     ///
     /// Bounds fix their variables; with `H_FF = L Lᵀ` on the free ones and `z₀` the
@@ -824,6 +827,7 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
         full: &[[f64; ND]; ND],
         coupled: &[bool; N],
         set: &[usize],
+        certify: bool,
         p: &mut SetPoint<ND, N, M>,
     ) -> bool {
         let data = &self.data;
@@ -879,6 +883,11 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
             if !f.column(full, j) {
                 return false;
             }
+        }
+        // With `certify`, the whole coupled block positive definite (any order of the
+        // variables certifies `H`), before any solve: most failures are `NotConvex` ones.
+        if certify && !f.finish(full) {
+            return false;
         }
         let (l, perm) = (&f.l, &f.perm);
         let z = &mut p.z;
