@@ -892,8 +892,12 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
         let (l, perm) = (&f.l, &f.perm);
         let z = &mut p.z;
         for i in 0..N {
-            // Every separable curvature is positive and finite: `cholesky` checked it.
+            // Every separable curvature, fixed variables' too: `cholesky` rejects any (part
+            // of the certificate; without `certify` it has checked already).
             let hii = data.hess(i, i);
+            if !coupled[i] && !positive_finite(hii) {
+                return false;
+            }
             if p.fixed[i] {
                 z[i] = value[i];
             } else if !coupled[i] {
@@ -1623,6 +1627,58 @@ mod tests {
         // variables and rows (the paper fish's shape).
         shortcut_matches::<12, 12, 0, 78>(0x5EED_0C01);
         shortcut_matches::<6, 10, 4, 55>(0x5EED_0C02);
+    }
+
+    #[test]
+    fn a_not_convex_failure_keeps_the_warm_set() {
+        // The controller's regularisation retry: an indefinite Hessian fails, the same data
+        // with a definite one is solved warm from the set before the failure (the shortcut
+        // with the `cholesky`-first order), to the cold solution.
+        let seed = 0x5EED_0C06;
+        let mut rng = Lcg(seed);
+        let (mut warm_hits, mut cases) = (0, 0);
+        for case in 0..100 {
+            let mut qp = random_elastic_problem::<6, 16, 10, 136>(&mut rng);
+            assert_eq!(qp.solve(&QpSettings::default()), QpStatus::Solved);
+            let d0 = qp.data.d[0];
+            qp.data.d[0] = -1e3;
+            assert_eq!(
+                qp.solve(&QpSettings::default()),
+                QpStatus::NotConvex,
+                "seed {seed:#x} case {case}"
+            );
+            assert_eq!(qp.objective, 0.0);
+            qp.data.d[0] = d0;
+            for g in qp.data.g.iter_mut() {
+                *g += 1e-3 * rng.next();
+            }
+            let mut cold = qp.clone();
+            cold.cold_start();
+            assert_eq!(qp.solve(&QpSettings::default()), QpStatus::Solved);
+            assert_eq!(cold.solve(&QpSettings::default()), QpStatus::Solved);
+            cases += 1;
+            if qp.iterations == 0 && qp.active[..qp.nact].iter().any(|&id| id >= 2 * 16) {
+                warm_hits += 1;
+            }
+            for i in 0..16 {
+                let (a, b) = (qp.z[i], cold.z[i]);
+                assert!(
+                    (a - b).abs() <= 1e-10 * (1.0 + b.abs()),
+                    "seed {seed:#x} case {case}: z[{i}] warm {a:e} cold {b:e}"
+                );
+            }
+            for r in 0..10 {
+                let (a, b) = (qp.lam_rows[r], cold.lam_rows[r]);
+                assert!(
+                    (a - b).abs() <= 1e-9 * (1.0 + b.abs()),
+                    "seed {seed:#x} case {case}: lam_rows[{r}] warm {a:e} cold {b:e}"
+                );
+            }
+        }
+        assert!(
+            warm_hits > 30,
+            "seed {seed:#x}: warm after NotConvex only {warm_hits} of {cases}"
+        );
     }
 
     #[test]
