@@ -397,6 +397,7 @@ impl<const ND: usize, const N: usize, const M: usize, const NR: usize> DenseQp<N
         }
         // (A Hessian that is not positive definite says nothing about the constraints: the
         // last solved set stays the warm start, e.g. of a retry with more regularisation.)
+        #[cfg(not(feature = "compact-solver"))]
         if self.status == QpStatus::NotConvex {
             // `z = 0` on finite data: the sums below are exactly +0 (starting from +0, adding
             // ±0 terms). The controller's regularisation retries fail here often.
