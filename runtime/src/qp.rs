@@ -24,11 +24,12 @@
 //! unconstrained minimiser and adds violated constraints), so there is no phase 1 to get wrong.
 //! Warm start: the caller's previous active set is tried first whenever one of its constraints
 //! is violated, which keeps the method's guarantees (any violated constraint may be chosen) and
-//! usually reproduces the previous working set in `|active|` iterations. Before that, when
-//! the previous set holds bounds only, the minimiser on that set is computed directly (one
-//! Cholesky of the coupled block) and returned if it satisfies the KKT conditions, with a few
-//! primal–dual active-set corrections when it does not (`DenseQp::solve_on_previous_set`):
-//! the same unique solution without the `|active|` Givens-updated additions.
+//! usually reproduces the previous working set in `|active|` iterations. Before that, the
+//! minimiser on the previous set (its bounds fix variables, its row sides are equalities) is
+//! computed directly (one Cholesky of the free coupled block, a range-space solve for the
+//! rows) and returned if it satisfies the KKT conditions, with a few primal–dual active-set
+//! corrections when it does not (`DenseQp::solve_on_previous_set`): the same unique solution
+//! without the `|active|` Givens-updated additions.
 //!
 //! The factorisation follows Goldfarb & Idnani (1983) and `quadprog`: with `H = L Lᵀ`,
 //! `J = L⁻ᵀ Q` and `Jᵀ N_A = [R; 0]` for the active normals `N_A`, updated by Givens rotations
