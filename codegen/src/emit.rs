@@ -1041,15 +1041,19 @@ impl<'a> Emitter<'a> {
     }
 
     /// `rk4_sensitivities`: one fused kernel for `n` RK4 substeps with their forward
-    /// sensitivities. The Jacobian tape is evaluated once per stage inside a block (so its
-    /// locals cannot clash with the kernel's own), and everything around it is unrolled per
-    /// state row over a compact sensitivity matrix whose columns are the non-inert states and
-    /// the inputs (`from_fn` over a literal width, so the compiler vectorises it): the tangent
-    /// sums only the structural non-zeros of `∂f/∂x`, adds those of `∂f/∂u`, and feeds the
-    /// RK4 accumulation and the next stage's point directly. The first stage of the first
-    /// substep has the tangent `[I | 0]`, so its derivative is the Jacobian itself (no
-    /// products). The operations per entry are those of `rk4_sensitivities_generic`, in the
-    /// same order, so the two agree to the sign of a zero.
+    /// sensitivities, over a compact sensitivity matrix whose columns are the non-inert states
+    /// and the inputs. Per substep the four nominal stages come first: each evaluates the
+    /// Jacobian tape inside a block (so its locals cannot clash with the kernel's own), keeps
+    /// the tape's values (`j0`..`j3`) and computes the next stage point. The sensitivities do
+    /// not feed back into the nominal trajectory and the columns are independent, so then each
+    /// column is propagated through the four stages on its own, unrolled per entry: the
+    /// tangent sums only the structural non-zeros of `∂f/∂x`, adds those of `∂f/∂u`, and feeds
+    /// the RK4 accumulation and the next stage's tangent. Row by row, all of `S`, the weighted
+    /// sums and the tangents were live at once and spilled around every stage; a column is a
+    /// few values (callgrind: the paper fish's RTI step 2.7 % cheaper, bit-identical). The
+    /// first stage of the first substep has the tangent `[I | 0]`, so its derivative is the
+    /// Jacobian itself (no products). The operations per entry are those of
+    /// `rk4_sensitivities_generic`, in the same order, so the two agree to the sign of a zero.
     fn rk4_sensitivities_fn(&self) -> TokenStream {
         let s = self.spec;
         let dj = &self.low.dynamics_jacobian;
@@ -1082,10 +1086,8 @@ impl<'a> Emitter<'a> {
             .unwrap_or("fused_rk4_kernel_");
         let l = |name: &str| format_ident!("{pre}{name}");
         let (lx, lh, ln, la, lb) = (l("x"), l("h"), l("n"), l("a"), l("b"));
-        let (ls, lt, ltn, lxs, lk, lj, ld) =
-            (l("s"), l("t"), l("tn"), l("xs"), l("k"), l("j"), l("d"));
+        let (ls, lt, lxs, lk, lj, ld) = (l("s"), l("t"), l("xs"), l("k"), l("j"), l("d"));
         let (lax, las, lwt, lc, lid, lsub) = (l("ax"), l("as"), l("wt"), l("c"), l("id"), l("sub"));
-        let lcol = l("col");
         let tc = tangent_columns_of(self.low, nx, nu);
         let (col_x, col_u, nc) = (&tc.col_x, &tc.col_u, tc.nc);
         let ncl = usize_tokens(nc);
@@ -1106,9 +1108,7 @@ impl<'a> Emitter<'a> {
             TokenStream::new()
         };
         let stmts = body.stmts;
-        // Without any `∂f/∂x` entry the tangent is never read (the stage derivative is `f_u`);
-        // without a state read the stage point is not either.
-        let reads_t = fx.iter().any(|row| !row.is_empty());
+        // Without a state read the stage point is never read.
         let reads_x = body.reads.x;
         let st = |i: usize| self.index("state", &s.states[i].name);
         let idx = |k: usize| usize_tokens(k);
@@ -1123,176 +1123,177 @@ impl<'a> Emitter<'a> {
             });
             quote!([#(#row),*])
         });
-        let dcols: Vec<Vec<usize>> = (0..nx)
-            .map(|i| (0..nc).filter(|&c| tc.d[i][c]).collect())
-            .collect();
-        // A row that can be non-zero in every column is stored whole (`from_fn` over the
-        // literal width, which the compiler vectorises); if every tangent row it reads is
-        // dense too, its derivative is one `from_fn` as well.
-        let full = |i: usize| dcols[i].len() == nc;
-        let dense = |i: usize| {
-            full(i) && !fx[i].is_empty() && fx[i].iter().all(|(m, _)| dcols[*m].len() == nc)
-        };
-        // The stage derivative's row `Σ_m f_x[i][m] T[m] (+ f_u)` over its columns, each entry
+        // One entry of a stage derivative, `d[i][c] = Σ_m f_x[i][m] T[m][c] (+ f_u[i][c])`,
         // summing only the products whose tangent entry can be non-zero, in the order of the
-        // generic recursion (which adds the others' zeros). Outside the columns a stage
+        // generic recursion (which adds the others' zeros). Outside the entries a stage
         // derivative can reach, every stage tangent is `S` itself (`S + c·0`, the same value up
-        // to the sign of a zero), so those entries are read from `S`.
-        let general = |i: usize, k: usize| {
-            if dense(i) {
-                let buf = if k > 0 { &lt } else { &ls };
-                let terms = fx[i].iter().map(|(m, kk)| {
-                    let (sm, kk) = (st(*m), idx(*kk));
-                    quote!(#lj[#kk] * #buf[#sm][#lcol])
-                });
-                let sum = quote!(core::array::from_fn(|#lcol| #(#terms)+*));
-                if fu[i].is_empty() {
-                    return sum;
-                }
-                let adds = fu[i].iter().map(|(l, kk)| {
-                    let (c, kk) = (idx(col_u[*l]), idx(*kk));
-                    quote!(#ld[#c] += #lj[#kk];)
-                });
-                // Statements, not an expression: the caller puts them in a block.
-                return quote! {
-                    let mut #ld: [f64; #ncl] = #sum;
-                    #(#adds)*
-                    #ld
-                };
-            }
-            let entries = dcols[i].iter().map(|&c| {
-                let terms: Vec<TokenStream> = fx[i]
-                    .iter()
-                    .filter(|(m, _)| tc.s[*m][c])
-                    .map(|(m, kk)| {
-                        let kk = idx(*kk);
-                        let (sm, cc) = (st(*m), idx(c));
-                        let buf = if k > 0 && tc.d[*m][c] { &lt } else { &ls };
-                        quote!(#lj[#kk] * #buf[#sm][#cc])
-                    })
-                    .collect();
-                let input = fu[i].iter().find(|(l, _)| col_u[*l] == c).map(|(_, kk)| {
-                    let kk = idx(*kk);
-                    quote!(#lj[#kk])
-                });
-                match (terms.is_empty(), input) {
-                    (false, None) => quote!(#(#terms)+*),
-                    (false, Some(e)) => quote!(#(#terms)+* + #e),
-                    (true, Some(e)) => e,
-                    // Not reached: a column of `d` comes from a tangent or an input.
-                    (true, None) => quote!(0.0),
-                }
-            });
-            quote!([#(#entries),*])
-        };
-        // At `T = [I | 0]` (the first stage of the first substep) the row is the Jacobian row.
-        let id_row = |i: usize| {
-            let entries = dcols[i].iter().map(|&c| {
-                let e = if c < col_u.first().copied().unwrap_or(nc) {
-                    fx[i]
-                        .iter()
-                        .find(|(m, _)| col_x[*m] == Some(c))
-                        .map(|(_, k)| *k)
-                } else {
-                    fu[i].iter().find(|(l, _)| col_u[*l] == c).map(|(_, k)| *k)
-                };
-                match e {
-                    Some(k) => {
-                        let k = idx(k);
-                        quote!(#lj[#k])
+        // to the sign of a zero), so those are read from `S`, the others from the column's
+        // tangent of the previous stage.
+        let entry = |i: usize, c: usize, j: &Ident, k: usize| -> TokenStream {
+            let terms: Vec<TokenStream> = fx[i]
+                .iter()
+                .filter(|(m, _)| tc.s[*m][c])
+                .map(|(m, kk)| {
+                    let (sm, cc, kk) = (st(*m), idx(c), idx(*kk));
+                    if k > 0 && tc.d[*m][c] {
+                        quote!(#j[#kk] * #lt[#sm])
+                    } else {
+                        quote!(#j[#kk] * #ls[#sm][#cc])
                     }
-                    None => quote!(0.0),
-                }
+                })
+                .collect();
+            let input = fu[i].iter().find(|(l, _)| col_u[*l] == c).map(|(_, kk)| {
+                let kk = idx(*kk);
+                quote!(#j[#kk])
             });
-            quote!([#(#entries),*])
+            match (terms.is_empty(), input) {
+                (false, None) => quote!(#(#terms)+*),
+                (false, Some(e)) => quote!(#(#terms)+* + #e),
+                (true, Some(e)) => e,
+                // Not reached: an entry of `d` comes from a tangent or an input.
+                (true, None) => quote!(0.0),
+            }
         };
-        // Where the identity changes nothing (no product with a tangent), one branch.
-        let uses_id = (0..nx)
-            .any(|i| !dcols[i].is_empty() && id_row(i).to_string() != general(i, 0).to_string());
-        let stage_rows = |k: usize| {
-            let mut ts = TokenStream::new();
+        // At `T = [I | 0]` (the first stage of the first substep) the entry is the Jacobian's.
+        let id_entry = |i: usize, c: usize, j: &Ident| -> TokenStream {
+            let e = if c < col_u.first().copied().unwrap_or(nc) {
+                fx[i]
+                    .iter()
+                    .find(|(m, _)| col_x[*m] == Some(c))
+                    .map(|(_, k)| *k)
+            } else {
+                fu[i].iter().find(|(l, _)| col_u[*l] == c).map(|(_, k)| *k)
+            };
+            match e {
+                Some(k) => {
+                    let k = idx(k);
+                    quote!(#j[#k])
+                }
+                None => quote!(0.0),
+            }
+        };
+        let ljs: Vec<Ident> = (0..4).map(|k| l(&format!("j{k}"))).collect();
+        let rows_d: Vec<Vec<usize>> = (0..nc)
+            .map(|c| (0..nx).filter(|&i| tc.d[i][c]).collect())
+            .collect();
+        // Where the identity changes nothing (no product with a tangent), no branch.
+        let id_differs = |c: usize| {
+            rows_d[c].iter().any(|&i| {
+                id_entry(i, c, &ljs[0]).to_string() != entry(i, c, &ljs[0], 0).to_string()
+            })
+        };
+        let uses_id = (0..nc).any(id_differs);
+        // The nominal stages first: each one's point, derivative and Jacobian tape (kept in
+        // `j0`..`j3`). The sensitivities do not feed back into them, so the columns below
+        // are propagated afterwards, one at a time.
+        let mut stages = TokenStream::new();
+        for (k, wt) in [1.0, 2.0, 2.0, 1.0].into_iter().enumerate() {
+            let mut body = TokenStream::new();
             for i in 0..nx {
                 let (si, ii) = (st(i), idx(i));
                 if k == 0 {
-                    ts.extend(quote!(#lax[#si] = #lk[#ii];));
+                    body.extend(quote!(#lax[#si] = #lk[#ii];));
                 } else {
-                    ts.extend(quote!(#lax[#si] += #lwt * #lk[#ii];));
-                }
-                if dcols[i].is_empty() {
-                    continue;
-                }
-                let nd = usize_tokens(dcols[i].len());
-                let g = general(i, k);
-                let block = dense(i) && !fu[i].is_empty();
-                let def = if k == 0 && uses_id && id_row(i).to_string() != g.to_string() {
-                    let id = id_row(i);
-                    quote!(let #ld: [f64; #nd] = if #lid { #id } else { #g };)
-                } else if block {
-                    quote!(let #ld: [f64; #nd] = { #g };)
-                } else {
-                    quote!(let #ld: [f64; #nd] = #g;)
-                };
-                ts.extend(def);
-                if full(i) {
-                    if k == 0 {
-                        ts.extend(quote!(#las[#si] = #ld;));
-                    } else {
-                        ts.extend(quote! {
-                            #las[#si] = core::array::from_fn(|#lcol| #las[#si][#lcol] + #lwt * #ld[#lcol]);
-                        });
-                    }
-                    if k < 3 && reads_t {
-                        ts.extend(quote!(#ltn[#si] = #ld;));
-                    }
-                    continue;
-                }
-                for (q, &c) in dcols[i].iter().enumerate() {
-                    let (cc, q) = (idx(c), idx(q));
-                    // The first stage starts the weighted sums (`0 + 1·k` is `k` up to the
-                    // sign of a zero), the others add to them.
-                    if k == 0 {
-                        ts.extend(quote!(#las[#si][#cc] = #ld[#q];));
-                    } else {
-                        ts.extend(quote!(#las[#si][#cc] += #lwt * #ld[#q];));
-                    }
-                    // Stages 1-3 keep the row for the next stage's tangent (in `tn`, not `t`:
-                    // later rows still read this stage's tangent).
-                    if k < 3 && reads_t {
-                        ts.extend(quote!(#ltn[#si][#cc] = #ld[#q];));
-                    }
+                    let wt = f64_tokens(wt);
+                    body.extend(quote!(#lax[#si] += #wt * #lk[#ii];));
                 }
             }
-            ts
-        };
-        let mut next = TokenStream::new();
+            if k < 3 && reads_x {
+                let c = if k < 2 { quote!(#lc) } else { quote!(#lh) };
+                for i in 0..nx {
+                    let (si, ii) = (st(i), idx(i));
+                    body.extend(quote!(#lxs[#si] = #lx[#si] + #c * #lk[#ii];));
+                }
+            }
+            let tape = quote! {
+                let (#lk, #lj_bind): ([f64; NX], [f64; #nj]) = {
+                    #bind_x
+                    #stmts
+                    ([#(#xdot),*], [#(#jac),*])
+                };
+            };
+            let jk = &ljs[k];
+            if jac.is_empty() {
+                stages.extend(quote!({ #tape #body }));
+            } else {
+                stages.extend(quote! {
+                    let #jk: [f64; #nj] = {
+                        #tape
+                        #body
+                        #lj
+                    };
+                });
+            }
+        }
+        // Then each sensitivity column through the four stages: its rows of the stage
+        // derivative `d`, the weighted sum `as` and the next tangent `t`, a few values that
+        // stay in registers (row-wise, the whole of `S`, the sums and the tangents were live
+        // at once and spilled). The operations per entry are those of the row-wise recursion,
+        // in the same order.
+        let mut columns = TokenStream::new();
+        let mut tangents = false;
+        for c in 0..nc {
+            let rows = &rows_d[c];
+            if rows.is_empty() {
+                continue;
+            }
+            let cc = idx(c);
+            // The next stage reads the tangent only where a row depends on a state whose
+            // entry a stage derivative reaches (elsewhere the tangent is `S`).
+            let reads_tc = rows.iter().any(|&i| fx[i].iter().any(|(m, _)| tc.d[*m][c]));
+            tangents |= reads_tc;
+            let mut body = TokenStream::new();
+            for (k, jk) in ljs.iter().enumerate() {
+                let row_of = |f: &dyn Fn(usize) -> TokenStream| {
+                    let entries =
+                        (0..nx).map(|i| if rows.contains(&i) { f(i) } else { quote!(0.0) });
+                    quote!([#(#entries),*])
+                };
+                let general = row_of(&|i| entry(i, c, jk, k));
+                if k == 0 && uses_id && id_differs(c) {
+                    let id = row_of(&|i| id_entry(i, c, jk));
+                    body.extend(quote!(let #ld: [f64; NX] = if #lid { #id } else { #general };));
+                } else {
+                    body.extend(quote!(let #ld: [f64; NX] = #general;));
+                }
+                // The first stage starts the weighted sums (`0 + 1·d` is `d` up to the sign
+                // of a zero), the others add to them.
+                if k == 0 {
+                    body.extend(quote!(let mut #las = #ld;));
+                } else {
+                    for &i in rows {
+                        let si = st(i);
+                        if k == 3 {
+                            body.extend(quote!(#las[#si] += #ld[#si];));
+                        } else {
+                            body.extend(quote!(#las[#si] += 2.0 * #ld[#si];));
+                        }
+                    }
+                }
+                if k < 3 && reads_tc {
+                    let cst = if k < 2 { quote!(#lc) } else { quote!(#lh) };
+                    let entries = (0..nx).map(|i| {
+                        if rows.contains(&i) {
+                            let si = st(i);
+                            quote!(#ls[#si][#cc] + #cst * #ld[#si])
+                        } else {
+                            quote!(0.0)
+                        }
+                    });
+                    body.extend(quote!(let #lt: [f64; NX] = [#(#entries),*];));
+                }
+            }
+            for &i in rows {
+                let si = st(i);
+                body.extend(quote!(#ls[#si][#cc] += #lwt * #las[#si];));
+            }
+            columns.extend(quote!({ #body }));
+        }
         let mut fin = TokenStream::new();
         let mut out = TokenStream::new();
-        for (i, cols) in dcols.iter().enumerate() {
-            let (si, ii) = (st(i), idx(i));
-            if reads_x {
-                next.extend(quote!(#lxs[#si] = #lx[#si] + #lc * #lk[#ii];));
-            }
-            if reads_t && full(i) {
-                next.extend(quote! {
-                    #lt[#si] = core::array::from_fn(|#lcol| #ls[#si][#lcol] + #lc * #ltn[#si][#lcol]);
-                });
-            } else if reads_t {
-                for &c in cols {
-                    let cc = idx(c);
-                    next.extend(quote!(#lt[#si][#cc] = #ls[#si][#cc] + #lc * #ltn[#si][#cc];));
-                }
-            }
+        for i in 0..nx {
+            let si = st(i);
             fin.extend(quote!(#lx[#si] += #lwt * #lax[#si];));
-            if full(i) {
-                fin.extend(quote! {
-                    #ls[#si] = core::array::from_fn(|#lcol| #ls[#si][#lcol] + #lwt * #las[#si][#lcol]);
-                });
-            } else {
-                for &c in cols {
-                    let cc = idx(c);
-                    fin.extend(quote!(#ls[#si][#cc] += #lwt * #las[#si][#cc];));
-                }
-            }
             let arow = (0..nx).map(|j| match col_x[j] {
                 Some(c) if tc.s[i][c] => {
                     let c = idx(c);
@@ -1314,52 +1315,6 @@ impl<'a> Emitter<'a> {
                 #lb[#si] = [#(#brow),*];
             });
         }
-        // The four stages unrolled, so each one's weight and next offset are literals, the
-        // first one's identity test folds into the substep index and the last one computes no
-        // next point.
-        let mut stages = TokenStream::new();
-        for (k, (wt, c)) in [
-            (quote!(1.0), Some(quote!(0.5 * #lh))),
-            (quote!(2.0), Some(quote!(0.5 * #lh))),
-            (quote!(2.0), Some(quote!(#lh))),
-            (quote!(1.0), None),
-        ]
-        .into_iter()
-        .enumerate()
-        {
-            let id = if k == 0 && uses_id {
-                quote!(let #lid = #lsub == 0;)
-            } else {
-                TokenStream::new()
-            };
-            let wt_bind = if k == 0 {
-                TokenStream::new()
-            } else {
-                quote!(let #lwt = #wt;)
-            };
-            let rows_k = stage_rows(k);
-            let body = match c {
-                Some(_) if next.is_empty() => rows_k,
-                Some(c) => quote! {
-                    #rows_k
-                    let #lc = #c;
-                    #next
-                },
-                None => rows_k,
-            };
-            stages.extend(quote! {
-                {
-                    let (#lk, #lj_bind): ([f64; NX], [f64; #nj]) = {
-                        #bind_x
-                        #stmts
-                        ([#(#xdot),*], [#(#jac),*])
-                    };
-                    #id
-                    #wt_bind
-                    #body
-                }
-            });
-        }
         let nnz: usize = fx.iter().map(Vec::len).sum();
         let nnzu: usize = fu.iter().map(Vec::len).sum();
         let s_entries: usize = tc.s.iter().flatten().filter(|&&b| b).count();
@@ -1375,8 +1330,8 @@ impl<'a> Emitter<'a> {
         let d = doc(&format!(
             "`n` RK4 substeps of length `h` with their forward sensitivities, fused: per \
              stage the tape of [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian), \
-             then straight-line rows over {nc} sensitivity columns (the non-inert states and \
-             the inputs; inert columns stay `e_j`) summing only the {nnz} structural \
+             then the {nc} sensitivity columns (the non-inert states and the inputs; inert \
+             columns stay `e_j`) one at a time through the four stages, summing only the {nnz} structural \
              non-zeros of `∂f/∂x` (of {}) and adding the {nnzu} of `∂f/∂u` (of {}). Each row \
              is computed only in the columns where it can be non-zero (found at codegen time \
              from `S = [I | 0]` through the stage rule to a fixed point over stages and \
@@ -1394,18 +1349,11 @@ impl<'a> Emitter<'a> {
         if reads_x {
             decl.extend(quote!(let mut #lxs = *#lx;));
         }
-        // Every entry of these that a stage reads was written earlier in the same substep
-        // (the first stage assigns the sums and the next tangents), so they are zeroed once,
-        // not per substep.
-        let mut init = TokenStream::new();
-        if any_d {
-            init.extend(quote!(let mut #las = [[0.0; #ncl]; NX];));
+        if uses_id {
+            decl.extend(quote!(let #lid = #lsub == 0;));
         }
-        if reads_t {
-            init.extend(quote! {
-                let mut #lt = [[0.0; #ncl]; NX];
-                let mut #ltn = [[0.0; #ncl]; NX];
-            });
+        if reads_x || tangents {
+            decl.extend(quote!(let #lc = 0.5 * #lh;));
         }
         let s_mut = if any_d {
             quote!(mut)
@@ -1431,12 +1379,12 @@ impl<'a> Emitter<'a> {
                 #lb: &mut [[f64; NU]; NX],
             ) {
                 let #s_mut #ls: [[f64; #ncl]; NX] = [#(#ident_rows),*];
-                #init
                 for #lsub_bind in 0..#ln {
                     let mut #lax = [0.0; NX];
                     #decl
                     #stages
                     let #lwt = #lh / 6.0;
+                    #columns
                     #fin
                 }
                 #out

@@ -490,7 +490,7 @@ pub mod robotic_fish {
             db[state::OMEGA] = core::array::from_fn(|j| jx_5_5 * tb[state::OMEGA][j]);
             db[state::OMEGA][input::U2] += ju_5_1;
         }
-        /// `n` RK4 substeps of length `h` with their forward sensitivities, fused: per stage the tape of [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian), then straight-line rows over 6 sensitivity columns (the non-inert states and the inputs; inert columns stay `e_j`) summing only the 14 structural non-zeros of `∂f/∂x` (of 36) and adding the 3 of `∂f/∂u` (of 12). Each row is computed only in the columns where it can be non-zero (found at codegen time from `S = [I | 0]` through the stage rule to a fixed point over stages and substeps): 27 of the 36 entries of `S` and the stage tangents, 26 of the stage derivatives, 54 products per stage instead of 84; the other entries are zero and written as `0.0` to `a` and `b`. Equal to `rk4_sensitivities_generic` up to the sign of a zero.
+        /// `n` RK4 substeps of length `h` with their forward sensitivities, fused: per stage the tape of [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian), then the 6 sensitivity columns (the non-inert states and the inputs; inert columns stay `e_j`) one at a time through the four stages, summing only the 14 structural non-zeros of `∂f/∂x` (of 36) and adding the 3 of `∂f/∂u` (of 12). Each row is computed only in the columns where it can be non-zero (found at codegen time from `S = [I | 0]` through the stage rule to a fixed point over stages and substeps): 27 of the 36 entries of `S` and the stage tangents, 26 of the stage derivatives, 54 products per stage instead of 84; the other entries are zero and written as `0.0` to `a` and `b`. Equal to `rk4_sensitivities_generic` up to the sign of a zero.
         fn rk4_sensitivities(
             &self,
             rk_x: &mut [f64; NX],
@@ -509,13 +509,12 @@ pub mod robotic_fish {
                 [0.0, 0.0, 1.0, 0.0, 0.0, 0.0],
                 [0.0, 0.0, 0.0, 1.0, 0.0, 0.0],
             ];
-            let mut rk_as = [[0.0; 6]; NX];
-            let mut rk_t = [[0.0; 6]; NX];
-            let mut rk_tn = [[0.0; 6]; NX];
             for rk_sub in 0..rk_n {
                 let mut rk_ax = [0.0; NX];
                 let mut rk_xs = *rk_x;
-                {
+                let rk_id = rk_sub == 0;
+                let rk_c = 0.5 * rk_h;
+                let rk_j0: [f64; 17] = {
                     let (rk_k, rk_j): ([f64; NX], [f64; 17]) = {
                         let x: &[f64; NX] = &rk_xs;
                         let [u1, u2] = *input;
@@ -561,632 +560,698 @@ pub mod robotic_fish {
                             ],
                         )
                     };
-                    let rk_id = rk_sub == 0;
                     rk_ax[state::X] = rk_k[0];
-                    let rk_d: [f64; 6] = if rk_id {
-                        [rk_j[0], rk_j[1], rk_j[2], 0.0, 0.0, 0.0]
-                    } else {
-                        [
-                            rk_j[0] * rk_s[state::PSI][0],
-                            rk_j[1] * rk_s[state::U][1] + rk_j[2] * rk_s[state::V][1],
-                            rk_j[1] * rk_s[state::U][2] + rk_j[2] * rk_s[state::V][2],
-                            rk_j[0] * rk_s[state::PSI][3] + rk_j[1] * rk_s[state::U][3]
-                                + rk_j[2] * rk_s[state::V][3],
-                            rk_j[1] * rk_s[state::U][4] + rk_j[2] * rk_s[state::V][4],
-                            rk_j[0] * rk_s[state::PSI][5] + rk_j[1] * rk_s[state::U][5]
-                                + rk_j[2] * rk_s[state::V][5],
-                        ]
-                    };
-                    rk_as[state::X] = rk_d;
-                    rk_tn[state::X] = rk_d;
                     rk_ax[state::Y] = rk_k[1];
-                    let rk_d: [f64; 6] = if rk_id {
-                        [rk_j[3], rk_j[4], rk_j[5], 0.0, 0.0, 0.0]
-                    } else {
-                        [
-                            rk_j[3] * rk_s[state::PSI][0],
-                            rk_j[4] * rk_s[state::U][1] + rk_j[5] * rk_s[state::V][1],
-                            rk_j[4] * rk_s[state::U][2] + rk_j[5] * rk_s[state::V][2],
-                            rk_j[3] * rk_s[state::PSI][3] + rk_j[4] * rk_s[state::U][3]
-                                + rk_j[5] * rk_s[state::V][3],
-                            rk_j[4] * rk_s[state::U][4] + rk_j[5] * rk_s[state::V][4],
-                            rk_j[3] * rk_s[state::PSI][5] + rk_j[4] * rk_s[state::U][5]
-                                + rk_j[5] * rk_s[state::V][5],
-                        ]
-                    };
-                    rk_as[state::Y] = rk_d;
-                    rk_tn[state::Y] = rk_d;
                     rk_ax[state::PSI] = rk_k[2];
-                    let rk_d: [f64; 2] = if rk_id {
-                        [rk_j[6], 0.0]
-                    } else {
-                        [
-                            rk_j[6] * rk_s[state::OMEGA][3],
-                            rk_j[6] * rk_s[state::OMEGA][5],
-                        ]
-                    };
-                    rk_as[state::PSI][3] = rk_d[0];
-                    rk_tn[state::PSI][3] = rk_d[0];
-                    rk_as[state::PSI][5] = rk_d[1];
-                    rk_tn[state::PSI][5] = rk_d[1];
                     rk_ax[state::U] = rk_k[3];
-                    let rk_d: [f64; 5] = if rk_id {
-                        [rk_j[7], rk_j[8], rk_j[9], rk_j[14], 0.0]
-                    } else {
-                        [
-                            rk_j[7] * rk_s[state::U][1] + rk_j[8] * rk_s[state::V][1],
-                            rk_j[7] * rk_s[state::U][2] + rk_j[8] * rk_s[state::V][2],
-                            rk_j[7] * rk_s[state::U][3] + rk_j[8] * rk_s[state::V][3]
-                                + rk_j[9] * rk_s[state::OMEGA][3],
-                            rk_j[7] * rk_s[state::U][4] + rk_j[8] * rk_s[state::V][4]
-                                + rk_j[14],
-                            rk_j[7] * rk_s[state::U][5] + rk_j[8] * rk_s[state::V][5]
-                                + rk_j[9] * rk_s[state::OMEGA][5],
-                        ]
-                    };
-                    rk_as[state::U][1] = rk_d[0];
-                    rk_tn[state::U][1] = rk_d[0];
-                    rk_as[state::U][2] = rk_d[1];
-                    rk_tn[state::U][2] = rk_d[1];
-                    rk_as[state::U][3] = rk_d[2];
-                    rk_tn[state::U][3] = rk_d[2];
-                    rk_as[state::U][4] = rk_d[3];
-                    rk_tn[state::U][4] = rk_d[3];
-                    rk_as[state::U][5] = rk_d[4];
-                    rk_tn[state::U][5] = rk_d[4];
                     rk_ax[state::V] = rk_k[4];
-                    let rk_d: [f64; 5] = if rk_id {
-                        [rk_j[10], rk_j[11], rk_j[12], 0.0, rk_j[15]]
-                    } else {
-                        [
-                            rk_j[10] * rk_s[state::U][1] + rk_j[11] * rk_s[state::V][1],
-                            rk_j[10] * rk_s[state::U][2] + rk_j[11] * rk_s[state::V][2],
-                            rk_j[10] * rk_s[state::U][3] + rk_j[11] * rk_s[state::V][3]
-                                + rk_j[12] * rk_s[state::OMEGA][3],
-                            rk_j[10] * rk_s[state::U][4] + rk_j[11] * rk_s[state::V][4],
-                            rk_j[10] * rk_s[state::U][5] + rk_j[11] * rk_s[state::V][5]
-                                + rk_j[12] * rk_s[state::OMEGA][5] + rk_j[15],
-                        ]
-                    };
-                    rk_as[state::V][1] = rk_d[0];
-                    rk_tn[state::V][1] = rk_d[0];
-                    rk_as[state::V][2] = rk_d[1];
-                    rk_tn[state::V][2] = rk_d[1];
-                    rk_as[state::V][3] = rk_d[2];
-                    rk_tn[state::V][3] = rk_d[2];
-                    rk_as[state::V][4] = rk_d[3];
-                    rk_tn[state::V][4] = rk_d[3];
-                    rk_as[state::V][5] = rk_d[4];
-                    rk_tn[state::V][5] = rk_d[4];
                     rk_ax[state::OMEGA] = rk_k[5];
-                    let rk_d: [f64; 2] = if rk_id {
-                        [rk_j[13], rk_j[16]]
+                    rk_xs[state::X] = rk_x[state::X] + rk_c * rk_k[0];
+                    rk_xs[state::Y] = rk_x[state::Y] + rk_c * rk_k[1];
+                    rk_xs[state::PSI] = rk_x[state::PSI] + rk_c * rk_k[2];
+                    rk_xs[state::U] = rk_x[state::U] + rk_c * rk_k[3];
+                    rk_xs[state::V] = rk_x[state::V] + rk_c * rk_k[4];
+                    rk_xs[state::OMEGA] = rk_x[state::OMEGA] + rk_c * rk_k[5];
+                    rk_j
+                };
+                let rk_j1: [f64; 17] = {
+                    let (rk_k, rk_j): ([f64; NX], [f64; 17]) = {
+                        let x: &[f64; NX] = &rk_xs;
+                        let [u1, u2] = *input;
+                        let [_, _, psi, u, v, omega] = *x;
+                        let (t0, t1) = tsov_runtime::math::sincos(psi);
+                        let t2 = t1 * u - t0 * v;
+                        let t3 = t0 * u;
+                        let t4 = t1 * v;
+                        let t5 = K_X / M_X * libm::fabs(u);
+                        let t6 = K_FORCE * K_T;
+                        let t7 = t6 / (2.0 * M_X);
+                        let t8 = K_Y / M_Y * libm::fabs(v);
+                        let t9 = t6 / (2.0 * M_Y);
+                        let t10 = K_TAU / LAMBDA_Z * libm::fabs(omega);
+                        let t11 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
+                        (
+                            [
+                                t2,
+                                t3 + t4,
+                                omega,
+                                v * omega - t5 * u + t7 * u1,
+                                -(u * omega) - t8 * v + t9 * u2,
+                                -(t10 * omega) - t11 * u2,
+                            ],
+                            [
+                                -t3 - t4,
+                                t1,
+                                -t0,
+                                t2,
+                                t0,
+                                t1,
+                                1.0,
+                                -(t5 + t5),
+                                omega,
+                                v,
+                                -omega,
+                                -(t8 + t8),
+                                -u,
+                                -(t10 + t10),
+                                t7,
+                                t9,
+                                -t11,
+                            ],
+                        )
+                    };
+                    rk_ax[state::X] += 2.0 * rk_k[0];
+                    rk_ax[state::Y] += 2.0 * rk_k[1];
+                    rk_ax[state::PSI] += 2.0 * rk_k[2];
+                    rk_ax[state::U] += 2.0 * rk_k[3];
+                    rk_ax[state::V] += 2.0 * rk_k[4];
+                    rk_ax[state::OMEGA] += 2.0 * rk_k[5];
+                    rk_xs[state::X] = rk_x[state::X] + rk_c * rk_k[0];
+                    rk_xs[state::Y] = rk_x[state::Y] + rk_c * rk_k[1];
+                    rk_xs[state::PSI] = rk_x[state::PSI] + rk_c * rk_k[2];
+                    rk_xs[state::U] = rk_x[state::U] + rk_c * rk_k[3];
+                    rk_xs[state::V] = rk_x[state::V] + rk_c * rk_k[4];
+                    rk_xs[state::OMEGA] = rk_x[state::OMEGA] + rk_c * rk_k[5];
+                    rk_j
+                };
+                let rk_j2: [f64; 17] = {
+                    let (rk_k, rk_j): ([f64; NX], [f64; 17]) = {
+                        let x: &[f64; NX] = &rk_xs;
+                        let [u1, u2] = *input;
+                        let [_, _, psi, u, v, omega] = *x;
+                        let (t0, t1) = tsov_runtime::math::sincos(psi);
+                        let t2 = t1 * u - t0 * v;
+                        let t3 = t0 * u;
+                        let t4 = t1 * v;
+                        let t5 = K_X / M_X * libm::fabs(u);
+                        let t6 = K_FORCE * K_T;
+                        let t7 = t6 / (2.0 * M_X);
+                        let t8 = K_Y / M_Y * libm::fabs(v);
+                        let t9 = t6 / (2.0 * M_Y);
+                        let t10 = K_TAU / LAMBDA_Z * libm::fabs(omega);
+                        let t11 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
+                        (
+                            [
+                                t2,
+                                t3 + t4,
+                                omega,
+                                v * omega - t5 * u + t7 * u1,
+                                -(u * omega) - t8 * v + t9 * u2,
+                                -(t10 * omega) - t11 * u2,
+                            ],
+                            [
+                                -t3 - t4,
+                                t1,
+                                -t0,
+                                t2,
+                                t0,
+                                t1,
+                                1.0,
+                                -(t5 + t5),
+                                omega,
+                                v,
+                                -omega,
+                                -(t8 + t8),
+                                -u,
+                                -(t10 + t10),
+                                t7,
+                                t9,
+                                -t11,
+                            ],
+                        )
+                    };
+                    rk_ax[state::X] += 2.0 * rk_k[0];
+                    rk_ax[state::Y] += 2.0 * rk_k[1];
+                    rk_ax[state::PSI] += 2.0 * rk_k[2];
+                    rk_ax[state::U] += 2.0 * rk_k[3];
+                    rk_ax[state::V] += 2.0 * rk_k[4];
+                    rk_ax[state::OMEGA] += 2.0 * rk_k[5];
+                    rk_xs[state::X] = rk_x[state::X] + rk_h * rk_k[0];
+                    rk_xs[state::Y] = rk_x[state::Y] + rk_h * rk_k[1];
+                    rk_xs[state::PSI] = rk_x[state::PSI] + rk_h * rk_k[2];
+                    rk_xs[state::U] = rk_x[state::U] + rk_h * rk_k[3];
+                    rk_xs[state::V] = rk_x[state::V] + rk_h * rk_k[4];
+                    rk_xs[state::OMEGA] = rk_x[state::OMEGA] + rk_h * rk_k[5];
+                    rk_j
+                };
+                let rk_j3: [f64; 17] = {
+                    let (rk_k, rk_j): ([f64; NX], [f64; 17]) = {
+                        let x: &[f64; NX] = &rk_xs;
+                        let [u1, u2] = *input;
+                        let [_, _, psi, u, v, omega] = *x;
+                        let (t0, t1) = tsov_runtime::math::sincos(psi);
+                        let t2 = t1 * u - t0 * v;
+                        let t3 = t0 * u;
+                        let t4 = t1 * v;
+                        let t5 = K_X / M_X * libm::fabs(u);
+                        let t6 = K_FORCE * K_T;
+                        let t7 = t6 / (2.0 * M_X);
+                        let t8 = K_Y / M_Y * libm::fabs(v);
+                        let t9 = t6 / (2.0 * M_Y);
+                        let t10 = K_TAU / LAMBDA_Z * libm::fabs(omega);
+                        let t11 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
+                        (
+                            [
+                                t2,
+                                t3 + t4,
+                                omega,
+                                v * omega - t5 * u + t7 * u1,
+                                -(u * omega) - t8 * v + t9 * u2,
+                                -(t10 * omega) - t11 * u2,
+                            ],
+                            [
+                                -t3 - t4,
+                                t1,
+                                -t0,
+                                t2,
+                                t0,
+                                t1,
+                                1.0,
+                                -(t5 + t5),
+                                omega,
+                                v,
+                                -omega,
+                                -(t8 + t8),
+                                -u,
+                                -(t10 + t10),
+                                t7,
+                                t9,
+                                -t11,
+                            ],
+                        )
+                    };
+                    rk_ax[state::X] += 1.0 * rk_k[0];
+                    rk_ax[state::Y] += 1.0 * rk_k[1];
+                    rk_ax[state::PSI] += 1.0 * rk_k[2];
+                    rk_ax[state::U] += 1.0 * rk_k[3];
+                    rk_ax[state::V] += 1.0 * rk_k[4];
+                    rk_ax[state::OMEGA] += 1.0 * rk_k[5];
+                    rk_j
+                };
+                let rk_wt = rk_h / 6.0;
+                {
+                    let rk_d: [f64; NX] = if rk_id {
+                        [rk_j0[0], rk_j0[3], 0.0, 0.0, 0.0, 0.0]
                     } else {
                         [
-                            rk_j[13] * rk_s[state::OMEGA][3],
-                            rk_j[13] * rk_s[state::OMEGA][5] + rk_j[16],
+                            rk_j0[0] * rk_s[state::PSI][0],
+                            rk_j0[3] * rk_s[state::PSI][0],
+                            0.0,
+                            0.0,
+                            0.0,
+                            0.0,
                         ]
                     };
-                    rk_as[state::OMEGA][3] = rk_d[0];
-                    rk_tn[state::OMEGA][3] = rk_d[0];
-                    rk_as[state::OMEGA][5] = rk_d[1];
-                    rk_tn[state::OMEGA][5] = rk_d[1];
-                    let rk_c = 0.5 * rk_h;
-                    rk_xs[state::X] = rk_x[state::X] + rk_c * rk_k[0];
-                    rk_t[state::X] = core::array::from_fn(|rk_col| {
-                        rk_s[state::X][rk_col] + rk_c * rk_tn[state::X][rk_col]
-                    });
-                    rk_xs[state::Y] = rk_x[state::Y] + rk_c * rk_k[1];
-                    rk_t[state::Y] = core::array::from_fn(|rk_col| {
-                        rk_s[state::Y][rk_col] + rk_c * rk_tn[state::Y][rk_col]
-                    });
-                    rk_xs[state::PSI] = rk_x[state::PSI] + rk_c * rk_k[2];
-                    rk_t[state::PSI][3] = rk_s[state::PSI][3]
-                        + rk_c * rk_tn[state::PSI][3];
-                    rk_t[state::PSI][5] = rk_s[state::PSI][5]
-                        + rk_c * rk_tn[state::PSI][5];
-                    rk_xs[state::U] = rk_x[state::U] + rk_c * rk_k[3];
-                    rk_t[state::U][1] = rk_s[state::U][1] + rk_c * rk_tn[state::U][1];
-                    rk_t[state::U][2] = rk_s[state::U][2] + rk_c * rk_tn[state::U][2];
-                    rk_t[state::U][3] = rk_s[state::U][3] + rk_c * rk_tn[state::U][3];
-                    rk_t[state::U][4] = rk_s[state::U][4] + rk_c * rk_tn[state::U][4];
-                    rk_t[state::U][5] = rk_s[state::U][5] + rk_c * rk_tn[state::U][5];
-                    rk_xs[state::V] = rk_x[state::V] + rk_c * rk_k[4];
-                    rk_t[state::V][1] = rk_s[state::V][1] + rk_c * rk_tn[state::V][1];
-                    rk_t[state::V][2] = rk_s[state::V][2] + rk_c * rk_tn[state::V][2];
-                    rk_t[state::V][3] = rk_s[state::V][3] + rk_c * rk_tn[state::V][3];
-                    rk_t[state::V][4] = rk_s[state::V][4] + rk_c * rk_tn[state::V][4];
-                    rk_t[state::V][5] = rk_s[state::V][5] + rk_c * rk_tn[state::V][5];
-                    rk_xs[state::OMEGA] = rk_x[state::OMEGA] + rk_c * rk_k[5];
-                    rk_t[state::OMEGA][3] = rk_s[state::OMEGA][3]
-                        + rk_c * rk_tn[state::OMEGA][3];
-                    rk_t[state::OMEGA][5] = rk_s[state::OMEGA][5]
-                        + rk_c * rk_tn[state::OMEGA][5];
+                    let mut rk_as = rk_d;
+                    let rk_d: [f64; NX] = [
+                        rk_j1[0] * rk_s[state::PSI][0],
+                        rk_j1[3] * rk_s[state::PSI][0],
+                        0.0,
+                        0.0,
+                        0.0,
+                        0.0,
+                    ];
+                    rk_as[state::X] += 2.0 * rk_d[state::X];
+                    rk_as[state::Y] += 2.0 * rk_d[state::Y];
+                    let rk_d: [f64; NX] = [
+                        rk_j2[0] * rk_s[state::PSI][0],
+                        rk_j2[3] * rk_s[state::PSI][0],
+                        0.0,
+                        0.0,
+                        0.0,
+                        0.0,
+                    ];
+                    rk_as[state::X] += 2.0 * rk_d[state::X];
+                    rk_as[state::Y] += 2.0 * rk_d[state::Y];
+                    let rk_d: [f64; NX] = [
+                        rk_j3[0] * rk_s[state::PSI][0],
+                        rk_j3[3] * rk_s[state::PSI][0],
+                        0.0,
+                        0.0,
+                        0.0,
+                        0.0,
+                    ];
+                    rk_as[state::X] += rk_d[state::X];
+                    rk_as[state::Y] += rk_d[state::Y];
+                    rk_s[state::X][0] += rk_wt * rk_as[state::X];
+                    rk_s[state::Y][0] += rk_wt * rk_as[state::Y];
                 }
                 {
-                    let (rk_k, rk_j): ([f64; NX], [f64; 17]) = {
-                        let x: &[f64; NX] = &rk_xs;
-                        let [u1, u2] = *input;
-                        let [_, _, psi, u, v, omega] = *x;
-                        let (t0, t1) = tsov_runtime::math::sincos(psi);
-                        let t2 = t1 * u - t0 * v;
-                        let t3 = t0 * u;
-                        let t4 = t1 * v;
-                        let t5 = K_X / M_X * libm::fabs(u);
-                        let t6 = K_FORCE * K_T;
-                        let t7 = t6 / (2.0 * M_X);
-                        let t8 = K_Y / M_Y * libm::fabs(v);
-                        let t9 = t6 / (2.0 * M_Y);
-                        let t10 = K_TAU / LAMBDA_Z * libm::fabs(omega);
-                        let t11 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
-                        (
-                            [
-                                t2,
-                                t3 + t4,
-                                omega,
-                                v * omega - t5 * u + t7 * u1,
-                                -(u * omega) - t8 * v + t9 * u2,
-                                -(t10 * omega) - t11 * u2,
-                            ],
-                            [
-                                -t3 - t4,
-                                t1,
-                                -t0,
-                                t2,
-                                t0,
-                                t1,
-                                1.0,
-                                -(t5 + t5),
-                                omega,
-                                v,
-                                -omega,
-                                -(t8 + t8),
-                                -u,
-                                -(t10 + t10),
-                                t7,
-                                t9,
-                                -t11,
-                            ],
-                        )
+                    let rk_d: [f64; NX] = if rk_id {
+                        [rk_j0[1], rk_j0[4], 0.0, rk_j0[7], rk_j0[10], 0.0]
+                    } else {
+                        [
+                            rk_j0[1] * rk_s[state::U][1] + rk_j0[2] * rk_s[state::V][1],
+                            rk_j0[4] * rk_s[state::U][1] + rk_j0[5] * rk_s[state::V][1],
+                            0.0,
+                            rk_j0[7] * rk_s[state::U][1] + rk_j0[8] * rk_s[state::V][1],
+                            rk_j0[10] * rk_s[state::U][1]
+                                + rk_j0[11] * rk_s[state::V][1],
+                            0.0,
+                        ]
                     };
-                    let rk_wt = 2.0;
-                    rk_ax[state::X] += rk_wt * rk_k[0];
-                    let rk_d: [f64; 6] = [
-                        rk_j[0] * rk_s[state::PSI][0],
-                        rk_j[1] * rk_t[state::U][1] + rk_j[2] * rk_t[state::V][1],
-                        rk_j[1] * rk_t[state::U][2] + rk_j[2] * rk_t[state::V][2],
-                        rk_j[0] * rk_t[state::PSI][3] + rk_j[1] * rk_t[state::U][3]
-                            + rk_j[2] * rk_t[state::V][3],
-                        rk_j[1] * rk_t[state::U][4] + rk_j[2] * rk_t[state::V][4],
-                        rk_j[0] * rk_t[state::PSI][5] + rk_j[1] * rk_t[state::U][5]
-                            + rk_j[2] * rk_t[state::V][5],
+                    let mut rk_as = rk_d;
+                    let rk_t: [f64; NX] = [
+                        rk_s[state::X][1] + rk_c * rk_d[state::X],
+                        rk_s[state::Y][1] + rk_c * rk_d[state::Y],
+                        0.0,
+                        rk_s[state::U][1] + rk_c * rk_d[state::U],
+                        rk_s[state::V][1] + rk_c * rk_d[state::V],
+                        0.0,
                     ];
-                    rk_as[state::X] = core::array::from_fn(|rk_col| {
-                        rk_as[state::X][rk_col] + rk_wt * rk_d[rk_col]
-                    });
-                    rk_tn[state::X] = rk_d;
-                    rk_ax[state::Y] += rk_wt * rk_k[1];
-                    let rk_d: [f64; 6] = [
-                        rk_j[3] * rk_s[state::PSI][0],
-                        rk_j[4] * rk_t[state::U][1] + rk_j[5] * rk_t[state::V][1],
-                        rk_j[4] * rk_t[state::U][2] + rk_j[5] * rk_t[state::V][2],
-                        rk_j[3] * rk_t[state::PSI][3] + rk_j[4] * rk_t[state::U][3]
-                            + rk_j[5] * rk_t[state::V][3],
-                        rk_j[4] * rk_t[state::U][4] + rk_j[5] * rk_t[state::V][4],
-                        rk_j[3] * rk_t[state::PSI][5] + rk_j[4] * rk_t[state::U][5]
-                            + rk_j[5] * rk_t[state::V][5],
+                    let rk_d: [f64; NX] = [
+                        rk_j1[1] * rk_t[state::U] + rk_j1[2] * rk_t[state::V],
+                        rk_j1[4] * rk_t[state::U] + rk_j1[5] * rk_t[state::V],
+                        0.0,
+                        rk_j1[7] * rk_t[state::U] + rk_j1[8] * rk_t[state::V],
+                        rk_j1[10] * rk_t[state::U] + rk_j1[11] * rk_t[state::V],
+                        0.0,
                     ];
-                    rk_as[state::Y] = core::array::from_fn(|rk_col| {
-                        rk_as[state::Y][rk_col] + rk_wt * rk_d[rk_col]
-                    });
-                    rk_tn[state::Y] = rk_d;
-                    rk_ax[state::PSI] += rk_wt * rk_k[2];
-                    let rk_d: [f64; 2] = [
-                        rk_j[6] * rk_t[state::OMEGA][3],
-                        rk_j[6] * rk_t[state::OMEGA][5],
+                    rk_as[state::X] += 2.0 * rk_d[state::X];
+                    rk_as[state::Y] += 2.0 * rk_d[state::Y];
+                    rk_as[state::U] += 2.0 * rk_d[state::U];
+                    rk_as[state::V] += 2.0 * rk_d[state::V];
+                    let rk_t: [f64; NX] = [
+                        rk_s[state::X][1] + rk_c * rk_d[state::X],
+                        rk_s[state::Y][1] + rk_c * rk_d[state::Y],
+                        0.0,
+                        rk_s[state::U][1] + rk_c * rk_d[state::U],
+                        rk_s[state::V][1] + rk_c * rk_d[state::V],
+                        0.0,
                     ];
-                    rk_as[state::PSI][3] += rk_wt * rk_d[0];
-                    rk_tn[state::PSI][3] = rk_d[0];
-                    rk_as[state::PSI][5] += rk_wt * rk_d[1];
-                    rk_tn[state::PSI][5] = rk_d[1];
-                    rk_ax[state::U] += rk_wt * rk_k[3];
-                    let rk_d: [f64; 5] = [
-                        rk_j[7] * rk_t[state::U][1] + rk_j[8] * rk_t[state::V][1],
-                        rk_j[7] * rk_t[state::U][2] + rk_j[8] * rk_t[state::V][2],
-                        rk_j[7] * rk_t[state::U][3] + rk_j[8] * rk_t[state::V][3]
-                            + rk_j[9] * rk_t[state::OMEGA][3],
-                        rk_j[7] * rk_t[state::U][4] + rk_j[8] * rk_t[state::V][4]
-                            + rk_j[14],
-                        rk_j[7] * rk_t[state::U][5] + rk_j[8] * rk_t[state::V][5]
-                            + rk_j[9] * rk_t[state::OMEGA][5],
+                    let rk_d: [f64; NX] = [
+                        rk_j2[1] * rk_t[state::U] + rk_j2[2] * rk_t[state::V],
+                        rk_j2[4] * rk_t[state::U] + rk_j2[5] * rk_t[state::V],
+                        0.0,
+                        rk_j2[7] * rk_t[state::U] + rk_j2[8] * rk_t[state::V],
+                        rk_j2[10] * rk_t[state::U] + rk_j2[11] * rk_t[state::V],
+                        0.0,
                     ];
-                    rk_as[state::U][1] += rk_wt * rk_d[0];
-                    rk_tn[state::U][1] = rk_d[0];
-                    rk_as[state::U][2] += rk_wt * rk_d[1];
-                    rk_tn[state::U][2] = rk_d[1];
-                    rk_as[state::U][3] += rk_wt * rk_d[2];
-                    rk_tn[state::U][3] = rk_d[2];
-                    rk_as[state::U][4] += rk_wt * rk_d[3];
-                    rk_tn[state::U][4] = rk_d[3];
-                    rk_as[state::U][5] += rk_wt * rk_d[4];
-                    rk_tn[state::U][5] = rk_d[4];
-                    rk_ax[state::V] += rk_wt * rk_k[4];
-                    let rk_d: [f64; 5] = [
-                        rk_j[10] * rk_t[state::U][1] + rk_j[11] * rk_t[state::V][1],
-                        rk_j[10] * rk_t[state::U][2] + rk_j[11] * rk_t[state::V][2],
-                        rk_j[10] * rk_t[state::U][3] + rk_j[11] * rk_t[state::V][3]
-                            + rk_j[12] * rk_t[state::OMEGA][3],
-                        rk_j[10] * rk_t[state::U][4] + rk_j[11] * rk_t[state::V][4],
-                        rk_j[10] * rk_t[state::U][5] + rk_j[11] * rk_t[state::V][5]
-                            + rk_j[12] * rk_t[state::OMEGA][5] + rk_j[15],
+                    rk_as[state::X] += 2.0 * rk_d[state::X];
+                    rk_as[state::Y] += 2.0 * rk_d[state::Y];
+                    rk_as[state::U] += 2.0 * rk_d[state::U];
+                    rk_as[state::V] += 2.0 * rk_d[state::V];
+                    let rk_t: [f64; NX] = [
+                        rk_s[state::X][1] + rk_h * rk_d[state::X],
+                        rk_s[state::Y][1] + rk_h * rk_d[state::Y],
+                        0.0,
+                        rk_s[state::U][1] + rk_h * rk_d[state::U],
+                        rk_s[state::V][1] + rk_h * rk_d[state::V],
+                        0.0,
                     ];
-                    rk_as[state::V][1] += rk_wt * rk_d[0];
-                    rk_tn[state::V][1] = rk_d[0];
-                    rk_as[state::V][2] += rk_wt * rk_d[1];
-                    rk_tn[state::V][2] = rk_d[1];
-                    rk_as[state::V][3] += rk_wt * rk_d[2];
-                    rk_tn[state::V][3] = rk_d[2];
-                    rk_as[state::V][4] += rk_wt * rk_d[3];
-                    rk_tn[state::V][4] = rk_d[3];
-                    rk_as[state::V][5] += rk_wt * rk_d[4];
-                    rk_tn[state::V][5] = rk_d[4];
-                    rk_ax[state::OMEGA] += rk_wt * rk_k[5];
-                    let rk_d: [f64; 2] = [
-                        rk_j[13] * rk_t[state::OMEGA][3],
-                        rk_j[13] * rk_t[state::OMEGA][5] + rk_j[16],
+                    let rk_d: [f64; NX] = [
+                        rk_j3[1] * rk_t[state::U] + rk_j3[2] * rk_t[state::V],
+                        rk_j3[4] * rk_t[state::U] + rk_j3[5] * rk_t[state::V],
+                        0.0,
+                        rk_j3[7] * rk_t[state::U] + rk_j3[8] * rk_t[state::V],
+                        rk_j3[10] * rk_t[state::U] + rk_j3[11] * rk_t[state::V],
+                        0.0,
                     ];
-                    rk_as[state::OMEGA][3] += rk_wt * rk_d[0];
-                    rk_tn[state::OMEGA][3] = rk_d[0];
-                    rk_as[state::OMEGA][5] += rk_wt * rk_d[1];
-                    rk_tn[state::OMEGA][5] = rk_d[1];
-                    let rk_c = 0.5 * rk_h;
-                    rk_xs[state::X] = rk_x[state::X] + rk_c * rk_k[0];
-                    rk_t[state::X] = core::array::from_fn(|rk_col| {
-                        rk_s[state::X][rk_col] + rk_c * rk_tn[state::X][rk_col]
-                    });
-                    rk_xs[state::Y] = rk_x[state::Y] + rk_c * rk_k[1];
-                    rk_t[state::Y] = core::array::from_fn(|rk_col| {
-                        rk_s[state::Y][rk_col] + rk_c * rk_tn[state::Y][rk_col]
-                    });
-                    rk_xs[state::PSI] = rk_x[state::PSI] + rk_c * rk_k[2];
-                    rk_t[state::PSI][3] = rk_s[state::PSI][3]
-                        + rk_c * rk_tn[state::PSI][3];
-                    rk_t[state::PSI][5] = rk_s[state::PSI][5]
-                        + rk_c * rk_tn[state::PSI][5];
-                    rk_xs[state::U] = rk_x[state::U] + rk_c * rk_k[3];
-                    rk_t[state::U][1] = rk_s[state::U][1] + rk_c * rk_tn[state::U][1];
-                    rk_t[state::U][2] = rk_s[state::U][2] + rk_c * rk_tn[state::U][2];
-                    rk_t[state::U][3] = rk_s[state::U][3] + rk_c * rk_tn[state::U][3];
-                    rk_t[state::U][4] = rk_s[state::U][4] + rk_c * rk_tn[state::U][4];
-                    rk_t[state::U][5] = rk_s[state::U][5] + rk_c * rk_tn[state::U][5];
-                    rk_xs[state::V] = rk_x[state::V] + rk_c * rk_k[4];
-                    rk_t[state::V][1] = rk_s[state::V][1] + rk_c * rk_tn[state::V][1];
-                    rk_t[state::V][2] = rk_s[state::V][2] + rk_c * rk_tn[state::V][2];
-                    rk_t[state::V][3] = rk_s[state::V][3] + rk_c * rk_tn[state::V][3];
-                    rk_t[state::V][4] = rk_s[state::V][4] + rk_c * rk_tn[state::V][4];
-                    rk_t[state::V][5] = rk_s[state::V][5] + rk_c * rk_tn[state::V][5];
-                    rk_xs[state::OMEGA] = rk_x[state::OMEGA] + rk_c * rk_k[5];
-                    rk_t[state::OMEGA][3] = rk_s[state::OMEGA][3]
-                        + rk_c * rk_tn[state::OMEGA][3];
-                    rk_t[state::OMEGA][5] = rk_s[state::OMEGA][5]
-                        + rk_c * rk_tn[state::OMEGA][5];
+                    rk_as[state::X] += rk_d[state::X];
+                    rk_as[state::Y] += rk_d[state::Y];
+                    rk_as[state::U] += rk_d[state::U];
+                    rk_as[state::V] += rk_d[state::V];
+                    rk_s[state::X][1] += rk_wt * rk_as[state::X];
+                    rk_s[state::Y][1] += rk_wt * rk_as[state::Y];
+                    rk_s[state::U][1] += rk_wt * rk_as[state::U];
+                    rk_s[state::V][1] += rk_wt * rk_as[state::V];
                 }
                 {
-                    let (rk_k, rk_j): ([f64; NX], [f64; 17]) = {
-                        let x: &[f64; NX] = &rk_xs;
-                        let [u1, u2] = *input;
-                        let [_, _, psi, u, v, omega] = *x;
-                        let (t0, t1) = tsov_runtime::math::sincos(psi);
-                        let t2 = t1 * u - t0 * v;
-                        let t3 = t0 * u;
-                        let t4 = t1 * v;
-                        let t5 = K_X / M_X * libm::fabs(u);
-                        let t6 = K_FORCE * K_T;
-                        let t7 = t6 / (2.0 * M_X);
-                        let t8 = K_Y / M_Y * libm::fabs(v);
-                        let t9 = t6 / (2.0 * M_Y);
-                        let t10 = K_TAU / LAMBDA_Z * libm::fabs(omega);
-                        let t11 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
-                        (
-                            [
-                                t2,
-                                t3 + t4,
-                                omega,
-                                v * omega - t5 * u + t7 * u1,
-                                -(u * omega) - t8 * v + t9 * u2,
-                                -(t10 * omega) - t11 * u2,
-                            ],
-                            [
-                                -t3 - t4,
-                                t1,
-                                -t0,
-                                t2,
-                                t0,
-                                t1,
-                                1.0,
-                                -(t5 + t5),
-                                omega,
-                                v,
-                                -omega,
-                                -(t8 + t8),
-                                -u,
-                                -(t10 + t10),
-                                t7,
-                                t9,
-                                -t11,
-                            ],
-                        )
+                    let rk_d: [f64; NX] = if rk_id {
+                        [rk_j0[2], rk_j0[5], 0.0, rk_j0[8], rk_j0[11], 0.0]
+                    } else {
+                        [
+                            rk_j0[1] * rk_s[state::U][2] + rk_j0[2] * rk_s[state::V][2],
+                            rk_j0[4] * rk_s[state::U][2] + rk_j0[5] * rk_s[state::V][2],
+                            0.0,
+                            rk_j0[7] * rk_s[state::U][2] + rk_j0[8] * rk_s[state::V][2],
+                            rk_j0[10] * rk_s[state::U][2]
+                                + rk_j0[11] * rk_s[state::V][2],
+                            0.0,
+                        ]
                     };
-                    let rk_wt = 2.0;
-                    rk_ax[state::X] += rk_wt * rk_k[0];
-                    let rk_d: [f64; 6] = [
-                        rk_j[0] * rk_s[state::PSI][0],
-                        rk_j[1] * rk_t[state::U][1] + rk_j[2] * rk_t[state::V][1],
-                        rk_j[1] * rk_t[state::U][2] + rk_j[2] * rk_t[state::V][2],
-                        rk_j[0] * rk_t[state::PSI][3] + rk_j[1] * rk_t[state::U][3]
-                            + rk_j[2] * rk_t[state::V][3],
-                        rk_j[1] * rk_t[state::U][4] + rk_j[2] * rk_t[state::V][4],
-                        rk_j[0] * rk_t[state::PSI][5] + rk_j[1] * rk_t[state::U][5]
-                            + rk_j[2] * rk_t[state::V][5],
+                    let mut rk_as = rk_d;
+                    let rk_t: [f64; NX] = [
+                        rk_s[state::X][2] + rk_c * rk_d[state::X],
+                        rk_s[state::Y][2] + rk_c * rk_d[state::Y],
+                        0.0,
+                        rk_s[state::U][2] + rk_c * rk_d[state::U],
+                        rk_s[state::V][2] + rk_c * rk_d[state::V],
+                        0.0,
                     ];
-                    rk_as[state::X] = core::array::from_fn(|rk_col| {
-                        rk_as[state::X][rk_col] + rk_wt * rk_d[rk_col]
-                    });
-                    rk_tn[state::X] = rk_d;
-                    rk_ax[state::Y] += rk_wt * rk_k[1];
-                    let rk_d: [f64; 6] = [
-                        rk_j[3] * rk_s[state::PSI][0],
-                        rk_j[4] * rk_t[state::U][1] + rk_j[5] * rk_t[state::V][1],
-                        rk_j[4] * rk_t[state::U][2] + rk_j[5] * rk_t[state::V][2],
-                        rk_j[3] * rk_t[state::PSI][3] + rk_j[4] * rk_t[state::U][3]
-                            + rk_j[5] * rk_t[state::V][3],
-                        rk_j[4] * rk_t[state::U][4] + rk_j[5] * rk_t[state::V][4],
-                        rk_j[3] * rk_t[state::PSI][5] + rk_j[4] * rk_t[state::U][5]
-                            + rk_j[5] * rk_t[state::V][5],
+                    let rk_d: [f64; NX] = [
+                        rk_j1[1] * rk_t[state::U] + rk_j1[2] * rk_t[state::V],
+                        rk_j1[4] * rk_t[state::U] + rk_j1[5] * rk_t[state::V],
+                        0.0,
+                        rk_j1[7] * rk_t[state::U] + rk_j1[8] * rk_t[state::V],
+                        rk_j1[10] * rk_t[state::U] + rk_j1[11] * rk_t[state::V],
+                        0.0,
                     ];
-                    rk_as[state::Y] = core::array::from_fn(|rk_col| {
-                        rk_as[state::Y][rk_col] + rk_wt * rk_d[rk_col]
-                    });
-                    rk_tn[state::Y] = rk_d;
-                    rk_ax[state::PSI] += rk_wt * rk_k[2];
-                    let rk_d: [f64; 2] = [
-                        rk_j[6] * rk_t[state::OMEGA][3],
-                        rk_j[6] * rk_t[state::OMEGA][5],
+                    rk_as[state::X] += 2.0 * rk_d[state::X];
+                    rk_as[state::Y] += 2.0 * rk_d[state::Y];
+                    rk_as[state::U] += 2.0 * rk_d[state::U];
+                    rk_as[state::V] += 2.0 * rk_d[state::V];
+                    let rk_t: [f64; NX] = [
+                        rk_s[state::X][2] + rk_c * rk_d[state::X],
+                        rk_s[state::Y][2] + rk_c * rk_d[state::Y],
+                        0.0,
+                        rk_s[state::U][2] + rk_c * rk_d[state::U],
+                        rk_s[state::V][2] + rk_c * rk_d[state::V],
+                        0.0,
                     ];
-                    rk_as[state::PSI][3] += rk_wt * rk_d[0];
-                    rk_tn[state::PSI][3] = rk_d[0];
-                    rk_as[state::PSI][5] += rk_wt * rk_d[1];
-                    rk_tn[state::PSI][5] = rk_d[1];
-                    rk_ax[state::U] += rk_wt * rk_k[3];
-                    let rk_d: [f64; 5] = [
-                        rk_j[7] * rk_t[state::U][1] + rk_j[8] * rk_t[state::V][1],
-                        rk_j[7] * rk_t[state::U][2] + rk_j[8] * rk_t[state::V][2],
-                        rk_j[7] * rk_t[state::U][3] + rk_j[8] * rk_t[state::V][3]
-                            + rk_j[9] * rk_t[state::OMEGA][3],
-                        rk_j[7] * rk_t[state::U][4] + rk_j[8] * rk_t[state::V][4]
-                            + rk_j[14],
-                        rk_j[7] * rk_t[state::U][5] + rk_j[8] * rk_t[state::V][5]
-                            + rk_j[9] * rk_t[state::OMEGA][5],
+                    let rk_d: [f64; NX] = [
+                        rk_j2[1] * rk_t[state::U] + rk_j2[2] * rk_t[state::V],
+                        rk_j2[4] * rk_t[state::U] + rk_j2[5] * rk_t[state::V],
+                        0.0,
+                        rk_j2[7] * rk_t[state::U] + rk_j2[8] * rk_t[state::V],
+                        rk_j2[10] * rk_t[state::U] + rk_j2[11] * rk_t[state::V],
+                        0.0,
                     ];
-                    rk_as[state::U][1] += rk_wt * rk_d[0];
-                    rk_tn[state::U][1] = rk_d[0];
-                    rk_as[state::U][2] += rk_wt * rk_d[1];
-                    rk_tn[state::U][2] = rk_d[1];
-                    rk_as[state::U][3] += rk_wt * rk_d[2];
-                    rk_tn[state::U][3] = rk_d[2];
-                    rk_as[state::U][4] += rk_wt * rk_d[3];
-                    rk_tn[state::U][4] = rk_d[3];
-                    rk_as[state::U][5] += rk_wt * rk_d[4];
-                    rk_tn[state::U][5] = rk_d[4];
-                    rk_ax[state::V] += rk_wt * rk_k[4];
-                    let rk_d: [f64; 5] = [
-                        rk_j[10] * rk_t[state::U][1] + rk_j[11] * rk_t[state::V][1],
-                        rk_j[10] * rk_t[state::U][2] + rk_j[11] * rk_t[state::V][2],
-                        rk_j[10] * rk_t[state::U][3] + rk_j[11] * rk_t[state::V][3]
-                            + rk_j[12] * rk_t[state::OMEGA][3],
-                        rk_j[10] * rk_t[state::U][4] + rk_j[11] * rk_t[state::V][4],
-                        rk_j[10] * rk_t[state::U][5] + rk_j[11] * rk_t[state::V][5]
-                            + rk_j[12] * rk_t[state::OMEGA][5] + rk_j[15],
+                    rk_as[state::X] += 2.0 * rk_d[state::X];
+                    rk_as[state::Y] += 2.0 * rk_d[state::Y];
+                    rk_as[state::U] += 2.0 * rk_d[state::U];
+                    rk_as[state::V] += 2.0 * rk_d[state::V];
+                    let rk_t: [f64; NX] = [
+                        rk_s[state::X][2] + rk_h * rk_d[state::X],
+                        rk_s[state::Y][2] + rk_h * rk_d[state::Y],
+                        0.0,
+                        rk_s[state::U][2] + rk_h * rk_d[state::U],
+                        rk_s[state::V][2] + rk_h * rk_d[state::V],
+                        0.0,
                     ];
-                    rk_as[state::V][1] += rk_wt * rk_d[0];
-                    rk_tn[state::V][1] = rk_d[0];
-                    rk_as[state::V][2] += rk_wt * rk_d[1];
-                    rk_tn[state::V][2] = rk_d[1];
-                    rk_as[state::V][3] += rk_wt * rk_d[2];
-                    rk_tn[state::V][3] = rk_d[2];
-                    rk_as[state::V][4] += rk_wt * rk_d[3];
-                    rk_tn[state::V][4] = rk_d[3];
-                    rk_as[state::V][5] += rk_wt * rk_d[4];
-                    rk_tn[state::V][5] = rk_d[4];
-                    rk_ax[state::OMEGA] += rk_wt * rk_k[5];
-                    let rk_d: [f64; 2] = [
-                        rk_j[13] * rk_t[state::OMEGA][3],
-                        rk_j[13] * rk_t[state::OMEGA][5] + rk_j[16],
+                    let rk_d: [f64; NX] = [
+                        rk_j3[1] * rk_t[state::U] + rk_j3[2] * rk_t[state::V],
+                        rk_j3[4] * rk_t[state::U] + rk_j3[5] * rk_t[state::V],
+                        0.0,
+                        rk_j3[7] * rk_t[state::U] + rk_j3[8] * rk_t[state::V],
+                        rk_j3[10] * rk_t[state::U] + rk_j3[11] * rk_t[state::V],
+                        0.0,
                     ];
-                    rk_as[state::OMEGA][3] += rk_wt * rk_d[0];
-                    rk_tn[state::OMEGA][3] = rk_d[0];
-                    rk_as[state::OMEGA][5] += rk_wt * rk_d[1];
-                    rk_tn[state::OMEGA][5] = rk_d[1];
-                    let rk_c = rk_h;
-                    rk_xs[state::X] = rk_x[state::X] + rk_c * rk_k[0];
-                    rk_t[state::X] = core::array::from_fn(|rk_col| {
-                        rk_s[state::X][rk_col] + rk_c * rk_tn[state::X][rk_col]
-                    });
-                    rk_xs[state::Y] = rk_x[state::Y] + rk_c * rk_k[1];
-                    rk_t[state::Y] = core::array::from_fn(|rk_col| {
-                        rk_s[state::Y][rk_col] + rk_c * rk_tn[state::Y][rk_col]
-                    });
-                    rk_xs[state::PSI] = rk_x[state::PSI] + rk_c * rk_k[2];
-                    rk_t[state::PSI][3] = rk_s[state::PSI][3]
-                        + rk_c * rk_tn[state::PSI][3];
-                    rk_t[state::PSI][5] = rk_s[state::PSI][5]
-                        + rk_c * rk_tn[state::PSI][5];
-                    rk_xs[state::U] = rk_x[state::U] + rk_c * rk_k[3];
-                    rk_t[state::U][1] = rk_s[state::U][1] + rk_c * rk_tn[state::U][1];
-                    rk_t[state::U][2] = rk_s[state::U][2] + rk_c * rk_tn[state::U][2];
-                    rk_t[state::U][3] = rk_s[state::U][3] + rk_c * rk_tn[state::U][3];
-                    rk_t[state::U][4] = rk_s[state::U][4] + rk_c * rk_tn[state::U][4];
-                    rk_t[state::U][5] = rk_s[state::U][5] + rk_c * rk_tn[state::U][5];
-                    rk_xs[state::V] = rk_x[state::V] + rk_c * rk_k[4];
-                    rk_t[state::V][1] = rk_s[state::V][1] + rk_c * rk_tn[state::V][1];
-                    rk_t[state::V][2] = rk_s[state::V][2] + rk_c * rk_tn[state::V][2];
-                    rk_t[state::V][3] = rk_s[state::V][3] + rk_c * rk_tn[state::V][3];
-                    rk_t[state::V][4] = rk_s[state::V][4] + rk_c * rk_tn[state::V][4];
-                    rk_t[state::V][5] = rk_s[state::V][5] + rk_c * rk_tn[state::V][5];
-                    rk_xs[state::OMEGA] = rk_x[state::OMEGA] + rk_c * rk_k[5];
-                    rk_t[state::OMEGA][3] = rk_s[state::OMEGA][3]
-                        + rk_c * rk_tn[state::OMEGA][3];
-                    rk_t[state::OMEGA][5] = rk_s[state::OMEGA][5]
-                        + rk_c * rk_tn[state::OMEGA][5];
+                    rk_as[state::X] += rk_d[state::X];
+                    rk_as[state::Y] += rk_d[state::Y];
+                    rk_as[state::U] += rk_d[state::U];
+                    rk_as[state::V] += rk_d[state::V];
+                    rk_s[state::X][2] += rk_wt * rk_as[state::X];
+                    rk_s[state::Y][2] += rk_wt * rk_as[state::Y];
+                    rk_s[state::U][2] += rk_wt * rk_as[state::U];
+                    rk_s[state::V][2] += rk_wt * rk_as[state::V];
                 }
                 {
-                    let (rk_k, rk_j): ([f64; NX], [f64; 17]) = {
-                        let x: &[f64; NX] = &rk_xs;
-                        let [u1, u2] = *input;
-                        let [_, _, psi, u, v, omega] = *x;
-                        let (t0, t1) = tsov_runtime::math::sincos(psi);
-                        let t2 = t1 * u - t0 * v;
-                        let t3 = t0 * u;
-                        let t4 = t1 * v;
-                        let t5 = K_X / M_X * libm::fabs(u);
-                        let t6 = K_FORCE * K_T;
-                        let t7 = t6 / (2.0 * M_X);
-                        let t8 = K_Y / M_Y * libm::fabs(v);
-                        let t9 = t6 / (2.0 * M_Y);
-                        let t10 = K_TAU / LAMBDA_Z * libm::fabs(omega);
-                        let t11 = K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z);
-                        (
-                            [
-                                t2,
-                                t3 + t4,
-                                omega,
-                                v * omega - t5 * u + t7 * u1,
-                                -(u * omega) - t8 * v + t9 * u2,
-                                -(t10 * omega) - t11 * u2,
-                            ],
-                            [
-                                -t3 - t4,
-                                t1,
-                                -t0,
-                                t2,
-                                t0,
-                                t1,
-                                1.0,
-                                -(t5 + t5),
-                                omega,
-                                v,
-                                -omega,
-                                -(t8 + t8),
-                                -u,
-                                -(t10 + t10),
-                                t7,
-                                t9,
-                                -t11,
-                            ],
-                        )
+                    let rk_d: [f64; NX] = if rk_id {
+                        [0.0, 0.0, rk_j0[6], rk_j0[9], rk_j0[12], rk_j0[13]]
+                    } else {
+                        [
+                            rk_j0[0] * rk_s[state::PSI][3] + rk_j0[1] * rk_s[state::U][3]
+                                + rk_j0[2] * rk_s[state::V][3],
+                            rk_j0[3] * rk_s[state::PSI][3] + rk_j0[4] * rk_s[state::U][3]
+                                + rk_j0[5] * rk_s[state::V][3],
+                            rk_j0[6] * rk_s[state::OMEGA][3],
+                            rk_j0[7] * rk_s[state::U][3] + rk_j0[8] * rk_s[state::V][3]
+                                + rk_j0[9] * rk_s[state::OMEGA][3],
+                            rk_j0[10] * rk_s[state::U][3] + rk_j0[11] * rk_s[state::V][3]
+                                + rk_j0[12] * rk_s[state::OMEGA][3],
+                            rk_j0[13] * rk_s[state::OMEGA][3],
+                        ]
                     };
-                    let rk_wt = 1.0;
-                    rk_ax[state::X] += rk_wt * rk_k[0];
-                    let rk_d: [f64; 6] = [
-                        rk_j[0] * rk_s[state::PSI][0],
-                        rk_j[1] * rk_t[state::U][1] + rk_j[2] * rk_t[state::V][1],
-                        rk_j[1] * rk_t[state::U][2] + rk_j[2] * rk_t[state::V][2],
-                        rk_j[0] * rk_t[state::PSI][3] + rk_j[1] * rk_t[state::U][3]
-                            + rk_j[2] * rk_t[state::V][3],
-                        rk_j[1] * rk_t[state::U][4] + rk_j[2] * rk_t[state::V][4],
-                        rk_j[0] * rk_t[state::PSI][5] + rk_j[1] * rk_t[state::U][5]
-                            + rk_j[2] * rk_t[state::V][5],
+                    let mut rk_as = rk_d;
+                    let rk_t: [f64; NX] = [
+                        rk_s[state::X][3] + rk_c * rk_d[state::X],
+                        rk_s[state::Y][3] + rk_c * rk_d[state::Y],
+                        rk_s[state::PSI][3] + rk_c * rk_d[state::PSI],
+                        rk_s[state::U][3] + rk_c * rk_d[state::U],
+                        rk_s[state::V][3] + rk_c * rk_d[state::V],
+                        rk_s[state::OMEGA][3] + rk_c * rk_d[state::OMEGA],
                     ];
-                    rk_as[state::X] = core::array::from_fn(|rk_col| {
-                        rk_as[state::X][rk_col] + rk_wt * rk_d[rk_col]
-                    });
-                    rk_ax[state::Y] += rk_wt * rk_k[1];
-                    let rk_d: [f64; 6] = [
-                        rk_j[3] * rk_s[state::PSI][0],
-                        rk_j[4] * rk_t[state::U][1] + rk_j[5] * rk_t[state::V][1],
-                        rk_j[4] * rk_t[state::U][2] + rk_j[5] * rk_t[state::V][2],
-                        rk_j[3] * rk_t[state::PSI][3] + rk_j[4] * rk_t[state::U][3]
-                            + rk_j[5] * rk_t[state::V][3],
-                        rk_j[4] * rk_t[state::U][4] + rk_j[5] * rk_t[state::V][4],
-                        rk_j[3] * rk_t[state::PSI][5] + rk_j[4] * rk_t[state::U][5]
-                            + rk_j[5] * rk_t[state::V][5],
+                    let rk_d: [f64; NX] = [
+                        rk_j1[0] * rk_t[state::PSI] + rk_j1[1] * rk_t[state::U]
+                            + rk_j1[2] * rk_t[state::V],
+                        rk_j1[3] * rk_t[state::PSI] + rk_j1[4] * rk_t[state::U]
+                            + rk_j1[5] * rk_t[state::V],
+                        rk_j1[6] * rk_t[state::OMEGA],
+                        rk_j1[7] * rk_t[state::U] + rk_j1[8] * rk_t[state::V]
+                            + rk_j1[9] * rk_t[state::OMEGA],
+                        rk_j1[10] * rk_t[state::U] + rk_j1[11] * rk_t[state::V]
+                            + rk_j1[12] * rk_t[state::OMEGA],
+                        rk_j1[13] * rk_t[state::OMEGA],
                     ];
-                    rk_as[state::Y] = core::array::from_fn(|rk_col| {
-                        rk_as[state::Y][rk_col] + rk_wt * rk_d[rk_col]
-                    });
-                    rk_ax[state::PSI] += rk_wt * rk_k[2];
-                    let rk_d: [f64; 2] = [
-                        rk_j[6] * rk_t[state::OMEGA][3],
-                        rk_j[6] * rk_t[state::OMEGA][5],
+                    rk_as[state::X] += 2.0 * rk_d[state::X];
+                    rk_as[state::Y] += 2.0 * rk_d[state::Y];
+                    rk_as[state::PSI] += 2.0 * rk_d[state::PSI];
+                    rk_as[state::U] += 2.0 * rk_d[state::U];
+                    rk_as[state::V] += 2.0 * rk_d[state::V];
+                    rk_as[state::OMEGA] += 2.0 * rk_d[state::OMEGA];
+                    let rk_t: [f64; NX] = [
+                        rk_s[state::X][3] + rk_c * rk_d[state::X],
+                        rk_s[state::Y][3] + rk_c * rk_d[state::Y],
+                        rk_s[state::PSI][3] + rk_c * rk_d[state::PSI],
+                        rk_s[state::U][3] + rk_c * rk_d[state::U],
+                        rk_s[state::V][3] + rk_c * rk_d[state::V],
+                        rk_s[state::OMEGA][3] + rk_c * rk_d[state::OMEGA],
                     ];
-                    rk_as[state::PSI][3] += rk_wt * rk_d[0];
-                    rk_as[state::PSI][5] += rk_wt * rk_d[1];
-                    rk_ax[state::U] += rk_wt * rk_k[3];
-                    let rk_d: [f64; 5] = [
-                        rk_j[7] * rk_t[state::U][1] + rk_j[8] * rk_t[state::V][1],
-                        rk_j[7] * rk_t[state::U][2] + rk_j[8] * rk_t[state::V][2],
-                        rk_j[7] * rk_t[state::U][3] + rk_j[8] * rk_t[state::V][3]
-                            + rk_j[9] * rk_t[state::OMEGA][3],
-                        rk_j[7] * rk_t[state::U][4] + rk_j[8] * rk_t[state::V][4]
-                            + rk_j[14],
-                        rk_j[7] * rk_t[state::U][5] + rk_j[8] * rk_t[state::V][5]
-                            + rk_j[9] * rk_t[state::OMEGA][5],
+                    let rk_d: [f64; NX] = [
+                        rk_j2[0] * rk_t[state::PSI] + rk_j2[1] * rk_t[state::U]
+                            + rk_j2[2] * rk_t[state::V],
+                        rk_j2[3] * rk_t[state::PSI] + rk_j2[4] * rk_t[state::U]
+                            + rk_j2[5] * rk_t[state::V],
+                        rk_j2[6] * rk_t[state::OMEGA],
+                        rk_j2[7] * rk_t[state::U] + rk_j2[8] * rk_t[state::V]
+                            + rk_j2[9] * rk_t[state::OMEGA],
+                        rk_j2[10] * rk_t[state::U] + rk_j2[11] * rk_t[state::V]
+                            + rk_j2[12] * rk_t[state::OMEGA],
+                        rk_j2[13] * rk_t[state::OMEGA],
                     ];
-                    rk_as[state::U][1] += rk_wt * rk_d[0];
-                    rk_as[state::U][2] += rk_wt * rk_d[1];
-                    rk_as[state::U][3] += rk_wt * rk_d[2];
-                    rk_as[state::U][4] += rk_wt * rk_d[3];
-                    rk_as[state::U][5] += rk_wt * rk_d[4];
-                    rk_ax[state::V] += rk_wt * rk_k[4];
-                    let rk_d: [f64; 5] = [
-                        rk_j[10] * rk_t[state::U][1] + rk_j[11] * rk_t[state::V][1],
-                        rk_j[10] * rk_t[state::U][2] + rk_j[11] * rk_t[state::V][2],
-                        rk_j[10] * rk_t[state::U][3] + rk_j[11] * rk_t[state::V][3]
-                            + rk_j[12] * rk_t[state::OMEGA][3],
-                        rk_j[10] * rk_t[state::U][4] + rk_j[11] * rk_t[state::V][4],
-                        rk_j[10] * rk_t[state::U][5] + rk_j[11] * rk_t[state::V][5]
-                            + rk_j[12] * rk_t[state::OMEGA][5] + rk_j[15],
+                    rk_as[state::X] += 2.0 * rk_d[state::X];
+                    rk_as[state::Y] += 2.0 * rk_d[state::Y];
+                    rk_as[state::PSI] += 2.0 * rk_d[state::PSI];
+                    rk_as[state::U] += 2.0 * rk_d[state::U];
+                    rk_as[state::V] += 2.0 * rk_d[state::V];
+                    rk_as[state::OMEGA] += 2.0 * rk_d[state::OMEGA];
+                    let rk_t: [f64; NX] = [
+                        rk_s[state::X][3] + rk_h * rk_d[state::X],
+                        rk_s[state::Y][3] + rk_h * rk_d[state::Y],
+                        rk_s[state::PSI][3] + rk_h * rk_d[state::PSI],
+                        rk_s[state::U][3] + rk_h * rk_d[state::U],
+                        rk_s[state::V][3] + rk_h * rk_d[state::V],
+                        rk_s[state::OMEGA][3] + rk_h * rk_d[state::OMEGA],
                     ];
-                    rk_as[state::V][1] += rk_wt * rk_d[0];
-                    rk_as[state::V][2] += rk_wt * rk_d[1];
-                    rk_as[state::V][3] += rk_wt * rk_d[2];
-                    rk_as[state::V][4] += rk_wt * rk_d[3];
-                    rk_as[state::V][5] += rk_wt * rk_d[4];
-                    rk_ax[state::OMEGA] += rk_wt * rk_k[5];
-                    let rk_d: [f64; 2] = [
-                        rk_j[13] * rk_t[state::OMEGA][3],
-                        rk_j[13] * rk_t[state::OMEGA][5] + rk_j[16],
+                    let rk_d: [f64; NX] = [
+                        rk_j3[0] * rk_t[state::PSI] + rk_j3[1] * rk_t[state::U]
+                            + rk_j3[2] * rk_t[state::V],
+                        rk_j3[3] * rk_t[state::PSI] + rk_j3[4] * rk_t[state::U]
+                            + rk_j3[5] * rk_t[state::V],
+                        rk_j3[6] * rk_t[state::OMEGA],
+                        rk_j3[7] * rk_t[state::U] + rk_j3[8] * rk_t[state::V]
+                            + rk_j3[9] * rk_t[state::OMEGA],
+                        rk_j3[10] * rk_t[state::U] + rk_j3[11] * rk_t[state::V]
+                            + rk_j3[12] * rk_t[state::OMEGA],
+                        rk_j3[13] * rk_t[state::OMEGA],
                     ];
-                    rk_as[state::OMEGA][3] += rk_wt * rk_d[0];
-                    rk_as[state::OMEGA][5] += rk_wt * rk_d[1];
+                    rk_as[state::X] += rk_d[state::X];
+                    rk_as[state::Y] += rk_d[state::Y];
+                    rk_as[state::PSI] += rk_d[state::PSI];
+                    rk_as[state::U] += rk_d[state::U];
+                    rk_as[state::V] += rk_d[state::V];
+                    rk_as[state::OMEGA] += rk_d[state::OMEGA];
+                    rk_s[state::X][3] += rk_wt * rk_as[state::X];
+                    rk_s[state::Y][3] += rk_wt * rk_as[state::Y];
+                    rk_s[state::PSI][3] += rk_wt * rk_as[state::PSI];
+                    rk_s[state::U][3] += rk_wt * rk_as[state::U];
+                    rk_s[state::V][3] += rk_wt * rk_as[state::V];
+                    rk_s[state::OMEGA][3] += rk_wt * rk_as[state::OMEGA];
                 }
-                let rk_wt = rk_h / 6.0;
+                {
+                    let rk_d: [f64; NX] = if rk_id {
+                        [0.0, 0.0, 0.0, rk_j0[14], 0.0, 0.0]
+                    } else {
+                        [
+                            rk_j0[1] * rk_s[state::U][4] + rk_j0[2] * rk_s[state::V][4],
+                            rk_j0[4] * rk_s[state::U][4] + rk_j0[5] * rk_s[state::V][4],
+                            0.0,
+                            rk_j0[7] * rk_s[state::U][4] + rk_j0[8] * rk_s[state::V][4]
+                                + rk_j0[14],
+                            rk_j0[10] * rk_s[state::U][4]
+                                + rk_j0[11] * rk_s[state::V][4],
+                            0.0,
+                        ]
+                    };
+                    let mut rk_as = rk_d;
+                    let rk_t: [f64; NX] = [
+                        rk_s[state::X][4] + rk_c * rk_d[state::X],
+                        rk_s[state::Y][4] + rk_c * rk_d[state::Y],
+                        0.0,
+                        rk_s[state::U][4] + rk_c * rk_d[state::U],
+                        rk_s[state::V][4] + rk_c * rk_d[state::V],
+                        0.0,
+                    ];
+                    let rk_d: [f64; NX] = [
+                        rk_j1[1] * rk_t[state::U] + rk_j1[2] * rk_t[state::V],
+                        rk_j1[4] * rk_t[state::U] + rk_j1[5] * rk_t[state::V],
+                        0.0,
+                        rk_j1[7] * rk_t[state::U] + rk_j1[8] * rk_t[state::V]
+                            + rk_j1[14],
+                        rk_j1[10] * rk_t[state::U] + rk_j1[11] * rk_t[state::V],
+                        0.0,
+                    ];
+                    rk_as[state::X] += 2.0 * rk_d[state::X];
+                    rk_as[state::Y] += 2.0 * rk_d[state::Y];
+                    rk_as[state::U] += 2.0 * rk_d[state::U];
+                    rk_as[state::V] += 2.0 * rk_d[state::V];
+                    let rk_t: [f64; NX] = [
+                        rk_s[state::X][4] + rk_c * rk_d[state::X],
+                        rk_s[state::Y][4] + rk_c * rk_d[state::Y],
+                        0.0,
+                        rk_s[state::U][4] + rk_c * rk_d[state::U],
+                        rk_s[state::V][4] + rk_c * rk_d[state::V],
+                        0.0,
+                    ];
+                    let rk_d: [f64; NX] = [
+                        rk_j2[1] * rk_t[state::U] + rk_j2[2] * rk_t[state::V],
+                        rk_j2[4] * rk_t[state::U] + rk_j2[5] * rk_t[state::V],
+                        0.0,
+                        rk_j2[7] * rk_t[state::U] + rk_j2[8] * rk_t[state::V]
+                            + rk_j2[14],
+                        rk_j2[10] * rk_t[state::U] + rk_j2[11] * rk_t[state::V],
+                        0.0,
+                    ];
+                    rk_as[state::X] += 2.0 * rk_d[state::X];
+                    rk_as[state::Y] += 2.0 * rk_d[state::Y];
+                    rk_as[state::U] += 2.0 * rk_d[state::U];
+                    rk_as[state::V] += 2.0 * rk_d[state::V];
+                    let rk_t: [f64; NX] = [
+                        rk_s[state::X][4] + rk_h * rk_d[state::X],
+                        rk_s[state::Y][4] + rk_h * rk_d[state::Y],
+                        0.0,
+                        rk_s[state::U][4] + rk_h * rk_d[state::U],
+                        rk_s[state::V][4] + rk_h * rk_d[state::V],
+                        0.0,
+                    ];
+                    let rk_d: [f64; NX] = [
+                        rk_j3[1] * rk_t[state::U] + rk_j3[2] * rk_t[state::V],
+                        rk_j3[4] * rk_t[state::U] + rk_j3[5] * rk_t[state::V],
+                        0.0,
+                        rk_j3[7] * rk_t[state::U] + rk_j3[8] * rk_t[state::V]
+                            + rk_j3[14],
+                        rk_j3[10] * rk_t[state::U] + rk_j3[11] * rk_t[state::V],
+                        0.0,
+                    ];
+                    rk_as[state::X] += rk_d[state::X];
+                    rk_as[state::Y] += rk_d[state::Y];
+                    rk_as[state::U] += rk_d[state::U];
+                    rk_as[state::V] += rk_d[state::V];
+                    rk_s[state::X][4] += rk_wt * rk_as[state::X];
+                    rk_s[state::Y][4] += rk_wt * rk_as[state::Y];
+                    rk_s[state::U][4] += rk_wt * rk_as[state::U];
+                    rk_s[state::V][4] += rk_wt * rk_as[state::V];
+                }
+                {
+                    let rk_d: [f64; NX] = if rk_id {
+                        [0.0, 0.0, 0.0, 0.0, rk_j0[15], rk_j0[16]]
+                    } else {
+                        [
+                            rk_j0[0] * rk_s[state::PSI][5] + rk_j0[1] * rk_s[state::U][5]
+                                + rk_j0[2] * rk_s[state::V][5],
+                            rk_j0[3] * rk_s[state::PSI][5] + rk_j0[4] * rk_s[state::U][5]
+                                + rk_j0[5] * rk_s[state::V][5],
+                            rk_j0[6] * rk_s[state::OMEGA][5],
+                            rk_j0[7] * rk_s[state::U][5] + rk_j0[8] * rk_s[state::V][5]
+                                + rk_j0[9] * rk_s[state::OMEGA][5],
+                            rk_j0[10] * rk_s[state::U][5] + rk_j0[11] * rk_s[state::V][5]
+                                + rk_j0[12] * rk_s[state::OMEGA][5] + rk_j0[15],
+                            rk_j0[13] * rk_s[state::OMEGA][5] + rk_j0[16],
+                        ]
+                    };
+                    let mut rk_as = rk_d;
+                    let rk_t: [f64; NX] = [
+                        rk_s[state::X][5] + rk_c * rk_d[state::X],
+                        rk_s[state::Y][5] + rk_c * rk_d[state::Y],
+                        rk_s[state::PSI][5] + rk_c * rk_d[state::PSI],
+                        rk_s[state::U][5] + rk_c * rk_d[state::U],
+                        rk_s[state::V][5] + rk_c * rk_d[state::V],
+                        rk_s[state::OMEGA][5] + rk_c * rk_d[state::OMEGA],
+                    ];
+                    let rk_d: [f64; NX] = [
+                        rk_j1[0] * rk_t[state::PSI] + rk_j1[1] * rk_t[state::U]
+                            + rk_j1[2] * rk_t[state::V],
+                        rk_j1[3] * rk_t[state::PSI] + rk_j1[4] * rk_t[state::U]
+                            + rk_j1[5] * rk_t[state::V],
+                        rk_j1[6] * rk_t[state::OMEGA],
+                        rk_j1[7] * rk_t[state::U] + rk_j1[8] * rk_t[state::V]
+                            + rk_j1[9] * rk_t[state::OMEGA],
+                        rk_j1[10] * rk_t[state::U] + rk_j1[11] * rk_t[state::V]
+                            + rk_j1[12] * rk_t[state::OMEGA] + rk_j1[15],
+                        rk_j1[13] * rk_t[state::OMEGA] + rk_j1[16],
+                    ];
+                    rk_as[state::X] += 2.0 * rk_d[state::X];
+                    rk_as[state::Y] += 2.0 * rk_d[state::Y];
+                    rk_as[state::PSI] += 2.0 * rk_d[state::PSI];
+                    rk_as[state::U] += 2.0 * rk_d[state::U];
+                    rk_as[state::V] += 2.0 * rk_d[state::V];
+                    rk_as[state::OMEGA] += 2.0 * rk_d[state::OMEGA];
+                    let rk_t: [f64; NX] = [
+                        rk_s[state::X][5] + rk_c * rk_d[state::X],
+                        rk_s[state::Y][5] + rk_c * rk_d[state::Y],
+                        rk_s[state::PSI][5] + rk_c * rk_d[state::PSI],
+                        rk_s[state::U][5] + rk_c * rk_d[state::U],
+                        rk_s[state::V][5] + rk_c * rk_d[state::V],
+                        rk_s[state::OMEGA][5] + rk_c * rk_d[state::OMEGA],
+                    ];
+                    let rk_d: [f64; NX] = [
+                        rk_j2[0] * rk_t[state::PSI] + rk_j2[1] * rk_t[state::U]
+                            + rk_j2[2] * rk_t[state::V],
+                        rk_j2[3] * rk_t[state::PSI] + rk_j2[4] * rk_t[state::U]
+                            + rk_j2[5] * rk_t[state::V],
+                        rk_j2[6] * rk_t[state::OMEGA],
+                        rk_j2[7] * rk_t[state::U] + rk_j2[8] * rk_t[state::V]
+                            + rk_j2[9] * rk_t[state::OMEGA],
+                        rk_j2[10] * rk_t[state::U] + rk_j2[11] * rk_t[state::V]
+                            + rk_j2[12] * rk_t[state::OMEGA] + rk_j2[15],
+                        rk_j2[13] * rk_t[state::OMEGA] + rk_j2[16],
+                    ];
+                    rk_as[state::X] += 2.0 * rk_d[state::X];
+                    rk_as[state::Y] += 2.0 * rk_d[state::Y];
+                    rk_as[state::PSI] += 2.0 * rk_d[state::PSI];
+                    rk_as[state::U] += 2.0 * rk_d[state::U];
+                    rk_as[state::V] += 2.0 * rk_d[state::V];
+                    rk_as[state::OMEGA] += 2.0 * rk_d[state::OMEGA];
+                    let rk_t: [f64; NX] = [
+                        rk_s[state::X][5] + rk_h * rk_d[state::X],
+                        rk_s[state::Y][5] + rk_h * rk_d[state::Y],
+                        rk_s[state::PSI][5] + rk_h * rk_d[state::PSI],
+                        rk_s[state::U][5] + rk_h * rk_d[state::U],
+                        rk_s[state::V][5] + rk_h * rk_d[state::V],
+                        rk_s[state::OMEGA][5] + rk_h * rk_d[state::OMEGA],
+                    ];
+                    let rk_d: [f64; NX] = [
+                        rk_j3[0] * rk_t[state::PSI] + rk_j3[1] * rk_t[state::U]
+                            + rk_j3[2] * rk_t[state::V],
+                        rk_j3[3] * rk_t[state::PSI] + rk_j3[4] * rk_t[state::U]
+                            + rk_j3[5] * rk_t[state::V],
+                        rk_j3[6] * rk_t[state::OMEGA],
+                        rk_j3[7] * rk_t[state::U] + rk_j3[8] * rk_t[state::V]
+                            + rk_j3[9] * rk_t[state::OMEGA],
+                        rk_j3[10] * rk_t[state::U] + rk_j3[11] * rk_t[state::V]
+                            + rk_j3[12] * rk_t[state::OMEGA] + rk_j3[15],
+                        rk_j3[13] * rk_t[state::OMEGA] + rk_j3[16],
+                    ];
+                    rk_as[state::X] += rk_d[state::X];
+                    rk_as[state::Y] += rk_d[state::Y];
+                    rk_as[state::PSI] += rk_d[state::PSI];
+                    rk_as[state::U] += rk_d[state::U];
+                    rk_as[state::V] += rk_d[state::V];
+                    rk_as[state::OMEGA] += rk_d[state::OMEGA];
+                    rk_s[state::X][5] += rk_wt * rk_as[state::X];
+                    rk_s[state::Y][5] += rk_wt * rk_as[state::Y];
+                    rk_s[state::PSI][5] += rk_wt * rk_as[state::PSI];
+                    rk_s[state::U][5] += rk_wt * rk_as[state::U];
+                    rk_s[state::V][5] += rk_wt * rk_as[state::V];
+                    rk_s[state::OMEGA][5] += rk_wt * rk_as[state::OMEGA];
+                }
                 rk_x[state::X] += rk_wt * rk_ax[state::X];
-                rk_s[state::X] = core::array::from_fn(|rk_col| {
-                    rk_s[state::X][rk_col] + rk_wt * rk_as[state::X][rk_col]
-                });
                 rk_x[state::Y] += rk_wt * rk_ax[state::Y];
-                rk_s[state::Y] = core::array::from_fn(|rk_col| {
-                    rk_s[state::Y][rk_col] + rk_wt * rk_as[state::Y][rk_col]
-                });
                 rk_x[state::PSI] += rk_wt * rk_ax[state::PSI];
-                rk_s[state::PSI][3] += rk_wt * rk_as[state::PSI][3];
-                rk_s[state::PSI][5] += rk_wt * rk_as[state::PSI][5];
                 rk_x[state::U] += rk_wt * rk_ax[state::U];
-                rk_s[state::U][1] += rk_wt * rk_as[state::U][1];
-                rk_s[state::U][2] += rk_wt * rk_as[state::U][2];
-                rk_s[state::U][3] += rk_wt * rk_as[state::U][3];
-                rk_s[state::U][4] += rk_wt * rk_as[state::U][4];
-                rk_s[state::U][5] += rk_wt * rk_as[state::U][5];
                 rk_x[state::V] += rk_wt * rk_ax[state::V];
-                rk_s[state::V][1] += rk_wt * rk_as[state::V][1];
-                rk_s[state::V][2] += rk_wt * rk_as[state::V][2];
-                rk_s[state::V][3] += rk_wt * rk_as[state::V][3];
-                rk_s[state::V][4] += rk_wt * rk_as[state::V][4];
-                rk_s[state::V][5] += rk_wt * rk_as[state::V][5];
                 rk_x[state::OMEGA] += rk_wt * rk_ax[state::OMEGA];
-                rk_s[state::OMEGA][3] += rk_wt * rk_as[state::OMEGA][3];
-                rk_s[state::OMEGA][5] += rk_wt * rk_as[state::OMEGA][5];
             }
             rk_a[state::X] = [
                 1.0,

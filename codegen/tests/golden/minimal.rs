@@ -169,7 +169,7 @@ pub mod minimal {
             db[state::X] = [0.0; NU];
             db[state::X][input::W] += ju_0_0;
         }
-        /// `n` RK4 substeps of length `h` with their forward sensitivities, fused: per stage the tape of [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian), then straight-line rows over 1 sensitivity columns (the non-inert states and the inputs; inert columns stay `e_j`) summing only the 0 structural non-zeros of `∂f/∂x` (of 1) and adding the 1 of `∂f/∂u` (of 1). Each row is computed only in the columns where it can be non-zero (found at codegen time from `S = [I | 0]` through the stage rule to a fixed point over stages and substeps): 1 of the 1 entries of `S` and the stage tangents, 1 of the stage derivatives, 0 products per stage instead of 0; the other entries are zero and written as `0.0` to `a` and `b`. Equal to `rk4_sensitivities_generic` up to the sign of a zero.
+        /// `n` RK4 substeps of length `h` with their forward sensitivities, fused: per stage the tape of [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian), then the 1 sensitivity columns (the non-inert states and the inputs; inert columns stay `e_j`) one at a time through the four stages, summing only the 0 structural non-zeros of `∂f/∂x` (of 1) and adding the 1 of `∂f/∂u` (of 1). Each row is computed only in the columns where it can be non-zero (found at codegen time from `S = [I | 0]` through the stage rule to a fixed point over stages and substeps): 1 of the 1 entries of `S` and the stage tangents, 1 of the stage derivatives, 0 products per stage instead of 0; the other entries are zero and written as `0.0` to `a` and `b`. Equal to `rk4_sensitivities_generic` up to the sign of a zero.
         fn rk4_sensitivities(
             &self,
             rk_x: &mut [f64; NX],
@@ -181,59 +181,53 @@ pub mod minimal {
             rk_b: &mut [[f64; NU]; NX],
         ) {
             let mut rk_s: [[f64; 1]; NX] = [[0.0]];
-            let mut rk_as = [[0.0; 1]; NX];
             for _rk_sub in 0..rk_n {
                 let mut rk_ax = [0.0; NX];
-                {
+                let rk_j0: [f64; 1] = {
                     let (rk_k, rk_j): ([f64; NX], [f64; 1]) = {
                         let [w] = *u;
                         ([w], [1.0])
                     };
                     rk_ax[state::X] = rk_k[0];
-                    let rk_d: [f64; 1] = [rk_j[0]];
-                    rk_as[state::X] = rk_d;
-                }
-                {
+                    rk_j
+                };
+                let rk_j1: [f64; 1] = {
                     let (rk_k, rk_j): ([f64; NX], [f64; 1]) = {
                         let [w] = *u;
                         ([w], [1.0])
                     };
-                    let rk_wt = 2.0;
-                    rk_ax[state::X] += rk_wt * rk_k[0];
-                    let rk_d: [f64; 1] = [rk_j[0]];
-                    rk_as[state::X] = core::array::from_fn(|rk_col| {
-                        rk_as[state::X][rk_col] + rk_wt * rk_d[rk_col]
-                    });
-                }
-                {
+                    rk_ax[state::X] += 2.0 * rk_k[0];
+                    rk_j
+                };
+                let rk_j2: [f64; 1] = {
                     let (rk_k, rk_j): ([f64; NX], [f64; 1]) = {
                         let [w] = *u;
                         ([w], [1.0])
                     };
-                    let rk_wt = 2.0;
-                    rk_ax[state::X] += rk_wt * rk_k[0];
-                    let rk_d: [f64; 1] = [rk_j[0]];
-                    rk_as[state::X] = core::array::from_fn(|rk_col| {
-                        rk_as[state::X][rk_col] + rk_wt * rk_d[rk_col]
-                    });
-                }
-                {
+                    rk_ax[state::X] += 2.0 * rk_k[0];
+                    rk_j
+                };
+                let rk_j3: [f64; 1] = {
                     let (rk_k, rk_j): ([f64; NX], [f64; 1]) = {
                         let [w] = *u;
                         ([w], [1.0])
                     };
-                    let rk_wt = 1.0;
-                    rk_ax[state::X] += rk_wt * rk_k[0];
-                    let rk_d: [f64; 1] = [rk_j[0]];
-                    rk_as[state::X] = core::array::from_fn(|rk_col| {
-                        rk_as[state::X][rk_col] + rk_wt * rk_d[rk_col]
-                    });
-                }
+                    rk_ax[state::X] += 1.0 * rk_k[0];
+                    rk_j
+                };
                 let rk_wt = rk_h / 6.0;
+                {
+                    let rk_d: [f64; NX] = [rk_j0[0]];
+                    let mut rk_as = rk_d;
+                    let rk_d: [f64; NX] = [rk_j1[0]];
+                    rk_as[state::X] += 2.0 * rk_d[state::X];
+                    let rk_d: [f64; NX] = [rk_j2[0]];
+                    rk_as[state::X] += 2.0 * rk_d[state::X];
+                    let rk_d: [f64; NX] = [rk_j3[0]];
+                    rk_as[state::X] += rk_d[state::X];
+                    rk_s[state::X][0] += rk_wt * rk_as[state::X];
+                }
                 rk_x[state::X] += rk_wt * rk_ax[state::X];
-                rk_s[state::X] = core::array::from_fn(|rk_col| {
-                    rk_s[state::X][rk_col] + rk_wt * rk_as[state::X][rk_col]
-                });
             }
             rk_a[state::X] = [1.0];
             rk_b[state::X] = [rk_s[state::X][0]];

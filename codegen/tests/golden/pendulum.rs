@@ -253,7 +253,7 @@ pub mod pendulum {
             });
             db[state::OMEGA][input::TAU] += ju_1_0;
         }
-        /// `n` RK4 substeps of length `h` with their forward sensitivities, fused: per stage the tape of [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian), then straight-line rows over 3 sensitivity columns (the non-inert states and the inputs; inert columns stay `e_j`) summing only the 3 structural non-zeros of `∂f/∂x` (of 4) and adding the 1 of `∂f/∂u` (of 2). Each row is computed only in the columns where it can be non-zero (found at codegen time from `S = [I | 0]` through the stage rule to a fixed point over stages and substeps): 6 of the 6 entries of `S` and the stage tangents, 6 of the stage derivatives, 9 products per stage instead of 9; the other entries are zero and written as `0.0` to `a` and `b`. Equal to `rk4_sensitivities_generic` up to the sign of a zero.
+        /// `n` RK4 substeps of length `h` with their forward sensitivities, fused: per stage the tape of [`Model::dynamics_jacobian`](tsov_runtime::model::Model::dynamics_jacobian), then the 3 sensitivity columns (the non-inert states and the inputs; inert columns stay `e_j`) one at a time through the four stages, summing only the 3 structural non-zeros of `∂f/∂x` (of 4) and adding the 1 of `∂f/∂u` (of 2). Each row is computed only in the columns where it can be non-zero (found at codegen time from `S = [I | 0]` through the stage rule to a fixed point over stages and substeps): 6 of the 6 entries of `S` and the stage tangents, 6 of the stage derivatives, 9 products per stage instead of 9; the other entries are zero and written as `0.0` to `a` and `b`. Equal to `rk4_sensitivities_generic` up to the sign of a zero.
         fn rk4_sensitivities(
             &self,
             rk_x: &mut [f64; NX],
@@ -265,13 +265,12 @@ pub mod pendulum {
             rk_b: &mut [[f64; NU]; NX],
         ) {
             let mut rk_s: [[f64; 3]; NX] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
-            let mut rk_as = [[0.0; 3]; NX];
-            let mut rk_t = [[0.0; 3]; NX];
-            let mut rk_tn = [[0.0; 3]; NX];
             for rk_sub in 0..rk_n {
                 let mut rk_ax = [0.0; NX];
                 let mut rk_xs = *rk_x;
-                {
+                let rk_id = rk_sub == 0;
+                let rk_c = 0.5 * rk_h;
+                let rk_j0: [f64; 4] = {
                     let (rk_k, rk_j): ([f64; NX], [f64; 4]) = {
                         let x: &[f64; NX] = &rk_xs;
                         let [tau] = *u;
@@ -283,41 +282,13 @@ pub mod pendulum {
                             [1.0, -(t0 * t2), -C, 1.0 / J],
                         )
                     };
-                    let rk_id = rk_sub == 0;
                     rk_ax[state::THETA] = rk_k[0];
-                    let rk_d: [f64; 3] = if rk_id {
-                        [0.0, rk_j[0], 0.0]
-                    } else {
-                        core::array::from_fn(|rk_col| {
-                            rk_j[0] * rk_s[state::OMEGA][rk_col]
-                        })
-                    };
-                    rk_as[state::THETA] = rk_d;
-                    rk_tn[state::THETA] = rk_d;
                     rk_ax[state::OMEGA] = rk_k[1];
-                    let rk_d: [f64; 3] = if rk_id {
-                        [rk_j[1], rk_j[2], rk_j[3]]
-                    } else {
-                        let mut rk_d: [f64; 3] = core::array::from_fn(|rk_col| {
-                            rk_j[1] * rk_s[state::THETA][rk_col]
-                                + rk_j[2] * rk_s[state::OMEGA][rk_col]
-                        });
-                        rk_d[2] += rk_j[3];
-                        rk_d
-                    };
-                    rk_as[state::OMEGA] = rk_d;
-                    rk_tn[state::OMEGA] = rk_d;
-                    let rk_c = 0.5 * rk_h;
                     rk_xs[state::THETA] = rk_x[state::THETA] + rk_c * rk_k[0];
-                    rk_t[state::THETA] = core::array::from_fn(|rk_col| {
-                        rk_s[state::THETA][rk_col] + rk_c * rk_tn[state::THETA][rk_col]
-                    });
                     rk_xs[state::OMEGA] = rk_x[state::OMEGA] + rk_c * rk_k[1];
-                    rk_t[state::OMEGA] = core::array::from_fn(|rk_col| {
-                        rk_s[state::OMEGA][rk_col] + rk_c * rk_tn[state::OMEGA][rk_col]
-                    });
-                }
-                {
+                    rk_j
+                };
+                let rk_j1: [f64; 4] = {
                     let (rk_k, rk_j): ([f64; NX], [f64; 4]) = {
                         let x: &[f64; NX] = &rk_xs;
                         let [tau] = *u;
@@ -329,39 +300,13 @@ pub mod pendulum {
                             [1.0, -(t0 * t2), -C, 1.0 / J],
                         )
                     };
-                    let rk_wt = 2.0;
-                    rk_ax[state::THETA] += rk_wt * rk_k[0];
-                    let rk_d: [f64; 3] = core::array::from_fn(|rk_col| {
-                        rk_j[0] * rk_t[state::OMEGA][rk_col]
-                    });
-                    rk_as[state::THETA] = core::array::from_fn(|rk_col| {
-                        rk_as[state::THETA][rk_col] + rk_wt * rk_d[rk_col]
-                    });
-                    rk_tn[state::THETA] = rk_d;
-                    rk_ax[state::OMEGA] += rk_wt * rk_k[1];
-                    let rk_d: [f64; 3] = {
-                        let mut rk_d: [f64; 3] = core::array::from_fn(|rk_col| {
-                            rk_j[1] * rk_t[state::THETA][rk_col]
-                                + rk_j[2] * rk_t[state::OMEGA][rk_col]
-                        });
-                        rk_d[2] += rk_j[3];
-                        rk_d
-                    };
-                    rk_as[state::OMEGA] = core::array::from_fn(|rk_col| {
-                        rk_as[state::OMEGA][rk_col] + rk_wt * rk_d[rk_col]
-                    });
-                    rk_tn[state::OMEGA] = rk_d;
-                    let rk_c = 0.5 * rk_h;
+                    rk_ax[state::THETA] += 2.0 * rk_k[0];
+                    rk_ax[state::OMEGA] += 2.0 * rk_k[1];
                     rk_xs[state::THETA] = rk_x[state::THETA] + rk_c * rk_k[0];
-                    rk_t[state::THETA] = core::array::from_fn(|rk_col| {
-                        rk_s[state::THETA][rk_col] + rk_c * rk_tn[state::THETA][rk_col]
-                    });
                     rk_xs[state::OMEGA] = rk_x[state::OMEGA] + rk_c * rk_k[1];
-                    rk_t[state::OMEGA] = core::array::from_fn(|rk_col| {
-                        rk_s[state::OMEGA][rk_col] + rk_c * rk_tn[state::OMEGA][rk_col]
-                    });
-                }
-                {
+                    rk_j
+                };
+                let rk_j2: [f64; 4] = {
                     let (rk_k, rk_j): ([f64; NX], [f64; 4]) = {
                         let x: &[f64; NX] = &rk_xs;
                         let [tau] = *u;
@@ -373,39 +318,13 @@ pub mod pendulum {
                             [1.0, -(t0 * t2), -C, 1.0 / J],
                         )
                     };
-                    let rk_wt = 2.0;
-                    rk_ax[state::THETA] += rk_wt * rk_k[0];
-                    let rk_d: [f64; 3] = core::array::from_fn(|rk_col| {
-                        rk_j[0] * rk_t[state::OMEGA][rk_col]
-                    });
-                    rk_as[state::THETA] = core::array::from_fn(|rk_col| {
-                        rk_as[state::THETA][rk_col] + rk_wt * rk_d[rk_col]
-                    });
-                    rk_tn[state::THETA] = rk_d;
-                    rk_ax[state::OMEGA] += rk_wt * rk_k[1];
-                    let rk_d: [f64; 3] = {
-                        let mut rk_d: [f64; 3] = core::array::from_fn(|rk_col| {
-                            rk_j[1] * rk_t[state::THETA][rk_col]
-                                + rk_j[2] * rk_t[state::OMEGA][rk_col]
-                        });
-                        rk_d[2] += rk_j[3];
-                        rk_d
-                    };
-                    rk_as[state::OMEGA] = core::array::from_fn(|rk_col| {
-                        rk_as[state::OMEGA][rk_col] + rk_wt * rk_d[rk_col]
-                    });
-                    rk_tn[state::OMEGA] = rk_d;
-                    let rk_c = rk_h;
-                    rk_xs[state::THETA] = rk_x[state::THETA] + rk_c * rk_k[0];
-                    rk_t[state::THETA] = core::array::from_fn(|rk_col| {
-                        rk_s[state::THETA][rk_col] + rk_c * rk_tn[state::THETA][rk_col]
-                    });
-                    rk_xs[state::OMEGA] = rk_x[state::OMEGA] + rk_c * rk_k[1];
-                    rk_t[state::OMEGA] = core::array::from_fn(|rk_col| {
-                        rk_s[state::OMEGA][rk_col] + rk_c * rk_tn[state::OMEGA][rk_col]
-                    });
-                }
-                {
+                    rk_ax[state::THETA] += 2.0 * rk_k[0];
+                    rk_ax[state::OMEGA] += 2.0 * rk_k[1];
+                    rk_xs[state::THETA] = rk_x[state::THETA] + rk_h * rk_k[0];
+                    rk_xs[state::OMEGA] = rk_x[state::OMEGA] + rk_h * rk_k[1];
+                    rk_j
+                };
+                let rk_j3: [f64; 4] = {
                     let (rk_k, rk_j): ([f64; NX], [f64; 4]) = {
                         let x: &[f64; NX] = &rk_xs;
                         let [tau] = *u;
@@ -417,36 +336,148 @@ pub mod pendulum {
                             [1.0, -(t0 * t2), -C, 1.0 / J],
                         )
                     };
-                    let rk_wt = 1.0;
-                    rk_ax[state::THETA] += rk_wt * rk_k[0];
-                    let rk_d: [f64; 3] = core::array::from_fn(|rk_col| {
-                        rk_j[0] * rk_t[state::OMEGA][rk_col]
-                    });
-                    rk_as[state::THETA] = core::array::from_fn(|rk_col| {
-                        rk_as[state::THETA][rk_col] + rk_wt * rk_d[rk_col]
-                    });
-                    rk_ax[state::OMEGA] += rk_wt * rk_k[1];
-                    let rk_d: [f64; 3] = {
-                        let mut rk_d: [f64; 3] = core::array::from_fn(|rk_col| {
-                            rk_j[1] * rk_t[state::THETA][rk_col]
-                                + rk_j[2] * rk_t[state::OMEGA][rk_col]
-                        });
-                        rk_d[2] += rk_j[3];
-                        rk_d
-                    };
-                    rk_as[state::OMEGA] = core::array::from_fn(|rk_col| {
-                        rk_as[state::OMEGA][rk_col] + rk_wt * rk_d[rk_col]
-                    });
-                }
+                    rk_ax[state::THETA] += 1.0 * rk_k[0];
+                    rk_ax[state::OMEGA] += 1.0 * rk_k[1];
+                    rk_j
+                };
                 let rk_wt = rk_h / 6.0;
+                {
+                    let rk_d: [f64; NX] = if rk_id {
+                        [0.0, rk_j0[1]]
+                    } else {
+                        [
+                            rk_j0[0] * rk_s[state::OMEGA][0],
+                            rk_j0[1] * rk_s[state::THETA][0]
+                                + rk_j0[2] * rk_s[state::OMEGA][0],
+                        ]
+                    };
+                    let mut rk_as = rk_d;
+                    let rk_t: [f64; NX] = [
+                        rk_s[state::THETA][0] + rk_c * rk_d[state::THETA],
+                        rk_s[state::OMEGA][0] + rk_c * rk_d[state::OMEGA],
+                    ];
+                    let rk_d: [f64; NX] = [
+                        rk_j1[0] * rk_t[state::OMEGA],
+                        rk_j1[1] * rk_t[state::THETA] + rk_j1[2] * rk_t[state::OMEGA],
+                    ];
+                    rk_as[state::THETA] += 2.0 * rk_d[state::THETA];
+                    rk_as[state::OMEGA] += 2.0 * rk_d[state::OMEGA];
+                    let rk_t: [f64; NX] = [
+                        rk_s[state::THETA][0] + rk_c * rk_d[state::THETA],
+                        rk_s[state::OMEGA][0] + rk_c * rk_d[state::OMEGA],
+                    ];
+                    let rk_d: [f64; NX] = [
+                        rk_j2[0] * rk_t[state::OMEGA],
+                        rk_j2[1] * rk_t[state::THETA] + rk_j2[2] * rk_t[state::OMEGA],
+                    ];
+                    rk_as[state::THETA] += 2.0 * rk_d[state::THETA];
+                    rk_as[state::OMEGA] += 2.0 * rk_d[state::OMEGA];
+                    let rk_t: [f64; NX] = [
+                        rk_s[state::THETA][0] + rk_h * rk_d[state::THETA],
+                        rk_s[state::OMEGA][0] + rk_h * rk_d[state::OMEGA],
+                    ];
+                    let rk_d: [f64; NX] = [
+                        rk_j3[0] * rk_t[state::OMEGA],
+                        rk_j3[1] * rk_t[state::THETA] + rk_j3[2] * rk_t[state::OMEGA],
+                    ];
+                    rk_as[state::THETA] += rk_d[state::THETA];
+                    rk_as[state::OMEGA] += rk_d[state::OMEGA];
+                    rk_s[state::THETA][0] += rk_wt * rk_as[state::THETA];
+                    rk_s[state::OMEGA][0] += rk_wt * rk_as[state::OMEGA];
+                }
+                {
+                    let rk_d: [f64; NX] = if rk_id {
+                        [rk_j0[0], rk_j0[2]]
+                    } else {
+                        [
+                            rk_j0[0] * rk_s[state::OMEGA][1],
+                            rk_j0[1] * rk_s[state::THETA][1]
+                                + rk_j0[2] * rk_s[state::OMEGA][1],
+                        ]
+                    };
+                    let mut rk_as = rk_d;
+                    let rk_t: [f64; NX] = [
+                        rk_s[state::THETA][1] + rk_c * rk_d[state::THETA],
+                        rk_s[state::OMEGA][1] + rk_c * rk_d[state::OMEGA],
+                    ];
+                    let rk_d: [f64; NX] = [
+                        rk_j1[0] * rk_t[state::OMEGA],
+                        rk_j1[1] * rk_t[state::THETA] + rk_j1[2] * rk_t[state::OMEGA],
+                    ];
+                    rk_as[state::THETA] += 2.0 * rk_d[state::THETA];
+                    rk_as[state::OMEGA] += 2.0 * rk_d[state::OMEGA];
+                    let rk_t: [f64; NX] = [
+                        rk_s[state::THETA][1] + rk_c * rk_d[state::THETA],
+                        rk_s[state::OMEGA][1] + rk_c * rk_d[state::OMEGA],
+                    ];
+                    let rk_d: [f64; NX] = [
+                        rk_j2[0] * rk_t[state::OMEGA],
+                        rk_j2[1] * rk_t[state::THETA] + rk_j2[2] * rk_t[state::OMEGA],
+                    ];
+                    rk_as[state::THETA] += 2.0 * rk_d[state::THETA];
+                    rk_as[state::OMEGA] += 2.0 * rk_d[state::OMEGA];
+                    let rk_t: [f64; NX] = [
+                        rk_s[state::THETA][1] + rk_h * rk_d[state::THETA],
+                        rk_s[state::OMEGA][1] + rk_h * rk_d[state::OMEGA],
+                    ];
+                    let rk_d: [f64; NX] = [
+                        rk_j3[0] * rk_t[state::OMEGA],
+                        rk_j3[1] * rk_t[state::THETA] + rk_j3[2] * rk_t[state::OMEGA],
+                    ];
+                    rk_as[state::THETA] += rk_d[state::THETA];
+                    rk_as[state::OMEGA] += rk_d[state::OMEGA];
+                    rk_s[state::THETA][1] += rk_wt * rk_as[state::THETA];
+                    rk_s[state::OMEGA][1] += rk_wt * rk_as[state::OMEGA];
+                }
+                {
+                    let rk_d: [f64; NX] = if rk_id {
+                        [0.0, rk_j0[3]]
+                    } else {
+                        [
+                            rk_j0[0] * rk_s[state::OMEGA][2],
+                            rk_j0[1] * rk_s[state::THETA][2]
+                                + rk_j0[2] * rk_s[state::OMEGA][2] + rk_j0[3],
+                        ]
+                    };
+                    let mut rk_as = rk_d;
+                    let rk_t: [f64; NX] = [
+                        rk_s[state::THETA][2] + rk_c * rk_d[state::THETA],
+                        rk_s[state::OMEGA][2] + rk_c * rk_d[state::OMEGA],
+                    ];
+                    let rk_d: [f64; NX] = [
+                        rk_j1[0] * rk_t[state::OMEGA],
+                        rk_j1[1] * rk_t[state::THETA] + rk_j1[2] * rk_t[state::OMEGA]
+                            + rk_j1[3],
+                    ];
+                    rk_as[state::THETA] += 2.0 * rk_d[state::THETA];
+                    rk_as[state::OMEGA] += 2.0 * rk_d[state::OMEGA];
+                    let rk_t: [f64; NX] = [
+                        rk_s[state::THETA][2] + rk_c * rk_d[state::THETA],
+                        rk_s[state::OMEGA][2] + rk_c * rk_d[state::OMEGA],
+                    ];
+                    let rk_d: [f64; NX] = [
+                        rk_j2[0] * rk_t[state::OMEGA],
+                        rk_j2[1] * rk_t[state::THETA] + rk_j2[2] * rk_t[state::OMEGA]
+                            + rk_j2[3],
+                    ];
+                    rk_as[state::THETA] += 2.0 * rk_d[state::THETA];
+                    rk_as[state::OMEGA] += 2.0 * rk_d[state::OMEGA];
+                    let rk_t: [f64; NX] = [
+                        rk_s[state::THETA][2] + rk_h * rk_d[state::THETA],
+                        rk_s[state::OMEGA][2] + rk_h * rk_d[state::OMEGA],
+                    ];
+                    let rk_d: [f64; NX] = [
+                        rk_j3[0] * rk_t[state::OMEGA],
+                        rk_j3[1] * rk_t[state::THETA] + rk_j3[2] * rk_t[state::OMEGA]
+                            + rk_j3[3],
+                    ];
+                    rk_as[state::THETA] += rk_d[state::THETA];
+                    rk_as[state::OMEGA] += rk_d[state::OMEGA];
+                    rk_s[state::THETA][2] += rk_wt * rk_as[state::THETA];
+                    rk_s[state::OMEGA][2] += rk_wt * rk_as[state::OMEGA];
+                }
                 rk_x[state::THETA] += rk_wt * rk_ax[state::THETA];
-                rk_s[state::THETA] = core::array::from_fn(|rk_col| {
-                    rk_s[state::THETA][rk_col] + rk_wt * rk_as[state::THETA][rk_col]
-                });
                 rk_x[state::OMEGA] += rk_wt * rk_ax[state::OMEGA];
-                rk_s[state::OMEGA] = core::array::from_fn(|rk_col| {
-                    rk_s[state::OMEGA][rk_col] + rk_wt * rk_as[state::OMEGA][rk_col]
-                });
             }
             rk_a[state::THETA] = [rk_s[state::THETA][0], rk_s[state::THETA][1]];
             rk_b[state::THETA] = [rk_s[state::THETA][2]];
