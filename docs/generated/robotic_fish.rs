@@ -798,6 +798,212 @@ pub mod robotic_fish {
                 }
                 {
                     let rk_d: [f64; NX] = if rk_id {
+                        [0.0, 0.0, rk_j0[6], rk_j0[9], rk_j0[12], rk_j0[13]]
+                    } else {
+                        [
+                            rk_j0[0] * rk_s[state::PSI][3] + rk_j0[1] * rk_s[state::U][3]
+                                + rk_j0[2] * rk_s[state::V][3],
+                            rk_j0[3] * rk_s[state::PSI][3] + rk_j0[4] * rk_s[state::U][3]
+                                + rk_j0[5] * rk_s[state::V][3],
+                            rk_j0[6] * rk_s[state::OMEGA][3],
+                            rk_j0[7] * rk_s[state::U][3] + rk_j0[8] * rk_s[state::V][3]
+                                + rk_j0[9] * rk_s[state::OMEGA][3],
+                            rk_j0[10] * rk_s[state::U][3] + rk_j0[11] * rk_s[state::V][3]
+                                + rk_j0[12] * rk_s[state::OMEGA][3],
+                            rk_j0[13] * rk_s[state::OMEGA][3],
+                        ]
+                    };
+                    let mut rk_as = rk_d;
+                    let rk_t: [f64; NX] = [
+                        rk_s[state::X][3] + rk_c * rk_d[state::X],
+                        rk_s[state::Y][3] + rk_c * rk_d[state::Y],
+                        rk_s[state::PSI][3] + rk_c * rk_d[state::PSI],
+                        rk_s[state::U][3] + rk_c * rk_d[state::U],
+                        rk_s[state::V][3] + rk_c * rk_d[state::V],
+                        rk_s[state::OMEGA][3] + rk_c * rk_d[state::OMEGA],
+                    ];
+                    let rk_d: [f64; NX] = [
+                        rk_j1[0] * rk_t[state::PSI] + rk_j1[1] * rk_t[state::U]
+                            + rk_j1[2] * rk_t[state::V],
+                        rk_j1[3] * rk_t[state::PSI] + rk_j1[4] * rk_t[state::U]
+                            + rk_j1[5] * rk_t[state::V],
+                        rk_j1[6] * rk_t[state::OMEGA],
+                        rk_j1[7] * rk_t[state::U] + rk_j1[8] * rk_t[state::V]
+                            + rk_j1[9] * rk_t[state::OMEGA],
+                        rk_j1[10] * rk_t[state::U] + rk_j1[11] * rk_t[state::V]
+                            + rk_j1[12] * rk_t[state::OMEGA],
+                        rk_j1[13] * rk_t[state::OMEGA],
+                    ];
+                    rk_as[state::X] += 2.0 * rk_d[state::X];
+                    rk_as[state::Y] += 2.0 * rk_d[state::Y];
+                    rk_as[state::PSI] += 2.0 * rk_d[state::PSI];
+                    rk_as[state::U] += 2.0 * rk_d[state::U];
+                    rk_as[state::V] += 2.0 * rk_d[state::V];
+                    rk_as[state::OMEGA] += 2.0 * rk_d[state::OMEGA];
+                    let rk_t: [f64; NX] = [
+                        rk_s[state::X][3] + rk_c * rk_d[state::X],
+                        rk_s[state::Y][3] + rk_c * rk_d[state::Y],
+                        rk_s[state::PSI][3] + rk_c * rk_d[state::PSI],
+                        rk_s[state::U][3] + rk_c * rk_d[state::U],
+                        rk_s[state::V][3] + rk_c * rk_d[state::V],
+                        rk_s[state::OMEGA][3] + rk_c * rk_d[state::OMEGA],
+                    ];
+                    let rk_d: [f64; NX] = [
+                        rk_j2[0] * rk_t[state::PSI] + rk_j2[1] * rk_t[state::U]
+                            + rk_j2[2] * rk_t[state::V],
+                        rk_j2[3] * rk_t[state::PSI] + rk_j2[4] * rk_t[state::U]
+                            + rk_j2[5] * rk_t[state::V],
+                        rk_j2[6] * rk_t[state::OMEGA],
+                        rk_j2[7] * rk_t[state::U] + rk_j2[8] * rk_t[state::V]
+                            + rk_j2[9] * rk_t[state::OMEGA],
+                        rk_j2[10] * rk_t[state::U] + rk_j2[11] * rk_t[state::V]
+                            + rk_j2[12] * rk_t[state::OMEGA],
+                        rk_j2[13] * rk_t[state::OMEGA],
+                    ];
+                    rk_as[state::X] += 2.0 * rk_d[state::X];
+                    rk_as[state::Y] += 2.0 * rk_d[state::Y];
+                    rk_as[state::PSI] += 2.0 * rk_d[state::PSI];
+                    rk_as[state::U] += 2.0 * rk_d[state::U];
+                    rk_as[state::V] += 2.0 * rk_d[state::V];
+                    rk_as[state::OMEGA] += 2.0 * rk_d[state::OMEGA];
+                    let rk_t: [f64; NX] = [
+                        rk_s[state::X][3] + rk_h * rk_d[state::X],
+                        rk_s[state::Y][3] + rk_h * rk_d[state::Y],
+                        rk_s[state::PSI][3] + rk_h * rk_d[state::PSI],
+                        rk_s[state::U][3] + rk_h * rk_d[state::U],
+                        rk_s[state::V][3] + rk_h * rk_d[state::V],
+                        rk_s[state::OMEGA][3] + rk_h * rk_d[state::OMEGA],
+                    ];
+                    let rk_d: [f64; NX] = [
+                        rk_j3[0] * rk_t[state::PSI] + rk_j3[1] * rk_t[state::U]
+                            + rk_j3[2] * rk_t[state::V],
+                        rk_j3[3] * rk_t[state::PSI] + rk_j3[4] * rk_t[state::U]
+                            + rk_j3[5] * rk_t[state::V],
+                        rk_j3[6] * rk_t[state::OMEGA],
+                        rk_j3[7] * rk_t[state::U] + rk_j3[8] * rk_t[state::V]
+                            + rk_j3[9] * rk_t[state::OMEGA],
+                        rk_j3[10] * rk_t[state::U] + rk_j3[11] * rk_t[state::V]
+                            + rk_j3[12] * rk_t[state::OMEGA],
+                        rk_j3[13] * rk_t[state::OMEGA],
+                    ];
+                    rk_as[state::X] += rk_d[state::X];
+                    rk_as[state::Y] += rk_d[state::Y];
+                    rk_as[state::PSI] += rk_d[state::PSI];
+                    rk_as[state::U] += rk_d[state::U];
+                    rk_as[state::V] += rk_d[state::V];
+                    rk_as[state::OMEGA] += rk_d[state::OMEGA];
+                    rk_s[state::X][3] += rk_wt * rk_as[state::X];
+                    rk_s[state::Y][3] += rk_wt * rk_as[state::Y];
+                    rk_s[state::PSI][3] += rk_wt * rk_as[state::PSI];
+                    rk_s[state::U][3] += rk_wt * rk_as[state::U];
+                    rk_s[state::V][3] += rk_wt * rk_as[state::V];
+                    rk_s[state::OMEGA][3] += rk_wt * rk_as[state::OMEGA];
+                }
+                {
+                    let rk_d: [f64; NX] = if rk_id {
+                        [0.0, 0.0, 0.0, 0.0, rk_j0[15], rk_j0[16]]
+                    } else {
+                        [
+                            rk_j0[0] * rk_s[state::PSI][5] + rk_j0[1] * rk_s[state::U][5]
+                                + rk_j0[2] * rk_s[state::V][5],
+                            rk_j0[3] * rk_s[state::PSI][5] + rk_j0[4] * rk_s[state::U][5]
+                                + rk_j0[5] * rk_s[state::V][5],
+                            rk_j0[6] * rk_s[state::OMEGA][5],
+                            rk_j0[7] * rk_s[state::U][5] + rk_j0[8] * rk_s[state::V][5]
+                                + rk_j0[9] * rk_s[state::OMEGA][5],
+                            rk_j0[10] * rk_s[state::U][5] + rk_j0[11] * rk_s[state::V][5]
+                                + rk_j0[12] * rk_s[state::OMEGA][5] + rk_j0[15],
+                            rk_j0[13] * rk_s[state::OMEGA][5] + rk_j0[16],
+                        ]
+                    };
+                    let mut rk_as = rk_d;
+                    let rk_t: [f64; NX] = [
+                        rk_s[state::X][5] + rk_c * rk_d[state::X],
+                        rk_s[state::Y][5] + rk_c * rk_d[state::Y],
+                        rk_s[state::PSI][5] + rk_c * rk_d[state::PSI],
+                        rk_s[state::U][5] + rk_c * rk_d[state::U],
+                        rk_s[state::V][5] + rk_c * rk_d[state::V],
+                        rk_s[state::OMEGA][5] + rk_c * rk_d[state::OMEGA],
+                    ];
+                    let rk_d: [f64; NX] = [
+                        rk_j1[0] * rk_t[state::PSI] + rk_j1[1] * rk_t[state::U]
+                            + rk_j1[2] * rk_t[state::V],
+                        rk_j1[3] * rk_t[state::PSI] + rk_j1[4] * rk_t[state::U]
+                            + rk_j1[5] * rk_t[state::V],
+                        rk_j1[6] * rk_t[state::OMEGA],
+                        rk_j1[7] * rk_t[state::U] + rk_j1[8] * rk_t[state::V]
+                            + rk_j1[9] * rk_t[state::OMEGA],
+                        rk_j1[10] * rk_t[state::U] + rk_j1[11] * rk_t[state::V]
+                            + rk_j1[12] * rk_t[state::OMEGA] + rk_j1[15],
+                        rk_j1[13] * rk_t[state::OMEGA] + rk_j1[16],
+                    ];
+                    rk_as[state::X] += 2.0 * rk_d[state::X];
+                    rk_as[state::Y] += 2.0 * rk_d[state::Y];
+                    rk_as[state::PSI] += 2.0 * rk_d[state::PSI];
+                    rk_as[state::U] += 2.0 * rk_d[state::U];
+                    rk_as[state::V] += 2.0 * rk_d[state::V];
+                    rk_as[state::OMEGA] += 2.0 * rk_d[state::OMEGA];
+                    let rk_t: [f64; NX] = [
+                        rk_s[state::X][5] + rk_c * rk_d[state::X],
+                        rk_s[state::Y][5] + rk_c * rk_d[state::Y],
+                        rk_s[state::PSI][5] + rk_c * rk_d[state::PSI],
+                        rk_s[state::U][5] + rk_c * rk_d[state::U],
+                        rk_s[state::V][5] + rk_c * rk_d[state::V],
+                        rk_s[state::OMEGA][5] + rk_c * rk_d[state::OMEGA],
+                    ];
+                    let rk_d: [f64; NX] = [
+                        rk_j2[0] * rk_t[state::PSI] + rk_j2[1] * rk_t[state::U]
+                            + rk_j2[2] * rk_t[state::V],
+                        rk_j2[3] * rk_t[state::PSI] + rk_j2[4] * rk_t[state::U]
+                            + rk_j2[5] * rk_t[state::V],
+                        rk_j2[6] * rk_t[state::OMEGA],
+                        rk_j2[7] * rk_t[state::U] + rk_j2[8] * rk_t[state::V]
+                            + rk_j2[9] * rk_t[state::OMEGA],
+                        rk_j2[10] * rk_t[state::U] + rk_j2[11] * rk_t[state::V]
+                            + rk_j2[12] * rk_t[state::OMEGA] + rk_j2[15],
+                        rk_j2[13] * rk_t[state::OMEGA] + rk_j2[16],
+                    ];
+                    rk_as[state::X] += 2.0 * rk_d[state::X];
+                    rk_as[state::Y] += 2.0 * rk_d[state::Y];
+                    rk_as[state::PSI] += 2.0 * rk_d[state::PSI];
+                    rk_as[state::U] += 2.0 * rk_d[state::U];
+                    rk_as[state::V] += 2.0 * rk_d[state::V];
+                    rk_as[state::OMEGA] += 2.0 * rk_d[state::OMEGA];
+                    let rk_t: [f64; NX] = [
+                        rk_s[state::X][5] + rk_h * rk_d[state::X],
+                        rk_s[state::Y][5] + rk_h * rk_d[state::Y],
+                        rk_s[state::PSI][5] + rk_h * rk_d[state::PSI],
+                        rk_s[state::U][5] + rk_h * rk_d[state::U],
+                        rk_s[state::V][5] + rk_h * rk_d[state::V],
+                        rk_s[state::OMEGA][5] + rk_h * rk_d[state::OMEGA],
+                    ];
+                    let rk_d: [f64; NX] = [
+                        rk_j3[0] * rk_t[state::PSI] + rk_j3[1] * rk_t[state::U]
+                            + rk_j3[2] * rk_t[state::V],
+                        rk_j3[3] * rk_t[state::PSI] + rk_j3[4] * rk_t[state::U]
+                            + rk_j3[5] * rk_t[state::V],
+                        rk_j3[6] * rk_t[state::OMEGA],
+                        rk_j3[7] * rk_t[state::U] + rk_j3[8] * rk_t[state::V]
+                            + rk_j3[9] * rk_t[state::OMEGA],
+                        rk_j3[10] * rk_t[state::U] + rk_j3[11] * rk_t[state::V]
+                            + rk_j3[12] * rk_t[state::OMEGA] + rk_j3[15],
+                        rk_j3[13] * rk_t[state::OMEGA] + rk_j3[16],
+                    ];
+                    rk_as[state::X] += rk_d[state::X];
+                    rk_as[state::Y] += rk_d[state::Y];
+                    rk_as[state::PSI] += rk_d[state::PSI];
+                    rk_as[state::U] += rk_d[state::U];
+                    rk_as[state::V] += rk_d[state::V];
+                    rk_as[state::OMEGA] += rk_d[state::OMEGA];
+                    rk_s[state::X][5] += rk_wt * rk_as[state::X];
+                    rk_s[state::Y][5] += rk_wt * rk_as[state::Y];
+                    rk_s[state::PSI][5] += rk_wt * rk_as[state::PSI];
+                    rk_s[state::U][5] += rk_wt * rk_as[state::U];
+                    rk_s[state::V][5] += rk_wt * rk_as[state::V];
+                    rk_s[state::OMEGA][5] += rk_wt * rk_as[state::OMEGA];
+                }
+                {
+                    let rk_d: [f64; NX] = if rk_id {
                         [rk_j0[1], rk_j0[4], 0.0, rk_j0[7], rk_j0[10], 0.0]
                     } else {
                         [
@@ -958,109 +1164,6 @@ pub mod robotic_fish {
                 }
                 {
                     let rk_d: [f64; NX] = if rk_id {
-                        [0.0, 0.0, rk_j0[6], rk_j0[9], rk_j0[12], rk_j0[13]]
-                    } else {
-                        [
-                            rk_j0[0] * rk_s[state::PSI][3] + rk_j0[1] * rk_s[state::U][3]
-                                + rk_j0[2] * rk_s[state::V][3],
-                            rk_j0[3] * rk_s[state::PSI][3] + rk_j0[4] * rk_s[state::U][3]
-                                + rk_j0[5] * rk_s[state::V][3],
-                            rk_j0[6] * rk_s[state::OMEGA][3],
-                            rk_j0[7] * rk_s[state::U][3] + rk_j0[8] * rk_s[state::V][3]
-                                + rk_j0[9] * rk_s[state::OMEGA][3],
-                            rk_j0[10] * rk_s[state::U][3] + rk_j0[11] * rk_s[state::V][3]
-                                + rk_j0[12] * rk_s[state::OMEGA][3],
-                            rk_j0[13] * rk_s[state::OMEGA][3],
-                        ]
-                    };
-                    let mut rk_as = rk_d;
-                    let rk_t: [f64; NX] = [
-                        rk_s[state::X][3] + rk_c * rk_d[state::X],
-                        rk_s[state::Y][3] + rk_c * rk_d[state::Y],
-                        rk_s[state::PSI][3] + rk_c * rk_d[state::PSI],
-                        rk_s[state::U][3] + rk_c * rk_d[state::U],
-                        rk_s[state::V][3] + rk_c * rk_d[state::V],
-                        rk_s[state::OMEGA][3] + rk_c * rk_d[state::OMEGA],
-                    ];
-                    let rk_d: [f64; NX] = [
-                        rk_j1[0] * rk_t[state::PSI] + rk_j1[1] * rk_t[state::U]
-                            + rk_j1[2] * rk_t[state::V],
-                        rk_j1[3] * rk_t[state::PSI] + rk_j1[4] * rk_t[state::U]
-                            + rk_j1[5] * rk_t[state::V],
-                        rk_j1[6] * rk_t[state::OMEGA],
-                        rk_j1[7] * rk_t[state::U] + rk_j1[8] * rk_t[state::V]
-                            + rk_j1[9] * rk_t[state::OMEGA],
-                        rk_j1[10] * rk_t[state::U] + rk_j1[11] * rk_t[state::V]
-                            + rk_j1[12] * rk_t[state::OMEGA],
-                        rk_j1[13] * rk_t[state::OMEGA],
-                    ];
-                    rk_as[state::X] += 2.0 * rk_d[state::X];
-                    rk_as[state::Y] += 2.0 * rk_d[state::Y];
-                    rk_as[state::PSI] += 2.0 * rk_d[state::PSI];
-                    rk_as[state::U] += 2.0 * rk_d[state::U];
-                    rk_as[state::V] += 2.0 * rk_d[state::V];
-                    rk_as[state::OMEGA] += 2.0 * rk_d[state::OMEGA];
-                    let rk_t: [f64; NX] = [
-                        rk_s[state::X][3] + rk_c * rk_d[state::X],
-                        rk_s[state::Y][3] + rk_c * rk_d[state::Y],
-                        rk_s[state::PSI][3] + rk_c * rk_d[state::PSI],
-                        rk_s[state::U][3] + rk_c * rk_d[state::U],
-                        rk_s[state::V][3] + rk_c * rk_d[state::V],
-                        rk_s[state::OMEGA][3] + rk_c * rk_d[state::OMEGA],
-                    ];
-                    let rk_d: [f64; NX] = [
-                        rk_j2[0] * rk_t[state::PSI] + rk_j2[1] * rk_t[state::U]
-                            + rk_j2[2] * rk_t[state::V],
-                        rk_j2[3] * rk_t[state::PSI] + rk_j2[4] * rk_t[state::U]
-                            + rk_j2[5] * rk_t[state::V],
-                        rk_j2[6] * rk_t[state::OMEGA],
-                        rk_j2[7] * rk_t[state::U] + rk_j2[8] * rk_t[state::V]
-                            + rk_j2[9] * rk_t[state::OMEGA],
-                        rk_j2[10] * rk_t[state::U] + rk_j2[11] * rk_t[state::V]
-                            + rk_j2[12] * rk_t[state::OMEGA],
-                        rk_j2[13] * rk_t[state::OMEGA],
-                    ];
-                    rk_as[state::X] += 2.0 * rk_d[state::X];
-                    rk_as[state::Y] += 2.0 * rk_d[state::Y];
-                    rk_as[state::PSI] += 2.0 * rk_d[state::PSI];
-                    rk_as[state::U] += 2.0 * rk_d[state::U];
-                    rk_as[state::V] += 2.0 * rk_d[state::V];
-                    rk_as[state::OMEGA] += 2.0 * rk_d[state::OMEGA];
-                    let rk_t: [f64; NX] = [
-                        rk_s[state::X][3] + rk_h * rk_d[state::X],
-                        rk_s[state::Y][3] + rk_h * rk_d[state::Y],
-                        rk_s[state::PSI][3] + rk_h * rk_d[state::PSI],
-                        rk_s[state::U][3] + rk_h * rk_d[state::U],
-                        rk_s[state::V][3] + rk_h * rk_d[state::V],
-                        rk_s[state::OMEGA][3] + rk_h * rk_d[state::OMEGA],
-                    ];
-                    let rk_d: [f64; NX] = [
-                        rk_j3[0] * rk_t[state::PSI] + rk_j3[1] * rk_t[state::U]
-                            + rk_j3[2] * rk_t[state::V],
-                        rk_j3[3] * rk_t[state::PSI] + rk_j3[4] * rk_t[state::U]
-                            + rk_j3[5] * rk_t[state::V],
-                        rk_j3[6] * rk_t[state::OMEGA],
-                        rk_j3[7] * rk_t[state::U] + rk_j3[8] * rk_t[state::V]
-                            + rk_j3[9] * rk_t[state::OMEGA],
-                        rk_j3[10] * rk_t[state::U] + rk_j3[11] * rk_t[state::V]
-                            + rk_j3[12] * rk_t[state::OMEGA],
-                        rk_j3[13] * rk_t[state::OMEGA],
-                    ];
-                    rk_as[state::X] += rk_d[state::X];
-                    rk_as[state::Y] += rk_d[state::Y];
-                    rk_as[state::PSI] += rk_d[state::PSI];
-                    rk_as[state::U] += rk_d[state::U];
-                    rk_as[state::V] += rk_d[state::V];
-                    rk_as[state::OMEGA] += rk_d[state::OMEGA];
-                    rk_s[state::X][3] += rk_wt * rk_as[state::X];
-                    rk_s[state::Y][3] += rk_wt * rk_as[state::Y];
-                    rk_s[state::PSI][3] += rk_wt * rk_as[state::PSI];
-                    rk_s[state::U][3] += rk_wt * rk_as[state::U];
-                    rk_s[state::V][3] += rk_wt * rk_as[state::V];
-                    rk_s[state::OMEGA][3] += rk_wt * rk_as[state::OMEGA];
-                }
-                {
-                    let rk_d: [f64; NX] = if rk_id {
                         [0.0, 0.0, 0.0, rk_j0[14], 0.0, 0.0]
                     } else {
                         [
@@ -1142,109 +1245,6 @@ pub mod robotic_fish {
                     rk_s[state::Y][4] += rk_wt * rk_as[state::Y];
                     rk_s[state::U][4] += rk_wt * rk_as[state::U];
                     rk_s[state::V][4] += rk_wt * rk_as[state::V];
-                }
-                {
-                    let rk_d: [f64; NX] = if rk_id {
-                        [0.0, 0.0, 0.0, 0.0, rk_j0[15], rk_j0[16]]
-                    } else {
-                        [
-                            rk_j0[0] * rk_s[state::PSI][5] + rk_j0[1] * rk_s[state::U][5]
-                                + rk_j0[2] * rk_s[state::V][5],
-                            rk_j0[3] * rk_s[state::PSI][5] + rk_j0[4] * rk_s[state::U][5]
-                                + rk_j0[5] * rk_s[state::V][5],
-                            rk_j0[6] * rk_s[state::OMEGA][5],
-                            rk_j0[7] * rk_s[state::U][5] + rk_j0[8] * rk_s[state::V][5]
-                                + rk_j0[9] * rk_s[state::OMEGA][5],
-                            rk_j0[10] * rk_s[state::U][5] + rk_j0[11] * rk_s[state::V][5]
-                                + rk_j0[12] * rk_s[state::OMEGA][5] + rk_j0[15],
-                            rk_j0[13] * rk_s[state::OMEGA][5] + rk_j0[16],
-                        ]
-                    };
-                    let mut rk_as = rk_d;
-                    let rk_t: [f64; NX] = [
-                        rk_s[state::X][5] + rk_c * rk_d[state::X],
-                        rk_s[state::Y][5] + rk_c * rk_d[state::Y],
-                        rk_s[state::PSI][5] + rk_c * rk_d[state::PSI],
-                        rk_s[state::U][5] + rk_c * rk_d[state::U],
-                        rk_s[state::V][5] + rk_c * rk_d[state::V],
-                        rk_s[state::OMEGA][5] + rk_c * rk_d[state::OMEGA],
-                    ];
-                    let rk_d: [f64; NX] = [
-                        rk_j1[0] * rk_t[state::PSI] + rk_j1[1] * rk_t[state::U]
-                            + rk_j1[2] * rk_t[state::V],
-                        rk_j1[3] * rk_t[state::PSI] + rk_j1[4] * rk_t[state::U]
-                            + rk_j1[5] * rk_t[state::V],
-                        rk_j1[6] * rk_t[state::OMEGA],
-                        rk_j1[7] * rk_t[state::U] + rk_j1[8] * rk_t[state::V]
-                            + rk_j1[9] * rk_t[state::OMEGA],
-                        rk_j1[10] * rk_t[state::U] + rk_j1[11] * rk_t[state::V]
-                            + rk_j1[12] * rk_t[state::OMEGA] + rk_j1[15],
-                        rk_j1[13] * rk_t[state::OMEGA] + rk_j1[16],
-                    ];
-                    rk_as[state::X] += 2.0 * rk_d[state::X];
-                    rk_as[state::Y] += 2.0 * rk_d[state::Y];
-                    rk_as[state::PSI] += 2.0 * rk_d[state::PSI];
-                    rk_as[state::U] += 2.0 * rk_d[state::U];
-                    rk_as[state::V] += 2.0 * rk_d[state::V];
-                    rk_as[state::OMEGA] += 2.0 * rk_d[state::OMEGA];
-                    let rk_t: [f64; NX] = [
-                        rk_s[state::X][5] + rk_c * rk_d[state::X],
-                        rk_s[state::Y][5] + rk_c * rk_d[state::Y],
-                        rk_s[state::PSI][5] + rk_c * rk_d[state::PSI],
-                        rk_s[state::U][5] + rk_c * rk_d[state::U],
-                        rk_s[state::V][5] + rk_c * rk_d[state::V],
-                        rk_s[state::OMEGA][5] + rk_c * rk_d[state::OMEGA],
-                    ];
-                    let rk_d: [f64; NX] = [
-                        rk_j2[0] * rk_t[state::PSI] + rk_j2[1] * rk_t[state::U]
-                            + rk_j2[2] * rk_t[state::V],
-                        rk_j2[3] * rk_t[state::PSI] + rk_j2[4] * rk_t[state::U]
-                            + rk_j2[5] * rk_t[state::V],
-                        rk_j2[6] * rk_t[state::OMEGA],
-                        rk_j2[7] * rk_t[state::U] + rk_j2[8] * rk_t[state::V]
-                            + rk_j2[9] * rk_t[state::OMEGA],
-                        rk_j2[10] * rk_t[state::U] + rk_j2[11] * rk_t[state::V]
-                            + rk_j2[12] * rk_t[state::OMEGA] + rk_j2[15],
-                        rk_j2[13] * rk_t[state::OMEGA] + rk_j2[16],
-                    ];
-                    rk_as[state::X] += 2.0 * rk_d[state::X];
-                    rk_as[state::Y] += 2.0 * rk_d[state::Y];
-                    rk_as[state::PSI] += 2.0 * rk_d[state::PSI];
-                    rk_as[state::U] += 2.0 * rk_d[state::U];
-                    rk_as[state::V] += 2.0 * rk_d[state::V];
-                    rk_as[state::OMEGA] += 2.0 * rk_d[state::OMEGA];
-                    let rk_t: [f64; NX] = [
-                        rk_s[state::X][5] + rk_h * rk_d[state::X],
-                        rk_s[state::Y][5] + rk_h * rk_d[state::Y],
-                        rk_s[state::PSI][5] + rk_h * rk_d[state::PSI],
-                        rk_s[state::U][5] + rk_h * rk_d[state::U],
-                        rk_s[state::V][5] + rk_h * rk_d[state::V],
-                        rk_s[state::OMEGA][5] + rk_h * rk_d[state::OMEGA],
-                    ];
-                    let rk_d: [f64; NX] = [
-                        rk_j3[0] * rk_t[state::PSI] + rk_j3[1] * rk_t[state::U]
-                            + rk_j3[2] * rk_t[state::V],
-                        rk_j3[3] * rk_t[state::PSI] + rk_j3[4] * rk_t[state::U]
-                            + rk_j3[5] * rk_t[state::V],
-                        rk_j3[6] * rk_t[state::OMEGA],
-                        rk_j3[7] * rk_t[state::U] + rk_j3[8] * rk_t[state::V]
-                            + rk_j3[9] * rk_t[state::OMEGA],
-                        rk_j3[10] * rk_t[state::U] + rk_j3[11] * rk_t[state::V]
-                            + rk_j3[12] * rk_t[state::OMEGA] + rk_j3[15],
-                        rk_j3[13] * rk_t[state::OMEGA] + rk_j3[16],
-                    ];
-                    rk_as[state::X] += rk_d[state::X];
-                    rk_as[state::Y] += rk_d[state::Y];
-                    rk_as[state::PSI] += rk_d[state::PSI];
-                    rk_as[state::U] += rk_d[state::U];
-                    rk_as[state::V] += rk_d[state::V];
-                    rk_as[state::OMEGA] += rk_d[state::OMEGA];
-                    rk_s[state::X][5] += rk_wt * rk_as[state::X];
-                    rk_s[state::Y][5] += rk_wt * rk_as[state::Y];
-                    rk_s[state::PSI][5] += rk_wt * rk_as[state::PSI];
-                    rk_s[state::U][5] += rk_wt * rk_as[state::U];
-                    rk_s[state::V][5] += rk_wt * rk_as[state::V];
-                    rk_s[state::OMEGA][5] += rk_wt * rk_as[state::OMEGA];
                 }
                 rk_x[state::X] += rk_wt * rk_ax[state::X];
                 rk_x[state::Y] += rk_wt * rk_ax[state::Y];
