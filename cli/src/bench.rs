@@ -98,11 +98,35 @@ pub struct BenchArgs {
     /// `PATH`) over the 8 targets × this many steps, converged SQP and RTI; 0 skips it.
     #[arg(long, default_value_t = 40)]
     pub instruction_steps: usize,
-    /// Internal: run only the generated closed loops of this mode (`sqp` or `rti`) for the
-    /// 8 targets × `--steps` steps and print the step count: the workload the bench runs under
-    /// callgrind.
-    #[arg(long, hide = true)]
-    pub callgrind_workload: Option<String>,
+    /// Internal: run only the generated closed loops of this mode for the 8 targets ×
+    /// `--steps` steps and print the step count: the workload the bench runs under callgrind.
+    #[arg(long, value_enum, hide = true)]
+    pub callgrind_workload: Option<LoopMode>,
+}
+
+/// The generated controller's two modes the bench flies.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum LoopMode {
+    /// Converged SQP (the runtime's default settings).
+    Sqp,
+    /// Real-time iteration: one SQP iteration per step.
+    Rti,
+}
+
+impl LoopMode {
+    fn name(self) -> &'static str {
+        match self {
+            LoopMode::Sqp => "sqp",
+            LoopMode::Rti => "rti",
+        }
+    }
+
+    fn settings(self) -> Settings {
+        Settings {
+            rti: self == LoopMode::Rti,
+            ..Settings::default()
+        }
+    }
 }
 
 /// The function whose instructions the callgrind workload counts (callgrind's
@@ -123,9 +147,10 @@ struct InstructionCount {
 /// a failed run, an unreadable file), reported in the JSON instead of a number.
 fn count_instructions(
     config: Config,
-    mode: &str,
+    mode: LoopMode,
     steps: usize,
 ) -> Result<InstructionCount, String> {
+    let mode = mode.name();
     let exe = std::env::current_exe().map_err(|e| format!("own executable: {e}"))?;
     let out = std::env::temp_dir().join(format!(
         "tsov-bench-{}-{}-{mode}.callgrind",
@@ -189,19 +214,8 @@ fn read_callgrind_total(path: &Path) -> Result<u64, String> {
 }
 
 /// The generated closed loops of one mode, nothing else: the process callgrind measures.
-fn callgrind_workload(config: Config, mode: &str, steps: usize) -> Result<(), CliError> {
-    let settings = match mode {
-        "sqp" => Settings::default(),
-        "rti" => Settings {
-            rti: true,
-            ..Settings::default()
-        },
-        other => {
-            return Err(CliError::Usage(format!(
-                "--callgrind-workload takes `sqp` or `rti`, not `{other}`"
-            )));
-        }
-    };
+fn callgrind_workload(config: Config, mode: LoopMode, steps: usize) -> Result<(), CliError> {
+    let settings = mode.settings();
     let mut counted = 0;
     for &target in PAPER_TARGETS.iter() {
         counted += closed_loop(config, settings, target, steps)?.us.len();
@@ -337,9 +351,8 @@ struct LoopRun {
     us: Vec<f64>,
     converged: usize,
     iterations: usize,
-    /// SQP iterations of each step, and whether the supervisor changed mode before it.
+    /// SQP iterations of each step.
     step_iterations: Vec<f64>,
-    mode_switch: Vec<bool>,
     allocations: u64,
     states: Vec<[f64; 6]>,
     modes: Vec<usize>,
@@ -363,7 +376,6 @@ fn closed_loop(
         converged: 0,
         iterations: 0,
         step_iterations: Vec::with_capacity(steps),
-        mode_switch: Vec::with_capacity(steps),
         allocations: 0,
         states: Vec::with_capacity(steps),
         modes: Vec::with_capacity(steps),
@@ -384,8 +396,6 @@ fn closed_loop(
         run.converged += usize::from(step.status.is_converged());
         run.iterations += step.iterations;
         run.step_iterations.push(step.iterations as f64);
-        run.mode_switch
-            .push(run.modes.last().is_some_and(|&m| m != ctl.mode()));
         run.modes.push(ctl.mode());
         run.solutions.push((ctl.controls_vec(), step.cost));
         run.us.push(dt);
@@ -473,14 +483,10 @@ fn panoc_replay(
 /// `tsov bench`.
 pub fn bench_cmd(a: &BenchArgs) -> Result<(), CliError> {
     let config: Config = a.config.into();
-    if let Some(mode) = &a.callgrind_workload {
+    if let Some(mode) = a.callgrind_workload {
         return callgrind_workload(config, mode, a.steps);
     }
-    let sqp = Settings::default();
-    let rti = Settings {
-        rti: true,
-        ..Settings::default()
-    };
+    let (sqp, rti) = (LoopMode::Sqp.settings(), LoopMode::Rti.settings());
     let workspace = make_controller(config)?.workspace_bytes();
     let (mut gen_us, mut rti_us, mut ref_us, mut pan_us) = (vec![], vec![], vec![], vec![]);
     let (mut gen_conv, mut rti_conv, mut ref_conv, mut pan_conv) = (0, 0, 0, 0);
@@ -488,7 +494,7 @@ pub fn bench_cmd(a: &BenchArgs) -> Result<(), CliError> {
     let (mut gen_dist, mut rti_dist) = (vec![], vec![]);
     // The converged loop's steps other than each target's first (cold) step and the steps
     // right after a mode switch (a new OCP): where the tail of the step times comes from.
-    let (mut gen_us_steady, mut gen_iters_each, mut gen_first_or_switch) = (vec![], vec![], 0);
+    let (mut gen_us_steady, mut gen_iters_each) = (vec![], vec![]);
     let (mut pan_iters, mut pan_diff, mut pan_cost) = (vec![], vec![], vec![]);
     // Same-step pairs for the ratios.
     let (mut paired_gen_ref, mut paired_ref) = (vec![], vec![]);
@@ -527,13 +533,16 @@ pub fn bench_cmd(a: &BenchArgs) -> Result<(), CliError> {
             pan_diff.extend(p.control_diff);
             pan_cost.extend(p.cost_rel);
         }
-        for (k, (&us, &it)) in run.us.iter().zip(&run.step_iterations).enumerate() {
-            gen_iters_each.push(it);
-            if k > 0 && !run.mode_switch[k] {
-                gen_us_steady.push(us);
-            }
-        }
-        gen_first_or_switch += 1 + run.mode_switch.iter().filter(|&&s| s).count();
+        gen_iters_each.extend(&run.step_iterations);
+        // Step k is steady when the supervisor kept the mode of step k − 1.
+        gen_us_steady.extend(
+            run.us
+                .iter()
+                .skip(1)
+                .zip(run.modes.windows(2))
+                .filter(|(_, m)| m[0] == m[1])
+                .map(|(&us, _)| us),
+        );
         gen_us.extend(run.us);
     }
 
@@ -545,6 +554,7 @@ pub fn bench_cmd(a: &BenchArgs) -> Result<(), CliError> {
         }
     };
     let (n_gen, n_rti, n_ref, n_pan) = (gen_us.len(), rti_us.len(), ref_us.len(), pan_us.len());
+    let n_steady = gen_us_steady.len();
     let (g50, g99, gmax) = percentiles(&mut gen_us);
     let (gs50, gs99, gsmax) = percentiles(&mut gen_us_steady);
     let (gi50, gi99, gimax) = percentiles(&mut gen_iters_each);
@@ -562,7 +572,8 @@ pub fn bench_cmd(a: &BenchArgs) -> Result<(), CliError> {
     let instructions = if a.instruction_steps == 0 {
         json!({ "note": "skipped (--instruction-steps 0)" })
     } else {
-        let counts = ["sqp", "rti"].map(|m| count_instructions(config, m, a.instruction_steps));
+        let counts = [LoopMode::Sqp, LoopMode::Rti]
+            .map(|m| count_instructions(config, m, a.instruction_steps));
         let entry = |c: &Result<InstructionCount, String>| match c {
             Ok(c) => json!({ "per_step": c.per_step, "steps": c.steps }),
             Err(e) => json!({ "error": e }),
@@ -592,7 +603,7 @@ pub fn bench_cmd(a: &BenchArgs) -> Result<(), CliError> {
             "steps": n_gen,
             "steady": {
                 "median_us": gs50, "p99_us": gs99, "max_us": gsmax,
-                "steps": n_gen - gen_first_or_switch,
+                "steps": n_steady,
                 "note": "the same steps without each target's first (cold-start) step and the steps right after a supervisor mode switch",
             },
         },

@@ -239,6 +239,17 @@ fn bench_json_reports_timings_allocations_and_instruction_counts() {
         "{v}"
     );
     assert_eq!(v["build"]["arch"], std::env::consts::ARCH, "{v}");
+    // Each target's first step is a cold start, never steady.
+    let steady = v["generated"]["steady"]["steps"].as_u64();
+    assert!(steady.is_some_and(|n| n <= 8), "{v}");
+    let its = &v["generated"]["iterations_median_p99_max"];
+    assert!(
+        its[0]
+            .as_f64()
+            .zip(its[2].as_f64())
+            .is_some_and(|(m, x)| 1.0 <= m && m <= x),
+        "{v}"
+    );
     let valgrind = Command::new("valgrind")
         .arg("--version")
         .output()

@@ -307,11 +307,11 @@ fn make_feasible<const NU: usize>(
 /// left as they are: the caller keeps them zero (`W` is the live column count, which never
 /// decreases, and both buffers start zero).
 ///
-/// The column of `A` along an inert state `l` ([`Model::INERT_STATES`], a constant, so the
-/// tests fold away) is exactly `e_l`, so it is not read: row `l` adds `s_l` (`1 · p` is `p`),
-/// the other rows nothing (the zero test would skip them). The same values as the firmware's
-/// version below, which reads every column (this one costs ≈ 80 B more flash there).
-#[cfg(not(feature = "compact-solver"))]
+/// The column of `A` along an inert state `l` (`inert[l]`) is exactly `e_l`, so it is not
+/// read: row `l` adds `s_l` (`1 · p` is `p`), the other rows nothing (the zero test would skip
+/// them). The host passes [`Model::INERT_STATES`] (a constant, so the tests fold away); the
+/// firmware (`compact-solver`) passes all `false`, which folds to the plain product over every
+/// column (≈ 80 B less Cortex-M4F flash). The values are the same either way.
 #[inline(always)]
 fn condense<const W: usize, const NX: usize, const NW: usize>(
     a: &[[f64; NX]; NX],
@@ -333,32 +333,6 @@ fn condense<const W: usize, const NX: usize, const NW: usize>(
                 }
                 continue;
             }
-            if al != 0.0 {
-                for c in 0..W {
-                    acc[c] += al * p[c];
-                }
-            }
-        }
-        if let Some(dst) = sn_i.first_chunk_mut::<W>() {
-            *dst = acc;
-        }
-    }
-}
-
-/// The firmware's `condense` (`compact-solver`): the same product over every column of `A`.
-#[cfg(feature = "compact-solver")]
-#[inline(always)]
-fn condense<const W: usize, const NX: usize, const NW: usize>(
-    a: &[[f64; NX]; NX],
-    s: &[[f64; NW]; NX],
-    sn: &mut [[f64; NW]; NX],
-) {
-    for (a_i, sn_i) in a.iter().zip(sn.iter_mut()) {
-        let mut acc = [0.0; W];
-        for (&al, s_l) in a_i.iter().zip(s) {
-            let Some(p) = s_l.first_chunk::<W>() else {
-                continue;
-            };
             if al != 0.0 {
                 for c in 0..W {
                     acc[c] += al * p[c];
@@ -1015,10 +989,11 @@ where
                     }
                 };
             }
-            #[cfg(feature = "compact-solver")]
-            by_width!(condense(&self.sens.a, s, sn));
             #[cfg(not(feature = "compact-solver"))]
-            by_width!(condense(&self.sens.a, &M::INERT_STATES, s, sn));
+            let inert = &M::INERT_STATES;
+            #[cfg(feature = "compact-solver")]
+            let inert = &[false; NX];
+            by_width!(condense(&self.sens.a, inert, s, sn));
             for i in 0..NX {
                 for j in 0..NU {
                     sn[i][off + j] += self.sens.b[i][j];
