@@ -1,7 +1,7 @@
 //! Build script of `tsov-generated`: compiles every model spec into a Rust module.
 //!
 //! Inputs:
-//! - `../model-spec/specs/*.nmpc` — every spec, in sorted file-name order (one
+//! - `../fish/specs/*.nmpc` — every spec, in sorted file-name order (one
 //!   `cargo:rerun-if-changed` per spec, plus one for the directory so that adding or
 //!   removing a spec reruns this script).
 //!
@@ -34,7 +34,7 @@ fn main() {
         std::env::var_os("OUT_DIR").unwrap_or_else(|| fail("error: OUT_DIR is not set")),
     );
     let workspace = manifest.parent().map(Path::to_path_buf).unwrap_or_default();
-    let specs_dir = workspace.join("model-spec").join("specs");
+    let specs_dir = workspace.join("fish").join("specs");
     println!("cargo:rerun-if-changed={}", specs_dir.display());
     println!("cargo:rerun-if-changed=build.rs");
 
@@ -66,7 +66,7 @@ fn main() {
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();
         // Messages and the generated header name the spec relative to the workspace root.
-        let rel = format!("model-spec/specs/{file_name}");
+        let rel = format!("fish/specs/{file_name}");
         let source = std::fs::read_to_string(path)
             .unwrap_or_else(|e| fail(&format!("{rel}: error: cannot read the spec: {e}")));
         let spec =

@@ -26,10 +26,10 @@ use optimization_engine::constraints::Rectangle;
 use optimization_engine::panoc::{PANOCCache, PANOCOptimizer};
 use optimization_engine::{Problem, SolverError};
 use serde_json::json;
+use tsov_fish::experiments::{PAPER_TARGETS, PlantKind};
+use tsov_fish::nmpc::{Config, ReferenceNmpc};
+use tsov_fish::{FeedbackController, WaterCurrent};
 use tsov_runtime::{Controller, Model, Settings, Step, StepError};
-use tsov_sim::experiments::{PAPER_TARGETS, PlantKind};
-use tsov_sim::nmpc::{Config, ReferenceNmpc};
-use tsov_sim::{FeedbackController, WaterCurrent};
 
 use crate::commands::{CliError, ConfigArg};
 

@@ -6,12 +6,12 @@ use std::time::Instant;
 
 use clap::Args;
 use serde_json::{Value, json};
-use tsov_runtime::reference::{self, ReferenceSettings};
+use tsov_fish::experiments::{PlantKind, SweepConfig};
+use tsov_fish::nmpc::{self, ALL_CONTROLLERS, Config, workspace_root};
+use tsov_fish::{WaterCurrent, run_closed_loop};
+use tsov_reference::ReferenceSettings;
+use tsov_reference::spec_ocp::SpecOcp;
 use tsov_runtime::{Controller, Model};
-use tsov_sim::experiments::{PlantKind, SweepConfig};
-use tsov_sim::nmpc::{self, ALL_CONTROLLERS, Config, workspace_root};
-use tsov_sim::spec_ocp::SpecOcp;
-use tsov_sim::{WaterCurrent, run_closed_loop};
 
 /// A command's failure: bad arguments (exit code 2) or a run that failed (exit code 1).
 #[derive(Debug)]
@@ -140,7 +140,7 @@ impl From<PlantArg> for PlantKind {
 #[derive(Args, Debug)]
 pub struct GenArgs {
     /// The spec file.
-    #[arg(long, default_value = "model-spec/specs/robotic_fish.nmpc")]
+    #[arg(long, default_value = "fish/specs/robotic_fish.nmpc")]
     pub spec: PathBuf,
     /// Write the generated module here instead of printing it.
     #[arg(long)]
@@ -523,7 +523,7 @@ pub fn solve_cmd(a: &SolveArgs) -> Result<(), CliError> {
                     .collect(),
             };
             let start = Instant::now();
-            let sol = reference::solve(
+            let sol = tsov_reference::solve(
                 &r.ocp,
                 &p.x0,
                 &r.params,
@@ -563,7 +563,7 @@ pub fn eval_cmd(a: &EvalArgs) -> Result<(), CliError> {
         SolverKind::Generated => generated_any(a_p, &p, Some(&controls), None)?,
         SolverKind::Reference => {
             let r = reference_for(a_p, &p)?;
-            let ev = reference::evaluate(&r.ocp, &p.x0, &r.params, r.mode, &controls);
+            let ev = tsov_reference::evaluate(&r.ocp, &p.x0, &r.params, r.mode, &controls);
             let cp = &ev.parts;
             json!({
                 "solver": "reference",
@@ -639,14 +639,14 @@ pub fn sim_cmd(a: &SimArgs) -> Result<(), CliError> {
         a.seed,
     );
     if let Some(dir) = &a.out {
-        tsov_sim::ensure_dir(dir).map_err(run_err)?;
-        let stem = tsov_sim::experiments::run_stem(&a.controller, target);
-        tsov_sim::write_json(&dir.join(format!("{stem}.json")), &record.summary)
+        tsov_fish::ensure_dir(dir).map_err(run_err)?;
+        let stem = tsov_fish::experiments::run_stem(&a.controller, target);
+        tsov_fish::write_json(&dir.join(format!("{stem}.json")), &record.summary)
             .map_err(run_err)?;
         record
             .write_csv(&dir.join(format!("{stem}.csv")))
             .map_err(run_err)?;
-        tsov_sim::report::run_figures(&record, dir, &stem).map_err(run_err)?;
+        tsov_fish::report::run_figures(&record, dir, &stem).map_err(run_err)?;
         eprintln!("wrote {}", dir.display());
     }
     if a.json || a.out.is_none() {
@@ -665,16 +665,17 @@ pub fn paper_cmd(a: &PaperArgs) -> Result<(), CliError> {
     let factories = nmpc::paper_factories(config);
     let mut sweep = SweepConfig::paper();
     sweep.duration_s = a.duration;
-    let results = tsov_sim::paper_sweep(&factories, &tsov_sim::experiments::PAPER_TARGETS, &sweep);
+    let results =
+        tsov_fish::paper_sweep(&factories, &tsov_fish::experiments::PAPER_TARGETS, &sweep);
     let comparison = (a.compare_cases > 0).then(|| {
-        tsov_sim::report::Comparison::run(
-            &tsov_sim::experiments::PAPER_TARGETS,
+        tsov_fish::report::Comparison::run(
+            &tsov_fish::experiments::PAPER_TARGETS,
             a.duration,
             a.compare_cases,
             a.compare_seed,
         )
     });
-    let written = tsov_sim::report::write_paper_with_comparison(
+    let written = tsov_fish::report::write_paper_with_comparison(
         &results,
         config,
         &a.out,
@@ -691,10 +692,10 @@ pub fn deploy_cmd(a: &DeployArgs) -> Result<(), CliError> {
         return Err(usage("--sensors: must be between 1 and 12"));
     }
     let factory = nmpc::factory("tsov", a.config.into()).map_err(usage)?;
-    let cfg = tsov_sim::deploy::DeployConfig::new(a.sensors, a.seed);
-    let results = tsov_sim::deploy::deploy_mission(&factory, &cfg);
+    let cfg = tsov_fish::deploy::DeployConfig::new(a.sensors, a.seed);
+    let results = tsov_fish::deploy::deploy_mission(&factory, &cfg);
     let mut written = results.write(&a.out).map_err(run_err)?;
-    written.extend(tsov_sim::figures::deploy_figures(&results, &a.out).map_err(run_err)?);
+    written.extend(tsov_fish::figures::deploy_figures(&results, &a.out).map_err(run_err)?);
     eprintln!("wrote {} files under {}", written.len(), a.out.display());
     let text = serde_json::to_string_pretty(&json!({
         "order": results.order,

@@ -1,12 +1,12 @@
-//! `tsov sweep`: the seeded random-target sweep of issue 5 (`tsov_sim::sweep`), written as
+//! `tsov sweep`: the seeded random-target sweep of issue 5 (`tsov_fish::sweep`), written as
 //! `DIR/sweep.json` and `DIR/sweep_targets.{svg,png}`, with the summary printed as JSON.
 
 use std::path::PathBuf;
 
 use clap::Args;
 use serde_json::json;
-use tsov_sim::nmpc::{self, Config};
-use tsov_sim::sweep::{SweepSpec, run_sweep};
+use tsov_fish::nmpc::{self, Config};
+use tsov_fish::sweep::{SweepSpec, run_sweep};
 
 use crate::commands::{CliError, ConfigArg, PlantArg, print_out};
 

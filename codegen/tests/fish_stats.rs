@@ -5,10 +5,9 @@
 use std::path::PathBuf;
 
 fn fish() -> (tsov_codegen::ModelSpec, String) {
-    let path =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../model-spec/specs/robotic_fish.nmpc");
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../fish/specs/robotic_fish.nmpc");
     let source = std::fs::read_to_string(&path).expect("fish spec readable");
-    let spec = tsov_model_spec::parse_str(&source, "model-spec/specs/robotic_fish.nmpc")
+    let spec = tsov_model_spec::parse_str(&source, "fish/specs/robotic_fish.nmpc")
         .unwrap_or_else(|e| panic!("{e}"));
     (spec, source)
 }
@@ -16,7 +15,7 @@ fn fish() -> (tsov_codegen::ModelSpec, String) {
 #[test]
 fn fish_operation_counts() {
     let (spec, source) = fish();
-    let generated = tsov_codegen::generate(&spec, "model-spec/specs/robotic_fish.nmpc", &source)
+    let generated = tsov_codegen::generate(&spec, "fish/specs/robotic_fish.nmpc", &source)
         .unwrap_or_else(|e| panic!("{e}"));
     let stats = &generated.stats;
     println!("robotic_fish operation counts:\n{stats}");

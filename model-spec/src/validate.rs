@@ -1651,7 +1651,8 @@ mod tests {
 
     #[test]
     fn fish_satisfies_invariants() {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("specs/robotic_fish.nmpc");
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../fish/specs/robotic_fish.nmpc");
         let s = crate::parse_file(&path).unwrap_or_else(|e| panic!("{e}"));
         check_invariants(&s);
     }

@@ -223,7 +223,7 @@ impl Real for Dual {
 /// Dual numbers through the fish agree with central differences of the f64 evaluation.
 #[test]
 fn fish_dual_derivatives_match_central_differences() {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("specs/robotic_fish.nmpc");
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../fish/specs/robotic_fish.nmpc");
     let s = parse_file(&path).unwrap_or_else(|e| panic!("{e}"));
     let ev = Evaluator::new(&s);
     let p = ev.default_params();

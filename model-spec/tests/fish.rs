@@ -7,7 +7,7 @@ use tsov_model_spec::spec::{ModelSpec, Weight};
 use tsov_model_spec::{Evaluator, parse_file};
 
 fn fish() -> ModelSpec {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("specs/robotic_fish.nmpc");
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../fish/specs/robotic_fish.nmpc");
     match parse_file(&path) {
         Ok(s) => s,
         Err(e) => panic!("the fish spec does not parse:\n{e}"),

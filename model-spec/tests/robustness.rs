@@ -5,7 +5,7 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 
 use tsov_model_spec::parse_str;
 
-const FISH: &str = include_str!("../specs/robotic_fish.nmpc");
+const FISH: &str = include_str!("../../fish/specs/robotic_fish.nmpc");
 
 struct Rng(u64);
 impl Rng {

@@ -41,8 +41,6 @@ pub mod linalg;
 pub mod math;
 pub mod model;
 pub mod qp;
-#[cfg(feature = "reference")]
-pub mod reference;
 pub mod settings;
 
 pub use controller::{ConfigError, Controller, ParamError, Step, StepError};

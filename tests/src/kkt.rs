@@ -32,7 +32,7 @@
 //! constraint is pushed to 0 and one on an active constraint is free.
 use tsov_model_spec::Evaluator;
 use tsov_model_spec::spec::ModelSpec;
-use tsov_runtime::reference::{DMatrix, DVector};
+use tsov_reference::{DMatrix, DVector};
 
 /// Default central-difference step on `w` (absolute; inputs are `O(0.1–1)`).
 ///
@@ -413,13 +413,13 @@ pub fn nnls(a: &DMatrix<f64>, t: &DVector<f64>) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use tsov_runtime::reference::{ReferenceSettings, ReferenceStatus, solve};
-    use tsov_sim::spec_ocp::SpecOcp;
+    use tsov_reference::spec_ocp::SpecOcp;
+    use tsov_reference::{ReferenceSettings, ReferenceStatus, solve};
 
     fn fish() -> SpecOcp {
         let path = concat!(
             env!("CARGO_MANIFEST_DIR"),
-            "/../model-spec/specs/robotic_fish.nmpc"
+            "/../fish/specs/robotic_fish.nmpc"
         );
         SpecOcp::load(path).expect("the fish spec parses")
     }

@@ -6,10 +6,10 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+use tsov_fish::Plant;
+use tsov_fish::plant::AveragedPlant;
 use tsov_generated::robotic_fish as fish;
 use tsov_runtime::{Model, StepError};
-use tsov_sim::Plant;
-use tsov_sim::plant::AveragedPlant;
 
 const LO: [f64; 2] = <fish::Model as Model<6, 2, { fish::NP }, { fish::NY }, { fish::NH }>>::U_LO;
 const HI: [f64; 2] = <fish::Model as Model<6, 2, { fish::NP }, { fish::NY }, { fish::NH }>>::U_HI;

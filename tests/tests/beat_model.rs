@@ -1,6 +1,6 @@
 //! Issue 5, periodic plants. On the periodic plant (`--plant periodic`, the beat means of (4))
 //! the default configuration succeeds. The beat configuration
-//! (`model-spec/specs/robotic_fish_beat.nmpc`) predicts with the whole-scaled plant's own
+//! (`fish/specs/robotic_fish_beat.nmpc`) predicts with the whole-scaled plant's own
 //! dynamics (`--plant periodic-whole`); pinned here: its generated model equals that plant's
 //! right-hand side (the spec, the input map `beat_inputs` and the plant's inversion agree),
 //! every input of its box is an input of the paper's box, and on that plant it makes the fish
@@ -8,13 +8,13 @@
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use tsov_fish::experiments::PlantKind;
+use tsov_fish::nmpc::{self, Config, beat_inputs, beat_phase};
+use tsov_fish::periodic::{PeriodicPlant, TailBeatMap, TailScaling};
+use tsov_fish::sweep::{self, SweepSpec};
+use tsov_fish::{RunSummary, WaterCurrent, run_closed_loop};
 use tsov_generated::robotic_fish_beat as beat;
 use tsov_runtime::model::Model;
-use tsov_sim::experiments::PlantKind;
-use tsov_sim::nmpc::{self, Config, beat_inputs, beat_phase};
-use tsov_sim::periodic::{PeriodicPlant, TailBeatMap, TailScaling};
-use tsov_sim::sweep::{self, SweepSpec};
-use tsov_sim::{RunSummary, WaterCurrent, run_closed_loop};
 
 fn params() -> [f64; beat::NP] {
     <beat::Model as Model<7, 2, { beat::NP }, { beat::NY }, { beat::NH }>>::DEFAULT_PARAMS

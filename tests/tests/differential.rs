@@ -13,14 +13,14 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
+use tsov_fish::FeedbackController;
+use tsov_fish::experiments::{PAPER_TARGETS, PlantKind};
+use tsov_fish::nmpc::{Config, ReferenceNmpc, workspace_root};
 use tsov_generated::robotic_fish::{self as fish, NW, NX};
 use tsov_model_spec::spec::ModelSpec;
+use tsov_reference::spec_ocp::SpecOcp;
+use tsov_reference::{ReferenceSettings, ReferenceStatus};
 use tsov_runtime::Model;
-use tsov_runtime::reference::{self, ReferenceSettings, ReferenceStatus};
-use tsov_sim::FeedbackController;
-use tsov_sim::experiments::{PAPER_TARGETS, PlantKind};
-use tsov_sim::nmpc::{Config, ReferenceNmpc, workspace_root};
-use tsov_sim::spec_ocp::SpecOcp;
 use tsov_tests::kkt::check_kkt;
 
 const TOL_CONTROLS: f64 = 1e-5;
@@ -90,7 +90,7 @@ fn compare(ocp: &SpecOcp, case: &Case) -> Outcome {
 
     // Reference, from the same cold start.
     let w0 = [0.0; NW];
-    let sol = reference::solve(
+    let sol = tsov_reference::solve(
         ocp,
         &case.x0,
         &p,
@@ -328,7 +328,7 @@ fn closed_loop_toward_4_0_same_trajectory_until_the_symmetric_saddle() {
     // The generated solver's own answer at that state, from its own warm start.
     let w_gen = *g2.controls();
     let p = g2.params().to_vec();
-    let j_gen = reference::evaluate(&ocp, &x, &p, case.mode, &w_gen).cost;
+    let j_gen = tsov_reference::evaluate(&ocp, &x, &p, case.mode, &w_gen).cost;
     // Saddle test: a local minimum attracts the reference back from a small mirror-breaking
     // perturbation of the steering moves; a saddle lets it descend to a lower cost.
     let mut best = f64::INFINITY;
@@ -338,7 +338,7 @@ fn closed_loop_toward_4_0_same_trajectory_until_the_symmetric_saddle() {
         for m in 0..fish::TC {
             w[2 * m + 1] = (w[2 * m + 1] + sign * 1e-4).clamp(-0.2, 0.2);
         }
-        let sol = reference::solve(&ocp, &x, &p, case.mode, &w, &ReferenceSettings::default());
+        let sol = tsov_reference::solve(&ocp, &x, &p, case.mode, &w, &ReferenceSettings::default());
         if sol.cost < best {
             best = sol.cost;
             best_u2 = sol.w[1];

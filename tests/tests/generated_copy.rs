@@ -13,7 +13,7 @@ fn root() -> PathBuf {
 
 #[test]
 fn committed_copy_of_the_generated_fish_is_current() {
-    let rel = "model-spec/specs/robotic_fish.nmpc";
+    let rel = "fish/specs/robotic_fish.nmpc";
     let source = std::fs::read_to_string(root().join(rel)).unwrap();
     let spec = tsov_model_spec::parse_str(&source, rel).unwrap();
     let generated = tsov_codegen::generate(&spec, rel, &source).unwrap();

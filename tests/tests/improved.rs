@@ -1,12 +1,12 @@
-//! Issue 5: the default configuration (`model-spec/specs/robotic_fish_default.nmpc`) pinned at
+//! Issue 5: the default configuration (`fish/specs/robotic_fish_default.nmpc`) pinned at
 //! its measured results: the 8 paper targets from rest at 100 s, a seeded subset of the random
 //! sweep, and pose control. Thresholds are the measured values (docs/faithful-limits.md) with
 //! rounding up in the last digit only, not widened to hide a regression.
 
-use tsov_sim::experiments::{PAPER_TARGETS, PlantKind};
-use tsov_sim::nmpc::{self, Config};
-use tsov_sim::sweep::{self, SweepSpec};
-use tsov_sim::{WaterCurrent, run_closed_loop};
+use tsov_fish::experiments::{PAPER_TARGETS, PlantKind};
+use tsov_fish::nmpc::{self, Config};
+use tsov_fish::sweep::{self, SweepSpec};
+use tsov_fish::{WaterCurrent, run_closed_loop};
 
 fn wrap(a: f64) -> f64 {
     a.sin().atan2(a.cos())

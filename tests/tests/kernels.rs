@@ -263,7 +263,7 @@ fn fish_spec() -> ModelSpec {
     let path = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../",
-        "model-spec/specs/robotic_fish.nmpc"
+        "fish/specs/robotic_fish.nmpc"
     );
     tsov_model_spec::parse_file(std::path::Path::new(path)).unwrap_or_else(|e| panic!("{e}"))
 }

@@ -29,7 +29,7 @@ use tsov_runtime::model::Model;
 const POINTS: usize = 1000;
 const SPEC: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
-    "/../model-spec/specs/robotic_fish.nmpc"
+    "/../fish/specs/robotic_fish.nmpc"
 );
 
 /// The paper's eq. (22): (V̇_e, α̇_h, α̇_v) at x with xdot = f(x, u).

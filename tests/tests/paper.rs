@@ -5,8 +5,8 @@
 use std::path::PathBuf;
 
 use serde_json::Value;
-use tsov_sim::experiments::{PAPER_TARGETS, SweepConfig};
-use tsov_sim::nmpc::{ALL_CONTROLLERS, Config, paper_factories};
+use tsov_fish::experiments::{PAPER_TARGETS, SweepConfig};
+use tsov_fish::nmpc::{ALL_CONTROLLERS, Config, paper_factories};
 
 fn out_dir() -> PathBuf {
     let dir = std::env::temp_dir().join(format!("tsov-paper-test-{}", std::process::id()));
@@ -20,9 +20,9 @@ fn paper_sweep_writes_schema_figures_and_report() {
     assert_eq!(factories.len(), 6, "six controllers");
     let mut cfg = SweepConfig::paper();
     cfg.progress = false;
-    let results = tsov_sim::paper_sweep(&factories, &PAPER_TARGETS, &cfg);
+    let results = tsov_fish::paper_sweep(&factories, &PAPER_TARGETS, &cfg);
     let dir = out_dir();
-    let written = match tsov_sim::report::write_paper(&results, Config::Paper, &dir) {
+    let written = match tsov_fish::report::write_paper(&results, Config::Paper, &dir) {
         Ok(w) => w,
         Err(e) => panic!("write_paper: {e}"),
     };

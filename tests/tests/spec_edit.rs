@@ -18,12 +18,12 @@ use tsov_codegen::graph::Var;
 use tsov_codegen::lower::lower;
 use tsov_model_spec::eval::Evaluator;
 
-const REL: &str = "model-spec/specs/robotic_fish.nmpc";
+const REL: &str = "fish/specs/robotic_fish.nmpc";
 
 fn original() -> String {
     std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../model-spec/specs/robotic_fish.nmpc"
+        "/../fish/specs/robotic_fish.nmpc"
     ))
     .expect("fish spec readable")
 }

@@ -4,7 +4,7 @@
 //! solves each kept QP warm (its own active set) or cold inside `measure`:
 //!
 //! ```text
-//! cargo build --release -p tsov-runtime --example qp_fish
+//! cargo build --release -p tsov-generated --example qp_fish
 //! valgrind --tool=callgrind --toggle-collect='*measure*' \
 //!     $CARGO_TARGET_DIR/release/examples/qp_fish [warm|cold] [out.txt]
 //! ```

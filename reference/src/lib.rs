@@ -45,6 +45,7 @@
 
 mod qp;
 mod solver;
+pub mod spec_ocp;
 #[cfg(test)]
 mod tests;
 

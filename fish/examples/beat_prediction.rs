@@ -3,15 +3,15 @@
 //! same state, through the plant and through each model with its spec's integrator settings
 //! (RK4, the spec's substeps per 1 s interval).
 //!
-//! `cargo run --release -p tsov-sim --example beat_prediction`
+//! `cargo run --release -p tsov-fish --example beat_prediction`
 
+use tsov_fish::PeriodicPlant;
+use tsov_fish::nmpc::{beat_inputs, beat_phase};
+use tsov_fish::periodic::TailScaling;
+use tsov_fish::plant::Plant;
 use tsov_generated::{robotic_fish_beat as beat, robotic_fish_default as avg};
 use tsov_runtime::integrator::Rk4;
 use tsov_runtime::model::Model;
-use tsov_sim::PeriodicPlant;
-use tsov_sim::nmpc::{beat_inputs, beat_phase};
-use tsov_sim::periodic::TailScaling;
-use tsov_sim::plant::Plant;
 
 fn main() {
     // (start, beat input (s, b) held for 20 s), from rest and from a cruise.

@@ -34,7 +34,6 @@ pub mod pid;
 pub mod plant;
 pub mod progress;
 pub mod report;
-pub mod spec_ocp;
 pub mod sweep;
 
 pub use closed_loop::{

@@ -1,8 +1,8 @@
-//! The best open-loop time to arrive ([`tsov_sim::min_time`]) for targets given on the
+//! The best open-loop time to arrive ([`tsov_fish::min_time`]) for targets given on the
 //! command line as `DISTANCE BEARING_DEG` pairs, next to the provable lower bound:
-//! `cargo run --release -p tsov-sim --example min_time_probe -- 4 0 8 180`.
+//! `cargo run --release -p tsov-fish --example min_time_probe -- 4 0 8 180`.
 //! `MT_ITER`, `MT_N` and `MT_SPEED` (arrival speed, m/s) override the settings.
-use tsov_sim::min_time::{MinTimeSettings, min_time};
+use tsov_fish::min_time::{MinTimeSettings, min_time};
 
 fn main() {
     let args: Vec<f64> = std::env::args()
@@ -24,7 +24,7 @@ fn main() {
     for pair in args.chunks_exact(2) {
         let t0 = std::time::Instant::now();
         let s = min_time(pair[0], pair[1].to_radians(), &[], &st);
-        let lb = tsov_sim::sweep::time_lower_bound(pair[0], 0.0);
+        let lb = tsov_fish::sweep::time_lower_bound(pair[0], 0.0);
         match s {
             Some(s) => println!(
                 "d {} b {}: best open-loop {:.1} s (horizon {:.1}), lower bound {lb:.1} s, \

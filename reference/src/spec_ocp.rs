@@ -12,10 +12,8 @@ use std::fmt;
 use std::ops::{Add, Div, Mul, Neg, Sub};
 use std::path::Path;
 
+use crate::{ConstraintBound, DMatrix, Horizon, InputConstraintRow, ReferenceOcp, Weights};
 use tsov_model_spec::{Evaluator, ModelSpec, Real, SpecError};
-use tsov_runtime::reference::{
-    ConstraintBound, DMatrix, Horizon, InputConstraintRow, ReferenceOcp, Weights,
-};
 
 /// Directions carried by one [`Dual`] pass.
 pub const DUAL_WIDTH: usize = 8;
@@ -623,7 +621,7 @@ mod tests {
     fn fish_duals_match_central_differences() {
         let path = concat!(
             env!("CARGO_MANIFEST_DIR"),
-            "/../model-spec/specs/robotic_fish.nmpc"
+            "/../fish/specs/robotic_fish.nmpc"
         );
         let ocp = SpecOcp::load(path).expect("the fish spec parses");
         let p = ocp.params_with_target(4.0, -1.0);
@@ -708,7 +706,7 @@ mod tests {
 
     #[test]
     fn reference_solve_on_the_test_spec() {
-        use tsov_runtime::reference::{ReferenceSettings, ReferenceStatus, solve};
+        use crate::{ReferenceSettings, ReferenceStatus, solve};
         // The dual test spec has min/max kinks in its dynamics, where Gauss–Newton may cycle;
         // make the third state smooth: ċ = −c + tanh(u2) + 0.2 sin(a).
         let mut spec = test_spec();

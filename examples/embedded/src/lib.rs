@@ -33,7 +33,7 @@ pub const PAPER_TARGETS: [[f64; 2]; 8] = [
 ];
 
 /// The controller as the simulator's default configuration runs it: runtime defaults with the
-/// step and stationarity tolerances at 1e-6 (`tsov_sim::nmpc::default_settings`); with the
+/// step and stationarity tolerances at 1e-6 (`tsov_fish::nmpc::default_settings`); with the
 /// `rti` feature, one SQP iteration per step.
 pub fn controller() -> Result<Controller, ConfigError> {
     Controller::new().with_settings(Settings {

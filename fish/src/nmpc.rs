@@ -3,9 +3,9 @@
 //! driven by the spec interpreter.
 //!
 //! A *configuration* names a problem formulation: `paper` is the paper-faithful problem of
-//! `shared/paper/faithful-problem.md` (the spec `model-spec/specs/robotic_fish.nmpc`, unchanged
+//! `shared/paper/faithful-problem.md` (the spec `fish/specs/robotic_fish.nmpc`, unchanged
 //! for comparison); `default` is what a user gets without asking: the TSOV controller of
-//! `model-spec/specs/robotic_fish_default.nmpc` (issue 5, docs/faithful-limits.md), with the
+//! `fish/specs/robotic_fish_default.nmpc` (issue 5, docs/faithful-limits.md), with the
 //! paper's baselines (`hov`, `vov`, `pe`, `pcpe`) unchanged from the paper spec, since the
 //! default spec redefines only TSOV.
 
@@ -17,12 +17,12 @@ use serde::Serialize;
 use tsov_generated::robotic_fish as fish;
 use tsov_generated::robotic_fish_beat as fish_beat;
 use tsov_generated::robotic_fish_default as fish_default;
-use tsov_runtime::reference::{self, ReferenceSettings, ReferenceStatus};
+use tsov_reference::{ReferenceSettings, ReferenceStatus};
 use tsov_runtime::{Controller, Model, ParamError, Step, StepError};
 
 use crate::closed_loop::{ControlDecision, FeedbackController};
 use crate::experiments::ControllerFactory;
-use crate::spec_ocp::SpecOcp;
+use tsov_reference::spec_ocp::SpecOcp;
 
 /// The generated paper-faithful fish controller.
 pub type FishController = fish::Controller;
@@ -596,7 +596,7 @@ impl FeedbackController for ReferenceNmpc {
             .ocp
             .evaluator()
             .next_mode(self.controller, self.mode, x, &self.params);
-        let sol = reference::solve(
+        let sol = tsov_reference::solve(
             &self.ocp,
             x,
             &self.params,

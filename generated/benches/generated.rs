@@ -3,7 +3,7 @@
 //! control step. `PERFORMANCE.md` explains how these relate to the closed-loop numbers of
 //! `tsov bench`.
 //!
-//! Run: `cargo bench -p tsov-runtime --bench generated`.
+//! Run: `cargo bench -p tsov-generated --bench generated`.
 
 // criterion's macros generate undocumented items.
 #![allow(missing_docs)]

@@ -3,7 +3,7 @@
 //! integrated finely. Run under callgrind to compare solver versions:
 //!
 //! ```text
-//! cargo build --profile bench -p tsov-runtime --example profile_fish
+//! cargo build --profile bench -p tsov-generated --example profile_fish
 //! valgrind --tool=callgrind --callgrind-out-file=cg.out \
 //!     $CARGO_TARGET_DIR/release/examples/profile_fish [sqp|rti] [targets] [steps] [paper|default]
 //! callgrind_annotate cg.out | head -40

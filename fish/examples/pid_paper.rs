@@ -1,14 +1,14 @@
 //! The paper sweep (Sect. 4.1), the deployment mission (Sect. 4.3) and the averaged-vs-periodic
 //! comparison with the HOV-PID baseline only, the controller this crate has on its own:
-//! `cargo run -p tsov-sim --example pid_paper -- OUT_DIR [periodic]`.
+//! `cargo run -p tsov-fish --example pid_paper -- OUT_DIR [periodic]`.
 
 use std::path::PathBuf;
 
-use tsov_sim::deploy::{DeployConfig, deploy_mission};
-use tsov_sim::experiments::PAPER_TARGETS;
-use tsov_sim::figures::{deploy_figures, paper_figures};
-use tsov_sim::open_loop::{InputProfile, compare_open_loop, comparison_table};
-use tsov_sim::{ControllerFactory, PeriodicPlant, PlantKind, SweepConfig, paper_sweep};
+use tsov_fish::deploy::{DeployConfig, deploy_mission};
+use tsov_fish::experiments::PAPER_TARGETS;
+use tsov_fish::figures::{deploy_figures, paper_figures};
+use tsov_fish::open_loop::{InputProfile, compare_open_loop, comparison_table};
+use tsov_fish::{ControllerFactory, PeriodicPlant, PlantKind, SweepConfig, paper_sweep};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);

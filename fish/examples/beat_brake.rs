@@ -3,12 +3,12 @@
 //! the fish does not turn away, or held on one side): the world-frame X velocity and the
 //! distance travelled, against coasting (`s = 0`).
 //!
-//! `cargo run --release -p tsov-sim --example beat_brake`
+//! `cargo run --release -p tsov-fish --example beat_brake`
 
-use tsov_sim::PeriodicPlant;
-use tsov_sim::nmpc::beat_inputs;
-use tsov_sim::periodic::TailScaling;
-use tsov_sim::plant::Plant;
+use tsov_fish::PeriodicPlant;
+use tsov_fish::nmpc::beat_inputs;
+use tsov_fish::periodic::TailScaling;
+use tsov_fish::plant::Plant;
 
 fn main() {
     let probes: [(f64, f64, bool); 9] = [

@@ -10,7 +10,7 @@
 //! (stage 2 within 0.5 m).
 //!
 //! ```text
-//! cargo run --release -p tsov-runtime --example substep_accuracy
+//! cargo run --release -p tsov-generated --example substep_accuracy
 //! ```
 #![allow(missing_docs)]
 

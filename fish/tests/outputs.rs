@@ -4,14 +4,14 @@
 use std::path::{Path, PathBuf};
 
 use serde_json::Value;
-use tsov_sim::deploy::{DeployConfig, deploy_mission};
-use tsov_sim::experiments::PAPER_TARGETS;
-use tsov_sim::figures::{deploy_figures, paper_figures};
-use tsov_sim::{ControllerFactory, SweepConfig, paper_sweep};
+use tsov_fish::deploy::{DeployConfig, deploy_mission};
+use tsov_fish::experiments::PAPER_TARGETS;
+use tsov_fish::figures::{deploy_figures, paper_figures};
+use tsov_fish::{ControllerFactory, SweepConfig, paper_sweep};
 
 /// A fresh directory under the system temp dir, unique per test and process.
 fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("tsov-sim-{name}-{}", std::process::id()));
+    let dir = std::env::temp_dir().join(format!("tsov-fish-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     dir
