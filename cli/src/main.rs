@@ -1,5 +1,6 @@
 //! The `tsov` command line: compile specs, solve one OCP, evaluate a control sequence, run
-//! closed loops, reproduce the paper, fly the deployment mission and benchmark.
+//! closed loops, reproduce the paper, fly the deployment mission, run the random-target sweep
+//! and benchmark.
 //!
 //! The binary is thin on purpose: every command parses its arguments (clap), calls the
 //! crates, and prints JSON or a table. Bad arguments give a message and exit code 2; a failed
@@ -35,9 +36,9 @@ enum Command {
     Paper(commands::PaperArgs),
     /// The sensor-network deployment mission of Sect. 4.3.
     Deploy(commands::DeployArgs),
-    /// The seeded random-target sweep (issue 5): success, terminal error, time to arrive.
+    /// Fly TSOV to seeded random targets (1–8 m, any bearing): success, error, time to arrive.
     Sweep(sweep::SweepArgs),
-    /// Closed-loop step timings of the generated and reference solvers.
+    /// Time the generated controller's steps against the reference solver and PANOC.
     Bench(bench::BenchArgs),
 }
 

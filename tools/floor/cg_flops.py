@@ -12,9 +12,11 @@ Each execution of an instruction is one Ir event, so flops = sum over instructio
 (Ir x flops of the mnemonic): exact for the code as compiled.
 The group of an instruction comes from its function and its inline chain (addr2line -i, the
 innermost frame in a project source file: controller.rs / qp.rs / integrator.rs by line
-range, the generated module by function). Leaf library functions that are called, not
-inlined (sincos, libm, memset/memcpy), are charged to the call site's group: Ir exactly (the
-call edge's inclusive cost), flops in proportion to that edge's share of the callee's Ir.
+range, the generated module by function; the line ranges CTRL, QP, SOLVE_TESTS and
+RTI_UPDATE below are those of commit 476c911, see tools/floor/README.md). Leaf library
+functions that are called, not inlined (sincos, libm, memset/memcpy), are charged to the call
+site's group: Ir exactly (the call edge's inclusive cost), flops in proportion to that edge's
+share of the callee's Ir.
 """
 import re
 import subprocess
