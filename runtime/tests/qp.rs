@@ -409,7 +409,7 @@ fn brute_force_minimiser<const ND: usize, const N: usize, const M: usize>(
     d: &QpData<ND, N, M>,
 ) -> Option<Vec<f64>> {
     // Constraints as nᵀ z ≥ b.
-    let mut cons: Vec<(usize, Vec<f64>, f64)> = Vec::new(); // (owner, normal, bound)
+    let mut cons: Vec<(usize, Vec<f64>, f64)> = Vec::new(); // (variable or N + row, normal, bound)
     for i in 0..N {
         let mut e = vec![0.0; N];
         e[i] = 1.0;
