@@ -34,6 +34,7 @@ mod emit;
 pub mod graph;
 mod literal;
 pub mod lower;
+mod sparsity;
 mod text;
 
 use std::fmt;
