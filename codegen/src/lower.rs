@@ -178,6 +178,27 @@ impl Lowerer<'_> {
         }
     }
 
+    /// One kernel per switch of every controller, in spec order: the guard's comparison
+    /// operands as roots.
+    fn guard_kernels(&mut self) -> Vec<Kernel> {
+        let spec = self.spec;
+        let mut guards = Vec::new();
+        for c in &spec.controllers {
+            for s in &c.switches {
+                let mut ops = Vec::new();
+                self.guard_operands(&s.guard, &mut ops);
+                guards.push(Kernel {
+                    roots: ops
+                        .into_iter()
+                        .enumerate()
+                        .map(|(k, id)| (Target::GuardOperand(k), id))
+                        .collect(),
+                });
+            }
+        }
+        guards
+    }
+
     fn guard_operands(&mut self, guard: &Guard, out: &mut Vec<Id>) {
         match guard {
             Guard::Cmp(_, a, b) => {
@@ -257,20 +278,7 @@ pub fn lower(spec: &ModelSpec, simplify: bool) -> Lowered {
     let f: Vec<Id> = spec.states.iter().map(|s| l.expr(&s.der)).collect();
     let y: Vec<Id> = (0..spec.outputs.len()).map(|i| l.output_id(i)).collect();
     let h: Vec<Id> = spec.constraints.iter().map(|c| l.expr(&c.expr)).collect();
-    let mut guards = Vec::new();
-    for c in &spec.controllers {
-        for s in &c.switches {
-            let mut ops = Vec::new();
-            l.guard_operands(&s.guard, &mut ops);
-            guards.push(Kernel {
-                roots: ops
-                    .into_iter()
-                    .enumerate()
-                    .map(|(k, id)| (Target::GuardOperand(k), id))
-                    .collect(),
-            });
-        }
-    }
+    let guards = l.guard_kernels();
     let xs: Vec<Var> = (0..spec.states.len()).map(Var::State).collect();
     let us: Vec<Var> = (0..spec.inputs.len()).map(Var::Input).collect();
     let mut d = if simplify {
@@ -328,37 +336,7 @@ pub fn lower(spec: &ModelSpec, simplify: bool) -> Lowered {
     };
     let mut oj = outputs.roots.clone();
     oj.extend(entries(Target::Jy, &jy));
-    let mut cost_kernels: Vec<CostKernel> = Vec::new();
-    for (mi, m) in spec.modes.iter().enumerate() {
-        let mut set: Vec<usize> = m
-            .output_weights
-            .iter()
-            .chain(&m.terminal_weights)
-            .map(|(i, _)| *i)
-            .collect();
-        set.sort_unstable();
-        set.dedup();
-        if set.len() == y.len() {
-            continue;
-        }
-        if let Some(k) = cost_kernels.iter_mut().find(|k| k.outputs == set) {
-            k.modes.push(mi);
-            continue;
-        }
-        let roots = oj
-            .iter()
-            .filter(|(t, _)| match t {
-                Target::Y(i) | Target::Jy(i, _) => set.contains(i),
-                _ => false,
-            })
-            .copied()
-            .collect();
-        cost_kernels.push(CostKernel {
-            modes: vec![mi],
-            outputs: set,
-            kernel: Kernel { roots },
-        });
-    }
+    let cost_kernels = cost_kernels(spec, &oj);
     let constraints = Kernel {
         roots: values(Target::H, &h),
     };
@@ -397,6 +375,44 @@ pub fn lower(spec: &ModelSpec, simplify: bool) -> Lowered {
                 .collect(),
         },
     }
+}
+
+/// The kernels of `Model::cost_outputs_jacobian`: for each distinct set of outputs a mode
+/// weighs (stage or terminal) that is not all of them, the entries of `oj` (the
+/// `outputs_jacobian` roots) of those outputs, with the modes that use it.
+fn cost_kernels(spec: &ModelSpec, oj: &[(Target, Id)]) -> Vec<CostKernel> {
+    let mut kernels: Vec<CostKernel> = Vec::new();
+    for (mi, m) in spec.modes.iter().enumerate() {
+        let mut set: Vec<usize> = m
+            .output_weights
+            .iter()
+            .chain(&m.terminal_weights)
+            .map(|(i, _)| *i)
+            .collect();
+        set.sort_unstable();
+        set.dedup();
+        if set.len() == spec.outputs.len() {
+            continue;
+        }
+        if let Some(k) = kernels.iter_mut().find(|k| k.outputs == set) {
+            k.modes.push(mi);
+            continue;
+        }
+        let roots = oj
+            .iter()
+            .filter(|(t, _)| match t {
+                Target::Y(i) | Target::Jy(i, _) => set.contains(i),
+                _ => false,
+            })
+            .copied()
+            .collect();
+        kernels.push(CostKernel {
+            modes: vec![mi],
+            outputs: set,
+            kernel: Kernel { roots },
+        });
+    }
+    kernels
 }
 
 /// Whether a constant's spec expression can be written as a Rust `const` initialiser

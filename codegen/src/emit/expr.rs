@@ -69,8 +69,9 @@ impl Emitter<'_> {
                 (quote!(#a / #b), 2)
             }
             Node::SafeDiv(a, b) => {
-                let (a, b) = (r(a, 2), r(b, 4));
-                (quote!(if #b == 0.0 { 0.0 } else { #a / #b }), 0)
+                self.uses_div_or_zero.set(true);
+                let (a, b) = (r(a, 0), r(b, 0));
+                (quote!(div_or_zero(#a, #b)), 4)
             }
             Node::Powi(a, n) => {
                 let a = r(a, 4);
@@ -121,11 +122,11 @@ impl Emitter<'_> {
         }
     }
 
-    /// Straight-line code for `kernel`, reading inputs only when `inputs` is true.
-    pub(super) fn body(&self, kernel: &Kernel) -> Body {
+    /// Which nodes of `ids`' tape are reached, how often each is used, which must get a
+    /// `let` whatever their uses, which leaves are read, and the `sin`/`cos` pairs.
+    fn plan(&self, ids: &[Id]) -> Plan {
         let g = &self.low.graph;
-        let ids = kernel.ids();
-        let reach = g.reachable(&ids);
+        let reach = g.reachable(ids);
         let n = g.len();
         let mut uses = vec![0u32; n];
         let mut forced = vec![false; n];
@@ -140,15 +141,14 @@ impl Emitter<'_> {
             for c in node.children() {
                 uses[c.index()] += 1;
             }
+            // Operands their emitted form reads more than once.
             match *node {
                 Node::Powi(a, m) if m.unsigned_abs() >= 2 => forced[a.index()] = true,
-                Node::Call1(Func::Wrap | Func::Sign, a) | Node::SafeDiv(_, a) => {
-                    forced[a.index()] = true
-                }
+                Node::Call1(Func::Wrap | Func::Sign, a) => forced[a.index()] = true,
                 _ => {}
             }
         }
-        for id in &ids {
+        for id in ids {
             uses[id.index()] += 1;
         }
         // `sin(a)` and `cos(a)` of the same argument share one argument reduction:
@@ -175,6 +175,17 @@ impl Emitter<'_> {
                 partner[ci] = Some((si, ci));
             }
         }
+        Plan {
+            reach,
+            uses,
+            forced,
+            vars,
+            partner,
+        }
+    }
+
+    /// The arrays destructured into the spec's names (`_` for the entries not read).
+    fn destructuring(&self, vars: &BTreeSet<Var>) -> (TokenStream, Reads) {
         let mut stmts = TokenStream::new();
         let reads = Reads {
             x: vars.iter().any(|v| matches!(v, Var::State(_))),
@@ -191,47 +202,75 @@ impl Emitter<'_> {
             });
             quote!(let [#(#pats),*] = *#arg;)
         };
+        let s = self.spec;
         if reads.u {
             stmts.extend(destructure(
-                self.spec.inputs.iter().map(|s| &s.name).collect(),
+                s.inputs.iter().map(|s| &s.name).collect(),
                 Var::Input,
                 self.a("u"),
             ));
         }
         if reads.x {
             stmts.extend(destructure(
-                self.spec.states.iter().map(|s| &s.name).collect(),
+                s.states.iter().map(|s| &s.name).collect(),
                 Var::State,
                 self.a("x"),
             ));
         }
         if reads.p {
             stmts.extend(destructure(
-                self.spec.params.iter().map(|s| &s.name).collect(),
+                s.params.iter().map(|s| &s.name).collect(),
                 Var::Param,
                 self.a("p"),
             ));
         }
-        let mut bound: Vec<Option<Ident>> = vec![None; n];
-        let mut k = 0usize;
-        for i in 0..n {
-            if !reach[i] || g.nodes()[i].is_leaf() {
-                continue;
+        (stmts, reads)
+    }
+
+    /// The name of the `let` of node `i`: its spec name; for a one-argument function of a
+    /// state, input or parameter, the function and the variable (`sin_psi`, `abs_u`) unless
+    /// a spec name takes that; else the next temporary (`t0`, `t1`, ... counted by `k`).
+    fn let_name(&self, i: usize, k: &mut usize) -> Ident {
+        let id = Id::from_index(i);
+        if let Some(s) = self.low.names.get(&id) {
+            return ident(s);
+        }
+        if let Node::Call1(f, a) = self.low.graph.node(id) {
+            let s = self.spec;
+            let var = match self.low.graph.node(a) {
+                Node::Var(Var::State(j)) => Some(&s.states[j].name),
+                Node::Var(Var::Input(j)) => Some(&s.inputs[j].name),
+                Node::Var(Var::Param(j)) => Some(&s.params[j].name),
+                _ => None,
+            };
+            if let Some(v) = var {
+                let name = format!("{}_{v}", f.name());
+                if !self.spec_name(&name) {
+                    return ident(&name);
+                }
             }
-            if bound[i].is_some() {
+        }
+        *k += 1;
+        format_ident!("{}{}", self.temp_prefix, *k - 1)
+    }
+
+    /// Straight-line code for `kernel`: the arrays it reads destructured, one `let` per node
+    /// that needs one (in graph order, so children before parents), and the expression of
+    /// every root.
+    pub(super) fn body(&self, kernel: &Kernel) -> Body {
+        let g = &self.low.graph;
+        let ids = kernel.ids();
+        let plan = self.plan(&ids);
+        let (mut stmts, reads) = self.destructuring(&plan.vars);
+        let mut bound: Vec<Option<Ident>> = vec![None; g.len()];
+        let mut k = 0usize;
+        for i in 0..g.len() {
+            if !plan.reach[i] || g.nodes()[i].is_leaf() || bound[i].is_some() {
                 continue;
             }
             let id = Id::from_index(i);
-            let named = self.low.names.get(&id);
-            if let Some((si, ci)) = partner[i] {
-                let mut name_of = |j: usize| match self.low.names.get(&Id::from_index(j)) {
-                    Some(s) => ident(s),
-                    None => {
-                        k += 1;
-                        format_ident!("{}{}", self.temp_prefix, k - 1)
-                    }
-                };
-                let (sn, cn) = (name_of(si), name_of(ci));
+            if let Some((si, ci)) = plan.partner[i] {
+                let (sn, cn) = (self.let_name(si, &mut k), self.let_name(ci, &mut k));
                 let arg = match g.node(id) {
                     Node::Call1(_, a) => self.reference(a, &bound).0,
                     _ => unreachable!("partner nodes are sin/cos calls"),
@@ -241,15 +280,9 @@ impl Emitter<'_> {
                 bound[ci] = Some(cn);
                 continue;
             }
-            if uses[i] > 1 || named.is_some() || forced[i] {
+            if plan.uses[i] > 1 || self.low.names.contains_key(&id) || plan.forced[i] {
                 let (e, _) = self.render(id, &bound);
-                let name = match named {
-                    Some(s) => ident(s),
-                    None => {
-                        k += 1;
-                        format_ident!("{}{}", self.temp_prefix, k - 1)
-                    }
-                };
+                let name = self.let_name(i, &mut k);
                 stmts.extend(quote!(let #name = #e;));
                 bound[i] = Some(name);
             }
@@ -262,6 +295,22 @@ impl Emitter<'_> {
         }
     }
 }
+
+/// What [`Emitter::body`] needs to know of the nodes of one tape.
+struct Plan {
+    /// The node is reachable from the tape's roots.
+    reach: Vec<bool>,
+    /// Uses by reachable parents and by the roots.
+    uses: Vec<u32>,
+    /// The node gets a `let` whatever its uses (its parent's emitted form reads it twice,
+    /// or it is half of a `sincos` pair).
+    forced: Vec<bool>,
+    /// The leaves read.
+    vars: BTreeSet<Var>,
+    /// For a `sin` or `cos` node whose partner is reached too: `(sin, cos)`.
+    partner: Vec<Option<(usize, usize)>>,
+}
+
 fn libm_name(f: Func) -> Ident {
     let n = match f {
         Func::Sqrt => "sqrt",

@@ -23,8 +23,14 @@ impl Emitter<'_> {
             } else {
                 self.const_expr(&c.expr).0
             };
+            // A literal (`-10.0`) is its value: shown once.
+            let literal = match &c.expr {
+                Expr::Num(_) => true,
+                Expr::Unary(_, a) => matches!(**a, Expr::Num(_)),
+                _ => false,
+            };
             let mut d = format!("`{}`", c.name);
-            if !matches!(c.expr, Expr::Num(_)) {
+            if !literal {
                 d.push_str(&format!(" = `{text}`"));
             }
             d.push_str(&format!(" = {} (spec line {})", c.value, c.pos.line));
@@ -179,6 +185,20 @@ impl Emitter<'_> {
         let output_rates = self.output_rates_fn();
         let guards = self.guard_fns();
         let cost_kernels = self.cost_kernel_fns();
+        // After every kernel is rendered: only then is it known whether one calls it.
+        let div_or_zero = if self.uses_div_or_zero.get() {
+            quote! {
+                /// `a / b`, or `0` where `b == 0`: the derivatives of `sqrt`, `hypot` and `atan2`
+                /// at their non-differentiable points (a valid subgradient there, or the
+                /// conventional `0` of `atan2` at the origin).
+                #[inline(always)]
+                fn div_or_zero(a: f64, b: f64) -> f64 {
+                    if b == 0.0 { 0.0 } else { a / b }
+                }
+            }
+        } else {
+            TokenStream::new()
+        };
         let m = ident(&s.name);
         let mdoc = doc(module_doc);
         let spec_doc =
@@ -222,6 +242,7 @@ impl Emitter<'_> {
                 #output_rates
                 #guards
                 #cost_kernels
+                #div_or_zero
                 /// The NMPC controller for this model (SQP over the condensed problem).
                 pub type Controller = tsov_runtime::Controller<Model, NX, NU, NP, NY, NH, N, TC, NW, NZ, NG, NR>;
             }

@@ -23,6 +23,7 @@ mod rk4;
 mod supervisor;
 mod tangent;
 
+use std::cell::Cell;
 use std::collections::{BTreeMap, BTreeSet};
 
 use proc_macro2::{Ident, TokenStream};
@@ -35,7 +36,7 @@ use crate::sparsity::inert_states;
 use crate::{CodegenError, Options};
 
 /// Item names the generated module defines itself; no spec name may take them.
-const RESERVED: [&str; 16] = [
+const RESERVED: [&str; 17] = [
     "NC",
     "NX",
     "NU",
@@ -52,6 +53,7 @@ const RESERVED: [&str; 16] = [
     "SPEC_SHA256",
     "Model",
     "Controller",
+    "div_or_zero",
 ];
 
 fn upper(name: &str) -> String {
@@ -81,6 +83,9 @@ pub struct Emitter<'a> {
     arg: BTreeMap<&'static str, Ident>,
     temp_prefix: &'static str,
     options: Options,
+    /// Set when a rendered expression calls the module's `div_or_zero` (it is emitted only
+    /// then, so that no module has an unused function).
+    uses_div_or_zero: Cell<bool>,
 }
 
 /// A Markdown list item: `- ` then `text`, continuation lines indented.
@@ -128,8 +133,9 @@ impl<'a> Emitter<'a> {
         for l in &locals {
             if let Some(other) = globals.get(l) {
                 return Err(CodegenError::NameClash(format!(
-                    "`{l}` would be shadowed by {other} in the generated code (a local binding \
-                     named like a constant is a constant pattern in Rust)"
+                    "`{l}` would clash with {other} in the generated code (a local binding \
+                     named like a constant is a constant pattern in Rust, and one named like a \
+                     function hides it)"
                 )));
             }
         }
@@ -219,6 +225,7 @@ impl<'a> Emitter<'a> {
             arg,
             temp_prefix,
             options,
+            uses_div_or_zero: Cell::new(false),
         })
     }
 
@@ -324,6 +331,16 @@ impl<'a> Emitter<'a> {
     /// Whether some spec name (state, input, parameter, `let` or output) starts with `pre`: the
     /// emitters pick their local-variable prefixes so that they never shadow a spec name.
     fn name_taken(&self, pre: &str) -> bool {
+        self.spec_names().any(|n| n.starts_with(pre))
+    }
+
+    /// Whether `name` is a spec name (state, input, parameter, `let` or output).
+    fn spec_name(&self, name: &str) -> bool {
+        self.spec_names().any(|n| n == name)
+    }
+
+    /// The names a kernel body can bind: states, inputs, parameters, `let`s and outputs.
+    fn spec_names(&self) -> impl Iterator<Item = &String> {
         let s = self.spec;
         s.states
             .iter()
@@ -332,6 +349,5 @@ impl<'a> Emitter<'a> {
             .chain(s.params.iter().map(|v| &v.name))
             .chain(s.lets.iter().map(|v| &v.name))
             .chain(s.outputs.iter().map(|v| &v.name))
-            .any(|n| n.starts_with(pre))
     }
 }
