@@ -478,7 +478,7 @@ mod tests {
             .copied()
             .unwrap();
         assert_eq!(l.graph.num_value(dvv), Some(-1.0));
-        // ∂²v̇/∂u∂v was the constant itself: gone from the Hessian as well.
+        // ∂²v̇/∂u∂v would be that zero constant itself: not in the Hessian either.
         assert!(
             l.dynamics_hessian
                 .roots
