@@ -2515,7 +2515,7 @@ impl<'a> Emitter<'a> {
         let m = ident(&s.name);
         let mdoc = doc(module_doc);
         let spec_doc =
-            doc("The spec this module was generated from, relative to the workspace root.");
+            doc("The path of the spec this module was generated from, as the build named it.");
         let sha_doc = doc("SHA-256 of the spec's text (hex).");
         let model_doc = doc(&format!(
             "The `{}` model: implements [`tsov_runtime::model::Model`] with the kernels generated \
