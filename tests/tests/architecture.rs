@@ -13,9 +13,10 @@ use std::process::Command;
 use serde_json::Value;
 
 /// The product crates: the layers an embedder's build depends on.
-const PRODUCT: [&str; 4] = [
+const PRODUCT: [&str; 5] = [
     "tsov-model-spec",
     "tsov-codegen",
+    "tsov-build",
     "tsov-runtime",
     "tsov-reference",
 ];
