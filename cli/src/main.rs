@@ -23,7 +23,7 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// Compile a spec and print (or write) the generated Rust, or its operation counts.
+    /// Compile a spec: print or write the generated Rust, its operation counts, or a crate.
     Gen(commands::GenArgs),
     /// Solve one OCP from a state and print the solution as JSON.
     Solve(commands::SolveArgs),

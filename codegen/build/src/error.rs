@@ -39,6 +39,11 @@ pub enum Error {
     },
     /// Writing a generated file failed.
     Write(CodegenError),
+    /// A standalone crate's package name is not one cargo accepts.
+    InvalidName(String),
+    /// A standalone crate's directory exists and is not empty, and
+    /// [`crate::standalone::Crate::force`] was not set.
+    NotEmpty(std::path::PathBuf),
     /// Writing a standalone crate failed ([`crate::standalone`]).
     Crate(String),
 }
@@ -63,6 +68,12 @@ impl fmt::Display for Error {
             }
             Error::Codegen { spec, source } => write!(f, "{spec}: {source}"),
             Error::Write(e) => write!(f, "{e}"),
+            Error::NotEmpty(dir) => write!(f, "{}: error: exists and is not empty", dir.display()),
+            Error::InvalidName(name) => write!(
+                f,
+                "error: `{name}` is not a valid package name (ASCII letters, digits, `-` and \
+                 `_`, starting with a letter)"
+            ),
             Error::Crate(m) => write!(f, "error: {m}"),
         }
     }
@@ -74,7 +85,11 @@ impl std::error::Error for Error {
             Error::Read { source, .. } => Some(source),
             Error::Spec(e) => Some(e),
             Error::Codegen { source, .. } | Error::Write(source) => Some(source),
-            Error::NoOutDir | Error::DuplicateModel { .. } | Error::Crate(_) => None,
+            Error::NoOutDir
+            | Error::DuplicateModel { .. }
+            | Error::InvalidName(_)
+            | Error::NotEmpty(_)
+            | Error::Crate(_) => None,
         }
     }
 }

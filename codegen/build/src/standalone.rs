@@ -122,12 +122,7 @@ impl Crate {
             })?;
         let crate_name = match &self.crate_name {
             Some(name) if valid_package_name(name) => name.clone(),
-            Some(name) => {
-                return Err(Error::Crate(format!(
-                    "`{name}` is not a valid package name (letters, digits, `-` and `_`, \
-                     starting with a letter)"
-                )));
-            }
+            Some(name) => return Err(Error::InvalidName(name.clone())),
             None => self
                 .dir
                 .file_name()
@@ -172,10 +167,7 @@ fn check_target(dir: &Path, force: bool) -> Result<(), Error> {
         .next()
         .is_none();
     if !empty && !force {
-        return Err(Error::Crate(format!(
-            "{}: exists and is not empty (--force replaces it)",
-            dir.display()
-        )));
+        return Err(Error::NotEmpty(dir.to_path_buf()));
     }
     Ok(())
 }
@@ -219,9 +211,15 @@ fn io_error(path: &Path, e: std::io::Error) -> Error {
     Error::Crate(format!("{}: {e}", path.display()))
 }
 
+/// The rendered template, ending in a newline (askama drops a template's last one).
 fn render(t: &impl Template) -> Result<String, Error> {
-    t.render()
-        .map_err(|e| Error::Crate(format!("crate template: {e}")))
+    let mut text = t
+        .render()
+        .map_err(|e| Error::Crate(format!("crate template: {e}")))?;
+    if !text.ends_with('\n') {
+        text.push('\n');
+    }
+    Ok(text)
 }
 
 /// Writes `files` into a fresh directory beside `dir`, then renames it to `dir` (moving an
@@ -299,6 +297,8 @@ struct Info {
     dt: f64,
     tc: usize,
     target: Option<(String, String)>,
+    /// `state::<NAME>` of the first state, for the README's example of an index.
+    first_state: String,
 }
 
 /// The first line of a doc comment, fit for a Markdown table cell.
@@ -349,6 +349,12 @@ impl Info {
             dt: spec.horizon.dt,
             tc: spec.horizon.tc,
             target: spec.target.map(|(x, y)| (param(x), param(y))),
+            // The generated index constants are the upper-cased names.
+            first_state: spec
+                .states
+                .first()
+                .map(|x| format!("state::{}", x.name.to_uppercase()))
+                .unwrap_or_default(),
         }
     }
 
