@@ -1,4 +1,4 @@
-//! The commands other than `bench`: argument types, parsing helpers and their handlers.
+//! The commands other than `bench`: argument types, parsing functions and their handlers.
 
 use std::fmt;
 use std::path::{Path, PathBuf};

@@ -35,7 +35,7 @@ enum Command {
     Paper(commands::PaperArgs),
     /// The sensor-network deployment mission of Sect. 4.3.
     Deploy(commands::DeployArgs),
-    /// The seeded random-target sweep (issue 5): success, terminal error, time to arrive.
+    /// The seeded random-target sweep: success, terminal error, time to arrive.
     Sweep(sweep::SweepArgs),
     /// Closed-loop step timings of the generated and reference solvers.
     Bench(bench::BenchArgs),

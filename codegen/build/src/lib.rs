@@ -69,6 +69,8 @@
 //! `tsov gen --crate` does), for projects that do not want a build-time dependency on the
 //! compiler.
 #![forbid(unsafe_code)]
+// The examples are whole build scripts, `fn main` included.
+#![allow(clippy::needless_doctest_main)]
 
 mod builder;
 mod error;
