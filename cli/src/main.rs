@@ -7,6 +7,7 @@
 
 mod bench;
 mod commands;
+mod generate;
 mod sweep;
 
 use std::process::ExitCode;
@@ -24,7 +25,7 @@ struct Cli {
 #[derive(Subcommand, Debug)]
 enum Command {
     /// Compile a spec: print or write the generated Rust, its operation counts, or a crate.
-    Gen(commands::GenArgs),
+    Gen(generate::GenArgs),
     /// Solve one OCP from a state and print the solution as JSON.
     Solve(commands::SolveArgs),
     /// Evaluate a given control sequence (no optimisation) and print trajectory and cost.
@@ -44,7 +45,7 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Gen(a) => commands::gen_cmd(&a),
+        Command::Gen(a) => generate::gen_cmd(&a),
         Command::Solve(a) => commands::solve_cmd(&a),
         Command::Eval(a) => commands::eval_cmd(&a),
         Command::Sim(a) => commands::sim_cmd(&a),
