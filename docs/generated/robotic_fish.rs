@@ -9,8 +9,8 @@
 /// TSOV-NMPC cost of Sect. 3.3 / 4 and the baseline error definitions of Sect. 4.1.
 /// State x = [X, Y, psi, u, v, omega], input [u1, u2].
 ///
-/// Source: `fish/specs/robotic_fish.nmpc` (sha256 `526fdb687897c2ce33143631f66c4a964a5433cc78acc74e315bd4d146153514`); `tsov-generated`'s build script regenerates
-/// this module whenever the spec changes.
+/// Source: `fish/specs/robotic_fish.nmpc` (sha256 `526fdb687897c2ce33143631f66c4a964a5433cc78acc74e315bd4d146153514`); a build script calling `tsov_build::compile`
+/// regenerates this module whenever the spec changes.
 ///
 /// | | dimension | names (in order) |
 /// |---|---|---|
@@ -210,7 +210,7 @@ pub mod robotic_fish {
         /// Index of controller `pcpe`: PCPE-NMPC, Sect. 4.1.
         pub const PCPE: usize = 4;
     }
-    /// The spec this module was generated from, relative to the workspace root.
+    /// The path of the spec this module was generated from, as the build named it.
     pub const SPEC_PATH: &str = "fish/specs/robotic_fish.nmpc";
     /// SHA-256 of the spec's text (hex).
     pub const SPEC_SHA256: &str = "526fdb687897c2ce33143631f66c4a964a5433cc78acc74e315bd4d146153514";

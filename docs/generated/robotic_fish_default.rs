@@ -26,8 +26,8 @@
 /// the smooth two-stage orientation-velocity cost of the default configuration.
 /// State x = [X, Y, psi, u, v, omega], input [u1, u2].
 ///
-/// Source: `fish/specs/robotic_fish_default.nmpc` (sha256 `bad25bf8032e75b66e20edf93c66bd7d9d069f6dfa7388985805fda135537f46`); `tsov-generated`'s build script regenerates
-/// this module whenever the spec changes.
+/// Source: `fish/specs/robotic_fish_default.nmpc` (sha256 `bad25bf8032e75b66e20edf93c66bd7d9d069f6dfa7388985805fda135537f46`); a build script calling `tsov_build::compile`
+/// regenerates this module whenever the spec changes.
 ///
 /// | | dimension | names (in order) |
 /// |---|---|---|
@@ -236,7 +236,7 @@ pub mod robotic_fish_default {
         /// `pose` that also turns the fish to psi_T at the target.
         pub const TSOV_POSE: usize = 1;
     }
-    /// The spec this module was generated from, relative to the workspace root.
+    /// The path of the spec this module was generated from, as the build named it.
     pub const SPEC_PATH: &str = "fish/specs/robotic_fish_default.nmpc";
     /// SHA-256 of the spec's text (hex).
     pub const SPEC_SHA256: &str = "bad25bf8032e75b66e20edf93c66bd7d9d069f6dfa7388985805fda135537f46";

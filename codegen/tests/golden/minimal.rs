@@ -6,8 +6,8 @@
 ///
 /// Minimal.
 ///
-/// Source: `codegen/tests/fixtures/minimal.nmpc` (sha256 `b90f370be6737b818afa3c8799c4427ec46da4c6dd492e1c815dd1ab2e22ef60`); `tsov-generated`'s build script regenerates
-/// this module whenever the spec changes.
+/// Source: `codegen/tests/fixtures/minimal.nmpc` (sha256 `b90f370be6737b818afa3c8799c4427ec46da4c6dd492e1c815dd1ab2e22ef60`); a build script calling `tsov_build::compile`
+/// regenerates this module whenever the spec changes.
 ///
 /// | | dimension | names (in order) |
 /// |---|---|---|
@@ -92,7 +92,7 @@ pub mod minimal {
         /// Index of controller `c`.
         pub const C: usize = 0;
     }
-    /// The spec this module was generated from, relative to the workspace root.
+    /// The path of the spec this module was generated from, as the build named it.
     pub const SPEC_PATH: &str = "codegen/tests/fixtures/minimal.nmpc";
     /// SHA-256 of the spec's text (hex).
     pub const SPEC_SHA256: &str = "b90f370be6737b818afa3c8799c4427ec46da4c6dd492e1c815dd1ab2e22ef60";

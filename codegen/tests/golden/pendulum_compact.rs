@@ -8,8 +8,8 @@
 ///
 /// Damped pendulum, torque-driven at the pivot.
 ///
-/// Source: `codegen/tests/fixtures/pendulum.nmpc` (sha256 `78385b2817167cb5dcfeb9b02e54577378418d08e996c559b7bfc416b20fbb0c`); `tsov-generated`'s build script regenerates
-/// this module whenever the spec changes.
+/// Source: `codegen/tests/fixtures/pendulum.nmpc` (sha256 `78385b2817167cb5dcfeb9b02e54577378418d08e996c559b7bfc416b20fbb0c`); a build script calling `tsov_build::compile`
+/// regenerates this module whenever the spec changes.
 ///
 /// | | dimension | names (in order) |
 /// |---|---|---|
@@ -127,7 +127,7 @@ pub mod pendulum {
         /// Index of controller `upright`: Swing up, hold when close; fall back to swinging when pushed away.
         pub const UPRIGHT: usize = 0;
     }
-    /// The spec this module was generated from, relative to the workspace root.
+    /// The path of the spec this module was generated from, as the build named it.
     pub const SPEC_PATH: &str = "codegen/tests/fixtures/pendulum.nmpc";
     /// SHA-256 of the spec's text (hex).
     pub const SPEC_SHA256: &str = "78385b2817167cb5dcfeb9b02e54577378418d08e996c559b7bfc416b20fbb0c";
