@@ -29,7 +29,7 @@ use serde_json::json;
 use tsov_fish::experiments::{PAPER_TARGETS, PlantKind};
 use tsov_fish::nmpc::{Config, ReferenceNmpc};
 use tsov_fish::{FeedbackController, WaterCurrent};
-use tsov_runtime::{Controller, Model, Settings, Step, StepError};
+use tsov_runtime::{DynController, Settings};
 
 use crate::commands::{CliError, ConfigArg};
 
@@ -130,13 +130,14 @@ impl LoopMode {
 }
 
 /// The function whose instructions the callgrind workload counts (callgrind's
-/// `--toggle-collect` pattern): the bench's `BenchController::step`, which only forwards to
-/// `Controller::step`. It is named rather than `Controller::step` itself because the compiler
-/// inlines that into this wrapper, and a pattern matching both would toggle twice on a nested
-/// call and switch the counting off inside the solver.
-const STEP_PATTERN: &str = "*as tsov::bench::BenchController>::step";
+/// `--toggle-collect` pattern): `DynController::step`, which the bench calls through the
+/// trait object (so it is a function of its own) and which only checks the slice lengths and
+/// forwards to `Controller::step`. It is named rather than `Controller::step` itself because
+/// the compiler may inline that into this wrapper, and a pattern matching both would toggle
+/// twice on a nested call and switch the counting off inside the solver.
+const STEP_PATTERN: &str = "*as tsov_runtime::controller::dynamic::DynController>::step";
 
-/// Instructions per `Controller::step` counted by callgrind over a workload.
+/// Instructions per `DynController::step` counted by callgrind over a workload.
 struct InstructionCount {
     per_step: f64,
     steps: usize,
@@ -249,78 +250,9 @@ fn percentiles(v: &mut [f64]) -> (f64, f64, f64) {
     (rank(0.5), rank(0.99), v[v.len() - 1])
 }
 
-/// What the bench needs from a generated fish controller of any spec (6 states, 2 inputs).
-trait BenchController {
-    fn step(&mut self, x: &[f64; 6]) -> Result<Step<2>, StepError>;
-    fn set_target(&mut self, x: f64, y: f64) -> Result<(), CliError>;
-    fn set_settings(&mut self, s: Settings) -> Result<(), CliError>;
-    fn mode(&self) -> usize;
-    fn set_mode(&mut self, mode: usize) -> Result<(), CliError>;
-    fn controls_vec(&self) -> Vec<f64>;
-    fn u_bounds(&self) -> (Vec<f64>, Vec<f64>);
-    fn cost_at(&mut self, x0: &[f64; 6], w: &[f64]) -> f64;
-    fn grad_at(&mut self, x0: &[f64; 6], w: &[f64], g: &mut [f64]);
-    fn workspace_bytes(&self) -> usize;
-}
-
-impl<
-    M,
-    const NP: usize,
-    const NY: usize,
-    const NH: usize,
-    const N: usize,
-    const TC: usize,
-    const NW: usize,
-    const NZ: usize,
-    const NG: usize,
-    const NR: usize,
-> BenchController for Controller<M, 6, 2, NP, NY, NH, N, TC, NW, NZ, NG, NR>
-where
-    M: Model<6, 2, NP, NY, NH>,
-{
-    // Kept out of line: it is the function callgrind's `STEP_PATTERN` counts.
-    #[inline(never)]
-    fn step(&mut self, x: &[f64; 6]) -> Result<Step<2>, StepError> {
-        Controller::step(self, x)
-    }
-    fn set_target(&mut self, x: f64, y: f64) -> Result<(), CliError> {
-        Controller::set_target(self, x, y).map_err(|e| CliError::Run(e.to_string()))
-    }
-    fn set_settings(&mut self, s: Settings) -> Result<(), CliError> {
-        Controller::set_settings(self, s).map_err(|e| CliError::Run(e.to_string()))
-    }
-    fn mode(&self) -> usize {
-        Controller::mode(self)
-    }
-    fn set_mode(&mut self, mode: usize) -> Result<(), CliError> {
-        Controller::set_mode(self, mode).map_err(|e| CliError::Run(e.to_string()))
-    }
-    fn controls_vec(&self) -> Vec<f64> {
-        self.controls().to_vec()
-    }
-    fn u_bounds(&self) -> (Vec<f64>, Vec<f64>) {
-        let lo = (0..NW).map(|i| M::U_LO[i % 2]).collect();
-        let hi = (0..NW).map(|i| M::U_HI[i % 2]).collect();
-        (lo, hi)
-    }
-    fn cost_at(&mut self, x0: &[f64; 6], w: &[f64]) -> f64 {
-        let mut a = [0.0; NW];
-        a.copy_from_slice(w);
-        self.cost_only(x0, &a)
-    }
-    fn grad_at(&mut self, x0: &[f64; 6], w: &[f64], g: &mut [f64]) {
-        let mut a = [0.0; NW];
-        a.copy_from_slice(w);
-        let (_, gr) = self.cost_and_gradient(x0, &a);
-        g.copy_from_slice(&gr);
-    }
-    fn workspace_bytes(&self) -> usize {
-        std::mem::size_of::<Self>()
-    }
-}
-
-/// A generated TSOV controller of `config` (boxed behind [`BenchController`]).
-fn make_controller(config: Config) -> Result<Box<dyn BenchController>, CliError> {
+/// A generated TSOV controller of `config` (boxed behind [`DynController`]; the fish's six
+/// states and two inputs).
+fn make_controller(config: Config) -> Result<Box<dyn DynController>, CliError> {
     let name = "tsov";
     let unknown = |_| CliError::Usage(format!("unknown controller `{name}`"));
     Ok(match config {
@@ -346,6 +278,11 @@ fn make_controller(config: Config) -> Result<Box<dyn BenchController>, CliError>
     })
 }
 
+/// A runtime error of the generated controller as the bench reports it.
+fn run_error(e: impl std::fmt::Display) -> CliError {
+    CliError::Run(e.to_string())
+}
+
 /// One generated closed loop toward `target`.
 struct LoopRun {
     us: Vec<f64>,
@@ -367,8 +304,8 @@ fn closed_loop(
     steps: usize,
 ) -> Result<LoopRun, CliError> {
     let mut ctl = make_controller(config)?;
-    ctl.set_settings(settings)?;
-    ctl.set_target(target[0], target[1])?;
+    ctl.set_settings(settings).map_err(run_error)?;
+    ctl.set_target(target[0], target[1]).map_err(run_error)?;
     let mut plant = PlantKind::Averaged.make(WaterCurrent::default());
     plant.reset([0.0; 6]);
     let mut run = LoopRun {
@@ -387,8 +324,9 @@ fn closed_loop(
         run.states.push(x);
         let before = ALLOCATIONS.load(Ordering::Relaxed);
         COUNTING.store(true, Ordering::Relaxed);
+        let mut u = [0.0; 2];
         let t0 = Instant::now();
-        let step = ctl.step(&x);
+        let step = ctl.step(&x, &mut u);
         let dt = t0.elapsed().as_secs_f64() * 1e6;
         COUNTING.store(false, Ordering::Relaxed);
         run.allocations += ALLOCATIONS.load(Ordering::Relaxed) - before;
@@ -397,9 +335,9 @@ fn closed_loop(
         run.iterations += step.iterations;
         run.step_iterations.push(step.iterations as f64);
         run.modes.push(ctl.mode());
-        run.solutions.push((ctl.controls_vec(), step.cost));
+        run.solutions.push((ctl.controls().to_vec(), step.cost));
         run.us.push(dt);
-        plant.advance(step.u, 1.0);
+        plant.advance(u, 1.0);
     }
     let x = plant.state();
     run.final_distance = (x[0] - target[0]).hypot(x[1] - target[1]);
@@ -425,9 +363,11 @@ fn panoc_replay(
     max_iter: usize,
 ) -> Result<PanocRun, CliError> {
     let mut oracle = make_controller(config)?;
-    oracle.set_target(target[0], target[1])?;
-    let (lo, hi) = oracle.u_bounds();
-    let nw = lo.len();
+    oracle.set_target(target[0], target[1]).map_err(run_error)?;
+    let nw = oracle.nw();
+    let (u_lo, u_hi) = oracle.input_bounds();
+    let lo: Vec<f64> = (0..nw).map(|i| u_lo[i % u_lo.len()]).collect();
+    let hi: Vec<f64> = (0..nw).map(|i| u_hi[i % u_hi.len()]).collect();
     let oracle = RefCell::new(oracle);
     let mut cache = PANOCCache::new(nw, tol, 10);
     let mut u: Vec<f64> = lo
@@ -444,17 +384,26 @@ fn panoc_replay(
     };
     let bounds = Rectangle::new(Some(&lo), Some(&hi));
     for (k, x) in run.states.iter().enumerate() {
-        oracle.borrow_mut().set_mode(run.modes[k])?;
+        oracle
+            .borrow_mut()
+            .set_mode(run.modes[k])
+            .map_err(run_error)?;
         if k > 0 {
             // Its own warm start: the previous solution shifted by one move.
             u.copy_within(2.., 0);
         }
         let f = |w: &[f64], c: &mut f64| -> Result<(), SolverError> {
-            *c = oracle.borrow_mut().cost_at(x, w);
+            *c = oracle
+                .borrow_mut()
+                .cost_only(x, w)
+                .map_err(|_| SolverError::Cost("controls of the wrong length"))?;
             Ok(())
         };
         let df = |w: &[f64], g: &mut [f64]| -> Result<(), SolverError> {
-            oracle.borrow_mut().grad_at(x, w, g);
+            oracle
+                .borrow_mut()
+                .cost_and_gradient(x, w, g)
+                .map_err(|_| SolverError::Cost("controls of the wrong length"))?;
             Ok(())
         };
         let problem = Problem::new(&bounds, df, f);
@@ -474,7 +423,7 @@ fn panoc_replay(
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
         out.control_diff.push(diff);
-        let j = oracle.borrow_mut().cost_at(x, &u);
+        let j = oracle.borrow_mut().cost_only(x, &u).map_err(run_error)?;
         out.cost_rel.push(j / j_sqp - 1.0);
     }
     Ok(out)

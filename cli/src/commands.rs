@@ -377,12 +377,13 @@ where
     }
     let output_names = M::OUTPUT_NAMES.to_vec();
     let trajectory = |c: &Controller<M, 6, 2, NP, NY, NH, N, TC, NW, NZ, NG, NR>| {
-        let mut traj = vec![c.initial_state().to_vec()];
-        traj.extend(c.predicted_states().iter().map(|x| x.to_vec()));
+        let mut traj = vec![c.inspect().initial_state().to_vec()];
+        traj.extend(c.inspect().predicted_states().iter().map(|x| x.to_vec()));
         let mut y0 = [0.0; NY];
-        c.model().outputs(c.initial_state(), c.params(), &mut y0);
+        c.model()
+            .outputs(c.inspect().initial_state(), c.params(), &mut y0);
         let mut outs = vec![y0.to_vec()];
-        outs.extend(c.predicted_outputs().iter().map(|y| y.to_vec()));
+        outs.extend(c.inspect().predicted_outputs().iter().map(|y| y.to_vec()));
         (traj, outs)
     };
     if let Some(controls) = controls {
@@ -394,7 +395,7 @@ where
         }
         let mut w = [0.0; NW];
         w.copy_from_slice(controls);
-        let cost = c.evaluate(&p.x0, &w);
+        let cost = c.inspect_mut().evaluate(&p.x0, &w);
         let (traj, outs) = trajectory(&c);
         return Ok(json!({
             "solver": "generated",
@@ -417,17 +418,17 @@ where
         }
         let mut w = [0.0; NW];
         w.copy_from_slice(init);
-        c.set_controls(&w);
+        c.inspect_mut().set_controls(&w);
     }
     let start = Instant::now();
-    let info = c.solve_ocp(&p.x0);
+    let info = c.inspect_mut().solve_ocp(&p.x0);
     let solve_us = start.elapsed().as_secs_f64() * 1e6;
     let (traj, outs) = trajectory(&c);
     Ok(json!({
         "solver": "generated",
         "config": p.config.name(),
         "mode": c.mode_name(),
-        "controls": c.controls().to_vec(),
+        "controls": c.inspect().controls().to_vec(),
         "cost": info.cost.total,
         "cost_parts": cost_parts_json(info.cost.outputs, info.cost.inputs, info.cost.soft, info.cost.terminal),
         "status": info.status.as_str(),

@@ -18,7 +18,7 @@ use tsov_generated::robotic_fish as fish;
 use tsov_generated::robotic_fish_beat as fish_beat;
 use tsov_generated::robotic_fish_default as fish_default;
 use tsov_reference::{ReferenceSettings, ReferenceStatus};
-use tsov_runtime::{Controller, Model, ParamError, Step, StepError};
+use tsov_runtime::{DynController, StepError, StepInfo};
 
 use crate::closed_loop::{ControlDecision, FeedbackController};
 use crate::experiments::ControllerFactory;
@@ -36,24 +36,6 @@ pub type BeatFishController = fish_beat::Controller;
 
 /// Controllers of the default and beat specs (the others come from the paper spec).
 pub const DEFAULT_SPEC_CONTROLLERS: [&str; 2] = ["tsov", "tsov_pose"];
-
-/// What the closed loop needs from a generated fish controller (state of 6, 2 inputs),
-/// whatever its spec's other dimensions: an object-safe view of
-/// [`tsov_runtime::Controller`].
-pub trait FishNmpc: Send {
-    /// Forgets the warm start and returns to the initial mode.
-    fn reset(&mut self);
-    /// Sets the target parameters.
-    fn set_target(&mut self, x: f64, y: f64) -> Result<(), ParamError>;
-    /// Sets a parameter by name.
-    fn set_param_named(&mut self, name: &str, value: f64) -> Result<(), ParamError>;
-    /// One control period from the measured state `x` at plant time `t` (s).
-    fn step(&mut self, t: f64, x: &[f64; 6]) -> Result<Step<2>, StepError>;
-    /// The current mode's name.
-    fn mode_name(&self) -> &'static str;
-    /// The predicted state one control period after the last solve's initial state.
-    fn predicted_next(&self) -> Option<[f64; 6]>;
-}
 
 /// The beat phase `theta` of a spec whose state is the fish's six followed by the tail-beat
 /// phase (`robotic_fish_beat.nmpc`) at plant time `t`: the periodic plant's beat runs as
@@ -94,90 +76,69 @@ const BEAT_SEEDS: [[f64; 2]; 3] = [[0.5, 0.0], [0.3, 1.0], [0.3, -1.0]];
 const BEAT_STUCK: f64 = 0.05;
 
 /// Whether the spec's state is the fish's six followed by the tail-beat phase `theta`.
-fn has_beat_phase<const NX: usize>(names: &[&str; NX]) -> bool {
-    NX == 7 && names.last() == Some(&"theta")
+fn has_beat_phase(names: &[&str]) -> bool {
+    names.len() == 7 && names.last() == Some(&"theta")
 }
 
 /// Whether the spec's inputs are the beat `(s, b)` instead of the paper's `(u1, u2)`.
-fn has_beat_inputs(names: &[&str; 2]) -> bool {
-    *names == ["s", "b"]
+fn has_beat_inputs(names: &[&str]) -> bool {
+    names == ["s", "b"]
 }
 
-/// A generated fish controller in the closed loop, whatever its spec's other dimensions: the
-/// state is the fish's six `[X, Y, psi, u, v, omega]`, for the beat spec
-/// (`robotic_fish_beat.nmpc`) followed by the beat phase, which is the plant's clock
-/// ([`beat_phase`]); inputs are the paper's `(u1, u2)` or, for the beat spec, the beat
-/// `(s, b)`, returned to the plant as the paper's `(u1, u2)` of that beat ([`beat_inputs`]).
-impl<
-    M,
-    const NX: usize,
-    const NP: usize,
-    const NY: usize,
-    const NH: usize,
-    const N: usize,
-    const TC: usize,
-    const NW: usize,
-    const NZ: usize,
-    const NG: usize,
-    const NR: usize,
-> FishNmpc for Controller<M, NX, 2, NP, NY, NH, N, TC, NW, NZ, NG, NR>
-where
-    M: Model<NX, 2, NP, NY, NH> + Send + Clone,
-{
-    fn reset(&mut self) {
-        Controller::reset(self);
+/// One control period of a generated fish controller in the closed loop from the measured
+/// state `x` at plant time `t` (s), whatever its spec's other dimensions: the state is the
+/// fish's six `[X, Y, psi, u, v, omega]`, for the beat spec (`robotic_fish_beat.nmpc`)
+/// followed by the beat phase, which is the plant's clock ([`beat_phase`]); inputs are the
+/// paper's `(u1, u2)` or, for the beat spec, the beat `(s, b)`, returned to the plant as the
+/// paper's `(u1, u2)` of that beat ([`beat_inputs`]).
+pub fn fish_step(
+    ctl: &mut Box<dyn DynController>,
+    t: f64,
+    x: &[f64; 6],
+) -> Result<([f64; 2], StepInfo), StepError> {
+    let mut xs = vec![0.0; ctl.nx()];
+    for (d, v) in xs.iter_mut().zip(x) {
+        *d = *v;
     }
-    fn set_target(&mut self, x: f64, y: f64) -> Result<(), ParamError> {
-        Controller::set_target(self, x, y)
+    if has_beat_phase(ctl.state_names())
+        && let Some(theta) = xs.last_mut()
+    {
+        *theta = beat_phase(t);
     }
-    fn set_param_named(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
-        Controller::set_param_named(self, name, value)
+    let mut u = [0.0; 2];
+    if !has_beat_inputs(ctl.input_names()) {
+        let step = ctl.step(&xs, &mut u)?;
+        return Ok((u, step));
     }
-    fn step(&mut self, t: f64, x: &[f64; 6]) -> Result<Step<2>, StepError> {
-        let mut xs = [0.0; NX];
-        for (d, v) in xs.iter_mut().zip(x) {
-            *d = *v;
-        }
-        if has_beat_phase(&M::STATE_NAMES)
-            && let Some(theta) = xs.last_mut()
-        {
-            *theta = beat_phase(t);
-        }
-        if !has_beat_inputs(&M::INPUT_NAMES) {
-            return Controller::step(self, &xs);
-        }
-        // Multi-start: the warm start, and constant beats that thrust or twist-brake; the
-        // lowest predicted cost wins (at "no beat" every action is second order in s).
-        let before = self.clone();
-        let mut step = Controller::step(self, &xs)?;
-        if step.u[0] < BEAT_STUCK {
-            for seed in BEAT_SEEDS {
-                let mut c = before.clone();
-                let mut w = [0.0; NW];
-                for (i, v) in w.iter_mut().enumerate() {
-                    *v = seed[i % 2];
-                }
-                c.set_controls(&w);
-                if let Ok(s) = Controller::step(&mut c, &xs)
-                    && s.cost < step.cost
-                {
-                    step = s;
-                    *self = c;
-                }
+    // Multi-start: the warm start, and constant beats that thrust or twist-brake; the
+    // lowest predicted cost wins (at "no beat" every action is second order in s).
+    let before = ctl.boxed_clone();
+    let mut step = ctl.step(&xs, &mut u)?;
+    if u[0] < BEAT_STUCK {
+        for seed in BEAT_SEEDS {
+            let mut c = before.boxed_clone();
+            let w: Vec<f64> = (0..c.nw()).map(|i| seed[i % 2]).collect();
+            let mut uc = [0.0; 2];
+            if c.set_controls(&w).is_ok()
+                && let Ok(s) = c.step(&xs, &mut uc)
+                && s.cost < step.cost
+            {
+                step = s;
+                u = uc;
+                *ctl = c;
             }
         }
-        // The spec's inputs are the beat; the plant takes the paper's (u1, u2).
-        step.u = beat_inputs(step.u);
-        Ok(step)
     }
-    fn mode_name(&self) -> &'static str {
-        Controller::mode_name(self)
-    }
-    fn predicted_next(&self) -> Option<[f64; 6]> {
-        self.state_at(1)
-            .and_then(|s| s.get(..6))
-            .and_then(|s| <[f64; 6]>::try_from(s).ok())
-    }
+    // The spec's inputs are the beat; the plant takes the paper's (u1, u2).
+    Ok((beat_inputs(u), step))
+}
+
+/// The predicted fish state (the first six states) one control period after the last
+/// solve's initial state.
+fn predicted_next(ctl: &dyn DynController) -> Option<[f64; 6]> {
+    ctl.state_at(1)
+        .and_then(|s| s.get(..6))
+        .and_then(|s| <[f64; 6]>::try_from(s).ok())
 }
 
 /// Names of the NMPC controllers of the paper (Sect. 4.1), as declared in the fish spec.
@@ -323,8 +284,8 @@ pub fn build_beat(name: &str) -> Result<BeatFishController, NmpcError> {
         .map_err(|e| NmpcError(e.to_string()))
 }
 
-/// Builds controller `name` of `config` behind the object-safe [`FishNmpc`] view.
-pub fn build_dyn(name: &str, config: Config) -> Result<Box<dyn FishNmpc>, NmpcError> {
+/// Builds controller `name` of `config` behind the object-safe [`DynController`].
+pub fn build_dyn(name: &str, config: Config) -> Result<Box<dyn DynController>, NmpcError> {
     let path = config.spec_path_for(name);
     if path == fish_default::SPEC_PATH {
         Ok(Box::new(build_default(name)?))
@@ -356,7 +317,7 @@ struct CurrentEstimator {
 /// A generated NMPC controller in the closed loop.
 pub struct GeneratedNmpc {
     name: String,
-    inner: Box<dyn FishNmpc>,
+    inner: Box<dyn DynController>,
     /// `Some` when the spec has the current parameters `c_X`, `c_Y`.
     estimator: Option<CurrentEstimator>,
 }
@@ -396,7 +357,7 @@ impl GeneratedNmpc {
     }
 
     /// The wrapped controller.
-    pub fn inner(&self) -> &dyn FishNmpc {
+    pub fn inner(&self) -> &dyn DynController {
         self.inner.as_ref()
     }
 }
@@ -435,14 +396,14 @@ impl FeedbackController for GeneratedNmpc {
             let _ = self.inner.set_param_named("c_X", e.estimate[0]);
             let _ = self.inner.set_param_named("c_Y", e.estimate[1]);
         }
-        let result = self.inner.step(t, x);
+        let result = fish_step(&mut self.inner, t, x);
         if let Some(e) = &mut self.estimator {
-            e.predicted = self.inner.predicted_next().map(|s| [s[0], s[1]]);
+            e.predicted = predicted_next(self.inner.as_ref()).map(|s| [s[0], s[1]]);
         }
         let solve_us = start.elapsed().as_secs_f64() * 1e6;
         match result {
-            Ok(step) => ControlDecision {
-                u: step.u,
+            Ok((u, step)) => ControlDecision {
+                u,
                 status: format!("{:?}", step.status),
                 converged: step.status.is_converged(),
                 mode: self.inner.mode_name().to_owned(),

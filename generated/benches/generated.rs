@@ -100,7 +100,7 @@ fn bench_solver(c: &mut Criterion) {
     // One QP: the last subproblem of the mid-course step, warm-started from its own active set.
     let mut solved = snapshot.clone();
     solved.step(&x).unwrap();
-    let qp = solved.qp().clone();
+    let qp = solved.inspect().qp().clone();
     c.bench_function("qp_warm_25var", |b| {
         b.iter_batched_ref(
             || qp.clone(),
@@ -150,14 +150,14 @@ fn bench_solver(c: &mut Criterion) {
                 c.set_target(4.0, 4.0).unwrap();
                 c
             },
-            |ctl| black_box(ctl.solve_ocp(black_box(&[0.0; 6]))),
+            |ctl| black_box(ctl.inspect_mut().solve_ocp(black_box(&[0.0; 6]))),
             BatchSize::SmallInput,
         )
     });
     let (mut cg, xg) = mid_course(10, Settings::default());
-    let w = *cg.controls();
+    let w = *cg.inspect().controls();
     c.bench_function("cost_and_gradient", |b| {
-        b.iter(|| black_box(cg.cost_and_gradient(black_box(&xg), &w)))
+        b.iter(|| black_box(cg.inspect_mut().cost_and_gradient(black_box(&xg), &w)))
     });
 }
 

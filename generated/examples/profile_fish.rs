@@ -14,12 +14,14 @@
 //! fourth argument picks the spec: `paper` (`robotic_fish`, the default) or `default`
 //! (`robotic_fish_default`, flown here without its water-current estimator).
 //!
-//! Experiment knobs (environment): `TSOV_REUSE=0` turns `Settings::reuse_hessian` off,
-//! `TSOV_TOL_REUSE` and `TSOV_REFRESH` set `tol_reuse` and `newton_refresh`, and
-//! `TSOV_EXACT=1` turns `Settings::exact_hessian` on, `TSOV_WARM_NEWTON=1` and
-//! `TSOV_WARM_REUSE=0|1` set `newton_warm_start` and `warm_reuse`, `TSOV_NEWTON_LOCAL` and `TSOV_NEWTON_SWITCH` set `tol_newton_local` and
-//! `tol_newton_switch`, `TSOV_TOL_STAT` and `TSOV_TOL_STEP` set
-//! `tol_stat` and `tol_step`, `TSOV_PROFILE_DUMP=<file>` appends one line per step (`u`, cost, last step norm, status,
+//! Experiment knobs (environment), each named after the `Settings` field it sets:
+//! `TSOV_NEWTON_REUSE=0|1`, `TSOV_NEWTON_EXACT=0|1`, `TSOV_NEWTON_WARM_START=0|1` and
+//! `TSOV_NEWTON_WARM_REUSE=0|1` set the switches `newton_reuse`, `newton_exact`,
+//! `newton_warm_start` and `newton_warm_reuse`; `TSOV_TOL_NEWTON_REUSE`,
+//! `TSOV_NEWTON_REUSE_RATIO`, `TSOV_TOL_NEWTON_SWITCH`, `TSOV_TOL_NEWTON_LOCAL`,
+//! `TSOV_TOL_STAT` and `TSOV_TOL_STEP` set the numbers `tol_newton_reuse`,
+//! `newton_reuse_ratio`, `tol_newton_switch`, `tol_newton_local`, `tol_stat` and `tol_step`.
+//! `TSOV_PROFILE_DUMP=<file>` appends one line per step (`u`, cost, last step norm, status,
 //! iterations, linearisations) for comparing the closed loops of two solver versions.
 //!
 //! Built with `--features trace`, the solver also writes one `TRACE` line per SQP iteration to
@@ -48,6 +50,15 @@ fn env_f64(name: &str) -> Option<f64> {
     std::env::var(name).ok().and_then(|v| v.parse().ok())
 }
 
+/// A switch from the environment: `1` on, `0` off, unset or anything else the default.
+fn env_switch(name: &str) -> Option<bool> {
+    match std::env::var(name).ok()?.as_str() {
+        "1" => Some(true),
+        "0" => Some(false),
+        _ => None,
+    }
+}
+
 /// The closed loop for one generated module (the two specs have different dimensions).
 macro_rules! run {
     ($module:ident, $args:ident) => {{
@@ -58,25 +69,25 @@ macro_rules! run {
         let steps: usize = args.get(3).and_then(|a| a.parse().ok()).unwrap_or(100);
         // No solver clock (the time budget is off); the example times each step itself, a few
         // hundred instructions per step under callgrind.
+        let defaults = Settings::default();
         let settings = Settings {
             rti,
             clock: None,
-            reuse_hessian: !std::env::var("TSOV_REUSE").is_ok_and(|v| v == "0"),
-            tol_reuse: env_f64("TSOV_TOL_REUSE").unwrap_or(Settings::default().tol_reuse),
-            newton_refresh: env_f64("TSOV_REFRESH").unwrap_or(Settings::default().newton_refresh),
-            exact_hessian: std::env::var("TSOV_EXACT")
-                .map_or(Settings::default().exact_hessian, |v| v == "1"),
-            newton_warm_start: std::env::var("TSOV_WARM_NEWTON")
-                .map_or(Settings::default().newton_warm_start, |v| v == "1"),
-            warm_reuse: std::env::var("TSOV_WARM_REUSE")
-                .map_or(Settings::default().warm_reuse, |v| v == "1"),
-            tol_newton_switch: env_f64("TSOV_NEWTON_SWITCH")
-                .unwrap_or(Settings::default().tol_newton_switch),
-            tol_newton_local: env_f64("TSOV_NEWTON_LOCAL")
-                .unwrap_or(Settings::default().tol_newton_local),
-            tol_stat: env_f64("TSOV_TOL_STAT").unwrap_or(Settings::default().tol_stat),
-            tol_step: env_f64("TSOV_TOL_STEP").unwrap_or(Settings::default().tol_step),
-            ..Settings::default()
+            newton_reuse: env_switch("TSOV_NEWTON_REUSE").unwrap_or(defaults.newton_reuse),
+            tol_newton_reuse: env_f64("TSOV_TOL_NEWTON_REUSE").unwrap_or(defaults.tol_newton_reuse),
+            newton_reuse_ratio: env_f64("TSOV_NEWTON_REUSE_RATIO")
+                .unwrap_or(defaults.newton_reuse_ratio),
+            newton_exact: env_switch("TSOV_NEWTON_EXACT").unwrap_or(defaults.newton_exact),
+            newton_warm_start: env_switch("TSOV_NEWTON_WARM_START")
+                .unwrap_or(defaults.newton_warm_start),
+            newton_warm_reuse: env_switch("TSOV_NEWTON_WARM_REUSE")
+                .unwrap_or(defaults.newton_warm_reuse),
+            tol_newton_switch: env_f64("TSOV_TOL_NEWTON_SWITCH")
+                .unwrap_or(defaults.tol_newton_switch),
+            tol_newton_local: env_f64("TSOV_TOL_NEWTON_LOCAL").unwrap_or(defaults.tol_newton_local),
+            tol_stat: env_f64("TSOV_TOL_STAT").unwrap_or(defaults.tol_stat),
+            tol_step: env_f64("TSOV_TOL_STEP").unwrap_or(defaults.tol_step),
+            ..defaults
         };
         let (mut n, mut iters, mut converged, mut lins) = (0usize, 0usize, 0usize, 0usize);
         let mut final_dist = 0.0;

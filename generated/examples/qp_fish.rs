@@ -47,7 +47,7 @@ fn main() {
             if s.status != SqpStatus::Solved {
                 eprintln!("QP {}: step status {:?}", qps.len(), s.status);
             }
-            qps.push(ctl.qp().clone());
+            qps.push(ctl.inspect().qp().clone());
         }
     }
     let settings = QpSettings::default();

@@ -93,7 +93,7 @@ fn main() {
         let mut x = [0.0; 6];
         for step in 0..100 {
             let s = ctl.step(&x).expect("step");
-            let w = *ctl.controls();
+            let w = *ctl.inspect().controls();
             let r = ((x[0] - t[0]).powi(2) + (x[1] - t[1]).powi(2)).sqrt();
             let phase = if step < 3 {
                 0

@@ -31,7 +31,7 @@ fn bench_step(c: &mut Criterion) {
     c.bench_function("fish_solve_ocp_cold_from_rest", |b| {
         b.iter_batched_ref(
             FishController::new,
-            |ctl| black_box(ctl.solve_ocp(black_box(&[0.0; 6]))),
+            |ctl| black_box(ctl.inspect_mut().solve_ocp(black_box(&[0.0; 6]))),
             criterion::BatchSize::SmallInput,
         )
     });

@@ -43,7 +43,10 @@ pub mod model;
 pub mod qp;
 pub mod settings;
 
-pub use controller::{ConfigError, Controller, ParamError, Step, StepError};
+pub use controller::{
+    ConfigError, Controller, DynController, Inspect, InspectMut, LengthError, ParamError, Step,
+    StepError, StepInfo,
+};
 pub use model::{
     ConstraintInfo, ControllerInfo, InputConstraintInfo, Integrator, Model, SoftPenalty,
 };

@@ -2,7 +2,10 @@
 
 use core::fmt;
 
-/// SQP settings: one flat struct of documented fields (`tol_*` tolerances, `max_*` limits).
+/// SQP settings: one flat struct of documented fields. Limits read `max_*`, tolerances
+/// `tol_*` (`tol_<subsystem>_*` for a subsystem's), and the other parameters of a subsystem
+/// carry its prefix: `ls_*` the line search, `reg_*` the Levenberg regularisation, `newton_*`
+/// the Newton fallback (its Hessian, warm start and reuse of the second-order correction).
 #[derive(Clone, Copy, Debug)]
 pub struct Settings {
     /// Maximum SQP iterations per OCP solve (each: linearise, QP, line search).
@@ -35,45 +38,42 @@ pub struct Settings {
     pub reg_min: f64,
     /// Largest Levenberg regularisation.
     pub reg_max: f64,
-    /// When Gauss–Newton stops contracting (a step `> 0.3×` the previous one while below
-    /// `tol_newton_switch`), switch to the Lagrangian Hessian from forward differences of the
-    /// exact gradient for the rest of the solve (one extra linearisation per free coordinate
-    /// each time it is recomputed, see `reuse_hessian`; large-residual problems otherwise crawl
-    /// at Gauss–Newton's linear rate).
-    pub newton_fallback: bool,
-    /// The Newton fallback's Hessian: the exact Lagrangian Hessian by a second-order adjoint of
-    /// the RK4 scheme (generated second-derivative kernels, no extra linearisation) instead
-    /// of forward differences of the gradient (one linearisation per free coordinate). Models
-    /// with more than 16 substeps per interval use the difference Hessian either way.
-    pub exact_hessian: bool,
+    /// The Newton fallback: when Gauss–Newton stops contracting (a step `> 0.3×` the previous
+    /// one while below `tol_newton_switch`), switch to the Lagrangian Hessian `H_GN + S` for
+    /// the rest of the solve, with the second-order correction `S` from `newton_exact`'s
+    /// method (each time it is recomputed, see `newton_reuse`).
+    pub newton_enable: bool,
+    /// Step norm `‖dw‖∞` below which the Newton fallback may engage.
+    pub tol_newton_switch: f64,
+    /// A Gauss–Newton step `‖dw‖∞ <` this switches to the Newton fallback at once, without
+    /// the contraction test (`0`: never).
+    pub tol_newton_local: f64,
+    /// The Newton fallback's correction `S`: exact, by a second-order adjoint of the RK4
+    /// scheme (generated second-derivative kernels, no extra linearisation), instead of from
+    /// forward differences of the exact gradient (one linearisation per free coordinate).
+    /// Models with more than 16 substeps per interval use the difference Hessian either way.
+    pub newton_exact: bool,
     /// Start warm-started solves (a shifted previous solution) in Newton mode at the first
     /// iteration instead of waiting for Gauss–Newton to stop contracting.
     pub newton_warm_start: bool,
-    /// With `newton_warm_start`, the first iteration reuses the stored (shifted) second-order
-    /// correction when there is one for this mode and parameters, instead of a fresh Hessian.
-    pub warm_reuse: bool,
-    /// A Gauss–Newton step `‖dw‖∞ <` this switches to the Newton fallback at once, without
-    /// the contraction test (`0`: never; the local regime, where Gauss–Newton's linear rate
-    /// only costs iterations).
-    pub tol_newton_local: f64,
-    /// Step norm below which the Newton fallback may engage.
-    pub tol_newton_switch: f64,
-    /// Reuse the Newton fallback's second-order correction (difference Hessian minus
-    /// Gauss–Newton Hessian) with the fresh Gauss–Newton part at later iterations and, shifted
-    /// with the controls, at later control steps of the same mode and parameters, recomputing
-    /// it unless the last step was clean (QP solved as built, no regularisation), below
-    /// `tol_reuse`, and (when already reused) contracted by `newton_refresh`; a reused
-    /// correction whose QP or line search fails is recomputed at the same point. Off: a
-    /// difference Hessian at every Newton iteration. Only the Hessian (the step) changes, not
-    /// the gradient or the stopping tests, so a converged point is a KKT point by the same
-    /// test.
-    pub reuse_hessian: bool,
-    /// Largest contraction `‖dw_k‖ / ‖dw_{k−1}‖` accepted from a reused second-order
-    /// correction before it is recomputed, in `(0, 1)`.
-    pub newton_refresh: f64,
-    /// A second-order correction is reused only after a step `‖dw‖∞ ≤ tol_reuse` (the local
-    /// regime, where the iterates no longer choose between stationary points).
-    pub tol_reuse: f64,
+    /// With `newton_warm_start`, the first iteration reuses the stored (shifted) correction
+    /// when there is one for this mode and parameters, instead of a fresh one.
+    pub newton_warm_reuse: bool,
+    /// Reuse the Newton fallback's correction `S` with the fresh Gauss–Newton part at later
+    /// iterations and, shifted with the controls, at later control steps of the same mode and
+    /// parameters, recomputing it unless the last step was clean (QP solved as built, no
+    /// regularisation), below `tol_newton_reuse`, and (when already reused) contracted by
+    /// `newton_reuse_ratio`; a reused correction whose QP or line search fails is recomputed
+    /// at the same point. Off: a fresh correction at every Newton iteration. Only the Hessian
+    /// (the step) changes, not the gradient or the stopping tests, so a converged point is a
+    /// KKT point by the same test.
+    pub newton_reuse: bool,
+    /// A correction is reused only after a step `‖dw‖∞ ≤ tol_newton_reuse` (the local regime,
+    /// where the iterates no longer choose between stationary points).
+    pub tol_newton_reuse: f64,
+    /// Largest contraction `‖dw_k‖ / ‖dw_{k−1}‖` accepted from a reused correction before it
+    /// is recomputed, in `(0, 1)`.
+    pub newton_reuse_ratio: f64,
     /// Wall-clock budget per OCP solve in seconds (`f64::INFINITY`: none). Needs `clock`.
     pub max_time: f64,
     /// A monotonic clock in seconds. `None` in `no_std` builds unless the embedder supplies
@@ -86,55 +86,75 @@ pub struct Settings {
     /// warm start, solve one QP, take its full step (it is within the input bounds) without a
     /// line search. The status is `Solved` only when that step already met the tolerances,
     /// `MaxIterations` otherwise; the reported cost is the one at the linearisation point.
-    /// Off by default: the converged mode iterates to `tol_step`.
     pub rti: bool,
 }
 
 impl Default for Settings {
     fn default() -> Self {
         Self {
+            // Far above what a converging solve needs: it only stops one that does not.
             max_iter: 100,
+            // Far above the active-set changes of a QP of a few tens of variables: it only
+            // stops a cycling QP.
             max_iter_qp: 500,
+            // 0.5^40 < `tol_min_step`, so the step-length test ends a search first.
             max_iter_ls: 40,
             // 1e-10 on inputs of magnitude ≤ 0.5: far enough below the 1e-5 control agreement
             // with the reference that the linear Gauss–Newton tail cannot matter.
             tol_step: 1e-10,
+            // The gradient counterpart of `tol_step`, an order looser for the rounding of a
+            // gradient that sums hundreds of terms.
             tol_stat: 1e-9,
             // 1e-6 on the step: at the rounding floor the control error is bounded by the step,
             // below the 1e-5 control agreement with the reference.
             tol_floor_step: 1e-6,
+            // Far below any physical tolerance on a constraint, above the QP's rounding.
             tol_ineq: 1e-8,
+            // Near the rounding of a QP row, so that the SQP sees exact QP solutions.
             tol_qp: 1e-12,
+            // The customary sufficient decrease: a good model's full step is accepted.
             ls_armijo: 1e-4,
+            // Halving: the customary backtracking factor.
             ls_backtrack: 0.5,
+            // A shorter step moves the controls by less than `tol_step`'s order.
             tol_min_step: 1e-10,
+            // Small enough not to shrink a converging step, positive to keep a singular
+            // Gauss–Newton Hessian definite.
             reg_min: 1e-10,
+            // Far above the Hessian's scale, where the step is a short gradient step.
             reg_max: 1e8,
-            newton_fallback: true,
+            // Large-residual problems otherwise crawl at Gauss–Newton's linear rate.
+            newton_enable: true,
+            // The Lagrangian Hessian is only trusted near a solution, and a step of 1e-2 on
+            // inputs of magnitude ≤ 0.5 is near.
             tol_newton_switch: 1e-2,
-            // Measured (PERFORMANCE.md, "The exact Hessian"): the same closed loops at 20 %
-            // (default spec) and 10 % (paper spec) fewer instructions per step.
-            exact_hessian: true,
-            newton_warm_start: false,
-            // Measured (PERFORMANCE.md, "Fewer, cheaper iterations"): 1e-3 saves 1.5 % (default
-            // spec) and 0.7 % (paper spec) instructions on the 320-step workload with the same
-            // statuses, but on the 800-step bench it moves the paper closed loop (772 → 762
-            // solved steps, final distance 2.6417 → 2.6407 m), so it stays off.
+            // Off: switching on the step size alone moves some closed-loop steps to another
+            // local minimum, for a saving of a few percent.
             tol_newton_local: 0.0,
-            warm_reuse: true,
-            reuse_hessian: true,
-            // A difference Hessian costs 2·NW linearisations; a step that contracts by 0.25
-            // still gains a digit every 1.7 iterations at one linearisation each.
-            newton_refresh: 0.25,
-            // Measured (PERFORMANCE.md, "Where the iterations go"): with 1e-4 most first
-            // Newton steps (median 1.9e-3) were followed by a fresh exact Hessian (≈ 4
-            // linearisations); 1e-3 reuses the correction there: −6.9 % (default spec) and
-            // −1.3 % (paper spec) instructions per step, same closed loops (max |Δu| 3.8e-7).
-            // 3e-3 moved the paper loop by 2.3e-5.
-            tol_reuse: 1e-3,
+            // A few linearisations' worth per correction, against one linearisation per free
+            // coordinate for the difference Hessian, and exact.
+            newton_exact: true,
+            // Off: Newton steps before Gauss–Newton has settled can steer a warm solve to
+            // another local minimum.
+            newton_warm_start: false,
+            // The shifted correction of the previous step serves once the reuse rules confirm
+            // it, at no cost.
+            newton_warm_reuse: true,
+            // A fresh correction costs at least a few linearisations, a reused one none.
+            newton_reuse: true,
+            // The first Newton steps of a solve are of this order, so the correction is reused
+            // from there on; a looser bound would let a stale correction choose between
+            // nearby stationary points.
+            tol_newton_reuse: 1e-3,
+            // A step that contracts by 0.25 still gains a digit every 1.7 iterations at one
+            // linearisation each, cheaper than a fresh correction.
+            newton_reuse_ratio: 0.25,
+            // No budget unless the embedder asks for one: solves stay deterministic.
             max_time: f64::INFINITY,
             clock: default_clock(),
+            // The shifted previous solution is near the next one.
             warm_start: true,
+            // Off: the converged mode iterates to `tol_step`.
             rti: false,
         }
     }
@@ -216,7 +236,7 @@ impl Settings {
             (self.tol_qp, "tol_qp"),
             (self.tol_min_step, "tol_min_step"),
             (self.tol_newton_switch, "tol_newton_switch"),
-            (self.tol_reuse, "tol_reuse"),
+            (self.tol_newton_reuse, "tol_newton_reuse"),
         ] {
             if !positive(v) {
                 return Err(SettingsError::BadTolerance(name));
@@ -231,8 +251,8 @@ impl Settings {
         if !(self.ls_backtrack > 0.0 && self.ls_backtrack < 1.0) {
             return Err(SettingsError::BadLineSearch("ls_backtrack"));
         }
-        if !(self.newton_refresh > 0.0 && self.newton_refresh < 1.0) {
-            return Err(SettingsError::BadTolerance("newton_refresh"));
+        if !(self.newton_reuse_ratio > 0.0 && self.newton_reuse_ratio < 1.0) {
+            return Err(SettingsError::BadTolerance("newton_reuse_ratio"));
         }
         if !(positive(self.reg_min) && positive(self.reg_max) && self.reg_min <= self.reg_max) {
             return Err(SettingsError::BadRegularisation);
@@ -305,7 +325,7 @@ impl fmt::Display for SqpStatus {
     }
 }
 
-/// The cost `J(w)` split into its terms (faithful-problem.md: no factor ½, `x_0` not costed).
+/// The cost `J(w)` split into its terms (no factor ½; the initial state `x_0` is not costed).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct CostParts {
     /// `Σ_{k=1..N} Σ_i q_i y_i(x_k)²`.

@@ -42,11 +42,11 @@ proptest! {
         let mut ctl = FishController::new();
         // Warm the controller up so there is state an Err must not disturb.
         ctl.step(&[0.0; 6]).unwrap();
-        let (w, mode) = (*ctl.controls(), ctl.mode());
+        let (w, mode) = (*ctl.inspect().controls(), ctl.mode());
         match ctl.step(&state) {
             Err(StepError::NonFiniteState) => {
                 prop_assert!(state.iter().any(|v| !v.is_finite()));
-                prop_assert_eq!(ctl.controls(), &w);
+                prop_assert_eq!(ctl.inspect().controls(), &w);
                 prop_assert_eq!(ctl.mode(), mode);
             }
             Ok(step) => {
@@ -56,6 +56,7 @@ proptest! {
                 let next = ctl.step(&[0.0; 6]).unwrap();
                 assert_in_bounds(&next.u);
             }
+            Err(e) => prop_assert!(false, "a fixed-size state cannot fail with {}", e),
         }
     }
 
@@ -105,7 +106,11 @@ fn huge_state_gives_a_status_and_a_safe_input() {
     }
     let mut w = [f64::NAN; 10];
     w[0] = 7.0;
-    ctl.set_controls(&w);
-    assert_eq!(ctl.controls()[0], 0.5, "clamped into the bounds");
-    assert_eq!(ctl.controls()[1], 0.0, "NaN becomes the safe input");
+    ctl.inspect_mut().set_controls(&w);
+    assert_eq!(ctl.inspect().controls()[0], 0.5, "clamped into the bounds");
+    assert_eq!(
+        ctl.inspect().controls()[1],
+        0.0,
+        "NaN becomes the safe input"
+    );
 }

@@ -155,7 +155,10 @@ fn every_returned_input_satisfies_the_coupling() {
                 s.status
             );
             for m in 0..5 {
-                let w = [ctl.controls()[2 * m], ctl.controls()[2 * m + 1]];
+                let w = [
+                    ctl.inspect().controls()[2 * m],
+                    ctl.inspect().controls()[2 * m + 1],
+                ];
                 assert!(
                     feasible(&w),
                     "target {target:?} step {k}: stored move {m} {w:?}"
@@ -210,7 +213,7 @@ fn returned_input_is_feasible_whatever_the_solver_does() {
                 rng.range(-0.2, 0.2)
             };
         }
-        ctl.set_controls(&w);
+        ctl.inspect_mut().set_controls(&w);
         let mut x = [
             rng.range(-1.0, 1.0),
             rng.range(-1.0, 1.0),

@@ -45,25 +45,27 @@ fn check_coordinate_optimality<const NW: usize>(
 fn linear_quadratic_problem_converges_in_one_step() {
     let mut ctl = DiController::new();
     let x0 = [0.0, 0.0];
-    let info = ctl.solve_ocp(&x0);
+    let info = ctl.inspect_mut().solve_ocp(&x0);
     // Gauss–Newton is exact here: the first QP lands on the optimum, the second confirms.
     assert_eq!(info.status, SqpStatus::Solved, "{info:?}");
     assert!(info.iterations <= 2, "{info:?}");
     // The hard velocity limit 0.3 is active somewhere along the prediction.
     let vmax = ctl
+        .inspect()
         .predicted_states()
         .iter()
         .map(|x| x[1])
         .fold(f64::MIN, f64::max);
     assert!(vmax <= 0.3 + 1e-8 && vmax > 0.29, "max velocity {vmax}");
     assert!(info.res_ineq <= 1e-8);
-    let w = *ctl.controls();
+    let w = *ctl.inspect().controls();
     // Against the exact merit with the hard constraint as a large exact penalty.
     let mut probe = DiController::new();
     check_coordinate_optimality(
         |w| {
-            let c = probe.evaluate(&x0, w);
+            let c = probe.inspect_mut().evaluate(&x0, w);
             let viol: f64 = probe
+                .inspect()
                 .predicted_states()
                 .iter()
                 .map(|x| (x[1] - 0.3).max(0.0))
@@ -82,10 +84,10 @@ fn evaluate_splits_the_cost_and_matches_the_solver() {
     let mut ctl = FishController::new();
     ctl.set_target(2.0, 1.0).unwrap();
     let x0 = [0.0, 0.0, 0.0, 0.1, 0.0, 0.0];
-    let info = ctl.solve_ocp(&x0);
+    let info = ctl.inspect_mut().solve_ocp(&x0);
     assert!(info.status.is_converged(), "{info:?}");
-    let w = *ctl.controls();
-    let c = ctl.evaluate(&x0, &w);
+    let w = *ctl.inspect().controls();
+    let c = ctl.inspect_mut().evaluate(&x0, &w);
     assert_eq!(
         c, info.cost,
         "evaluate at the solution must reproduce the solver's cost"
@@ -105,7 +107,7 @@ fn evaluate_splits_the_cost_and_matches_the_solver() {
         c.inputs
     );
     // Outputs by hand on the stored trajectory, stage-1 weights.
-    let ys = ctl.predicted_outputs();
+    let ys = ctl.inspect().predicted_outputs();
     let out: f64 = ys
         .iter()
         .map(|y| 100.0 * y[0] * y[0] + 100.0 * y[1] * y[1] + 10.0 * y[2] * y[2])
@@ -142,9 +144,9 @@ fn fish_ocp_solutions_are_coordinatewise_optimal() {
         let mut ctl = FishController::new();
         ctl.set_target(target[0], target[1]).unwrap();
         ctl.set_mode(mode).unwrap();
-        let info = ctl.solve_ocp(&x0);
+        let info = ctl.inspect_mut().solve_ocp(&x0);
         iters.push(info.iterations);
-        let w = *ctl.controls();
+        let w = *ctl.inspect().controls();
         for (i, v) in w.iter().enumerate() {
             assert!(*v >= Fish::U_LO[i % 2] && *v <= Fish::U_HI[i % 2]);
         }
@@ -157,7 +159,7 @@ fn fish_ocp_solutions_are_coordinatewise_optimal() {
         probe.set_target(target[0], target[1]).unwrap();
         probe.set_mode(mode).unwrap();
         check_coordinate_optimality(
-            |w| probe.evaluate(&x0, w).total,
+            |w| probe.inspect_mut().evaluate(&x0, w).total,
             &w,
             |i| Fish::U_LO[i % 2],
             |i| Fish::U_HI[i % 2],
@@ -173,12 +175,12 @@ fn fish_ocp_solutions_are_coordinatewise_optimal() {
         } else {
             1e-8
         };
-        let again = ctl.solve_ocp(&x0);
+        let again = ctl.inspect_mut().solve_ocp(&x0);
         assert!(
             again.status.is_converged() && again.iterations <= 5,
             "case {case}: {again:?}"
         );
-        for (a, b) in ctl.controls().iter().zip(&w) {
+        for (a, b) in ctl.inspect().controls().iter().zip(&w) {
             assert!(
                 (a - b).abs() <= tol_restart,
                 "case {case}: restart moved the solution {a} vs {b}"
@@ -211,7 +213,7 @@ fn forced_mode_uses_its_weights_and_supervisor_latches() {
     assert_eq!(step.mode, 0, "target behind: stays in stage 1");
     assert!(ctl.set_mode(2).is_err());
     ctl.set_mode_named("stage2").unwrap();
-    let info = ctl.solve_ocp(&[0.0; 6]);
+    let info = ctl.inspect_mut().solve_ocp(&[0.0; 6]);
     assert_eq!(info.mode, 1);
 }
 
@@ -272,7 +274,7 @@ fn time_budget_stops_the_solve() {
     };
     let mut ctl = FishController::new().with_settings(settings).unwrap();
     ctl.set_target(-3.0, 2.0).unwrap();
-    let info = ctl.solve_ocp(&[0.0; 6]);
+    let info = ctl.inspect_mut().solve_ocp(&[0.0; 6]);
     assert_eq!(info.status, SqpStatus::TimeBudget, "{info:?}");
     assert_eq!(info.iterations, 1);
     assert!(info.solve_time.is_some());
@@ -288,9 +290,9 @@ fn warm_start_shifts_by_one_move() {
             0.01 * i as f64
         }
     });
-    ctl.set_controls(&w);
-    ctl.shift_warm_start();
-    let s = ctl.controls();
+    ctl.inspect_mut().set_controls(&w);
+    ctl.inspect_mut().shift_warm_start();
+    let s = ctl.inspect().controls();
     assert_eq!(s[..8], w[2..]);
     assert_eq!(s[8..], w[8..]);
 }

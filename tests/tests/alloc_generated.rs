@@ -90,7 +90,7 @@ fn non_finite_measurement_is_an_error_and_changes_nothing() {
     let mut ctl = fish::Controller::new();
     ctl.set_target(4.0, -4.0).unwrap();
     ctl.step(&[0.0; 6]).unwrap();
-    let (w, mode, params) = (*ctl.controls(), ctl.mode(), *ctl.params());
+    let (w, mode, params) = (*ctl.inspect().controls(), ctl.mode(), *ctl.params());
     for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
         for i in 0..6 {
             let mut x = [0.1, -0.2, 0.3, 0.05, 0.0, 0.01];
@@ -100,7 +100,7 @@ fn non_finite_measurement_is_an_error_and_changes_nothing() {
                 Err(StepError::NonFiniteState),
                 "x[{i}] = {bad}"
             );
-            assert_eq!(*ctl.controls(), w);
+            assert_eq!(*ctl.inspect().controls(), w);
             assert_eq!(ctl.mode(), mode);
             assert_eq!(*ctl.params(), params);
         }

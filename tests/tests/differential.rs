@@ -84,8 +84,8 @@ fn compare(ocp: &SpecOcp, case: &Case) -> Outcome {
     if let Err(e) = ctl.set_mode(case.mode) {
         return Outcome::Mismatch(format!("set_mode: {e}"));
     }
-    let info = ctl.solve_ocp(&case.x0);
-    let w_gen = *ctl.controls();
+    let info = ctl.inspect_mut().solve_ocp(&case.x0);
+    let w_gen = *ctl.inspect().controls();
     let p: Vec<f64> = ctl.params().to_vec();
 
     // Reference, from the same cold start.
@@ -112,7 +112,7 @@ fn compare(ocp: &SpecOcp, case: &Case) -> Outcome {
     // evaluate the same J (the check that the two code paths define the same problem).
     let mut w_ref = [0.0; NW];
     w_ref.copy_from_slice(&sol.w);
-    let j_gen_at_ref = ctl.evaluate(&case.x0, &w_ref).total;
+    let j_gen_at_ref = ctl.inspect_mut().evaluate(&case.x0, &w_ref).total;
     if (j_gen_at_ref - sol.cost).abs() > 1e-9 * (1.0 + sol.cost.abs()) {
         return Outcome::Mismatch(format!(
             "the generated J at the reference's w is {j_gen_at_ref}, the reference's is {}",
@@ -175,9 +175,9 @@ fn paper_targets_from_rest_same_optimum_and_kkt() {
             let mut ctl = fish::Controller::new();
             ctl.set_target(target[0], target[1]).unwrap();
             ctl.set_mode(case.mode).unwrap();
-            ctl.solve_ocp(&case.x0);
+            ctl.inspect_mut().solve_ocp(&case.x0);
             let p = ctl.params().to_vec();
-            if let Err(e) = kkt_ok(spec, &case, &p, ctl.controls()) {
+            if let Err(e) = kkt_ok(spec, &case, &p, ctl.inspect().controls()) {
                 panic!("target {target:?} mode {mode}: {e}");
             }
             compared += 1;
@@ -326,7 +326,7 @@ fn closed_loop_toward_4_0_same_trajectory_until_the_symmetric_saddle() {
         mode: g2.mode(),
     };
     // The generated solver's own answer at that state, from its own warm start.
-    let w_gen = *g2.controls();
+    let w_gen = *g2.inspect().controls();
     let p = g2.params().to_vec();
     let j_gen = tsov_reference::evaluate(&ocp, &x, &p, case.mode, &w_gen).cost;
     // Saddle test: a local minimum attracts the reference back from a small mirror-breaking

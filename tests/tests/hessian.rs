@@ -313,16 +313,16 @@ macro_rules! end_to_end {
                 for step in 0..12 {
                     let s = ctl.step(&x).unwrap();
                     if step % 3 == 2 {
-                        let x0 = *ctl.initial_state();
-                        let w = *ctl.controls();
-                        let lam = ctl.qp().lam_rows;
-                        let exact = ctl.lagrangian_hessian(&x0, &w, &lam, true);
+                        let x0 = *ctl.inspect().initial_state();
+                        let w = *ctl.inspect().controls();
+                        let lam = ctl.inspect().qp().lam_rows;
+                        let exact = ctl.inspect_mut().lagrangian_hessian(&x0, &w, &lam, true);
                         let exact = exact.expect("exact Hessian available");
-                        let fd = ctl.lagrangian_hessian(&x0, &w, &lam, false).unwrap();
+                        let fd = ctl.inspect_mut().lagrangian_hessian(&x0, &w, &lam, false).unwrap();
                         // Central differences of the exact Lagrangian gradient.
                         let grad = |ctl: &mut Controller, w: &[f64; NW]| {
-                            ctl.evaluate(&x0, w);
-                            ctl.lagrangian_gradient_at(&lam)
+                            ctl.inspect_mut().evaluate(&x0, w);
+                            ctl.inspect().lagrangian_gradient_at(&lam)
                         };
                         let mut cd = [[0.0; NW]; NW];
                         for b in 0..NW {
@@ -335,7 +335,7 @@ macro_rules! end_to_end {
                                 cd[a][b] = (gp[a] - gm[a]) / (2.0 * d);
                             }
                         }
-                        ctl.evaluate(&x0, &w);
+                        ctl.inspect_mut().evaluate(&x0, &w);
                         let scale = max_abs(&exact);
                         for a in 0..NW {
                             for b in 0..NW {
