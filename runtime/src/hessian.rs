@@ -23,19 +23,16 @@
 //! interval, the interval Hessian and sensitivities `(∇²(pᵀΦ), A, B)`: `N (2 NX² + 2 NX NU +
 //! NU²)` numbers on the stack (16 000 B for the default fish spec, 12 000 B for the paper's),
 //! so the forward sweep only contracts them with `Z_k` instead of repeating each interval's
-//! reverse sweep (measured: 8.4 % fewer instructions per paper closed-loop step, 3.3 % default).
+//! reverse sweep.
 //!
 //! Cost: one reverse sweep over the horizon (each interval: a re-simulation keeping the stage
 //! points, the stage adjoints by the generated [`Model::dynamics_vjp`], then per stage one
 //! generated kernel for the tangent and the congruence `Tᵀ ∇²(μᵀ f) T`,
 //! [`Model::dynamics_tangent_congruence`], over the non-inert columns and the structural
-//! non-zeros of `T`), about 3 linearisations' worth of instructions (measured per exact
-//! Hessian on the `profile_fish sqp 8 40` workloads: 379 k instructions default spec, 919 k
-//! paper; 425 k and 1.12 M with separate congruence and tangent kernels over every column and
-//! the stage Jacobians evaluated for the adjoints), against one linearisation per free
-//! coordinate for the forward-difference Hessian it replaces. The firmware's build
-//! (`compact-solver`) keeps the separate kernels and the Jacobian-based reverse sweep, which
-//! take less flash.
+//! non-zeros of `T`), a few linearisations' worth of instructions, against one
+//! linearisation per free coordinate for the forward-difference Hessian it replaces. The
+//! firmware's build (`compact-solver`) keeps the separate tangent and congruence kernels and
+//! the Jacobian-based reverse sweep, which take less flash and more instructions.
 #![allow(clippy::indexing_slicing)]
 // Matrix code reads best with explicit row/column counters; every index is a loop counter
 // over a const-length array, a substep `j < MAX_SUBSTEPS`, or a move offset `< NW`.
@@ -71,7 +68,7 @@ struct IntervalAdjoint<const NX: usize> {
 /// The re-simulation keeps every stage point (the integrator's operations, so the points
 /// of [`Rk4::integrate`](crate::integrator::Rk4::integrate); the last substep's too), and the reverse pass takes each stage's
 /// `(∂f/∂x)ᵀ μ` from [`Model::dynamics_vjp`] at the stored point: no Jacobian evaluated
-/// twice per stage, none stored (measured: −4.6 % of the paper spec's exact Hessian).
+/// twice per stage, none stored.
 #[cfg(not(feature = "compact-solver"))]
 #[allow(clippy::too_many_arguments)]
 fn interval_adjoint<
@@ -238,9 +235,9 @@ fn interval_adjoint<
 /// derivative depends on an inert state), and such a row's tangent is zero along the inert
 /// directions, so the inert rows of `axx` get nothing and are not visited.
 ///
-/// Per stage only the rows of `H` with a non-zero are formed, `(H T)_a` once per such row.
-/// Measured alternatives that cost more: the upper triangle of `axx` only (a variable trip
-/// count that does not vectorise), dense rows with branch-free zero tests.
+/// Per stage only the rows of `H` with a non-zero are formed, `(H T)_a` once per such row:
+/// the upper triangle of `axx` only would be a variable trip count that does not vectorise,
+/// and dense rows with branch-free zero tests do more work.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn add_congruence<const NX: usize, const NU: usize>(
     ta: &[[f64; NX]; NX],
@@ -638,65 +635,105 @@ pub(crate) fn second_order_part<
             }
         }
         add_state_curvature(&g_at, &s, soc);
-        if hxu.iter().any(|r| r.iter().any(|&v| v != 0.0)) {
-            // (S_kᵀ hxu)_{c,l} over contiguous rows of S (each sum still in the order
-            // i = 0, 1, …, so the values are those of the column-wise dot products).
-            let mut shu = [[0.0; NW]; NU];
-            for i in 0..NX {
-                for l in 0..NU {
-                    let hv = hxu[i][l];
-                    for c in 0..NW {
-                        shu[l][c] += s[i][c] * hv;
-                    }
-                }
-            }
-            for c in 0..NW {
-                for l in 0..NU {
-                    let v = shu[l][c];
-                    soc[c][off + l] += v;
-                    soc[off + l][c] += v;
-                }
-            }
-        }
-        for l in 0..NU {
-            for j in 0..NU {
-                soc[off + l][off + j] += huu[l][j];
-            }
-        }
-        // S_{k+1} = A S_k + B E_m.
-        let mut sn = [[0.0; NW]; NX];
-        for i in 0..NX {
-            for (l, &av) in a[i].iter().enumerate() {
-                if av != 0.0 {
-                    for c in 0..NW {
-                        sn[i][c] += av * s[l][c];
-                    }
-                }
-            }
-            for j in 0..NU {
-                sn[i][off + j] += b[i][j];
-            }
-        }
-        s = sn;
+        add_input_curvature(hxu, huu, &s, off, soc);
+        s = propagate(a, b, &s, off);
         // The state curvature at x_{k+1}: outputs with their multipliers, constraint rows
         // with theirs.
-        g_at = [[0.0; NX]; NX];
-        if cys[k].iter().any(|&c| c != 0.0) {
-            model.outputs_hessian(&pt.xs[k], pt.p, &cys[k], &mut g_at);
-        }
-        let lk = lam_at(k);
-        if lk.iter().any(|&l| l != 0.0) {
-            let mut gh = [[0.0; NX]; NX];
-            model.constraints_hessian(&pt.xs[k], pt.p, &lk, &mut gh);
-            for i in 0..NX {
-                for l in 0..NX {
-                    g_at[i][l] -= gh[i][l];
-                }
-            }
-        }
+        g_at = state_curvature(model, &pt.xs[k], pt.p, &cys[k], &lam_at(k));
     }
     add_state_curvature(&g_at, &s, soc);
     soc.iter().all(|r| r.iter().all(|v| v.is_finite()))
+}
+
+/// `soc += (S_kᵀ hxu E_m + transpose) + E_mᵀ huu E_m`: the input part of interval `k`'s
+/// `Z_kᵀ H Z_k` with `Z_k = [S_k; E_m]`, move `m` at column `off`.
+fn add_input_curvature<const NX: usize, const NU: usize, const NW: usize>(
+    hxu: &[[f64; NU]; NX],
+    huu: &[[f64; NU]; NU],
+    s: &[[f64; NW]; NX],
+    off: usize,
+    soc: &mut [[f64; NW]; NW],
+) {
+    if hxu.iter().any(|r| r.iter().any(|&v| v != 0.0)) {
+        // (S_kᵀ hxu)_{c,l} over contiguous rows of S (each sum still in the order
+        // i = 0, 1, …, so the values are those of the column-wise dot products).
+        let mut shu = [[0.0; NW]; NU];
+        for i in 0..NX {
+            for l in 0..NU {
+                let hv = hxu[i][l];
+                for c in 0..NW {
+                    shu[l][c] += s[i][c] * hv;
+                }
+            }
+        }
+        for c in 0..NW {
+            for l in 0..NU {
+                let v = shu[l][c];
+                soc[c][off + l] += v;
+                soc[off + l][c] += v;
+            }
+        }
+    }
+    for l in 0..NU {
+        for j in 0..NU {
+            soc[off + l][off + j] += huu[l][j];
+        }
+    }
+}
+
+/// `S_{k+1} = A S_k + B E_m`, move `m` at column `off`.
+fn propagate<const NX: usize, const NU: usize, const NW: usize>(
+    a: &[[f64; NX]; NX],
+    b: &[[f64; NU]; NX],
+    s: &[[f64; NW]; NX],
+    off: usize,
+) -> [[f64; NW]; NX] {
+    let mut sn = [[0.0; NW]; NX];
+    for i in 0..NX {
+        for (l, &av) in a[i].iter().enumerate() {
+            if av != 0.0 {
+                for c in 0..NW {
+                    sn[i][c] += av * s[l][c];
+                }
+            }
+        }
+        for j in 0..NU {
+            sn[i][off + j] += b[i][j];
+        }
+    }
+    sn
+}
+
+/// The state curvature `G = Σ_i cy_i ∇²y_i − Σ_i λ_i ∇²h_i` at `x`, from the output
+/// multipliers `cy` and the constraint rows' multipliers `lam`.
+fn state_curvature<
+    const NX: usize,
+    const NU: usize,
+    const NP: usize,
+    const NY: usize,
+    const NH: usize,
+    M: Model<NX, NU, NP, NY, NH>,
+>(
+    model: &M,
+    x: &[f64; NX],
+    p: &[f64; NP],
+    cy: &[f64; NY],
+    lam: &[f64; NH],
+) -> [[f64; NX]; NX] {
+    let mut g = [[0.0; NX]; NX];
+    if cy.iter().any(|&c| c != 0.0) {
+        model.outputs_hessian(x, p, cy, &mut g);
+    }
+    if lam.iter().any(|&l| l != 0.0) {
+        let mut gh = [[0.0; NX]; NX];
+        model.constraints_hessian(x, p, lam, &mut gh);
+        for i in 0..NX {
+            for l in 0..NX {
+                g[i][l] -= gh[i][l];
+            }
+        }
+    }
+    g
 }
 
 /// `soc += Sᵀ G S` for a symmetric state curvature `G` (sparse rows skipped).
@@ -743,8 +780,8 @@ fn add_state_curvature<const NX: usize, const NW: usize>(
 }
 
 /// `soc += Sᵀ G S` as one rank-one update per live row of `G`: the same additions in the same
-/// order as the row-by-row version above, in less code (feature `compact-solver`: 72 B of a
-/// Cortex-M4F's `.text`) and more loads and stores of `soc`.
+/// order as the row-by-row version above, in less code (feature `compact-solver`) and more
+/// loads and stores of `soc`.
 #[cfg(feature = "compact-solver")]
 fn add_state_curvature<const NX: usize, const NW: usize>(
     g: &[[f64; NX]; NX],

@@ -19,6 +19,12 @@
 //!
 //! Outcomes are statuses ([`SqpStatus`]), never panics; `Result` is for misuse (a
 //! non-finite state, bad settings or parameters).
+//!
+//! An embedder needs [`Controller`]'s own methods only. The analysis and test surface (the
+//! stored prediction, one OCP solve without the supervisor, cost and derivative oracles) is
+//! behind [`Controller::inspect`] and [`Controller::inspect_mut`]; [`DynController`] is the
+//! object-safe front over controllers of any dimensions, for code that picks a spec at run
+//! time.
 #![cfg_attr(not(any(test, feature = "std")), no_std)]
 #![forbid(unsafe_code)]
 #![cfg_attr(

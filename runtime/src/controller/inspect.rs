@@ -234,11 +234,10 @@ where
 
     /// The Lagrangian Hessian `∇²_w L` of controls `w` from `x0` in the current mode, for path-
     /// row multipliers `lam` (as the QP reports them, [`Inspect::qp`]`().lam_rows`): exact (the
-    /// second-order adjoint, `exact = true`; `None` when the model has more than
-    /// [`MAX_SUBSTEPS`](crate::hessian::MAX_SUBSTEPS) substeps or the result is not finite) or
-    /// from forward differences of the exact gradient (every coordinate free). It is what the
-    /// Newton iterations use; the stored prediction and solution become `w`, as
-    /// [`InspectMut::evaluate`].
+    /// second-order adjoint, `exact = true`; `None` when the model has more than 16 substeps
+    /// per interval or the result is not finite) or from forward differences of the exact
+    /// gradient (every coordinate free). It is what the Newton iterations use; the stored
+    /// prediction and solution become `w`, as [`InspectMut::evaluate`].
     pub fn lagrangian_hessian(
         &mut self,
         x0: &[f64; NX],
