@@ -4,8 +4,8 @@
 //! `Box<dyn DynController>` (or a `&mut dyn DynController`) instead of naming the controller's
 //! twelve const generics.
 
+use super::error::{ConfigError, LengthError, ParamError, StepError};
 use super::{Controller, Step};
-use crate::controller::error::{ConfigError, LengthError, ParamError, StepError};
 use crate::model::Model;
 use crate::settings::{Settings, SettingsError, SolveInfo, SqpStatus};
 
