@@ -226,7 +226,7 @@ fn callgrind_workload(config: Config, mode: LoopMode, steps: usize) -> Result<()
 }
 
 /// Whether this binary was compiled for x86-64 SIMD beyond the portable baseline (SSE2): the
-/// counts and times depend on it (`-C target-cpu=x86-64-v3` measured −22 % instructions).
+/// counts and times depend on it (wider SIMD runs the same solve in fewer instructions).
 fn build_features() -> serde_json::Value {
     json!({
         "arch": std::env::consts::ARCH,

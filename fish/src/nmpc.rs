@@ -2,10 +2,10 @@
 //! (`tsov_generated::robotic_fish`) and, for differential closed loops, the reference solver
 //! driven by the spec interpreter.
 //!
-//! A *configuration* names a problem formulation: `paper` is the paper-faithful problem of
-//! `shared/paper/faithful-problem.md` (the spec `fish/specs/robotic_fish.nmpc`, unchanged
-//! for comparison); `default` is what a user gets without asking: the TSOV controller of
-//! `fish/specs/robotic_fish_default.nmpc` (issue 5, docs/faithful-limits.md), with the
+//! A *configuration* names a problem formulation: `paper` is the paper-faithful problem (the
+//! spec `fish/specs/robotic_fish.nmpc`, unchanged for comparison); `default` is what a user
+//! gets without asking: the TSOV controller of `fish/specs/robotic_fish_default.nmpc`
+//! (docs/faithful-limits.md), with the
 //! paper's baselines (`hov`, `vov`, `pe`, `pcpe`) unchanged from the paper spec, since the
 //! default spec redefines only TSOV.
 
@@ -151,7 +151,7 @@ pub const ALL_CONTROLLERS: [&str; 6] = ["tsov", "hov", "vov", "pe", "pcpe", "hov
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Config {
-    /// The paper-faithful problem (faithful-problem.md), kept unchanged for comparison.
+    /// The paper-faithful problem, kept unchanged for comparison.
     Paper,
     /// The configuration a user gets without asking.
     #[default]

@@ -4,7 +4,7 @@
 //! checked by a third code path (`tsov_tests::kkt`: central differences on the interpreter's
 //! values only).
 //!
-//! Tolerances (issue 3): controls within 1e-5, cost within 1e-7 relative, same status. Both
+//! Tolerances: controls within 1e-5, cost within 1e-7 relative, same status. Both
 //! solvers converge to `‖Δw‖∞ ≤ 1e-10`, so agreement at the optimum is limited by the
 //! conditioning of the reduced Hessian, not by the tolerances. The problem has several local
 //! optima (the α_v branch cut near u = −ε, twist-braking); where the two solvers end in

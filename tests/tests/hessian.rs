@@ -15,12 +15,10 @@
 //! The end-to-end check compares the exact reduced Hessian, at warm-started closed-loop points
 //! with the QP's multipliers, with central differences of the exact Lagrangian gradient
 //! (`δ = 1e-6 (1 + |w|)`) to `1e-6` of the Hessian's largest entry, and with the forward-
-//! difference Hessian the Newton iterations used before to `1e-3`. Measured worst cases over
-//! the 12 points of each spec: against central differences 2.2e-8 (default) and 7.7e-8
-//! (paper) at `δ = 1e-6`, shrinking as `δ²` (2.2e-6 and 9.4e-6 at `δ = 1e-5`, 2.0e-7 and
-//! 2.9e-6 at `3e-6`), so what remains is the differences' truncation error; against the
-//! forward differences (`δ = 5e-7 (1 + |w|)`, an O(δ) error) 4.9e-5 and 1.5e-4, largest near
-//! the target where the third derivatives grow as `1/d³`.
+//! difference Hessian of the Newton iterations (`Settings::newton_exact` off) to `1e-3`. The
+//! deviation from central differences shrinks as `δ²`, so what remains is the differences'
+//! truncation error; the forward differences (`δ = 5e-7 (1 + |w|)`) carry an O(δ) error,
+//! largest near the target where the third derivatives grow as `1/d³`.
 
 // Index loops over (row, column) read as the matrix formulas they check.
 #![allow(clippy::needless_range_loop)]
