@@ -19,6 +19,12 @@
 //!
 //! Outcomes are statuses ([`SqpStatus`]), never panics; `Result` is for misuse (a
 //! non-finite state, bad settings or parameters).
+//!
+//! An embedder needs [`Controller`]'s own methods only. The analysis and test surface (the
+//! stored prediction, one OCP solve without the supervisor, cost and derivative oracles) is
+//! behind [`Controller::inspect`] and [`Controller::inspect_mut`]; [`DynController`] is the
+//! object-safe front over controllers of any dimensions, for code that picks a spec at run
+//! time.
 #![cfg_attr(not(any(test, feature = "std")), no_std)]
 #![forbid(unsafe_code)]
 #![cfg_attr(
@@ -43,7 +49,10 @@ pub mod model;
 pub mod qp;
 pub mod settings;
 
-pub use controller::{ConfigError, Controller, ParamError, Step, StepError};
+pub use controller::{
+    ConfigError, Controller, DynController, Inspect, InspectMut, LengthError, ParamError, Step,
+    StepError, StepInfo,
+};
 pub use model::{
     ConstraintInfo, ControllerInfo, InputConstraintInfo, Integrator, Model, SoftPenalty,
 };
