@@ -9,7 +9,7 @@
 
 mod common;
 
-use common::{GenSolve, Generated, Rng, run_cases, seed};
+use common::{GenSolve, Generated, Rng, cases, run_cases, seed};
 use tsov_example_unicycle::unicycle::{self, NW, NX};
 use tsov_reference::spec_ocp::SpecOcp;
 
@@ -52,7 +52,7 @@ fn generated_matches_reference_at_200_seeded_states() {
     let seed = seed(16_001);
     let mut rng = Rng::new(seed);
     // Starts within 1.5 m of a target pose of any heading, at any heading.
-    let cases: Vec<(Vec<f64>, Vec<f64>)> = (0..200)
+    let states: Vec<(Vec<f64>, Vec<f64>)> = (0..cases(200))
         .map(|_| {
             let pi = std::f64::consts::PI;
             let target = [rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-pi, pi)];
@@ -64,5 +64,5 @@ fn generated_matches_reference_at_200_seeded_states() {
             (x0, tsov_example_unicycle::params_for(&target).to_vec())
         })
         .collect();
-    run_cases(seed, &cases, || (Gen(unicycle::Controller::new()), ocp()), &[0.0; NW]);
+    run_cases(seed, 0, &states, || (Gen(unicycle::Controller::new()), ocp()), &[0.0; NW]);
 }

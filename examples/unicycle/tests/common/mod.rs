@@ -48,6 +48,15 @@ pub fn seed(default: u64) -> u64 {
         .unwrap_or(default)
 }
 
+/// The number of cases of a randomised test: `TSOV_CASES` if set (to reproduce a failure
+/// quickly), else `default`.
+pub fn cases(default: usize) -> usize {
+    std::env::var("TSOV_CASES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(default)
+}
+
 /// What a generated solve returned.
 pub struct GenSolve {
     /// Converged (a `Solved`-class status).
@@ -86,12 +95,19 @@ fn max_diff(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
 }
 
-/// Compares the two solvers on the OCP from `x0` with params `p` (mode 0), both started at
-/// `w0`.
-pub fn compare(solver: &mut dyn Generated, ocp: &SpecOcp, x0: &[f64], p: &[f64], w0: &[f64]) -> Outcome {
+/// Compares the two solvers on the OCP from `x0` with params `p` in the reference's `mode`
+/// (the generated solver's mode is its own), both started at `w0`.
+pub fn compare(
+    solver: &mut dyn Generated,
+    ocp: &SpecOcp,
+    mode: usize,
+    x0: &[f64],
+    p: &[f64],
+    w0: &[f64],
+) -> Outcome {
     let settings = ReferenceSettings::default();
     let g = solver.solve(x0, p, w0);
-    let r = tsov_reference::solve(ocp, x0, p, 0, w0, &settings);
+    let r = tsov_reference::solve(ocp, x0, p, mode, w0, &settings);
     let r_ok = r.status == ReferenceStatus::Solved;
     // Same problem: the generated J of the reference's controls is the reference's J.
     let j = solver.cost(x0, p, &r.w);
@@ -115,7 +131,7 @@ pub fn compare(solver: &mut dyn Generated, ocp: &SpecOcp, x0: &[f64], p: &[f64],
         };
     }
     // Different points: each must be where the other solver stops too.
-    let r_from_g = tsov_reference::solve(ocp, x0, p, 0, &g.w, &settings);
+    let r_from_g = tsov_reference::solve(ocp, x0, p, mode, &g.w, &settings);
     let g_from_r = solver.solve(x0, p, &r.w);
     let moved_r = max_diff(&r_from_g.w, &g.w);
     let moved_g = max_diff(&g_from_r.w, &r.w);
@@ -138,9 +154,11 @@ pub fn compare(solver: &mut dyn Generated, ocp: &SpecOcp, x0: &[f64], p: &[f64],
     }
 }
 
-/// Runs `compare` on every case, on two threads, and fails with every mismatch and the seed.
+/// Runs `compare` on every case (`(x0, p)`) in `mode`, on two threads, and fails with every
+/// mismatch and the seed.
 pub fn run_cases<G: Generated>(
     seed: u64,
+    mode: usize,
     cases: &[(Vec<f64>, Vec<f64>)],
     make: impl Fn() -> (G, SpecOcp) + Sync,
     w0: &[f64],
@@ -155,7 +173,7 @@ pub fn run_cases<G: Generated>(
                     let (mut solver, ocp) = make();
                     chunk
                         .iter()
-                        .map(|(x0, p)| compare(&mut solver, &ocp, x0, p, w0))
+                        .map(|(x0, p)| compare(&mut solver, &ocp, mode, x0, p, w0))
                         .collect::<Vec<_>>()
                 })
             })
