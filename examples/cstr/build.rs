@@ -1,0 +1,3 @@
+fn main() {
+    tsov_build::compile("model/cstr.nmpc");
+}
