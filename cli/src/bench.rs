@@ -71,6 +71,10 @@ static GLOBAL: CountingAllocator = CountingAllocator;
 /// Arguments of `tsov bench`.
 #[derive(Args, Debug)]
 pub struct BenchArgs {
+    /// Refused: this command is specific to the robotic fish study (a clear message instead
+    /// of clap's "unexpected argument").
+    #[arg(long, hide = true, value_name = "FILE")]
+    pub spec: Option<std::path::PathBuf>,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
@@ -431,6 +435,7 @@ fn panoc_replay(
 
 /// `tsov bench`.
 pub fn bench_cmd(a: &BenchArgs) -> Result<(), CliError> {
+    crate::commands::fish_only("bench", a.spec.is_some())?;
     let config: Config = a.config.into();
     if let Some(mode) = a.callgrind_workload {
         return callgrind_workload(config, mode, a.steps);

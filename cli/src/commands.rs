@@ -10,7 +10,6 @@ use serde_json::{Value, json};
 use tsov_fish::experiments::{PlantKind, SweepConfig};
 use tsov_fish::nmpc::{self, ALL_CONTROLLERS, Config, workspace_root};
 use tsov_fish::{WaterCurrent, run_closed_loop};
-use tsov_reference::ReferenceSettings;
 use tsov_reference::spec_ocp::SpecOcp;
 use tsov_runtime::{Controller, Model};
 
@@ -140,28 +139,39 @@ impl From<PlantArg> for PlantKind {
 /// Arguments shared by `solve` and `eval`.
 #[derive(Args, Debug)]
 pub struct ProblemArgs {
-    /// Measured state `X,Y,psi,u,v,omega`.
+    /// Measured state, one number per state of the spec in declaration order (the fish:
+    /// `X,Y,psi,u,v,omega`).
     #[arg(long, allow_hyphen_values = true)]
     pub state: String,
-    /// Target `XT,YT`.
+    /// Target: one number per target parameter the spec declares (`tsov check SPEC` lists
+    /// them; the fish: `XT,YT`). Required for the fish; with `--spec`, default: the
+    /// parameters' defaults.
     #[arg(long, allow_hyphen_values = true)]
-    pub target: String,
-    /// Spec (generated module) name.
-    #[arg(long, default_value = "robotic_fish")]
-    pub spec: String,
-    /// Problem configuration.
-    #[arg(long, value_enum, default_value = "default")]
-    pub config: ConfigArg,
-    /// Controller of the spec whose supervisor picks the mode when `--mode` is absent.
-    #[arg(long, default_value = "tsov")]
-    pub controller: String,
+    pub target: Option<String>,
+    /// Path of a spec file (`.nmpc`) to solve instead of the fish: any model, through the
+    /// reference solver (the spec interpreter with dual-number derivatives) unless
+    /// `--solver generated` names a spec compiled into this binary (the fish specs, matched
+    /// by model name and text).
+    #[arg(long, value_name = "FILE")]
+    pub spec: Option<PathBuf>,
+    /// Fish problem configuration (default `default`; not with `--spec`, whose file is the
+    /// configuration).
+    #[arg(long, value_enum)]
+    pub config: Option<ConfigArg>,
+    /// Controller of the spec whose supervisor picks the mode when `--mode` is absent
+    /// (default: `tsov` for the fish, the spec's first controller with `--spec`).
+    #[arg(long)]
+    pub controller: Option<String>,
     /// Force a mode (`stage1`, `stage2`, `hov`, ...); default: the supervisor's choice at the
     /// state, starting from the controller's initial mode.
     #[arg(long)]
     pub mode: Option<String>,
-    /// Solver.
-    #[arg(long, value_enum, default_value = "generated")]
-    pub solver: SolverKind,
+    /// Solver (default: `generated` for the fish, `reference` with `--spec`).
+    #[arg(long, value_enum)]
+    pub solver: Option<SolverKind>,
+    /// Override a spec parameter, `NAME=VALUE` (repeatable; applied after `--target`).
+    #[arg(long = "param", value_name = "NAME=VALUE")]
+    pub params: Vec<String>,
     /// Print JSON (the default output is JSON too; the flag is accepted for scripts).
     #[arg(long)]
     pub json: bool,
@@ -191,34 +201,51 @@ pub struct EvalArgs {
 /// Arguments of `tsov sim`.
 #[derive(Args, Debug)]
 pub struct SimArgs {
-    /// `tsov`, `hov`, `vov`, `pe`, `pcpe` or `hov-pid`.
-    #[arg(long, default_value = "tsov")]
-    pub controller: String,
-    /// Target `X,Y`.
+    /// The fish: `tsov`, `hov`, `vov`, `pe`, `pcpe` or `hov-pid`; with `--spec`: a controller
+    /// of the spec (default: `tsov` for the fish, the spec's first controller with `--spec`).
+    #[arg(long)]
+    pub controller: Option<String>,
+    /// Target: the fish's `X,Y` (required for the fish); with `--spec`, one number per target
+    /// parameter of the spec (default: their defaults).
     #[arg(long, allow_hyphen_values = true)]
-    pub target: String,
-    /// Start pose `X,Y,psi` (at rest).
-    #[arg(long, allow_hyphen_values = true, default_value = "0,0,0")]
-    pub start: String,
-    /// Problem configuration of the NMPC controllers.
-    #[arg(long, value_enum, default_value = "default")]
-    pub config: ConfigArg,
-    /// Plant.
-    #[arg(long, value_enum, default_value = "averaged")]
-    pub plant: PlantArg,
-    /// Simulated time (s).
-    #[arg(long, default_value_t = 100.0)]
-    pub duration: f64,
-    /// Measurement-noise standard deviation (m and rad; velocities get a tenth).
-    #[arg(long, default_value_t = 0.0)]
-    pub noise: f64,
-    /// Constant water current `VX,VY` (m/s).
+    pub target: Option<String>,
+    /// Path of a spec file (`.nmpc`): run a closed loop of that model instead of the fish. The
+    /// plant is the spec's own ODE integrated by classical RK4 with 10 times the spec's
+    /// substeps per control period (the input held over each period of `dt`); the controller
+    /// is the reference solver (the spec interpreter with dual-number derivatives), or with
+    /// `--solver generated` the generated controller of a spec compiled into this binary.
+    #[arg(long, value_name = "FILE")]
+    pub spec: Option<PathBuf>,
+    /// With `--spec`: the initial state, one number per state (default: all zero).
+    #[arg(long, allow_hyphen_values = true, requires = "spec")]
+    pub state: Option<String>,
+    /// With `--spec`: the solver in the loop (default `reference`).
+    #[arg(long, value_enum, requires = "spec")]
+    pub solver: Option<SolverKind>,
+    /// The fish: start pose `X,Y,psi` (at rest; default `0,0,0`).
+    #[arg(long, allow_hyphen_values = true)]
+    pub start: Option<String>,
+    /// The fish: problem configuration of the NMPC controllers (default `default`).
+    #[arg(long, value_enum)]
+    pub config: Option<ConfigArg>,
+    /// The fish: plant (default `averaged`).
+    #[arg(long, value_enum)]
+    pub plant: Option<PlantArg>,
+    /// Simulated time (s); default 100 for the fish, five prediction horizons (`5 N dt`)
+    /// with `--spec`.
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// The fish: measurement-noise standard deviation (m and rad; velocities get a tenth;
+    /// default 0).
+    #[arg(long)]
+    pub noise: Option<f64>,
+    /// The fish: constant water current `VX,VY` (m/s).
     #[arg(long, allow_hyphen_values = true)]
     pub current: Option<String>,
-    /// Seed of the measurement noise.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// Write the record, the trajectory CSV and figures here.
+    /// The fish: seed of the measurement noise (default 0).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Write the record, the trajectory CSV (and for the fish the figures) here.
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Print the run's record as JSON on stdout.
@@ -232,6 +259,10 @@ pub struct SimArgs {
 /// Arguments of `tsov paper`.
 #[derive(Args, Debug)]
 pub struct PaperArgs {
+    /// Refused: this command is specific to the robotic fish study (a clear message instead
+    /// of clap's "unexpected argument").
+    #[arg(long, hide = true, value_name = "FILE")]
+    pub spec: Option<PathBuf>,
     /// Output directory.
     #[arg(long, default_value = "out/paper")]
     pub out: PathBuf,
@@ -252,6 +283,10 @@ pub struct PaperArgs {
 /// Arguments of `tsov deploy`.
 #[derive(Args, Debug)]
 pub struct DeployArgs {
+    /// Refused: this command is specific to the robotic fish study (a clear message instead
+    /// of clap's "unexpected argument").
+    #[arg(long, hide = true, value_name = "FILE")]
+    pub spec: Option<PathBuf>,
     /// Number of sensors.
     #[arg(long, default_value_t = 6)]
     pub sensors: usize,
@@ -266,31 +301,40 @@ pub struct DeployArgs {
     pub config: ConfigArg,
 }
 
-/// The state, target and controller of a `solve`/`eval` call, checked.
-struct Problem {
-    x0: [f64; 6],
-    target: [f64; 2],
-    config: Config,
+/// The state, target and controller of a fish `solve`/`eval` call, checked.
+pub(crate) struct Problem {
+    /// The measured state.
+    pub x0: [f64; 6],
+    /// The target `(XT, YT)`.
+    pub target: [f64; 2],
+    /// The configuration whose spec defines the controller.
+    pub config: Config,
+    /// The controller whose supervisor picks the mode.
+    pub controller: String,
+    /// The forced mode, if any.
+    pub mode: Option<String>,
+    /// `NAME=VALUE` parameter overrides, applied after the target.
+    pub params: Vec<(String, f64)>,
 }
 
 fn problem(a: &ProblemArgs) -> Result<Problem, CliError> {
-    if a.spec != "robotic_fish" {
-        return Err(CliError::Usage(format!(
-            "--spec: unknown spec `{}` (generated specs: robotic_fish; the configuration \
-             picks robotic_fish_default with --config default)",
-            a.spec
-        )));
-    }
+    let target = a
+        .target
+        .as_deref()
+        .ok_or_else(|| usage("--target: required for the fish (`XT,YT`)"))?;
     Ok(Problem {
         x0: array::<6>("--state", &a.state)?,
-        target: array::<2>("--target", &a.target)?,
-        config: a.config.into(),
+        target: array::<2>("--target", target)?,
+        config: a.config.unwrap_or(ConfigArg::Default).into(),
+        controller: a.controller.clone().unwrap_or_else(|| "tsov".to_owned()),
+        mode: a.mode.clone(),
+        params: crate::sweep::parse_params(&a.params)?,
     })
 }
 
-/// Whether `a`'s controller comes from the default spec (`robotic_fish_default`).
-fn uses_default_spec(a: &ProblemArgs, p: &Problem) -> bool {
-    p.config.spec_path_for(&a.controller) == tsov_generated::robotic_fish_default::SPEC_PATH
+/// Whether `p`'s controller comes from the default spec (`robotic_fish_default`).
+fn uses_default_spec(p: &Problem) -> bool {
+    p.config.spec_path_for(&p.controller) == tsov_generated::robotic_fish_default::SPEC_PATH
 }
 
 /// `solve` (with `controls == None`) or `eval` on a generated controller of any spec with
@@ -308,7 +352,6 @@ fn generated_json<
     const NR: usize,
 >(
     mut c: Controller<M, 6, 2, NP, NY, NH, N, TC, NW, NZ, NG, NR>,
-    a: &ProblemArgs,
     p: &Problem,
     controls: Option<&[f64]>,
     init: Option<&[f64]>,
@@ -317,7 +360,11 @@ where
     M: Model<6, 2, NP, NY, NH>,
 {
     c.set_target(p.target[0], p.target[1]).map_err(usage)?;
-    match &a.mode {
+    for (name, v) in &p.params {
+        c.set_param_named(name, *v)
+            .map_err(|e| usage(format!("--param {name}: {e}")))?;
+    }
+    match &p.mode {
         Some(m) => c.set_mode_named(m).map_err(|_| {
             usage(format!(
                 "--mode: unknown mode `{m}` (modes: {})",
@@ -398,53 +445,35 @@ where
     }))
 }
 
-/// [`generated_json`] on the controller `a` names in its configuration.
-fn generated_any(
-    a: &ProblemArgs,
+/// [`generated_json`] on the controller `p` names in its configuration.
+pub(crate) fn generated_any(
     p: &Problem,
     controls: Option<&[f64]>,
     init: Option<&[f64]>,
 ) -> Result<Value, CliError> {
-    if uses_default_spec(a, p) {
-        let c = nmpc::build_default(&a.controller).map_err(usage)?;
-        generated_json(c, a, p, controls, init)
+    if p.config == Config::Beat && nmpc::DEFAULT_SPEC_CONTROLLERS.contains(&p.controller.as_str()) {
+        return Err(usage(
+            "--solver generated: `solve` and `eval` of the beat configuration (a state of 7) \
+             are available with --solver reference",
+        ));
+    }
+    if uses_default_spec(p) {
+        let c = nmpc::build_default(&p.controller).map_err(usage)?;
+        generated_json(c, p, controls, init)
     } else {
-        let c = nmpc::build_generated(&a.controller, p.config).map_err(usage)?;
-        generated_json(c, a, p, controls, init)
+        let c = nmpc::build_generated(&p.controller, p.config).map_err(usage)?;
+        generated_json(c, p, controls, init)
     }
 }
 
-/// The reference problem for `a`: the interpreter on the configuration's spec.
-struct ReferenceProblem {
-    ocp: SpecOcp,
-    params: Vec<f64>,
-    mode: usize,
-}
-
-fn reference_for(a: &ProblemArgs, p: &Problem) -> Result<ReferenceProblem, CliError> {
-    let path = workspace_root().join(p.config.spec_path_for(&a.controller));
+/// The reference problem for `p`: the interpreter on the configuration's spec.
+fn reference_for(p: &Problem) -> Result<crate::any_spec::RefProblem, CliError> {
+    let path = workspace_root().join(p.config.spec_path_for(&p.controller));
     let ocp = SpecOcp::load(&path).map_err(run_err)?;
-    let params = ocp.params_with_target(p.target[0], p.target[1]);
     let spec = ocp.spec();
-    let ctrl = spec
-        .controllers
-        .iter()
-        .position(|c| c.name == a.controller)
-        .ok_or_else(|| {
-            usage(format!(
-                "--controller: unknown controller `{}`",
-                a.controller
-            ))
-        })?;
-    let mode = match &a.mode {
-        Some(m) => ocp
-            .mode_index(m)
-            .ok_or_else(|| usage(format!("--mode: unknown mode `{m}`")))?,
-        None => ocp
-            .evaluator()
-            .next_mode(ctrl, spec.controllers[ctrl].initial, &p.x0, &params),
-    };
-    Ok(ReferenceProblem { ocp, params, mode })
+    let ctrl = crate::any_spec::controller_index(spec, Some(&p.controller))?;
+    let params = crate::any_spec::spec_params(spec, Some(&p.target), &p.params)?;
+    crate::any_spec::ref_problem(ocp, &p.x0, params, ctrl, p.mode.as_deref())
 }
 
 fn cost_parts_json(outputs: f64, inputs: f64, soft: f64, terminal: f64) -> Value {
@@ -457,57 +486,27 @@ pub fn solve_cmd(a: &SolveArgs) -> Result<(), CliError> {
         Some(text) => Some(parse_list("--init", text, text.split(',').count())?),
         None => None,
     };
+    if let Some(path) = &a.problem.spec {
+        return crate::any_spec::solve_spec(a, path, init.as_deref());
+    }
     let a = &a.problem;
     let p = problem(a)?;
-    let out = match a.solver {
-        SolverKind::Generated => generated_any(a, &p, None, init.as_deref())?,
+    let mut out = match a.solver.unwrap_or(SolverKind::Generated) {
+        SolverKind::Generated => generated_any(&p, None, init.as_deref())?,
         SolverKind::Reference => {
-            let r = reference_for(a, &p)?;
-            let nw = r.ocp.spec().inputs.len() * r.ocp.spec().horizon.tc;
-            let w0: Vec<f64> = match &init {
-                Some(w) if w.len() == nw => w.clone(),
-                Some(w) => {
-                    return Err(CliError::Usage(format!(
-                        "--init: expected {nw} comma-separated numbers, got {}",
-                        w.len()
-                    )));
-                }
-                None => (0..nw)
-                    .map(|i| {
-                        let inp = &r.ocp.spec().inputs[i % r.ocp.spec().inputs.len()];
-                        0.0f64.clamp(inp.lo, inp.hi)
-                    })
-                    .collect(),
-            };
-            let start = Instant::now();
-            let sol = tsov_reference::solve(
-                &r.ocp,
-                &p.x0,
-                &r.params,
-                r.mode,
-                &w0,
-                &ReferenceSettings::default(),
-            );
-            let solve_us = start.elapsed().as_secs_f64() * 1e6;
-            let cp = &sol.cost_parts;
-            json!({
-                "solver": "reference",
-                "config": p.config.name(),
-                "mode": r.ocp.spec().modes[r.mode].name,
-                "controls": sol.w,
-                "cost": sol.cost,
-                "cost_parts": cost_parts_json(cp.outputs.iter().sum(), cp.inputs.iter().sum(), cp.soft.iter().sum(), cp.terminal.iter().sum()),
-                "status": format!("{:?}", sol.status).to_lowercase(),
-                "iterations": sol.iterations,
-                "qp_iterations": sol.qp_iterations,
-                "solve_us": solve_us,
-                "trajectory": sol.trajectory,
-                "outputs": sol.outputs,
-                "output_names": r.ocp.spec().outputs.iter().map(|o| o.name.clone()).collect::<Vec<_>>(),
-            })
+            let r = reference_for(&p)?;
+            crate::any_spec::reference_solve_json(&r, &p.x0, init.as_deref())?
         }
     };
+    set_config(&mut out, p.config);
     print_json(&out)
+}
+
+/// Names the fish configuration in a reference solve's JSON.
+fn set_config(out: &mut Value, config: Config) {
+    if let Value::Object(map) = out {
+        map.insert("config".into(), json!(config.name()));
+    }
 }
 
 /// `tsov eval`.
@@ -515,30 +514,22 @@ pub fn eval_cmd(a: &EvalArgs) -> Result<(), CliError> {
     let a_p = &a.problem;
     let n = a.controls.split(',').count();
     let controls = parse_list("--controls", &a.controls, n)?;
+    if let Some(path) = &a_p.spec {
+        return crate::any_spec::eval_spec(a, path, &controls);
+    }
     let p = problem(a_p)?;
-    let out = match a_p.solver {
-        SolverKind::Generated => generated_any(a_p, &p, Some(&controls), None)?,
+    let mut out = match a_p.solver.unwrap_or(SolverKind::Generated) {
+        SolverKind::Generated => generated_any(&p, Some(&controls), None)?,
         SolverKind::Reference => {
-            let r = reference_for(a_p, &p)?;
-            let ev = tsov_reference::evaluate(&r.ocp, &p.x0, &r.params, r.mode, &controls);
-            let cp = &ev.parts;
-            json!({
-                "solver": "reference",
-                "config": p.config.name(),
-                "mode": r.ocp.spec().modes[r.mode].name,
-                "controls": controls,
-                "cost": ev.cost,
-                "cost_parts": cost_parts_json(cp.outputs.iter().sum(), cp.inputs.iter().sum(), cp.soft.iter().sum(), cp.terminal.iter().sum()),
-                "trajectory": ev.trajectory,
-                "outputs": ev.outputs,
-                "output_names": r.ocp.spec().outputs.iter().map(|o| o.name.clone()).collect::<Vec<_>>(),
-            })
+            let r = reference_for(&p)?;
+            crate::any_spec::reference_eval_json(&r, &p.x0, &controls)?
         }
     };
+    set_config(&mut out, p.config);
     print_json(&out)
 }
 
-fn print_json(v: &Value) -> Result<(), CliError> {
+pub(crate) fn print_json(v: &Value) -> Result<(), CliError> {
     let text = serde_json::to_string_pretty(v).map_err(run_err)?;
     print_out(&text)
 }
@@ -555,17 +546,24 @@ pub fn print_out(text: &str) -> Result<(), CliError> {
 
 /// `tsov sim`.
 pub fn sim_cmd(a: &SimArgs) -> Result<(), CliError> {
-    let name = a.controller.as_str();
+    if let Some(path) = &a.spec {
+        return crate::spec_sim::sim_spec(a, path);
+    }
+    let controller_name = a.controller.clone().unwrap_or_else(|| "tsov".to_owned());
+    let name = controller_name.as_str();
     if !ALL_CONTROLLERS.contains(&name) && !nmpc::DEFAULT_SPEC_CONTROLLERS.contains(&name) {
         return Err(CliError::Usage(format!(
-            "--controller: unknown controller `{}` (expected one of {}, or with --config \
+            "--controller: unknown controller `{name}` (expected one of {}, or with --config \
              default also tsov_pose)",
-            a.controller,
             ALL_CONTROLLERS.join(", ")
         )));
     }
-    let target = array::<2>("--target", &a.target)?;
-    let pose = array::<3>("--start", &a.start)?;
+    let target = a
+        .target
+        .as_deref()
+        .ok_or_else(|| usage("--target: required for the fish (`X,Y`)"))?;
+    let target = array::<2>("--target", target)?;
+    let pose = array::<3>("--start", a.start.as_deref().unwrap_or("0,0,0"))?;
     let current = match &a.current {
         Some(text) => {
             let c = array::<2>("--current", text)?;
@@ -573,31 +571,33 @@ pub fn sim_cmd(a: &SimArgs) -> Result<(), CliError> {
         }
         None => WaterCurrent::default(),
     };
-    if !(a.duration.is_finite() && a.duration > 0.0) {
+    let duration = a.duration.unwrap_or(100.0);
+    let noise = a.noise.unwrap_or(0.0);
+    if !(duration.is_finite() && duration > 0.0) {
         return Err(usage("--duration: must be a positive number of seconds"));
     }
-    if !(a.noise.is_finite() && a.noise >= 0.0) {
+    if !(noise.is_finite() && noise >= 0.0) {
         return Err(usage("--noise: must be a non-negative number"));
     }
     let params = crate::sweep::parse_params(&a.params)?;
-    let factory =
-        nmpc::factory_with_params(&a.controller, a.config.into(), &params).map_err(usage)?;
+    let config: Config = a.config.unwrap_or(ConfigArg::Default).into();
+    let factory = nmpc::factory_with_params(name, config, &params).map_err(usage)?;
     let mut controller = factory.build();
-    let mut plant = PlantKind::from(a.plant).make(current);
+    let mut plant = PlantKind::from(a.plant.unwrap_or(PlantArg::Averaged)).make(current);
     let start = [pose[0], pose[1], pose[2], 0.0, 0.0, 0.0];
     let record = run_closed_loop(
         controller.as_mut(),
         plant.as_mut(),
         target,
         start,
-        a.duration,
+        duration,
         1.0,
-        a.noise,
-        a.seed,
+        noise,
+        a.seed.unwrap_or(0),
     );
     if let Some(dir) = &a.out {
         tsov_fish::ensure_dir(dir).map_err(run_err)?;
-        let stem = tsov_fish::experiments::run_stem(&a.controller, target);
+        let stem = tsov_fish::experiments::run_stem(name, target);
         tsov_fish::write_json(&dir.join(format!("{stem}.json")), &record.summary)
             .map_err(run_err)?;
         record
@@ -613,8 +613,21 @@ pub fn sim_cmd(a: &SimArgs) -> Result<(), CliError> {
     Ok(())
 }
 
+/// Refuses `--spec` on a command of the fish study.
+pub(crate) fn fish_only(command: &str, spec_given: bool) -> Result<(), CliError> {
+    if spec_given {
+        return Err(usage(format!(
+            "--spec: `tsov {command}` belongs to the robotic fish study and runs only the fish \
+             specs; for a spec of your own use `tsov check SPEC` and `tsov solve|eval|sim \
+             --spec FILE`"
+        )));
+    }
+    Ok(())
+}
+
 /// `tsov paper`.
 pub fn paper_cmd(a: &PaperArgs) -> Result<(), CliError> {
+    fish_only("paper", a.spec.is_some())?;
     if !(a.duration.is_finite() && a.duration > 0.0) {
         return Err(usage("--duration: must be a positive number of seconds"));
     }
@@ -645,6 +658,7 @@ pub fn paper_cmd(a: &PaperArgs) -> Result<(), CliError> {
 
 /// `tsov deploy`.
 pub fn deploy_cmd(a: &DeployArgs) -> Result<(), CliError> {
+    fish_only("deploy", a.spec.is_some())?;
     if a.sensors == 0 || a.sensors > 12 {
         return Err(usage("--sensors: must be between 1 and 12"));
     }

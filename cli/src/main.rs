@@ -1,4 +1,4 @@
-//! The `tsov` command line: compile specs, solve one OCP, evaluate a control sequence, run
+//! The `tsov` command line: compile and check specs, solve one OCP, evaluate a control sequence, run
 //! closed loops, reproduce the paper, fly the deployment mission, run the random-target sweep
 //! and benchmark.
 //!
@@ -6,9 +6,12 @@
 //! crates, and prints JSON or a table. Bad arguments give a message and exit code 2; a failed
 //! run gives a message and exit code 1; nothing here panics on user input.
 
+mod any_spec;
 mod bench;
+mod check;
 mod commands;
 mod generate;
+mod spec_sim;
 mod sweep;
 
 use std::process::ExitCode;
@@ -27,11 +30,17 @@ struct Cli {
 enum Command {
     /// Compile a spec: print or write the generated Rust, its operation counts, or a crate.
     Gen(generate::GenArgs),
-    /// Solve one OCP from a state and print the solution as JSON.
+    /// Validate a spec and print its dimensions and items (states, inputs, params, outputs,
+    /// constraints, modes, controllers, target).
+    Check(check::CheckArgs),
+    /// Solve one OCP from a state and print the solution as JSON (the fish, or any spec with
+    /// `--spec FILE`).
     Solve(commands::SolveArgs),
-    /// Evaluate a given control sequence (no optimisation) and print trajectory and cost.
+    /// Evaluate a given control sequence (no optimisation) and print trajectory and cost (the
+    /// fish, or any spec with `--spec FILE`).
     Eval(commands::EvalArgs),
-    /// One closed-loop run of a controller toward a target.
+    /// One closed-loop run of a controller toward a target (the fish, or any spec with
+    /// `--spec FILE` on its own dynamics).
     Sim(commands::SimArgs),
     /// Reproduce the paper's Sect. 4.1–4.2: six controllers, eight targets, figures, report.
     Paper(commands::PaperArgs),
@@ -47,6 +56,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Gen(a) => generate::gen_cmd(&a),
+        Command::Check(a) => check::check_cmd(&a),
         Command::Solve(a) => commands::solve_cmd(&a),
         Command::Eval(a) => commands::eval_cmd(&a),
         Command::Sim(a) => commands::sim_cmd(&a),

@@ -13,6 +13,10 @@ use crate::commands::{CliError, ConfigArg, PlantArg, print_out};
 /// Arguments of `tsov sweep`.
 #[derive(Args, Debug)]
 pub struct SweepArgs {
+    /// Refused: this command is specific to the robotic fish study (a clear message instead
+    /// of clap's "unexpected argument").
+    #[arg(long, hide = true, value_name = "FILE")]
+    pub spec: Option<std::path::PathBuf>,
     /// Number of random cases.
     #[arg(long, default_value_t = 500)]
     pub cases: usize,
@@ -68,6 +72,7 @@ pub fn parse_params(items: &[String]) -> Result<Vec<(String, f64)>, CliError> {
 
 /// `tsov sweep`.
 pub fn sweep_cmd(a: &SweepArgs) -> Result<(), CliError> {
+    crate::commands::fish_only("sweep", a.spec.is_some())?;
     if a.cases == 0 {
         return Err(CliError::Usage("--cases: must be at least 1".into()));
     }

@@ -46,6 +46,7 @@
 mod qp;
 mod solver;
 pub mod spec_ocp;
+pub mod spec_ocp_loop;
 #[cfg(test)]
 mod tests;
 
