@@ -233,7 +233,7 @@ pub struct SimArgs {
     pub plant: Option<PlantArg>,
     /// Simulated time (s); default 100 for the fish, five prediction horizons (`5 N dt`)
     /// with `--spec`.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub duration: Option<f64>,
     /// The fish: measurement-noise standard deviation (m and rad; velocities get a tenth;
     /// default 0).

@@ -197,7 +197,7 @@ pub fn sim_spec(a: &SimArgs, path: &Path) -> Result<(), CliError> {
         let text = serde_json::to_string_pretty(&summary).map_err(run_err)?;
         print_out(&text)
     } else {
-        print_out(summary_text(&summary).trim_end())
+        print_out(summary_text(&spec, &summary).trim_end())
     }
 }
 
@@ -276,7 +276,7 @@ fn summary(
     })
 }
 
-fn summary_text(s: &Value) -> String {
+fn summary_text(spec: &ModelSpec, s: &Value) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
@@ -293,18 +293,29 @@ fn summary_text(s: &Value) -> String {
         "plant: the spec's ODE, RK4 with {} substeps per period",
         s["plant"]["substeps_per_period"]
     );
-    let fmt_map = |v: &Value| -> String {
-        v.as_object()
-            .map(|m| {
-                m.iter()
-                    .map(|(k, v)| format!("{k} = {:.6}", v.as_f64().unwrap_or(f64::NAN)))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            })
-            .unwrap_or_default()
+    // In declaration order (the JSON object's keys are sorted).
+    let fmt_map = |v: &Value, names: &mut dyn Iterator<Item = &str>| -> String {
+        names
+            .map(|k| format!("{k} = {:.6}", v[k].as_f64().unwrap_or(f64::NAN)))
+            .collect::<Vec<_>>()
+            .join(", ")
     };
-    let _ = writeln!(out, "final state: {}", fmt_map(&s["final_state"]));
-    let _ = writeln!(out, "final outputs: {}", fmt_map(&s["final_outputs"]));
+    let _ = writeln!(
+        out,
+        "final state: {}",
+        fmt_map(
+            &s["final_state"],
+            &mut spec.states.iter().map(|x| x.name.as_str())
+        )
+    );
+    let _ = writeln!(
+        out,
+        "final outputs: {}",
+        fmt_map(
+            &s["final_outputs"],
+            &mut spec.outputs.iter().map(|x| x.name.as_str())
+        )
+    );
     let _ = writeln!(
         out,
         "final mode: {}",
