@@ -390,7 +390,7 @@ fn bad_arguments_get_clear_errors() {
     );
 }
 
-/// Every `check`, `solve` and `eval` command line of the README runs as written.
+/// Every `check`, `solve`, `eval` and `sim --spec` command line of the README runs as written.
 #[test]
 fn readme_command_lines_run_as_written() {
     let readme = std::fs::read_to_string("../README.md").expect("README.md");
@@ -401,7 +401,12 @@ fn readme_command_lines_run_as_written() {
         };
         let cmd = rest.split('#').next().unwrap_or("").trim();
         let args: Vec<&str> = cmd.split_whitespace().collect();
-        if !matches!(args.first(), Some(&("check" | "solve" | "eval"))) {
+        let quick = match args.first() {
+            Some(&("check" | "solve" | "eval")) => true,
+            Some(&"sim") => args.contains(&"--spec"),
+            _ => false,
+        };
+        if !quick {
             continue;
         }
         // The README runs from the repository root; the tests run in `cli/`.
