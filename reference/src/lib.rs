@@ -1,18 +1,25 @@
-//! The reference solver: plain, slow, dynamic-dimension, obviously right.
+//! The reference solver: plain, slow, dynamic-dimension, obviously right, and the oracle
+//! pieces around it.
 //!
-//! It solves the condensed, move-blocked optimal control problem of
-//! `shared/paper/faithful-problem.md` for any model behind the small [`ReferenceOcp`] trait
-//! (slices in, `Vec`/`DMatrix` out). It knows no spec and shares no code with the generated
-//! solver in the rest of this crate: its own RK4 with forward sensitivities by the chain rule on
-//! the supplied Jacobians, its own condensing, an SQP whose QP subproblems (with explicit
-//! slacks for the soft constraints) are solved by `clarabel` and polished on their active set,
-//! and a backtracking line search on the exact cost. The QP Hessian is Gauss–Newton first and
-//! then the exact Lagrangian Hessian (central differences of the exact condensed gradient,
-//! safeguarded to be positive definite), because Gauss–Newton alone converges too slowly on
-//! the fish to serve as an oracle (see [`ReferenceSettings::newton_switch`]).
+//! It solves the condensed, move-blocked optimal control problem below for any model behind
+//! the small [`ReferenceOcp`] trait (slices in, `Vec`/`DMatrix` out). It knows no spec and
+//! shares no code with the generated solver: its own RK4 with forward sensitivities by the
+//! chain rule on the supplied Jacobians, its own condensing, an SQP whose QP subproblems (with
+//! explicit slacks for the soft constraints) are solved by `clarabel` and polished on their
+//! active set, and a backtracking line search on the exact cost. The QP Hessian is
+//! Gauss–Newton first and then the exact Lagrangian Hessian (central differences of the exact
+//! condensed gradient, safeguarded to be positive definite), because Gauss–Newton alone
+//! converges too slowly on the fish to serve as an oracle (see
+//! [`ReferenceSettings::tol_newton_switch`]).
+//!
+//! The oracle around the solver:
+//! - [`spec_ocp`]: any spec as a [`ReferenceOcp`], through the interpreter;
+//! - [`dual`]: the forward-mode dual numbers that differentiate the interpreter;
+//! - [`fd`]: finite differences, the derivative check with a step;
+//! - [`kkt`]: a first-order KKT checker that uses neither solver.
 //!
 //! # Tolerances
-//! - stop when `‖Δw‖∞ ≤ 1e-10` ([`ReferenceSettings::step_tol`]); with the quadratic (Newton)
+//! - stop when `‖Δw‖∞ ≤ 1e-10` ([`ReferenceSettings::tol_step`]); with the quadratic (Newton)
 //!   final phase the distance to the optimum is then of the same order;
 //! - QP: clarabel gap/feasibility `1e-12`, then active-set polishing (exact up to rounding);
 //! - line search: Armijo `1e-4` with a 10-ulp rounding allowance on the merit.
@@ -43,6 +50,9 @@
     clippy::panic
 )]
 
+pub mod dual;
+pub mod fd;
+pub mod kkt;
 mod qp;
 mod solver;
 pub mod spec_ocp;
@@ -141,62 +151,65 @@ pub trait ReferenceOcp {
     fn weights(&self, mode: usize, p: &[f64]) -> Weights;
 }
 
-/// Settings of [`solve`]. The defaults are tight: the reference is an oracle, not a controller.
+/// Settings of [`solve`], named as the runtime's `Settings` (`max_*` limits, `tol_*`
+/// tolerances, `ls_*` line search, `reg_*` regularisation). The defaults are tight: the
+/// reference is an oracle, not a controller.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ReferenceSettings {
     /// SQP iteration limit. Default 200 (converged fish solves take ≤ 25; a solve that has
     /// not converged by then sits at a non-smooth point of the cost, see the crate note).
-    pub max_iterations: usize,
-    /// Converged when a step has `‖Δw‖∞ ≤ step_tol`, or `‖Δw‖∞ ≤ 1e4 · step_tol` with a
+    pub max_iter: usize,
+    /// Converged when a step has `‖Δw‖∞ ≤ tol_step`, or `‖Δw‖∞ ≤ 1e4 · tol_step` with a
     /// predicted decrease below 10 ulp of the cost (the rounding floor of an ill-conditioned
     /// problem). Default `1e-10`: the differential tests compare controls to `1e-5`; in the
     /// final Newton phase the last step bounds the distance to the optimum (in the linear
     /// Gauss–Newton phase only up to a factor `1/(1 − rate)`, which is why it is not the end).
-    pub step_tol: f64,
+    pub tol_step: f64,
     /// Switch from Gauss–Newton to the (safeguarded) exact Lagrangian Hessian once an accepted
-    /// step has `‖Δw‖∞ ≤ newton_switch`, or after `newton_after` iterations, and stay there
-    /// (Gauss–Newton remains the per-iteration fallback if the exact QP fails). Default `1e-3`.
-    /// Gauss–Newton alone converges only linearly, and on the fish (stage 2, heading straight
-    /// at the target) its rate is ~0.99: 1000 iterations leave steps of ~1e-7. Near the
-    /// solution the exact Hessian makes the convergence quadratic up to the `~1e-6` relative
-    /// error of its finite-difference approximation.
-    pub newton_switch: f64,
-    /// See `newton_switch`; default 10 (`usize::MAX` with a negative `newton_switch`: pure
-    /// Gauss–Newton).
-    pub newton_after: usize,
+    /// step has `‖Δw‖∞ ≤ tol_newton_switch`, or after `max_iter_gauss_newton` iterations, and
+    /// stay there (Gauss–Newton remains the per-iteration fallback if the exact QP fails).
+    /// Default `1e-3`. Gauss–Newton alone converges only linearly, and on the fish (stage 2,
+    /// heading straight at the target) its rate is about 0.99; near the solution the exact
+    /// Hessian makes the convergence quadratic up to the `~1e-6` relative error of its
+    /// finite-difference approximation.
+    pub tol_newton_switch: f64,
+    /// See `tol_newton_switch`; default 10 (`usize::MAX` with a negative `tol_newton_switch`:
+    /// pure Gauss–Newton).
+    pub max_iter_gauss_newton: usize,
     /// Central-difference step on `w` for the exact Hessian (differences of the exact,
     /// sensitivity-based gradient). Default `1e-6`: rounding `~1e-13 / 1e-6` and truncation
     /// `~h²` both stay below `1e-6` relative.
     pub hessian_fd_step: f64,
-    /// Levenberg term `μ I` added to the Gauss–Newton Hessian of the QP (does not move the
-    /// fixed point: at `Δw = 0` it vanishes). Multiplied by 100 on a QP failure, up to 3 times.
-    pub levenberg: f64,
+    /// Initial Levenberg term `μ I` added to the Gauss–Newton Hessian of the QP (does not move
+    /// the fixed point: at `Δw = 0` it vanishes). Multiplied by 100 on a QP failure, up to 3
+    /// times.
+    pub reg_min: f64,
     /// Armijo constant of the backtracking line search.
-    pub armijo: f64,
+    pub ls_armijo: f64,
     /// Backtracking factor of the line search.
-    pub backtrack: f64,
+    pub ls_backtrack: f64,
     /// Smallest step length tried before the line search gives up.
-    pub min_step_length: f64,
+    pub tol_min_step: f64,
     /// Clarabel's gap and feasibility tolerances for the QP subproblems.
-    pub qp_tol: f64,
+    pub tol_qp: f64,
     /// Clarabel's iteration limit.
-    pub qp_max_iterations: u32,
+    pub max_iter_qp: u32,
 }
 
 impl Default for ReferenceSettings {
     fn default() -> Self {
         Self {
-            max_iterations: 200,
-            step_tol: 1e-10,
-            newton_switch: 1e-3,
-            newton_after: 10,
+            max_iter: 200,
+            tol_step: 1e-10,
+            tol_newton_switch: 1e-3,
+            max_iter_gauss_newton: 10,
             hessian_fd_step: 1e-6,
-            levenberg: 1e-12,
-            armijo: 1e-4,
-            backtrack: 0.5,
-            min_step_length: 1e-12,
-            qp_tol: 1e-12,
-            qp_max_iterations: 400,
+            reg_min: 1e-12,
+            ls_armijo: 1e-4,
+            ls_backtrack: 0.5,
+            tol_min_step: 1e-12,
+            tol_qp: 1e-12,
+            max_iter_qp: 400,
         }
     }
 }
@@ -204,13 +217,13 @@ impl Default for ReferenceSettings {
 /// How [`solve`] ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ReferenceStatus {
-    /// The step met the convergence test of [`ReferenceSettings::step_tol`].
+    /// The step met the convergence test of [`ReferenceSettings::tol_step`].
     Solved,
-    /// `max_iterations` reached.
+    /// [`ReferenceSettings::max_iter`] reached.
     MaxIterations,
     /// Clarabel failed on a QP subproblem even after raising the Levenberg term.
     QpFailure,
-    /// The line search found no acceptable step down to `min_step_length`.
+    /// The line search found no acceptable step down to [`ReferenceSettings::tol_min_step`].
     LineSearchFailure,
     /// The model returned a non-finite value at an iterate.
     NonFinite,

@@ -378,7 +378,7 @@ fn qp_step(
         }
     }
     let qp = DenseQp { p, q, eq, ineq };
-    let sol = solve_qp(&qp, qp_tol, settings.qp_max_iterations).map_err(|_| ())?;
+    let sol = solve_qp(&qp, qp_tol, settings.max_iter_qp).map_err(|_| ())?;
     let dw = sol.z[..nw].to_vec();
     // Predicted change of the merit J + ν·(hard violation): gᵀΔw, plus the change of the
     // soft penalties of the linearised constraints, minus ν times the current hard violation
@@ -451,17 +451,11 @@ fn exact_hessian(
         }
         g
     };
-    let h = settings.hessian_fd_step;
-    let mut wm = DMatrix::<f64>::zeros(nw, nw);
-    for j in 0..nw {
-        let mut wp = w.to_vec();
-        let mut wn = w.to_vec();
-        wp[j] += h;
-        wn[j] -= h;
-        let gp = grad_l(&linearize(ocp, x0, p, wt, mode, &wp));
-        let gn = grad_l(&linearize(ocp, x0, p, wt, mode, &wn));
-        wm.set_column(j, &((gp - gn) / (2.0 * h)));
-    }
+    let wm = crate::fd::central_jacobian(w, settings.hessian_fd_step, |ws| {
+        grad_l(&linearize(ocp, x0, p, wt, mode, ws))
+            .as_slice()
+            .to_vec()
+    });
     let wm = (&wm + wm.transpose()) * 0.5;
     if wm.iter().any(|v| !v.is_finite()) {
         return None;
@@ -522,9 +516,9 @@ fn finite(e: &Evaluation) -> bool {
 ///
 /// 1. condense (RK4 with sensitivities) and build the Gauss–Newton model at `w`;
 /// 2. solve the QP of `qp_step` with clarabel (Levenberg term `μ`, ×100 on failure, 3 tries);
-/// 3. backtrack `α ← backtrack · α` from 1 until
-///    `merit(w + αΔw) ≤ merit(w) + armijo · α · predicted`;
-/// 4. stop with [`ReferenceStatus::Solved`] once `‖Δw‖∞ ≤ step_tol` (the tiny step is still
+/// 3. backtrack `α ← ls_backtrack · α` from 1 until
+///    `merit(w + αΔw) ≤ merit(w) + ls_armijo · α · predicted`;
+/// 4. stop with [`ReferenceStatus::Solved`] once `‖Δw‖∞ ≤ tol_step` (the tiny step is still
 ///    taken if it does not raise the merit beyond rounding).
 ///
 /// Invalid input (dimensions, non-finite numbers, negative weights, `Tc` out of range)
@@ -610,7 +604,7 @@ pub fn solve(
     let mut newton_iterations = 0;
     let mut multipliers = vec![0.0; hz.n * bounds.len()];
     let mut last_step = f64::NAN;
-    for iteration in 1..=settings.max_iterations {
+    for iteration in 1..=settings.max_iter {
         let lin = linearize(ocp, x0, p, &wt, mode, &w);
         if !finite(&lin.eval)
             || lin.gradient.iter().any(|v| !v.is_finite())
@@ -654,8 +648,8 @@ pub fn solve(
             // On a QP failure: raise the Levenberg term and relax clarabel's tolerance (×100
             // each, 3 times); the polishing of `qp::solve_qp` restores the accuracy whenever
             // the active set is identified.
-            let mut mu = settings.levenberg;
-            let mut qp_tol = settings.qp_tol;
+            let mut mu = settings.reg_min;
+            let mut qp_tol = settings.tol_qp;
             for _ in 0..4 {
                 if let Ok(s) = qp_step(
                     &lin, hess, &bounds, &inputs, &w, &w_lo, &w_hi, mu, qp_tol, nu_merit, settings,
@@ -696,12 +690,12 @@ pub fn solve(
                     .collect::<Vec<_>>(),
             )
         };
-        // Converged: a step below `step_tol`, or a step below `1e4 · step_tol` whose predicted
+        // Converged: a step below `tol_step`, or a step below `1e4 · tol_step` whose predicted
         // decrease is below 10 ulp of the merit (ill-conditioned problems reach the rounding
-        // floor of the gradient before `step_tol`; further iterations cannot lower J).
+        // floor of the gradient before `tol_step`; further iterations cannot lower J).
         let rounding = 10.0 * f64::EPSILON * (1.0 + phi0.abs());
-        if norm <= settings.step_tol
-            || (norm <= 1e4 * settings.step_tol && step.predicted.abs() <= rounding)
+        if norm <= settings.tol_step
+            || (norm <= 1e4 * settings.tol_step && step.predicted.abs() <= rounding)
         {
             let wn = trial(1.0);
             let en = evaluate(ocp, x0, p, mode, &wn);
@@ -723,7 +717,7 @@ pub fn solve(
         }
         let mut alpha = 1.0;
         let mut accepted = None;
-        while alpha >= settings.min_step_length {
+        while alpha >= settings.tol_min_step {
             let wn = trial(alpha);
             let en = evaluate(ocp, x0, p, mode, &wn);
             // Armijo, with a rounding allowance of 10 ulp of the merit: near the optimum the
@@ -732,19 +726,19 @@ pub fn solve(
             if finite(&en)
                 && merit(&en, &bounds, nu_merit)
                     <= phi0
-                        + settings.armijo * alpha * step.predicted.min(0.0)
+                        + settings.ls_armijo * alpha * step.predicted.min(0.0)
                         + 10.0 * f64::EPSILON * (1.0 + phi0.abs())
             {
                 accepted = Some(wn);
                 break;
             }
-            alpha *= settings.backtrack;
+            alpha *= settings.ls_backtrack;
         }
         match accepted {
             Some(wn) => {
                 w = wn;
                 multipliers = step.multipliers;
-                if norm <= settings.newton_switch || iteration >= settings.newton_after {
+                if norm <= settings.tol_newton_switch || iteration >= settings.max_iter_gauss_newton {
                     newton = true;
                 }
             }
@@ -765,7 +759,7 @@ pub fn solve(
     fail(
         w,
         ReferenceStatus::MaxIterations,
-        settings.max_iterations,
+        settings.max_iter,
         (qp_iterations, newton_iterations),
         last_step,
         Some(e),

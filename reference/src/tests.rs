@@ -1,5 +1,6 @@
 //! Unit tests of the reference solver on small hand-written problems with known answers.
 
+use super::fd::{central_gradient, central_jacobian};
 use super::solver::{evaluate, linearize, solve};
 use super::*;
 use nalgebra::{DMatrix, DVector};
@@ -279,14 +280,8 @@ fn pendulum_solution_is_stationary() {
     let sol = solve(&ocp, &x0, &p, 0, &[0.0; 3], &tight());
     assert_eq!(sol.status, ReferenceStatus::Solved, "{sol:?}");
     assert!(sol.iterations > 2);
-    let h = 1e-6;
-    for i in 0..3 {
-        let mut wp = sol.w.clone();
-        let mut wm = sol.w.clone();
-        wp[i] += h;
-        wm[i] -= h;
-        let g = (evaluate(&ocp, &x0, &p, 0, &wp).cost - evaluate(&ocp, &x0, &p, 0, &wm).cost)
-            / (2.0 * h);
+    let grad = central_gradient(&sol.w, 1e-6, |w| evaluate(&ocp, &x0, &p, 0, w).cost);
+    for (i, &g) in grad.iter().enumerate() {
         if sol.w[i] >= 1.0 - 1e-9 {
             assert!(g <= 1e-6, "{g}");
         } else if sol.w[i] <= -1.0 + 1e-9 {
@@ -324,28 +319,23 @@ fn condensed_derivatives_match_central_differences() {
     let w = [0.3, -0.2, 0.7];
     let wt = ocp.weights(0, &p);
     let lin = linearize(&ocp, &x0, &p, &wt, 0, &w);
-    let smooth = |w: &[f64]| {
+    // Row 0: the smooth cost; rows 1..=8: the constraint at x_1..x_8.
+    let fd = central_jacobian(&w, 1e-6, |w| {
         let e = evaluate(&ocp, &x0, &p, 0, w);
-        e.cost - e.parts.soft.iter().sum::<f64>()
-    };
-    let h = 1e-6;
+        let smooth = e.cost - e.parts.soft.iter().sum::<f64>();
+        std::iter::once(smooth)
+            .chain(e.constraints.iter().map(|c| c[0]))
+            .collect()
+    });
     for i in 0..3 {
-        let mut wp = w.to_vec();
-        let mut wm = w.to_vec();
-        wp[i] += h;
-        wm[i] -= h;
-        let g = (smooth(&wp) - smooth(&wm)) / (2.0 * h);
+        let g = fd[(0, i)];
         assert!(
             (g - lin.gradient[i]).abs() < 1e-6 * (1.0 + g.abs()),
             "{g} vs {}",
             lin.gradient[i]
         );
-        let (ep, em) = (
-            evaluate(&ocp, &x0, &p, 0, &wp),
-            evaluate(&ocp, &x0, &p, 0, &wm),
-        );
         for k in 0..8 {
-            let d = (ep.constraints[k][0] - em.constraints[k][0]) / (2.0 * h);
+            let d = fd[(1 + k, i)];
             let s = lin.constraint_jacobians[k][(0, i)];
             assert!((d - s).abs() < 1e-7, "stage {k}, w{i}: {d} vs {s}");
         }
@@ -372,8 +362,8 @@ fn gauss_newton_and_newton_agree() {
     let p = [2.5];
     let newton = solve(&ocp, &x0, &p, 0, &[0.0; 3], &tight());
     let gn_settings = ReferenceSettings {
-        newton_switch: -1.0,
-        newton_after: usize::MAX,
+        tol_newton_switch: -1.0,
+        max_iter_gauss_newton: usize::MAX,
         ..tight()
     };
     let gn = solve(&ocp, &x0, &p, 0, &[0.0; 3], &gn_settings);

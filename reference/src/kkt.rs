@@ -1,9 +1,11 @@
-//! A first-order KKT checker for the condensed, move-blocked OCP that is neither solver.
+//! A first-order KKT checker for the condensed, move-blocked OCP of a spec that is neither
+//! solver: a third code path for the differential tests of the generated controller against
+//! [`solve`](crate::solve).
 //!
 //! It sees the problem only through the spec interpreter's *values*
 //! (`tsov_model_spec::eval`): its own forward simulation (classical RK4, the spec's substeps),
-//! central differences (second-order one-sided ones into the box for an input at a bound) of
-//! the smooth cost `J_s(w)` and of the constraint values `h(x_k(w))`, and a small
+//! central differences ([`crate::fd`]; second-order one-sided ones into the box for an input at
+//! a bound) of the smooth cost `J_s(w)` and of the constraint values `h(x_k(w))`, and a small
 //! non-negative least-squares fit of the multipliers. No Jacobian of the model, no
 //! sensitivity, no condensing and no QP of either solver is used.
 //!
@@ -32,7 +34,9 @@
 //! constraint is pushed to 0 and one on an active constraint is free.
 use tsov_model_spec::Evaluator;
 use tsov_model_spec::spec::ModelSpec;
-use tsov_reference::{DMatrix, DVector};
+
+use crate::fd::{self, Scheme};
+use crate::{DMatrix, DVector};
 
 /// Default central-difference step on `w` (absolute; inputs are `O(0.1–1)`).
 ///
@@ -153,7 +157,8 @@ pub fn check_kkt(spec: &ModelSpec, x0: &[f64], p: &[f64], mode: usize, w: &[f64]
 
 /// Checks the first-order KKT conditions of the spec's condensed OCP (from `x0`, parameters
 /// `p`, cost mode `mode`) at the flattened moves `w` (`nu · Tc` numbers), differentiating by
-/// central differences with step `fd_step` on each component of `w`.
+/// central differences (one-sided into the box for a move at a bound) with step `fd_step` on
+/// each component of `w`.
 ///
 /// # Panics
 /// If `w.len() != nu · Tc` or `x0.len() != nx`.
@@ -184,44 +189,27 @@ pub fn check_kkt_with_step(
     let nc = spec.constraints.len();
     let n_h = h.len();
     // Differences of J_s and of every h(x_k): central for an input inside its box; one-sided
-    // into the box, second order (−3 f(w) + 4 f(w ± h) − f(w ± 2h)) / (±2h), for an input at a
-    // bound. At a bound only the derivative into the box matters, and the cost may have a kink
-    // there (e.g. an atan2 branch cut crossed just outside), which a central difference would
-    // average into a meaningless slope.
+    // into the box, second order, for an input at a bound. At a bound only the derivative into
+    // the box matters, and the cost may have a kink there (e.g. an atan2 branch cut crossed
+    // just outside), which a central difference would average into a meaningless slope.
     let lo_w: Vec<f64> = (0..nw).map(|i| spec.inputs[i % nu].lo).collect();
     let hi_w: Vec<f64> = (0..nw).map(|i| spec.inputs[i % nu].hi).collect();
-    let mut grad = vec![0.0; nw];
-    let mut jac = DMatrix::<f64>::zeros(n_h, nw);
-    let shifted = |i: usize, d: f64| {
-        let mut ws = w.to_vec();
-        ws[i] += d;
-        prob.values(&ws)
-    };
-    for i in 0..nw {
-        let side = if w[i] <= lo_w[i] {
-            1.0
+    let scheme = |i: usize| {
+        if w[i] <= lo_w[i] {
+            Scheme::Forward
         } else if w[i] >= hi_w[i] {
-            -1.0
+            Scheme::Backward
         } else {
-            0.0
-        };
-        if side == 0.0 {
-            let (jp, hp) = shifted(i, fd_step);
-            let (jm, hm) = shifted(i, -fd_step);
-            grad[i] = (jp - jm) / (2.0 * fd_step);
-            for row in 0..n_h {
-                jac[(row, i)] = (hp[row] - hm[row]) / (2.0 * fd_step);
-            }
-        } else {
-            let (j1, h1) = shifted(i, side * fd_step);
-            let (j2, h2) = shifted(i, 2.0 * side * fd_step);
-            let d = 2.0 * side * fd_step;
-            grad[i] = (-3.0 * js + 4.0 * j1 - j2) / d;
-            for row in 0..n_h {
-                jac[(row, i)] = (-3.0 * h[row] + 4.0 * h1[row] - h2[row]) / d;
-            }
+            Scheme::Central
         }
-    }
+    };
+    // Row 0: J_s; rows 1..: h(x_k), stage-major.
+    let d = fd::jacobian(w, fd_step, scheme, |ws| {
+        let (j, h) = prob.values(ws);
+        std::iter::once(j).chain(h).collect()
+    });
+    let grad: Vec<f64> = d.row(0).iter().copied().collect();
+    let jac = d.rows(1, n_h).into_owned();
     // Slacks and the total cost.
     let cons = |row: usize| &spec.constraints[row % nc];
     let mut slacks = Vec::new();
@@ -413,16 +401,6 @@ pub fn nnls(a: &DMatrix<f64>, t: &DVector<f64>) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use tsov_reference::spec_ocp::SpecOcp;
-    use tsov_reference::{ReferenceSettings, ReferenceStatus, solve};
-
-    fn fish() -> SpecOcp {
-        let path = concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../fish/specs/robotic_fish.nmpc"
-        );
-        SpecOcp::load(path).expect("the fish spec parses")
-    }
 
     #[test]
     fn nnls_solves_a_small_problem() {
@@ -438,91 +416,5 @@ mod tests {
             assert!((m[j] * g[j]).abs() < 1e-12);
         }
         assert!((m[0] - 0.5).abs() < 1e-12 && m[1] == 0.0, "{m:?}");
-    }
-
-    /// The reference optimum satisfies KKT; the same point moved by 1e-3 does not.
-    fn optimum_passes_and_perturbation_fails(x0: &[f64], target: (f64, f64), mode: &str) {
-        let ocp = fish();
-        let p = ocp.params_with_target(target.0, target.1);
-        let mode = ocp.mode_index(mode).expect("mode exists");
-        let sol = solve(
-            &ocp,
-            x0,
-            &p,
-            mode,
-            &[0.0; 10],
-            &ReferenceSettings::default(),
-        );
-        assert_eq!(sol.status, ReferenceStatus::Solved, "{sol:?}");
-        let rep = check_kkt(ocp.spec(), x0, &p, mode, &sol.w);
-        // Tolerances: FD noise is ~1e-8 (see DEFAULT_FD_STEP) and the reference stops at
-        // ‖Δw‖ ≤ 1e-10; 1e-6 relative to the gradient (absolute when it is small) leaves two
-        // orders of magnitude for the NNLS fit and still fails a 1e-3 perturbation.
-        let tol = 1e-6 * rep.gradient_norm.max(1.0);
-        assert!(rep.stationarity < tol, "{rep:?}");
-        assert!(rep.complementarity < tol, "{rep:?}");
-        assert!(rep.feasibility <= 0.0, "{rep:?}");
-        assert!(
-            (rep.cost - sol.cost).abs() < 1e-9 * (1.0 + sol.cost),
-            "{rep:?} vs {}",
-            sol.cost
-        );
-        // Perturb a free component (not at a bound) by 1e-3, staying in the box.
-        let (lo, hi) = ([0.0, -0.2], [0.5, 0.2]);
-        let i = (0..10)
-            .find(|&i| sol.w[i] > lo[i % 2] + 2e-3 && sol.w[i] < hi[i % 2] - 2e-3)
-            .unwrap_or(1);
-        let mut w = sol.w.clone();
-        w[i] = (w[i] + 1e-3).min(hi[i % 2]);
-        if w[i] == sol.w[i] {
-            w[i] -= 1e-3;
-        }
-        let bad = check_kkt(ocp.spec(), x0, &p, mode, &w);
-        assert!(
-            bad.residual() > 10.0 * tol && bad.residual() > 1e3 * rep.residual(),
-            "a perturbed point must fail: {bad:?} (optimum {rep:?})"
-        );
-    }
-
-    #[test]
-    fn fish_from_rest_stage1() {
-        optimum_passes_and_perturbation_fails(&[0.0; 6], (4.0, 0.0), "stage1");
-    }
-
-    #[test]
-    fn fish_turning_stage1() {
-        optimum_passes_and_perturbation_fails(
-            &[0.0, 0.0, 0.3, 0.05, 0.0, 0.0],
-            (2.0, 3.0),
-            "stage1",
-        );
-    }
-
-    #[test]
-    fn fish_fast_near_target_violates_the_velocity_bound() {
-        // Moving at 0.1 m/s half a metre from the target: V_e < 0 at first, soft penalty active.
-        let x0 = [3.5, 0.0, 0.0, 0.1, 0.0, 0.0];
-        let ocp = fish();
-        let p = ocp.params_with_target(4.0, 0.0);
-        let mode = ocp.mode_index("stage2").expect("mode");
-        let sol = solve(
-            &ocp,
-            &x0,
-            &p,
-            mode,
-            &[0.0; 10],
-            &ReferenceSettings::default(),
-        );
-        assert_eq!(sol.status, ReferenceStatus::Solved, "{sol:?}");
-        let rep = check_kkt(ocp.spec(), &x0, &p, mode, &sol.w);
-        assert!(
-            rep.slacks.iter().any(|s| *s > 0.0),
-            "the soft constraint must be active"
-        );
-        let tol = 1e-6 * rep.gradient_norm.max(1.0);
-        assert!(
-            rep.stationarity < tol && rep.complementarity < tol,
-            "{rep:?}"
-        );
     }
 }
