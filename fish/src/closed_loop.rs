@@ -1,5 +1,5 @@
 //! The closed loop: a [`FeedbackController`] driving a [`Plant`], with per-step records and
-//! the metrics of paper Sect. 4 (issue 4, part 3).
+//! the metrics of paper Sect. 4.
 //!
 //! Every control period the loop measures the plant's state (optionally with Gaussian noise),
 //! asks the controller for an input, clamps it to the paper's input box and holds it over the
@@ -83,8 +83,8 @@ pub struct StepRow {
     pub iterations: u32,
 }
 
-/// The metrics and configuration of one run: the record of `paper.json` (field names as in
-/// issue 4, part 3) and of `tsov sim --json`.
+/// The metrics and configuration of one run: the record of `paper.json` and of
+/// `tsov sim --json` (the field names are the files' format).
 #[derive(Clone, Debug, Serialize)]
 pub struct RunSummary {
     /// Controller name.

@@ -1,4 +1,4 @@
-//! The underwater sensor-network deployment mission of paper Sect. 4.3 (issue 4, part 5).
+//! The underwater sensor-network deployment mission of paper Sect. 4.3.
 //!
 //! - Sensors: `n` positions drawn uniformly from the box `[−5, 5]²` (m) with ChaCha8 seeded
 //!   by the mission seed, by rejection so that every sensor is at least 1 m from the origin
@@ -274,8 +274,8 @@ pub struct Leg {
     pub arrived: bool,
 }
 
-/// The results of a mission; `deploy.json` is its serialisation (field names as in issue 4,
-/// part 5; the rows are skipped).
+/// The results of a mission; `deploy.json` is its serialisation (the field names are the
+/// file's format; the rows are skipped).
 #[derive(Clone, Debug, Serialize)]
 pub struct DeployResults {
     /// Controller name.

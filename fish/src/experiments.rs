@@ -1,5 +1,5 @@
 //! The paper's closed-loop experiments (Sect. 4.1–4.2): every controller toward every target,
-//! in parallel, with `paper.json` and trajectory CSVs (issue 4, part 3).
+//! in parallel, with `paper.json` and trajectory CSVs.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -14,17 +14,9 @@ use crate::plant::{AveragedPlant, Plant, WaterCurrent};
 use crate::progress::Progress;
 use crate::{SimError, ensure_dir, write_json};
 
-/// The eight targets of Sect. 4.1, in the paper's order.
-pub const PAPER_TARGETS: [[f64; 2]; 8] = [
-    [4.0, 0.0],
-    [4.0, -4.0],
-    [0.0, -4.0],
-    [-4.0, -4.0],
-    [-4.0, 0.0],
-    [-4.0, 4.0],
-    [0.0, 4.0],
-    [4.0, 4.0],
-];
+/// The eight targets of Sect. 4.1, in the paper's order (defined next to the generated
+/// controllers, so the firmware shares the list).
+pub use tsov_generated::PAPER_TARGETS;
 
 /// The function type a [`ControllerFactory`] holds.
 pub type MakeController = dyn Fn() -> Box<dyn FeedbackController + Send> + Send + Sync;
@@ -107,7 +99,7 @@ impl std::str::FromStr for PlantKind {
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         match s {
             "averaged" => Ok(PlantKind::Averaged),
-            // `periodic-mean` was this plant's name in the fifth session.
+            // `periodic-mean`: an alias of `periodic` (the mean-only scaling).
             "periodic" | "periodic-mean" => Ok(PlantKind::Periodic),
             "periodic-whole" => Ok(PlantKind::PeriodicWhole),
             other => Err(format!(

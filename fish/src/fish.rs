@@ -22,7 +22,7 @@ pub const K_TAU: f64 = 0.1;
 pub const K_T: f64 = 0.0053;
 /// Scaling of the averaged tail force, `K_force`.
 pub const K_FORCE: f64 = 40.0;
-/// Scaling of the averaged tail moment, `K_moment` (a constant, as in faithful-problem.md).
+/// Scaling of the averaged tail moment, `K_moment` (a constant of the paper's model (4)).
 pub const K_MOMENT: f64 = -10.0;
 /// Distance from the centre of gravity to the tail joint, `r_bt` (m).
 pub const R_BT: f64 = -0.2;

@@ -13,16 +13,22 @@
 //! - [`periodic`]: the periodic tail-beat plant (3) and the `(u1, u2)` → tail-beat rule;
 //! - [`open_loop`]: the averaged-vs-periodic open-loop comparison;
 //! - [`pid`]: the HOV-PID baseline;
+//! - [`nmpc`]: the generated and reference NMPC controllers in the closed loop, by
+//!   configuration;
+//! - [`estimator`]: the water-current estimator of the default configuration;
 //! - [`closed_loop`]: the loop, per-step rows, metrics, trajectory CSV;
 //! - [`experiments`]: the parallel sweep of Sect. 4.1–4.2 and `paper.json`;
 //! - [`deploy`]: the sensor-deployment mission of Sect. 4.3 with a GA for the tour;
 //! - [`figures`]: Figs. 2–6 as SVG and PNG;
-//! - [`sweep`]: the random-target sweep of issue 5;
-//! - [`min_time`]: the best open-loop time to arrive of a sweep case (minimum-time OCP).
+//! - [`sweep`]: the random-target sweep (success, time to arrive against bounds);
+//! - [`min_time`]: the best open-loop time to arrive of a sweep case (minimum-time OCP);
+//! - [`report`]: `tsov paper`'s outputs and `report.html`;
+//! - [`progress`]: progress of the long parallel runs on stderr.
 #![forbid(unsafe_code)]
 
 pub mod closed_loop;
 pub mod deploy;
+pub mod estimator;
 pub mod experiments;
 pub mod figures;
 pub mod fish;

@@ -1,4 +1,4 @@
-//! The best open-loop time to arrive (issue 5): a minimum-time optimal control problem solved
+//! The best open-loop time to arrive: a minimum-time optimal control problem solved
 //! offline per sweep case, so that the controller's time to arrive is a ratio against what
 //! the fish could do, not an impression.
 //!
@@ -17,13 +17,14 @@
 //! [`MinTimeSettings::max_step_s`]. For a fixed `T` the *feasibility* problem
 //!
 //! ```text
-//! min_w  max(0, r(T)²/r_in² − 1)² + max(0, s(T)²/s_in² − 1)²     (r: distance, s: speed)
+//! min_w  max(0, r(T)/r_in − 1)² + max(0, s(T)/s_in − 1)²     (r: distance, s: speed)
 //! ```
 //!
-//! over the input box is solved by OpEn's PANOC with the exact gradient (the discrete adjoint
-//! of the RK4 steps); its value is 0 exactly when the shooting trajectory ends inside the
-//! slightly shrunk set `r ≤ r_in`, `s ≤ s_in` (the margin absorbs the difference between the
-//! shooting integrator and the plant's). The smallest feasible `T` is found by bisection,
+//! over the input box (plus small centring terms, `PULL`) is solved by a box-constrained
+//! Levenberg–Marquardt method with exact Jacobians (the discrete adjoint of the RK4 steps); the
+//! hinges vanish exactly when the shooting trajectory ends inside the slightly shrunk set
+//! `r ≤ r_in`, `s ≤ s_in` (the margin absorbs the difference between the shooting integrator
+//! and the plant's), and the solve stops there. The smallest feasible `T` is found by bisection,
 //! each solve warm-started from the last feasible inputs (the same vector: the intervals are
 //! fractions of `T`), from several starts (a turn toward the target's side, both sides when it
 //! is nearly behind, and in the sweep the closed loop's own inputs: a local optimiser finds a
@@ -48,7 +49,7 @@ use crate::closed_loop::{ARRIVE_DISTANCE_M, ARRIVE_SPEED_MPS, FINE_SAMPLE_S};
 use crate::fish::{
     K_FORCE, K_MOMENT, K_T, K_TAU, K_X, K_Y, LAMBDA_Z, M_X, M_Y, R_BT, U1_MAX, U1_MIN, U2_MAX,
 };
-use crate::plant::{AveragedPlant, Plant, WaterCurrent};
+use crate::plant::{AveragedPlant, Plant, WaterCurrent, rk4_step};
 
 /// Settings of [`min_time`]: a flat struct of documented fields with a [`Default`].
 #[derive(Clone, Debug, PartialEq)]
@@ -152,6 +153,7 @@ fn rhs_vjp(x: &[f64; 6], l: &[f64; 6]) -> ([f64; 6], [f64; 2]) {
     (gx, [B_U * l[3], B_V * l[4] + B_W * l[5]])
 }
 
+/// `x + a k`.
 fn axpy(x: &[f64; 6], a: f64, k: &[f64; 6]) -> [f64; 6] {
     std::array::from_fn(|i| x[i] + a * k[i])
 }
@@ -184,13 +186,10 @@ impl Shooting {
         [w[2 * k], w[2 * k + 1]]
     }
 
+    /// One RK4 step of the shooting integrator: the plant's ([`rk4_step`]), so the forward
+    /// pass is the scheme the adjoint of [`Shooting::vjp`] differentiates.
     fn step(&self, x: &[f64; 6], u: [f64; 2]) -> [f64; 6] {
-        let h = self.h;
-        let k1 = rhs(x, u);
-        let k2 = rhs(&axpy(x, 0.5 * h, &k1), u);
-        let k3 = rhs(&axpy(x, 0.5 * h, &k2), u);
-        let k4 = rhs(&axpy(x, h, &k3), u);
-        std::array::from_fn(|i| x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
+        rk4_step(|_, x| rhs(x, u), 0.0, x, self.h)
     }
 
     /// The residuals at `x` and their gradients with respect to `x`: the two hinges
@@ -745,13 +744,8 @@ mod tests {
             .collect();
         let mut g = vec![0.0; 16];
         sh.gradient(&w, &mut g);
-        for i in 0..16 {
-            let e = 1e-6;
-            let mut wp = w.clone();
-            let mut wm = w.clone();
-            wp[i] += e;
-            wm[i] -= e;
-            let fd = (sh.cost(&wp) - sh.cost(&wm)) / (2.0 * e);
+        let cd = tsov_reference::fd::central_gradient(&w, 1e-6, |w| sh.cost(w));
+        for (i, &fd) in cd.iter().enumerate() {
             assert!(
                 (fd - g[i]).abs() <= 1e-6 * (1.0 + fd.abs()),
                 "∂J/∂w[{i}]: adjoint {} vs central difference {fd}",

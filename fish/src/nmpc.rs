@@ -2,12 +2,12 @@
 //! (`tsov_generated::robotic_fish`) and, for differential closed loops, the reference solver
 //! driven by the spec interpreter.
 //!
-//! A *configuration* names a problem formulation: `paper` is the paper-faithful problem of
-//! `shared/paper/faithful-problem.md` (the spec `fish/specs/robotic_fish.nmpc`, unchanged
-//! for comparison); `default` is what a user gets without asking: the TSOV controller of
-//! `fish/specs/robotic_fish_default.nmpc` (issue 5, docs/faithful-limits.md), with the
-//! paper's baselines (`hov`, `vov`, `pe`, `pcpe`) unchanged from the paper spec, since the
-//! default spec redefines only TSOV.
+//! A *configuration* names a problem formulation: `paper` is the paper-faithful problem (the
+//! spec `fish/specs/robotic_fish.nmpc`, kept as the paper states it for comparison); `default`
+//! is what a user gets without asking: the TSOV controller of
+//! `fish/specs/robotic_fish_default.nmpc` (docs/faithful-limits.md), with the paper's
+//! baselines (`hov`, `vov`, `pe`, `pcpe`) unchanged from the paper spec, since the default
+//! spec redefines only TSOV.
 
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -21,6 +21,7 @@ use tsov_reference::{ReferenceSettings, ReferenceStatus};
 use tsov_runtime::{Controller, Model, ParamError, Step, StepError};
 
 use crate::closed_loop::{ControlDecision, FeedbackController};
+use crate::estimator::CurrentEstimator;
 use crate::experiments::ControllerFactory;
 use tsov_reference::spec_ocp::SpecOcp;
 
@@ -190,7 +191,8 @@ pub const ALL_CONTROLLERS: [&str; 6] = ["tsov", "hov", "vov", "pe", "pcpe", "hov
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Config {
-    /// The paper-faithful problem (faithful-problem.md), kept unchanged for comparison.
+    /// The paper-faithful problem (`robotic_fish.nmpc`), kept as the paper states it for
+    /// comparison.
     Paper,
     /// The configuration a user gets without asking.
     #[default]
@@ -336,23 +338,6 @@ pub fn build_dyn(name: &str, config: Config) -> Result<Box<dyn FishNmpc>, NmpcEr
     }
 }
 
-/// Gain of the current estimator (per control period).
-pub const CURRENT_GAIN: f64 = 0.5;
-/// Largest current the estimator reports (m/s).
-pub const CURRENT_MAX: f64 = 0.1;
-
-/// The water-current estimator of the default configuration (offset-free MPC): after each
-/// step it remembers the model's prediction of the position one period ahead; at the next
-/// step the prediction error of the position, divided by the period, is a measurement of the
-/// unmodelled world-frame drift, and the estimate moves toward it by [`CURRENT_GAIN`]. The
-/// estimate is written to the spec's `c_X`, `c_Y` parameters, which the default spec adds to
-/// its kinematics. Specs without them (the paper spec) get no estimator.
-#[derive(Clone, Copy, Debug, Default)]
-struct CurrentEstimator {
-    estimate: [f64; 2],
-    predicted: Option<[f64; 2]>,
-}
-
 /// A generated NMPC controller in the closed loop.
 pub struct GeneratedNmpc {
     name: String,
@@ -376,7 +361,7 @@ impl GeneratedNmpc {
 
     /// The current estimate `[c_X, c_Y]` (m/s), if this controller estimates one.
     pub fn current_estimate(&self) -> Option<[f64; 2]> {
-        self.estimator.map(|e| e.estimate)
+        self.estimator.map(|e| e.estimate())
     }
 
     /// Controller `name` of `config` with parameters overridden (`(name, value)` pairs, e.g.
@@ -423,21 +408,13 @@ impl FeedbackController for GeneratedNmpc {
 
     fn control(&mut self, t: f64, x: &[f64; 6]) -> ControlDecision {
         let start = Instant::now();
-        if let Some(e) = &mut self.estimator
-            && let Some(p) = e.predicted
-            && x[0].is_finite()
-            && x[1].is_finite()
-        {
-            // One control period is the model's dt (1 s): the error is a velocity.
-            for (i, c) in e.estimate.iter_mut().enumerate() {
-                *c = (*c + CURRENT_GAIN * (x[i] - p[i])).clamp(-CURRENT_MAX, CURRENT_MAX);
-            }
-            let _ = self.inner.set_param_named("c_X", e.estimate[0]);
-            let _ = self.inner.set_param_named("c_Y", e.estimate[1]);
+        if let Some(c) = self.estimator.as_mut().and_then(|e| e.measure(x)) {
+            let _ = self.inner.set_param_named("c_X", c[0]);
+            let _ = self.inner.set_param_named("c_Y", c[1]);
         }
         let result = self.inner.step(t, x);
         if let Some(e) = &mut self.estimator {
-            e.predicted = self.inner.predicted_next().map(|s| [s[0], s[1]]);
+            e.predict(self.inner.predicted_next());
         }
         let solve_us = start.elapsed().as_secs_f64() * 1e6;
         match result {

@@ -26,14 +26,13 @@
 //!   paper's simulations use (`α0 → √2 rad` with a small amplitude: `(0, ±0.2)` needs
 //!   `α0 = ±1.414 rad, αA = 0.060 rad`). The tail stays short of perpendicular over the whole
 //!   box (`|α0| + αA <= 1.48 rad < π/2`, tested). The corner `u1 = 0.5, |u2| = 0.2` needs
-//!   `α0 = 0.37 rad, αA = 0.117 rad`. (Until the fourth session the bias was limited to
-//!   1.0 rad, with steering priority beyond it: steering without thrust was then not
-//!   reachable, every `|u2|` brought a thrust of at least `≈ 0.5 |u2|`, and the fish could not
-//!   twist-brake; docs/faithful-limits.md 4.3 has the results of both rules.) If `αA` would
-//!   exceed 0.5 rad it is clamped (this needs `u1` far above 0.5 and never happens with the
-//!   paper's input box); a bias limit below √2 (a field of [`TailBeatMap`]) gives steering
-//!   priority: `α0` at the limit and `P = |u2| / α0max`, so `u2` is kept and the thrust is the
-//!   least the tail can give with that side force.
+//!   `α0 = 0.37 rad, αA = 0.117 rad`. If `αA` would exceed 0.5 rad it is clamped (this needs
+//!   `u1` far above 0.5 and never happens with the paper's input box); a bias limit below √2
+//!   (a field of [`TailBeatMap`]) gives steering priority: `α0` at the limit and
+//!   `P = |u2| / α0max`, so `u2` is kept and the thrust is the least the tail can give with
+//!   that side force. With a limit of 1.0 rad, for example, steering without thrust is not
+//!   reachable, every `|u2|` brings a thrust of at least `≈ 0.5 |u2|`, and the fish cannot
+//!   twist-brake; docs/faithful-limits.md 4.3 compares the closed loops under both limits.
 //!
 //! # Scaling of the tail forces
 //!
@@ -50,11 +49,10 @@
 //! This is the reading under which (4) *is* the plant's average, which is what the paper
 //! states and what the scaled averaging of its ref. 29 is for (the scaling makes the averaged
 //! model reproduce the periodic fish's mean motion): the steady beat means follow (4) (cruise
-//! 0.16263 against 0.16279 m/s, full-thrust turn 0.096 against 0.103 rad/s;
-//! `examples/identify_periodic`, pinned by the tests below).
+//! within 1 %, full-thrust turn within 10 %: pinned by the tests below;
+//! `examples/identify_periodic` prints the numbers).
 //!
-//! **[`TailScaling::Whole`] (`--plant periodic-whole`, the `periodic` plant until the sixth
-//! session).** The tail *force* terms of (3) times `K_force = 40` and the whole tail *moment*
+//! **[`TailScaling::Whole`] (`--plant periodic-whole`).** The tail *force* terms of (3) times `K_force = 40` and the whole tail *moment*
 //! term (the `r_bt` part and the `2L/3` part, whose mean is zero) times `−K_moment = 10`.
 //! The beat-averaged forces still match (4) to second order in the tail angles, but the
 //! within-beat oscillation is 40 and 10 times that of (3), and what averaging neglects
@@ -68,7 +66,8 @@
 //! the closed loops on both.
 //!
 //! Integration: classical RK4 with the explicit time dependence of `α̈`, step
-//! `h = T_beat / 200 = 0.005 s` (the brief asks for at most `T_beat / 50`).
+//! `h = T_beat / 200 = 0.005 s` ([`PeriodicPlant::STEPS_PER_BEAT`]), a small fraction of the
+//! beat so that the within-beat oscillation of the tail terms is resolved.
 
 use std::f64::consts::PI;
 
@@ -488,9 +487,8 @@ mod tests {
     fn mean_only_scaling_moves_like_the_averaged_model() {
         // With only the beat means scaled, the oscillation is that of (3) (40 and 10 times
         // smaller than with `Whole`), and the steady beat means follow (4): cruise within 1 %,
-        // the full-thrust turn within 10 % (measured 0.16263 against 0.16279 m/s and 0.0960
-        // against 0.1030 rad/s by `examples/identify_periodic`), where `Whole` gives 0.56x and
-        // 0.15x.
+        // the full-thrust turn within 10 % (the within-beat effects averaging neglects), where
+        // `Whole` is several times slower (`examples/identify_periodic` prints the numbers).
         let steady = |p: &mut dyn Plant, u: [f64; 2]| {
             p.reset([0.0; 6]);
             p.advance(u, 60.0);

@@ -48,7 +48,7 @@ pub struct ComparisonRow {
     pub min_time: String,
 }
 
-/// The report section comparing the paper-faithful and default configurations (issue 5):
+/// The report section comparing the paper-faithful and default configurations:
 /// TSOV on the 8 paper targets with both, and a seeded random sweep with both.
 pub struct Comparison {
     /// TSOV of the paper configuration on the paper targets.

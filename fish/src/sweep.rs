@@ -1,4 +1,4 @@
-//! The random-target sweep of issue 5: many seeded cases (target distance 1–8 m, any bearing,
+//! The random-target sweep: many seeded cases (target distance 1–8 m, any bearing,
 //! random start heading, start at rest), one closed loop each, with success, terminal error,
 //! final speed, time to arrive against a provable lower bound, and the solver's converged
 //! fraction; written as `sweep.json` and a figure over the target plane.
@@ -6,11 +6,11 @@
 //! **Duration rule.** A case runs for `max(100 s, 100 s + 30 s/m × (d − 5 m))`: 100 s up to
 //! 5 m, 190 s at 8 m. The fish's top speed is 0.163 m/s (surge drag against full thrust) and a
 //! half turn takes about 30 s (yaw rate at most 0.103 rad/s), so a target 8 m behind needs
-//! about 100 s of swimming and turning before any braking (the issue's own estimate); 100 s
+//! about 100 s of swimming and turning before any braking; 100 s
 //! then leaves no room to stop, and 30 s per metre beyond 5 m keeps the margin of the 4 m
 //! cases (which the lower bound puts at about 30 s).
 //!
-//! **Success** (issue 5): within [`SUCCESS_DISTANCE_M`] of the target and below
+//! **Success**: within [`SUCCESS_DISTANCE_M`] of the target and below
 //! [`SUCCESS_SPEED_MPS`] at the end of the run. **Arrival**: the first fine sample (0.1 s)
 //! within the same distance and speed ([`crate::closed_loop::ARRIVE_DISTANCE_M`] and
 //! [`crate::closed_loop::ARRIVE_SPEED_MPS`] are the same numbers).
@@ -78,7 +78,7 @@ pub struct SweepSpec {
     pub current_speed_mps: f64,
     /// Control period (s).
     pub control_period_s: f64,
-    /// Factor on [`duration_for`] (1 for the issue's rule; the periodic plant, which cruises
+    /// Factor on [`duration_for`] (1 for the duration rule of the module docs; the periodic plant, which cruises
     /// at 0.56× the averaged model's speed and turns about 6× slower, needs more).
     pub duration_scale: f64,
     /// Compute the best open-loop time ([`crate::min_time`]) for the first this many cases

@@ -29,19 +29,9 @@
 //! the controls before and after it: the data of PERFORMANCE.md, "Where the iterations go".
 #![allow(missing_docs)]
 
+use tsov_generated::PAPER_TARGETS;
 use tsov_runtime::Settings;
 use tsov_runtime::integrator::Rk4;
-
-const TARGETS: [[f64; 2]; 8] = [
-    [4.0, 0.0],
-    [4.0, -4.0],
-    [0.0, -4.0],
-    [-4.0, -4.0],
-    [-4.0, 0.0],
-    [-4.0, 4.0],
-    [0.0, 4.0],
-    [4.0, 4.0],
-];
 
 /// A number from the environment (experiment knobs, see the module docs).
 fn env_f64(name: &str) -> Option<f64> {
@@ -89,7 +79,7 @@ macro_rules! run {
                 .open(path)
                 .unwrap()
         });
-        for t in TARGETS.iter().take(targets) {
+        for t in PAPER_TARGETS.iter().take(targets) {
             let mut ctl = Controller::new().with_settings(settings).unwrap();
             ctl.set_target(t[0], t[1]).unwrap();
             let p: [f64; NP] = *ctl.params();

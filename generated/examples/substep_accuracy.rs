@@ -14,20 +14,11 @@
 //! ```
 #![allow(missing_docs)]
 
+use tsov_generated::PAPER_TARGETS;
 use tsov_generated::robotic_fish_default::{Controller, Model as FishModel, NP};
 use tsov_runtime::Settings;
 use tsov_runtime::integrator::Rk4;
 
-const TARGETS: [[f64; 2]; 8] = [
-    [4.0, 0.0],
-    [4.0, -4.0],
-    [0.0, -4.0],
-    [-4.0, -4.0],
-    [-4.0, 0.0],
-    [-4.0, 4.0],
-    [0.0, 4.0],
-    [4.0, 4.0],
-];
 const N: usize = 20;
 const TC: usize = 6;
 const SUBSTEPS: [usize; 4] = [10, 5, 2, 1];
@@ -81,7 +72,7 @@ fn main() {
     let mut acc = [[Acc::default(); SUBSTEPS.len()]; 4];
     // Same statistics against the 10-substep prediction (what the controller predicts now).
     let mut acc10 = [[Acc::default(); SUBSTEPS.len()]; 4];
-    for t in TARGETS {
+    for t in PAPER_TARGETS {
         let mut ctl = Controller::new()
             .with_settings(Settings {
                 clock: None,

@@ -13,3 +13,16 @@
 #![forbid(unsafe_code)]
 
 include!(concat!(env!("OUT_DIR"), "/mod_list.rs"));
+
+/// The paper's eight targets (Sect. 4.1), in the paper's order, each flown from rest at the
+/// origin with heading 0: the one list the fish study, the firmware and the examples share.
+pub const PAPER_TARGETS: [[f64; 2]; 8] = [
+    [4.0, 0.0],
+    [4.0, -4.0],
+    [0.0, -4.0],
+    [-4.0, -4.0],
+    [-4.0, 0.0],
+    [-4.0, 4.0],
+    [0.0, 4.0],
+    [4.0, 4.0],
+];

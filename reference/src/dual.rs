@@ -235,7 +235,11 @@ mod tests {
             ("abs", (-x).abs(), 1.0),
         ];
         for (name, d, want) in cases {
-            assert!((d.d[0] - want).abs() < 1e-14, "{name}: {} vs {want}", d.d[0]);
+            assert!(
+                (d.d[0] - want).abs() < 1e-14,
+                "{name}: {} vs {want}",
+                d.d[0]
+            );
             assert_eq!(d.d[1], 0.0, "{name}: an unseeded direction stays 0");
         }
         let (y, z) = (D::seed(0.3, 0), D::seed(-0.4, 1));

@@ -51,7 +51,13 @@ pub fn central_jacobian(
     step: impl Into<Step>,
     f: impl FnMut(&[f64]) -> Vec<f64>,
 ) -> DMatrix<f64> {
-    difference_jacobian(z, step, |_| Scheme::Central, f, |_, plus, minus| plus - minus)
+    difference_jacobian(
+        z,
+        step,
+        |_| Scheme::Central,
+        f,
+        |_, plus, minus| plus - minus,
+    )
 }
 
 /// [`central_jacobian`] with the difference of the two values of row `i` taken by
@@ -153,7 +159,12 @@ mod tests {
         DMatrix::from_row_slice(
             2,
             2,
-            &[2.0 * z[0] * z[1], z[0] * z[0], z[0].cos(), 3.0 * z[1] * z[1]],
+            &[
+                2.0 * z[0] * z[1],
+                z[0] * z[0],
+                z[0].cos(),
+                3.0 * z[1] * z[1],
+            ],
         )
     }
 

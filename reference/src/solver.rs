@@ -738,7 +738,8 @@ pub fn solve(
             Some(wn) => {
                 w = wn;
                 multipliers = step.multipliers;
-                if norm <= settings.tol_newton_switch || iteration >= settings.max_iter_gauss_newton {
+                if norm <= settings.tol_newton_switch || iteration >= settings.max_iter_gauss_newton
+                {
                     newton = true;
                 }
             }

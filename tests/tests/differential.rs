@@ -1,10 +1,10 @@
 //! Differential tests: the generated controller (`tsov_generated::robotic_fish` on
 //! `tsov_runtime::Controller`) against the reference solver (spec interpreter, dual-number
 //! Jacobians, its own RK4 and condensing, clarabel QPs), with first-order KKT conditions
-//! checked by a third code path (`tsov_tests::kkt`: central differences on the interpreter's
+//! checked by a third code path (`tsov_reference::kkt`: central differences on the interpreter's
 //! values only).
 //!
-//! Tolerances (issue 3): controls within 1e-5, cost within 1e-7 relative, same status. Both
+//! Tolerances: controls within 1e-5, cost within 1e-7 relative, same status. Both
 //! solvers converge to `‖Δw‖∞ ≤ 1e-10`, so agreement at the optimum is limited by the
 //! conditioning of the reduced Hessian, not by the tolerances. The problem has several local
 //! optima (the α_v branch cut near u = −ε, twist-braking); where the two solvers end in
@@ -18,10 +18,10 @@ use tsov_fish::experiments::{PAPER_TARGETS, PlantKind};
 use tsov_fish::nmpc::{Config, ReferenceNmpc, workspace_root};
 use tsov_generated::robotic_fish::{self as fish, NW, NX};
 use tsov_model_spec::spec::ModelSpec;
+use tsov_reference::kkt::check_kkt;
 use tsov_reference::spec_ocp::SpecOcp;
 use tsov_reference::{ReferenceSettings, ReferenceStatus};
 use tsov_runtime::Model;
-use tsov_tests::kkt::check_kkt;
 
 const TOL_CONTROLS: f64 = 1e-5;
 const TOL_COST_REL: f64 = 1e-7;
@@ -300,7 +300,7 @@ fn closed_loop_toward_4_0_same_trajectory_until_the_symmetric_saddle() {
     }
     println!("closed loop: agreement to {worst:.3e} m until step {divergence:?}");
     let Some(kdiv) = divergence else {
-        return; // agreement over the whole 100 s: the issue's target, nothing more to check
+        return; // agreement over the whole 100 s: nothing more to check
     };
     assert!(
         kdiv >= 15,

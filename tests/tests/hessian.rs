@@ -14,19 +14,18 @@
 //!
 //! The end-to-end check compares the exact reduced Hessian, at warm-started closed-loop points
 //! with the QP's multipliers, with central differences of the exact Lagrangian gradient
-//! (`δ = 1e-6 (1 + |w|)`) to `1e-6` of the Hessian's largest entry, and with the forward-
-//! difference Hessian the Newton iterations used before to `1e-3`. Measured worst cases over
-//! the 12 points of each spec: against central differences 2.2e-8 (default) and 7.7e-8
-//! (paper) at `δ = 1e-6`, shrinking as `δ²` (2.2e-6 and 9.4e-6 at `δ = 1e-5`, 2.0e-7 and
-//! 2.9e-6 at `3e-6`), so what remains is the differences' truncation error; against the
-//! forward differences (`δ = 5e-7 (1 + |w|)`, an O(δ) error) 4.9e-5 and 1.5e-4, largest near
-//! the target where the third derivatives grow as `1/d³`.
+//! (`δ = 1e-6 (1 + |w|)`) to `1e-6` of the Hessian's largest entry, and with the controller's
+//! forward-difference Hessian (`δ = 5e-7 (1 + |w|)`, an O(δ) error, largest near the target
+//! where the third derivatives grow as `1/d³`) to `1e-3`. The central differences' error
+//! shrinks as `δ²`, so at these steps it is their truncation error, not a wrong second
+//! derivative, that the tolerance has to absorb; the test prints the worst cases.
 
 // Index loops over (row, column) read as the matrix formulas they check.
 #![allow(clippy::needless_range_loop)]
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use tsov_reference::fd::{Step, central_jacobian};
 use tsov_runtime::Model;
 
 fn seed() -> u64 {
@@ -104,22 +103,14 @@ macro_rules! kernel_test {
                     g
                 };
                 let gscale = jac(&x, &u).iter().fold(0.0f64, |s, v| s.max(v.abs()));
+                let z: Vec<f64> = x.iter().chain(&u).copied().collect();
+                let cd = central_jacobian(&z, Step::Relative(1e-5), |zz| {
+                    let (xz, uz) = zz.split_at(NX);
+                    jac(xz.try_into().unwrap(), uz.try_into().unwrap())
+                });
                 for b in 0..NX + NU {
-                    let (mut xp, mut up, mut xm, mut um) = (x, u, x, u);
-                    let d = if b < NX {
-                        let d = 1e-5 * (1.0 + x[b].abs());
-                        xp[b] += d;
-                        xm[b] -= d;
-                        d
-                    } else {
-                        let d = 1e-5 * (1.0 + u[b - NX].abs());
-                        up[b - NX] += d;
-                        um[b - NX] -= d;
-                        d
-                    };
-                    let (gp, gm) = (jac(&xp, &up), jac(&xm, &um));
                     for a in 0..NX + NU {
-                        let fd = (gp[a] - gm[a]) / (2.0 * d);
+                        let fd = cd[(a, b)];
                         let ex = match (a < NX, b < NX) {
                             (true, true) => hxx[a][b],
                             (true, false) => hxu[a][b - NX],
@@ -258,20 +249,18 @@ macro_rules! kernel_test {
                 };
                 let sy = grad_y(&x).iter().fold(0.0f64, |s, v| s.max(v.abs()));
                 let sh = grad_h(&x).iter().fold(0.0f64, |s, v| s.max(v.abs()));
+                let step = Step::Relative(1e-5);
+                let fd_y = central_jacobian(&x, step, |xx| grad_y(xx.try_into().unwrap()).to_vec());
+                let fd_h = central_jacobian(&x, step, |xx| grad_h(xx.try_into().unwrap()).to_vec());
                 for b in 0..NX {
-                    let d = 1e-5 * (1.0 + x[b].abs());
-                    let (mut xp, mut xm) = (x, x);
-                    xp[b] += d;
-                    xm[b] -= d;
-                    let (yp, ym, hp, hm) = (grad_y(&xp), grad_y(&xm), grad_h(&xp), grad_h(&xm));
                     for a in 0..NX {
-                        let fy = (yp[a] - ym[a]) / (2.0 * d);
+                        let fy = fd_y[(a, b)];
                         assert!(
                             close(hy[a][b], fy, hy[a][b].abs() + sy, 1e-6),
                             "outputs_hessian[{a}][{b}] = {:e}, central difference {fy:e}; {ctx}",
                             hy[a][b]
                         );
-                        let fh = (hp[a] - hm[a]) / (2.0 * d);
+                        let fh = fd_h[(a, b)];
                         assert!(
                             close(hh[a][b], fh, hh[a][b].abs() + sh, 1e-6),
                             "constraints_hessian[{a}][{b}] = {:e}, central difference {fh:e}; {ctx}",
@@ -324,17 +313,9 @@ macro_rules! end_to_end {
                             ctl.evaluate(&x0, w);
                             ctl.lagrangian_gradient_at(&lam)
                         };
-                        let mut cd = [[0.0; NW]; NW];
-                        for b in 0..NW {
-                            let d = 1e-6 * (1.0 + w[b].abs());
-                            let (mut wp, mut wm) = (w, w);
-                            wp[b] += d;
-                            wm[b] -= d;
-                            let (gp, gm) = (grad(&mut ctl, &wp), grad(&mut ctl, &wm));
-                            for a in 0..NW {
-                                cd[a][b] = (gp[a] - gm[a]) / (2.0 * d);
-                            }
-                        }
+                        let cd = central_jacobian(&w, Step::Relative(1e-6), |ws| {
+                            grad(&mut ctl, ws.try_into().unwrap()).to_vec()
+                        });
                         ctl.evaluate(&x0, &w);
                         let scale = max_abs(&exact);
                         for a in 0..NW {
@@ -344,7 +325,7 @@ macro_rules! end_to_end {
                                     "exact Hessian not symmetric at [{a}][{b}]"
                                 );
                                 let e_fd = (exact[a][b] - fd[a][b]).abs() / scale;
-                                let e_cd = (exact[a][b] - 0.5 * (cd[a][b] + cd[b][a])).abs() / scale;
+                                let e_cd = (exact[a][b] - 0.5 * (cd[(a, b)] + cd[(b, a)])).abs() / scale;
                                 worst_fd = worst_fd.max(e_fd);
                                 worst_cd = worst_cd.max(e_cd);
                                 assert!(
@@ -354,7 +335,7 @@ macro_rules! end_to_end {
                                      status {:?})",
                                     exact[a][b],
                                     fd[a][b],
-                                    cd[a][b],
+                                    cd[(a, b)],
                                     s.status
                                 );
                             }

@@ -15,9 +15,9 @@
 //!   relative to the magnitude of the value (`scale = |a| + |b|`). Both sides evaluate the
 //!   same expressions; they differ only by the `libm` crate (generated) vs the platform
 //!   libm (`std`, interpreter) in `sin/cos/exp/atan2/sqrt`, ≤ 1 ulp each, amplified by the
-//!   conditioning of the few dozen operations (V_e subtracts two O(1..1e6) terms); the
-//!   observed worst case is ~1e-13, so 1e-9 leaves a wide margin while any wrong term is
-//!   off by O(1).
+//!   conditioning of the few dozen operations (V_e subtracts two O(1..1e6) terms), so 1e-9
+//!   leaves a wide margin while any wrong term is off by O(1) (the worst ratio seen is
+//!   printed).
 //! - generated Jacobians vs central differences: step
 //!   `h = max(1e-9, 1e-6 · min(1, 100 d, 100 s, 100 k))` with `d` the distance to the
 //!   target, `s = hypot(u + ε, v)` the scale of the regularised velocity angle, and `k` the
@@ -39,91 +39,14 @@
 // Index loops over (row, column) read as the matrix formulas they check.
 #![allow(clippy::needless_range_loop)]
 
-use std::ops::{Add, Div, Mul, Neg, Sub};
-
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use tsov_generated::robotic_fish as fish;
-use tsov_model_spec::eval::{Evaluator, Real};
+use tsov_model_spec::eval::Evaluator;
 use tsov_model_spec::spec::ModelSpec;
+use tsov_reference::dual::{DUAL_WIDTH, Dual, dual_jacobian};
+use tsov_reference::fd::{central_jacobian, central_jacobian_by};
 use tsov_runtime::model::Model;
-
-/// A forward-mode dual number `value + der·ε`, the exact-derivative oracle.
-#[derive(Clone, Copy, Debug)]
-struct Dual(f64, f64);
-
-impl Add for Dual {
-    type Output = Dual;
-    fn add(self, o: Dual) -> Dual {
-        Dual(self.0 + o.0, self.1 + o.1)
-    }
-}
-impl Sub for Dual {
-    type Output = Dual;
-    fn sub(self, o: Dual) -> Dual {
-        Dual(self.0 - o.0, self.1 - o.1)
-    }
-}
-impl Mul for Dual {
-    type Output = Dual;
-    fn mul(self, o: Dual) -> Dual {
-        Dual(self.0 * o.0, self.0 * o.1 + self.1 * o.0)
-    }
-}
-impl Div for Dual {
-    type Output = Dual;
-    fn div(self, o: Dual) -> Dual {
-        let q = self.0 / o.0;
-        Dual(q, (self.1 - q * o.1) / o.0)
-    }
-}
-impl Neg for Dual {
-    type Output = Dual;
-    fn neg(self) -> Dual {
-        Dual(-self.0, -self.1)
-    }
-}
-impl Real for Dual {
-    fn from_f64(v: f64) -> Self {
-        Dual(v, 0.0)
-    }
-    fn value(self) -> f64 {
-        self.0
-    }
-    fn sqrt(self) -> Self {
-        let s = self.0.sqrt();
-        Dual(s, if s == 0.0 { 0.0 } else { self.1 / (2.0 * s) })
-    }
-    fn exp(self) -> Self {
-        let e = self.0.exp();
-        Dual(e, e * self.1)
-    }
-    fn ln(self) -> Self {
-        Dual(self.0.ln(), self.1 / self.0)
-    }
-    fn sin(self) -> Self {
-        Dual(self.0.sin(), self.0.cos() * self.1)
-    }
-    fn cos(self) -> Self {
-        Dual(self.0.cos(), -self.0.sin() * self.1)
-    }
-    fn tanh(self) -> Self {
-        let t = self.0.tanh();
-        Dual(t, (1.0 - t * t) * self.1)
-    }
-    fn atan(self) -> Self {
-        Dual(self.0.atan(), self.1 / (1.0 + self.0 * self.0))
-    }
-    fn atan2(self, x: Self) -> Self {
-        let d = x.0 * x.0 + self.0 * self.0;
-        let der = if d == 0.0 {
-            0.0
-        } else {
-            (x.0 * self.1 - self.0 * x.1) / d
-        };
-        Dual(self.0.atan2(x.0), der)
-    }
-}
 
 /// Which region a point was drawn from (for messages and for skipping the central
 /// difference of non-differentiable rows).
@@ -268,14 +191,6 @@ fn fish_spec() -> ModelSpec {
     tsov_model_spec::parse_file(std::path::Path::new(path)).unwrap_or_else(|e| panic!("{e}"))
 }
 
-/// Duals with a unit tangent in entry `j` (or none for `j = usize::MAX`).
-fn seeded<const N: usize>(v: &[f64; N], j: usize) -> Vec<Dual> {
-    v.iter()
-        .enumerate()
-        .map(|(i, &a)| Dual(a, if i == j { 1.0 } else { 0.0 }))
-        .collect()
-}
-
 #[test]
 fn generated_kernels_match_interpreter_and_derivatives() {
     let spec = fish_spec();
@@ -359,63 +274,67 @@ fn generated_kernels_match_interpreter_and_derivatives() {
             );
         }
 
-        // Exact derivatives: dual numbers through the interpreter.
-        let pd = seeded(p, usize::MAX);
+        // Exact derivatives: dual numbers through the interpreter, over z = (x, u).
+        let z: Vec<f64> = x.iter().chain(u).copied().collect();
+        let pd: Vec<Dual<DUAL_WIDTH>> = p.iter().map(|&v| Dual::constant(v)).collect();
+        let dual_f = dual_jacobian(&z, fish::NX, |zd| {
+            ev.dynamics(&zd[..fish::NX], &zd[fish::NX..], &pd)
+        });
+        let dual_y = dual_jacobian(x, fish::NY, |xd| ev.outputs(xd, &pd));
+        let dual_h = dual_jacobian(x, fish::NH, |xd| ev.constraints(xd, &pd));
         for j in 0..fish::NX {
-            let (xd, ud) = (seeded(x, j), seeded(u, usize::MAX));
-            let fd = ev.dynamics(&xd, &ud, &pd);
             for i in 0..fish::NX {
                 let what = format!("jx[{i}][{j}] vs dual");
+                let d = dual_f[(i, j)];
                 c.close(
                     &what,
                     k,
                     &pt,
                     jx[i][j],
-                    fd[i].1,
+                    d,
                     TOL_VALUE,
-                    jx[i][j].abs() + fd[i].1.abs(),
+                    jx[i][j].abs() + d.abs(),
                 );
             }
-            let yd = ev.outputs(&xd, &pd);
             for i in 0..fish::NY {
                 let what = format!("jy[{}][{j}] vs dual", names[i]);
+                let d = dual_y[(i, j)];
                 c.close(
                     &what,
                     k,
                     &pt,
                     jy[i][j],
-                    yd[i].1,
+                    d,
                     TOL_VALUE,
-                    jy[i][j].abs() + yd[i].1.abs(),
+                    jy[i][j].abs() + d.abs(),
                 );
             }
-            let hd = ev.constraints(&xd, &pd);
             for i in 0..fish::NH {
                 let what = format!("jh[{i}][{j}] vs dual");
+                let d = dual_h[(i, j)];
                 c.close(
                     &what,
                     k,
                     &pt,
                     jh[i][j],
-                    hd[i].1,
+                    d,
                     TOL_VALUE,
-                    jh[i][j].abs() + hd[i].1.abs(),
+                    jh[i][j].abs() + d.abs(),
                 );
             }
         }
         for j in 0..fish::NU {
-            let (xd, ud) = (seeded(x, usize::MAX), seeded(u, j));
-            let fd = ev.dynamics(&xd, &ud, &pd);
             for i in 0..fish::NX {
                 let what = format!("ju[{i}][{j}] vs dual");
+                let d = dual_f[(i, fish::NX + j)];
                 c.close(
                     &what,
                     k,
                     &pt,
                     ju[i][j],
-                    fd[i].1,
+                    d,
                     TOL_VALUE,
-                    ju[i][j].abs() + fd[i].1.abs(),
+                    ju[i][j].abs() + d.abs(),
                 );
             }
         }
@@ -429,18 +348,26 @@ fn generated_kernels_match_interpreter_and_derivatives() {
         let kink_scale = if kink == 0.0 { 0.01 } else { 100.0 * kink };
         let d_scale = if at_target { 1.0 } else { 100.0 * pt.d };
         let step = (1e-6 * d_scale.min(100.0 * pt.s).min(kink_scale).min(1.0)).max(1e-9);
+        let fd_f = central_jacobian(&z, step, |zz| {
+            ev.dynamics(&zz[..fish::NX], &zz[fish::NX..], p)
+        });
+        // Angles are differenced modulo 2π: the two values may straddle the cut.
+        let fd_y = central_jacobian_by(
+            x,
+            step,
+            |xx| ev.outputs(xx, p),
+            |i, plus, minus| {
+                if is_angle(names[i]) {
+                    wrap(plus - minus)
+                } else {
+                    plus - minus
+                }
+            },
+        );
+        let fd_h = central_jacobian(x, step, |xx| ev.constraints(xx, p));
         for j in 0..fish::NX + fish::NU {
-            let (mut xp, mut xm, mut up, mut um) = (*x, *x, *u, *u);
-            if j < fish::NX {
-                xp[j] += step;
-                xm[j] -= step;
-            } else {
-                up[j - fish::NX] += step;
-                um[j - fish::NX] -= step;
-            }
-            let (fp, fm) = (ev.dynamics(&xp, &up, p), ev.dynamics(&xm, &um, p));
             for i in 0..fish::NX {
-                let fd = (fp[i] - fm[i]) / (2.0 * step);
+                let fd = fd_f[(i, j)];
                 let (jac, what) = if j < fish::NX {
                     (jx[i][j], format!("jx[{i}][{j}] vs central difference"))
                 } else {
@@ -454,37 +381,28 @@ fn generated_kernels_match_interpreter_and_derivatives() {
             if j >= fish::NX {
                 continue;
             }
-            let (yp, ym) = (ev.outputs(&xp, p), ev.outputs(&xm, p));
             for i in 0..fish::NY {
                 if at_target && is_angle(names[i]) {
                     continue;
                 }
-                let diff = if is_angle(names[i]) {
-                    wrap(yp[i] - ym[i])
-                } else {
-                    yp[i] - ym[i]
-                };
-                let fd = diff / (2.0 * step);
                 let what = format!("jy[{}][{j}] vs central difference", names[i]);
                 c.close(
                     &what,
                     k,
                     &pt,
                     jy[i][j],
-                    fd,
+                    fd_y[(i, j)],
                     TOL_FD,
                     jy[i][j].abs() + y[i].abs(),
                 );
             }
-            let (hp, hm) = (ev.constraints(&xp, p), ev.constraints(&xm, p));
             for i in 0..fish::NH {
-                let fd = (hp[i] - hm[i]) / (2.0 * step);
                 c.close(
                     &format!("jh[{i}][{j}] vs central difference"),
                     k,
                     &pt,
                     jh[i][j],
-                    fd,
+                    fd_h[(i, j)],
                     TOL_FD,
                     jh[i][j].abs() + h[i].abs(),
                 );

@@ -13,6 +13,7 @@
 use core::fmt::{self, Write};
 
 use tsov_generated::robotic_fish_default::{Controller, Model};
+use tsov_runtime::integrator::Rk4;
 use tsov_runtime::model::Model as _;
 use tsov_runtime::{ConfigError, Settings};
 
@@ -20,17 +21,7 @@ use tsov_runtime::{ConfigError, Settings};
 pub const DT: f64 = Model::DT;
 /// RK4 steps of the plant per control period.
 pub const PLANT_STEPS: usize = 100;
-/// The paper's 8 targets (Sect. 4), flown from rest at the origin, heading 0.
-pub const PAPER_TARGETS: [[f64; 2]; 8] = [
-    [4.0, 0.0],
-    [4.0, -4.0],
-    [0.0, -4.0],
-    [-4.0, -4.0],
-    [-4.0, 0.0],
-    [-4.0, 4.0],
-    [0.0, 4.0],
-    [4.0, 4.0],
-];
+pub use tsov_generated::PAPER_TARGETS;
 
 /// The controller as the simulator's default configuration runs it: runtime defaults with the
 /// step and stationarity tolerances at 1e-6 (`tsov_fish::nmpc::default_settings`); with the
@@ -42,24 +33,6 @@ pub fn controller() -> Result<Controller, ConfigError> {
         rti: cfg!(feature = "rti"),
         ..Settings::default()
     })
-}
-
-/// One RK4 step of the plant (the spec's averaged dynamics with its default parameters).
-fn plant_step(x: &mut [f64; 6], u: &[f64; 2], h: f64) {
-    let p = Model::DEFAULT_PARAMS;
-    let f = |x: &[f64; 6]| {
-        let mut d = [0.0; 6];
-        Model.dynamics(x, u, &p, &mut d);
-        d
-    };
-    let at = |x: &[f64; 6], k: &[f64; 6], c: f64| core::array::from_fn(|i| x[i] + c * k[i]);
-    let k1 = f(x);
-    let k2 = f(&at(x, &k1, 0.5 * h));
-    let k3 = f(&at(x, &k2, 0.5 * h));
-    let k4 = f(&at(x, &k3, h));
-    for i in 0..6 {
-        x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
 }
 
 /// What one control step reports.
@@ -103,9 +76,16 @@ pub fn fly(
             iterations: s.iterations,
             ticks,
         });
-        for _ in 0..PLANT_STEPS {
-            plant_step(&mut x, &s.u, DT / PLANT_STEPS as f64);
-        }
+        // The plant: the spec's averaged dynamics with its default parameters, by the
+        // runtime's RK4.
+        Rk4::integrate(
+            &Model,
+            &mut x,
+            &s.u,
+            &Model::DEFAULT_PARAMS,
+            DT,
+            PLANT_STEPS,
+        );
     }
     Some(x)
 }
