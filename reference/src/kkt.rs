@@ -279,31 +279,7 @@ pub fn check_kkt_with_step(
             columns.push((a, s));
         }
     }
-    // NNLS: min ‖M m − t‖ with M = [A; diag(g)], t = [−b; 0].
-    let nm = columns.len();
-    let rows = nw + ns + nm;
-    let mut mat = DMatrix::<f64>::zeros(rows, nm);
-    for (j, (a, g)) in columns.iter().enumerate() {
-        for (i, v) in a.iter().enumerate() {
-            mat[(i, j)] = *v;
-        }
-        mat[(nw + ns + j, j)] = *g;
-    }
-    let mut t = DVector::<f64>::zeros(rows);
-    for i in 0..nw + ns {
-        t[i] = -b[i];
-    }
-    let m = nnls(&mat, &t);
-    let mut stationarity: f64 = 0.0;
-    for i in 0..nw + ns {
-        let ri = b[i] + (0..nm).map(|j| mat[(i, j)] * m[j]).sum::<f64>();
-        stationarity = stationarity.max(ri.abs());
-    }
-    let complementarity = columns
-        .iter()
-        .zip(m.iter())
-        .map(|((_, g), mj)| (g * mj).abs())
-        .fold(0.0, f64::max);
+    let (stationarity, complementarity) = fit_multipliers(&b, &columns);
     KktReport {
         stationarity,
         complementarity,
@@ -312,6 +288,38 @@ pub fn check_kkt_with_step(
         cost,
         slacks,
     }
+}
+
+/// Fits every multiplier `m ≥ 0` at once (module docs) to the stationarity residual
+/// `b + A m` (rows `[w; s]`, `b.len()` of them) and the complementarity products `g · m`, with
+/// one `(column of A, g)` per multiplier; returns `(‖b + A m‖∞, max |g · m|)` at the fit.
+fn fit_multipliers(b: &[f64], columns: &[(Vec<f64>, f64)]) -> (f64, f64) {
+    // NNLS: min ‖M m − t‖ with M = [A; diag(g)], t = [−b; 0].
+    let nm = columns.len();
+    let rows = b.len() + nm;
+    let mut mat = DMatrix::<f64>::zeros(rows, nm);
+    for (j, (a, g)) in columns.iter().enumerate() {
+        for (i, v) in a.iter().enumerate() {
+            mat[(i, j)] = *v;
+        }
+        mat[(b.len() + j, j)] = *g;
+    }
+    let mut t = DVector::<f64>::zeros(rows);
+    for (ti, bi) in t.iter_mut().zip(b) {
+        *ti = -bi;
+    }
+    let m = nnls(&mat, &t);
+    let mut stationarity: f64 = 0.0;
+    for (i, bi) in b.iter().enumerate() {
+        let ri = bi + (0..nm).map(|j| mat[(i, j)] * m[j]).sum::<f64>();
+        stationarity = stationarity.max(ri.abs());
+    }
+    let complementarity = columns
+        .iter()
+        .zip(m.iter())
+        .map(|((_, g), mj)| (g * mj).abs())
+        .fold(0.0, f64::max);
+    (stationarity, complementarity)
 }
 
 /// Lawson–Hanson non-negative least squares: `argmin_{m ≥ 0} ‖A m − t‖₂`.

@@ -50,6 +50,7 @@
     clippy::panic
 )]
 
+mod condense;
 pub mod dual;
 pub mod fd;
 pub mod kkt;
@@ -63,7 +64,8 @@ mod tests;
 /// dependency of their own.
 pub use nalgebra::{DMatrix, DVector};
 
-pub use solver::{evaluate, solve};
+pub use condense::evaluate;
+pub use solver::solve;
 
 /// Prediction horizon and integrator of a [`ReferenceOcp`].
 #[derive(Clone, Copy, Debug, PartialEq)]

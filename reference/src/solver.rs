@@ -1,239 +1,13 @@
-//! Integration with sensitivities, condensing, cost, and the Gauss–Newton SQP.
+//! The Gauss–Newton SQP of the reference solver: QP subproblems, the exact-Hessian phase and
+//! the line search, on the condensed model of [`crate::condense`].
 
+use super::condense::{Linearization, evaluate, linearize, penalty};
 use super::qp::{DenseQp, solve_qp};
 use super::{
-    ConstraintBound, CostParts, Evaluation, Horizon, InputConstraintRow, ReferenceOcp,
-    ReferenceSettings, ReferenceSolution, ReferenceStatus, Weights,
+    ConstraintBound, CostParts, Evaluation, InputConstraintRow, ReferenceOcp, ReferenceSettings,
+    ReferenceSolution, ReferenceStatus, Weights,
 };
 use nalgebra::{DMatrix, DVector};
-
-/// `x + h/6 (k1 + 2 k2 + 2 k3 + k4)`, the RK4 update shared by the value and the
-/// sensitivity integrators so that both produce bit-identical states.
-fn rk4_combine(x: &[f64], k: [&[f64]; 4], h: f64) -> Vec<f64> {
-    (0..x.len())
-        .map(|i| x[i] + h / 6.0 * (k[0][i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i]))
-        .collect()
-}
-
-/// `x + a k`.
-fn axpy(x: &[f64], a: f64, k: &[f64]) -> Vec<f64> {
-    x.iter().zip(k).map(|(xi, ki)| xi + a * ki).collect()
-}
-
-/// One classical RK4 step of length `h` with `u` held.
-fn rk4_step(ocp: &dyn ReferenceOcp, x: &[f64], u: &[f64], p: &[f64], h: f64) -> Vec<f64> {
-    let k1 = ocp.dynamics(x, u, p);
-    let k2 = ocp.dynamics(&axpy(x, 0.5 * h, &k1), u, p);
-    let k3 = ocp.dynamics(&axpy(x, 0.5 * h, &k2), u, p);
-    let k4 = ocp.dynamics(&axpy(x, h, &k3), u, p);
-    rk4_combine(x, [&k1, &k2, &k3, &k4], h)
-}
-
-/// One RK4 step that also carries `Φ = ∂x/∂w` (`nx × nw`) forward by the chain rule:
-/// with `A_i = ∂f/∂x`, `B_i = ∂f/∂u` at stage `i`, and `E = ∂u/∂w` (the move `m` selected),
-/// `dk1 = A1 Φ + B1 E`, `dk2 = A2 (Φ + h/2 dk1) + B2 E`, `dk3 = A3 (Φ + h/2 dk2) + B3 E`,
-/// `dk4 = A4 (Φ + h dk3) + B4 E`, `Φ⁺ = Φ + h/6 (dk1 + 2 dk2 + 2 dk3 + dk4)`.
-#[allow(clippy::too_many_arguments)]
-fn rk4_step_sens(
-    ocp: &dyn ReferenceOcp,
-    x: &[f64],
-    phi: &DMatrix<f64>,
-    u: &[f64],
-    m: usize,
-    p: &[f64],
-    h: f64,
-) -> (Vec<f64>, DMatrix<f64>) {
-    let nu = u.len();
-    let stage = |xs: &[f64], phis: &DMatrix<f64>| -> (Vec<f64>, DMatrix<f64>) {
-        let k = ocp.dynamics(xs, u, p);
-        let (a, b) = ocp.dynamics_jacobians(xs, u, p);
-        let mut dk = &a * phis;
-        let mut cols = dk.columns_mut(m * nu, nu);
-        cols += &b;
-        (k, dk)
-    };
-    let (k1, d1) = stage(x, phi);
-    let (k2, d2) = stage(&axpy(x, 0.5 * h, &k1), &(phi + &d1 * (0.5 * h)));
-    let (k3, d3) = stage(&axpy(x, 0.5 * h, &k2), &(phi + &d2 * (0.5 * h)));
-    let (k4, d4) = stage(&axpy(x, h, &k3), &(phi + &d3 * h));
-    let x_next = rk4_combine(x, [&k1, &k2, &k3, &k4], h);
-    let phi_next = phi + (d1 + d2 * 2.0 + d3 * 2.0 + d4) * (h / 6.0);
-    (x_next, phi_next)
-}
-
-/// The input `u_k` applied on interval `k`: move `min(k, Tc − 1)`.
-fn move_index(k: usize, hz: &Horizon) -> usize {
-    k.min(hz.tc - 1)
-}
-
-/// Violation `max(0, lo − h, h − hi)`.
-fn violation(h: f64, b: &ConstraintBound) -> f64 {
-    (b.lo - h).max(h - b.hi).max(0.0)
-}
-
-/// Penalty `l1 s + l2 s²` of a soft constraint at value `h` (0 for a hard one).
-fn penalty(h: f64, b: &ConstraintBound) -> f64 {
-    match b.soft {
-        Some((l1, l2)) => {
-            let s = violation(h, b);
-            l1 * s + l2 * s * s
-        }
-        None => 0.0,
-    }
-}
-
-/// Cost, cost parts, trajectory, outputs and constraint values of the control sequence `w`
-/// from `x0` in `mode` (see the module documentation for the cost).
-///
-/// # Panics
-/// If `x0.len() != nx` or `w.len() != nu · Tc` (the caller's misuse; [`solve`] checks first).
-pub fn evaluate(
-    ocp: &dyn ReferenceOcp,
-    x0: &[f64],
-    p: &[f64],
-    mode: usize,
-    w: &[f64],
-) -> Evaluation {
-    let hz = ocp.horizon();
-    let (nx, nu) = (ocp.nx(), ocp.nu());
-    assert_eq!(x0.len(), nx, "x0 has the wrong length");
-    assert_eq!(w.len(), nu * hz.tc, "w has the wrong length");
-    let wt = ocp.weights(mode, p);
-    let bounds = ocp.constraint_bounds();
-    let h = hz.dt / hz.substeps as f64;
-    let mut trajectory = vec![x0.to_vec()];
-    let mut x = x0.to_vec();
-    for k in 0..hz.n {
-        let m = move_index(k, &hz);
-        let u = &w[m * nu..(m + 1) * nu];
-        for _ in 0..hz.substeps {
-            x = rk4_step(ocp, &x, u, p, h);
-        }
-        trajectory.push(x.clone());
-    }
-    let outputs: Vec<Vec<f64>> = trajectory.iter().map(|x| ocp.outputs(x, p)).collect();
-    let constraints: Vec<Vec<f64>> = trajectory[1..]
-        .iter()
-        .map(|x| ocp.constraints(x, p))
-        .collect();
-    let violations: Vec<Vec<f64>> = constraints
-        .iter()
-        .map(|hk| {
-            hk.iter()
-                .zip(&bounds)
-                .map(|(v, b)| violation(*v, b))
-                .collect()
-        })
-        .collect();
-    let mut parts = CostParts {
-        outputs: vec![0.0; ocp.ny()],
-        inputs: vec![0.0; nu],
-        terminal: vec![0.0; ocp.ny()],
-        soft: vec![0.0; ocp.nh()],
-    };
-    for y in &outputs[1..] {
-        for (i, yi) in y.iter().enumerate() {
-            parts.outputs[i] += wt.q[i] * yi * yi;
-        }
-    }
-    for (i, yi) in outputs[hz.n].iter().enumerate() {
-        parts.terminal[i] = wt.q_terminal[i] * yi * yi;
-    }
-    for k in 0..hz.n {
-        let m = move_index(k, &hz);
-        for j in 0..nu {
-            let uj = w[m * nu + j];
-            parts.inputs[j] += wt.r[j] * uj * uj;
-        }
-    }
-    let mut hard_violation: f64 = 0.0;
-    for hk in &constraints {
-        for (c, b) in bounds.iter().enumerate() {
-            parts.soft[c] += penalty(hk[c], b);
-            if b.soft.is_none() {
-                hard_violation = hard_violation.max(violation(hk[c], b));
-            }
-        }
-    }
-    Evaluation {
-        cost: parts.total(),
-        parts,
-        trajectory,
-        outputs,
-        constraints,
-        violations,
-        hard_violation,
-    }
-}
-
-/// Everything the QP needs at an iterate: the values, the Gauss–Newton model of the smooth
-/// cost and the linearised constraints, all as functions of `w` (condensed).
-pub(super) struct Linearization {
-    /// The values at `w`.
-    pub(super) eval: Evaluation,
-    /// Gradient of the smooth part of `J` (outputs, inputs, terminal), `nw`.
-    pub(super) gradient: DVector<f64>,
-    /// Gauss–Newton Hessian of the smooth part, `2 Σ Jᵀ diag(q) J`, `nw × nw`.
-    pub(super) hessian: DMatrix<f64>,
-    /// `∂h(x_k)/∂w` for `k = 1..N`, each `nh × nw`.
-    pub(super) constraint_jacobians: Vec<DMatrix<f64>>,
-}
-
-/// Condensing: integrates with sensitivities and assembles the Gauss–Newton model.
-pub(super) fn linearize(
-    ocp: &dyn ReferenceOcp,
-    x0: &[f64],
-    p: &[f64],
-    wt: &Weights,
-    mode: usize,
-    w: &[f64],
-) -> Linearization {
-    let hz = ocp.horizon();
-    let (nx, nu) = (ocp.nx(), ocp.nu());
-    let nw = nu * hz.tc;
-    let h = hz.dt / hz.substeps as f64;
-    let mut x = x0.to_vec();
-    let mut phi = DMatrix::<f64>::zeros(nx, nw);
-    let mut gradient = DVector::<f64>::zeros(nw);
-    let mut hessian = DMatrix::<f64>::zeros(nw, nw);
-    let mut constraint_jacobians = Vec::with_capacity(hz.n);
-    for k in 0..hz.n {
-        let m = move_index(k, &hz);
-        let u = &w[m * nu..(m + 1) * nu];
-        // Input cost r_j u_{k,j}² at k (x-independent).
-        for j in 0..nu {
-            gradient[m * nu + j] += 2.0 * wt.r[j] * u[j];
-            hessian[(m * nu + j, m * nu + j)] += 2.0 * wt.r[j];
-        }
-        for _ in 0..hz.substeps {
-            let (xn, phin) = rk4_step_sens(ocp, &x, &phi, u, m, p, h);
-            x = xn;
-            phi = phin;
-        }
-        // Stage (and at k + 1 = N terminal) output cost at x_{k+1}.
-        let y = ocp.outputs(&x, p);
-        let jy = ocp.outputs_jacobian(&x, p) * &phi;
-        for (i, yi) in y.iter().enumerate() {
-            let mut qi = wt.q[i];
-            if k + 1 == hz.n {
-                qi += wt.q_terminal[i];
-            }
-            if qi == 0.0 {
-                continue;
-            }
-            let row = jy.row(i);
-            gradient += row.transpose() * (2.0 * qi * yi);
-            hessian += row.transpose() * row * (2.0 * qi);
-        }
-        constraint_jacobians.push(ocp.constraints_jacobian(&x, p) * &phi);
-    }
-    Linearization {
-        eval: evaluate(ocp, x0, p, mode, w),
-        gradient,
-        hessian,
-        constraint_jacobians,
-    }
-}
 
 /// The QP step at a linearisation.
 struct Step {
@@ -433,8 +207,7 @@ fn exact_hessian(
     w: &[f64],
     lin: &Linearization,
     multipliers: &[f64],
-    w_lo: &[f64],
-    w_hi: &[f64],
+    (w_lo, w_hi): (&[f64], &[f64]),
     settings: &ReferenceSettings,
 ) -> Option<DMatrix<f64>> {
     let nw = w.len();
@@ -546,7 +319,142 @@ pub fn solve(
     let wt = ocp.weights(mode, p);
     let bounds = ocp.constraint_bounds();
     let inputs = ocp.input_constraints();
-    let valid = x0.len() == ocp.nx()
+    let valid = valid_input(ocp, x0, p, w_init, &wt, &bounds, &inputs, (&u_lo, &u_hi));
+    let mut w = clamp(w_init);
+    if !valid {
+        return ended(w, ReferenceStatus::InvalidInput, 0, &Counts::new(), None);
+    }
+    let mut nu_merit = 0.0;
+    let mut newton = false;
+    let mut multipliers = vec![0.0; hz.n * bounds.len()];
+    let mut counts = Counts::new();
+    for iteration in 1..=settings.max_iter {
+        let lin = linearize(ocp, x0, p, &wt, mode, &w);
+        if !finite(&lin.eval)
+            || lin.gradient.iter().any(|v| !v.is_finite())
+            || lin.hessian.iter().any(|v| !v.is_finite())
+        {
+            return ended(
+                w,
+                ReferenceStatus::NonFinite,
+                iteration,
+                &counts,
+                Some(lin.eval),
+            );
+        }
+        // The model Hessian: Gauss–Newton, or in the Newton phase the safeguarded exact
+        // Lagrangian Hessian, with Gauss–Newton as the fallback when its QP fails.
+        let exact = newton
+            .then(|| {
+                let (w_box, m) = ((&w_lo[..], &w_hi[..]), &multipliers);
+                exact_hessian(ocp, x0, p, &wt, mode, &w, &lin, m, w_box, settings)
+            })
+            .flatten();
+        let step = robust_qp_step(
+            &lin,
+            exact.as_ref(),
+            &bounds,
+            &inputs,
+            &w,
+            (&w_lo, &w_hi),
+            nu_merit,
+            settings,
+        );
+        if let Some((_, true)) = step {
+            counts.newton_iterations += 1;
+        }
+        let Some((step, _)) = step else {
+            return ended(
+                w,
+                ReferenceStatus::QpFailure,
+                iteration,
+                &counts,
+                Some(lin.eval),
+            );
+        };
+        counts.qp_iterations += step.qp_iterations;
+        if step.hard_multiplier > 0.0 {
+            nu_merit = f64::max(nu_merit, 2.0 * step.hard_multiplier);
+        }
+        let norm = step.dw.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        counts.last_step = norm;
+        let phi0 = merit(&lin.eval, &bounds, nu_merit);
+        let trial = |alpha: f64| -> Vec<f64> {
+            clamp(
+                &(0..nw)
+                    .map(|i| w[i] + alpha * step.dw[i])
+                    .collect::<Vec<_>>(),
+            )
+        };
+        if converged(norm, step.predicted, phi0, settings) {
+            let wn = trial(1.0);
+            let en = evaluate(ocp, x0, p, mode, &wn);
+            let keep =
+                finite(&en) && merit(&en, &bounds, nu_merit) <= phi0 + 1e-14 * (1.0 + phi0.abs());
+            let (w_final, e) = if keep { (wn, en) } else { (w, lin.eval) };
+            return ended(
+                w_final,
+                ReferenceStatus::Solved,
+                iteration,
+                &counts,
+                Some(e),
+            );
+        }
+        let accepted = line_search(
+            &trial,
+            |wn| evaluate(ocp, x0, p, mode, wn),
+            |e| merit(e, &bounds, nu_merit),
+            phi0,
+            step.predicted,
+            settings,
+        );
+        match accepted {
+            Some(wn) => {
+                w = wn;
+                multipliers = step.multipliers;
+                if norm <= settings.tol_newton_switch || iteration >= settings.max_iter_gauss_newton
+                {
+                    newton = true;
+                }
+            }
+            None => {
+                return ended(
+                    w,
+                    ReferenceStatus::LineSearchFailure,
+                    iteration,
+                    &counts,
+                    Some(lin.eval),
+                );
+            }
+        }
+    }
+    let e = evaluate(ocp, x0, p, mode, &w);
+    ended(
+        w,
+        ReferenceStatus::MaxIterations,
+        settings.max_iter,
+        &counts,
+        Some(e),
+    )
+}
+
+/// Whether the problem data are valid for [`solve`]: dimensions, finite numbers, `Tc` in
+/// range, non-negative weights and penalties, ordered bounds.
+#[allow(clippy::too_many_arguments)]
+fn valid_input(
+    ocp: &dyn ReferenceOcp,
+    x0: &[f64],
+    p: &[f64],
+    w_init: &[f64],
+    wt: &Weights,
+    bounds: &[ConstraintBound],
+    inputs: &[InputConstraintRow],
+    (u_lo, u_hi): (&[f64], &[f64]),
+) -> bool {
+    let hz = ocp.horizon();
+    let nu = ocp.nu();
+    let nw = nu * hz.tc;
+    x0.len() == ocp.nx()
         && w_init.len() == nw
         && hz.n >= 1
         && hz.tc >= 1
@@ -568,201 +476,131 @@ pub fn solve(
             .iter()
             .all(|b| b.lo <= b.hi && b.soft.is_none_or(|(l1, l2)| l1 >= 0.0 && l2 >= 0.0))
         && (0..nu).all(|j| u_lo[j] <= u_hi[j])
-        && inputs.iter().all(|c| {
-            c.coeffs.len() == nu && c.lo <= c.hi && c.coeffs.iter().all(|a| a.is_finite())
-        });
-    let mut w = clamp(w_init);
-    let fail = |w: Vec<f64>,
-                status,
-                iterations,
-                counts: (usize, usize),
-                last_step,
-                e: Option<Evaluation>| {
-        let (cost, cost_parts, trajectory, outputs) = match e {
-            Some(e) => (e.cost, e.parts, e.trajectory, e.outputs),
-            None => (f64::NAN, CostParts::default(), Vec::new(), Vec::new()),
-        };
-        ReferenceSolution {
-            w,
-            cost,
-            cost_parts,
-            status,
-            iterations,
-            qp_iterations: counts.0,
-            newton_iterations: counts.1,
-            last_step,
-            trajectory,
-            outputs,
-        }
-    };
-    if !valid {
-        return fail(w, ReferenceStatus::InvalidInput, 0, (0, 0), f64::NAN, None);
-    }
-    let mut nu_merit = 0.0;
-    let mut qp_iterations = 0;
-    let mut newton = false;
-    let mut newton_iterations = 0;
-    let mut multipliers = vec![0.0; hz.n * bounds.len()];
-    let mut last_step = f64::NAN;
-    for iteration in 1..=settings.max_iter {
-        let lin = linearize(ocp, x0, p, &wt, mode, &w);
-        if !finite(&lin.eval)
-            || lin.gradient.iter().any(|v| !v.is_finite())
-            || lin.hessian.iter().any(|v| !v.is_finite())
-        {
-            let e = lin.eval;
-            return fail(
-                w,
-                ReferenceStatus::NonFinite,
-                iteration,
-                (qp_iterations, newton_iterations),
-                last_step,
-                Some(e),
-            );
-        }
-        // The model Hessian: Gauss–Newton, or in the Newton phase the safeguarded exact
-        // Lagrangian Hessian, with Gauss–Newton as the fallback when its QP fails.
-        let exact = if newton {
-            exact_hessian(
-                ocp,
-                x0,
-                p,
-                &wt,
-                mode,
-                &w,
-                &lin,
-                &multipliers,
-                &w_lo,
-                &w_hi,
-                settings,
-            )
-        } else {
-            None
-        };
-        let mut step = None;
-        for (is_exact, hess) in exact
+        && inputs
             .iter()
-            .map(|h| (true, h))
-            .chain(core::iter::once((false, &lin.hessian)))
-        {
-            // On a QP failure: raise the Levenberg term and relax clarabel's tolerance (×100
-            // each, 3 times); the polishing of `qp::solve_qp` restores the accuracy whenever
-            // the active set is identified.
-            let mut mu = settings.reg_min;
-            let mut qp_tol = settings.tol_qp;
-            for _ in 0..4 {
-                if let Ok(s) = qp_step(
-                    &lin, hess, &bounds, &inputs, &w, &w_lo, &w_hi, mu, qp_tol, nu_merit, settings,
-                ) {
-                    step = Some(s);
-                    break;
-                }
-                mu = (mu * 100.0).max(1e-8);
-                qp_tol = (qp_tol * 100.0).min(1e-6);
+            .all(|c| c.coeffs.len() == nu && c.lo <= c.hi && c.coeffs.iter().all(|a| a.is_finite()))
+}
+
+/// The QP step at `w`: with the exact Hessian when there is one, and with the Gauss–Newton
+/// Hessian of `lin` when there is none or its QP fails. On a QP failure the Levenberg term
+/// and clarabel's tolerance are raised (×100 each, 3 times); the polishing of `qp::solve_qp`
+/// restores the accuracy whenever the active set is identified. Returns the step and whether
+/// it used the exact Hessian, `None` when every QP failed.
+#[allow(clippy::too_many_arguments)]
+fn robust_qp_step(
+    lin: &Linearization,
+    exact: Option<&DMatrix<f64>>,
+    bounds: &[ConstraintBound],
+    inputs: &[InputConstraintRow],
+    w: &[f64],
+    (w_lo, w_hi): (&[f64], &[f64]),
+    nu_merit: f64,
+    settings: &ReferenceSettings,
+) -> Option<(Step, bool)> {
+    for (is_exact, hess) in exact
+        .map(|h| (true, h))
+        .into_iter()
+        .chain(core::iter::once((false, &lin.hessian)))
+    {
+        let mut mu = settings.reg_min;
+        let mut qp_tol = settings.tol_qp;
+        for _ in 0..4 {
+            if let Ok(s) = qp_step(
+                lin, hess, bounds, inputs, w, w_lo, w_hi, mu, qp_tol, nu_merit, settings,
+            ) {
+                return Some((s, is_exact));
             }
-            if step.is_some() {
-                newton_iterations += usize::from(is_exact);
-                break;
-            }
-        }
-        let Some(step) = step else {
-            let e = lin.eval;
-            return fail(
-                w,
-                ReferenceStatus::QpFailure,
-                iteration,
-                (qp_iterations, newton_iterations),
-                last_step,
-                Some(e),
-            );
-        };
-        qp_iterations += step.qp_iterations;
-        if step.hard_multiplier > 0.0 {
-            nu_merit = f64::max(nu_merit, 2.0 * step.hard_multiplier);
-        }
-        let norm = step.dw.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-        last_step = norm;
-        let phi0 = merit(&lin.eval, &bounds, nu_merit);
-        let trial = |alpha: f64| -> Vec<f64> {
-            clamp(
-                &(0..nw)
-                    .map(|i| w[i] + alpha * step.dw[i])
-                    .collect::<Vec<_>>(),
-            )
-        };
-        // Converged: a step below `tol_step`, or a step below `1e4 · tol_step` whose predicted
-        // decrease is below 10 ulp of the merit (ill-conditioned problems reach the rounding
-        // floor of the gradient before `tol_step`; further iterations cannot lower J).
-        let rounding = 10.0 * f64::EPSILON * (1.0 + phi0.abs());
-        if norm <= settings.tol_step
-            || (norm <= 1e4 * settings.tol_step && step.predicted.abs() <= rounding)
-        {
-            let wn = trial(1.0);
-            let en = evaluate(ocp, x0, p, mode, &wn);
-            let keep =
-                finite(&en) && merit(&en, &bounds, nu_merit) <= phi0 + 1e-14 * (1.0 + phi0.abs());
-            let (w_final, e) = if keep { (wn, en) } else { (w, lin.eval) };
-            return ReferenceSolution {
-                w: w_final,
-                cost: e.cost,
-                cost_parts: e.parts,
-                status: ReferenceStatus::Solved,
-                iterations: iteration,
-                qp_iterations,
-                newton_iterations,
-                last_step,
-                trajectory: e.trajectory,
-                outputs: e.outputs,
-            };
-        }
-        let mut alpha = 1.0;
-        let mut accepted = None;
-        while alpha >= settings.tol_min_step {
-            let wn = trial(alpha);
-            let en = evaluate(ocp, x0, p, mode, &wn);
-            // Armijo, with a rounding allowance of 10 ulp of the merit: near the optimum the
-            // decrease of a Gauss–Newton step (~H Δw², Δw ~ 1e-10) is far below the rounding
-            // of J, and without the allowance the line search would reject the step forever.
-            if finite(&en)
-                && merit(&en, &bounds, nu_merit)
-                    <= phi0
-                        + settings.ls_armijo * alpha * step.predicted.min(0.0)
-                        + 10.0 * f64::EPSILON * (1.0 + phi0.abs())
-            {
-                accepted = Some(wn);
-                break;
-            }
-            alpha *= settings.ls_backtrack;
-        }
-        match accepted {
-            Some(wn) => {
-                w = wn;
-                multipliers = step.multipliers;
-                if norm <= settings.tol_newton_switch || iteration >= settings.max_iter_gauss_newton
-                {
-                    newton = true;
-                }
-            }
-            None => {
-                let e = lin.eval;
-                return fail(
-                    w,
-                    ReferenceStatus::LineSearchFailure,
-                    iteration,
-                    (qp_iterations, newton_iterations),
-                    last_step,
-                    Some(e),
-                );
-            }
+            mu = (mu * 100.0).max(1e-8);
+            qp_tol = (qp_tol * 100.0).min(1e-6);
         }
     }
-    let e = evaluate(ocp, x0, p, mode, &w);
-    fail(
+    None
+}
+
+/// Backtracking from `α = 1` (`trial(α)` the clamped point, `evaluate` and `merit` its merit)
+/// until the Armijo test against `phi0` and the QP's `predicted` decrease holds; `None` below
+/// [`ReferenceSettings::tol_min_step`].
+fn line_search(
+    trial: &dyn Fn(f64) -> Vec<f64>,
+    evaluate: impl Fn(&[f64]) -> Evaluation,
+    merit: impl Fn(&Evaluation) -> f64,
+    phi0: f64,
+    predicted: f64,
+    settings: &ReferenceSettings,
+) -> Option<Vec<f64>> {
+    let mut alpha = 1.0;
+    while alpha >= settings.tol_min_step {
+        let wn = trial(alpha);
+        let en = evaluate(&wn);
+        // Armijo, with a rounding allowance of 10 ulp of the merit: near the optimum the
+        // decrease of a Gauss–Newton step (~H Δw², Δw ~ 1e-10) is far below the rounding
+        // of J, and without the allowance the line search would reject the step forever.
+        if finite(&en)
+            && merit(&en)
+                <= phi0
+                    + settings.ls_armijo * alpha * predicted.min(0.0)
+                    + 10.0 * f64::EPSILON * (1.0 + phi0.abs())
+        {
+            return Some(wn);
+        }
+        alpha *= settings.ls_backtrack;
+    }
+    None
+}
+
+/// The convergence test of [`solve`]: a step below `tol_step`, or a step below
+/// `1e4 · tol_step` whose predicted decrease is below 10 ulp of the merit `phi0`
+/// (ill-conditioned problems reach the rounding floor of the gradient before `tol_step`;
+/// further iterations cannot lower J).
+fn converged(norm: f64, predicted: f64, phi0: f64, settings: &ReferenceSettings) -> bool {
+    let rounding = 10.0 * f64::EPSILON * (1.0 + phi0.abs());
+    norm <= settings.tol_step || (norm <= 1e4 * settings.tol_step && predicted.abs() <= rounding)
+}
+
+/// What [`solve`] counts while it iterates, for its solution.
+struct Counts {
+    /// Clarabel iterations so far.
+    qp_iterations: usize,
+    /// SQP iterations with the exact Hessian so far.
+    newton_iterations: usize,
+    /// `‖Δw‖∞` of the last step computed.
+    last_step: f64,
+}
+
+impl Counts {
+    /// Nothing counted yet.
+    fn new() -> Self {
+        Self {
+            qp_iterations: 0,
+            newton_iterations: 0,
+            last_step: f64::NAN,
+        }
+    }
+}
+
+/// The solution reported when [`solve`] ends with `status` at `w`: the cost, its parts, the
+/// trajectory and outputs of `e` (NaN and empty without an evaluation).
+fn ended(
+    w: Vec<f64>,
+    status: ReferenceStatus,
+    iterations: usize,
+    counts: &Counts,
+    e: Option<Evaluation>,
+) -> ReferenceSolution {
+    let (cost, cost_parts, trajectory, outputs) = match e {
+        Some(e) => (e.cost, e.parts, e.trajectory, e.outputs),
+        None => (f64::NAN, CostParts::default(), Vec::new(), Vec::new()),
+    };
+    ReferenceSolution {
         w,
-        ReferenceStatus::MaxIterations,
-        settings.max_iter,
-        (qp_iterations, newton_iterations),
-        last_step,
-        Some(e),
-    )
+        cost,
+        cost_parts,
+        status,
+        iterations,
+        qp_iterations: counts.qp_iterations,
+        newton_iterations: counts.newton_iterations,
+        last_step: counts.last_step,
+        trajectory,
+        outputs,
+    }
 }

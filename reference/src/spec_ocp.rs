@@ -197,8 +197,8 @@ mod tests {
         Expr::Binary(op, Box::new(a), Box::new(b))
     }
 
-    /// A spec exercising every function, built directly (independent of the parser).
-    fn test_spec() -> ModelSpec {
+    /// The states of [`test_spec`]: every function of the language in their derivatives.
+    fn test_states() -> Vec<State> {
         let pos = Pos::default();
         let state = |name: &str, der: Expr| State {
             name: name.into(),
@@ -207,6 +207,76 @@ mod tests {
             pos,
         };
         let u = |i| Expr::Input(i);
+        vec![
+            // abs·x, sqrt, atan2, hypot, exp
+            state(
+                "a",
+                bin(
+                    BinOp::Add,
+                    bin(BinOp::Mul, call(Func::Abs, vec![s(1)]), s(1)),
+                    bin(
+                        BinOp::Mul,
+                        call(Func::Atan2, vec![s(2), s(0)]),
+                        call(
+                            Func::Sqrt,
+                            vec![bin(BinOp::Add, Expr::Let(0), Expr::Num(0.1))],
+                        ),
+                    ),
+                ),
+            ),
+            state(
+                "b",
+                bin(
+                    BinOp::Sub,
+                    bin(BinOp::Mul, call(Func::Hypot, vec![s(0), s(2)]), u(0)),
+                    bin(
+                        BinOp::Div,
+                        call(Func::Exp, vec![bin(BinOp::Mul, Expr::Param(0), s(1))]),
+                        bin(BinOp::Add, Expr::Num(2.0), call(Func::Cos, vec![s(2)])),
+                    ),
+                ),
+            ),
+            state(
+                "c",
+                bin(
+                    BinOp::Add,
+                    bin(
+                        BinOp::Add,
+                        call(Func::Min, vec![s(0), u(1)]),
+                        call(Func::Max, vec![s(1), call(Func::Sin, vec![u(0)])]),
+                    ),
+                    bin(
+                        BinOp::Add,
+                        Expr::Powi(Box::new(s(2)), 3),
+                        bin(
+                            BinOp::Add,
+                            call(Func::Tanh, vec![s(0)]),
+                            bin(
+                                BinOp::Add,
+                                call(Func::Atan, vec![s(1)]),
+                                bin(
+                                    BinOp::Add,
+                                    call(Func::Wrap, vec![bin(BinOp::Mul, Expr::Num(3.0), s(2))]),
+                                    call(
+                                        Func::Ln,
+                                        vec![bin(
+                                            BinOp::Add,
+                                            Expr::Num(2.0),
+                                            call(Func::Tan, vec![s(0)]),
+                                        )],
+                                    ),
+                                ),
+                            ),
+                        ),
+                    ),
+                ),
+            ),
+        ]
+    }
+
+    /// A spec exercising every function, built directly (independent of the parser).
+    fn test_spec() -> ModelSpec {
+        let pos = Pos::default();
         ModelSpec {
             name: "duals".into(),
             doc: String::new(),
@@ -217,74 +287,7 @@ mod tests {
                 doc: String::new(),
                 pos,
             }],
-            states: vec![
-                // abs·x, sqrt, atan2, hypot, exp
-                state(
-                    "a",
-                    bin(
-                        BinOp::Add,
-                        bin(BinOp::Mul, call(Func::Abs, vec![s(1)]), s(1)),
-                        bin(
-                            BinOp::Mul,
-                            call(Func::Atan2, vec![s(2), s(0)]),
-                            call(
-                                Func::Sqrt,
-                                vec![bin(BinOp::Add, Expr::Let(0), Expr::Num(0.1))],
-                            ),
-                        ),
-                    ),
-                ),
-                state(
-                    "b",
-                    bin(
-                        BinOp::Sub,
-                        bin(BinOp::Mul, call(Func::Hypot, vec![s(0), s(2)]), u(0)),
-                        bin(
-                            BinOp::Div,
-                            call(Func::Exp, vec![bin(BinOp::Mul, Expr::Param(0), s(1))]),
-                            bin(BinOp::Add, Expr::Num(2.0), call(Func::Cos, vec![s(2)])),
-                        ),
-                    ),
-                ),
-                state(
-                    "c",
-                    bin(
-                        BinOp::Add,
-                        bin(
-                            BinOp::Add,
-                            call(Func::Min, vec![s(0), u(1)]),
-                            call(Func::Max, vec![s(1), call(Func::Sin, vec![u(0)])]),
-                        ),
-                        bin(
-                            BinOp::Add,
-                            Expr::Powi(Box::new(s(2)), 3),
-                            bin(
-                                BinOp::Add,
-                                call(Func::Tanh, vec![s(0)]),
-                                bin(
-                                    BinOp::Add,
-                                    call(Func::Atan, vec![s(1)]),
-                                    bin(
-                                        BinOp::Add,
-                                        call(
-                                            Func::Wrap,
-                                            vec![bin(BinOp::Mul, Expr::Num(3.0), s(2))],
-                                        ),
-                                        call(
-                                            Func::Ln,
-                                            vec![bin(
-                                                BinOp::Add,
-                                                Expr::Num(2.0),
-                                                call(Func::Tan, vec![s(0)]),
-                                            )],
-                                        ),
-                                    ),
-                                ),
-                            ),
-                        ),
-                    ),
-                ),
-            ],
+            states: test_states(),
             inputs: vec![
                 Input {
                     name: "u1".into(),

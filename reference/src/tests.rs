@@ -1,7 +1,8 @@
 //! Unit tests of the reference solver on small hand-written problems with known answers.
 
+use super::condense::{evaluate, linearize};
 use super::fd::{central_gradient, central_jacobian};
-use super::solver::{evaluate, linearize, solve};
+use super::solver::solve;
 use super::*;
 use nalgebra::{DMatrix, DVector};
 

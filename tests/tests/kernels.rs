@@ -191,6 +191,160 @@ fn fish_spec() -> ModelSpec {
     tsov_model_spec::parse_file(std::path::Path::new(path)).unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// The generated kernels at one point: values and Jacobians.
+struct Generated {
+    f: [f64; fish::NX],
+    jx: [[f64; fish::NX]; fish::NX],
+    ju: [[f64; fish::NU]; fish::NX],
+    y: [f64; fish::NY],
+    jy: [[f64; fish::NX]; fish::NY],
+    h: [f64; fish::NH],
+    jh: [[f64; fish::NX]; fish::NH],
+}
+
+/// Evaluates every generated kernel at `pt`; each value kernel must equal the value its
+/// Jacobian kernel returns.
+fn generated(seed: u64, k: usize, pt: &Point) -> Generated {
+    let model = fish::Model;
+    let (x, u, p) = (&pt.x, &pt.u, &pt.p);
+    let mut g = Generated {
+        f: [0.0; fish::NX],
+        jx: [[0.0; fish::NX]; fish::NX],
+        ju: [[0.0; fish::NU]; fish::NX],
+        y: [0.0; fish::NY],
+        jy: [[0.0; fish::NX]; fish::NY],
+        h: [0.0; fish::NH],
+        jh: [[0.0; fish::NX]; fish::NH],
+    };
+    let (mut f2, mut y2, mut h2) = ([0.0; fish::NX], [0.0; fish::NY], [0.0; fish::NH]);
+    model.dynamics(x, u, p, &mut g.f);
+    model.dynamics_jacobian(x, u, p, &mut f2, &mut g.jx, &mut g.ju);
+    model.outputs(x, p, &mut g.y);
+    model.outputs_jacobian(x, p, &mut y2, &mut g.jy);
+    model.constraints(x, p, &mut g.h);
+    model.constraints_jacobian(x, p, &mut h2, &mut g.jh);
+    let why = |what: &str| format!("seed {seed} point #{k}: {what} and {what}_jacobian disagree");
+    assert_eq!(g.f, f2, "{}", why("dynamics"));
+    assert_eq!(g.y, y2, "{}", why("outputs"));
+    assert_eq!(g.h, h2, "{}", why("constraints"));
+    g
+}
+
+/// Values: generated vs interpreter.
+fn check_values(c: &mut Checker, ev: &Evaluator, k: usize, pt: &Point, g: &Generated) {
+    let names = fish::Model::OUTPUT_NAMES;
+    let (x, u, p) = (&pt.x, &pt.u, &pt.p);
+    let rows = [
+        ("f", ev.dynamics(x, u, p), g.f.to_vec()),
+        ("y", ev.outputs(x, p), g.y.to_vec()),
+        ("h", ev.constraints(x, p), g.h.to_vec()),
+    ];
+    for (kind, interpreted, generated) in rows {
+        for (i, (a, b)) in generated.iter().zip(&interpreted).enumerate() {
+            let what = if kind == "y" {
+                format!("y[{}]", names[i])
+            } else {
+                format!("{kind}[{i}]")
+            };
+            c.close(&what, k, pt, *a, *b, TOL_VALUE, a.abs() + b.abs());
+        }
+    }
+}
+
+/// Exact derivatives: dual numbers through the interpreter, over `z = (x, u)`.
+fn check_duals(c: &mut Checker, ev: &Evaluator, k: usize, pt: &Point, g: &Generated) {
+    let names = fish::Model::OUTPUT_NAMES;
+    let (x, u, p) = (&pt.x, &pt.u, &pt.p);
+    let z: Vec<f64> = x.iter().chain(u).copied().collect();
+    let pd: Vec<Dual<DUAL_WIDTH>> = p.iter().map(|&v| Dual::constant(v)).collect();
+    let dual_f = dual_jacobian(&z, fish::NX, |zd| {
+        ev.dynamics(&zd[..fish::NX], &zd[fish::NX..], &pd)
+    });
+    let dual_y = dual_jacobian(x, fish::NY, |xd| ev.outputs(xd, &pd));
+    let dual_h = dual_jacobian(x, fish::NH, |xd| ev.constraints(xd, &pd));
+    let mut close = |what: String, a: f64, d: f64| {
+        c.close(&what, k, pt, a, d, TOL_VALUE, a.abs() + d.abs());
+    };
+    for j in 0..fish::NX {
+        for i in 0..fish::NX {
+            close(format!("jx[{i}][{j}] vs dual"), g.jx[i][j], dual_f[(i, j)]);
+        }
+        for i in 0..fish::NY {
+            let what = format!("jy[{}][{j}] vs dual", names[i]);
+            close(what, g.jy[i][j], dual_y[(i, j)]);
+        }
+        for i in 0..fish::NH {
+            close(format!("jh[{i}][{j}] vs dual"), g.jh[i][j], dual_h[(i, j)]);
+        }
+    }
+    for j in 0..fish::NU {
+        for i in 0..fish::NX {
+            let d = dual_f[(i, fish::NX + j)];
+            close(format!("ju[{i}][{j}] vs dual"), g.ju[i][j], d);
+        }
+    }
+}
+
+/// Central differences on the interpreter (see the module docs for the step).
+fn check_central(c: &mut Checker, ev: &Evaluator, k: usize, pt: &Point, g: &Generated) {
+    let names = fish::Model::OUTPUT_NAMES;
+    let (x, u, p) = (&pt.x, &pt.u, &pt.p);
+    let z: Vec<f64> = x.iter().chain(u).copied().collect();
+    let at_target = pt.d == 0.0;
+    let kink = [fish::state::U, fish::state::V, fish::state::OMEGA]
+        .iter()
+        .map(|&i| x[i].abs())
+        .fold(f64::INFINITY, f64::min);
+    let kink_scale = if kink == 0.0 { 0.01 } else { 100.0 * kink };
+    let d_scale = if at_target { 1.0 } else { 100.0 * pt.d };
+    let step = (1e-6 * d_scale.min(100.0 * pt.s).min(kink_scale).min(1.0)).max(1e-9);
+    let fd_f = central_jacobian(&z, step, |zz| {
+        ev.dynamics(&zz[..fish::NX], &zz[fish::NX..], p)
+    });
+    // Angles are differenced modulo 2π: the two values may straddle the cut.
+    let fd_y = central_jacobian_by(
+        x,
+        step,
+        |xx| ev.outputs(xx, p),
+        |i, plus, minus| {
+            if is_angle(names[i]) {
+                wrap(plus - minus)
+            } else {
+                plus - minus
+            }
+        },
+    );
+    let fd_h = central_jacobian(x, step, |xx| ev.constraints(xx, p));
+    for j in 0..fish::NX + fish::NU {
+        for i in 0..fish::NX {
+            let (jac, what) = if j < fish::NX {
+                (g.jx[i][j], format!("jx[{i}][{j}] vs central difference"))
+            } else {
+                let ju = j - fish::NX;
+                (g.ju[i][ju], format!("ju[{i}][{ju}] vs central difference"))
+            };
+            let scale = jac.abs() + g.f[i].abs();
+            c.close(&what, k, pt, jac, fd_f[(i, j)], TOL_FD, scale);
+        }
+        if j >= fish::NX {
+            continue;
+        }
+        for i in 0..fish::NY {
+            if at_target && is_angle(names[i]) {
+                continue;
+            }
+            let what = format!("jy[{}][{j}] vs central difference", names[i]);
+            let scale = g.jy[i][j].abs() + g.y[i].abs();
+            c.close(&what, k, pt, g.jy[i][j], fd_y[(i, j)], TOL_FD, scale);
+        }
+        for i in 0..fish::NH {
+            let what = format!("jh[{i}][{j}] vs central difference");
+            let scale = g.jh[i][j].abs() + g.h[i].abs();
+            c.close(&what, k, pt, g.jh[i][j], fd_h[(i, j)], TOL_FD, scale);
+        }
+    }
+}
+
 #[test]
 fn generated_kernels_match_interpreter_and_derivatives() {
     let spec = fish_spec();
@@ -203,211 +357,13 @@ fn generated_kernels_match_interpreter_and_derivatives() {
         compared: 0,
         worst: Default::default(),
     };
-    let names = fish::Model::OUTPUT_NAMES;
     for k in 0..POINTS {
         let pt = sample(&mut rng, k);
-        let (x, u, p) = (&pt.x, &pt.u, &pt.p);
-
-        // Values: generated vs interpreter, and each value kernel vs its Jacobian kernel.
-        let mut f = [0.0; fish::NX];
-        model.dynamics(x, u, p, &mut f);
-        let (mut f2, mut jx, mut ju) = (
-            [0.0; fish::NX],
-            [[0.0; fish::NX]; fish::NX],
-            [[0.0; fish::NU]; fish::NX],
-        );
-        model.dynamics_jacobian(x, u, p, &mut f2, &mut jx, &mut ju);
-        let fi = ev.dynamics(x, u, p);
-        let mut y = [0.0; fish::NY];
-        model.outputs(x, p, &mut y);
-        let (mut y2, mut jy) = ([0.0; fish::NY], [[0.0; fish::NX]; fish::NY]);
-        model.outputs_jacobian(x, p, &mut y2, &mut jy);
-        let yi = ev.outputs(x, p);
-        let mut h = [0.0; fish::NH];
-        model.constraints(x, p, &mut h);
-        let (mut h2, mut jh) = ([0.0; fish::NH], [[0.0; fish::NX]; fish::NH]);
-        model.constraints_jacobian(x, p, &mut h2, &mut jh);
-        let hi = ev.constraints(x, p);
-        assert_eq!(
-            f, f2,
-            "seed {seed} point #{k}: dynamics and dynamics_jacobian disagree"
-        );
-        assert_eq!(
-            y, y2,
-            "seed {seed} point #{k}: outputs and outputs_jacobian disagree"
-        );
-        assert_eq!(
-            h, h2,
-            "seed {seed} point #{k}: constraints and constraints_jacobian disagree"
-        );
-        for i in 0..fish::NX {
-            c.close(
-                &format!("f[{i}]"),
-                k,
-                &pt,
-                f[i],
-                fi[i],
-                TOL_VALUE,
-                f[i].abs() + fi[i].abs(),
-            );
-        }
-        for i in 0..fish::NY {
-            c.close(
-                &format!("y[{}]", names[i]),
-                k,
-                &pt,
-                y[i],
-                yi[i],
-                TOL_VALUE,
-                y[i].abs() + yi[i].abs(),
-            );
-        }
-        for i in 0..fish::NH {
-            c.close(
-                &format!("h[{i}]"),
-                k,
-                &pt,
-                h[i],
-                hi[i],
-                TOL_VALUE,
-                h[i].abs() + hi[i].abs(),
-            );
-        }
-
-        // Exact derivatives: dual numbers through the interpreter, over z = (x, u).
-        let z: Vec<f64> = x.iter().chain(u).copied().collect();
-        let pd: Vec<Dual<DUAL_WIDTH>> = p.iter().map(|&v| Dual::constant(v)).collect();
-        let dual_f = dual_jacobian(&z, fish::NX, |zd| {
-            ev.dynamics(&zd[..fish::NX], &zd[fish::NX..], &pd)
-        });
-        let dual_y = dual_jacobian(x, fish::NY, |xd| ev.outputs(xd, &pd));
-        let dual_h = dual_jacobian(x, fish::NH, |xd| ev.constraints(xd, &pd));
-        for j in 0..fish::NX {
-            for i in 0..fish::NX {
-                let what = format!("jx[{i}][{j}] vs dual");
-                let d = dual_f[(i, j)];
-                c.close(
-                    &what,
-                    k,
-                    &pt,
-                    jx[i][j],
-                    d,
-                    TOL_VALUE,
-                    jx[i][j].abs() + d.abs(),
-                );
-            }
-            for i in 0..fish::NY {
-                let what = format!("jy[{}][{j}] vs dual", names[i]);
-                let d = dual_y[(i, j)];
-                c.close(
-                    &what,
-                    k,
-                    &pt,
-                    jy[i][j],
-                    d,
-                    TOL_VALUE,
-                    jy[i][j].abs() + d.abs(),
-                );
-            }
-            for i in 0..fish::NH {
-                let what = format!("jh[{i}][{j}] vs dual");
-                let d = dual_h[(i, j)];
-                c.close(
-                    &what,
-                    k,
-                    &pt,
-                    jh[i][j],
-                    d,
-                    TOL_VALUE,
-                    jh[i][j].abs() + d.abs(),
-                );
-            }
-        }
-        for j in 0..fish::NU {
-            for i in 0..fish::NX {
-                let what = format!("ju[{i}][{j}] vs dual");
-                let d = dual_f[(i, fish::NX + j)];
-                c.close(
-                    &what,
-                    k,
-                    &pt,
-                    ju[i][j],
-                    d,
-                    TOL_VALUE,
-                    ju[i][j].abs() + d.abs(),
-                );
-            }
-        }
-
-        // Central differences on the interpreter (see the module docs for the step).
-        let at_target = pt.d == 0.0;
-        let kink = [fish::state::U, fish::state::V, fish::state::OMEGA]
-            .iter()
-            .map(|&i| x[i].abs())
-            .fold(f64::INFINITY, f64::min);
-        let kink_scale = if kink == 0.0 { 0.01 } else { 100.0 * kink };
-        let d_scale = if at_target { 1.0 } else { 100.0 * pt.d };
-        let step = (1e-6 * d_scale.min(100.0 * pt.s).min(kink_scale).min(1.0)).max(1e-9);
-        let fd_f = central_jacobian(&z, step, |zz| {
-            ev.dynamics(&zz[..fish::NX], &zz[fish::NX..], p)
-        });
-        // Angles are differenced modulo 2π: the two values may straddle the cut.
-        let fd_y = central_jacobian_by(
-            x,
-            step,
-            |xx| ev.outputs(xx, p),
-            |i, plus, minus| {
-                if is_angle(names[i]) {
-                    wrap(plus - minus)
-                } else {
-                    plus - minus
-                }
-            },
-        );
-        let fd_h = central_jacobian(x, step, |xx| ev.constraints(xx, p));
-        for j in 0..fish::NX + fish::NU {
-            for i in 0..fish::NX {
-                let fd = fd_f[(i, j)];
-                let (jac, what) = if j < fish::NX {
-                    (jx[i][j], format!("jx[{i}][{j}] vs central difference"))
-                } else {
-                    (
-                        ju[i][j - fish::NX],
-                        format!("ju[{i}][{}] vs central difference", j - fish::NX),
-                    )
-                };
-                c.close(&what, k, &pt, jac, fd, TOL_FD, jac.abs() + f[i].abs());
-            }
-            if j >= fish::NX {
-                continue;
-            }
-            for i in 0..fish::NY {
-                if at_target && is_angle(names[i]) {
-                    continue;
-                }
-                let what = format!("jy[{}][{j}] vs central difference", names[i]);
-                c.close(
-                    &what,
-                    k,
-                    &pt,
-                    jy[i][j],
-                    fd_y[(i, j)],
-                    TOL_FD,
-                    jy[i][j].abs() + y[i].abs(),
-                );
-            }
-            for i in 0..fish::NH {
-                c.close(
-                    &format!("jh[{i}][{j}] vs central difference"),
-                    k,
-                    &pt,
-                    jh[i][j],
-                    fd_h[(i, j)],
-                    TOL_FD,
-                    jh[i][j].abs() + h[i].abs(),
-                );
-            }
-        }
+        let (x, p) = (&pt.x, &pt.p);
+        let g = generated(seed, k, &pt);
+        check_values(&mut c, &ev, k, &pt, &g);
+        check_duals(&mut c, &ev, k, &pt, &g);
+        check_central(&mut c, &ev, k, &pt, &g);
 
         // Modes and weights: generated vs interpreter, exactly.
         for ctl in 0..spec.controllers.len() {
