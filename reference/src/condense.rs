@@ -83,7 +83,8 @@ pub(super) fn penalty(h: f64, b: &ConstraintBound) -> f64 {
 /// from `x0` in `mode` (see the module documentation for the cost).
 ///
 /// # Panics
-/// If `x0.len() != nx` or `w.len() != nu · Tc` (the caller's misuse; [`solve`](crate::solve) checks first).
+/// If `x0.len() != nx` or `w.len() != nu · Tc` (the caller's misuse; [`solve`](crate::solve)
+/// checks first).
 pub fn evaluate(
     ocp: &dyn ReferenceOcp,
     x0: &[f64],
