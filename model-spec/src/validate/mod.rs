@@ -1,0 +1,179 @@
+//! Validation: spanned AST → [`ModelSpec`], resolving every name and establishing the
+//! invariants documented in [`crate::spec`]. Every failure is a [`SpecError`] at the
+//! position of the offending token; the checks run in a fixed order so the first error
+//! reported for a file is deterministic.
+//!
+//! [`Validator::run`] is that order, one step per kind of item: the model line, the name
+//! table (`names`), constants, params, the target, inputs, lets, derivatives and outputs
+//! (`items`), constraints (`constraints`), the horizon (`horizon`), then modes and
+//! controllers (`control`). Expressions are resolved against the scope of the item they
+//! appear in (`expr`).
+
+mod constraints;
+mod control;
+mod expr;
+mod horizon;
+mod items;
+mod names;
+#[cfg(test)]
+mod tests;
+
+use std::collections::HashMap;
+
+use crate::error::SpecError;
+use crate::parse::{AstFile, Item, Name};
+use crate::spec::{Const, ModelSpec, Pos};
+
+/// What a value name denotes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Kind {
+    Const,
+    Param,
+    State,
+    Input,
+    Let,
+    Output,
+}
+
+impl Kind {
+    /// With its article: "a constant", "an input".
+    fn a(self) -> &'static str {
+        match self {
+            Kind::Const => "a constant",
+            Kind::Param => "a param",
+            Kind::State => "a state",
+            Kind::Input => "an input",
+            Kind::Let => "a let",
+            Kind::Output => "an output",
+        }
+    }
+
+    fn word(self) -> &'static str {
+        match self {
+            Kind::Const => "constant",
+            Kind::Param => "param",
+            Kind::State => "state",
+            Kind::Input => "input",
+            Kind::Let => "let",
+            Kind::Output => "output",
+        }
+    }
+}
+
+/// Where an expression appears, which decides the names it may use.
+#[derive(Clone, Copy)]
+enum Scope<'a> {
+    /// The definition of constant `i`: numbers and constants `< i`.
+    ConstDef(usize, &'a str),
+    /// Any other constant expression (bounds, defaults, weights, horizon): numbers and
+    /// constants; the text names it (e.g. "the default of param `eta`").
+    ConstExpr(&'a str),
+    /// The definition of let `j`: consts, params, states, inputs, lets `< j`.
+    LetDef(usize, &'a str),
+    /// `der NAME`: consts, params, states, inputs, lets.
+    Der(&'a str),
+    /// An output, constraint or guard: everything but inputs (also through lets).
+    NoInput(&'a str),
+}
+
+/// The state of one validation: the source (for messages) and the name table.
+struct Validator<'s> {
+    file: &'s str,
+    src: &'s str,
+    names: HashMap<String, (Kind, usize, Pos)>,
+    /// Declaration order of value names, for deterministic suggestions.
+    order: Vec<String>,
+    consts: Vec<Const>,
+    /// For each let: the input it uses (directly or through other lets), with the let chain.
+    let_input: Vec<Option<(String, String)>>,
+}
+
+type Res<T> = Result<T, SpecError>;
+
+/// Validates a parsed file.
+pub fn validate(ast: &AstFile, file: &str, src: &str) -> Res<ModelSpec> {
+    let mut v = Validator {
+        file,
+        src,
+        names: HashMap::new(),
+        order: Vec::new(),
+        consts: Vec::new(),
+        let_input: Vec::new(),
+    };
+    v.run(ast)
+}
+
+fn is_finite_nonneg(v: f64) -> bool {
+    v.is_finite() && v >= 0.0
+}
+
+impl<'s> Validator<'s> {
+    fn err(&self, pos: Pos, msg: impl Into<String>) -> SpecError {
+        SpecError::at(self.file, self.src, pos, msg)
+    }
+
+    /// The checks, in their fixed order.
+    fn run(&mut self, ast: &AstFile) -> Res<ModelSpec> {
+        let (model_name, doc) = self.model_line(ast)?;
+        let ns = self.declare_names(ast, model_name)?;
+        self.resolve_consts(ast)?;
+        let params = self.params(ast)?;
+        let target = self.target(ast)?;
+        let inputs = self.inputs(ast)?;
+        let lets = self.lets(ast)?;
+        let states = self.states(ast, ns)?;
+        let outputs = self.outputs(ast)?;
+        let (constraints, input_constraints) = self.constraints(ast, &lets, &inputs)?;
+        let horizon = self.horizon(ast, model_name.pos)?;
+        let modes = self.modes(ast, &params, model_name)?;
+        let controllers = self.controllers(ast, &modes, model_name)?;
+        Ok(ModelSpec {
+            name: model_name.s.clone(),
+            doc,
+            consts: std::mem::take(&mut self.consts),
+            params,
+            states,
+            inputs,
+            lets,
+            outputs,
+            constraints,
+            input_constraints,
+            horizon,
+            modes,
+            controllers,
+            target,
+        })
+    }
+
+    /// The one `model NAME;` line, and the model's doc: the file's `//!` text and the
+    /// model's `///` text.
+    fn model_line<'a>(&self, ast: &'a AstFile) -> Res<(&'a Name, String)> {
+        let mut model: Option<(&Name, &str)> = None;
+        for it in &ast.items {
+            if let Item::Model(n) = &it.item {
+                if let Some((first, _)) = model {
+                    return Err(self.err(
+                        n.pos,
+                        format!(
+                            "duplicate `model` line (first at {}:{})",
+                            first.pos.line, first.pos.column
+                        ),
+                    ));
+                }
+                model = Some((n, &it.doc));
+            }
+        }
+        let Some((model_name, model_doc)) = model else {
+            return Err(self.err(Pos { line: 1, column: 1 }, "missing `model NAME;` line"));
+        };
+        let doc = [ast.inner_doc.as_str(), model_doc]
+            .iter()
+            .filter(|d| !d.is_empty())
+            .copied()
+            .collect::<Vec<_>>()
+            // A blank line between the file's `//!` text and the model's `///` text: they are
+            // separate paragraphs (and a list ending the first must not swallow the second).
+            .join("\n\n");
+        Ok((model_name, doc))
+    }
+}
