@@ -18,7 +18,8 @@ use crate::spec::Pos;
 /// (the source excerpt is omitted when the line is not in the source, e.g. for I/O errors).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct SpecError {
-    /// The file name as given to [`crate::parse_str`] / [`crate::parse_file`].
+    /// The name of the file the error is in: as given to [`crate::parse_str`] /
+    /// [`crate::parse_file`], or an included file's ([`crate::Source::name`]).
     pub file: String,
     /// 1-based line.
     pub line: usize,
@@ -152,7 +153,12 @@ mod tests {
     #[test]
     fn display_has_excerpt_and_caret() {
         let src = "model m;\nder X = psii;\n";
-        let e = SpecError::at("f.nmpc", src, Pos { line: 2, column: 9 }, "bad");
+        let pos = Pos {
+            file: 0,
+            line: 2,
+            column: 9,
+        };
+        let e = SpecError::at("f.nmpc", src, pos, "bad");
         assert_eq!(
             e.to_string(),
             "f.nmpc:2:9: error: bad\n  |\n2 | der X = psii;\n  |         ^"

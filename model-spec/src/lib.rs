@@ -8,6 +8,21 @@
 //! line and column. [`eval::Evaluator`] interprets the validated spec; it is the oracle the
 //! compiler and the reference solver are tested against.
 //!
+//! # Includes
+//! `include "PATH";` stands for the items of another file (constants, params, states,
+//! inputs, lets, derivatives, outputs, any item), spliced in where the `include` is, so that
+//! several specs share one plant. `PATH` is relative to the directory of the including file.
+//! The included file's `//!` text documents that file and is not part of the model's doc.
+//! Errors inside an included file name that file's own `path:line:col`. A file may be
+//! included once per spec; an include cycle, a file included twice, a file that cannot be
+//! read, and includes nested deeper than [`MAX_INCLUDE_DEPTH`] are errors at the `include`.
+//!
+//! Resolving includes needs the files: [`parse_file`] reads them from the file system,
+//! [`load_file`] and [`parse_with_loader`] (any source of text) also return every file they
+//! read ([`LoadedSpec::sources`]: for `cargo:rerun-if-changed`, and
+//! [`LoadedSpec::combined_source`] for the spec hash). [`parse_str`] parses one text without
+//! a file system and rejects `include` with an error.
+//!
 //! # Why `syn`
 //! The syntax is Rust-flavoured so that `proc-macro2` tokenises it (comments, literals,
 //! `///` docs as attributes, spans with line and column for free) and `syn` parses its
@@ -17,6 +32,7 @@
 //! ```text
 //! file       := ("//!" doc)* item*          // every item may carry `///` doc lines
 //! item       := "model" NAME ";"
+//!             | "include" STRING ";"        // the items of file STRING (relative path)
 //!             | "const" NAME "=" expr ";"   // numbers and earlier consts; folded, finite
 //!             | "param" NAME "=" expr ";"   // runtime parameter; default a const expr
 //!             | "target" NAME "," NAME ";"  // two params: target (x, y)
@@ -68,177 +84,52 @@
 //!     err.to_string(),
 //!     "m.nmpc:4:9: error: unknown name `y`\n  |\n4 | der x = y;\n  |         ^"
 //! );
+//!
+//! // Includes need files: any loader of text by name will do.
+//! let files = std::collections::HashMap::from([
+//!     ("specs/cart.nmpc", "model cart;\ninclude \"plant/mass.nmpc\";\n\
+//!                          output e = 1.0 - x;\n\
+//!                          horizon { N = 10, dt = 0.1, Tc = 3, integrator = rk4, substeps = 1 }\n\
+//!                          mode track { outputs { e: 10.0 } inputs { F: 0.1 } }\n\
+//!                          controller main { modes track; }\n"),
+//!     ("specs/plant/mass.nmpc", "state x;\nstate v;\ninput F in -1.0..=1.0;\n\
+//!                                der x = v;\nder v = F / m;\n"),
+//! ]);
+//! let read = |name: &str| {
+//!     files.get(name).map(|t| t.to_string()).ok_or(std::io::ErrorKind::NotFound.into())
+//! };
+//! let err = tsov_model_spec::parse_with_loader("specs/cart.nmpc", read).unwrap_err();
+//! assert_eq!(
+//!     err.to_string(),
+//!     "specs/plant/mass.nmpc:5:13: error: unknown name `m`\n  |\n5 | der v = F / m;\n  |             ^"
+//! );
 //! # Ok::<(), tsov_model_spec::SpecError>(())
 //! ```
 #![forbid(unsafe_code)]
 pub mod error;
 pub mod eval;
+pub mod include;
 pub mod parse;
 pub mod spec;
+mod syntax;
 pub mod validate;
 
 use std::path::Path;
 
 pub use error::SpecError;
 pub use eval::{Evaluator, Real};
+pub use include::{LoadedSpec, MAX_INCLUDE_DEPTH, Source, load_file, parse_with_loader};
 pub use spec::ModelSpec;
 
-/// Parses and validates a spec from text. `file` names it in error messages.
+/// Parses and validates a spec from text. `file` names it in error messages. With no file
+/// system to read from, an `include` is an error (see [`parse_file`]).
 pub fn parse_str(src: &str, file: &str) -> Result<ModelSpec, SpecError> {
-    let ast = syn::parse_str::<parse::AstFile>(src).map_err(|e| {
-        let msg = e.to_string();
-        if msg == "cannot parse string into token stream" {
-            let (pos, msg) = lex_error(src);
-            return SpecError::at(file, src, pos, msg);
-        }
-        let span = e.span();
-        let mut pos = parse::pos_of(span);
-        if pos.line == 0 || span.byte_range().is_empty() {
-            // No token (end of input): point just past the last non-blank character.
-            pos = end_of_text(src);
-        } else if msg.starts_with("expected") && starts_line(src, pos) {
-            // A missing `;` and the like is reported at the next token; point where it is
-            // missing instead: just after the previous code.
-            pos = end_of_code_before(src, pos.line);
-        }
-        SpecError::at(file, src, pos, msg)
-    })?;
+    let ast = syntax::parse_ast(src, file, 0)?;
     validate::validate(&ast, file, src)
 }
 
-/// Whether `pos` is the first non-blank character of its line.
-fn starts_line(src: &str, pos: spec::Pos) -> bool {
-    src.lines()
-        .nth(pos.line.saturating_sub(1))
-        .is_some_and(|l| {
-            l.chars()
-                .take(pos.column.saturating_sub(1))
-                .all(char::is_whitespace)
-        })
-}
-
-/// The position just after the last code character on a line before `line` (ignoring
-/// blank lines and `//` comments), or 1:1.
-fn end_of_code_before(src: &str, line: usize) -> spec::Pos {
-    let lines: Vec<&str> = src.lines().collect();
-    for l in (1..line).rev() {
-        let text = lines.get(l - 1).copied().unwrap_or("");
-        let code = text.split("//").next().unwrap_or("").trim_end();
-        if !code.is_empty() {
-            return spec::Pos {
-                line: l,
-                column: code.chars().count() + 1,
-            };
-        }
-    }
-    spec::Pos { line: 1, column: 1 }
-}
-
-/// The position just after the last non-blank character of `src`, or 1:1.
-fn end_of_text(src: &str) -> spec::Pos {
-    let lines: Vec<&str> = src.lines().collect();
-    for (i, l) in lines.iter().enumerate().rev() {
-        let t = l.trim_end();
-        if !t.is_empty() {
-            return spec::Pos {
-                line: i + 1,
-                column: t.chars().count() + 1,
-            };
-        }
-    }
-    spec::Pos { line: 1, column: 1 }
-}
-
-/// Explains a tokenizer failure: an unbalanced delimiter, or else an invalid token.
-fn lex_error(src: &str) -> (spec::Pos, String) {
-    let mut stack: Vec<(char, spec::Pos)> = Vec::new();
-    let mut chars = src.chars().peekable();
-    let (mut line, mut column) = (1, 0);
-    let mut in_string = false;
-    while let Some(c) = chars.next() {
-        column += 1;
-        if c == '\n' {
-            line += 1;
-            column = 0;
-            continue;
-        }
-        if in_string {
-            if c == '\\' {
-                chars.next();
-                column += 1;
-            } else if c == '"' {
-                in_string = false;
-            }
-            continue;
-        }
-        let pos = spec::Pos { line, column };
-        match c {
-            '"' => in_string = true,
-            '/' if chars.peek() == Some(&'/') => {
-                for d in chars.by_ref() {
-                    if d == '\n' {
-                        line += 1;
-                        column = 0;
-                        break;
-                    }
-                }
-            }
-            '/' if chars.peek() == Some(&'*') => {
-                let mut prev = ' ';
-                for d in chars.by_ref() {
-                    column += 1;
-                    if d == '\n' {
-                        line += 1;
-                        column = 0;
-                    }
-                    if prev == '*' && d == '/' {
-                        break;
-                    }
-                    prev = d;
-                }
-            }
-            '(' | '[' | '{' => stack.push((c, pos)),
-            ')' | ']' | '}' => {
-                let open = match c {
-                    ')' => '(',
-                    ']' => '[',
-                    _ => '{',
-                };
-                match stack.pop() {
-                    Some((o, _)) if o == open => {}
-                    Some((o, p)) => {
-                        return (
-                            pos,
-                            format!(
-                                "mismatched `{c}`: the `{o}` opened at {}:{} is still open",
-                                p.line, p.column
-                            ),
-                        );
-                    }
-                    None => return (pos, format!("unexpected `{c}` with nothing to close")),
-                }
-            }
-            _ => {}
-        }
-    }
-    match stack.pop() {
-        Some((o, p)) => (p, format!("this `{o}` is never closed")),
-        None => (
-            spec::Pos { line: 1, column: 1 },
-            "the spec cannot be tokenized (an invalid character, literal or comment)".to_string(),
-        ),
-    }
-}
-
-/// Reads and parses a spec file. Errors name the file by `path` as given.
+/// Reads, parses and validates a spec file, resolving its includes from the file system.
+/// Errors name the file by `path` as given ([`load_file`] also returns the files read).
 pub fn parse_file(path: &Path) -> Result<ModelSpec, SpecError> {
-    let file = path.display().to_string();
-    let src = std::fs::read_to_string(path).map_err(|e| SpecError {
-        file: file.clone(),
-        line: 0,
-        column: 0,
-        message: format!("cannot read the spec: {e}"),
-        source_line: String::new(),
-    })?;
-    parse_str(&src, &file)
+    load_file(path).map(|l| l.spec)
 }

@@ -5,7 +5,8 @@
 //! `syn::Expr` and converted to [`AExpr`], rejecting everything that is not arithmetic, a
 //! name or a function call. Constraints `lo <= e <= hi` are split on their top-level
 //! comparison operators first, because Rust (and so `syn`) forbids chained comparisons.
-//! Names are not resolved here; that is `validate`'s job.
+//! Names are not resolved here; that is `validate`'s job, and `include` items are left in
+//! place for `crate::include` to replace by the items of the files they name.
 //!
 //! # Input constraints
 //! There is no separate syntax for constraints on the inputs: a `constraint` item whose
@@ -22,6 +23,8 @@
 //! `lo <= a · u <= hi` with the constant offset moved into the bounds
 //! (`spec::InputConstraint`). Anything else is a `file:line:col` error at the offending token.
 //! The solvers impose it on every free move as a constant QP row.
+
+use std::cell::Cell;
 
 use proc_macro2::{Span, TokenStream, TokenTree};
 use syn::parse::{Parse, ParseStream};
@@ -49,10 +52,11 @@ mod kw {
     syn::custom_keyword!(switch);
     syn::custom_keyword!(when);
     syn::custom_keyword!(latch);
+    syn::custom_keyword!(include);
 }
 
 /// The item keywords, for "unknown item" suggestions.
-pub const ITEM_KEYWORDS: [&str; 13] = [
+pub const ITEM_KEYWORDS: [&str; 14] = [
     "model",
     "const",
     "param",
@@ -66,12 +70,29 @@ pub const ITEM_KEYWORDS: [&str; 13] = [
     "horizon",
     "mode",
     "controller",
+    "include",
 ];
 
-/// The 1-based position of a span's start.
+thread_local! {
+    /// The index of the file being parsed, stamped on every position: `syn`'s `Parse` takes
+    /// no context, and the spans of `proc-macro2` count lines within one parsed string.
+    static FILE: Cell<usize> = const { Cell::new(0) };
+}
+
+/// Parses the text of file number `file` (its positions carry that index; see
+/// [`Pos::file`]).
+pub fn parse_file_text(src: &str, file: usize) -> syn::Result<AstFile> {
+    let outer = FILE.replace(file);
+    let ast = syn::parse_str::<AstFile>(src);
+    FILE.set(outer);
+    ast
+}
+
+/// The 1-based position of a span's start, in the file being parsed.
 pub fn pos_of(span: Span) -> Pos {
     let lc = span.start();
     Pos {
+        file: FILE.get(),
         line: lc.line,
         column: lc.column + 1,
     }
@@ -157,6 +178,8 @@ pub type WeightEntry = (Name, AExpr);
 pub enum Item {
     /// `model NAME;`
     Model(Name),
+    /// `include "PATH";` (the position of the path).
+    Include(String, Pos),
     /// `const NAME = expr;`
     Const(Name, AExpr),
     /// `param NAME = expr;`
@@ -280,6 +303,11 @@ fn parse_item(input: ParseStream) -> syn::Result<Item> {
         let name = input.parse()?;
         input.parse::<Token![;]>()?;
         Ok(Item::Model(name))
+    } else if la.peek(kw::include) {
+        input.parse::<kw::include>()?;
+        let path: syn::LitStr = input.parse()?;
+        input.parse::<Token![;]>()?;
+        Ok(Item::Include(path.value(), pos_of(path.span())))
     } else if la.peek(Token![const]) || la.peek(kw::param) || la.peek(Token![let]) {
         let which = if input.peek(Token![const]) {
             input.parse::<Token![const]>()?;

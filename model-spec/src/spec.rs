@@ -16,9 +16,13 @@
 //!   equals the number of inputs, every coefficient finite, not all zero), and the safe input
 //!   (the point of the input box nearest zero) satisfies every one of them.
 
-/// A source position (1-based line, 1-based column), kept for messages and generated docs.
+/// A source position (1-based line, 1-based column, in file `file`), kept for messages and
+/// generated docs.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub struct Pos {
+    /// The file: 0 for the spec itself, then the files it includes, in the order they were
+    /// read (the index into [`crate::LoadedSpec::sources`]).
+    pub file: usize,
     /// 1-based line.
     pub line: usize,
     /// 1-based column.

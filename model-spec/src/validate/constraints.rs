@@ -40,8 +40,9 @@ impl Validator<'_> {
                     return Err(self.err(
                         name.pos,
                         format!(
-                            "duplicate constraint `{}` (first at {}:{})",
-                            name.s, pos.line, pos.column
+                            "duplicate constraint `{}` (first at {})",
+                            name.s,
+                            self.loc(pos, name.pos)
                         ),
                     ));
                 }

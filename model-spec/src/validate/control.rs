@@ -21,8 +21,9 @@ impl Validator<'_> {
                     return Err(self.err(
                         n.pos,
                         format!(
-                            "duplicate mode `{}` (first at {}:{})",
-                            n.s, m.pos.line, m.pos.column
+                            "duplicate mode `{}` (first at {})",
+                            n.s,
+                            self.loc(m.pos, n.pos)
                         ),
                     ));
                 }
@@ -60,8 +61,9 @@ impl Validator<'_> {
                     return Err(self.err(
                         name.pos,
                         format!(
-                            "duplicate controller `{}` (first at {}:{})",
-                            name.s, c.pos.line, c.pos.column
+                            "duplicate controller `{}` (first at {})",
+                            name.s,
+                            self.loc(c.pos, name.pos)
                         ),
                     ));
                 }

@@ -134,8 +134,9 @@ impl Validator<'_> {
                 Kind::Const if i == c => return bad(format!("{what} refers to itself")),
                 Kind::Const => {
                     return bad(format!(
-                        "{what} uses `{}` before its definition (line {}); constants may use only earlier constants",
-                        n.s, decl.line
+                        "{what} uses `{}` before its definition ({}); constants may use only earlier constants",
+                        n.s,
+                        self.line_ref(decl, n.pos)
                     ));
                 }
                 k => {
@@ -159,8 +160,9 @@ impl Validator<'_> {
                 Kind::Let if i == j => return bad(format!("{what} refers to itself")),
                 Kind::Let if i > j => {
                     return bad(format!(
-                        "{what} uses `{}` before its definition (line {}); a let may use only earlier lets",
-                        n.s, decl.line
+                        "{what} uses `{}` before its definition ({}); a let may use only earlier lets",
+                        n.s,
+                        self.line_ref(decl, n.pos)
                     ));
                 }
                 Kind::Output => {

@@ -15,7 +15,7 @@ impl Validator<'_> {
                 if let Some((_, p)) = found {
                     return Err(self.err(
                         *pos,
-                        format!("duplicate `horizon` (first at {}:{})", p.line, p.column),
+                        format!("duplicate `horizon` (first at {})", self.loc(p, *pos)),
                     ));
                 }
                 found = Some((entries, *pos));

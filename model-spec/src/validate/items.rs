@@ -63,7 +63,7 @@ impl Validator<'_> {
                 if let Some(p) = target_pos {
                     return Err(self.err(
                         *pos,
-                        format!("duplicate `target` (first at {}:{})", p.line, p.column),
+                        format!("duplicate `target` (first at {})", self.loc(p, *pos)),
                     ));
                 }
                 target_pos = Some(*pos);
@@ -161,8 +161,9 @@ impl Validator<'_> {
                     return Err(self.err(
                         n.pos,
                         format!(
-                            "duplicate `der {}` (first at {}:{})",
-                            n.s, first.line, first.column
+                            "duplicate `der {}` (first at {})",
+                            n.s,
+                            self.loc(*first, n.pos)
                         ),
                     ));
                 }

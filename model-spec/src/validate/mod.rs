@@ -76,10 +76,10 @@ enum Scope<'a> {
     NoInput(&'a str),
 }
 
-/// The state of one validation: the source (for messages) and the name table.
+/// The state of one validation: the sources (for messages) and the name table.
 struct Validator<'s> {
-    file: &'s str,
-    src: &'s str,
+    /// `(name, text)` of each file, indexed by [`Pos::file`].
+    files: &'s [(&'s str, &'s str)],
     names: HashMap<String, (Kind, usize, Pos)>,
     /// Declaration order of value names, for deterministic suggestions.
     order: Vec<String>,
@@ -90,11 +90,18 @@ struct Validator<'s> {
 
 type Res<T> = Result<T, SpecError>;
 
-/// Validates a parsed file.
+/// Validates a parsed file, `src` named `file`.
 pub fn validate(ast: &AstFile, file: &str, src: &str) -> Res<ModelSpec> {
+    validate_files(ast, &[(file, src)])
+}
+
+/// Validates the items of several files (an `include` replaced by the included file's
+/// items): `files` holds the `(name, text)` of each, indexed by [`Pos::file`], the spec's own
+/// file first. An `include` left in `ast` is an error: resolving one needs a loader
+/// ([`crate::parse_with_loader`]).
+pub fn validate_files(ast: &AstFile, files: &[(&str, &str)]) -> Res<ModelSpec> {
     let mut v = Validator {
-        file,
-        src,
+        files,
         names: HashMap::new(),
         order: Vec::new(),
         consts: Vec::new(),
@@ -109,11 +116,42 @@ fn is_finite_nonneg(v: f64) -> bool {
 
 impl<'s> Validator<'s> {
     fn err(&self, pos: Pos, msg: impl Into<String>) -> SpecError {
-        SpecError::at(self.file, self.src, pos, msg)
+        let (file, src) = self.file(pos);
+        SpecError::at(file, src, pos, msg)
+    }
+
+    /// `(name, text)` of the file `pos` is in.
+    fn file(&self, pos: Pos) -> (&'s str, &'s str) {
+        self.files
+            .get(pos.file)
+            .or(self.files.first())
+            .copied()
+            .unwrap_or(("", ""))
+    }
+
+    /// `line:column` of `at` for a message about `here`, preceded by `at`'s file name when
+    /// the two are in different files.
+    fn loc(&self, at: Pos, here: Pos) -> String {
+        if at.file == here.file {
+            format!("{}:{}", at.line, at.column)
+        } else {
+            format!("{}:{}:{}", self.file(at).0, at.line, at.column)
+        }
+    }
+
+    /// `line N` of `at` for a message about `here`, with `at`'s file name when the two are
+    /// in different files.
+    fn line_ref(&self, at: Pos, here: Pos) -> String {
+        if at.file == here.file {
+            format!("line {}", at.line)
+        } else {
+            format!("line {} of {}", at.line, self.file(at).0)
+        }
     }
 
     /// The checks, in their fixed order.
     fn run(&mut self, ast: &AstFile) -> Res<ModelSpec> {
+        self.no_include(ast)?;
         let (model_name, doc) = self.model_line(ast)?;
         let ns = self.declare_names(ast, model_name)?;
         self.resolve_consts(ast)?;
@@ -155,8 +193,8 @@ impl<'s> Validator<'s> {
                     return Err(self.err(
                         n.pos,
                         format!(
-                            "duplicate `model` line (first at {}:{})",
-                            first.pos.line, first.pos.column
+                            "duplicate `model` line (first at {})",
+                            self.loc(first.pos, n.pos)
                         ),
                     ));
                 }
@@ -164,7 +202,12 @@ impl<'s> Validator<'s> {
             }
         }
         let Some((model_name, model_doc)) = model else {
-            return Err(self.err(Pos { line: 1, column: 1 }, "missing `model NAME;` line"));
+            let start = Pos {
+                file: 0,
+                line: 1,
+                column: 1,
+            };
+            return Err(self.err(start, "missing `model NAME;` line"));
         };
         let doc = [ast.inner_doc.as_str(), model_doc]
             .iter()
@@ -175,5 +218,20 @@ impl<'s> Validator<'s> {
             // separate paragraphs (and a list ending the first must not swallow the second).
             .join("\n\n");
         Ok((model_name, doc))
+    }
+
+    /// An `include` is resolved before validation, by a loader; one left here means the
+    /// spec was parsed from text alone.
+    fn no_include(&self, ast: &AstFile) -> Res<()> {
+        for it in &ast.items {
+            if let Item::Include(_, pos) = &it.item {
+                return Err(self.err(
+                    *pos,
+                    "`include` needs the files it names: this spec is parsed from text alone \
+                     (`parse_str`); parse it with `parse_file` or `parse_with_loader`",
+                ));
+            }
+        }
+        Ok(())
     }
 }

@@ -11,11 +11,10 @@ impl Validator<'_> {
             return Err(self.err(
                 n.pos,
                 format!(
-                    "duplicate name `{}`: already declared as {} at {}:{}",
+                    "duplicate name `{}`: already declared as {} at {}",
                     n.s,
                     k.a(),
-                    p.line,
-                    p.column
+                    self.loc(*p, n.pos)
                 ),
             ));
         }
