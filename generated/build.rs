@@ -1,9 +1,10 @@
 //! Build script of `tsov-generated`: compiles every model spec into a Rust module.
 //!
 //! Inputs:
-//! - `../fish/specs/*.nmpc` — every spec, in sorted file-name order (one
-//!   `cargo:rerun-if-changed` per spec, plus one for the directory so that adding or
-//!   removing a spec reruns this script).
+//! - `../fish/specs/*.nmpc` — every spec, in sorted file-name order, with the files it
+//!   includes (one `cargo:rerun-if-changed` per file read, plus one for the directory so that
+//!   adding or removing a spec reruns this script). The included files live in
+//!   subdirectories, so they are not compiled as specs of their own.
 //!
 //! Outputs (in `OUT_DIR`):
 //! - `<model name>.rs` — one `pub mod <model name> { ... }` per spec, written by
@@ -60,24 +61,28 @@ fn main() {
 
     let mut modules = std::collections::BTreeMap::new();
     for path in &specs {
-        println!("cargo:rerun-if-changed={}", path.display());
         let file_name = path
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();
         // Messages and the generated header name the spec relative to the workspace root.
         let rel = format!("fish/specs/{file_name}");
-        let source = std::fs::read_to_string(path)
-            .unwrap_or_else(|e| fail(&format!("{rel}: error: cannot read the spec: {e}")));
-        let spec =
-            tsov_model_spec::parse_str(&source, &rel).unwrap_or_else(|e| fail(&e.to_string()));
+        let loaded = tsov_model_spec::parse_with_loader(&rel, |name| {
+            std::fs::read_to_string(workspace.join(name))
+        })
+        .unwrap_or_else(|e| fail(&e.to_string()));
+        for name in loaded.files() {
+            println!("cargo:rerun-if-changed={}", workspace.join(name).display());
+        }
+        let spec = &loaded.spec;
+        let source = loaded.combined_source();
         if let Some(other) = modules.insert(spec.name.clone(), rel.clone()) {
             fail(&format!(
                 "{rel}: error: model `{}` is also defined by {other}",
                 spec.name
             ));
         }
-        let generated = tsov_codegen::generate_with(&spec, &rel, &source, options)
+        let generated = tsov_codegen::generate_with(spec, &rel, &source, options)
             .unwrap_or_else(|e| fail(&format!("{rel}: {e}")));
         let out = out_dir.join(format!("{}.rs", spec.name));
         tsov_codegen::write_if_changed(&out, &generated.code)

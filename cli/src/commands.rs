@@ -281,11 +281,10 @@ pub struct DeployArgs {
 
 /// `tsov gen`.
 pub fn gen_cmd(a: &GenArgs) -> Result<(), CliError> {
-    let source = std::fs::read_to_string(&a.spec)
-        .map_err(|e| usage(format!("{}: {e}", a.spec.display())))?;
-    let spec = tsov_model_spec::parse_str(&source, &a.spec.display().to_string()).map_err(usage)?;
+    let loaded = tsov_model_spec::load_file(&a.spec).map_err(usage)?;
     let rel = relative_to_root(&a.spec);
-    let generated = tsov_codegen::generate(&spec, &rel, &source).map_err(run_err)?;
+    let source = loaded.combined_source();
+    let generated = tsov_codegen::generate(&loaded.spec, &rel, &source).map_err(run_err)?;
     if a.stats {
         return print_out(generated.stats.to_string().trim_end());
     }
