@@ -6,10 +6,9 @@ use std::path::PathBuf;
 
 fn fish() -> (tsov_codegen::ModelSpec, String) {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../fish/specs/robotic_fish.nmpc");
-    let source = std::fs::read_to_string(&path).expect("fish spec readable");
-    let spec = tsov_model_spec::parse_str(&source, "fish/specs/robotic_fish.nmpc")
-        .unwrap_or_else(|e| panic!("{e}"));
-    (spec, source)
+    let loaded = tsov_model_spec::load_file(&path).unwrap_or_else(|e| panic!("{e}"));
+    let source = loaded.combined_source();
+    (loaded.spec, source)
 }
 
 #[test]

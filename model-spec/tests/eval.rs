@@ -1,12 +1,9 @@
 //! Interpreter semantics on small specs: switch rules, lets and outputs that use outputs,
-//! guards, weights, dimension checks, and dual numbers through the fish.
-
-use std::ops::{Add, Div, Mul, Neg, Sub};
-use std::path::Path;
+//! guards, weights, dimension checks.
 
 use tsov_model_spec::eval::DimError;
 use tsov_model_spec::spec::ModelSpec;
-use tsov_model_spec::{Evaluator, Real, parse_file, parse_str};
+use tsov_model_spec::{Evaluator, parse_str};
 
 fn spec(src: &str) -> ModelSpec {
     parse_str(src, "test.nmpc").unwrap_or_else(|e| panic!("{e}"))
@@ -148,120 +145,4 @@ fn wrong_lengths_are_reported_and_never_panic() {
     assert!(ev.dynamics::<f64>(&[1.0], &[], &[1.0])[0].is_nan());
     assert!(ev.outputs::<f64>(&[], &[])[0].is_nan());
     assert!(!ev.guard(&s.controllers[0].switches[0].guard, &[], &[]));
-}
-
-/// Forward-mode dual number `a + b ε`.
-#[derive(Clone, Copy, Debug)]
-struct Dual(f64, f64);
-impl Add for Dual {
-    type Output = Dual;
-    fn add(self, o: Dual) -> Dual {
-        Dual(self.0 + o.0, self.1 + o.1)
-    }
-}
-impl Sub for Dual {
-    type Output = Dual;
-    fn sub(self, o: Dual) -> Dual {
-        Dual(self.0 - o.0, self.1 - o.1)
-    }
-}
-impl Mul for Dual {
-    type Output = Dual;
-    fn mul(self, o: Dual) -> Dual {
-        Dual(self.0 * o.0, self.0 * o.1 + self.1 * o.0)
-    }
-}
-impl Div for Dual {
-    type Output = Dual;
-    fn div(self, o: Dual) -> Dual {
-        Dual(self.0 / o.0, (self.1 * o.0 - self.0 * o.1) / (o.0 * o.0))
-    }
-}
-impl Neg for Dual {
-    type Output = Dual;
-    fn neg(self) -> Dual {
-        Dual(-self.0, -self.1)
-    }
-}
-impl Real for Dual {
-    fn from_f64(v: f64) -> Self {
-        Dual(v, 0.0)
-    }
-    fn value(self) -> f64 {
-        self.0
-    }
-    fn sqrt(self) -> Self {
-        let s = self.0.sqrt();
-        Dual(s, self.1 / (2.0 * s))
-    }
-    fn exp(self) -> Self {
-        let e = self.0.exp();
-        Dual(e, e * self.1)
-    }
-    fn ln(self) -> Self {
-        Dual(self.0.ln(), self.1 / self.0)
-    }
-    fn sin(self) -> Self {
-        Dual(self.0.sin(), self.0.cos() * self.1)
-    }
-    fn cos(self) -> Self {
-        Dual(self.0.cos(), -self.0.sin() * self.1)
-    }
-    fn tanh(self) -> Self {
-        let t = self.0.tanh();
-        Dual(t, (1.0 - t * t) * self.1)
-    }
-    fn atan(self) -> Self {
-        Dual(self.0.atan(), self.1 / (1.0 + self.0 * self.0))
-    }
-    fn atan2(self, x: Self) -> Self {
-        let r2 = self.0 * self.0 + x.0 * x.0;
-        Dual(self.0.atan2(x.0), (x.0 * self.1 - self.0 * x.1) / r2)
-    }
-}
-
-/// Dual numbers through the fish agree with central differences of the f64 evaluation.
-#[test]
-fn fish_dual_derivatives_match_central_differences() {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../fish/specs/robotic_fish.nmpc");
-    let s = parse_file(&path).unwrap_or_else(|e| panic!("{e}"));
-    let ev = Evaluator::new(&s);
-    let p = ev.default_params();
-    let pd: Vec<Dual> = p.iter().map(|v| Dual(*v, 0.0)).collect();
-    let x = [0.7, -0.4, 0.9, 0.3, -0.1, 0.2];
-    let u = [0.3, -0.1];
-    let ud: Vec<Dual> = u.iter().map(|v| Dual(*v, 0.0)).collect();
-    let mut compared = 0;
-    for j in 0..6 {
-        let xd: Vec<Dual> = (0..6)
-            .map(|i| Dual(x[i], f64::from(u8::from(i == j))))
-            .collect();
-        let fd = ev.dynamics(&xd, &ud, &pd);
-        let yd = ev.outputs(&xd, &pd);
-        let h = 1e-6;
-        let (mut xp, mut xm) = (x, x);
-        xp[j] += h;
-        xm[j] -= h;
-        let fc: Vec<f64> = ev
-            .dynamics(&xp, &u, &p)
-            .iter()
-            .zip(ev.dynamics(&xm, &u, &p))
-            .map(|(a, b)| (a - b) / (2.0 * h))
-            .collect();
-        let yc: Vec<f64> = ev
-            .outputs(&xp, &p)
-            .iter()
-            .zip(ev.outputs(&xm, &p))
-            .map(|(a, b)| (a - b) / (2.0 * h))
-            .collect();
-        for (i, (d, c)) in fd.iter().zip(&fc).chain(yd.iter().zip(&yc)).enumerate() {
-            assert!(
-                (d.1 - c).abs() < 1e-6 * (1.0 + c.abs()),
-                "d(row {i})/dx{j}: dual {} vs central {c}",
-                d.1
-            );
-            compared += 1;
-        }
-    }
-    assert_eq!(compared, 6 * 12);
 }

@@ -14,9 +14,9 @@ fn root() -> PathBuf {
 #[test]
 fn committed_copy_of_the_generated_fish_is_current() {
     let rel = "fish/specs/robotic_fish.nmpc";
-    let source = std::fs::read_to_string(root().join(rel)).unwrap();
-    let spec = tsov_model_spec::parse_str(&source, rel).unwrap();
-    let generated = tsov_codegen::generate(&spec, rel, &source).unwrap();
+    let loaded = tsov_model_spec::load_file(&root().join(rel)).unwrap();
+    let source = loaded.combined_source();
+    let generated = tsov_codegen::generate(&loaded.spec, rel, &source).unwrap();
     let copy = root().join("docs/generated/robotic_fish.rs");
     if std::env::var_os("UPDATE_GOLDEN").is_some() {
         std::fs::create_dir_all(copy.parent().unwrap()).unwrap();

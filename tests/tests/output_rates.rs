@@ -81,14 +81,18 @@ fn seed() -> u64 {
 
 #[test]
 fn symbolic_output_rates_equal_eq22_without_regularisation() {
-    let source = std::fs::read_to_string(SPEC).expect("fish spec");
-    assert!(
-        source.contains("const eps = 1e-3;"),
-        "the spec's eps line changed; update this test"
-    );
-    let source = source.replace("const eps = 1e-3;", "const eps = 0.0;");
-    let spec = tsov_model_spec::parse_str(&source, "robotic_fish (eps = 0)")
-        .unwrap_or_else(|e| panic!("{e}"));
+    // The spec read as it is, with `const eps = 1e-3;` (in whichever file holds it) set to 0.
+    let mut edits = 0;
+    let spec = tsov_model_spec::parse_with_loader(SPEC, |name| {
+        let text = std::fs::read_to_string(name)?;
+        if text.contains("const eps = 1e-3;") {
+            edits += 1;
+        }
+        Ok(text.replace("const eps = 1e-3;", "const eps = 0.0;"))
+    })
+    .unwrap_or_else(|e| panic!("{e}"))
+    .spec;
+    assert_eq!(edits, 1, "the spec's eps line changed; update this test");
     let low = lower(&spec, true);
     let ev = Evaluator::new(&spec);
     let out = |name: &str| {

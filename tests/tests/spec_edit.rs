@@ -1,5 +1,6 @@
-//! Edit a constant of the fish spec (K_x 2.0 → 4.0, a copy in a temp dir), regenerate, and
-//! check that the change lands exactly where K_x enters.
+//! Edit a constant of the fish spec (K_x 2.0 → 4.0, in a copy of the spec and the files it
+//! includes in a temp dir), regenerate, and check that the change lands exactly where K_x
+//! enters.
 //!
 //! What this test does (compiling a second copy of the generated crate would take minutes,
 //! so it stays at the level of `tsov_codegen::generate` and the compiler's DAG):
@@ -12,43 +13,60 @@
 //!    spec hash and the `K_X` constant (its value and its doc line): every kernel refers to
 //!    K_x by name, so no kernel text changes. `cargo build` then recompiles the new value.
 
+use std::path::{Path, PathBuf};
+
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use tsov_codegen::graph::Var;
 use tsov_codegen::lower::lower;
+use tsov_model_spec::LoadedSpec;
 use tsov_model_spec::eval::Evaluator;
 
 const REL: &str = "fish/specs/robotic_fish.nmpc";
 
-fn original() -> String {
-    std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../fish/specs/robotic_fish.nmpc"
-    ))
-    .expect("fish spec readable")
+/// The fish specs' directory.
+fn specs_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("workspace root")
+        .join("fish/specs")
 }
 
-/// Copies the spec to a temp dir with K_x = 4.0 and returns the path of the copy.
-fn edited_copy() -> std::path::PathBuf {
-    let src = original();
-    assert!(
-        src.contains("const K_x = 2.0;"),
-        "the spec's K_x line changed; update this test"
-    );
+fn original() -> LoadedSpec {
+    tsov_model_spec::load_file(&specs_dir().join("robotic_fish.nmpc"))
+        .unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Copies the spec and the files it includes to a temp dir (same layout), with K_x = 4.0 in
+/// the file that defines it, and returns the path of the copied spec.
+fn edited_copy(orig: &LoadedSpec) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("tsov-spec-edit-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    let path = dir.join("robotic_fish.nmpc");
-    std::fs::write(&path, src.replace("const K_x = 2.0;", "const K_x = 4.0;")).expect("write copy");
-    path
+    let mut edits = 0;
+    for source in &orig.sources {
+        let rel = Path::new(&source.name)
+            .strip_prefix(specs_dir())
+            .expect("the fish spec includes files under fish/specs");
+        let text = if source.text.contains("const K_x = 2.0;") {
+            edits += 1;
+            source.text.replace("const K_x = 2.0;", "const K_x = 4.0;")
+        } else {
+            source.text.clone()
+        };
+        let path = dir.join(rel);
+        std::fs::create_dir_all(path.parent().expect("a file")).expect("temp dir");
+        std::fs::write(&path, text).expect("write copy");
+    }
+    assert_eq!(edits, 1, "the spec's K_x line changed; update this test");
+    dir.join("robotic_fish.nmpc")
 }
 
 #[test]
 fn doubling_k_x_doubles_the_surge_damping_and_nothing_else() {
-    let path = edited_copy();
-    let edited_src = std::fs::read_to_string(&path).expect("copy readable");
-    let orig = tsov_model_spec::parse_str(&original(), REL).unwrap_or_else(|e| panic!("{e}"));
-    let edited = tsov_model_spec::parse_file(&path).unwrap_or_else(|e| panic!("{e}"));
-    let (ev0, ev1) = (Evaluator::new(&orig), Evaluator::new(&edited));
+    let loaded = original();
+    let path = edited_copy(&loaded);
+    let edited_files = tsov_model_spec::load_file(&path).unwrap_or_else(|e| panic!("{e}"));
+    let (orig, edited) = (&loaded.spec, &edited_files.spec);
+    let (ev0, ev1) = (Evaluator::new(orig), Evaluator::new(edited));
     let m_x = orig
         .consts
         .iter()
@@ -61,7 +79,7 @@ fn doubling_k_x_doubles_the_surge_damping_and_nothing_else() {
         .position(|s| s.name == "u")
         .expect("state u");
 
-    let low = lower(&edited, true);
+    let low = lower(edited, true);
     let seed = 4;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut compared = 0;
@@ -103,15 +121,16 @@ fn doubling_k_x_doubles_the_surge_damping_and_nothing_else() {
     }
     assert_eq!(compared, 12_000);
 
-    let before = tsov_codegen::generate(&orig, REL, &original())
+    let (source0, source1) = (loaded.combined_source(), edited_files.combined_source());
+    let before = tsov_codegen::generate(orig, REL, &source0)
         .unwrap_or_else(|e| panic!("{e}"))
         .code;
-    let after = tsov_codegen::generate(&edited, REL, &edited_src)
+    let after = tsov_codegen::generate(edited, REL, &source1)
         .unwrap_or_else(|e| panic!("{e}"))
         .code;
     let (sha0, sha1) = (
-        tsov_codegen::sha256_hex(&original()),
-        tsov_codegen::sha256_hex(&edited_src),
+        tsov_codegen::sha256_hex(&source0),
+        tsov_codegen::sha256_hex(&source1),
     );
     assert_eq!(before.lines().count(), after.lines().count(), "same layout");
     let changed: Vec<(&str, &str)> = before

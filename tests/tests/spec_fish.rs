@@ -1,10 +1,13 @@
-//! The paper's fish spec parses, and the interpreter agrees with the paper's equations
-//! (faithful-problem.md) hand-coded here at seeded random points.
+//! The paper's fish spec (`fish/specs/robotic_fish.nmpc` and the files it includes) parses
+//! into a spec with every invariant of `tsov_model_spec::spec`, and the interpreter agrees
+//! with the paper's equations hand-coded here at seeded random points, with dual numbers
+//! through it.
 
+use std::ops::{Add, Div, Mul, Neg, Sub};
 use std::path::Path;
 
-use tsov_model_spec::spec::{ModelSpec, Weight};
-use tsov_model_spec::{Evaluator, parse_file};
+use tsov_model_spec::spec::{Expr, ModelSpec, Weight};
+use tsov_model_spec::{Evaluator, Real, parse_file};
 
 fn fish() -> ModelSpec {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../fish/specs/robotic_fish.nmpc");
@@ -29,7 +32,7 @@ impl Rng {
     }
 }
 
-// Table 1 and faithful-problem.md, typed in independently of the spec.
+// Table 1 and the spec's own choices (tau, eps), typed in independently of the spec.
 const MX: f64 = 3.0;
 const MY: f64 = 3.0;
 const LZ: f64 = 0.02;
@@ -56,7 +59,7 @@ fn paper_f(x: &[f64; 6], u: &[f64; 2]) -> [f64; 6] {
     ]
 }
 
-/// (V_e, alpha_h, alpha_v, X_e, Y_e, r_e) of faithful-problem.md.
+/// (V_e, alpha_h, alpha_v, X_e, Y_e, r_e) of the paper-faithful problem.
 fn paper_y(x: &[f64; 6], xt: f64, yt: f64) -> [f64; 6] {
     let [px, py, psi, su, sv, _] = *x;
     let (xe, ye) = (xt - px, yt - py);
@@ -252,4 +255,206 @@ fn tsov_weights_and_switch() {
     assert_eq!(ev.next_mode(tsov, s1, &facing, &p), s2);
     assert_eq!(ev.next_mode(tsov, s2, &facing_away, &p), s2, "latched");
     assert_eq!(ev.next_mode(tsov, s2, &facing, &p), s2);
+}
+
+/// Every index in range and every let/output ordering invariant of `tsov_model_spec::spec`.
+fn check_invariants(s: &ModelSpec) {
+    fn walk(e: &Expr, f: &mut dyn FnMut(&Expr)) {
+        f(e);
+        match e {
+            Expr::Unary(_, a) | Expr::Powi(a, _) => walk(a, f),
+            Expr::Binary(_, a, b) => {
+                walk(a, f);
+                walk(b, f);
+            }
+            Expr::Call(_, args) => args.iter().for_each(|a| walk(a, f)),
+            _ => {}
+        }
+    }
+    let in_range = |e: &Expr| match *e {
+        Expr::Const(i) => assert!(i < s.consts.len()),
+        Expr::Param(i) => assert!(i < s.params.len()),
+        Expr::State(i) => assert!(i < s.states.len()),
+        Expr::Input(i) => assert!(i < s.inputs.len()),
+        Expr::Let(i) => assert!(i < s.lets.len()),
+        Expr::Output(i) => assert!(i < s.outputs.len()),
+        _ => {}
+    };
+    for (j, l) in s.lets.iter().enumerate() {
+        walk(&l.expr, &mut |e| {
+            in_range(e);
+            assert!(!matches!(e, Expr::Output(_)), "let uses an output");
+            if let Expr::Let(i) = e {
+                assert!(*i < j, "let order");
+            }
+        });
+    }
+    for c in &s.consts {
+        assert!(c.value.is_finite());
+    }
+    for i in &s.inputs {
+        assert!(i.lo <= i.hi);
+    }
+    for c in &s.constraints {
+        assert!(c.lo <= c.hi);
+    }
+    for st in &s.states {
+        walk(&st.der, &mut |e| in_range(e));
+    }
+    for m in &s.modes {
+        for w in [&m.output_weights, &m.input_weights, &m.terminal_weights] {
+            assert!(w.windows(2).all(|p| p[0].0 < p[1].0), "weights sorted");
+        }
+    }
+}
+
+#[test]
+fn fish_satisfies_invariants() {
+    check_invariants(&fish());
+}
+
+/// Every fish spec reads the Table-1 constants from the one shared physics file, so they
+/// agree on every one of them.
+#[test]
+fn every_fish_spec_includes_the_shared_physics() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../fish/specs");
+    let physics = tsov_model_spec::load_file(&dir.join("robotic_fish.nmpc"))
+        .unwrap_or_else(|e| panic!("{e}"))
+        .sources
+        .into_iter()
+        .find(|s| s.name.ends_with("include/fish_physics.nmpc"))
+        .expect("the paper spec includes the physics");
+    let table = |s: &ModelSpec| -> Vec<(String, f64)> {
+        s.consts
+            .iter()
+            .take_while(|c| c.name != "tau" && c.name != "eps")
+            .map(|c| (c.name.clone(), c.value))
+            .collect()
+    };
+    let paper = table(&fish());
+    assert_eq!(paper.len(), 17, "{paper:?}");
+    for name in ["robotic_fish_default", "robotic_fish_beat"] {
+        let loaded = tsov_model_spec::load_file(&dir.join(format!("{name}.nmpc")))
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert!(
+            loaded.sources.iter().any(|s| *s == physics),
+            "{name} includes the physics file"
+        );
+        assert_eq!(table(&loaded.spec), paper, "{name}");
+    }
+}
+
+/// Forward-mode dual number `a + b ε`.
+#[derive(Clone, Copy, Debug)]
+struct Dual(f64, f64);
+impl Add for Dual {
+    type Output = Dual;
+    fn add(self, o: Dual) -> Dual {
+        Dual(self.0 + o.0, self.1 + o.1)
+    }
+}
+impl Sub for Dual {
+    type Output = Dual;
+    fn sub(self, o: Dual) -> Dual {
+        Dual(self.0 - o.0, self.1 - o.1)
+    }
+}
+impl Mul for Dual {
+    type Output = Dual;
+    fn mul(self, o: Dual) -> Dual {
+        Dual(self.0 * o.0, self.0 * o.1 + self.1 * o.0)
+    }
+}
+impl Div for Dual {
+    type Output = Dual;
+    fn div(self, o: Dual) -> Dual {
+        Dual(self.0 / o.0, (self.1 * o.0 - self.0 * o.1) / (o.0 * o.0))
+    }
+}
+impl Neg for Dual {
+    type Output = Dual;
+    fn neg(self) -> Dual {
+        Dual(-self.0, -self.1)
+    }
+}
+impl Real for Dual {
+    fn from_f64(v: f64) -> Self {
+        Dual(v, 0.0)
+    }
+    fn value(self) -> f64 {
+        self.0
+    }
+    fn sqrt(self) -> Self {
+        let s = self.0.sqrt();
+        Dual(s, self.1 / (2.0 * s))
+    }
+    fn exp(self) -> Self {
+        let e = self.0.exp();
+        Dual(e, e * self.1)
+    }
+    fn ln(self) -> Self {
+        Dual(self.0.ln(), self.1 / self.0)
+    }
+    fn sin(self) -> Self {
+        Dual(self.0.sin(), self.0.cos() * self.1)
+    }
+    fn cos(self) -> Self {
+        Dual(self.0.cos(), -self.0.sin() * self.1)
+    }
+    fn tanh(self) -> Self {
+        let t = self.0.tanh();
+        Dual(t, (1.0 - t * t) * self.1)
+    }
+    fn atan(self) -> Self {
+        Dual(self.0.atan(), self.1 / (1.0 + self.0 * self.0))
+    }
+    fn atan2(self, x: Self) -> Self {
+        let r2 = self.0 * self.0 + x.0 * x.0;
+        Dual(self.0.atan2(x.0), (x.0 * self.1 - self.0 * x.1) / r2)
+    }
+}
+
+/// Dual numbers through the fish agree with central differences of the f64 evaluation.
+#[test]
+fn fish_dual_derivatives_match_central_differences() {
+    let s = fish();
+    let ev = Evaluator::new(&s);
+    let p = ev.default_params();
+    let pd: Vec<Dual> = p.iter().map(|v| Dual(*v, 0.0)).collect();
+    let x = [0.7, -0.4, 0.9, 0.3, -0.1, 0.2];
+    let u = [0.3, -0.1];
+    let ud: Vec<Dual> = u.iter().map(|v| Dual(*v, 0.0)).collect();
+    let mut compared = 0;
+    for j in 0..6 {
+        let xd: Vec<Dual> = (0..6)
+            .map(|i| Dual(x[i], f64::from(u8::from(i == j))))
+            .collect();
+        let fd = ev.dynamics(&xd, &ud, &pd);
+        let yd = ev.outputs(&xd, &pd);
+        let h = 1e-6;
+        let (mut xp, mut xm) = (x, x);
+        xp[j] += h;
+        xm[j] -= h;
+        let fc: Vec<f64> = ev
+            .dynamics(&xp, &u, &p)
+            .iter()
+            .zip(ev.dynamics(&xm, &u, &p))
+            .map(|(a, b)| (a - b) / (2.0 * h))
+            .collect();
+        let yc: Vec<f64> = ev
+            .outputs(&xp, &p)
+            .iter()
+            .zip(ev.outputs(&xm, &p))
+            .map(|(a, b)| (a - b) / (2.0 * h))
+            .collect();
+        for (i, (d, c)) in fd.iter().zip(&fc).chain(yd.iter().zip(&yc)).enumerate() {
+            assert!(
+                (d.1 - c).abs() < 1e-6 * (1.0 + c.abs()),
+                "d(row {i})/dx{j}: dual {} vs central {c}",
+                d.1
+            );
+            compared += 1;
+        }
+    }
+    assert_eq!(compared, 6 * 12);
 }
