@@ -203,7 +203,7 @@ fn paths_are_relative_to_the_including_file() {
     let tmp = TempDir::new("relative");
     let dir: &Path = &tmp;
     let root = format!("model cart;\ninclude \"plant/parts.nmpc\";\n{COST}");
-    let parts = "include \"./states.nmpc\";\ninclude \"../shared/mass.nmpc\";\n";
+    let parts = "include \"./states.nmpc\";\ninclude \"../common/mass.nmpc\";\n";
     let states = "state x;\nstate v;\ninput F in -1.0..=1.0;\n";
     let mass = "const m = 2.0;\nder x = v;\nder v = F / m;\n";
     write(
@@ -212,7 +212,7 @@ fn paths_are_relative_to_the_including_file() {
             ("cart.nmpc", &root),
             ("plant/parts.nmpc", parts),
             ("plant/states.nmpc", states),
-            ("shared/mass.nmpc", mass),
+            ("common/mass.nmpc", mass),
         ],
     );
     let loaded = load_file(&dir.join("cart.nmpc")).unwrap_or_else(|e| panic!("{e}"));
@@ -224,7 +224,7 @@ fn paths_are_relative_to_the_including_file() {
             format!("{d}/cart.nmpc"),
             format!("{d}/plant/parts.nmpc"),
             format!("{d}/plant/states.nmpc"),
-            format!("{d}/shared/mass.nmpc"),
+            format!("{d}/common/mass.nmpc"),
         ]
     );
     assert_eq!(loaded.spec.states.len(), 2);

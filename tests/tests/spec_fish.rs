@@ -337,7 +337,7 @@ fn every_fish_spec_includes_the_shared_physics() {
         let loaded = tsov_model_spec::load_file(&dir.join(format!("{name}.nmpc")))
             .unwrap_or_else(|e| panic!("{e}"));
         assert!(
-            loaded.sources.iter().any(|s| *s == physics),
+            loaded.sources.contains(&physics),
             "{name} includes the physics file"
         );
         assert_eq!(table(&loaded.spec), paper, "{name}");
