@@ -5,7 +5,8 @@
 //! included items take part in the including file's order exactly as if they were written
 //! there (constants may use earlier constants, indices follow declaration order). The path
 //! is relative to the directory of the including file. The included file's `//!` text
-//! documents that file, not the model, and is dropped. Every position keeps the index of its
+//! documents that file, not the model, and is dropped; an `include` itself takes no `///`
+//! doc (the included items carry theirs). Every position keeps the index of its
 //! own file ([`crate::spec::Pos::file`]), so an error inside an included file names that
 //! file's path, line and column.
 //!

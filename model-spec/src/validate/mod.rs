@@ -3,7 +3,7 @@
 //! position of the offending token; the checks run in a fixed order so the first error
 //! reported for a file is deterministic.
 //!
-//! [`Validator::run`] is that order, one step per kind of item: the model line, the name
+//! `Validator::run` is that order, one step per kind of item: the model line, the name
 //! table (`names`), constants, params, the target, inputs, lets, derivatives and outputs
 //! (`items`), constraints (`constraints`), the horizon (`horizon`), then modes and
 //! controllers (`control`). Expressions are resolved against the scope of the item they
