@@ -114,7 +114,7 @@ impl Crate {
             .spec_name
             .clone()
             .unwrap_or_else(|| paths::slash(&self.spec));
-        let (spec, source) = read_spec(&self.spec, &spec_name)?;
+        let (spec, source, _files) = read_spec(&self.spec, &spec_name)?;
         let generated = tsov_codegen::generate_with(&spec, &spec_name, &source, self.options)
             .map_err(|source| Error::Codegen {
                 spec: spec_name.clone(),
