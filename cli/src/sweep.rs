@@ -1,4 +1,4 @@
-//! `tsov sweep`: the seeded random-target sweep of issue 5 (`tsov_fish::sweep`), written as
+//! `tsov sweep`: the seeded random-target sweep (`tsov_fish::sweep`), written as
 //! `DIR/sweep.json` and `DIR/sweep_targets.{svg,png}`, with the summary printed as JSON.
 
 use std::path::PathBuf;

@@ -203,7 +203,7 @@ fn gen_prints_the_generated_fish_with_its_header_and_stats() {
     assert!(stderr.contains("no/such.nmpc"), "{stderr}");
 }
 
-/// `bench --json` reports the fields issue 6 asks for: timings of both modes, allocations,
+/// `bench --json` reports its documented fields: timings of both modes, allocations,
 /// workspace, and (when valgrind is installed) callgrind instruction counts of `step`.
 #[test]
 fn bench_json_reports_timings_allocations_and_instruction_counts() {

@@ -2,7 +2,7 @@
 # The embedded check of the generated default fish controller (thumbv7em-none-eabihf):
 #  1. the flash it costs (`fish-m4-size`: new + set_target + step and nothing else), for the
 #     target's default CPU (Cortex-M4F: f64 in software) and for a Cortex-M7 (f64 in hardware),
-#     against issue 6's goal of 64 KiB of .text at opt-level "s" (reported, not enforced: a size
+#     against the goal of 64 KiB of .text at opt-level "s" (reported, not enforced: a size
 #     goal is a benchmark, like the timing goals);
 #  2. when qemu-system-arm is installed: the paper's 8 targets flown on an emulated Cortex-M7
 #     (QEMU mps2-an500), whose transcript must equal byte for byte the one the same code prints
@@ -46,8 +46,8 @@ for cpu in m4 m7; do
             rodata=$(size -A "$f" | awk '$1 == ".rodata" {print $2}')
             goal=""
             if [ "$p" = release ]; then
-                if [ "$text" -le 65536 ]; then goal=" (issue 6 goal <= 64 KiB: met)"
-                else goal=" (issue 6 goal <= 64 KiB: MISSED)"; fi
+                if [ "$text" -le 65536 ]; then goal=" (goal <= 64 KiB: met)"
+                else goal=" (goal <= 64 KiB: MISSED)"; fi
             fi
             echo "cpu $cpu, kernels $k, profile $p: .text $text B, .rodata $rodata B$goal"
             echo "$cpu $k $p $text $rodata" >> "$OUT/sizes.txt"

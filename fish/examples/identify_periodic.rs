@@ -1,6 +1,6 @@
 //! Steady beat-averaged responses of the periodic tail-beat plant (both tail scalings:
-//! `whole` = `TailScaling::Whole`, `periodic` = the default `MeanOnly`) against the averaged model
-//! (issue 5): mean surge speed and mean yaw rate for held inputs, after a 60 s transient,
+//! `whole` = `TailScaling::Whole`, `periodic` = the default `MeanOnly`) against the averaged model:
+//! mean surge speed and mean yaw rate for held inputs, after a 60 s transient,
 //! averaged over 20 whole beats. `cargo run --release -p tsov-fish --example identify_periodic`
 use tsov_fish::periodic::{PeriodicPlant, TailScaling};
 use tsov_fish::plant::{AveragedPlant, Plant};

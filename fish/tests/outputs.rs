@@ -1,4 +1,4 @@
-//! The files of `tsov paper` and `tsov deploy` (issue 4, parts 3 and 5): the JSON fields and
+//! The files of `tsov paper` and `tsov deploy`: the JSON fields and
 //! the figures, from short runs of the HOV-PID baseline in a temporary directory.
 
 use std::path::{Path, PathBuf};

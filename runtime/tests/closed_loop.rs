@@ -1,5 +1,5 @@
 //! TSOV closed loop on the hand-written fish: from rest at the origin toward (4, 0), the plant
-//! being the same model integrated with RK4 at h = 0.01 s (faithful-problem.md, Sect. 4.1).
+//! being the same model integrated with RK4 at h = 0.01 s (the paper-faithful closed loop, docs/faithful-limits.md).
 // Matrix code reads best with explicit row/column counters.
 #![allow(clippy::needless_range_loop)]
 

@@ -1,4 +1,4 @@
-//! Issue 5, periodic plants. On the periodic plant (`--plant periodic`, the beat means of (4))
+//! Periodic plants. On the periodic plant (`--plant periodic`, the beat means of (4))
 //! the default configuration succeeds. The beat configuration
 //! (`fish/specs/robotic_fish_beat.nmpc`) predicts with the whole-scaled plant's own
 //! dynamics (`--plant periodic-whole`); pinned here: its generated model equals that plant's

@@ -1,4 +1,4 @@
-//! Issue 5: the default configuration (`fish/specs/robotic_fish_default.nmpc`) pinned at
+//! The default configuration (`fish/specs/robotic_fish_default.nmpc`) pinned at
 //! its measured results: the 8 paper targets from rest at 100 s, a seeded subset of the random
 //! sweep, and pose control. Thresholds are the measured values (docs/faithful-limits.md) with
 //! rounding up in the last digit only, not widened to hide a regression.

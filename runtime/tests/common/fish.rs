@@ -1,4 +1,4 @@
-//! Hand-written robotic fish (faithful-problem.md) implementing `Model`, so the solver can be
+//! Hand-written robotic fish (the paper-faithful model of docs/faithful-limits.md) implementing `Model`, so the solver can be
 //! tested before and independently of the generated code.
 
 use tsov_runtime::{ConstraintInfo, ControllerInfo, Integrator, Model, SoftPenalty};
