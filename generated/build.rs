@@ -2,9 +2,10 @@
 //! `tsov_build`, like any crate that embeds a controller.
 //!
 //! Inputs:
-//! - `../fish/specs/*.nmpc` — every spec, in sorted file-name order (`tsov_build` prints one
-//!   `cargo:rerun-if-changed` per spec; one more for the directory reruns this script when a
-//!   spec is added or removed).
+//! - `../fish/specs/*.nmpc` — every spec, in sorted file-name order, with the files it
+//!   includes (one `cargo:rerun-if-changed` per file read, plus one for the directory so that
+//!   adding or removing a spec reruns this script). The included files live in
+//!   subdirectories, so they are not compiled as specs of their own.
 //!
 //! Outputs (in `OUT_DIR`):
 //! - `<model name>.rs` — one `pub mod <model name> { ... }` per spec, written only when its
