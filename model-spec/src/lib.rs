@@ -60,6 +60,10 @@
 //! FUNC       := sqrt exp ln sin cos tan tanh atan | atan2 hypot min max (2 args)
 //!             | abs sign wrap | powi(expr, INTEGER LITERAL)
 //! ```
+//! `pi` is a built-in constant (π as the nearest `f64`), usable in every expression, also in
+//! constants, bounds and weights; declaring a name `pi` is an error. No other constant is
+//! built in (`e` and `tau` are common names of states and params).
+//!
 //! Names share one namespace (consts, params, states, inputs, lets, outputs); modes,
 //! controllers and constraints each have their own. `initial` defaults to the first mode
 //! listed. A mode entered by a non-latching switch may be entered by no other switch, so

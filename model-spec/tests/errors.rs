@@ -296,3 +296,7 @@ case!(
         "    switch track -> rest when abs(e) < 0.01;\n    switch track -> rest when x > 5.0, latch;"
     )
 );
+case!(
+    declare_builtin_pi,
+    edit("const m = 2.0;", "const pi = 3.14;")
+);

@@ -7,6 +7,9 @@ use crate::eval::{Real, apply};
 use crate::parse::{AExpr, Name};
 use crate::spec::{BinOp, Expr, Func, UnOp};
 
+/// The name of the built-in constant π, usable in every expression and not declarable.
+pub(crate) const BUILTIN_PI: &str = "pi";
+
 impl Validator<'_> {
     /// Resolves and folds a constant expression.
     pub(super) fn const_value(&self, e: &AExpr, what: &str) -> Res<f64> {
@@ -117,6 +120,9 @@ impl Validator<'_> {
 
     fn name(&self, n: &Name, scope: Scope) -> Res<Expr> {
         let Some(&(kind, i, decl)) = self.names.get(&n.s) else {
+            if n.s == BUILTIN_PI {
+                return Ok(Expr::Num(std::f64::consts::PI));
+            }
             return Err(self.unknown_name(n));
         };
         let expr = match kind {

@@ -7,6 +7,12 @@ use crate::parse::{AstFile, Item, Name};
 
 impl Validator<'_> {
     pub(super) fn declare(&mut self, n: &Name, kind: Kind, index: usize) -> Res<()> {
+        if n.s == super::expr::BUILTIN_PI {
+            return Err(self.err(
+                n.pos,
+                "`pi` is the built-in constant 3.141592653589793 and cannot be declared; choose another name",
+            ));
+        }
         if let Some((k, _, p)) = self.names.get(&n.s) {
             return Err(self.err(
                 n.pos,
