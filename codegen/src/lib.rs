@@ -44,6 +44,16 @@ use askama::Template;
 use sha2::{Digest, Sha256};
 pub use tsov_model_spec::spec::ModelSpec;
 
+/// The identifiers of the index constants the generated module declares for `names` (one
+/// kind: the states, or the modes, ...), in order: each name upper-cased; names that
+/// differ only in case are kept apart, the one already written in upper case keeps its
+/// form and the others take the first free `NAME_1`, `NAME_2`, ... in spec order (states
+/// `X`, `x` give `state::X`, `state::X_1`). Constants follow the same rule, and also avoid
+/// the generated items and the local names.
+pub fn index_idents(names: &[&str]) -> Vec<String> {
+    emit::mangle_upper(names, &std::collections::BTreeSet::new())
+}
+
 /// What can go wrong while generating code.
 #[derive(Debug)]
 pub enum CodegenError {

@@ -1,5 +1,6 @@
 //! Golden-file and determinism tests of the generated code for small specs
-//! (`tests/fixtures/<name>.nmpc` → `tests/golden/<name>.rs`: `pendulum`, `minimal`).
+//! (`tests/fixtures/<name>.nmpc` → `tests/golden/<name>.rs`: `pendulum`, `minimal`,
+//! `cart_pole`).
 //!
 //! After an intended change to the compiler, rewrite the golden files with
 //! `UPDATE_GOLDEN=1 cargo test -p tsov-codegen --test golden` and review their diff.
@@ -7,7 +8,7 @@
 
 use std::path::PathBuf;
 
-const FIXTURES: [&str; 2] = ["pendulum", "minimal"];
+const FIXTURES: [&str; 3] = ["pendulum", "minimal", "cart_pole"];
 
 fn dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests")

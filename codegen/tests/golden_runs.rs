@@ -13,6 +13,11 @@ include!("golden/pendulum.rs");
 // Compiled (and so checked by `cargo clippy --all-targets -D warnings`) for its edge cases:
 // no parameters, no constraints, an all-zero ∂f/∂x.
 include!("golden/minimal.rs");
+/// A cart-pole whose constants `M` and `m` (and outputs `E` and `e`) differ only in case.
+#[allow(dead_code)]
+mod case_names {
+    include!("golden/cart_pole.rs");
+}
 /// The pendulum generated with `Options::COMPACT` (no fused RK4 kernel, no Hessian kernels),
 /// in its own module since it defines the same `pendulum` module; only its kernels are used.
 #[allow(dead_code)]
@@ -368,4 +373,34 @@ fn compact_pendulum_equals_the_full_kernels() {
         compared += 1;
     }
     assert!(compared >= 200, "only {compared} Hessian points compared");
+}
+
+/// Names that differ only in case stay apart (`M` is `M`, `m` is `M_1`; output `E` is
+/// `output::E`, `e` is `output::E_1`), and the module computes what the interpreter computes,
+/// with the built-in `pi`.
+#[test]
+fn names_differing_in_case_are_kept_apart() {
+    use case_names::cart_pole as cp;
+    assert_eq!((cp::M, cp::M_1), (1.0, 0.1));
+    assert_eq!((cp::output::E, cp::output::E_1), (0, 1));
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/cart_pole.nmpc");
+    let spec =
+        tsov_model_spec::parse_file(std::path::Path::new(path)).unwrap_or_else(|e| panic!("{e}"));
+    let ev = tsov_model_spec::Evaluator::new(&spec);
+    let seed = 0x5eed_ca5e_u64;
+    let mut rng = Rng(seed);
+    for k in 0..50 {
+        let x = [0.0; 4].map(|_| rng.uniform(-3.0, 3.0));
+        let u = [rng.uniform(-80.0, 80.0)];
+        let (mut f, mut y) = ([0.0; 4], [0.0; 3]);
+        cp::Model.dynamics(&x, &u, &[], &mut f);
+        cp::Model.outputs(&x, &[], &mut y);
+        let (fi, yi) = (ev.dynamics(&x, &u, &[]), ev.outputs(&x, &[]));
+        for (a, b) in f.iter().chain(&y).zip(fi.iter().chain(&yi)) {
+            assert!(
+                (a - b).abs() <= 1e-12 * (1.0 + b.abs()),
+                "seed {seed:#x} point #{k} x = {x:?} u = {u:?}: generated {a:e} vs oracle {b:e}"
+            );
+        }
+    }
 }

@@ -349,12 +349,13 @@ impl Info {
             dt: spec.horizon.dt,
             tc: spec.horizon.tc,
             target: spec.target.map(|(x, y)| (param(x), param(y))),
-            // The generated index constants are the upper-cased names.
-            first_state: spec
-                .states
-                .first()
-                .map(|x| format!("state::{}", x.name.to_uppercase()))
-                .unwrap_or_default(),
+            first_state: {
+                let names: Vec<&str> = spec.states.iter().map(|x| x.name.as_str()).collect();
+                tsov_codegen::index_idents(&names)
+                    .first()
+                    .map(|u| format!("state::{u}"))
+                    .unwrap_or_default()
+            },
         }
     }
 

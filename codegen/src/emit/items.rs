@@ -5,7 +5,7 @@ use proc_macro2::TokenStream;
 use quote::quote;
 use tsov_model_spec::spec::Expr;
 
-use super::{Emitter, paren, upper};
+use super::{Emitter, paren};
 use crate::literal::{doc, f64_is_negated, f64_tokens, ident, usize_tokens};
 use crate::lower::const_expr_is_const_evaluable;
 use crate::text::expr_text;
@@ -87,7 +87,7 @@ impl Emitter<'_> {
         let module = |name: &str, what: &str, items: Vec<(&String, &String)>| {
             let m = ident(name);
             let consts = items.iter().enumerate().map(|(i, (n, d))| {
-                let c = ident(&upper(n));
+                let c = ident(&self.index_ident(name, n));
                 let i = usize_tokens(i);
                 let d = doc(&if d.is_empty() {
                     format!("Index of {what} `{n}`.")

@@ -19,6 +19,9 @@ mod expr;
 mod hessian;
 mod items;
 mod kernels;
+mod mangle;
+
+pub(crate) use mangle::mangle_upper;
 mod rk4;
 mod supervisor;
 mod tangent;
@@ -56,10 +59,6 @@ const RESERVED: [&str; 17] = [
     "div_or_zero",
 ];
 
-fn upper(name: &str) -> String {
-    name.to_uppercase()
-}
-
 /// Which arrays a kernel body reads.
 #[derive(Clone, Copy, Debug, Default)]
 struct Reads {
@@ -80,6 +79,8 @@ pub struct Emitter<'a> {
     spec: &'a ModelSpec,
     low: &'a Lowered,
     consts: Vec<Ident>,
+    /// The upper-case identifier of each (index module, spec name), see [`mangle`].
+    index_idents: BTreeMap<(String, String), String>,
     arg: BTreeMap<&'static str, Ident>,
     temp_prefix: &'static str,
     options: Options,
@@ -120,15 +121,15 @@ impl<'a> Emitter<'a> {
             .iter()
             .map(|r| (r.to_string(), format!("the generated item `{r}`")))
             .collect();
-        for c in &spec.consts {
-            let u = upper(&c.name);
-            if let Some(other) = globals.get(&u) {
-                return Err(CodegenError::NameClash(format!(
-                    "constant `{}` becomes `{u}`, which is already {other}",
-                    c.name
-                )));
-            }
-            globals.insert(u, format!("the constant `{}`", c.name));
+        let taken: BTreeSet<String> = globals
+            .keys()
+            .cloned()
+            .chain(locals.iter().cloned())
+            .collect();
+        let const_names: Vec<&str> = spec.consts.iter().map(|c| c.name.as_str()).collect();
+        let const_idents = mangle::mangle_upper(&const_names, &taken);
+        for (c, u) in spec.consts.iter().zip(&const_idents) {
+            globals.insert(u.clone(), format!("the constant `{}`", c.name));
         }
         for l in &locals {
             if let Some(other) = globals.get(l) {
@@ -139,32 +140,40 @@ impl<'a> Emitter<'a> {
                 )));
             }
         }
+        let mut index_idents = BTreeMap::new();
         for (what, names) in [
             (
                 "state",
-                spec.states.iter().map(|s| &s.name).collect::<Vec<_>>(),
+                spec.states
+                    .iter()
+                    .map(|s| s.name.as_str())
+                    .collect::<Vec<_>>(),
             ),
-            ("input", spec.inputs.iter().map(|s| &s.name).collect()),
-            ("param", spec.params.iter().map(|s| &s.name).collect()),
-            ("output", spec.outputs.iter().map(|s| &s.name).collect()),
+            (
+                "input",
+                spec.inputs.iter().map(|s| s.name.as_str()).collect(),
+            ),
+            (
+                "param",
+                spec.params.iter().map(|s| s.name.as_str()).collect(),
+            ),
+            (
+                "output",
+                spec.outputs.iter().map(|s| s.name.as_str()).collect(),
+            ),
             (
                 "constraint",
-                spec.constraints.iter().map(|s| &s.name).collect(),
+                spec.constraints.iter().map(|s| s.name.as_str()).collect(),
             ),
-            ("mode", spec.modes.iter().map(|s| &s.name).collect()),
+            ("mode", spec.modes.iter().map(|s| s.name.as_str()).collect()),
             (
                 "controller",
-                spec.controllers.iter().map(|s| &s.name).collect(),
+                spec.controllers.iter().map(|s| s.name.as_str()).collect(),
             ),
         ] {
-            let mut seen = BTreeSet::new();
-            for n in names {
-                if !seen.insert(upper(n)) {
-                    return Err(CodegenError::NameClash(format!(
-                        "two {what} names become `{what}::{}` in the generated code",
-                        upper(n)
-                    )));
-                }
+            let idents = mangle::mangle_upper(&names, &BTreeSet::new());
+            for (n, u) in names.iter().zip(idents) {
+                index_idents.insert((what.to_string(), n.to_string()), u);
             }
         }
         let pick = |cands: &[&str]| -> Ident {
@@ -221,7 +230,8 @@ impl<'a> Emitter<'a> {
         Ok(Emitter {
             spec,
             low,
-            consts: spec.consts.iter().map(|c| ident(&upper(&c.name))).collect(),
+            consts: const_idents.iter().map(|u| ident(u)).collect(),
+            index_idents,
             arg,
             temp_prefix,
             options,
@@ -244,8 +254,16 @@ impl<'a> Emitter<'a> {
 
     fn index(&self, module: &str, name: &str) -> TokenStream {
         let m = ident(module);
-        let c = ident(&upper(name));
+        let c = ident(&self.index_ident(module, name));
         quote!(#m::#c)
+    }
+
+    /// The identifier of `name` in the index module `module` (`state`, `mode`, ...).
+    fn index_ident(&self, module: &str, name: &str) -> String {
+        self.index_idents
+            .get(&(module.to_string(), name.to_string()))
+            .cloned()
+            .unwrap_or_else(|| name.to_uppercase())
     }
 
     /// `state::NAME` of state `i`.
