@@ -36,7 +36,8 @@
 //!             | "const" NAME "=" expr ";"   // numbers and earlier consts; folded, finite
 //!             | "param" NAME "=" expr ";"   // runtime parameter; default a const expr
 //!             | "target" NAME "," NAME ";"  // two params: target (x, y)
-//!             | "state" NAME ";"
+//!             | "state" NAME ("in" expr "..=" expr ("," "soft" "(" expr "," expr ")")?)? ";"
+//!                             // bounds: the path constraint `NAME: lo <= NAME <= hi`
 //!             | "input" NAME "in" expr "..=" expr ";"
 //!             | "let" NAME "=" expr ";"     // may use earlier lets, not outputs
 //!             | "der" NAME "=" expr ";"     // exactly one per state

@@ -177,6 +177,17 @@ pub struct ASwitch {
 /// One `key: weight` inside a mode section.
 pub type WeightEntry = (Name, AExpr);
 
+/// The bounds of a `state NAME in lo..=hi [, soft(l1, l2)];`.
+#[derive(Clone, Debug)]
+pub struct StateBounds {
+    /// Lower bound (a constant expression).
+    pub lo: AExpr,
+    /// Upper bound (a constant expression).
+    pub hi: AExpr,
+    /// `soft(l1, l2)`: the penalties of a soft bound.
+    pub soft: Option<(AExpr, AExpr)>,
+}
+
 /// A top-level item with its doc comment.
 #[derive(Clone, Debug)]
 pub enum Item {
@@ -190,8 +201,8 @@ pub enum Item {
     Param(Name, AExpr),
     /// `target X, Y;` (position of `target`).
     Target(Name, Name, Pos),
-    /// `state NAME;`
-    State(Name),
+    /// `state NAME;` or `state NAME in lo..=hi [, soft(l1, l2)];`
+    State(Name, Option<StateBounds>),
     /// `input NAME in lo..=hi;`
     Input(Name, AExpr, AExpr),
     /// `let NAME = expr;`
@@ -342,32 +353,21 @@ fn parse_item(input: ParseStream) -> syn::Result<Item> {
     } else if la.peek(kw::state) {
         input.parse::<kw::state>()?;
         let name = input.parse()?;
+        let bounds = if input.peek(Token![in]) {
+            input.parse::<Token![in]>()?;
+            let (lo, hi) = closed_range(input, "state")?;
+            let soft = parse_soft(input)?;
+            Some(StateBounds { lo, hi, soft })
+        } else {
+            None
+        };
         input.parse::<Token![;]>()?;
-        Ok(Item::State(name))
+        Ok(Item::State(name, bounds))
     } else if la.peek(kw::input) {
         input.parse::<kw::input>()?;
         let name = input.parse()?;
         input.parse::<Token![in]>()?;
-        let range: syn::Expr = input.parse()?;
-        let (lo, hi) = match &range {
-            syn::Expr::Range(r) => match (&r.start, &r.limits, &r.end) {
-                (Some(lo), syn::RangeLimits::Closed(_), Some(hi)) => {
-                    (convert_expr(lo)?, convert_expr(hi)?)
-                }
-                _ => {
-                    return Err(syn::Error::new(
-                        range.span(),
-                        "input bounds must be a closed range `lo..=hi`",
-                    ));
-                }
-            },
-            _ => {
-                return Err(syn::Error::new(
-                    range.span(),
-                    "input bounds must be a closed range `lo..=hi`",
-                ));
-            }
-        };
+        let (lo, hi) = closed_range(input, "input")?;
         input.parse::<Token![;]>()?;
         Ok(Item::Input(name, lo, hi))
     } else if la.peek(kw::der) || la.peek(kw::output) {
@@ -589,21 +589,7 @@ fn parse_constraint(input: ParseStream) -> syn::Result<Item> {
         parts.push(convert_expr(&e)?);
     }
     let ops: Vec<(CmpOp, Pos)> = ops.into_iter().map(|(o, s)| (o, pos_of(s))).collect();
-    let soft = if input.peek(Token![,]) {
-        input.parse::<Token![,]>()?;
-        input.parse::<kw::soft>()?;
-        let content;
-        parenthesized!(content in input);
-        let l1 = parse_expr(&content)?;
-        content.parse::<Token![,]>()?;
-        let l2 = parse_expr(&content)?;
-        if !content.is_empty() {
-            return Err(content.error("`soft` takes two penalties: `soft(l1, l2)`"));
-        }
-        Some((l1, l2))
-    } else {
-        None
-    };
+    let soft = parse_soft(input)?;
     input.parse::<Token![;]>()?;
     Ok(Item::Constraint {
         name,
@@ -611,4 +597,36 @@ fn parse_constraint(input: ParseStream) -> syn::Result<Item> {
         ops,
         soft,
     })
+}
+
+/// `lo..=hi` after `in`: the bounds of an input or a state.
+fn closed_range(input: ParseStream, what: &str) -> syn::Result<(AExpr, AExpr)> {
+    let range: syn::Expr = input.parse()?;
+    if let syn::Expr::Range(r) = &range
+        && let (Some(lo), syn::RangeLimits::Closed(_), Some(hi)) = (&r.start, &r.limits, &r.end)
+    {
+        return Ok((convert_expr(lo)?, convert_expr(hi)?));
+    }
+    Err(syn::Error::new(
+        range.span(),
+        format!("{what} bounds must be a closed range `lo..=hi`"),
+    ))
+}
+
+/// An optional `, soft(l1, l2)` (of a constraint or a state bound).
+fn parse_soft(input: ParseStream) -> syn::Result<Option<(AExpr, AExpr)>> {
+    if !input.peek(Token![,]) {
+        return Ok(None);
+    }
+    input.parse::<Token![,]>()?;
+    input.parse::<kw::soft>()?;
+    let content;
+    parenthesized!(content in input);
+    let l1 = parse_expr(&content)?;
+    content.parse::<Token![,]>()?;
+    let l2 = parse_expr(&content)?;
+    if !content.is_empty() {
+        return Err(content.error("`soft` takes two penalties: `soft(l1, l2)`"));
+    }
+    Ok(Some((l1, l2)))
 }

@@ -24,12 +24,26 @@ impl Validator<'_> {
         let mut constraints: Vec<Constraint> = Vec::new();
         let mut input_constraints: Vec<InputConstraint> = Vec::new();
         for it in &ast.items {
-            if let Item::Constraint {
-                name,
-                parts,
-                ops,
-                soft,
-            } = &it.item
+            // A bounded state `state x in lo..=hi [, soft(l1, l2)];` is the path constraint
+            // `constraint x: lo <= x <= hi [, soft(l1, l2)];`.
+            let bound;
+            let (name, parts, ops, soft, doc) = match &it.item {
+                Item::Constraint {
+                    name,
+                    parts,
+                    ops,
+                    soft,
+                } => (name, &parts[..], &ops[..], soft, it.doc.clone()),
+                Item::State(name, Some(b)) => {
+                    bound = (
+                        [b.lo.clone(), AExpr::Name(name.clone()), b.hi.clone()],
+                        [(CmpOp::Le, name.pos), (CmpOp::Le, name.pos)],
+                    );
+                    let doc = format!("The bounds of state `{}`.", name.s);
+                    (name, &bound.0[..], &bound.1[..], &b.soft, doc)
+                }
+                _ => continue,
+            };
             {
                 let first = constraints
                     .iter()
@@ -46,7 +60,7 @@ impl Validator<'_> {
                         ),
                     ));
                 }
-                match self.constraint(name, parts, ops, soft, &it.doc, lets, inputs)? {
+                match self.constraint(name, parts, ops, soft, &doc, lets, inputs)? {
                     Checked::Path(c) => constraints.push(c),
                     Checked::Input(c) => input_constraints.push(c),
                 }

@@ -175,7 +175,7 @@ impl Validator<'_> {
         let mut states = Vec::new();
         let mut si = 0;
         for it in &ast.items {
-            if let Item::State(n) = &it.item {
+            if let Item::State(n, _) = &it.item {
                 let Some((der, _)) = ders[si].take() else {
                     return Err(self.err(
                         n.pos,

@@ -48,7 +48,7 @@ impl Validator<'_> {
             let (n, kind, counter) = match &it.item {
                 Item::Const(n, _) => (n, Kind::Const, &mut nc),
                 Item::Param(n, _) => (n, Kind::Param, &mut np),
-                Item::State(n) => (n, Kind::State, &mut ns),
+                Item::State(n, _) => (n, Kind::State, &mut ns),
                 Item::Input(n, _, _) => (n, Kind::Input, &mut ni),
                 Item::Let(n, _) => (n, Kind::Let, &mut nl),
                 Item::Output(n, _) => (n, Kind::Output, &mut no),
