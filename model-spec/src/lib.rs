@@ -45,7 +45,7 @@
 //!             | "constraint" NAME ":" chain ("," "soft" "(" expr "," expr ")")? ";"
 //!             | "horizon" "{" "N" "=" int "," "dt" "=" expr "," "Tc" "=" int ","
 //!                             "integrator" "=" "rk4" "," "substeps" "=" int "}"  // any order
-//!             | "mode" NAME "{" (("outputs" | "inputs" | "terminal") "{" (NAME ":" weight),* "}")* "}"
+//!             | "mode" NAME "{" (("outputs" | "inputs" | "terminal") section)* "}"
 //!             | "controller" NAME "{" "modes" NAME ("," NAME)* ";" ("initial" NAME ";")?
 //!                             ("switch" NAME "->" NAME "when" guard ("," "latch")? ";")* "}"
 //! chain      := expr (">=" | "<=") expr | expr "<=" expr "<=" expr | expr ">=" expr ">=" expr
@@ -53,6 +53,8 @@
 //!               // a path constraint's expression uses no inputs; one that uses inputs is a
 //!               // hard linear input constraint (`lo <= a · u <= hi` with constant `a`, no
 //!               // states or params, safe input feasible), imposed on every free move
+//! section    := "{" (NAME ":" weight),* "}"
+//!             | "(" NAME,* ")" "=" "diag" "(" weight,* ")"   // same entries, zipped in order
 //! weight     := PARAM | expr                // a param (tunable) or a non-negative const expr
 //! guard      := expr ("<" | "<=" | ">" | ">=") expr | guard "&&" guard | guard "||" guard
 //!             | "!" guard | "(" guard ")"

@@ -57,6 +57,7 @@ mod kw {
     syn::custom_keyword!(when);
     syn::custom_keyword!(latch);
     syn::custom_keyword!(include);
+    syn::custom_keyword!(diag);
 }
 
 /// The item keywords, for "unknown item" suggestions.
@@ -451,12 +452,42 @@ fn parse_mode(input: ParseStream) -> syn::Result<Item> {
     let mut sections = Vec::new();
     while !content.is_empty() {
         let sec: Name = content.parse()?;
+        if content.peek(syn::token::Paren) {
+            sections.push((sec, parse_diag(&content)?));
+            continue;
+        }
         let body;
         braced!(body in content);
         let entries = Punctuated::<WeightItem, Token![,]>::parse_terminated(&body)?;
         sections.push((sec, entries.into_iter().map(|w| (w.0, w.1)).collect()));
     }
     Ok(Item::Mode(name, sections))
+}
+
+/// `(a, b, c) = diag(wa, wb, wc)`: the weights of a mode section written as a diagonal, the
+/// same entries as `{ a: wa, b: wb, c: wc }`.
+fn parse_diag(input: ParseStream) -> syn::Result<Vec<WeightEntry>> {
+    let names;
+    parenthesized!(names in input);
+    let names = Punctuated::<Name, Token![,]>::parse_terminated(&names)?;
+    input.parse::<Token![=]>()?;
+    let kw = input.parse::<kw::diag>()?;
+    let weights;
+    parenthesized!(weights in input);
+    let weights = Punctuated::<AExpr, Token![,]>::parse_terminated_with(&weights, parse_expr)?;
+    if names.len() != weights.len() {
+        return Err(syn::Error::new(
+            kw.span,
+            format!(
+                "`diag` lists {} weight{} for {} name{}",
+                weights.len(),
+                if weights.len() == 1 { "" } else { "s" },
+                names.len(),
+                if names.len() == 1 { "" } else { "s" },
+            ),
+        ));
+    }
+    Ok(names.into_iter().zip(weights).collect())
 }
 
 fn parse_controller(input: ParseStream) -> syn::Result<Item> {
