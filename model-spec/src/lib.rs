@@ -36,7 +36,8 @@
 //!             | "const" NAME "=" expr ";"   // numbers and earlier consts; folded, finite
 //!             | "param" NAME "=" expr ";"   // runtime parameter; default a const expr
 //!             | "target" NAME "," NAME ";"  // two params: target (x, y)
-//!             | "state" NAME ";"
+//!             | "state" NAME ("in" expr "..=" expr ("," "soft" "(" expr "," expr ")")?)? ";"
+//!                             // bounds: the path constraint `NAME: lo <= NAME <= hi`
 //!             | "input" NAME "in" expr "..=" expr ";"
 //!             | "let" NAME "=" expr ";"     // may use earlier lets, not outputs
 //!             | "der" NAME "=" expr ";"     // exactly one per state
@@ -44,7 +45,7 @@
 //!             | "constraint" NAME ":" chain ("," "soft" "(" expr "," expr ")")? ";"
 //!             | "horizon" "{" "N" "=" int "," "dt" "=" expr "," "Tc" "=" int ","
 //!                             "integrator" "=" "rk4" "," "substeps" "=" int "}"  // any order
-//!             | "mode" NAME "{" (("outputs" | "inputs" | "terminal") "{" (NAME ":" weight),* "}")* "}"
+//!             | "mode" NAME "{" (("outputs" | "inputs" | "terminal") section)* "}"
 //!             | "controller" NAME "{" "modes" NAME ("," NAME)* ";" ("initial" NAME ";")?
 //!                             ("switch" NAME "->" NAME "when" guard ("," "latch")? ";")* "}"
 //! chain      := expr (">=" | "<=") expr | expr "<=" expr "<=" expr | expr ">=" expr ">=" expr
@@ -52,6 +53,8 @@
 //!               // a path constraint's expression uses no inputs; one that uses inputs is a
 //!               // hard linear input constraint (`lo <= a · u <= hi` with constant `a`, no
 //!               // states or params, safe input feasible), imposed on every free move
+//! section    := "{" (NAME ":" weight),* "}"
+//!             | "(" NAME,* ")" "=" "diag" "(" weight,* ")"   // same entries, zipped in order
 //! weight     := PARAM | expr                // a param (tunable) or a non-negative const expr
 //! guard      := expr ("<" | "<=" | ">" | ">=") expr | guard "&&" guard | guard "||" guard
 //!             | "!" guard | "(" guard ")"
@@ -60,6 +63,10 @@
 //! FUNC       := sqrt exp ln sin cos tan tanh atan | atan2 hypot min max (2 args)
 //!             | abs sign wrap | powi(expr, INTEGER LITERAL)
 //! ```
+//! `pi` is a built-in constant (π as the nearest `f64`), usable in every expression, also in
+//! constants, bounds and weights; declaring a name `pi` is an error. No other constant is
+//! built in (`e` and `tau` are common names of states and params).
+//!
 //! Names share one namespace (consts, params, states, inputs, lets, outputs); modes,
 //! controllers and constraints each have their own. `initial` defaults to the first mode
 //! listed. A mode entered by a non-latching switch may be entered by no other switch, so

@@ -7,6 +7,12 @@ use crate::parse::{AstFile, Item, Name};
 
 impl Validator<'_> {
     pub(super) fn declare(&mut self, n: &Name, kind: Kind, index: usize) -> Res<()> {
+        if n.s == super::expr::BUILTIN_PI {
+            return Err(self.err(
+                n.pos,
+                "`pi` is the built-in constant 3.141592653589793 and cannot be declared; choose another name",
+            ));
+        }
         if let Some((k, _, p)) = self.names.get(&n.s) {
             return Err(self.err(
                 n.pos,
@@ -42,7 +48,7 @@ impl Validator<'_> {
             let (n, kind, counter) = match &it.item {
                 Item::Const(n, _) => (n, Kind::Const, &mut nc),
                 Item::Param(n, _) => (n, Kind::Param, &mut np),
-                Item::State(n) => (n, Kind::State, &mut ns),
+                Item::State(n, _) => (n, Kind::State, &mut ns),
                 Item::Input(n, _, _) => (n, Kind::Input, &mut ni),
                 Item::Let(n, _) => (n, Kind::Let, &mut nl),
                 Item::Output(n, _) => (n, Kind::Output, &mut no),
