@@ -167,7 +167,12 @@ impl Builder {
             if self.cargo_directives {
                 println!("cargo:rerun-if-changed={}", file.display());
             }
-            let (spec, source) = read_spec(&file, &spec_name)?;
+            let (spec, source, files) = read_spec(&file, &spec_name)?;
+            if self.cargo_directives {
+                for included in files.iter().skip(1) {
+                    println!("cargo:rerun-if-changed={}", included.display());
+                }
+            }
             if let Some(other) = defined.insert(spec.name.clone(), spec_name.clone()) {
                 return Err(Error::DuplicateModel {
                     spec: spec_name,
@@ -194,15 +199,37 @@ impl Builder {
     }
 }
 
-/// Reads and validates the spec at `file`, naming it `name` in errors.
+/// Reads and validates the spec at `file`, naming it `name` in errors, with every file it
+/// includes. Returns the spec, the text its hash covers, and the files read (the spec first).
+///
+/// Included files are named relative to `name` (as the language resolves them) and read
+/// relative to `file`, so messages keep the user's spelling while reads use the real path.
 pub(crate) fn read_spec(
     file: &Path,
     name: &str,
-) -> Result<(tsov_codegen::ModelSpec, String), Error> {
-    let source = std::fs::read_to_string(file).map_err(|source| Error::Read {
+) -> Result<(tsov_codegen::ModelSpec, String, Vec<PathBuf>), Error> {
+    let name_dir = Path::new(name)
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_default();
+    let file_dir = file.parent().map(Path::to_path_buf).unwrap_or_default();
+    let real = |n: &str| -> PathBuf {
+        if n == name {
+            return file.to_path_buf();
+        }
+        match Path::new(n).strip_prefix(&name_dir) {
+            Ok(rest) => file_dir.join(rest),
+            Err(_) => file_dir.join(n),
+        }
+    };
+    // A spec that cannot be read at all is a read error, not a spec error.
+    std::fs::metadata(file).map_err(|source| Error::Read {
         spec: name.to_string(),
         source,
     })?;
-    let spec = tsov_model_spec::parse_str(&source, name).map_err(Error::Spec)?;
-    Ok((spec, source))
+    let loaded = tsov_model_spec::parse_with_loader(name, |n| std::fs::read_to_string(real(n)))
+        .map_err(Error::Spec)?;
+    let files = loaded.files().map(real).collect();
+    let source = loaded.combined_source();
+    Ok((loaded.spec, source, files))
 }
