@@ -89,7 +89,10 @@ fn the_readme_section_builds_and_runs_a_closed_loop_from_an_empty_directory() {
         written.push(file.to_string());
     }
     for needed in ["Cargo.toml", "build.rs", "src/main.rs"] {
-        assert!(written.iter().any(|f| f == needed), "no {needed} block in {written:?}");
+        assert!(
+            written.iter().any(|f| f == needed),
+            "no {needed} block in {written:?}"
+        );
     }
     assert!(
         written.iter().any(|f| f.ends_with(".nmpc")),

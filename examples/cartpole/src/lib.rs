@@ -9,8 +9,8 @@
 
 include!(concat!(env!("OUT_DIR"), "/cartpole.rs"));
 
-use tsov_runtime::{Model as _, SqpStatus};
 use cartpole::{DT, N, NP, NU, NW, NX};
+use tsov_runtime::{Model as _, SqpStatus};
 
 /// RK4 substeps of the plant per control period.
 pub const PLANT_SUBSTEPS: usize = 10;
@@ -138,7 +138,11 @@ impl Run {
     /// seconds on, and at the end.
     pub fn balanced_from(&self, from: f64) -> bool {
         let ok = |x: &[f64; NX]| wrap(x[1]).abs() <= ANGLE_TOL && x[3].abs() <= RATE_TOL;
-        self.records.iter().filter(|r| r.t >= from).all(|r| ok(&r.x)) && ok(&self.final_state)
+        self.records
+            .iter()
+            .filter(|r| r.t >= from)
+            .all(|r| ok(&r.x))
+            && ok(&self.final_state)
     }
 
     /// First time from which the pole stays within [`ANGLE_TOL`] of upright (s).

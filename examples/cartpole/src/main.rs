@@ -32,7 +32,8 @@ fn print(name: &str, run: &Run) -> bool {
         run.final_state[0],
         run.final_state[1],
         run.max_abs_angle(),
-        run.time_to_balance().map_or("never".to_string(), |t| format!("{t:.2}")),
+        run.time_to_balance()
+            .map_or("never".to_string(), |t| format!("{t:.2}")),
         mean_it,
         mean_t * 1e3
     );
@@ -59,7 +60,14 @@ fn main() {
             &run([0.0, 0.3, 0.0, 0.0], 5.0, cost, cold),
         );
     }
-    println!("overall: {}", if all { "all balanced" } else { "NOT all balanced" });
+    println!(
+        "overall: {}",
+        if all {
+            "all balanced"
+        } else {
+            "NOT all balanced"
+        }
+    );
     if !all {
         std::process::exit(1);
     }

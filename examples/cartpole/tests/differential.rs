@@ -61,7 +61,11 @@ fn compare_at_seeded_states(cost: Cost, default_seed: u64) {
         .collect();
     let ocp0 = ocp();
     let mode = ocp0
-        .mode_index(if cost == Cost::Angle { "balance" } else { "balance_periodic" })
+        .mode_index(if cost == Cost::Angle {
+            "balance"
+        } else {
+            "balance_periodic"
+        })
         .unwrap_or_else(|| panic!("no mode for {cost:?}"));
     let make = || {
         let ctl = cartpole::Controller::new()

@@ -18,7 +18,11 @@ fn assert_balanced(run: &Run, what: &str) {
             r.x
         );
     }
-    assert!(run.balanced_from(3.0), "{what}: final state {:?}", run.final_state);
+    assert!(
+        run.balanced_from(3.0),
+        "{what}: final state {:?}",
+        run.final_state
+    );
 }
 
 fn swing_up(cost: Cost, cold: ColdStart) {

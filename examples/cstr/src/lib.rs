@@ -60,7 +60,11 @@ impl Run {
     /// Within `dc` (mol/L) and `dt` (K) of `(c, T)` over every period from `from` minutes on.
     pub fn settled_at(&self, c: f64, temp: f64, dc: f64, dt: f64, from: f64) -> bool {
         let ok = |x: &[f64; NX]| (x[0] - c).abs() <= dc && (x[1] - temp).abs() <= dt;
-        self.records.iter().filter(|r| r.t >= from).all(|r| ok(&r.x)) && ok(&self.final_state)
+        self.records
+            .iter()
+            .filter(|r| r.t >= from)
+            .all(|r| ok(&r.x))
+            && ok(&self.final_state)
     }
 }
 
@@ -89,9 +93,19 @@ pub fn run(start: [f64; NX], set_point: [f64; 2], minutes: f64) -> Run {
             solve_time,
         });
         for _ in 0..PLANT_SUBSTEPS {
-            Rk4::integrate(&cstr::Model, &mut x, &step.u, &p, DT / PLANT_SUBSTEPS as f64, 1);
+            Rk4::integrate(
+                &cstr::Model,
+                &mut x,
+                &step.u,
+                &p,
+                DT / PLANT_SUBSTEPS as f64,
+                1,
+            );
             max_temperature = max_temperature.max(x[1]);
-            concentration_range = (concentration_range.0.min(x[0]), concentration_range.1.max(x[0]));
+            concentration_range = (
+                concentration_range.0.min(x[0]),
+                concentration_range.1.max(x[0]),
+            );
         }
     }
     Run {

@@ -7,7 +7,10 @@
 use tsov_example_cstr::{LOW_CONVERSION, Run, T_MAX, run};
 
 fn print(name: &str, run: &Run) {
-    println!("== {name}: set point c_A = {:.3} mol/L, T = {:.1} K", run.set_point[0], run.set_point[1]);
+    println!(
+        "== {name}: set point c_A = {:.3} mol/L, T = {:.1} K",
+        run.set_point[0], run.set_point[1]
+    );
     println!("   t      c_A      T         T_c       status          it");
     for r in run.records.iter().step_by(5) {
         println!(
@@ -44,8 +47,22 @@ fn main() {
     let b = run([0.5, 350.0], [0.3, 362.3], 10.0);
     print("toward a set point beyond the temperature limit", &b);
     let ok_b = b.max_temperature <= T_MAX && b.settled_at(b.final_state[0], T_MAX, 1.0, 0.5, 5.0);
-    println!("verdict: {}", if ok_b { "HELD AT THE LIMIT" } else { "LIMIT NOT HELD" });
-    println!("overall: {}", if ok_a && ok_b { "all held" } else { "NOT all held" });
+    println!(
+        "verdict: {}",
+        if ok_b {
+            "HELD AT THE LIMIT"
+        } else {
+            "LIMIT NOT HELD"
+        }
+    );
+    println!(
+        "overall: {}",
+        if ok_a && ok_b {
+            "all held"
+        } else {
+            "NOT all held"
+        }
+    );
     if !(ok_a && ok_b) {
         std::process::exit(1);
     }

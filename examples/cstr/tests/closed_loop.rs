@@ -16,7 +16,10 @@ fn assert_within_bounds(run: &Run, what: &str) {
         run.max_temperature
     );
     let (lo, hi) = run.concentration_range;
-    assert!(lo >= 0.0 && hi <= 1.0, "{what}: c_A left [0, 1]: [{lo}, {hi}]");
+    assert!(
+        lo >= 0.0 && hi <= 1.0,
+        "{what}: c_A left [0, 1]: [{lo}, {hi}]"
+    );
 }
 
 #[test]

@@ -57,8 +57,17 @@ fn generated_matches_reference_at_200_seeded_states() {
         .map(|_| {
             let c_ref = rng.range(0.35, 0.9);
             let x0 = vec![rng.range(0.2, 0.95), rng.range(315.0, 358.0)];
-            (x0, vec![c_ref, 350.0 + 100.0 * (0.5 - c_ref).clamp(-0.3, 0.15)])
+            (
+                x0,
+                vec![c_ref, 350.0 + 100.0 * (0.5 - c_ref).clamp(-0.3, 0.15)],
+            )
         })
         .collect();
-    run_cases(seed, 0, &states, || (Gen(cstr::Controller::new()), ocp()), &[0.0; NW]);
+    run_cases(
+        seed,
+        0,
+        &states,
+        || (Gen(cstr::Controller::new()), ocp()),
+        &[0.0; NW],
+    );
 }

@@ -61,10 +61,23 @@ pub enum ColdStart {
 /// moves instead of on the symmetric "stand still" stationary point.
 pub fn feedback_plan(x0: &[f64; NX], target: &[f64; 3]) -> [f64; NW] {
     let p = params_for(target);
-    let (lo, hi) = (
-        <unicycle::Model as tsov_runtime::Model<NX, NU, NP, { unicycle::NY }, { unicycle::NH }>>::U_LO,
-        <unicycle::Model as tsov_runtime::Model<NX, NU, NP, { unicycle::NY }, { unicycle::NH }>>::U_HI,
-    );
+    let (lo, hi) =
+        (
+            <unicycle::Model as tsov_runtime::Model<
+                NX,
+                NU,
+                NP,
+                { unicycle::NY },
+                { unicycle::NH },
+            >>::U_LO,
+            <unicycle::Model as tsov_runtime::Model<
+                NX,
+                NU,
+                NP,
+                { unicycle::NY },
+                { unicycle::NH },
+            >>::U_HI,
+        );
     let mut x = *x0;
     let mut w = [0.0; NW];
     for k in 0..N.min(NW / NU) {
@@ -165,7 +178,8 @@ pub fn park(start: [f64; NX], target: [f64; 3], seconds: f64, cold: ColdStart) -
     let _ = ctl.set_target(target[0], target[1]);
     let _ = ctl.set_param(unicycle::param::THETA_T, target[2]);
     if cold == ColdStart::FeedbackPlan {
-        ctl.inspect_mut().set_controls(&feedback_plan(&start, &target));
+        ctl.inspect_mut()
+            .set_controls(&feedback_plan(&start, &target));
     }
     let p = *ctl.params();
     let mut x = start;

@@ -6,7 +6,12 @@
 use tsov_example_unicycle::{ColdStart, Run, park};
 
 fn print(name: &str, run: &Run) {
-    println!("== {name}: target ({:.2}, {:.2}, {:.1}°)", run.target[0], run.target[1], run.target[2].to_degrees());
+    println!(
+        "== {name}: target ({:.2}, {:.2}, {:.1}°)",
+        run.target[0],
+        run.target[1],
+        run.target[2].to_degrees()
+    );
     println!("   t      x        y        theta°    v        w        status          it");
     for r in run.records.iter().step_by(5) {
         println!(
@@ -36,7 +41,10 @@ fn print(name: &str, run: &Run) {
         mean_it,
         mean_t * 1e3
     );
-    println!("verdict: {}", if run.parked() { "PARKED" } else { "NOT PARKED" });
+    println!(
+        "verdict: {}",
+        if run.parked() { "PARKED" } else { "NOT PARKED" }
+    );
 }
 
 fn main() {
@@ -56,7 +64,10 @@ fn main() {
         print(name, &run);
         all &= run.parked();
     }
-    println!("overall: {}", if all { "all parked" } else { "NOT all parked" });
+    println!(
+        "overall: {}",
+        if all { "all parked" } else { "NOT all parked" }
+    );
     if !all {
         std::process::exit(1);
     }

@@ -55,7 +55,11 @@ fn generated_matches_reference_at_200_seeded_states() {
     let states: Vec<(Vec<f64>, Vec<f64>)> = (0..cases(200))
         .map(|_| {
             let pi = std::f64::consts::PI;
-            let target = [rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-pi, pi)];
+            let target = [
+                rng.range(-1.0, 1.0),
+                rng.range(-1.0, 1.0),
+                rng.range(-pi, pi),
+            ];
             let x0 = vec![
                 target[0] + rng.range(-1.0, 1.0),
                 target[1] + rng.range(-1.0, 1.0),
@@ -64,5 +68,11 @@ fn generated_matches_reference_at_200_seeded_states() {
             (x0, tsov_example_unicycle::params_for(&target).to_vec())
         })
         .collect();
-    run_cases(seed, 0, &states, || (Gen(unicycle::Controller::new()), ocp()), &[0.0; NW]);
+    run_cases(
+        seed,
+        0,
+        &states,
+        || (Gen(unicycle::Controller::new()), ocp()),
+        &[0.0; NW],
+    );
 }

@@ -38,7 +38,11 @@ fn assert_parked(run: &Run) {
 fn parks_sideways_from_the_feedback_plan() {
     let run = park([0.0; 3], [0.0, 0.5, 0.0], 20.0, ColdStart::FeedbackPlan);
     assert_parked(&run);
-    assert!(run.excursion() >= 0.5, "no manoeuvre: excursion {}", run.excursion());
+    assert!(
+        run.excursion() >= 0.5,
+        "no manoeuvre: excursion {}",
+        run.excursion()
+    );
 }
 
 /// The same target from the controller's own cold start (no plan): this needs the solver

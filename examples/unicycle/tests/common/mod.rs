@@ -92,7 +92,10 @@ pub enum Outcome {
 }
 
 fn max_diff(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
 }
 
 /// Compares the two solvers on the OCP from `x0` with params `p` in the reference's `mode`
@@ -196,11 +199,14 @@ pub fn run_cases<G: Generated>(
             }
             Outcome::Distinct { gen_cost, ref_cost } => {
                 distinct += 1;
-                println!("case {i}: distinct local optima, J solver {gen_cost:.6}, ref {ref_cost:.6}");
+                println!(
+                    "case {i}: distinct local optima, J solver {gen_cost:.6}, ref {ref_cost:.6}"
+                );
             }
-            Outcome::Mismatch(m) => {
-                mismatches.push(format!("case {i} x0 {:?} p {:?}: {m}", cases[i].0, cases[i].1))
-            }
+            Outcome::Mismatch(m) => mismatches.push(format!(
+                "case {i} x0 {:?} p {:?}: {m}",
+                cases[i].0, cases[i].1
+            )),
         }
     }
     println!(
@@ -211,7 +217,11 @@ pub fn run_cases<G: Generated>(
         it_ref as f64 / agree.max(1) as f64,
         mismatches.len()
     );
-    assert_eq!(outcomes.len(), cases.len(), "seed {seed}: a worker thread failed");
+    assert_eq!(
+        outcomes.len(),
+        cases.len(),
+        "seed {seed}: a worker thread failed"
+    );
     assert!(
         mismatches.is_empty(),
         "seed {seed} (rerun with TSOV_SEED={seed}):\n{}",
