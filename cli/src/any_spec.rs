@@ -147,8 +147,10 @@ pub fn compiled_config(spec: &ModelSpec, path: &Path) -> Result<Config, CliError
             )));
         }
     };
-    let source = std::fs::read_to_string(path)
-        .map_err(|e| usage(format!("--spec: {}: {e}", path.display())))?;
+    // The compiled hash covers the spec and every file it includes.
+    let source = tsov_model_spec::load_file(path)
+        .map_err(|e| usage(format!("--spec: {e}")))?
+        .combined_source();
     if tsov_codegen::sha256_hex(&source) != sha {
         return Err(usage(format!(
             "--solver generated: {} differs from the text `{}` was compiled from; rebuild \

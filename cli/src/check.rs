@@ -29,9 +29,10 @@ pub fn load_spec(option: &str, path: &Path) -> Result<ModelSpec, CliError> {
             path.display()
         )));
     }
-    let source = std::fs::read_to_string(path)
-        .map_err(|e| usage(format!("{option}: {}: {e}", path.display())))?;
-    tsov_model_spec::parse_str(&source, &path.display().to_string()).map_err(run_err)
+    // Resolves `include`s relative to the spec file.
+    tsov_model_spec::load_file(path)
+        .map(|loaded| loaded.spec)
+        .map_err(run_err)
 }
 
 /// `tsov check`.

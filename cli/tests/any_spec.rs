@@ -284,6 +284,13 @@ fn the_fish_spec_agrees_between_the_two_solvers_through_spec() {
 #[test]
 fn generated_solver_needs_the_compiled_text() {
     let text = std::fs::read_to_string(FISH).expect("fish spec") + "\n// edited\n";
+    // The edited copy needs the files the spec includes beside it.
+    let include = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("include");
+    std::fs::create_dir_all(&include).expect("create the include folder");
+    for name in ["fish_physics.nmpc", "fish_averaged.nmpc"] {
+        let from = PathBuf::from("../fish/specs/include").join(name);
+        std::fs::copy(&from, include.join(name)).expect("copy an included file");
+    }
     let path = temp_file("robotic_fish_edited.nmpc", &text);
     let p = path.to_str().expect("utf-8 path");
     let args = [
