@@ -22,7 +22,7 @@ use crate::sweep::parse_params;
 /// Indices (into the spec's params) of the target parameters, in the order `--target` takes
 /// their values.
 pub fn target_indices(spec: &ModelSpec) -> Vec<usize> {
-    spec.target.map(|(ix, iy)| vec![ix, iy]).unwrap_or_default()
+    spec.target.clone()
 }
 
 /// The fish controller names, for the message when one is asked of another spec.

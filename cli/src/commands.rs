@@ -359,7 +359,7 @@ fn generated_json<
 where
     M: Model<6, 2, NP, NY, NH>,
 {
-    c.set_target(p.target[0], p.target[1]).map_err(usage)?;
+    c.set_target_slice(&p.target).map_err(usage)?;
     for (name, v) in &p.params {
         c.set_param_named(name, *v)
             .map_err(|e| usage(format!("--param {name}: {e}")))?;

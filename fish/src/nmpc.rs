@@ -364,7 +364,7 @@ impl FeedbackController for GeneratedNmpc {
     fn set_target(&mut self, x: f64, y: f64) {
         // The fish spec declares its target; a non-finite target is the caller's bug and
         // leaves the previous one in place.
-        let _ = self.inner.set_target(x, y);
+        let _ = self.inner.set_target(&[x, y]);
     }
 
     fn control(&mut self, t: f64, x: &[f64; 6]) -> ControlDecision {
@@ -522,7 +522,7 @@ impl FeedbackController for ReferenceNmpc {
     }
 
     fn set_target(&mut self, x: f64, y: f64) {
-        if let Some((ix, iy)) = self.ocp.spec().target {
+        if let [ix, iy] = self.ocp.spec().target[..] {
             self.params[ix] = x;
             self.params[iy] = y;
         }

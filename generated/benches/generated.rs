@@ -25,7 +25,7 @@ fn plant(x: &mut [f64; 6], u: &[f64; 2], p: &[f64; fish::NP]) {
 /// A controller after `k` closed-loop steps toward (4, 4), and the state it measures next.
 fn mid_course(k: usize, settings: Settings) -> (Controller, [f64; 6]) {
     let mut ctl = Controller::new().with_settings(settings).unwrap();
-    ctl.set_target(4.0, 4.0).unwrap();
+    ctl.set_target(&[4.0, 4.0]).unwrap();
     let mut x = [0.0; 6];
     for _ in 0..k {
         let s = ctl.step(&x).unwrap();
@@ -147,7 +147,7 @@ fn bench_solver(c: &mut Criterion) {
         b.iter_batched_ref(
             || {
                 let mut c = Controller::new();
-                c.set_target(4.0, 4.0).unwrap();
+                c.set_target(&[4.0, 4.0]).unwrap();
                 c
             },
             |ctl| black_box(ctl.inspect_mut().solve_ocp(black_box(&[0.0; 6]))),

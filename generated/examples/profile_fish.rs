@@ -92,7 +92,7 @@ macro_rules! run {
         });
         for t in PAPER_TARGETS.iter().take(targets) {
             let mut ctl = Controller::new().with_settings(settings).unwrap();
-            ctl.set_target(t[0], t[1]).unwrap();
+            ctl.set_target(&[t[0], t[1]]).unwrap();
             let p: [f64; NP] = *ctl.params();
             let mut x = [0.0; 6];
             for _ in 0..steps {

@@ -37,7 +37,7 @@ fn main() {
     let mut qps = Vec::new();
     for target in [[4.0, 4.0], [-4.0, 0.0]] {
         let mut ctl = Controller::new();
-        ctl.set_target(target[0], target[1]).unwrap();
+        ctl.set_target(&[target[0], target[1]]).unwrap();
         let mut x = [0.0; 6];
         for _ in 0..40 {
             let s = ctl.step(&x).unwrap();

@@ -79,7 +79,7 @@ fn main() {
                 ..Settings::default()
             })
             .expect("settings");
-        ctl.set_target(t[0], t[1]).expect("target");
+        ctl.set_target(&[t[0], t[1]]).expect("target");
         let p: [f64; NP] = *ctl.params();
         let mut x = [0.0; 6];
         for step in 0..100 {

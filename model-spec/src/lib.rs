@@ -35,7 +35,7 @@
 //!             | "include" STRING ";"        // the items of file STRING (relative path)
 //!             | "const" NAME "=" expr ";"   // numbers and earlier consts; folded, finite
 //!             | "param" NAME "=" expr ";"   // runtime parameter; default a const expr
-//!             | "target" NAME "," NAME ";"  // two params: target (x, y)
+//!             | "target" NAME ("," NAME)* ";" // the params `set_target` sets, in order
 //!             | "state" NAME ("in" expr "..=" expr ("," "soft" "(" expr "," expr ")")?)? ";"
 //!                             // bounds: the path constraint `NAME: lo <= NAME <= hi`
 //!             | "input" NAME "in" expr "..=" expr ";"

@@ -59,8 +59,9 @@ pub struct ModelSpec {
     pub modes: Vec<Mode>,
     /// Controllers: each a set of modes with switches between them.
     pub controllers: Vec<ControllerSpec>,
-    /// Target parameters `(x, y)` when the spec declares `target X_T, Y_T;`.
-    pub target: Option<(usize, usize)>,
+    /// The target parameters, in the order of `target A, B, ...;` (indices into `params`);
+    /// empty when the spec declares no target. `set_target` takes one value for each.
+    pub target: Vec<usize>,
 }
 
 /// `const NAME = expr;`

@@ -25,12 +25,25 @@ fn consts(p: &[f64]) -> Vec<Dual<DUAL_WIDTH>> {
 pub enum SpecOcpError {
     /// The spec did not parse or validate.
     Spec(SpecError),
+    /// A target with the wrong number of values (the spec declares `expected`, possibly 0).
+    TargetLength {
+        /// Target parameters the spec declares.
+        expected: usize,
+        /// Values given.
+        got: usize,
+    },
 }
 
 impl fmt::Display for SpecOcpError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             SpecOcpError::Spec(e) => write!(f, "{e}"),
+            SpecOcpError::TargetLength { expected: 0, .. } => {
+                f.write_str("the spec declares no target parameters")
+            }
+            SpecOcpError::TargetLength { expected, got } => {
+                write!(f, "the spec declares {expected} target parameters, got {got} values")
+            }
         }
     }
 }
@@ -76,19 +89,23 @@ impl SpecOcp {
         self.spec.modes.iter().position(|m| m.name == name)
     }
 
-    /// The parameter defaults with the target parameters (when the spec declares
-    /// `target X_T, Y_T;`) set to `(xt, yt)`.
-    pub fn params_with_target(&self, xt: f64, yt: f64) -> Vec<f64> {
+    /// The parameter defaults with the target parameters (the spec's `target A, B, ...;`)
+    /// set to `target`, one value each in that order.
+    pub fn params_with_target(&self, target: &[f64]) -> Result<Vec<f64>, SpecOcpError> {
+        let expected = self.spec.target.len();
+        if target.len() != expected || expected == 0 {
+            return Err(SpecOcpError::TargetLength {
+                expected,
+                got: target.len(),
+            });
+        }
         let mut p = self.default_params();
-        if let Some((ix, iy)) = self.spec.target {
-            if let Some(v) = p.get_mut(ix) {
-                *v = xt;
-            }
-            if let Some(v) = p.get_mut(iy) {
-                *v = yt;
+        for (&i, &v) in self.spec.target.iter().zip(target) {
+            if let Some(slot) = p.get_mut(i) {
+                *slot = v;
             }
         }
-        p
+        Ok(p)
     }
 }
 
@@ -364,7 +381,7 @@ mod tests {
                 doc: String::new(),
                 pos,
             }],
-            target: None,
+            target: Vec::new(),
         }
     }
 

@@ -104,9 +104,13 @@ pub trait Model<const NX: usize, const NU: usize, const NP: usize, const NY: usi
     const MODE_NAMES: &'static [&'static str];
     /// Controllers declared in the spec; the first is the default.
     const CONTROLLERS: &'static [ControllerInfo];
-    /// Indices of the target-position parameters `(x, y)` when the spec names them
-    /// (`target X_T, Y_T;`), so embedders get `set_target`.
-    const TARGET: Option<(usize, usize)>;
+    /// The value `Controller::set_target` takes: `[f64; NT]`, one entry per target parameter
+    /// (`[f64; 0]` when the spec declares no target), so that a call with the wrong number of
+    /// values does not compile.
+    type Target: AsRef<[f64]>;
+    /// Indices of the target parameters, in the order the spec's `target A, B, ...;` names
+    /// them (empty when it declares none); as long as [`Model::Target`].
+    const TARGET: &'static [usize];
     /// States no derivative depends on (`∂f/∂x_j` structurally zero for every row): the
     /// fish's positions. Their sensitivity columns `∂x_s/∂x_j` are exactly the unit vectors
     /// `e_j` for any RK map, so the integrator does not propagate them. Generated models

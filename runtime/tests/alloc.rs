@@ -53,7 +53,7 @@ static GLOBAL: Counting = Counting;
 #[test]
 fn step_allocates_nothing_over_a_closed_loop() {
     let mut ctl = FishController::new();
-    ctl.set_target(4.0, 0.0).unwrap();
+    ctl.set_target(&[4.0, 0.0]).unwrap();
     let mut x = [0.0; 6];
     let p = [4.0, 0.0];
     let mut steps = 0;

@@ -12,7 +12,7 @@ use tsov_runtime::integrator::Rk4;
 #[test]
 fn tsov_closed_loop_from_rest_toward_4_0() {
     let mut ctl = FishController::new();
-    ctl.set_target(4.0, 0.0).unwrap();
+    ctl.set_target(&[4.0, 0.0]).unwrap();
     let mut x = [0.0; 6];
     let p = [4.0, 0.0];
     let mut switch_time = None;

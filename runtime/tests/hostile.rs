@@ -65,7 +65,7 @@ proptest! {
                                   state in prop::array::uniform6(-5.0..5.0f64)) {
         let mut ctl = FishController::new();
         let before = *ctl.params();
-        match ctl.set_target(target[0], target[1]) {
+        match ctl.set_target(&[target[0], target[1]]) {
             Err(ParamError::NonFinite) => {
                 prop_assert!(target.iter().any(|v| !v.is_finite()));
                 prop_assert_eq!(ctl.params(), &before);
@@ -81,7 +81,7 @@ proptest! {
 #[test]
 fn huge_target_gives_a_status_and_a_safe_input() {
     let mut ctl = FishController::new();
-    ctl.set_target(1e300, -1e300).unwrap();
+    ctl.set_target(&[1e300, -1e300]).unwrap();
     let step = ctl.step(&[0.0; 6]).unwrap();
     assert_in_bounds(&step.u);
     println!("target 1e300: {:?}", step.status);

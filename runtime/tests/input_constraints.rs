@@ -53,7 +53,8 @@ impl Model<6, 2, 2, 3, 1> for CoupledFish {
     const SUBSTEPS: usize = Fish::SUBSTEPS;
     const MODE_NAMES: &'static [&'static str] = Fish::MODE_NAMES;
     const CONTROLLERS: &'static [ControllerInfo] = Fish::CONTROLLERS;
-    const TARGET: Option<(usize, usize)> = Fish::TARGET;
+    type Target = [f64; 2];
+    const TARGET: &'static [usize] = Fish::TARGET;
 
     fn dynamics(&self, x: &[f64; 6], u: &[f64; 2], p: &[f64; 2], xdot: &mut [f64; 6]) {
         Fish.dynamics(x, u, p, xdot);
@@ -140,8 +141,8 @@ fn every_returned_input_satisfies_the_coupling() {
     {
         let mut ctl = CoupledController::new();
         let mut free = FreeController::new();
-        ctl.set_target(target.0, target.1).unwrap();
-        free.set_target(target.0, target.1).unwrap();
+        ctl.set_target(&[target.0, target.1]).unwrap();
+        free.set_target(&[target.0, target.1]).unwrap();
         // Start turning in place (infeasible for the coupled model) to stress the warm start.
         let (mut x, mut xf) = ([0.0; 6], [0.0; 6]);
         x[5] = 0.05 * (i as f64 - 2.0);
@@ -202,7 +203,7 @@ fn returned_input_is_feasible_whatever_the_solver_does() {
             _ => {}
         }
         let mut ctl = CoupledController::new().with_settings(settings).unwrap();
-        ctl.set_target(rng.range(-5.0, 5.0), rng.range(-5.0, 5.0))
+        ctl.set_target(&[rng.range(-5.0, 5.0), rng.range(-5.0, 5.0)])
             .unwrap();
         let mut w = [0.0; 10];
         for (a, v) in w.iter_mut().enumerate() {

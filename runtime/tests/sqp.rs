@@ -82,7 +82,7 @@ fn linear_quadratic_problem_converges_in_one_step() {
 #[test]
 fn evaluate_splits_the_cost_and_matches_the_solver() {
     let mut ctl = FishController::new();
-    ctl.set_target(2.0, 1.0).unwrap();
+    ctl.set_target(&[2.0, 1.0]).unwrap();
     let x0 = [0.0, 0.0, 0.0, 0.1, 0.0, 0.0];
     let info = ctl.inspect_mut().solve_ocp(&x0);
     assert!(info.status.is_converged(), "{info:?}");
@@ -142,7 +142,7 @@ fn fish_ocp_solutions_are_coordinatewise_optimal() {
         ];
         let mode = if rng.uniform() < 0.5 { 0 } else { 1 };
         let mut ctl = FishController::new();
-        ctl.set_target(target[0], target[1]).unwrap();
+        ctl.set_target(&[target[0], target[1]]).unwrap();
         ctl.set_mode(mode).unwrap();
         let info = ctl.inspect_mut().solve_ocp(&x0);
         iters.push(info.iterations);
@@ -156,7 +156,7 @@ fn fish_ocp_solutions_are_coordinatewise_optimal() {
         }
         solved += 1;
         let mut probe = FishController::new();
-        probe.set_target(target[0], target[1]).unwrap();
+        probe.set_target(&[target[0], target[1]]).unwrap();
         probe.set_mode(mode).unwrap();
         check_coordinate_optimality(
             |w| probe.inspect_mut().evaluate(&x0, w).total,
@@ -203,7 +203,7 @@ fn forced_mode_uses_its_weights_and_supervisor_latches() {
     let step = ctl.step(&[0.0; 6]).unwrap();
     assert!(step.mode_switched && step.mode == 1);
     // Target behind: the guard no longer holds, but the switch is latched.
-    ctl.set_target(-4.0, 0.0).unwrap();
+    ctl.set_target(&[-4.0, 0.0]).unwrap();
     let step = ctl.step(&[0.0; 6]).unwrap();
     assert_eq!(step.mode, 1);
     assert!(!step.mode_switched);
@@ -273,7 +273,7 @@ fn time_budget_stops_the_solve() {
         ..Settings::default()
     };
     let mut ctl = FishController::new().with_settings(settings).unwrap();
-    ctl.set_target(-3.0, 2.0).unwrap();
+    ctl.set_target(&[-3.0, 2.0]).unwrap();
     let info = ctl.inspect_mut().solve_ocp(&[0.0; 6]);
     assert_eq!(info.status, SqpStatus::TimeBudget, "{info:?}");
     assert_eq!(info.iterations, 1);

@@ -59,7 +59,7 @@ static GLOBAL: Counting = Counting;
 fn generated_step_allocates_nothing_over_a_100_step_closed_loop() {
     for target in [[4.0, 0.0], [-4.0, 4.0], [0.0, -4.0]] {
         let mut ctl = Box::new(fish::Controller::new());
-        ctl.set_target(target[0], target[1]).unwrap();
+        ctl.set_target(&[target[0], target[1]]).unwrap();
         let mut plant = AveragedPlant::new();
         plant.reset([0.0; 6]);
         let mut steps = 0;
@@ -88,7 +88,7 @@ fn generated_step_allocates_nothing_over_a_100_step_closed_loop() {
 #[test]
 fn non_finite_measurement_is_an_error_and_changes_nothing() {
     let mut ctl = fish::Controller::new();
-    ctl.set_target(4.0, -4.0).unwrap();
+    ctl.set_target(&[4.0, -4.0]).unwrap();
     ctl.step(&[0.0; 6]).unwrap();
     let (w, mode, params) = (*ctl.inspect().controls(), ctl.mode(), *ctl.params());
     for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {

@@ -78,7 +78,7 @@ fn kkt_ok(spec: &ModelSpec, case: &Case, p: &[f64], w: &[f64]) -> Result<f64, St
 fn compare(ocp: &SpecOcp, case: &Case) -> Outcome {
     // Generated, from its cold start (every move at the input nearest 0).
     let mut ctl = fish::Controller::new();
-    if let Err(e) = ctl.set_target(case.target[0], case.target[1]) {
+    if let Err(e) = ctl.set_target(&[case.target[0], case.target[1]]) {
         return Outcome::Mismatch(format!("set_target: {e}"));
     }
     if let Err(e) = ctl.set_mode(case.mode) {
@@ -173,7 +173,7 @@ fn paper_targets_from_rest_same_optimum_and_kkt() {
             );
             // And the common optimum is a KKT point by the third code path.
             let mut ctl = fish::Controller::new();
-            ctl.set_target(target[0], target[1]).unwrap();
+            ctl.set_target(&[target[0], target[1]]).unwrap();
             ctl.set_mode(case.mode).unwrap();
             ctl.inspect_mut().solve_ocp(&case.x0);
             let p = ctl.params().to_vec();
@@ -275,7 +275,7 @@ fn closed_loop_toward_4_0_same_trajectory_until_the_symmetric_saddle() {
         Ok(c) => c,
         Err(e) => panic!("{e}"),
     };
-    generated.set_target(target[0], target[1]).unwrap();
+    generated.set_target(&[target[0], target[1]]).unwrap();
     reference.set_target(target[0], target[1]);
     let mut pg = PlantKind::Averaged.make(Default::default());
     let mut pr = PlantKind::Averaged.make(Default::default());
@@ -310,7 +310,7 @@ fn closed_loop_toward_4_0_same_trajectory_until_the_symmetric_saddle() {
     // generated loop's state (equal to the reference's to ≤ 1e-6 m) with both solvers.
     let mut g2 = fish::Controller::new();
     let mut p2 = PlantKind::Averaged.make(Default::default());
-    g2.set_target(target[0], target[1]).unwrap();
+    g2.set_target(&[target[0], target[1]]).unwrap();
     p2.reset([0.0; 6]);
     let mut x = p2.state();
     for k in 0..kdiv {

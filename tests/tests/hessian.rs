@@ -60,7 +60,7 @@ macro_rules! kernel_test {
                 for v in x.iter_mut().skip(3) {
                     *v = speed(&mut rng);
                 }
-                if let Some((ix, iy)) = M::TARGET {
+                if let [ix, iy] = *M::TARGET {
                     let r: f64 = rng.random_range(0.5..10.0);
                     let a: f64 = rng.random_range(-3.2..3.2);
                     p[ix] = x[0] + r * a.cos();
@@ -297,7 +297,7 @@ macro_rules! end_to_end {
             let mut checked = 0;
             for (t, target) in [[4.0, -4.0], [-4.0, 4.0], [0.5, 0.3]].iter().enumerate() {
                 let mut ctl = Controller::new();
-                ctl.set_target(target[0], target[1]).unwrap();
+                ctl.set_target(&[target[0], target[1]]).unwrap();
                 let mut x = [0.0; NX];
                 for step in 0..12 {
                     let s = ctl.step(&x).unwrap();

@@ -20,7 +20,7 @@ fn fish() -> SpecOcp {
 #[test]
 fn fish_duals_match_central_differences() {
     let ocp = fish();
-    let p = ocp.params_with_target(4.0, -1.0);
+    let p = ocp.params_with_target(&[4.0, -1.0]).unwrap();
     let points: [[f64; 8]; 4] = [
         [0.0; 8],
         [0.1, -0.2, 0.3, 1e-4, -2e-4, 3e-4, 0.25, 0.05],
@@ -60,7 +60,7 @@ fn fish_duals_match_central_differences() {
 /// The reference optimum satisfies KKT; the same point moved by 1e-3 does not.
 fn optimum_passes_and_perturbation_fails(x0: &[f64], target: (f64, f64), mode: &str) {
     let ocp = fish();
-    let p = ocp.params_with_target(target.0, target.1);
+    let p = ocp.params_with_target(&[target.0, target.1]).unwrap();
     let mode = ocp.mode_index(mode).expect("mode exists");
     let sol = solve(
         &ocp,
@@ -116,7 +116,7 @@ fn fish_fast_near_target_violates_the_velocity_bound() {
     // Moving at 0.1 m/s half a metre from the target: V_e < 0 at first, soft penalty active.
     let x0 = [3.5, 0.0, 0.0, 0.1, 0.0, 0.0];
     let ocp = fish();
-    let p = ocp.params_with_target(4.0, 0.0);
+    let p = ocp.params_with_target(&[4.0, 0.0]).unwrap();
     let mode = ocp.mode_index("stage2").expect("mode");
     let sol = solve(
         &ocp,

@@ -115,7 +115,9 @@ fn fish_parses_with_expected_shape() {
     assert_eq!(s.constraints.len(), 1);
     let c = &s.constraints[0];
     assert_eq!((c.lo, c.hi, c.soft), (0.0, f64::INFINITY, Some((1e3, 1e5))));
-    let (xt, yt) = s.target.expect("target declared");
+    let [xt, yt] = s.target[..] else {
+        panic!("a 2-D target declared: {:?}", s.target)
+    };
     assert_eq!(
         (s.params[xt].name.as_str(), s.params[yt].name.as_str()),
         ("X_T", "Y_T")
@@ -163,7 +165,9 @@ fn interpreter_matches_paper_equations() {
             (rng.range(-5.0, 5.0), rng.range(-5.0, 5.0))
         };
         let mut p = ev.default_params();
-        let (ix, iy) = s.target.expect("target");
+        let [ix, iy] = s.target[..] else {
+            panic!("a 2-D target declared: {:?}", s.target)
+        };
         p[ix] = xt;
         p[iy] = yt;
         let f = ev.dynamics(&x, &u, &p);

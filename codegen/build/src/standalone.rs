@@ -296,6 +296,8 @@ struct Info {
     n: usize,
     dt: f64,
     tc: usize,
+    /// `set_target`'s example: the target params' default values and their names, when the
+    /// spec declares a target.
     target: Option<(String, String)>,
     /// `state::<NAME>` of the first state, for the README's example of an index.
     first_state: String,
@@ -348,7 +350,15 @@ impl Info {
             n: spec.horizon.n,
             dt: spec.horizon.dt,
             tc: spec.horizon.tc,
-            target: spec.target.map(|(x, y)| (param(x), param(y))),
+            target: (!spec.target.is_empty()).then(|| {
+                let values: Vec<String> = (spec.target.iter())
+                    .map(|&i| format!("{:?}", spec.params[i].default))
+                    .collect();
+                let names: Vec<String> = (spec.target.iter())
+                    .map(|&i| format!("`{}`", param(i)))
+                    .collect();
+                (values.join(", "), names.join(", "))
+            }),
             first_state: {
                 let names: Vec<&str> = spec.states.iter().map(|x| x.name.as_str()).collect();
                 tsov_codegen::index_idents(&names)

@@ -56,7 +56,7 @@ fn rk4(x: &mut [f64; unicycle::NX], u: &[f64; unicycle::NU], p: &[f64; unicycle:
 
 fn main() {
     let mut controller = unicycle::Controller::new();
-    controller.set_target(1.0, 0.5).expect("a finite target");
+    controller.set_target(&[1.0, 0.5]).expect("a finite target");
     let p = *controller.params();
     let mut x = [0.0; unicycle::NX];
     for _ in 0..150 {

@@ -138,6 +138,31 @@ impl Emitter<'_> {
         out
     }
 
+    /// `NT` and `TARGET_PARAMS`: the spec's `target A, B, ...;` (none: `NT = 0`).
+    fn target_items(&self) -> TokenStream {
+        let s = self.spec;
+        let nt = usize_tokens(s.target.len());
+        let names: Vec<String> = (s.target.iter())
+            .map(|&i| format!("`{}`", s.params[i].name))
+            .collect();
+        let nt_doc = if names.is_empty() {
+            doc("Number of target parameters: none (the spec declares no `target`).")
+        } else {
+            doc(&format!(
+                "Number of target parameters (`target {};`): the length of the array                  `Controller::set_target` takes.",
+                names.join(", ").replace('`', "")
+            ))
+        };
+        let params = s.target.iter().map(|&i| self.index("param", &s.params[i].name));
+        quote! {
+            #nt_doc
+            pub const NT: usize = #nt;
+            /// The target parameters, in the order `Controller::set_target` takes their values
+            /// (indices into `p`).
+            pub const TARGET_PARAMS: [usize; NT] = [#(#params),*];
+        }
+    }
+
     /// The whole module: `#[doc]`s, `#[allow]`s and `pub mod <name> { ... }`.
     pub(crate) fn module(&self, module_doc: &str, rel_path: &str, sha: &str) -> TokenStream {
         let s = self.spec;
@@ -164,6 +189,7 @@ impl Emitter<'_> {
             quote!(#d pub const #n: usize = #v;)
         });
         let dt = f64_tokens(h.dt);
+        let target = self.target_items();
         let consts = self.const_items();
         let indices = self.index_modules();
         let model_impl = self.model_impl();
@@ -229,6 +255,7 @@ impl Emitter<'_> {
                 pub const NR: usize = NZ * (NZ + 1) / 2;
                 /// Length of one prediction interval (s), also the control period.
                 pub const DT: f64 = #dt;
+                #target
                 #consts
                 #indices
                 #spec_doc

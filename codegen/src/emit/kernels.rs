@@ -145,16 +145,6 @@ impl Emitter<'_> {
             let m = self.index("mode", &s.modes[c.initial].name);
             quote!(tsov_runtime::model::ControllerInfo { name: #n, initial_mode: #m })
         });
-        let target = match s.target {
-            Some((a, b)) => {
-                let (a, b) = (
-                    self.index("param", &s.params[a].name),
-                    self.index("param", &s.params[b].name),
-                );
-                quote!(Some((#a, #b)))
-            }
-            None => quote!(None),
-        };
         let inert = self.inert_states();
         quote! {
             const NAME: &'static str = #name;
@@ -174,7 +164,8 @@ impl Emitter<'_> {
             const SUBSTEPS: usize = #substeps;
             const MODE_NAMES: &'static [&'static str] = &[#(#mode_names),*];
             const CONTROLLERS: &'static [tsov_runtime::model::ControllerInfo] = &[#(#controllers),*];
-            const TARGET: Option<(usize, usize)> = #target;
+            type Target = [f64; NT];
+            const TARGET: &'static [usize] = &TARGET_PARAMS;
             const INERT_STATES: [bool; NX] = [#(#inert),*];
         }
     }

@@ -39,8 +39,10 @@ use crate::sparsity::inert_states;
 use crate::{CodegenError, Options};
 
 /// Item names the generated module defines itself; no spec name may take them.
-const RESERVED: [&str; 17] = [
+const RESERVED: [&str; 19] = [
     "NC",
+    "NT",
+    "TARGET_PARAMS",
     "NX",
     "NU",
     "NP",

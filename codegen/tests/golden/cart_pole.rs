@@ -63,6 +63,11 @@ pub mod cart_pole {
     pub const NR: usize = NZ * (NZ + 1) / 2;
     /// Length of one prediction interval (s), also the control period.
     pub const DT: f64 = 0.05;
+    /// Number of target parameters: none (the spec declares no `target`).
+    pub const NT: usize = 0;
+    /// The target parameters, in the order `Controller::set_target` takes their values
+    /// (indices into `p`).
+    pub const TARGET_PARAMS: [usize; NT] = [];
     /// `M` = 1 (spec line 6): Cart mass (kg).
     pub const M: f64 = 1.0;
     /// `m` = 0.1 (spec line 8): Pole mass (kg).
@@ -139,7 +144,8 @@ pub mod cart_pole {
                 initial_mode: mode::SWING,
             },
         ];
-        const TARGET: Option<(usize, usize)> = None;
+        type Target = [f64; NT];
+        const TARGET: &'static [usize] = &TARGET_PARAMS;
         const INERT_STATES: [bool; NX] = [true, false, false, false];
         /// The dynamics `xdot = f(x, u, p)`, one row per state:
         ///

@@ -63,6 +63,11 @@ pub mod minimal {
     pub const NR: usize = NZ * (NZ + 1) / 2;
     /// Length of one prediction interval (s), also the control period.
     pub const DT: f64 = 0.1;
+    /// Number of target parameters: none (the spec declares no `target`).
+    pub const NT: usize = 0;
+    /// The target parameters, in the order `Controller::set_target` takes their values
+    /// (indices into `p`).
+    pub const TARGET_PARAMS: [usize; NT] = [];
     /// Indices of the states, in spec order.
     pub mod state {
         /// Index of state `x`.
@@ -121,7 +126,8 @@ pub mod minimal {
                 initial_mode: mode::ONLY,
             },
         ];
-        const TARGET: Option<(usize, usize)> = None;
+        type Target = [f64; NT];
+        const TARGET: &'static [usize] = &TARGET_PARAMS;
         const INERT_STATES: [bool; NX] = [true];
         /// The dynamics `xdot = f(x, u, p)`, one row per state:
         ///

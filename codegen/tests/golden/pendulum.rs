@@ -68,6 +68,11 @@ pub mod pendulum {
     pub const NR: usize = NZ * (NZ + 1) / 2;
     /// Length of one prediction interval (s), also the control period.
     pub const DT: f64 = 0.05;
+    /// Number of target parameters: none (the spec declares no `target`).
+    pub const NT: usize = 0;
+    /// The target parameters, in the order `Controller::set_target` takes their values
+    /// (indices into `p`).
+    pub const TARGET_PARAMS: [usize; NT] = [];
     /// `g` = 9.81 (spec line 10): Gravity g (m/s^2).
     pub const G: f64 = 9.81;
     /// `l` = 0.5 (spec line 12): Rod length l (m).
@@ -182,7 +187,8 @@ pub mod pendulum {
                 initial_mode: mode::SWING,
             },
         ];
-        const TARGET: Option<(usize, usize)> = None;
+        type Target = [f64; NT];
+        const TARGET: &'static [usize] = &TARGET_PARAMS;
         const INERT_STATES: [bool; NX] = [false, false];
         /// The dynamics `xdot = f(x, u, p)`, one row per state:
         ///

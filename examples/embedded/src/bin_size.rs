@@ -16,7 +16,7 @@ mod firmware {
             cortex_m::asm::udf()
         };
         let target = black_box([4.0, 0.0]);
-        let _ = ctl.set_target(target[0], target[1]);
+        let _ = ctl.set_target(&[target[0], target[1]]);
         loop {
             // Opaque measurements: the compiler must keep every path of `step`.
             let x: [f64; 6] = black_box([0.0; 6]);

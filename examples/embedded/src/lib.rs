@@ -62,7 +62,7 @@ pub fn fly(
     mut on_step: impl FnMut(&StepRecord),
 ) -> Option<[f64; 6]> {
     let mut ctl = controller().ok()?;
-    ctl.set_target(target[0], target[1]).ok()?;
+    ctl.set_target(&[target[0], target[1]]).ok()?;
     let mut x = [0.0; 6];
     for k in 0..steps {
         let t0 = clock();

@@ -175,8 +175,7 @@ impl Run {
 pub fn park(start: [f64; NX], target: [f64; 3], seconds: f64, cold: ColdStart) -> Run {
     let mut ctl = unicycle::Controller::new();
     // A finite target is always accepted.
-    let _ = ctl.set_target(target[0], target[1]);
-    let _ = ctl.set_param(unicycle::param::THETA_T, target[2]);
+    let _ = ctl.set_target(&target);
     if cold == ColdStart::FeedbackPlan {
         ctl.inspect_mut()
             .set_controls(&feedback_plan(&start, &target));

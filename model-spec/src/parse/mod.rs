@@ -200,8 +200,8 @@ pub enum Item {
     Const(Name, AExpr),
     /// `param NAME = expr;`
     Param(Name, AExpr),
-    /// `target X, Y;` (position of `target`).
-    Target(Name, Name, Pos),
+    /// `target A, B, ...;`: one or more params (position of `target`).
+    Target(Vec<Name>, Pos),
     /// `state NAME;` or `state NAME in lo..=hi [, soft(l1, l2)];`
     State(Name, Option<StateBounds>),
     /// `input NAME in lo..=hi;`
@@ -346,11 +346,20 @@ fn parse_item(input: ParseStream) -> syn::Result<Item> {
         })
     } else if la.peek(kw::target) {
         let t = input.parse::<kw::target>()?;
-        let x = input.parse()?;
-        input.parse::<Token![,]>()?;
-        let y = input.parse()?;
+        let target_name = |input: ParseStream| -> syn::Result<Name> {
+            if input.peek(Ident) {
+                input.parse()
+            } else {
+                Err(input.error("expected a param name: `target A, B, ...;` lists one or more params"))
+            }
+        };
+        let mut names = vec![target_name(input)?];
+        while input.peek(Token![,]) {
+            input.parse::<Token![,]>()?;
+            names.push(target_name(input)?);
+        }
         input.parse::<Token![;]>()?;
-        Ok(Item::Target(x, y, pos_of(t.span)))
+        Ok(Item::Target(names, pos_of(t.span)))
     } else if la.peek(kw::state) {
         input.parse::<kw::state>()?;
         let name = input.parse()?;

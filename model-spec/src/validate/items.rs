@@ -54,12 +54,13 @@ impl Validator<'_> {
         Ok(params)
     }
 
-    /// The optional `target X, Y;`: two params.
-    pub(super) fn target(&self, ast: &AstFile) -> Res<Option<(usize, usize)>> {
-        let mut target = None;
+    /// The optional `target A, B, ...;`: one or more distinct params, in declaration order
+    /// of the item (empty without the item).
+    pub(super) fn target(&self, ast: &AstFile) -> Res<Vec<usize>> {
+        let mut target = Vec::new();
         let mut target_pos: Option<Pos> = None;
         for it in &ast.items {
-            if let Item::Target(x, y, pos) = &it.item {
+            if let Item::Target(names, pos) = &it.item {
                 if let Some(p) = target_pos {
                     return Err(self.err(
                         *pos,
@@ -67,9 +68,20 @@ impl Validator<'_> {
                     ));
                 }
                 target_pos = Some(*pos);
-                let ix = self.param_index(x, "target")?;
-                let iy = self.param_index(y, "target")?;
-                target = Some((ix, iy));
+                for (k, n) in names.iter().enumerate() {
+                    let ix = self.param_index(n, "target")?;
+                    if let Some(first) = names[..k].iter().find(|m| m.s == n.s) {
+                        return Err(self.err(
+                            n.pos,
+                            format!(
+                                "param `{}` appears twice in `target` (first at {})",
+                                n.s,
+                                self.loc(first.pos, n.pos)
+                            ),
+                        ));
+                    }
+                    target.push(ix);
+                }
             }
         }
         Ok(target)

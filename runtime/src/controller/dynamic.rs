@@ -73,8 +73,12 @@ pub trait DynController: Send {
     fn set_param(&mut self, index: usize, value: f64) -> Result<(), ParamError>;
     /// Sets the parameter named `name` (finite values only).
     fn set_param_named(&mut self, name: &str, value: f64) -> Result<(), ParamError>;
-    /// Sets the target position `(x, y)` through `Model::TARGET`.
-    fn set_target(&mut self, x: f64, y: f64) -> Result<(), ParamError>;
+    /// The target parameters (`Model::TARGET`: indices into the parameter vector, in the
+    /// order `set_target` takes their values).
+    fn target_params(&self) -> &'static [usize];
+    /// Sets the target: exactly one value per target parameter (`target_params().len()`),
+    /// as `Controller::set_target_slice`.
+    fn set_target(&mut self, target: &[f64]) -> Result<(), ParamError>;
     /// The current mode (index into `Model::MODE_NAMES`).
     fn mode(&self) -> usize;
     /// The current mode's name (`""` if the spec declares no modes).
@@ -179,8 +183,11 @@ where
     fn set_param_named(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
         Controller::set_param_named(self, name, value)
     }
-    fn set_target(&mut self, x: f64, y: f64) -> Result<(), ParamError> {
-        Controller::set_target(self, x, y)
+    fn target_params(&self) -> &'static [usize] {
+        M::TARGET
+    }
+    fn set_target(&mut self, target: &[f64]) -> Result<(), ParamError> {
+        Controller::set_target_slice(self, target)
     }
     fn mode(&self) -> usize {
         Controller::mode(self)

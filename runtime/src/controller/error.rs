@@ -91,6 +91,13 @@ pub enum ParamError {
     NonFinite,
     /// The spec declares no target parameters.
     NoTarget,
+    /// A target with the wrong number of values (the spec declares `expected`).
+    TargetLength {
+        /// Target parameters the spec declares.
+        expected: usize,
+        /// Values given.
+        got: usize,
+    },
 }
 
 impl fmt::Display for ParamError {
@@ -100,6 +107,12 @@ impl fmt::Display for ParamError {
             Self::UnknownName => f.write_str("no parameter with this name"),
             Self::NonFinite => f.write_str("parameter values must be finite"),
             Self::NoTarget => f.write_str("the spec declares no target parameters"),
+            Self::TargetLength { expected, got } => write!(
+                f,
+                "the spec declares {expected} target parameter{}, got {got} value{}",
+                if *expected == 1 { "" } else { "s" },
+                if *got == 1 { "" } else { "s" }
+            ),
         }
     }
 }

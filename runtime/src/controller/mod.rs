@@ -338,14 +338,47 @@ where
         &self.params
     }
 
-    /// Sets the target position `(x, y)` through `M::TARGET`.
-    pub fn set_target(&mut self, x: f64, y: f64) -> Result<(), ParamError> {
-        let (ix, iy) = M::TARGET.ok_or(ParamError::NoTarget)?;
-        if !x.is_finite() || !y.is_finite() {
+    /// Sets the target: one value for each parameter of the spec's `target A, B, ...;`, in
+    /// that order (`M::Target` is `[f64; NT]`). All values are checked before any is set.
+    pub fn set_target(&mut self, target: &M::Target) -> Result<(), ParamError> {
+        self.set_target_slice(target.as_ref())
+    }
+
+    /// [`Controller::set_target`] from a slice, whose length is checked at run time
+    /// ([`ParamError::TargetLength`]).
+    pub fn set_target_slice(&mut self, values: &[f64]) -> Result<(), ParamError> {
+        if M::TARGET.is_empty() {
+            return Err(ParamError::NoTarget);
+        }
+        if values.len() != M::TARGET.len() {
+            return Err(ParamError::TargetLength {
+                expected: M::TARGET.len(),
+                got: values.len(),
+            });
+        }
+        if values.iter().any(|v| !v.is_finite()) {
             return Err(ParamError::NonFinite);
         }
-        self.set_param(ix, x)?;
-        self.set_param(iy, y)
+        if let Some(&bad) = M::TARGET.iter().find(|&&i| i >= NP) {
+            return Err(ParamError::UnknownIndex(bad));
+        }
+        for (&i, &v) in M::TARGET.iter().zip(values) {
+            self.set_param(i, v)?;
+        }
+        Ok(())
+    }
+
+    /// The current target values, written into `out` (one per target parameter; entries
+    /// beyond `M::TARGET.len()` are left alone). Returns how many were written.
+    pub fn target_into(&self, out: &mut [f64]) -> usize {
+        let mut n = 0;
+        for (o, &i) in out.iter_mut().zip(M::TARGET) {
+            if let Some(&v) = self.params.get(i) {
+                *o = v;
+                n += 1;
+            }
+        }
+        n
     }
 
     /// Forces the supervisor into `mode` (an index into `M::MODE_NAMES`).

@@ -106,7 +106,8 @@ impl Model<6, 2, 2, 3, 1> for Fish {
         name: "tsov",
         initial_mode: 0,
     }];
-    const TARGET: Option<(usize, usize)> = Some((0, 1));
+    type Target = [f64; 2];
+    const TARGET: &'static [usize] = &[0, 1];
 
     fn dynamics(&self, x: &[f64; 6], u: &[f64; 2], _p: &[f64; 2], xdot: &mut [f64; 6]) {
         let [_, _, psi, su, sv, w] = *x;

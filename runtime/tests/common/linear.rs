@@ -37,7 +37,8 @@ impl Model<2, 1, 2, 2, 1> for DoubleIntegrator {
         name: "main",
         initial_mode: 0,
     }];
-    const TARGET: Option<(usize, usize)> = None;
+    type Target = [f64; 0];
+    const TARGET: &'static [usize] = &[];
 
     fn dynamics(&self, x: &[f64; 2], u: &[f64; 1], _p: &[f64; 2], xdot: &mut [f64; 2]) {
         xdot[0] = x[1];
