@@ -367,7 +367,9 @@ fn panoc_replay(
     max_iter: usize,
 ) -> Result<PanocRun, CliError> {
     let mut oracle = make_controller(config)?;
-    oracle.set_target(&[target[0], target[1]]).map_err(run_error)?;
+    oracle
+        .set_target(&[target[0], target[1]])
+        .map_err(run_error)?;
     let nw = oracle.nw();
     let (u_lo, u_hi) = oracle.input_bounds();
     let lo: Vec<f64> = (0..nw).map(|i| u_lo[i % u_lo.len()]).collect();

@@ -52,8 +52,13 @@ pub(crate) fn usage(e: impl fmt::Display) -> CliError {
 pub fn parse_list(option: &str, text: &str, n: usize) -> Result<Vec<f64>, CliError> {
     let parts: Vec<&str> = text.split(',').map(str::trim).collect();
     if parts.len() != n {
+        let expected = if n == 1 {
+            "1 number".to_owned()
+        } else {
+            format!("{n} comma-separated numbers")
+        };
         return Err(CliError::Usage(format!(
-            "{option}: expected {n} comma-separated numbers, got {} in `{text}`",
+            "{option}: expected {expected}, got {} in `{text}`",
             parts.len()
         )));
     }

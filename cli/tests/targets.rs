@@ -30,7 +30,10 @@ fn json(args: &[&str]) -> Value {
 
 fn refused(args: &[&str], message: &str) {
     let (code, _, stderr) = tsov(args);
-    assert_eq!(code, 2, "tsov {args:?}: expected a usage error, got {code}: {stderr}");
+    assert_eq!(
+        code, 2,
+        "tsov {args:?}: expected a usage error, got {code}: {stderr}"
+    );
     assert!(
         stderr.contains(message),
         "tsov {args:?}: expected `{message}` in:\n{stderr}"
@@ -50,7 +53,13 @@ fn a_pose_target_sets_the_heading_too() {
     // Heading target π/2 from heading 0 at the target position: the plan turns left (w > 0)
     // and the cost falls to near zero only with the heading param set by `--target`.
     let v = json(&[
-        "solve", "--spec", UNICYCLE, "--state", "0.3,0.2,0", "--target", "0.3,0.2,1.5707963",
+        "solve",
+        "--spec",
+        UNICYCLE,
+        "--state",
+        "0.3,0.2,0",
+        "--target",
+        "0.3,0.2,1.5707963",
         "--json",
     ]);
     let w = v["controls"][1].as_f64().expect("w");
@@ -71,17 +80,23 @@ fn a_one_value_target_moves_the_cart() {
 #[test]
 fn a_wrong_number_of_target_values_is_a_clear_error() {
     refused(
-        &["solve", "--spec", UNICYCLE, "--state", "0,0,0", "--target", "1,0.5"],
+        &[
+            "solve", "--spec", UNICYCLE, "--state", "0,0,0", "--target", "1,0.5",
+        ],
         "--target: expected 3 comma-separated numbers, got 2 in `1,0.5` (the target of \
          `unicycle`: x_T, y_T, theta_T)",
     );
     refused(
-        &["sim", "--spec", CARTPOLE, "--state", "0,0,0,0", "--target", "0.5,0"],
-        "--target: expected 1 comma-separated numbers, got 2 in `0.5,0` (the target of \
+        &[
+            "sim", "--spec", CARTPOLE, "--state", "0,0,0,0", "--target", "0.5,0",
+        ],
+        "--target: expected 1 number, got 2 in `0.5,0` (the target of \
          `cartpole`: p_T)",
     );
     refused(
-        &["solve", "--spec", CSTR, "--state", "0.5,350", "--target", "1"],
+        &[
+            "solve", "--spec", CSTR, "--state", "0.5,350", "--target", "1",
+        ],
         "--target: spec `cstr` declares no `target`",
     );
     refused(

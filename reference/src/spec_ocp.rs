@@ -42,7 +42,10 @@ impl fmt::Display for SpecOcpError {
                 f.write_str("the spec declares no target parameters")
             }
             SpecOcpError::TargetLength { expected, got } => {
-                write!(f, "the spec declares {expected} target parameters, got {got} values")
+                write!(
+                    f,
+                    "the spec declares {expected} target parameters, got {got} values"
+                )
             }
         }
     }

@@ -45,6 +45,12 @@ pub struct Settings {
     pub newton_enable: bool,
     /// Step norm `‖dw‖∞` below which the Newton fallback may engage.
     pub tol_newton_switch: f64,
+    /// The Newton fallback also engages after this many Gauss–Newton iterations of one solve,
+    /// whatever the step (`usize::MAX`: never). On a large-residual problem far from a
+    /// minimum, Gauss–Newton with its line search and Levenberg term can crawl for the whole
+    /// iteration budget without a step below `tol_newton_switch`; the reference solver has
+    /// the same rule (after its own count).
+    pub max_iter_gauss_newton: usize,
     /// A Gauss–Newton step `‖dw‖∞ <` this switches to the Newton fallback at once, without
     /// the contraction test (`0`: never).
     pub tol_newton_local: f64,
@@ -128,6 +134,9 @@ impl Default for Settings {
             // The Lagrangian Hessian is only trusted near a solution, and a step of 1e-2 on
             // inputs of magnitude ≤ 0.5 is near.
             tol_newton_switch: 1e-2,
+            // Above the Gauss–Newton phase of the fish's solves, which switch by the step
+            // test; a solve still in Gauss–Newton after 30 iterations is crawling.
+            max_iter_gauss_newton: 30,
             // Off: switching on the step size alone moves some closed-loop steps to another
             // local minimum, for a saving of a few percent.
             tol_newton_local: 0.0,
@@ -223,6 +232,7 @@ impl Settings {
             (self.max_iter, "max_iter"),
             (self.max_iter_qp, "max_iter_qp"),
             (self.max_iter_ls, "max_iter_ls"),
+            (self.max_iter_gauss_newton, "max_iter_gauss_newton"),
         ] {
             if v == 0 {
                 return Err(SettingsError::ZeroIterationLimit(name));

@@ -153,7 +153,10 @@ impl Emitter<'_> {
                 names.join(", ").replace('`', "")
             ))
         };
-        let params = s.target.iter().map(|&i| self.index("param", &s.params[i].name));
+        let params = s
+            .target
+            .iter()
+            .map(|&i| self.index("param", &s.params[i].name));
         quote! {
             #nt_doc
             pub const NT: usize = #nt;

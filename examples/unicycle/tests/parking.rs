@@ -38,10 +38,11 @@ fn assert_parked(run: &Run) {
 fn parks_sideways_from_the_feedback_plan() {
     let run = park([0.0; 3], [0.0, 0.5, 0.0], 20.0, ColdStart::FeedbackPlan);
     assert_parked(&run);
+    // A unicycle moves sideways only by turning: the heading must leave 0 on the way.
+    let turn = run.records.iter().map(|r| r.x[2].abs()).fold(0.0, f64::max);
     assert!(
-        run.excursion() >= 0.5,
-        "no manoeuvre: excursion {}",
-        run.excursion()
+        turn >= 0.1,
+        "no manoeuvre: the heading stayed within {turn} rad of 0"
     );
 }
 

@@ -350,7 +350,8 @@ fn parse_item(input: ParseStream) -> syn::Result<Item> {
             if input.peek(Ident) {
                 input.parse()
             } else {
-                Err(input.error("expected a param name: `target A, B, ...;` lists one or more params"))
+                Err(input
+                    .error("expected a param name: `target A, B, ...;` lists one or more params"))
             }
         };
         let mut names = vec![target_name(input)?];

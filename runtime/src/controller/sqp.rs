@@ -525,7 +525,8 @@ where
 
     /// The Newton regime after an accepted step of `‖dw‖∞ = step_norm`: Gauss–Newton
     /// contracts too slowly in the local regime, so it switches to the Newton Hessian for the
-    /// rest of the solve (at once, without the contraction test, below `tol_newton_local`);
+    /// rest of the solve (at once, without the contraction test, below `tol_newton_local`;
+    /// and after `max_iter_gauss_newton` Gauss–Newton iterations whatever the step);
     /// in Newton mode, whether the next iteration may reuse the stored correction.
     fn update_newton_regime(
         &mut self,
@@ -535,11 +536,10 @@ where
         step_norm: f64,
     ) {
         let stalled = iter >= 1 && step_norm > 0.3 * st.prev_step;
-        if self.settings.newton_enable
-            && !st.newton
-            && step_norm < self.settings.tol_newton_switch
-            && (stalled || step_norm < self.settings.tol_newton_local)
-        {
+        let local = step_norm < self.settings.tol_newton_switch
+            && (stalled || step_norm < self.settings.tol_newton_local);
+        let crawling = iter.saturating_add(1) >= self.settings.max_iter_gauss_newton;
+        if self.settings.newton_enable && !st.newton && (local || crawling) {
             st.newton = true;
             self.reg = self.settings.reg_min;
             // A correction carried over from the previous control step is tried when this
