@@ -46,7 +46,7 @@ pub struct Settings {
     /// Step norm `‖dw‖∞` below which the Newton fallback may engage.
     pub tol_newton_switch: f64,
     /// The Newton fallback also engages after this many Gauss–Newton iterations of one solve,
-    /// whatever the step (`usize::MAX`: never). On a large-residual problem far from a
+    /// whatever the step (`usize::MAX`, the default: never). On a large-residual problem far from a
     /// minimum, Gauss–Newton with its line search and Levenberg term can crawl for the whole
     /// iteration budget without a step below `tol_newton_switch`; the reference solver has
     /// the same rule (after its own count).
@@ -134,9 +134,10 @@ impl Default for Settings {
             // The Lagrangian Hessian is only trusted near a solution, and a step of 1e-2 on
             // inputs of magnitude ≤ 0.5 is near.
             tol_newton_switch: 1e-2,
-            // Above the Gauss–Newton phase of the fish's solves, which switch by the step
-            // test; a solve still in Gauss–Newton after 30 iterations is crawling.
-            max_iter_gauss_newton: 30,
+            // Off: the step test alone switches the fish's solves; a count changes some of
+            // their closed-loop steps. Large-residual models far from their minimum (the
+            // unicycle example) set a count.
+            max_iter_gauss_newton: usize::MAX,
             // Off: switching on the step size alone moves some closed-loop steps to another
             // local minimum, for a saving of a few percent.
             tol_newton_local: 0.0,

@@ -181,9 +181,16 @@ impl Cost {
 /// Runs the closed loop from `start` for `seconds` with the controller `cost`, the first
 /// solve started as `cold`.
 pub fn run(start: [f64; NX], seconds: f64, cost: Cost, cold: ColdStart) -> Run {
+    run_to(start, 0.0, seconds, cost, cold)
+}
+
+/// [`run`] with the cart target `p_target` (m), set through the spec's `target p_T;`.
+pub fn run_to(start: [f64; NX], p_target: f64, seconds: f64, cost: Cost, cold: ColdStart) -> Run {
     let fresh = cartpole::Controller::new();
     // Both names are in the spec.
     let mut ctl = fresh.clone().named(cost.name()).unwrap_or(fresh);
+    // A finite target is always accepted.
+    let _ = ctl.set_target(&[p_target]);
     if cold == ColdStart::FeedbackPlan {
         ctl.inspect_mut().set_controls(&feedback_plan(&start));
     }

@@ -18,7 +18,8 @@ use tsov_reference::spec_ocp::SpecOcp;
 struct Gen(cartpole::Controller);
 
 impl Generated for Gen {
-    fn solve(&mut self, x0: &[f64], _p: &[f64], w0: &[f64]) -> GenSolve {
+    fn solve(&mut self, x0: &[f64], p: &[f64], w0: &[f64]) -> GenSolve {
+        let _ = self.0.set_target(&[p.first().copied().unwrap_or(0.0)]);
         let x: [f64; NX] = x0.try_into().unwrap_or([0.0; NX]);
         let w: [f64; NW] = w0.try_into().unwrap_or([0.0; NW]);
         self.0.inspect_mut().set_controls(&w);
@@ -31,7 +32,8 @@ impl Generated for Gen {
             cost: info.cost.total,
         }
     }
-    fn cost(&mut self, x0: &[f64], _p: &[f64], w: &[f64]) -> f64 {
+    fn cost(&mut self, x0: &[f64], p: &[f64], w: &[f64]) -> f64 {
+        let _ = self.0.set_target(&[p.first().copied().unwrap_or(0.0)]);
         let x: [f64; NX] = x0.try_into().unwrap_or([0.0; NX]);
         let w: [f64; NW] = w.try_into().unwrap_or([0.0; NW]);
         self.0.inspect_mut().evaluate(&x, &w).total
@@ -56,7 +58,8 @@ fn compare_at_seeded_states(cost: Cost, default_seed: u64) {
                 rng.range(-2.0, 2.0),
                 rng.range(-3.0, 3.0),
             ];
-            (x0, Vec::new())
+            // The cart target at its default, 0 (the spec's one param, `p_T`).
+            (x0, vec![0.0])
         })
         .collect();
     let ocp0 = ocp();

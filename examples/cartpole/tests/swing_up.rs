@@ -3,11 +3,13 @@
 //!
 //! Success criterion: from hanging (θ = π, at rest) the pole is swung up and balanced: within
 //! 1° of upright and below 0.05 rad/s over every period from 3 s to the end; from θ = 0.3 rad
-//! it is balanced by the same test and |θ| never exceeds π (it does not go over the top).
+//! it is balanced by the same test and |θ| never exceeds π (it does not go over the top); with
+//! the cart target 0.5 m (`set_target(&[0.5])`) from upright at rest, balanced by the same test
+//! and the cart within 1 cm of the target from 3 s on.
 
 use std::f64::consts::PI;
 
-use tsov_example_cartpole::{ANGLE_TOL, ColdStart, Cost, Run, run, wrap};
+use tsov_example_cartpole::{ANGLE_TOL, ColdStart, Cost, Run, run, run_to, wrap};
 
 fn assert_balanced(run: &Run, what: &str) {
     for r in run.records.iter().filter(|r| r.t >= 3.0) {
@@ -80,4 +82,20 @@ fn periodic_cost_swings_up_from_hanging_from_the_controllers_cold_start() {
 #[test]
 fn periodic_cost_balances_from_a_small_angle_from_the_controllers_cold_start() {
     from_small_angle(Cost::Periodic, ColdStart::Controller);
+}
+
+/// The cart target moved to 0.5 m with the pole upright: the cart gets there within 1 cm
+/// and the pole stays balanced.
+#[test]
+fn angle_cost_moves_the_balanced_cart_to_its_target() {
+    let r = run_to([0.0; 4], 0.5, 5.0, Cost::Angle, ColdStart::Controller);
+    assert_balanced(&r, "cart target 0.5 m");
+    for rec in r.records.iter().filter(|r| r.t >= 3.0) {
+        assert!(
+            (rec.x[0] - 0.5).abs() <= 0.01,
+            "cart target 0.5 m: at t = {:.2} s the cart is at {:.4} m",
+            rec.t,
+            rec.x[0]
+        );
+    }
 }

@@ -170,10 +170,28 @@ impl Run {
     }
 }
 
+/// Gauss–Newton iterations after which a solve switches to the Newton Hessian whatever its
+/// step (`Settings::max_iter_gauss_newton`): the parking cost is a large-residual problem on
+/// which Gauss–Newton, far from the minimum, can crawl for the whole iteration budget.
+pub const GAUSS_NEWTON_ITERATIONS: usize = 30;
+
+/// The controller with this example's settings: the defaults and
+/// [`GAUSS_NEWTON_ITERATIONS`].
+pub fn controller() -> unicycle::Controller {
+    let mut ctl = unicycle::Controller::new();
+    let settings = tsov_runtime::Settings {
+        max_iter_gauss_newton: GAUSS_NEWTON_ITERATIONS,
+        ..ctl.settings().clone()
+    };
+    // Valid settings: the defaults with a positive iteration count.
+    let _ = ctl.set_settings(settings);
+    ctl
+}
+
 /// Parks from `start` to `target` (x, y, θ) for `seconds`, the first solve started as
 /// `cold`.
 pub fn park(start: [f64; NX], target: [f64; 3], seconds: f64, cold: ColdStart) -> Run {
-    let mut ctl = unicycle::Controller::new();
+    let mut ctl = controller();
     // A finite target is always accepted.
     let _ = ctl.set_target(&target);
     if cold == ColdStart::FeedbackPlan {

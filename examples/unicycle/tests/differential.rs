@@ -1,6 +1,9 @@
 //! The generated unicycle solver against the reference solver (the spec interpreter with
 //! dual-number derivatives, its own RK4, condensing and clarabel QPs) at 200 seeded states.
 //!
+//! The generated controller has the example's settings ([`tsov_example_unicycle::controller`]:
+//! the Newton Hessian after 30 Gauss–Newton iterations, as the reference switches after 10).
+//!
 //! Success criterion: at every state both solvers converge from the same cold start and
 //! either agree (controls within 1e-5, cost within 1e-7 relative) or stop at distinct local
 //! optima of the same problem, each a fixed point of the other solver; and the generated cost
@@ -72,7 +75,7 @@ fn generated_matches_reference_at_200_seeded_states() {
         seed,
         0,
         &states,
-        || (Gen(unicycle::Controller::new()), ocp()),
+        || (Gen(tsov_example_unicycle::controller()), ocp()),
         &[0.0; NW],
     );
 }
