@@ -178,6 +178,33 @@ impl Cost {
     }
 }
 
+/// Gauss–Newton iterations after which a solve switches to the Newton Hessian whatever its
+/// step (`Settings::max_iter_gauss_newton`), as the reference solver does by default: far
+/// from a minimum of the swing-up cost (a large-residual problem) Gauss–Newton can crawl for
+/// the whole iteration budget.
+pub const GAUSS_NEWTON_ITERATIONS: usize = 10;
+
+/// The SQP iteration limit, the reference solver's default: from a cold start far from
+/// upright a solve can need more than the runtime's default 100 (the generated solver's
+/// Newton phase converges in more iterations than the reference's on some such states).
+pub const MAX_ITERATIONS: usize = 200;
+
+/// The controller `cost` with this example's settings: the defaults,
+/// [`GAUSS_NEWTON_ITERATIONS`] and [`MAX_ITERATIONS`].
+pub fn controller(cost: Cost) -> cartpole::Controller {
+    let fresh = cartpole::Controller::new();
+    // Both names are in the spec.
+    let mut ctl = fresh.clone().named(cost.name()).unwrap_or(fresh);
+    let settings = tsov_runtime::Settings {
+        max_iter_gauss_newton: GAUSS_NEWTON_ITERATIONS,
+        max_iter: MAX_ITERATIONS,
+        ..ctl.settings().clone()
+    };
+    // Valid settings: the defaults with a positive iteration count.
+    let _ = ctl.set_settings(settings);
+    ctl
+}
+
 /// Runs the closed loop from `start` for `seconds` with the controller `cost`, the first
 /// solve started as `cold`.
 pub fn run(start: [f64; NX], seconds: f64, cost: Cost, cold: ColdStart) -> Run {
@@ -186,9 +213,7 @@ pub fn run(start: [f64; NX], seconds: f64, cost: Cost, cold: ColdStart) -> Run {
 
 /// [`run`] with the cart target `p_target` (m), set through the spec's `target p_T;`.
 pub fn run_to(start: [f64; NX], p_target: f64, seconds: f64, cost: Cost, cold: ColdStart) -> Run {
-    let fresh = cartpole::Controller::new();
-    // Both names are in the spec.
-    let mut ctl = fresh.clone().named(cost.name()).unwrap_or(fresh);
+    let mut ctl = controller(cost);
     // A finite target is always accepted.
     let _ = ctl.set_target(&[p_target]);
     if cold == ColdStart::FeedbackPlan {

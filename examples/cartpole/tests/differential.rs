@@ -71,9 +71,7 @@ fn compare_at_seeded_states(cost: Cost, default_seed: u64) {
         })
         .unwrap_or_else(|| panic!("no mode for {cost:?}"));
     let make = || {
-        let ctl = cartpole::Controller::new()
-            .named(cost.name())
-            .unwrap_or_else(|e| panic!("{cost:?}: {e}"));
+        let ctl = tsov_example_cartpole::controller(cost);
         (Gen(ctl), ocp())
     };
     run_cases(seed, mode, &states, make, &[0.0; NW]);
