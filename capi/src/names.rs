@@ -46,7 +46,11 @@ pub fn group(names: &[&str], what: &str) -> Result<Vec<(String, String)>, CApiEr
         .enumerate()
         .map(|(i, (name, up))| {
             let clash = uppers.iter().filter(|u| *u == up).count() > 1;
-            let c = if clash { format!("{up}_{i}") } else { up.clone() };
+            let c = if clash {
+                format!("{up}_{i}")
+            } else {
+                up.clone()
+            };
             ((*name).to_string(), c)
         })
         .collect())

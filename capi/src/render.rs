@@ -212,7 +212,10 @@ fn group(
 }
 
 fn groups(spec: &ModelSpec) -> Result<Vec<Group>, CApiError> {
-    fn named<'a, T>(items: &'a [T], f: impl Fn(&'a T) -> (&'a str, &'a str)) -> Vec<(&'a str, &'a str)> {
+    fn named<'a, T>(
+        items: &'a [T],
+        f: impl Fn(&'a T) -> (&'a str, &'a str),
+    ) -> Vec<(&'a str, &'a str)> {
         items.iter().map(f).collect()
     }
     let states = named(&spec.states, |s| (&s.name, &s.doc));
@@ -223,15 +226,42 @@ fn groups(spec: &ModelSpec) -> Result<Vec<Group>, CApiError> {
     let modes = named(&spec.modes, |s| (&s.name, &s.doc));
     let controllers = named(&spec.controllers, |s| (&s.name, &s.doc));
     Ok(vec![
-        group(("States", "the state x", "state", "STATE", "state"), &states)?,
-        group(("Inputs", "the input u", "input", "INPUT", "input"), &inputs)?,
-        group(("Parameters", "the parameters p", "parameter", "PARAM", "param"), &params)?,
-        group(("Outputs", "the outputs y", "output", "OUTPUT", "output"), &outputs)?,
         group(
-            ("Path constraints", "the constraints h", "constraint", "CONSTRAINT", "constraint"),
+            ("States", "the state x", "state", "STATE", "state"),
+            &states,
+        )?,
+        group(
+            ("Inputs", "the input u", "input", "INPUT", "input"),
+            &inputs,
+        )?,
+        group(
+            (
+                "Parameters",
+                "the parameters p",
+                "parameter",
+                "PARAM",
+                "param",
+            ),
+            &params,
+        )?,
+        group(
+            ("Outputs", "the outputs y", "output", "OUTPUT", "output"),
+            &outputs,
+        )?,
+        group(
+            (
+                "Path constraints",
+                "the constraints h",
+                "constraint",
+                "CONSTRAINT",
+                "constraint",
+            ),
             &constraints,
         )?,
-        group(("Modes", "the modes (_set_mode)", "mode", "MODE", "mode"), &modes)?,
+        group(
+            ("Modes", "the modes (_set_mode)", "mode", "MODE", "mode"),
+            &modes,
+        )?,
         group(
             (
                 "Controllers",
@@ -259,13 +289,15 @@ pub fn common_header() -> Result<String, CApiError> {
     .map_err(|e| CApiError::Template(e.to_string()))
 }
 
-/// The initialisation mark: the first 16 hex digits of the spec's hash, mixed with a fixed
-/// pattern so that a zeroed buffer never matches (a hash of all zeros is not a SHA-256).
-fn magic(sha: &str) -> Result<String, CApiError> {
-    let head = sha.get(..16).unwrap_or("");
-    let v = u64::from_str_radix(head, 16)
-        .map_err(|_| CApiError::Value(format!("`{sha}` is not a hex SHA-256")))?;
-    Ok(format!("{:016x}", v ^ 0x7473_6f76_2d63_6170))
+/// The initialisation mark: FNV-1a of the model's name, so that a handle of another model
+/// (or a zeroed buffer) never carries this model's mark.
+fn magic(model: &str) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in model.bytes() {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    format!("{:016x}", h | 1)
 }
 
 /// Renders the header, the layer and the common header of `spec`.
@@ -357,7 +389,7 @@ pub fn render(
         prefix: &prefix,
         upper: &upper,
         abi_version: ABI_VERSION,
-        magic: magic(sha)?,
+        magic: magic(model),
         nx: spec.states.len(),
         nu: spec.inputs.len(),
         np: spec.params.len(),

@@ -223,51 +223,131 @@ const fn field(name: &'static str, kind: FieldKind, doc: &'static str) -> Settin
 /// (set with `_set_clock`). The order is the C struct's: doubles, then limits, then flags,
 /// so that the struct has no padding between fields on any ABI.
 pub const SETTINGS_FIELDS: &[SettingsField] = &[
-    field("tol_step", FieldKind::Real, "converged when the QP step has |dw|inf <= tol_step"),
-    field("tol_stat", FieldKind::Real, "also converged when |grad L|inf <= tol_stat"),
+    field(
+        "tol_step",
+        FieldKind::Real,
+        "converged when the QP step has |dw|inf <= tol_step",
+    ),
+    field(
+        "tol_stat",
+        FieldKind::Real,
+        "also converged when |grad L|inf <= tol_stat",
+    ),
     field(
         "tol_floor_step",
         FieldKind::Real,
         "also converged at the merit's rounding floor with a step <= tol_floor_step",
     ),
-    field("tol_ineq", FieldKind::Real, "largest hard-constraint violation accepted"),
-    field("tol_qp", FieldKind::Real, "QP feasibility tolerance (relative to 1 + |bound|)"),
-    field("ls_armijo", FieldKind::Real, "Armijo fraction of the predicted decrease, in (0, 0.5)"),
-    field("ls_backtrack", FieldKind::Real, "line-search backtracking factor, in (0, 1)"),
-    field("tol_min_step", FieldKind::Real, "smallest line-search step before MIN_STEP"),
-    field("reg_min", FieldKind::Real, "initial and smallest Levenberg regularisation"),
-    field("reg_max", FieldKind::Real, "largest Levenberg regularisation"),
+    field(
+        "tol_ineq",
+        FieldKind::Real,
+        "largest hard-constraint violation accepted",
+    ),
+    field(
+        "tol_qp",
+        FieldKind::Real,
+        "QP feasibility tolerance (relative to 1 + |bound|)",
+    ),
+    field(
+        "ls_armijo",
+        FieldKind::Real,
+        "Armijo fraction of the predicted decrease, in (0, 0.5)",
+    ),
+    field(
+        "ls_backtrack",
+        FieldKind::Real,
+        "line-search backtracking factor, in (0, 1)",
+    ),
+    field(
+        "tol_min_step",
+        FieldKind::Real,
+        "smallest line-search step before MIN_STEP",
+    ),
+    field(
+        "reg_min",
+        FieldKind::Real,
+        "initial and smallest Levenberg regularisation",
+    ),
+    field(
+        "reg_max",
+        FieldKind::Real,
+        "largest Levenberg regularisation",
+    ),
     field(
         "tol_newton_local",
         FieldKind::Real,
         "a Gauss-Newton step below this switches to Newton at once (0: never)",
     ),
-    field("tol_newton_switch", FieldKind::Real, "step norm below which the Newton phase may engage"),
+    field(
+        "tol_newton_switch",
+        FieldKind::Real,
+        "step norm below which the Newton phase may engage",
+    ),
     field(
         "newton_refresh",
         FieldKind::Real,
         "largest contraction accepted from a reused Newton correction, in (0, 1)",
     ),
-    field("tol_reuse", FieldKind::Real, "a Newton correction is reused only after a step <= this"),
+    field(
+        "tol_reuse",
+        FieldKind::Real,
+        "a Newton correction is reused only after a step <= this",
+    ),
     field(
         "max_time",
         FieldKind::Real,
         "wall-clock budget per solve in seconds (INFINITY: none; finite needs _set_clock)",
     ),
-    field("max_iter", FieldKind::Limit, "SQP iterations per solve (>= 1)"),
-    field("max_iter_qp", FieldKind::Limit, "active-set changes per QP (>= 1)"),
-    field("max_iter_ls", FieldKind::Limit, "backtracking steps per line search (>= 1)"),
+    field(
+        "max_iter",
+        FieldKind::Limit,
+        "SQP iterations per solve (>= 1)",
+    ),
+    field(
+        "max_iter_qp",
+        FieldKind::Limit,
+        "active-set changes per QP (>= 1)",
+    ),
+    field(
+        "max_iter_ls",
+        FieldKind::Limit,
+        "backtracking steps per line search (>= 1)",
+    ),
     field(
         "newton_fallback",
         FieldKind::Flag,
         "switch to a Newton phase where Gauss-Newton stops contracting",
     ),
-    field("exact_hessian", FieldKind::Flag, "the Newton phase uses the exact Lagrangian Hessian"),
-    field("newton_warm_start", FieldKind::Flag, "warm-started solves start in the Newton phase"),
-    field("warm_reuse", FieldKind::Flag, "with newton_warm_start, reuse the stored correction"),
-    field("reuse_hessian", FieldKind::Flag, "reuse the Newton second-order correction"),
-    field("warm_start", FieldKind::Flag, "start from the previous solution shifted by one move"),
-    field("rti", FieldKind::Flag, "real-time iteration: one SQP iteration per step"),
+    field(
+        "exact_hessian",
+        FieldKind::Flag,
+        "the Newton phase uses the exact Lagrangian Hessian",
+    ),
+    field(
+        "newton_warm_start",
+        FieldKind::Flag,
+        "warm-started solves start in the Newton phase",
+    ),
+    field(
+        "warm_reuse",
+        FieldKind::Flag,
+        "with newton_warm_start, reuse the stored correction",
+    ),
+    field(
+        "reuse_hessian",
+        FieldKind::Flag,
+        "reuse the Newton second-order correction",
+    ),
+    field(
+        "warm_start",
+        FieldKind::Flag,
+        "start from the previous solution shifted by one move",
+    ),
+    field(
+        "rti",
+        FieldKind::Flag,
+        "real-time iteration: one SQP iteration per step",
+    ),
 ];
 
 #[cfg(test)]

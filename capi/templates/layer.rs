@@ -44,21 +44,18 @@ pub mod {{ model }}_capi {
 {%- endif %}
     /// `TSOV_ABI_VERSION` of `tsov.h`.
     const ABI_VERSION: u32 = {{ abi_version }};
-    /// The initialisation mark at the start of a controller's memory (from the spec's hash).
+    /// The initialisation mark at the start of a controller's memory (from the model's name).
     const MAGIC: u64 = 0x{{ magic }};
-    /// The spec's SHA-256, as the header's `{{ upper }}_SPEC_SHA256`.
-    const SPEC_SHA256: &CStr = c"{{ sha }}";
+    /// The module's spec hash as a NUL-terminated C string (`_spec_sha256`): the header's
+    /// `_check_header()` compares it with the hash the header was generated from.
+    static SPEC_SHA256: [u8; model::SPEC_SHA256.len() + 1] = nul_terminated(model::SPEC_SHA256);
 
-    // The layer and the module it wraps come from the same spec, and the memory contract of
+    // The layer and the module it wraps have the same dimensions, and the memory contract of
     // the header holds, or the build fails here.
     const _: () = {
         assert!(
             NX == {{ nx }} && NU == {{ nu }} && NP == {{ np }} && NY == {{ ny }} && N == {{ n }} && NW == {{ nw }},
             "the C layer was generated for other dimensions than its model module"
-        );
-        assert!(
-            bytes_eq(model::SPEC_SHA256.as_bytes(), SPEC_SHA256.to_bytes()),
-            "the C layer was generated from another spec than its model module"
         );
         assert!(
             align_of::<Slot>() <= 16,
@@ -73,12 +70,18 @@ pub mod {{ model }}_capi {
         assert!(size_of::<*mut ()>() == size_of::<ClockFn>());
     };
 
-    const fn bytes_eq(a: &[u8], b: &[u8]) -> bool {
-        match (a.split_first(), b.split_first()) {
-            (None, None) => true,
-            (Some((x, ra)), Some((y, rb))) => *x == *y && bytes_eq(ra, rb),
-            _ => false,
+    /// `s` followed by a NUL byte (evaluated at compile time; the hash is hex, so it holds no
+    /// other NUL).
+    #[allow(clippy::indexing_slicing)]
+    const fn nul_terminated<const K: usize>(s: &str) -> [u8; K] {
+        let bytes = s.as_bytes();
+        let mut out = [0u8; K];
+        let mut i = 0;
+        while i < bytes.len() && i + 1 < K {
+            out[i] = bytes[i];
+            i += 1;
         }
+        out
     }
 
     /// What the embedder's memory holds after `_init`: the mark, then the controller.
@@ -907,7 +910,7 @@ pub mod {{ model }}_capi {
     /// The spec's SHA-256 (hex, NUL-terminated, static).
     #[unsafe(no_mangle)]
     pub extern "C" fn {{ prefix }}_spec_sha256() -> *const c_char {
-        SPEC_SHA256.as_ptr()
+        SPEC_SHA256.as_ptr().cast::<c_char>()
     }
 
     /// `TSOV_OK` when the caller's header has this ABI version and struct sizes.

@@ -27,13 +27,15 @@ fn write(path: &Path, text: &str) {
 
 fn main() {
     let manifest = PathBuf::from(std::env::var_os("CARGO_MANIFEST_DIR").unwrap_or_default());
-    let out = PathBuf::from(std::env::var_os("OUT_DIR").unwrap_or_else(|| fail("OUT_DIR is not set")));
+    let out =
+        PathBuf::from(std::env::var_os("OUT_DIR").unwrap_or_else(|| fail("OUT_DIR is not set")));
     let spec_file = manifest.join(SPEC);
     println!("cargo:rerun-if-changed={}", spec_file.display());
     println!("cargo:rerun-if-changed=build.rs");
     let source = std::fs::read_to_string(&spec_file)
         .unwrap_or_else(|e| fail(&format!("{SPEC_NAME}: error: cannot read the spec: {e}")));
-    let spec = tsov_model_spec::parse_str(&source, SPEC_NAME).unwrap_or_else(|e| fail(&e.to_string()));
+    let spec =
+        tsov_model_spec::parse_str(&source, SPEC_NAME).unwrap_or_else(|e| fail(&e.to_string()));
     let options = tsov_codegen::Options {
         fused_rk4: false,
         dynamics_hessian: true,
@@ -55,7 +57,8 @@ fn main() {
     .unwrap_or_else(|e| fail(&format!("{SPEC_NAME}: {e}")));
     write(&out.join(&c.layer_name), &c.layer);
     let include = manifest.join("include");
-    std::fs::create_dir_all(&include).unwrap_or_else(|e| fail(&format!("{}: {e}", include.display())));
+    std::fs::create_dir_all(&include)
+        .unwrap_or_else(|e| fail(&format!("{}: {e}", include.display())));
     write(&include.join(tsov_capi::COMMON_HEADER), &c.common_header);
     write(&include.join(&c.header_name), &c.header);
 }

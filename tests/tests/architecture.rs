@@ -1,6 +1,6 @@
 //! The architecture invariants of ARCHITECTURE.md, checked against `cargo metadata`:
-//! - no product crate (`tsov-model-spec`, `tsov-codegen`, `tsov-runtime`, `tsov-reference`,
-//!   and the build API) depends, directly or through another crate, on the fish study
+//! - no product crate (`tsov-model-spec`, `tsov-codegen`, `tsov-capi`, `tsov-runtime`,
+//!   `tsov-reference`, and the build API) depends, directly or through another crate, on the fish study
 //!   (`tsov-fish`), the generated fish controllers (`tsov-generated`) or an example;
 //! - only `tsov-reference` and the test and tool crates depend on nalgebra or clarabel;
 //! - `tsov-runtime` depends on no internal crate (its one dependency is `libm`).
@@ -13,9 +13,10 @@ use std::process::Command;
 use serde_json::Value;
 
 /// The product crates: the layers an embedder's build depends on.
-const PRODUCT: [&str; 4] = [
+const PRODUCT: [&str; 5] = [
     "tsov-model-spec",
     "tsov-codegen",
+    "tsov-capi",
     "tsov-runtime",
     "tsov-reference",
 ];

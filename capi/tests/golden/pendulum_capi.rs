@@ -79,12 +79,13 @@ pub mod pendulum_capi {
     const NW: usize = model::NW;
     /// `TSOV_ABI_VERSION` of `tsov.h`.
     const ABI_VERSION: u32 = 1;
-    /// The initialisation mark at the start of a controller's memory (from the spec's hash).
-    const MAGIC: u64 = 0x0c4b345e3a751dc5;
-    /// The spec's SHA-256, as the header's `TSOV_PENDULUM_SPEC_SHA256`.
-    const SPEC_SHA256: &CStr = c"78385b2817167cb5dcfeb9b02e54577378418d08e996c559b7bfc416b20fbb0c";
+    /// The initialisation mark at the start of a controller's memory (from the model's name).
+    const MAGIC: u64 = 0xdc49efd772fca3a7;
+    /// The module's spec hash as a NUL-terminated C string (`_spec_sha256`): the header's
+    /// `_check_header()` compares it with the hash the header was generated from.
+    static SPEC_SHA256: [u8; model::SPEC_SHA256.len() + 1] = nul_terminated(model::SPEC_SHA256);
 
-    // The layer and the module it wraps come from the same spec, and the memory contract of
+    // The layer and the module it wraps have the same dimensions, and the memory contract of
     // the header holds, or the build fails here.
     const _: () = {
         assert!(
@@ -92,19 +93,24 @@ pub mod pendulum_capi {
             "the C layer was generated for other dimensions than its model module"
         );
         assert!(
-            bytes_eq(model::SPEC_SHA256.as_bytes(), SPEC_SHA256.to_bytes()),
-            "the C layer was generated from another spec than its model module"
+            align_of::<Slot>() <= 16,
+            "TSOV_PENDULUM_ALIGN (16) is too small"
         );
-        assert!(align_of::<Slot>() <= 16, "TSOV_PENDULUM_ALIGN (16) is too small");
         assert!(size_of::<*mut ()>() == size_of::<ClockFn>());
     };
 
-    const fn bytes_eq(a: &[u8], b: &[u8]) -> bool {
-        match (a.split_first(), b.split_first()) {
-            (None, None) => true,
-            (Some((x, ra)), Some((y, rb))) => *x == *y && bytes_eq(ra, rb),
-            _ => false,
+    /// `s` followed by a NUL byte (evaluated at compile time; the hash is hex, so it holds no
+    /// other NUL).
+    #[allow(clippy::indexing_slicing)]
+    const fn nul_terminated<const K: usize>(s: &str) -> [u8; K] {
+        let bytes = s.as_bytes();
+        let mut out = [0u8; K];
+        let mut i = 0;
+        while i < bytes.len() && i + 1 < K {
+            out[i] = bytes[i];
+            i += 1;
         }
+        out
     }
 
     /// What the embedder's memory holds after `_init`: the mark, then the controller.
@@ -323,13 +329,24 @@ pub mod pendulum_capi {
             return Err(status::ERR_MISALIGNED);
         }
         if !slot.is_null() {
-            let (start, end) = (p.addr(), p.addr().saturating_add(count.saturating_mul(size_of::<T>())));
-            let (s_start, s_end) = (slot.addr(), slot.addr().saturating_add(size_of::<Slot>()));
+            let start = p.addr();
+            let end = start.saturating_add(count.saturating_mul(size_of::<T>()));
+            let s_start = slot.addr();
+            let s_end = s_start.saturating_add(size_of::<Slot>());
             if start < s_end && s_start < end {
                 return Err(status::ERR_OVERLAP);
             }
         }
         Ok(())
+    }
+
+    /// As [`check_out`], with NULL allowed (an optional output).
+    fn check_optional_out<T>(p: *mut T, count: usize, slot: *const Handle) -> Result<(), i32> {
+        if p.is_null() {
+            Ok(())
+        } else {
+            check_out(p, count, slot)
+        }
     }
 
     /// Writes `v` to `p`.
@@ -487,13 +504,20 @@ pub mod pendulum_capi {
                 .map_err(|_| (status::ERR_SETTING_ITERATION_LIMIT, c"max_iter_qp"))?,
             max_iter_ls: usize::try_from(c.max_iter_ls)
                 .map_err(|_| (status::ERR_SETTING_ITERATION_LIMIT, c"max_iter_ls"))?,
-            newton_fallback: flag(c.newton_fallback).ok_or((status::ERR_SETTING_FLAG, c"newton_fallback"))?,
-            exact_hessian: flag(c.exact_hessian).ok_or((status::ERR_SETTING_FLAG, c"exact_hessian"))?,
-            newton_warm_start: flag(c.newton_warm_start).ok_or((status::ERR_SETTING_FLAG, c"newton_warm_start"))?,
-            warm_reuse: flag(c.warm_reuse).ok_or((status::ERR_SETTING_FLAG, c"warm_reuse"))?,
-            reuse_hessian: flag(c.reuse_hessian).ok_or((status::ERR_SETTING_FLAG, c"reuse_hessian"))?,
-            warm_start: flag(c.warm_start).ok_or((status::ERR_SETTING_FLAG, c"warm_start"))?,
-            rti: flag(c.rti).ok_or((status::ERR_SETTING_FLAG, c"rti"))?,
+            newton_fallback: flag(c.newton_fallback)
+                .ok_or((status::ERR_SETTING_FLAG, c"newton_fallback"))?,
+            exact_hessian: flag(c.exact_hessian)
+                .ok_or((status::ERR_SETTING_FLAG, c"exact_hessian"))?,
+            newton_warm_start: flag(c.newton_warm_start)
+                .ok_or((status::ERR_SETTING_FLAG, c"newton_warm_start"))?,
+            warm_reuse: flag(c.warm_reuse)
+                .ok_or((status::ERR_SETTING_FLAG, c"warm_reuse"))?,
+            reuse_hessian: flag(c.reuse_hessian)
+                .ok_or((status::ERR_SETTING_FLAG, c"reuse_hessian"))?,
+            warm_start: flag(c.warm_start)
+                .ok_or((status::ERR_SETTING_FLAG, c"warm_start"))?,
+            rti: flag(c.rti)
+                .ok_or((status::ERR_SETTING_FLAG, c"rti"))?,
             clock: clock_or(Settings::default().clock),
         };
         s.validate().map_err(settings_error)?;
@@ -534,7 +558,11 @@ pub mod pendulum_capi {
     /// `mem` is NULL or points to `len` writable bytes that nothing else uses while the
     /// controller lives; `ctl` is NULL or points to a writable pointer.
     #[unsafe(no_mangle)]
-    pub unsafe extern "C" fn tsov_pendulum_init(mem: *mut c_void, len: usize, ctl: *mut *mut Handle) -> i32 {
+    pub unsafe extern "C" fn tsov_pendulum_init(
+        mem: *mut c_void,
+        len: usize,
+        ctl: *mut *mut Handle,
+    ) -> i32 {
         let slot = mem.cast::<Slot>();
         if slot.is_null() {
             return status::ERR_NULL_POINTER;
@@ -545,10 +573,8 @@ pub mod pendulum_capi {
         if len < size_of::<Slot>() {
             return status::ERR_BUFFER_TOO_SMALL;
         }
-        if !ctl.is_null() {
-            if let Err(code) = check_out(ctl, 1, slot.cast()) {
-                return code;
-            }
+        if let Err(code) = check_optional_out(ctl, 1, slot.cast()) {
+            return code;
         }
         // SAFETY: `slot` is non-NULL, aligned and has `size_of::<Slot>()` writable bytes
         // (checked length, caller); writing a whole `Slot` initialises them, and the old
@@ -571,7 +597,9 @@ pub mod pendulum_capi {
     /// # Safety
     /// As [`tsov_pendulum_step`].
     #[unsafe(no_mangle)]
-    pub unsafe extern "C" fn tsov_pendulum_deinit(ctl: *mut Handle) -> i32 {
+    pub unsafe extern "C" fn tsov_pendulum_deinit(
+        ctl: *mut Handle,
+    ) -> i32 {
         let slot = ctl.cast::<Slot>();
         // SAFETY: the caller's contract is `check_slot`'s.
         if let Err(code) = unsafe { check_slot(slot) } {
@@ -608,10 +636,8 @@ pub mod pendulum_capi {
         if let Err(code) = check_out(u, NU, ctl) {
             return code;
         }
-        if !info.is_null() {
-            if let Err(code) = check_out(info, 1, ctl) {
-                return code;
-            }
+        if let Err(code) = check_optional_out(info, 1, ctl) {
+            return code;
         }
         match c.step(&x) {
             Ok(s) => {
@@ -634,7 +660,11 @@ pub mod pendulum_capi {
     /// # Safety
     /// As [`tsov_pendulum_step`] for `ctl`; `target` is NULL or points to `len` readable doubles.
     #[unsafe(no_mangle)]
-    pub unsafe extern "C" fn tsov_pendulum_set_target(ctl: *mut Handle, target: *const f64, len: usize) -> i32 {
+    pub unsafe extern "C" fn tsov_pendulum_set_target(
+        ctl: *mut Handle,
+        target: *const f64,
+        len: usize,
+    ) -> i32 {
         // SAFETY: the caller's contract on `ctl`.
         let c = match unsafe { controller_mut(ctl) } {
             Ok(c) => c,
@@ -649,7 +679,11 @@ pub mod pendulum_capi {
     /// # Safety
     /// As [`tsov_pendulum_step`] for `ctl`.
     #[unsafe(no_mangle)]
-    pub unsafe extern "C" fn tsov_pendulum_set_param(ctl: *mut Handle, index: u32, value: f64) -> i32 {
+    pub unsafe extern "C" fn tsov_pendulum_set_param(
+        ctl: *mut Handle,
+        index: u32,
+        value: f64,
+    ) -> i32 {
         // SAFETY: the caller's contract on `ctl`.
         let c = match unsafe { controller_mut(ctl) } {
             Ok(c) => c,
@@ -670,7 +704,11 @@ pub mod pendulum_capi {
     /// `ctl` as [`tsov_pendulum_step`], not written during the call; `params` is NULL or
     /// points to `len` writable doubles.
     #[unsafe(no_mangle)]
-    pub unsafe extern "C" fn tsov_pendulum_get_params(ctl: *const Handle, params: *mut f64, len: usize) -> i32 {
+    pub unsafe extern "C" fn tsov_pendulum_get_params(
+        ctl: *const Handle,
+        params: *mut f64,
+        len: usize,
+    ) -> i32 {
         // SAFETY: the caller's contract on `ctl`.
         let c = match unsafe { controller_ref(ctl) } {
             Ok(c) => c,
@@ -695,7 +733,10 @@ pub mod pendulum_capi {
     /// # Safety
     /// As [`tsov_pendulum_step`] for `ctl`.
     #[unsafe(no_mangle)]
-    pub unsafe extern "C" fn tsov_pendulum_set_mode(ctl: *mut Handle, mode: u32) -> i32 {
+    pub unsafe extern "C" fn tsov_pendulum_set_mode(
+        ctl: *mut Handle,
+        mode: u32,
+    ) -> i32 {
         // SAFETY: the caller's contract on `ctl`.
         let c = match unsafe { controller_mut(ctl) } {
             Ok(c) => c,
@@ -715,7 +756,10 @@ pub mod pendulum_capi {
     /// # Safety
     /// `ctl` as [`tsov_pendulum_get_params`]; `mode` is NULL or points to a writable `u32`.
     #[unsafe(no_mangle)]
-    pub unsafe extern "C" fn tsov_pendulum_get_mode(ctl: *const Handle, mode: *mut u32) -> i32 {
+    pub unsafe extern "C" fn tsov_pendulum_get_mode(
+        ctl: *const Handle,
+        mode: *mut u32,
+    ) -> i32 {
         // SAFETY: the caller's contract on `ctl`.
         let c = match unsafe { controller_ref(ctl) } {
             Ok(c) => c,
@@ -734,7 +778,10 @@ pub mod pendulum_capi {
     /// # Safety
     /// As [`tsov_pendulum_step`] for `ctl`.
     #[unsafe(no_mangle)]
-    pub unsafe extern "C" fn tsov_pendulum_select_controller(ctl: *mut Handle, controller: u32) -> i32 {
+    pub unsafe extern "C" fn tsov_pendulum_select_controller(
+        ctl: *mut Handle,
+        controller: u32,
+    ) -> i32 {
         // SAFETY: the caller's contract on `ctl`.
         let c = match unsafe { controller_mut(ctl) } {
             Ok(c) => c,
@@ -763,7 +810,9 @@ pub mod pendulum_capi {
     /// # Safety
     /// As [`tsov_pendulum_step`] for `ctl`.
     #[unsafe(no_mangle)]
-    pub unsafe extern "C" fn tsov_pendulum_reset(ctl: *mut Handle) -> i32 {
+    pub unsafe extern "C" fn tsov_pendulum_reset(
+        ctl: *mut Handle,
+    ) -> i32 {
         // SAFETY: the caller's contract on `ctl`.
         match unsafe { controller_mut(ctl) } {
             Ok(c) => {
@@ -779,7 +828,9 @@ pub mod pendulum_capi {
     /// # Safety
     /// `settings` is NULL or points to a writable `tsov_settings`.
     #[unsafe(no_mangle)]
-    pub unsafe extern "C" fn tsov_pendulum_default_settings(settings: *mut CSettings) -> i32 {
+    pub unsafe extern "C" fn tsov_pendulum_default_settings(
+        settings: *mut CSettings,
+    ) -> i32 {
         if let Err(code) = check_out(settings, 1, ptr::null()) {
             return code;
         }
@@ -794,7 +845,10 @@ pub mod pendulum_capi {
     /// `ctl` as [`tsov_pendulum_get_params`]; `settings` is NULL or points to a writable
     /// `tsov_settings`.
     #[unsafe(no_mangle)]
-    pub unsafe extern "C" fn tsov_pendulum_get_settings(ctl: *const Handle, settings: *mut CSettings) -> i32 {
+    pub unsafe extern "C" fn tsov_pendulum_get_settings(
+        ctl: *const Handle,
+        settings: *mut CSettings,
+    ) -> i32 {
         // SAFETY: the caller's contract on `ctl`.
         let c = match unsafe { controller_ref(ctl) } {
             Ok(c) => c,
@@ -814,7 +868,10 @@ pub mod pendulum_capi {
     /// As [`tsov_pendulum_step`] for `ctl`; `settings` is NULL or points to a readable
     /// `tsov_settings`.
     #[unsafe(no_mangle)]
-    pub unsafe extern "C" fn tsov_pendulum_set_settings(ctl: *mut Handle, settings: *const CSettings) -> i32 {
+    pub unsafe extern "C" fn tsov_pendulum_set_settings(
+        ctl: *mut Handle,
+        settings: *const CSettings,
+    ) -> i32 {
         // SAFETY: the caller's contract on `settings`.
         let s = match unsafe { read_settings(settings) } {
             Ok(s) => s,
@@ -841,11 +898,12 @@ pub mod pendulum_capi {
     /// `settings` is NULL or points to a readable `tsov_settings`; `field` is NULL or points
     /// to a writable pointer.
     #[unsafe(no_mangle)]
-    pub unsafe extern "C" fn tsov_pendulum_check_settings(settings: *const CSettings, field: *mut *const c_char) -> i32 {
-        if !field.is_null() {
-            if let Err(code) = check_out(field, 1, ptr::null()) {
-                return code;
-            }
+    pub unsafe extern "C" fn tsov_pendulum_check_settings(
+        settings: *const CSettings,
+        field: *mut *const c_char,
+    ) -> i32 {
+        if let Err(code) = check_optional_out(field, 1, ptr::null()) {
+            return code;
         }
         // SAFETY: the caller's contract on `settings`.
         let s = match unsafe { read_settings(settings) } {
@@ -867,7 +925,9 @@ pub mod pendulum_capi {
 
     /// Sets (or, with NULL, clears) the clock of every controller of this model.
     #[unsafe(no_mangle)]
-    pub extern "C" fn tsov_pendulum_set_clock(clock: Option<ClockFn>) -> i32 {
+    pub extern "C" fn tsov_pendulum_set_clock(
+        clock: Option<ClockFn>,
+    ) -> i32 {
         let p = clock.map_or(ptr::null_mut(), |f| f as *mut ());
         CLOCK.store(p, Ordering::Release);
         status::OK
@@ -879,7 +939,11 @@ pub mod pendulum_capi {
     /// `ctl` as [`tsov_pendulum_get_params`]; `states` is NULL or points to `len` writable
     /// doubles.
     #[unsafe(no_mangle)]
-    pub unsafe extern "C" fn tsov_pendulum_predicted_states(ctl: *const Handle, states: *mut f64, len: usize) -> i32 {
+    pub unsafe extern "C" fn tsov_pendulum_predicted_states(
+        ctl: *const Handle,
+        states: *mut f64,
+        len: usize,
+    ) -> i32 {
         // SAFETY: the caller's contract on `ctl`.
         let c = match unsafe { controller_ref(ctl) } {
             Ok(c) => c,
@@ -906,7 +970,11 @@ pub mod pendulum_capi {
     /// # Safety
     /// `ctl` as [`tsov_pendulum_get_params`]; `w` is NULL or points to `len` writable doubles.
     #[unsafe(no_mangle)]
-    pub unsafe extern "C" fn tsov_pendulum_controls(ctl: *const Handle, w: *mut f64, len: usize) -> i32 {
+    pub unsafe extern "C" fn tsov_pendulum_controls(
+        ctl: *const Handle,
+        w: *mut f64,
+        len: usize,
+    ) -> i32 {
         // SAFETY: the caller's contract on `ctl`.
         let c = match unsafe { controller_ref(ctl) } {
             Ok(c) => c,
@@ -956,7 +1024,11 @@ pub mod pendulum_capi {
     /// `x`, `p` are NULL or point to NX, NP readable doubles; `y` is NULL or points to NY
     /// writable doubles.
     #[unsafe(no_mangle)]
-    pub unsafe extern "C" fn tsov_pendulum_outputs(x: *const f64, p: *const f64, y: *mut f64) -> i32 {
+    pub unsafe extern "C" fn tsov_pendulum_outputs(
+        x: *const f64,
+        p: *const f64,
+        y: *mut f64,
+    ) -> i32 {
         // SAFETY: the caller's contract on `x` and `p`.
         let (x, p) = match unsafe { (read::<NX>(x), read::<NP>(p)) } {
             (Ok(x), Ok(p)) => (x, p),
@@ -978,12 +1050,16 @@ pub mod pendulum_capi {
     /// The spec's SHA-256 (hex, NUL-terminated, static).
     #[unsafe(no_mangle)]
     pub extern "C" fn tsov_pendulum_spec_sha256() -> *const c_char {
-        SPEC_SHA256.as_ptr()
+        SPEC_SHA256.as_ptr().cast::<c_char>()
     }
 
     /// `TSOV_OK` when the caller's header has this ABI version and struct sizes.
     #[unsafe(no_mangle)]
-    pub extern "C" fn tsov_pendulum_check_abi(abi_version: u32, settings_size: usize, step_info_size: usize) -> i32 {
+    pub extern "C" fn tsov_pendulum_check_abi(
+        abi_version: u32,
+        settings_size: usize,
+        step_info_size: usize,
+    ) -> i32 {
         if abi_version == ABI_VERSION
             && settings_size == size_of::<CSettings>()
             && step_info_size == size_of::<StepInfo>()

@@ -80,12 +80,13 @@ pub mod robotic_fish_default_capi {
     const NT: usize = 2;
     /// `TSOV_ABI_VERSION` of `tsov.h`.
     const ABI_VERSION: u32 = 1;
-    /// The initialisation mark at the start of a controller's memory (from the spec's hash).
-    const MAGIC: u64 = 0xcea1348e2e4d14c6;
-    /// The spec's SHA-256, as the header's `TSOV_ROBOTIC_FISH_DEFAULT_SPEC_SHA256`.
-    const SPEC_SHA256: &CStr = c"bad25bf8032e75b66e20edf93c66bd7d9d069f6dfa7388985805fda135537f46";
+    /// The initialisation mark at the start of a controller's memory (from the model's name).
+    const MAGIC: u64 = 0x051b0199884ab9ad;
+    /// The module's spec hash as a NUL-terminated C string (`_spec_sha256`): the header's
+    /// `_check_header()` compares it with the hash the header was generated from.
+    static SPEC_SHA256: [u8; model::SPEC_SHA256.len() + 1] = nul_terminated(model::SPEC_SHA256);
 
-    // The layer and the module it wraps come from the same spec, and the memory contract of
+    // The layer and the module it wraps have the same dimensions, and the memory contract of
     // the header holds, or the build fails here.
     const _: () = {
         assert!(
@@ -93,10 +94,9 @@ pub mod robotic_fish_default_capi {
             "the C layer was generated for other dimensions than its model module"
         );
         assert!(
-            bytes_eq(model::SPEC_SHA256.as_bytes(), SPEC_SHA256.to_bytes()),
-            "the C layer was generated from another spec than its model module"
+            align_of::<Slot>() <= 16,
+            "TSOV_ROBOTIC_FISH_DEFAULT_ALIGN (16) is too small"
         );
-        assert!(align_of::<Slot>() <= 16, "TSOV_ROBOTIC_FISH_DEFAULT_ALIGN (16) is too small");
         assert!(
             size_of::<Slot>() <= 65536,
             "the controller exceeds the memory budget TSOV_ROBOTIC_FISH_DEFAULT_MAX_SIZE (65536 bytes)"
@@ -104,12 +104,18 @@ pub mod robotic_fish_default_capi {
         assert!(size_of::<*mut ()>() == size_of::<ClockFn>());
     };
 
-    const fn bytes_eq(a: &[u8], b: &[u8]) -> bool {
-        match (a.split_first(), b.split_first()) {
-            (None, None) => true,
-            (Some((x, ra)), Some((y, rb))) => *x == *y && bytes_eq(ra, rb),
-            _ => false,
+    /// `s` followed by a NUL byte (evaluated at compile time; the hash is hex, so it holds no
+    /// other NUL).
+    #[allow(clippy::indexing_slicing)]
+    const fn nul_terminated<const K: usize>(s: &str) -> [u8; K] {
+        let bytes = s.as_bytes();
+        let mut out = [0u8; K];
+        let mut i = 0;
+        while i < bytes.len() && i + 1 < K {
+            out[i] = bytes[i];
+            i += 1;
         }
+        out
     }
 
     /// What the embedder's memory holds after `_init`: the mark, then the controller.
@@ -328,13 +334,24 @@ pub mod robotic_fish_default_capi {
             return Err(status::ERR_MISALIGNED);
         }
         if !slot.is_null() {
-            let (start, end) = (p.addr(), p.addr().saturating_add(count.saturating_mul(size_of::<T>())));
-            let (s_start, s_end) = (slot.addr(), slot.addr().saturating_add(size_of::<Slot>()));
+            let start = p.addr();
+            let end = start.saturating_add(count.saturating_mul(size_of::<T>()));
+            let s_start = slot.addr();
+            let s_end = s_start.saturating_add(size_of::<Slot>());
             if start < s_end && s_start < end {
                 return Err(status::ERR_OVERLAP);
             }
         }
         Ok(())
+    }
+
+    /// As [`check_out`], with NULL allowed (an optional output).
+    fn check_optional_out<T>(p: *mut T, count: usize, slot: *const Handle) -> Result<(), i32> {
+        if p.is_null() {
+            Ok(())
+        } else {
+            check_out(p, count, slot)
+        }
     }
 
     /// Writes `v` to `p`.
@@ -492,13 +509,20 @@ pub mod robotic_fish_default_capi {
                 .map_err(|_| (status::ERR_SETTING_ITERATION_LIMIT, c"max_iter_qp"))?,
             max_iter_ls: usize::try_from(c.max_iter_ls)
                 .map_err(|_| (status::ERR_SETTING_ITERATION_LIMIT, c"max_iter_ls"))?,
-            newton_fallback: flag(c.newton_fallback).ok_or((status::ERR_SETTING_FLAG, c"newton_fallback"))?,
-            exact_hessian: flag(c.exact_hessian).ok_or((status::ERR_SETTING_FLAG, c"exact_hessian"))?,
-            newton_warm_start: flag(c.newton_warm_start).ok_or((status::ERR_SETTING_FLAG, c"newton_warm_start"))?,
-            warm_reuse: flag(c.warm_reuse).ok_or((status::ERR_SETTING_FLAG, c"warm_reuse"))?,
-            reuse_hessian: flag(c.reuse_hessian).ok_or((status::ERR_SETTING_FLAG, c"reuse_hessian"))?,
-            warm_start: flag(c.warm_start).ok_or((status::ERR_SETTING_FLAG, c"warm_start"))?,
-            rti: flag(c.rti).ok_or((status::ERR_SETTING_FLAG, c"rti"))?,
+            newton_fallback: flag(c.newton_fallback)
+                .ok_or((status::ERR_SETTING_FLAG, c"newton_fallback"))?,
+            exact_hessian: flag(c.exact_hessian)
+                .ok_or((status::ERR_SETTING_FLAG, c"exact_hessian"))?,
+            newton_warm_start: flag(c.newton_warm_start)
+                .ok_or((status::ERR_SETTING_FLAG, c"newton_warm_start"))?,
+            warm_reuse: flag(c.warm_reuse)
+                .ok_or((status::ERR_SETTING_FLAG, c"warm_reuse"))?,
+            reuse_hessian: flag(c.reuse_hessian)
+                .ok_or((status::ERR_SETTING_FLAG, c"reuse_hessian"))?,
+            warm_start: flag(c.warm_start)
+                .ok_or((status::ERR_SETTING_FLAG, c"warm_start"))?,
+            rti: flag(c.rti)
+                .ok_or((status::ERR_SETTING_FLAG, c"rti"))?,
             clock: clock_or(Settings::default().clock),
         };
         s.validate().map_err(settings_error)?;
@@ -539,7 +563,11 @@ pub mod robotic_fish_default_capi {
     /// `mem` is NULL or points to `len` writable bytes that nothing else uses while the
     /// controller lives; `ctl` is NULL or points to a writable pointer.
     #[unsafe(no_mangle)]
-    pub unsafe extern "C" fn tsov_robotic_fish_default_init(mem: *mut c_void, len: usize, ctl: *mut *mut Handle) -> i32 {
+    pub unsafe extern "C" fn tsov_robotic_fish_default_init(
+        mem: *mut c_void,
+        len: usize,
+        ctl: *mut *mut Handle,
+    ) -> i32 {
         let slot = mem.cast::<Slot>();
         if slot.is_null() {
             return status::ERR_NULL_POINTER;
@@ -550,10 +578,8 @@ pub mod robotic_fish_default_capi {
         if len < size_of::<Slot>() {
             return status::ERR_BUFFER_TOO_SMALL;
         }
-        if !ctl.is_null() {
-            if let Err(code) = check_out(ctl, 1, slot.cast()) {
-                return code;
-            }
+        if let Err(code) = check_optional_out(ctl, 1, slot.cast()) {
+            return code;
         }
         // SAFETY: `slot` is non-NULL, aligned and has `size_of::<Slot>()` writable bytes
         // (checked length, caller); writing a whole `Slot` initialises them, and the old
@@ -576,7 +602,9 @@ pub mod robotic_fish_default_capi {
     /// # Safety
     /// As [`tsov_robotic_fish_default_step`].
     #[unsafe(no_mangle)]
-    pub unsafe extern "C" fn tsov_robotic_fish_default_deinit(ctl: *mut Handle) -> i32 {
+    pub unsafe extern "C" fn tsov_robotic_fish_default_deinit(
+        ctl: *mut Handle,
+    ) -> i32 {
         let slot = ctl.cast::<Slot>();
         // SAFETY: the caller's contract is `check_slot`'s.
         if let Err(code) = unsafe { check_slot(slot) } {
@@ -613,10 +641,8 @@ pub mod robotic_fish_default_capi {
         if let Err(code) = check_out(u, NU, ctl) {
             return code;
         }
-        if !info.is_null() {
-            if let Err(code) = check_out(info, 1, ctl) {
-                return code;
-            }
+        if let Err(code) = check_optional_out(info, 1, ctl) {
+            return code;
         }
         match c.step(&x) {
             Ok(s) => {
@@ -639,7 +665,11 @@ pub mod robotic_fish_default_capi {
     /// # Safety
     /// As [`tsov_robotic_fish_default_step`] for `ctl`; `target` is NULL or points to `len` readable doubles.
     #[unsafe(no_mangle)]
-    pub unsafe extern "C" fn tsov_robotic_fish_default_set_target(ctl: *mut Handle, target: *const f64, len: usize) -> i32 {
+    pub unsafe extern "C" fn tsov_robotic_fish_default_set_target(
+        ctl: *mut Handle,
+        target: *const f64,
+        len: usize,
+    ) -> i32 {
         // SAFETY: the caller's contract on `ctl`.
         let c = match unsafe { controller_mut(ctl) } {
             Ok(c) => c,
@@ -664,7 +694,11 @@ pub mod robotic_fish_default_capi {
     /// # Safety
     /// As [`tsov_robotic_fish_default_step`] for `ctl`.
     #[unsafe(no_mangle)]
-    pub unsafe extern "C" fn tsov_robotic_fish_default_set_param(ctl: *mut Handle, index: u32, value: f64) -> i32 {
+    pub unsafe extern "C" fn tsov_robotic_fish_default_set_param(
+        ctl: *mut Handle,
+        index: u32,
+        value: f64,
+    ) -> i32 {
         // SAFETY: the caller's contract on `ctl`.
         let c = match unsafe { controller_mut(ctl) } {
             Ok(c) => c,
@@ -685,7 +719,11 @@ pub mod robotic_fish_default_capi {
     /// `ctl` as [`tsov_robotic_fish_default_step`], not written during the call; `params` is NULL or
     /// points to `len` writable doubles.
     #[unsafe(no_mangle)]
-    pub unsafe extern "C" fn tsov_robotic_fish_default_get_params(ctl: *const Handle, params: *mut f64, len: usize) -> i32 {
+    pub unsafe extern "C" fn tsov_robotic_fish_default_get_params(
+        ctl: *const Handle,
+        params: *mut f64,
+        len: usize,
+    ) -> i32 {
         // SAFETY: the caller's contract on `ctl`.
         let c = match unsafe { controller_ref(ctl) } {
             Ok(c) => c,
@@ -710,7 +748,10 @@ pub mod robotic_fish_default_capi {
     /// # Safety
     /// As [`tsov_robotic_fish_default_step`] for `ctl`.
     #[unsafe(no_mangle)]
-    pub unsafe extern "C" fn tsov_robotic_fish_default_set_mode(ctl: *mut Handle, mode: u32) -> i32 {
+    pub unsafe extern "C" fn tsov_robotic_fish_default_set_mode(
+        ctl: *mut Handle,
+        mode: u32,
+    ) -> i32 {
         // SAFETY: the caller's contract on `ctl`.
         let c = match unsafe { controller_mut(ctl) } {
             Ok(c) => c,
@@ -730,7 +771,10 @@ pub mod robotic_fish_default_capi {
     /// # Safety
     /// `ctl` as [`tsov_robotic_fish_default_get_params`]; `mode` is NULL or points to a writable `u32`.
     #[unsafe(no_mangle)]
-    pub unsafe extern "C" fn tsov_robotic_fish_default_get_mode(ctl: *const Handle, mode: *mut u32) -> i32 {
+    pub unsafe extern "C" fn tsov_robotic_fish_default_get_mode(
+        ctl: *const Handle,
+        mode: *mut u32,
+    ) -> i32 {
         // SAFETY: the caller's contract on `ctl`.
         let c = match unsafe { controller_ref(ctl) } {
             Ok(c) => c,
@@ -749,7 +793,10 @@ pub mod robotic_fish_default_capi {
     /// # Safety
     /// As [`tsov_robotic_fish_default_step`] for `ctl`.
     #[unsafe(no_mangle)]
-    pub unsafe extern "C" fn tsov_robotic_fish_default_select_controller(ctl: *mut Handle, controller: u32) -> i32 {
+    pub unsafe extern "C" fn tsov_robotic_fish_default_select_controller(
+        ctl: *mut Handle,
+        controller: u32,
+    ) -> i32 {
         // SAFETY: the caller's contract on `ctl`.
         let c = match unsafe { controller_mut(ctl) } {
             Ok(c) => c,
@@ -778,7 +825,9 @@ pub mod robotic_fish_default_capi {
     /// # Safety
     /// As [`tsov_robotic_fish_default_step`] for `ctl`.
     #[unsafe(no_mangle)]
-    pub unsafe extern "C" fn tsov_robotic_fish_default_reset(ctl: *mut Handle) -> i32 {
+    pub unsafe extern "C" fn tsov_robotic_fish_default_reset(
+        ctl: *mut Handle,
+    ) -> i32 {
         // SAFETY: the caller's contract on `ctl`.
         match unsafe { controller_mut(ctl) } {
             Ok(c) => {
@@ -794,7 +843,9 @@ pub mod robotic_fish_default_capi {
     /// # Safety
     /// `settings` is NULL or points to a writable `tsov_settings`.
     #[unsafe(no_mangle)]
-    pub unsafe extern "C" fn tsov_robotic_fish_default_default_settings(settings: *mut CSettings) -> i32 {
+    pub unsafe extern "C" fn tsov_robotic_fish_default_default_settings(
+        settings: *mut CSettings,
+    ) -> i32 {
         if let Err(code) = check_out(settings, 1, ptr::null()) {
             return code;
         }
@@ -809,7 +860,10 @@ pub mod robotic_fish_default_capi {
     /// `ctl` as [`tsov_robotic_fish_default_get_params`]; `settings` is NULL or points to a writable
     /// `tsov_settings`.
     #[unsafe(no_mangle)]
-    pub unsafe extern "C" fn tsov_robotic_fish_default_get_settings(ctl: *const Handle, settings: *mut CSettings) -> i32 {
+    pub unsafe extern "C" fn tsov_robotic_fish_default_get_settings(
+        ctl: *const Handle,
+        settings: *mut CSettings,
+    ) -> i32 {
         // SAFETY: the caller's contract on `ctl`.
         let c = match unsafe { controller_ref(ctl) } {
             Ok(c) => c,
@@ -829,7 +883,10 @@ pub mod robotic_fish_default_capi {
     /// As [`tsov_robotic_fish_default_step`] for `ctl`; `settings` is NULL or points to a readable
     /// `tsov_settings`.
     #[unsafe(no_mangle)]
-    pub unsafe extern "C" fn tsov_robotic_fish_default_set_settings(ctl: *mut Handle, settings: *const CSettings) -> i32 {
+    pub unsafe extern "C" fn tsov_robotic_fish_default_set_settings(
+        ctl: *mut Handle,
+        settings: *const CSettings,
+    ) -> i32 {
         // SAFETY: the caller's contract on `settings`.
         let s = match unsafe { read_settings(settings) } {
             Ok(s) => s,
@@ -856,11 +913,12 @@ pub mod robotic_fish_default_capi {
     /// `settings` is NULL or points to a readable `tsov_settings`; `field` is NULL or points
     /// to a writable pointer.
     #[unsafe(no_mangle)]
-    pub unsafe extern "C" fn tsov_robotic_fish_default_check_settings(settings: *const CSettings, field: *mut *const c_char) -> i32 {
-        if !field.is_null() {
-            if let Err(code) = check_out(field, 1, ptr::null()) {
-                return code;
-            }
+    pub unsafe extern "C" fn tsov_robotic_fish_default_check_settings(
+        settings: *const CSettings,
+        field: *mut *const c_char,
+    ) -> i32 {
+        if let Err(code) = check_optional_out(field, 1, ptr::null()) {
+            return code;
         }
         // SAFETY: the caller's contract on `settings`.
         let s = match unsafe { read_settings(settings) } {
@@ -882,7 +940,9 @@ pub mod robotic_fish_default_capi {
 
     /// Sets (or, with NULL, clears) the clock of every controller of this model.
     #[unsafe(no_mangle)]
-    pub extern "C" fn tsov_robotic_fish_default_set_clock(clock: Option<ClockFn>) -> i32 {
+    pub extern "C" fn tsov_robotic_fish_default_set_clock(
+        clock: Option<ClockFn>,
+    ) -> i32 {
         let p = clock.map_or(ptr::null_mut(), |f| f as *mut ());
         CLOCK.store(p, Ordering::Release);
         status::OK
@@ -894,7 +954,11 @@ pub mod robotic_fish_default_capi {
     /// `ctl` as [`tsov_robotic_fish_default_get_params`]; `states` is NULL or points to `len` writable
     /// doubles.
     #[unsafe(no_mangle)]
-    pub unsafe extern "C" fn tsov_robotic_fish_default_predicted_states(ctl: *const Handle, states: *mut f64, len: usize) -> i32 {
+    pub unsafe extern "C" fn tsov_robotic_fish_default_predicted_states(
+        ctl: *const Handle,
+        states: *mut f64,
+        len: usize,
+    ) -> i32 {
         // SAFETY: the caller's contract on `ctl`.
         let c = match unsafe { controller_ref(ctl) } {
             Ok(c) => c,
@@ -921,7 +985,11 @@ pub mod robotic_fish_default_capi {
     /// # Safety
     /// `ctl` as [`tsov_robotic_fish_default_get_params`]; `w` is NULL or points to `len` writable doubles.
     #[unsafe(no_mangle)]
-    pub unsafe extern "C" fn tsov_robotic_fish_default_controls(ctl: *const Handle, w: *mut f64, len: usize) -> i32 {
+    pub unsafe extern "C" fn tsov_robotic_fish_default_controls(
+        ctl: *const Handle,
+        w: *mut f64,
+        len: usize,
+    ) -> i32 {
         // SAFETY: the caller's contract on `ctl`.
         let c = match unsafe { controller_ref(ctl) } {
             Ok(c) => c,
@@ -971,7 +1039,11 @@ pub mod robotic_fish_default_capi {
     /// `x`, `p` are NULL or point to NX, NP readable doubles; `y` is NULL or points to NY
     /// writable doubles.
     #[unsafe(no_mangle)]
-    pub unsafe extern "C" fn tsov_robotic_fish_default_outputs(x: *const f64, p: *const f64, y: *mut f64) -> i32 {
+    pub unsafe extern "C" fn tsov_robotic_fish_default_outputs(
+        x: *const f64,
+        p: *const f64,
+        y: *mut f64,
+    ) -> i32 {
         // SAFETY: the caller's contract on `x` and `p`.
         let (x, p) = match unsafe { (read::<NX>(x), read::<NP>(p)) } {
             (Ok(x), Ok(p)) => (x, p),
@@ -993,12 +1065,16 @@ pub mod robotic_fish_default_capi {
     /// The spec's SHA-256 (hex, NUL-terminated, static).
     #[unsafe(no_mangle)]
     pub extern "C" fn tsov_robotic_fish_default_spec_sha256() -> *const c_char {
-        SPEC_SHA256.as_ptr()
+        SPEC_SHA256.as_ptr().cast::<c_char>()
     }
 
     /// `TSOV_OK` when the caller's header has this ABI version and struct sizes.
     #[unsafe(no_mangle)]
-    pub extern "C" fn tsov_robotic_fish_default_check_abi(abi_version: u32, settings_size: usize, step_info_size: usize) -> i32 {
+    pub extern "C" fn tsov_robotic_fish_default_check_abi(
+        abi_version: u32,
+        settings_size: usize,
+        step_info_size: usize,
+    ) -> i32 {
         if abi_version == ABI_VERSION
             && settings_size == size_of::<CSettings>()
             && step_info_size == size_of::<StepInfo>()
