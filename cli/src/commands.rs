@@ -1,7 +1,8 @@
-//! The commands other than `bench`: argument types, parsing helpers and their handlers.
+//! The commands other than `gen`, `bench` and `sweep`: argument types, parsing functions and
+//! their handlers.
 
 use std::fmt;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::Args;
@@ -40,11 +41,11 @@ impl fmt::Display for CliError {
     }
 }
 
-fn run_err(e: impl fmt::Display) -> CliError {
+pub(crate) fn run_err(e: impl fmt::Display) -> CliError {
     CliError::Run(e.to_string())
 }
 
-fn usage(e: impl fmt::Display) -> CliError {
+pub(crate) fn usage(e: impl fmt::Display) -> CliError {
     CliError::Usage(e.to_string())
 }
 
@@ -134,20 +135,6 @@ impl From<PlantArg> for PlantKind {
             PlantArg::PeriodicWhole => PlantKind::PeriodicWhole,
         }
     }
-}
-
-/// Arguments of `tsov gen`.
-#[derive(Args, Debug)]
-pub struct GenArgs {
-    /// The spec file.
-    #[arg(long, default_value = "fish/specs/robotic_fish.nmpc")]
-    pub spec: PathBuf,
-    /// Write the generated module here instead of printing it.
-    #[arg(long)]
-    pub out: Option<PathBuf>,
-    /// Print operation counts before/after simplification and CSE instead of the code.
-    #[arg(long)]
-    pub stats: bool,
 }
 
 /// Arguments shared by `solve` and `eval`.
@@ -277,37 +264,6 @@ pub struct DeployArgs {
     /// Problem configuration of the TSOV controller.
     #[arg(long, value_enum, default_value = "default")]
     pub config: ConfigArg,
-}
-
-/// `tsov gen`.
-pub fn gen_cmd(a: &GenArgs) -> Result<(), CliError> {
-    let source = std::fs::read_to_string(&a.spec)
-        .map_err(|e| usage(format!("{}: {e}", a.spec.display())))?;
-    let spec = tsov_model_spec::parse_str(&source, &a.spec.display().to_string()).map_err(usage)?;
-    let rel = relative_to_root(&a.spec);
-    let generated = tsov_codegen::generate(&spec, &rel, &source).map_err(run_err)?;
-    if a.stats {
-        return print_out(generated.stats.to_string().trim_end());
-    }
-    match &a.out {
-        Some(path) => {
-            tsov_codegen::write_if_changed(path, &generated.code).map_err(run_err)?;
-            eprintln!("wrote {} ({} bytes)", path.display(), generated.code.len());
-        }
-        None => return print_out(generated.code.trim_end()),
-    }
-    Ok(())
-}
-
-/// The spec path as the generated header names it: relative to the workspace root when it is
-/// inside it.
-fn relative_to_root(path: &Path) -> String {
-    let root = workspace_root();
-    let abs = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
-    let root = std::fs::canonicalize(&root).unwrap_or(root);
-    abs.strip_prefix(&root)
-        .map(|p| p.display().to_string())
-        .unwrap_or_else(|_| path.display().to_string())
 }
 
 /// The state, target and controller of a `solve`/`eval` call, checked.
