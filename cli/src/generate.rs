@@ -39,6 +39,14 @@ pub struct GenArgs {
     /// With `--crate`: replace DIR even when it exists and is not empty.
     #[arg(long, requires = "crate_dir")]
     pub force: bool,
+    /// With `--crate`: also write the C front (`src/<model>_capi.rs`, `include/tsov.h`,
+    /// `include/tsov_<model>.h`) and make the crate a static library for C programs.
+    #[arg(long, requires = "crate_dir")]
+    pub c_api: bool,
+    /// With `--c-api`: the memory budget of one controller in bytes; the crate's build fails
+    /// beyond it and the header defines `TSOV_<MODEL>_MAX_SIZE` for static buffers.
+    #[arg(long, value_name = "BYTES", requires = "c_api", value_parser = clap::value_parser!(u64).range(1..=(1u64 << 32)))]
+    pub c_max_size: Option<u64>,
     /// Leave out the fused RK4 sensitivity kernel (less flash, slower steps).
     #[arg(long)]
     pub compact_rk4: bool,
@@ -88,7 +96,9 @@ fn gen_crate(
     let mut krate = tsov_build::standalone::Crate::new(&a.spec, dir)
         .spec_name(rel)
         .options(options)
-        .force(a.force);
+        .force(a.force)
+        .c_api(a.c_api)
+        .c_max_size(a.c_max_size.and_then(|b| usize::try_from(b).ok()));
     if let Some(name) = &a.name {
         krate = krate.crate_name(name);
     }
@@ -103,7 +113,8 @@ fn gen_crate(
     let written = krate.write().map_err(|e| match e {
         tsov_build::Error::Read { .. }
         | tsov_build::Error::Spec(_)
-        | tsov_build::Error::InvalidName(_) => usage(e),
+        | tsov_build::Error::InvalidName(_)
+        | tsov_build::Error::CApi { .. } => usage(e),
         tsov_build::Error::NotEmpty(_) => usage(format!("{e} (--force replaces it)")),
         _ => run_err(e),
     })?;

@@ -62,6 +62,6 @@ echo "linked (init, check_header, settings, set_target, step): .text $text B, .r
 if command -v arm-none-eabi-objdump > /dev/null; then
     arm-none-eabi-objdump -d --no-show-raw-insn -C "$BUILD/fish-c-m4.elf" > "$BUILD/fish-c-m4.dis"
     echo "panic call sites in the linked code, by function (none may be in the C layer):"
-    awk '/^[0-9a-f]+ <.*>:$/ {fn = $2} /<core::(panicking|slice::index)[^>]*>$/ && !/^[0-9a-f]+ </ {print fn}' \
+    awk '/^[0-9a-f]+ <.*>:$/ {fn = substr($0, index($0, "<"))} /<core::(panicking|slice::index)[^>]*>$/ && !/^[0-9a-f]+ </ {print fn}' \
         "$BUILD/fish-c-m4.dis" | sort | uniq -c | sort -rn | grep -v '<core::' || echo "      0"
 fi

@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 
 use tsov_codegen::{Options, Stats};
 
+use crate::c_api::{self, CApiOptions, CFiles};
 use crate::error::Error;
 use crate::paths;
 
@@ -21,6 +22,8 @@ pub struct Compiled {
     pub out_file: PathBuf,
     /// Operation counts of the generated kernels.
     pub stats: Stats,
+    /// The C front, when [`Builder::c_api`] asked for it.
+    pub c_api: Option<CFiles>,
 }
 
 /// Compiles specs into modules, with options: the long form of [`crate::compile`].
@@ -47,6 +50,7 @@ pub struct Builder {
     out_dir: Option<PathBuf>,
     names_root: Option<PathBuf>,
     cargo_directives: bool,
+    c_api: CApiOptions,
 }
 
 impl Default for Builder {
@@ -65,6 +69,7 @@ impl Builder {
             out_dir: None,
             names_root: None,
             cargo_directives: true,
+            c_api: CApiOptions::default(),
         }
     }
 
@@ -132,6 +137,42 @@ impl Builder {
         self
     }
 
+    /// Also emits each model's C front (`true`): the ABI layer `<model>_capi.rs` next to the
+    /// module, for a `staticlib` crate to include beside it ([`crate::include_c_api!`]), and
+    /// the headers `tsov.h` and `tsov_<model>.h` in `<out dir>/include` (see `tsov_capi`
+    /// for the API). The crate that includes the layer may `deny(unsafe_code)` but not
+    /// `forbid` it: the layer's pointer handling is `unsafe`, each block with its reason.
+    ///
+    /// ```no_run
+    /// // build.rs of a C library (crate-type = ["staticlib"])
+    /// fn main() {
+    ///     tsov_build::Builder::new()
+    ///         .spec("model/unicycle.nmpc")
+    ///         .c_api(true)
+    ///         .c_header_dir("include")
+    ///         .compile();
+    /// }
+    /// ```
+    pub fn c_api(mut self, emit: bool) -> Self {
+        self.c_api.enabled = emit;
+        self
+    }
+
+    /// With [`Builder::c_api`]: also writes the headers into `dir` (relative to the manifest
+    /// directory), where a C build finds them without knowing `OUT_DIR`.
+    pub fn c_header_dir(mut self, dir: impl AsRef<Path>) -> Self {
+        self.c_api.header_dir = Some(dir.as_ref().to_path_buf());
+        self
+    }
+
+    /// With [`Builder::c_api`]: a memory budget of `bytes` per controller. The build fails
+    /// when a controller needs more, and the header defines `TSOV_<MODEL>_MAX_SIZE`, a size
+    /// for static buffers that always suffices.
+    pub fn c_max_size(mut self, bytes: usize) -> Self {
+        self.c_api.max_size = Some(bytes);
+        self
+    }
+
     /// Compiles every spec, for build scripts: on an error prints its message (the front
     /// end's `file:line:col: error: ...` for a spec error) to stderr, where cargo shows it,
     /// and exits with status 1.
@@ -182,12 +223,25 @@ impl Builder {
             })?;
             let out_file = out_dir.join(format!("{}.rs", spec.name));
             tsov_codegen::write_if_changed(&out_file, &generated.code).map_err(Error::Write)?;
+            let c_api = if self.c_api.enabled {
+                Some(c_api::write(
+                    &spec,
+                    &spec_name,
+                    &source,
+                    &out_dir,
+                    &base,
+                    &self.c_api,
+                )?)
+            } else {
+                None
+            };
             compiled.push(Compiled {
                 model: spec.name,
                 spec_name,
                 spec_file: file,
                 out_file,
                 stats: generated.stats,
+                c_api,
             });
         }
         Ok(compiled)

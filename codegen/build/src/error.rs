@@ -37,6 +37,13 @@ pub enum Error {
         /// What the compiler reported.
         source: CodegenError,
     },
+    /// The C front could not be generated (a spec name that is not a C identifier).
+    CApi {
+        /// The spec.
+        spec: String,
+        /// What the C generator reported.
+        source: tsov_capi::CApiError,
+    },
     /// Writing a generated file failed.
     Write(CodegenError),
     /// A standalone crate's package name is not one cargo accepts.
@@ -67,6 +74,7 @@ impl fmt::Display for Error {
                 )
             }
             Error::Codegen { spec, source } => write!(f, "{spec}: {source}"),
+            Error::CApi { spec, source } => write!(f, "{spec}: {source}"),
             Error::Write(e) => write!(f, "{e}"),
             Error::NotEmpty(dir) => write!(f, "{}: error: exists and is not empty", dir.display()),
             Error::InvalidName(name) => write!(
@@ -85,6 +93,7 @@ impl std::error::Error for Error {
             Error::Read { source, .. } => Some(source),
             Error::Spec(e) => Some(e),
             Error::Codegen { source, .. } | Error::Write(source) => Some(source),
+            Error::CApi { source, .. } => Some(source),
             Error::NoOutDir
             | Error::DuplicateModel { .. }
             | Error::InvalidName(_)

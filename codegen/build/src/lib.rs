@@ -65,6 +65,10 @@
 //! the build script's working directory), and messages, the generated header and the
 //! module's `SPEC_PATH` name the spec as written there.
 //!
+//! [`Builder::c_api`] also emits each model's C front: an `extern "C"` layer to include next
+//! to the module in a `staticlib` crate ([`include_c_api!`]) and the C headers, so that C
+//! programs and firmware link the controller (caller-owned memory, status codes, no heap).
+//!
 //! [`standalone`] writes a whole crate around one generated module instead (what
 //! `tsov gen --crate` does), for projects that do not want a build-time dependency on the
 //! compiler.
@@ -73,11 +77,13 @@
 #![allow(clippy::needless_doctest_main)]
 
 mod builder;
+mod c_api;
 mod error;
 mod paths;
 pub mod standalone;
 
 pub use builder::{Builder, Compiled};
+pub use c_api::CFiles;
 pub use error::Error;
 pub use tsov_codegen::{Options, write_if_changed};
 
@@ -116,5 +122,23 @@ pub fn compile(spec: impl AsRef<std::path::Path>) -> Compiled {
 macro_rules! include_model {
     ($name:ident) => {
         include!(concat!(env!("OUT_DIR"), "/", stringify!($name), ".rs"));
+    };
+}
+
+/// Includes the C ABI layer a build script generated for the model `name` with
+/// [`Builder::c_api`]: `include_c_api!(unicycle)` is
+/// `include!(concat!(env!("OUT_DIR"), "/unicycle_capi.rs"))`, and defines
+/// `mod unicycle_capi`, whose `#[no_mangle] extern "C"` functions `tsov_unicycle.h` declares.
+/// It refers to the module as `super::unicycle`: include both at the same level.
+///
+/// ```ignore
+/// // src/lib.rs of a crate with crate-type = ["staticlib"]
+/// tsov_build::include_model!(unicycle);
+/// tsov_build::include_c_api!(unicycle);
+/// ```
+#[macro_export]
+macro_rules! include_c_api {
+    ($name:ident) => {
+        include!(concat!(env!("OUT_DIR"), "/", stringify!($name), "_capi.rs"));
     };
 }

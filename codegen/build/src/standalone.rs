@@ -5,7 +5,11 @@
 //! - `src/<model>.rs`: the generated module, byte for byte what a build script would write;
 //! - `src/lib.rs`: includes it and re-exports its items at the crate root;
 //! - `Cargo.toml`, `README.md` (dimensions, the names of states, inputs, parameters, outputs,
-//!   modes and controllers, a usage snippet) and `.gitignore`.
+//!   modes and controllers, a usage snippet) and `.gitignore`;
+//! - with [`Crate::c_api`], also the C front: `src/<model>_capi.rs` (the `extern "C"`
+//!   layer, included next to the module), `include/tsov.h` and `include/tsov_<model>.h`;
+//!   the crate then builds a static library for C (`crate-type = ["staticlib", "rlib"]`,
+//!   `panic = "abort"`) and its README says how to link it.
 //!
 //! ```no_run
 //! use tsov_build::standalone::Crate;
@@ -43,6 +47,8 @@ pub struct Crate {
     runtime_path: Option<PathBuf>,
     options: Options,
     force: bool,
+    c_api: bool,
+    c_max_size: Option<usize>,
 }
 
 /// What [`Crate::write`] wrote.
@@ -70,6 +76,8 @@ impl Crate {
             runtime_path: None,
             options: Options::FULL,
             force: false,
+            c_api: false,
+            c_max_size: None,
         }
     }
 
@@ -107,6 +115,19 @@ impl Crate {
         self
     }
 
+    /// Also writes the C front and makes the crate a C library (default: Rust only).
+    pub fn c_api(mut self, emit: bool) -> Self {
+        self.c_api = emit;
+        self
+    }
+
+    /// With [`Crate::c_api`]: the memory budget of one controller in bytes (the build fails
+    /// beyond it; the header defines `TSOV_<MODEL>_MAX_SIZE`).
+    pub fn c_max_size(mut self, bytes: Option<usize>) -> Self {
+        self.c_max_size = bytes;
+        self
+    }
+
     /// Generates the module and writes the crate.
     pub fn write(&self) -> Result<Written, Error> {
         check_target(&self.dir, self.force)?;
@@ -133,14 +154,44 @@ impl Crate {
         let abs_dir = normalized_absolute(&self.dir);
         let runtime = runtime_dependency(self.runtime_path.as_deref(), &abs_dir);
         let sha = tsov_codegen::sha256_hex(&source);
-        let info = Info::new(&spec, &spec_name, &sha, &crate_name, &runtime);
-        let files: Vec<(PathBuf, String)> = vec![
+        let c = if self.c_api {
+            let options = tsov_capi::Options {
+                model_path: None,
+                max_size: self.c_max_size,
+            };
+            Some(
+                tsov_capi::generate(&spec, &spec_name, &sha, &options).map_err(|source| {
+                    Error::CApi {
+                        spec: spec_name.clone(),
+                        source,
+                    }
+                })?,
+            )
+        } else {
+            None
+        };
+        let mut info = Info::new(&spec, &spec_name, &sha, &crate_name, &runtime);
+        info.c = c.as_ref().map(|c| CInfo {
+            header: c.header_name.clone(),
+            prefix: format!("tsov_{}", spec.name),
+            upper: format!("TSOV_{}", spec.name.to_ascii_uppercase()),
+            nt: if spec.target.is_some() { 2 } else { 0 },
+        });
+        let mut files: Vec<(PathBuf, String)> = vec![
             ("Cargo.toml".into(), render(&info.manifest())?),
             ("README.md".into(), render(&info.readme())?),
             (".gitignore".into(), "/target\nCargo.lock\n".to_string()),
             ("src/lib.rs".into(), render(&info.lib())?),
             (format!("src/{}.rs", spec.name).into(), generated.code),
         ];
+        if let Some(c) = c {
+            files.push((format!("src/{}", c.layer_name).into(), c.layer));
+            files.push((
+                format!("include/{}", tsov_capi::COMMON_HEADER).into(),
+                c.common_header,
+            ));
+            files.push((format!("include/{}", c.header_name).into(), c.header));
+        }
         place(&abs_dir, &files)?;
         Ok(Written {
             dir: self.dir.clone(),
@@ -278,6 +329,18 @@ struct Row {
     doc: String,
 }
 
+/// What the templates show of the C front.
+struct CInfo {
+    /// `tsov_<model>.h`.
+    header: String,
+    /// `tsov_<model>`: the functions' prefix.
+    prefix: String,
+    /// `TSOV_<MODEL>`: the macros' prefix.
+    upper: String,
+    /// Target parameters.
+    nt: usize,
+}
+
 /// What the templates show of the spec.
 struct Info {
     crate_name: String,
@@ -299,6 +362,8 @@ struct Info {
     target: Option<(String, String)>,
     /// `state::<NAME>` of the first state, for the README's example of an index.
     first_state: String,
+    /// The C front, when the crate has one.
+    c: Option<CInfo>,
 }
 
 /// The first line of a doc comment, fit for a Markdown table cell.
@@ -355,6 +420,7 @@ impl Info {
                 .first()
                 .map(|x| format!("state::{}", x.name.to_uppercase()))
                 .unwrap_or_default(),
+            c: None,
         }
     }
 
