@@ -52,7 +52,7 @@ fn fish() -> tsov_capi::CApi {
 }
 
 /// The memory budget `examples/c-fish` builds the fish with.
-const FISH_MAX_SIZE: usize = 65536;
+const FISH_MAX_SIZE: usize = 16384;
 
 #[test]
 fn the_committed_fish_c_api_is_current() {

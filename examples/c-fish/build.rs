@@ -17,6 +17,6 @@ fn main() {
         .c_api(true)
         .c_header_dir("include")
         // One controller's memory budget: TSOV_ROBOTIC_FISH_DEFAULT_MAX_SIZE.
-        .c_max_size(65536)
+        .c_max_size(16384)
         .compile();
 }

@@ -98,8 +98,8 @@ pub mod robotic_fish_default_capi {
             "TSOV_ROBOTIC_FISH_DEFAULT_ALIGN (16) is too small"
         );
         assert!(
-            size_of::<Slot>() <= 65536,
-            "the controller exceeds the memory budget TSOV_ROBOTIC_FISH_DEFAULT_MAX_SIZE (65536 bytes)"
+            size_of::<Slot>() <= 16384,
+            "the controller exceeds the memory budget TSOV_ROBOTIC_FISH_DEFAULT_MAX_SIZE (16384 bytes)"
         );
         assert!(size_of::<*mut ()>() == size_of::<ClockFn>());
     };
