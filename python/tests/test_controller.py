@@ -44,7 +44,7 @@ def test_a_closed_loop_reaches_the_target():
 
 def test_errors_raise_and_change_nothing():
     c = tsov.Controller("robotic_fish_default")
-    with pytest.raises(ValueError, match="item 2 is nan"):
+    with pytest.raises(ValueError, match="item 2 is NaN"):
         c.step([0, 0, float("nan"), 0, 0, 0])
     with pytest.raises(ValueError, match="expected 6 numbers, got 2"):
         c.step([0, 0])
