@@ -13,12 +13,16 @@ fn fail(message: &str) -> ! {
     exit(1);
 }
 
+/// The spec `rel` (from the repository root) with its includes, and the text its hash covers.
 fn spec(root: &Path, rel: &str) -> (tsov_model_spec::spec::ModelSpec, String) {
-    let path = root.join(rel);
-    println!("cargo:rerun-if-changed={}", path.display());
-    let source = std::fs::read_to_string(&path).unwrap_or_else(|e| fail(&format!("{rel}: {e}")));
-    let spec = tsov_model_spec::parse_str(&source, rel).unwrap_or_else(|e| fail(&e.to_string()));
-    (spec, source)
+    let loaded = tsov_model_spec::parse_with_loader(rel, |name| {
+        let path = root.join(name);
+        println!("cargo:rerun-if-changed={}", path.display());
+        std::fs::read_to_string(path)
+    })
+    .unwrap_or_else(|e| fail(&e.to_string()));
+    let source = loaded.combined_source();
+    (loaded.spec, source)
 }
 
 fn write(path: &Path, text: &str) {

@@ -284,12 +284,12 @@ pub const SETTINGS_FIELDS: &[SettingsField] = &[
         "step norm below which the Newton phase may engage",
     ),
     field(
-        "newton_refresh",
+        "newton_reuse_ratio",
         FieldKind::Real,
         "largest contraction accepted from a reused Newton correction, in (0, 1)",
     ),
     field(
-        "tol_reuse",
+        "tol_newton_reuse",
         FieldKind::Real,
         "a Newton correction is reused only after a step <= this",
     ),
@@ -314,12 +314,12 @@ pub const SETTINGS_FIELDS: &[SettingsField] = &[
         "backtracking steps per line search (>= 1)",
     ),
     field(
-        "newton_fallback",
+        "newton_enable",
         FieldKind::Flag,
         "switch to a Newton phase where Gauss-Newton stops contracting",
     ),
     field(
-        "exact_hessian",
+        "newton_exact",
         FieldKind::Flag,
         "the Newton phase uses the exact Lagrangian Hessian",
     ),
@@ -329,12 +329,12 @@ pub const SETTINGS_FIELDS: &[SettingsField] = &[
         "warm-started solves start in the Newton phase",
     ),
     field(
-        "warm_reuse",
+        "newton_warm_reuse",
         FieldKind::Flag,
         "with newton_warm_start, reuse the stored correction",
     ),
     field(
-        "reuse_hessian",
+        "newton_reuse",
         FieldKind::Flag,
         "reuse the Newton second-order correction",
     ),

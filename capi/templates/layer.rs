@@ -816,7 +816,8 @@ pub mod {{ model }}_capi {
         if let Err(code) = check_out(states, need, ctl) {
             return code;
         }
-        let rows = core::iter::once(c.initial_state()).chain(c.predicted_states().iter());
+        let view = c.inspect();
+        let rows = core::iter::once(view.initial_state()).chain(view.predicted_states().iter());
         for (k, row) in rows.enumerate() {
             // SAFETY: row `k <= N` lies within the `need` doubles checked above (writable,
             // caller), so the offset stays inside the buffer.
@@ -847,7 +848,7 @@ pub mod {{ model }}_capi {
             return code;
         }
         // SAFETY: checked above; at least NW writable doubles (caller, checked length).
-        unsafe { write::<NW>(w, c.controls()) };
+        unsafe { write::<NW>(w, c.inspect().controls()) };
         status::OK
     }
 

@@ -17,10 +17,11 @@ fn root() -> PathBuf {
 
 /// The C front of the spec at `rel` (from the repository root).
 fn generate(rel: &str, options: &tsov_capi::Options) -> tsov_capi::CApi {
-    let source = std::fs::read_to_string(root().join(rel)).unwrap_or_else(|e| panic!("{rel}: {e}"));
-    let spec = tsov_model_spec::parse_str(&source, rel).unwrap_or_else(|e| panic!("{e}"));
-    let sha = tsov_codegen::sha256_hex(&source);
-    tsov_capi::generate(&spec, rel, &sha, options).unwrap_or_else(|e| panic!("{e}"))
+    let loaded =
+        tsov_model_spec::parse_with_loader(rel, |name| std::fs::read_to_string(root().join(name)))
+            .unwrap_or_else(|e| panic!("{e}"));
+    let sha = tsov_codegen::sha256_hex(&loaded.combined_source());
+    tsov_capi::generate(&loaded.spec, rel, &sha, options).unwrap_or_else(|e| panic!("{e}"))
 }
 
 fn check(path: &Path, text: &str) {

@@ -198,17 +198,17 @@ static int same_settings(const tsov_settings *a, const tsov_settings *b) {
            a->reg_max == b->reg_max &&
            a->tol_newton_local == b->tol_newton_local &&
            a->tol_newton_switch == b->tol_newton_switch &&
-           a->newton_refresh == b->newton_refresh &&
-           a->tol_reuse == b->tol_reuse &&
+           a->newton_reuse_ratio == b->newton_reuse_ratio &&
+           a->tol_newton_reuse == b->tol_newton_reuse &&
            a->max_time == b->max_time &&
            a->max_iter == b->max_iter &&
            a->max_iter_qp == b->max_iter_qp &&
            a->max_iter_ls == b->max_iter_ls &&
-           a->newton_fallback == b->newton_fallback &&
-           a->exact_hessian == b->exact_hessian &&
+           a->newton_enable == b->newton_enable &&
+           a->newton_exact == b->newton_exact &&
            a->newton_warm_start == b->newton_warm_start &&
-           a->warm_reuse == b->warm_reuse &&
-           a->reuse_hessian == b->reuse_hessian &&
+           a->newton_warm_reuse == b->newton_warm_reuse &&
+           a->newton_reuse == b->newton_reuse &&
            a->warm_start == b->warm_start &&
            a->rti == b->rti;
 }

@@ -151,13 +151,14 @@ where
         Rt::set_settings(self, s).map_err(|e| e.to_string())
     }
     fn predicted_states(&self) -> Vec<Vec<f64>> {
-        std::iter::once(self.initial_state())
-            .chain(Rt::predicted_states(self).iter())
+        let view = self.inspect();
+        std::iter::once(view.initial_state())
+            .chain(view.predicted_states().iter())
             .map(|x| x.to_vec())
             .collect()
     }
     fn controls(&self) -> Vec<Vec<f64>> {
-        Rt::controls(self).chunks(NU).map(<[f64]>::to_vec).collect()
+        self.inspect().controls().chunks(NU).map(<[f64]>::to_vec).collect()
     }
     fn dynamics(&self, x: &[f64], u: &[f64], p: &[f64]) -> Result<Vec<f64>, String> {
         let (x, u, p) = (arr::<NX>(x, "x")?, arr::<NU>(u, "u")?, arr::<NP>(p, "p")?);

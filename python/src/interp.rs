@@ -4,12 +4,13 @@
 
 use std::path::PathBuf;
 
-use pyo3::exceptions::PyKeyError;
+use pyo3::exceptions::{PyKeyError, PyRuntimeError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use tsov_model_spec::spec::ModelSpec;
 use tsov_reference::spec_ocp::{SpecOcp, SpecOcpError};
-use tsov_reference::{ReferenceOcp, ReferenceSettings, ReferenceStatus};
+use tsov_reference::spec_ocp_loop::{SpecMpc, SpecPlant, cold_start};
+use tsov_reference::{ReferenceSettings, ReferenceStatus};
 
 use crate::convert::{
     array_int, array1, array2, finite_vector, read_error, spec_error, value_error,
@@ -198,15 +199,6 @@ fn status_name(s: ReferenceStatus) -> String {
     format!("{s:?}").to_lowercase()
 }
 
-/// The cold-start guess: every move at the input nearest zero.
-fn cold_start(ocp: &SpecOcp) -> Vec<f64> {
-    let (lo, hi) = ocp.u_bounds();
-    let nw = ocp.nu() * ocp.horizon().tc;
-    (0..nw)
-        .map(|i| 0.0f64.clamp(lo[i % lo.len()], hi[i % hi.len()]))
-        .collect()
-}
-
 /// Solves the spec's OCP once from `state` with the reference solver, as `tsov solve
 /// --solver reference` does: the target and `params` (a dict of names) over the spec's
 /// defaults, the mode the controller's supervisor picks at `state` from its initial mode
@@ -290,29 +282,16 @@ pub fn solve<'py>(
     Ok(d)
 }
 
-/// One classical RK4 step of length `h` of the interpreted dynamics.
-fn rk4(ocp: &SpecOcp, x: &mut [f64], u: &[f64], p: &[f64], h: f64) {
-    let f = |x: &[f64]| ocp.dynamics(x, u, p);
-    let at =
-        |k: &[f64], c: f64| -> Vec<f64> { x.iter().zip(k).map(|(xi, ki)| xi + c * ki).collect() };
-    let k1 = f(x);
-    let k2 = f(&at(&k1, 0.5 * h));
-    let k3 = f(&at(&k2, 0.5 * h));
-    let k4 = f(&at(&k3, h));
-    for i in 0..x.len() {
-        x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
-}
-
-/// Closed-loop simulation of the spec against its own dynamics: every control period `dt`
-/// the controller's supervisor picks the mode, the reference solver solves the OCP
-/// warm-started from the previous solution shifted by one move, and the first move drives
-/// the plant, the spec's dynamics integrated by RK4 with `plant_substeps` steps per period
-/// (default: 10 times the spec's substeps).
+/// Closed-loop simulation of the spec against its own dynamics, as `tsov sim --spec` runs
+/// it: every control period `dt` the controller's supervisor picks the mode, the reference
+/// solver solves the OCP warm-started from the previous solution shifted by one move
+/// (`tsov_reference::spec_ocp_loop::SpecMpc`), and the first move drives the plant, the
+/// spec's dynamics integrated by RK4 with `plant_substeps` steps per period (default: 10
+/// times the spec's substeps). `duration` (default 5 N dt) is rounded up to whole periods.
 ///
-/// Returns a dict of arrays: `t` (K + 1), `x` (K + 1, nx), `u` (K, nu), `cost` (K),
-/// `iterations` (K), and lists `status` and `mode` (K each), with `state_names` and
-/// `input_names`.
+/// Returns a dict of arrays: `t` (K + 1), `x` (K + 1, nx), `u` (K, nu), `cost` (the OCP
+/// cost of each solve, K), `iterations` (K), and lists `status` and `mode` (K each), with
+/// `state_names` and `input_names`.
 #[pyfunction]
 #[pyo3(signature = (spec_path, state=None, target=None, duration=None, params=None, controller=None, plant_substeps=None))]
 #[allow(clippy::too_many_arguments)]
@@ -332,50 +311,49 @@ pub fn simulate<'py>(
     let mut x = state.unwrap_or_else(|| vec![0.0; nx]);
     finite_vector(&x, nx, "state")?;
     let dt = spec.horizon.dt;
-    let duration = duration.unwrap_or(20.0 * dt * spec.horizon.n as f64);
+    let duration = duration.unwrap_or(5.0 * spec.horizon.n as f64 * dt);
     if !(duration.is_finite() && duration > 0.0) {
         return Err(value_error("duration must be a positive number of seconds"));
     }
-    let steps = (duration / dt).round() as usize;
-    if steps > 1_000_000 {
+    let steps = (duration / dt - 1e-9).ceil();
+    if steps > 1e6 {
         return Err(value_error(format!(
-            "duration {duration} s is {steps} control periods (at most 1000000)"
+            "duration {duration} s is {steps} control periods of {dt} s (at most 1000000)"
         )));
     }
-    let sub = plant_substeps.unwrap_or(10 * spec.horizon.substeps);
-    if sub == 0 || sub > 100_000 {
-        return Err(value_error("plant_substeps must be between 1 and 100000"));
-    }
-    let settings = ReferenceSettings::default();
-    let mut mode = spec.controllers[pr.controller].initial;
-    let mut w = cold_start(&pr.ocp);
+    let steps = (steps as usize).max(1);
+    let plant = match plant_substeps {
+        Some(0) => return Err(value_error("plant_substeps must be at least 1")),
+        Some(n) => SpecPlant::with_substeps(&pr.ocp, n),
+        None => SpecPlant::new(&pr.ocp),
+    };
+    let mut mpc = SpecMpc::new(&pr.ocp, pr.controller, pr.params.clone())
+        .ok_or_else(|| value_error("no such controller"))?;
     let (mut xs, mut us, mut costs, mut iters) = (vec![x.clone()], vec![], vec![], vec![]);
     let (mut statuses, mut modes) = (vec![], vec![]);
-    py.detach(|| {
-        for _ in 0..steps {
-            mode = pr
-                .ocp
-                .evaluator()
-                .next_mode(pr.controller, mode, &x, &pr.params);
-            let sol = tsov_reference::solve(&pr.ocp, &x, &pr.params, mode, &w, &settings);
-            let u = sol.w[..nu].to_vec();
-            // Warm start: shift by one move, the last one repeated.
-            w = sol.w[nu..]
-                .iter()
-                .chain(&sol.w[sol.w.len() - nu..])
-                .copied()
-                .collect();
-            for _ in 0..sub {
-                rk4(&pr.ocp, &mut x, &u, &pr.params, dt / sub as f64);
-            }
+    let diverged = py.detach(|| {
+        for k in 0..steps {
+            let sol = mpc.control(&x);
+            let u = sol.w.get(..nu).map(<[f64]>::to_vec).unwrap_or_default();
+            x = plant.step(&x, &u, &pr.params, dt);
             us.push(u);
             xs.push(x.clone());
             costs.push(sol.cost);
             iters.push(sol.iterations);
             statuses.push(status_name(sol.status));
-            modes.push(spec.modes[mode].name.clone());
+            modes.push(spec.modes.get(mpc.mode()).map_or(String::new(), |m| m.name.clone()));
+            if x.iter().any(|v| !v.is_finite()) {
+                return Some(k);
+            }
         }
+        None
     });
+    if let Some(k) = diverged {
+        return Err(PyRuntimeError::new_err(format!(
+            "the plant's state is not finite after {:.6} s (the spec's ODE diverged)",
+            (k + 1) as f64 * dt
+        )));
+    }
     let t: Vec<f64> = (0..=steps).map(|k| k as f64 * dt).collect();
     let d = PyDict::new(py);
     d.set_item("t", array1(py, &t)?)?;
@@ -385,19 +363,7 @@ pub fn simulate<'py>(
     d.set_item("iterations", array_int(py, &iters)?)?;
     d.set_item("status", statuses)?;
     d.set_item("mode", modes)?;
-    d.set_item(
-        "state_names",
-        spec.states
-            .iter()
-            .map(|s| s.name.as_str())
-            .collect::<Vec<_>>(),
-    )?;
-    d.set_item(
-        "input_names",
-        spec.inputs
-            .iter()
-            .map(|s| s.name.as_str())
-            .collect::<Vec<_>>(),
-    )?;
+    d.set_item("state_names", spec.states.iter().map(|s| s.name.as_str()).collect::<Vec<_>>())?;
+    d.set_item("input_names", spec.inputs.iter().map(|s| s.name.as_str()).collect::<Vec<_>>())?;
     Ok(d)
 }

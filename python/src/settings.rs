@@ -25,16 +25,16 @@ macro_rules! fields {
                 reg_max,
                 tol_newton_local,
                 tol_newton_switch,
-                newton_refresh,
-                tol_reuse,
+                newton_reuse_ratio,
+                tol_newton_reuse,
                 max_time
             ],
             [
-                newton_fallback,
-                exact_hessian,
+                newton_enable,
+                newton_exact,
                 newton_warm_start,
-                warm_reuse,
-                reuse_hessian,
+                newton_warm_reuse,
+                newton_reuse,
                 warm_start,
                 rti
             ]

@@ -6,7 +6,7 @@ import json
 import subprocess
 
 import tsov
-from conftest import DEFAULT_SPEC, PAPER_SPEC
+from conftest import DEFAULT_SPEC, FIXTURES, PAPER_SPEC
 
 STATE = [0.3, -0.2, 0.5, 0.02, 0.0, 0.01]
 TARGET = [4.0, -4.0]
@@ -60,3 +60,16 @@ def test_generated_first_step_agrees_with_the_cli(tsov_bin):
     assert c.predicted_states().tolist() == want["trajectory"]
 
 
+
+
+def test_simulate_agrees_with_the_cli(tsov_bin):
+    # `tsov sim --spec` and tsov.simulate run the same closed loop (reference controller,
+    # the spec's ODE as the plant): the same final state and costs, digit for digit.
+    spec = FIXTURES / "unicycle.nmpc"
+    want = cli(tsov_bin, "sim", "--spec", str(spec), "--target", "1,0.5", "--duration", "6", "--json")
+    got = tsov.simulate(spec, target=[1.0, 0.5], duration=6.0)
+    assert len(got["u"]) == want["steps"]
+    assert dict(zip(got["state_names"], got["x"][-1].tolist())) == want["final_state"]
+    assert got["cost"][-1] == want["last_ocp_cost"]
+    assert got["mode"][-1] == want["final_mode"]
+    assert sum(s == "solved" for s in got["status"]) == want["converged_steps"]

@@ -112,8 +112,8 @@ fn a_closed_loop_through_the_c_abi_is_the_rust_one_bit_for_bit() {
     let s =
         unsafe { fc::tsov_robotic_fish_predicted_states(ctl, states.as_mut_ptr(), states.len()) };
     assert_eq!(s, st::OK);
-    assert_eq!(&states[..fish::NX], rust.initial_state());
-    assert_eq!(&states[fish::NX..2 * fish::NX], &rust.predicted_states()[0]);
+    assert_eq!(&states[..fish::NX], rust.inspect().initial_state());
+    assert_eq!(&states[fish::NX..2 * fish::NX], &rust.inspect().predicted_states()[0]);
 }
 
 #[test]
@@ -274,17 +274,17 @@ fn every_bad_setting_is_a_code_that_names_its_field() {
         ("reg_min", |s| s.reg_max = f64::INFINITY),
         ("tol_newton_local", |s| s.tol_newton_local = -1.0),
         ("tol_newton_switch", |s| s.tol_newton_switch = f64::NAN),
-        ("newton_refresh", |s| s.newton_refresh = 1.0),
-        ("tol_reuse", |s| s.tol_reuse = 0.0),
+        ("newton_reuse_ratio", |s| s.newton_reuse_ratio = 1.0),
+        ("tol_newton_reuse", |s| s.tol_newton_reuse = 0.0),
         ("max_time", |s| s.max_time = f64::NAN),
         ("max_iter", |s| s.max_iter = 0),
         ("max_iter_qp", |s| s.max_iter_qp = 0),
         ("max_iter_ls", |s| s.max_iter_ls = 0),
-        ("newton_fallback", |s| s.newton_fallback = 2),
-        ("exact_hessian", |s| s.exact_hessian = 255),
+        ("newton_enable", |s| s.newton_enable = 2),
+        ("newton_exact", |s| s.newton_exact = 255),
         ("newton_warm_start", |s| s.newton_warm_start = 3),
-        ("warm_reuse", |s| s.warm_reuse = 9),
-        ("reuse_hessian", |s| s.reuse_hessian = 2),
+        ("newton_warm_reuse", |s| s.newton_warm_reuse = 9),
+        ("newton_reuse", |s| s.newton_reuse = 2),
         ("warm_start", |s| s.warm_start = 2),
         ("rti", |s| s.rti = 2),
     ];

@@ -1,10 +1,10 @@
 //! Differential tests: the generated controller (`tsov_generated::robotic_fish` on
 //! `tsov_runtime::Controller`) against the reference solver (spec interpreter, dual-number
 //! Jacobians, its own RK4 and condensing, clarabel QPs), with first-order KKT conditions
-//! checked by a third code path (`tsov_tests::kkt`: central differences on the interpreter's
+//! checked by a third code path (`tsov_reference::kkt`: central differences on the interpreter's
 //! values only).
 //!
-//! Tolerances (issue 3): controls within 1e-5, cost within 1e-7 relative, same status. Both
+//! Tolerances: controls within 1e-5, cost within 1e-7 relative, same status. Both
 //! solvers converge to `‖Δw‖∞ ≤ 1e-10`, so agreement at the optimum is limited by the
 //! conditioning of the reduced Hessian, not by the tolerances. The problem has several local
 //! optima (the α_v branch cut near u = −ε, twist-braking); where the two solvers end in
@@ -18,10 +18,10 @@ use tsov_fish::experiments::{PAPER_TARGETS, PlantKind};
 use tsov_fish::nmpc::{Config, ReferenceNmpc, workspace_root};
 use tsov_generated::robotic_fish::{self as fish, NW, NX};
 use tsov_model_spec::spec::ModelSpec;
+use tsov_reference::kkt::check_kkt;
 use tsov_reference::spec_ocp::SpecOcp;
 use tsov_reference::{ReferenceSettings, ReferenceStatus};
 use tsov_runtime::Model;
-use tsov_tests::kkt::check_kkt;
 
 const TOL_CONTROLS: f64 = 1e-5;
 const TOL_COST_REL: f64 = 1e-7;
@@ -84,8 +84,8 @@ fn compare(ocp: &SpecOcp, case: &Case) -> Outcome {
     if let Err(e) = ctl.set_mode(case.mode) {
         return Outcome::Mismatch(format!("set_mode: {e}"));
     }
-    let info = ctl.solve_ocp(&case.x0);
-    let w_gen = *ctl.controls();
+    let info = ctl.inspect_mut().solve_ocp(&case.x0);
+    let w_gen = *ctl.inspect().controls();
     let p: Vec<f64> = ctl.params().to_vec();
 
     // Reference, from the same cold start.
@@ -112,7 +112,7 @@ fn compare(ocp: &SpecOcp, case: &Case) -> Outcome {
     // evaluate the same J (the check that the two code paths define the same problem).
     let mut w_ref = [0.0; NW];
     w_ref.copy_from_slice(&sol.w);
-    let j_gen_at_ref = ctl.evaluate(&case.x0, &w_ref).total;
+    let j_gen_at_ref = ctl.inspect_mut().evaluate(&case.x0, &w_ref).total;
     if (j_gen_at_ref - sol.cost).abs() > 1e-9 * (1.0 + sol.cost.abs()) {
         return Outcome::Mismatch(format!(
             "the generated J at the reference's w is {j_gen_at_ref}, the reference's is {}",
@@ -175,9 +175,9 @@ fn paper_targets_from_rest_same_optimum_and_kkt() {
             let mut ctl = fish::Controller::new();
             ctl.set_target(target[0], target[1]).unwrap();
             ctl.set_mode(case.mode).unwrap();
-            ctl.solve_ocp(&case.x0);
+            ctl.inspect_mut().solve_ocp(&case.x0);
             let p = ctl.params().to_vec();
-            if let Err(e) = kkt_ok(spec, &case, &p, ctl.controls()) {
+            if let Err(e) = kkt_ok(spec, &case, &p, ctl.inspect().controls()) {
                 panic!("target {target:?} mode {mode}: {e}");
             }
             compared += 1;
@@ -300,7 +300,7 @@ fn closed_loop_toward_4_0_same_trajectory_until_the_symmetric_saddle() {
     }
     println!("closed loop: agreement to {worst:.3e} m until step {divergence:?}");
     let Some(kdiv) = divergence else {
-        return; // agreement over the whole 100 s: the issue's target, nothing more to check
+        return; // agreement over the whole 100 s: nothing more to check
     };
     assert!(
         kdiv >= 15,
@@ -326,7 +326,7 @@ fn closed_loop_toward_4_0_same_trajectory_until_the_symmetric_saddle() {
         mode: g2.mode(),
     };
     // The generated solver's own answer at that state, from its own warm start.
-    let w_gen = *g2.controls();
+    let w_gen = *g2.inspect().controls();
     let p = g2.params().to_vec();
     let j_gen = tsov_reference::evaluate(&ocp, &x, &p, case.mode, &w_gen).cost;
     // Saddle test: a local minimum attracts the reference back from a small mirror-breaking

@@ -184,9 +184,9 @@ pub mod pendulum_capi {
         /// step norm below which the Newton phase may engage
         pub tol_newton_switch: f64,
         /// largest contraction accepted from a reused Newton correction, in (0, 1)
-        pub newton_refresh: f64,
+        pub newton_reuse_ratio: f64,
         /// a Newton correction is reused only after a step <= this
-        pub tol_reuse: f64,
+        pub tol_newton_reuse: f64,
         /// wall-clock budget per solve in seconds (INFINITY: none; finite needs _set_clock)
         pub max_time: f64,
         /// SQP iterations per solve (>= 1)
@@ -196,15 +196,15 @@ pub mod pendulum_capi {
         /// backtracking steps per line search (>= 1)
         pub max_iter_ls: u32,
         /// switch to a Newton phase where Gauss-Newton stops contracting
-        pub newton_fallback: u8,
+        pub newton_enable: u8,
         /// the Newton phase uses the exact Lagrangian Hessian
-        pub exact_hessian: u8,
+        pub newton_exact: u8,
         /// warm-started solves start in the Newton phase
         pub newton_warm_start: u8,
         /// with newton_warm_start, reuse the stored correction
-        pub warm_reuse: u8,
+        pub newton_warm_reuse: u8,
         /// reuse the Newton second-order correction
-        pub reuse_hessian: u8,
+        pub newton_reuse: u8,
         /// start from the previous solution shifted by one move
         pub warm_start: u8,
         /// real-time iteration: one SQP iteration per step
@@ -418,17 +418,17 @@ pub mod pendulum_capi {
             "reg_max" => c"reg_max",
             "tol_newton_local" => c"tol_newton_local",
             "tol_newton_switch" => c"tol_newton_switch",
-            "newton_refresh" => c"newton_refresh",
-            "tol_reuse" => c"tol_reuse",
+            "newton_reuse_ratio" => c"newton_reuse_ratio",
+            "tol_newton_reuse" => c"tol_newton_reuse",
             "max_time" => c"max_time",
             "max_iter" => c"max_iter",
             "max_iter_qp" => c"max_iter_qp",
             "max_iter_ls" => c"max_iter_ls",
-            "newton_fallback" => c"newton_fallback",
-            "exact_hessian" => c"exact_hessian",
+            "newton_enable" => c"newton_enable",
+            "newton_exact" => c"newton_exact",
             "newton_warm_start" => c"newton_warm_start",
-            "warm_reuse" => c"warm_reuse",
-            "reuse_hessian" => c"reuse_hessian",
+            "newton_warm_reuse" => c"newton_warm_reuse",
+            "newton_reuse" => c"newton_reuse",
             "warm_start" => c"warm_start",
             "rti" => c"rti",
             _ => c"",
@@ -464,17 +464,17 @@ pub mod pendulum_capi {
             reg_max: s.reg_max,
             tol_newton_local: s.tol_newton_local,
             tol_newton_switch: s.tol_newton_switch,
-            newton_refresh: s.newton_refresh,
-            tol_reuse: s.tol_reuse,
+            newton_reuse_ratio: s.newton_reuse_ratio,
+            tol_newton_reuse: s.tol_newton_reuse,
             max_time: s.max_time,
             max_iter: count(s.max_iter),
             max_iter_qp: count(s.max_iter_qp),
             max_iter_ls: count(s.max_iter_ls),
-            newton_fallback: u8::from(s.newton_fallback),
-            exact_hessian: u8::from(s.exact_hessian),
+            newton_enable: u8::from(s.newton_enable),
+            newton_exact: u8::from(s.newton_exact),
             newton_warm_start: u8::from(s.newton_warm_start),
-            warm_reuse: u8::from(s.warm_reuse),
-            reuse_hessian: u8::from(s.reuse_hessian),
+            newton_warm_reuse: u8::from(s.newton_warm_reuse),
+            newton_reuse: u8::from(s.newton_reuse),
             warm_start: u8::from(s.warm_start),
             rti: u8::from(s.rti),
         }
@@ -495,8 +495,8 @@ pub mod pendulum_capi {
             reg_max: c.reg_max,
             tol_newton_local: c.tol_newton_local,
             tol_newton_switch: c.tol_newton_switch,
-            newton_refresh: c.newton_refresh,
-            tol_reuse: c.tol_reuse,
+            newton_reuse_ratio: c.newton_reuse_ratio,
+            tol_newton_reuse: c.tol_newton_reuse,
             max_time: c.max_time,
             max_iter: usize::try_from(c.max_iter)
                 .map_err(|_| (status::ERR_SETTING_ITERATION_LIMIT, c"max_iter"))?,
@@ -504,16 +504,16 @@ pub mod pendulum_capi {
                 .map_err(|_| (status::ERR_SETTING_ITERATION_LIMIT, c"max_iter_qp"))?,
             max_iter_ls: usize::try_from(c.max_iter_ls)
                 .map_err(|_| (status::ERR_SETTING_ITERATION_LIMIT, c"max_iter_ls"))?,
-            newton_fallback: flag(c.newton_fallback)
-                .ok_or((status::ERR_SETTING_FLAG, c"newton_fallback"))?,
-            exact_hessian: flag(c.exact_hessian)
-                .ok_or((status::ERR_SETTING_FLAG, c"exact_hessian"))?,
+            newton_enable: flag(c.newton_enable)
+                .ok_or((status::ERR_SETTING_FLAG, c"newton_enable"))?,
+            newton_exact: flag(c.newton_exact)
+                .ok_or((status::ERR_SETTING_FLAG, c"newton_exact"))?,
             newton_warm_start: flag(c.newton_warm_start)
                 .ok_or((status::ERR_SETTING_FLAG, c"newton_warm_start"))?,
-            warm_reuse: flag(c.warm_reuse)
-                .ok_or((status::ERR_SETTING_FLAG, c"warm_reuse"))?,
-            reuse_hessian: flag(c.reuse_hessian)
-                .ok_or((status::ERR_SETTING_FLAG, c"reuse_hessian"))?,
+            newton_warm_reuse: flag(c.newton_warm_reuse)
+                .ok_or((status::ERR_SETTING_FLAG, c"newton_warm_reuse"))?,
+            newton_reuse: flag(c.newton_reuse)
+                .ok_or((status::ERR_SETTING_FLAG, c"newton_reuse"))?,
             warm_start: flag(c.warm_start)
                 .ok_or((status::ERR_SETTING_FLAG, c"warm_start"))?,
             rti: flag(c.rti)
@@ -956,7 +956,8 @@ pub mod pendulum_capi {
         if let Err(code) = check_out(states, need, ctl) {
             return code;
         }
-        let rows = core::iter::once(c.initial_state()).chain(c.predicted_states().iter());
+        let view = c.inspect();
+        let rows = core::iter::once(view.initial_state()).chain(view.predicted_states().iter());
         for (k, row) in rows.enumerate() {
             // SAFETY: row `k <= N` lies within the `need` doubles checked above (writable,
             // caller), so the offset stays inside the buffer.
@@ -987,7 +988,7 @@ pub mod pendulum_capi {
             return code;
         }
         // SAFETY: checked above; at least NW writable doubles (caller, checked length).
-        unsafe { write::<NW>(w, c.controls()) };
+        unsafe { write::<NW>(w, c.inspect().controls()) };
         status::OK
     }
 

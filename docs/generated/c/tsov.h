@@ -156,9 +156,9 @@ typedef struct tsov_settings {
     /* step norm below which the Newton phase may engage */
     double tol_newton_switch;
     /* largest contraction accepted from a reused Newton correction, in (0, 1) */
-    double newton_refresh;
+    double newton_reuse_ratio;
     /* a Newton correction is reused only after a step <= this */
-    double tol_reuse;
+    double tol_newton_reuse;
     /* wall-clock budget per solve in seconds (INFINITY: none; finite needs _set_clock) */
     double max_time;
     /* SQP iterations per solve (>= 1) */
@@ -168,15 +168,15 @@ typedef struct tsov_settings {
     /* backtracking steps per line search (>= 1) */
     uint32_t max_iter_ls;
     /* switch to a Newton phase where Gauss-Newton stops contracting */
-    bool newton_fallback;
+    bool newton_enable;
     /* the Newton phase uses the exact Lagrangian Hessian */
-    bool exact_hessian;
+    bool newton_exact;
     /* warm-started solves start in the Newton phase */
     bool newton_warm_start;
     /* with newton_warm_start, reuse the stored correction */
-    bool warm_reuse;
+    bool newton_warm_reuse;
     /* reuse the Newton second-order correction */
-    bool reuse_hessian;
+    bool newton_reuse;
     /* start from the previous solution shifted by one move */
     bool warm_start;
     /* real-time iteration: one SQP iteration per step */
