@@ -497,6 +497,8 @@ pub mod {{ model }}_capi {
                 status::OK
             }
             Err(StepError::NonFiniteState) => status::ERR_NON_FINITE_STATE,
+            // The typed step takes fixed-size arrays; a length error cannot occur here.
+            Err(StepError::Length(_)) => status::ERR_LENGTH,
         }
     }
 

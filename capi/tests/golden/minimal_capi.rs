@@ -652,6 +652,8 @@ pub mod minimal_capi {
                 status::OK
             }
             Err(StepError::NonFiniteState) => status::ERR_NON_FINITE_STATE,
+            // The typed step takes fixed-size arrays; a length error cannot occur here.
+            Err(StepError::Length(_)) => status::ERR_LENGTH,
         }
     }
 
