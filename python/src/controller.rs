@@ -158,7 +158,11 @@ where
             .collect()
     }
     fn controls(&self) -> Vec<Vec<f64>> {
-        self.inspect().controls().chunks(NU).map(<[f64]>::to_vec).collect()
+        self.inspect()
+            .controls()
+            .chunks(NU)
+            .map(<[f64]>::to_vec)
+            .collect()
     }
     fn dynamics(&self, x: &[f64], u: &[f64], p: &[f64]) -> Result<Vec<f64>, String> {
         let (x, u, p) = (arr::<NX>(x, "x")?, arr::<NU>(u, "u")?, arr::<NP>(p, "p")?);

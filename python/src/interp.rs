@@ -341,7 +341,11 @@ pub fn simulate<'py>(
             costs.push(sol.cost);
             iters.push(sol.iterations);
             statuses.push(status_name(sol.status));
-            modes.push(spec.modes.get(mpc.mode()).map_or(String::new(), |m| m.name.clone()));
+            modes.push(
+                spec.modes
+                    .get(mpc.mode())
+                    .map_or(String::new(), |m| m.name.clone()),
+            );
             if x.iter().any(|v| !v.is_finite()) {
                 return Some(k);
             }
@@ -363,7 +367,19 @@ pub fn simulate<'py>(
     d.set_item("iterations", array_int(py, &iters)?)?;
     d.set_item("status", statuses)?;
     d.set_item("mode", modes)?;
-    d.set_item("state_names", spec.states.iter().map(|s| s.name.as_str()).collect::<Vec<_>>())?;
-    d.set_item("input_names", spec.inputs.iter().map(|s| s.name.as_str()).collect::<Vec<_>>())?;
+    d.set_item(
+        "state_names",
+        spec.states
+            .iter()
+            .map(|s| s.name.as_str())
+            .collect::<Vec<_>>(),
+    )?;
+    d.set_item(
+        "input_names",
+        spec.inputs
+            .iter()
+            .map(|s| s.name.as_str())
+            .collect::<Vec<_>>(),
+    )?;
     Ok(d)
 }

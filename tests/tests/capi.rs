@@ -113,7 +113,10 @@ fn a_closed_loop_through_the_c_abi_is_the_rust_one_bit_for_bit() {
         unsafe { fc::tsov_robotic_fish_predicted_states(ctl, states.as_mut_ptr(), states.len()) };
     assert_eq!(s, st::OK);
     assert_eq!(&states[..fish::NX], rust.inspect().initial_state());
-    assert_eq!(&states[fish::NX..2 * fish::NX], &rust.inspect().predicted_states()[0]);
+    assert_eq!(
+        &states[fish::NX..2 * fish::NX],
+        &rust.inspect().predicted_states()[0]
+    );
 }
 
 #[test]
