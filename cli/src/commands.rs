@@ -6,12 +6,15 @@ use std::time::Instant;
 
 use clap::Args;
 use serde_json::{Value, json};
+use tsov_fish::WaterCurrent;
 use tsov_fish::experiments::{PlantKind, SweepConfig};
 use tsov_fish::nmpc::{self, ALL_CONTROLLERS, Config, workspace_root};
-use tsov_fish::{WaterCurrent, run_closed_loop};
 use tsov_reference::ReferenceSettings;
 use tsov_reference::spec_ocp::SpecOcp;
 use tsov_runtime::{Controller, Model};
+
+use crate::args::{self, Low, MAX_COORDINATE, MAX_CURRENT_MPS, MAX_DURATION_S, shown};
+use crate::faults::{FaultArgs, commit_out, prepare_out};
 
 /// A command's failure: bad arguments (exit code 2) or a run that failed (exit code 1).
 #[derive(Debug)]
@@ -48,29 +51,42 @@ fn usage(e: impl fmt::Display) -> CliError {
     CliError::Usage(e.to_string())
 }
 
-/// Parses `a,b,c` into exactly `n` finite numbers, naming the option in every message.
+/// Parses `a,b,c` into exactly `n` finite numbers of magnitude at most [`MAX_COORDINATE`],
+/// naming the option in every message.
 pub fn parse_list(option: &str, text: &str, n: usize) -> Result<Vec<f64>, CliError> {
-    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
-    if parts.len() != n {
+    let count = text.split(',').count();
+    if count != n {
         return Err(CliError::Usage(format!(
-            "{option}: expected {n} comma-separated numbers, got {} in `{text}`",
-            parts.len()
+            "{option}: expected {n} comma-separated numbers, got {count} in `{}`",
+            shown(text)
         )));
     }
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
     parts
         .iter()
         .enumerate()
         .map(|(i, p)| {
             let v: f64 = p.parse().map_err(|_| {
-                CliError::Usage(format!("{option}: item {} `{p}` is not a number", i + 1))
+                CliError::Usage(format!(
+                    "{option}: item {} `{}` is not a number",
+                    i + 1,
+                    shown(p)
+                ))
             })?;
-            if v.is_finite() {
-                Ok(v)
-            } else {
+            if !v.is_finite() {
                 Err(CliError::Usage(format!(
-                    "{option}: item {} `{p}` is not finite",
-                    i + 1
+                    "{option}: item {} `{}` is not finite",
+                    i + 1,
+                    shown(p)
                 )))
+            } else if v.abs() > MAX_COORDINATE {
+                Err(CliError::Usage(format!(
+                    "{option}: item {} `{}` is beyond ±{MAX_COORDINATE:e}",
+                    i + 1,
+                    shown(p)
+                )))
+            } else {
+                Ok(v)
             }
         })
         .collect()
@@ -219,43 +235,54 @@ pub struct SimArgs {
     /// Plant.
     #[arg(long, value_enum, default_value = "averaged")]
     pub plant: PlantArg,
-    /// Simulated time (s).
-    #[arg(long, default_value_t = 100.0)]
+    /// Simulated time, in (0, 86400] s.
+    #[arg(long, default_value_t = 100.0,
+          value_parser = args::real(0.0, Low::Open, MAX_DURATION_S, "s"))]
     pub duration: f64,
-    /// Measurement-noise standard deviation (m and rad; velocities get a tenth).
-    #[arg(long, default_value_t = 0.0)]
-    pub noise: f64,
-    /// Constant water current `VX,VY` (m/s).
+    /// Plant-side faults.
+    #[command(flatten)]
+    pub faults: FaultArgs,
+    /// Constant water current `VX,VY`, each in [−10, 10] m/s.
     #[arg(long, allow_hyphen_values = true)]
     pub current: Option<String>,
-    /// Seed of the measurement noise.
+    /// Seed of the run's random draws (noise, drops, mismatch).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Write the record, the trajectory CSV and figures here.
+    /// Write the record, the trajectory CSV, the figures and `run.json` into this directory
+    /// (absent, empty, or with --force an earlier tsov run's).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Replace an earlier tsov run's output directory.
+    #[arg(long)]
+    pub force: bool,
     /// Print the run's record as JSON on stdout.
     #[arg(long)]
     pub json: bool,
-    /// Override a spec parameter, `NAME=VALUE` (repeatable; for tuning experiments).
-    #[arg(long = "param", value_name = "NAME=VALUE")]
-    pub params: Vec<String>,
+    /// Override a spec parameter of the controller, `NAME=VALUE` (repeatable; for tuning
+    /// experiments; the plant is unchanged).
+    #[arg(long = "param", value_name = "NAME=VALUE", value_parser = args::name_value)]
+    pub params: Vec<(String, f64)>,
 }
 
 /// Arguments of `tsov paper`.
 #[derive(Args, Debug)]
 pub struct PaperArgs {
-    /// Output directory.
+    /// Output directory (absent, empty, or with --force an earlier tsov run's).
     #[arg(long, default_value = "out/paper")]
     pub out: PathBuf,
+    /// Replace an earlier tsov run's output directory.
+    #[arg(long)]
+    pub force: bool,
     /// Problem configuration of the NMPC controllers.
     #[arg(long, value_enum, default_value = "paper")]
     pub config: ConfigArg,
-    /// Simulated time per run (s).
-    #[arg(long, default_value_t = 100.0)]
+    /// Simulated time per run, in (0, 86400] s.
+    #[arg(long, default_value_t = 100.0,
+          value_parser = args::real(0.0, Low::Open, MAX_DURATION_S, "s"))]
     pub duration: f64,
-    /// Cases of the random sweep in the paper-vs-default comparison section (0: no section).
-    #[arg(long, default_value_t = 40)]
+    /// Cases of the random sweep in the paper-vs-default comparison section, 0 to 10000
+    /// (0: no section).
+    #[arg(long, default_value_t = 40, value_parser = args::count(0, 10_000))]
     pub compare_cases: usize,
     /// Seed of that sweep.
     #[arg(long, default_value_t = 1)]
@@ -265,15 +292,18 @@ pub struct PaperArgs {
 /// Arguments of `tsov deploy`.
 #[derive(Args, Debug)]
 pub struct DeployArgs {
-    /// Number of sensors.
-    #[arg(long, default_value_t = 6)]
+    /// Number of sensors, 1 to 12.
+    #[arg(long, default_value_t = 6, value_parser = args::count(1, 12))]
     pub sensors: usize,
     /// Seed of the sensor positions and the GA.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Output directory.
+    /// Output directory (absent, empty, or with --force an earlier tsov run's).
     #[arg(long, default_value = "out/deploy")]
     pub out: PathBuf,
+    /// Replace an earlier tsov run's output directory.
+    #[arg(long)]
+    pub force: bool,
     /// Problem configuration of the TSOV controller.
     #[arg(long, value_enum, default_value = "default")]
     pub config: ConfigArg,
@@ -322,8 +352,16 @@ fn problem(a: &ProblemArgs) -> Result<Problem, CliError> {
         return Err(CliError::Usage(format!(
             "--spec: unknown spec `{}` (generated specs: robotic_fish; the configuration \
              picks robotic_fish_default with --config default)",
-            a.spec
+            shown(&a.spec)
         )));
+    }
+    if a.config == ConfigArg::Beat {
+        return Err(CliError::Usage(
+            "--config beat: solve and eval take the fish's state of 6, but the beat \
+             configuration's state has the tail-beat phase as a 7th entry; use --config \
+             default or paper (sim and sweep fly the beat configuration)"
+                .into(),
+        ));
     }
     Ok(Problem {
         x0: array::<6>("--state", &a.state)?,
@@ -364,7 +402,8 @@ where
     match &a.mode {
         Some(m) => c.set_mode_named(m).map_err(|_| {
             usage(format!(
-                "--mode: unknown mode `{m}` (modes: {})",
+                "--mode: unknown mode `{}` (modes: {})",
+                shown(m),
                 M::MODE_NAMES.join(", ")
             ))
         })?,
@@ -476,13 +515,13 @@ fn reference_for(a: &ProblemArgs, p: &Problem) -> Result<ReferenceProblem, CliEr
         .ok_or_else(|| {
             usage(format!(
                 "--controller: unknown controller `{}`",
-                a.controller
+                shown(&a.controller)
             ))
         })?;
     let mode = match &a.mode {
         Some(m) => ocp
             .mode_index(m)
-            .ok_or_else(|| usage(format!("--mode: unknown mode `{m}`")))?,
+            .ok_or_else(|| usage(format!("--mode: unknown mode `{}`", shown(m))))?,
         None => ocp
             .evaluator()
             .next_mode(ctrl, spec.controllers[ctrl].initial, &p.x0, &params),
@@ -563,6 +602,13 @@ pub fn eval_cmd(a: &EvalArgs) -> Result<(), CliError> {
         SolverKind::Generated => generated_any(a_p, &p, Some(&controls), None)?,
         SolverKind::Reference => {
             let r = reference_for(a_p, &p)?;
+            let nw = r.ocp.spec().inputs.len() * r.ocp.spec().horizon.tc;
+            if controls.len() != nw {
+                return Err(CliError::Usage(format!(
+                    "--controls: expected {nw} comma-separated numbers, got {}",
+                    controls.len()
+                )));
+            }
             let ev = tsov_reference::evaluate(&r.ocp, &p.x0, &r.params, r.mode, &controls);
             let cp = &ev.parts;
             json!({
@@ -603,7 +649,7 @@ pub fn sim_cmd(a: &SimArgs) -> Result<(), CliError> {
         return Err(CliError::Usage(format!(
             "--controller: unknown controller `{}` (expected one of {}, or with --config \
              default also tsov_pose)",
-            a.controller,
+            shown(&a.controller),
             ALL_CONTROLLERS.join(", ")
         )));
     }
@@ -612,34 +658,39 @@ pub fn sim_cmd(a: &SimArgs) -> Result<(), CliError> {
     let current = match &a.current {
         Some(text) => {
             let c = array::<2>("--current", text)?;
+            if c.iter().any(|v| v.abs() > MAX_CURRENT_MPS) {
+                return Err(usage("--current: each component must be in [-10, 10] m/s"));
+            }
             WaterCurrent { vx: c[0], vy: c[1] }
         }
         None => WaterCurrent::default(),
     };
-    if !(a.duration.is_finite() && a.duration > 0.0) {
-        return Err(usage("--duration: must be a positive number of seconds"));
-    }
-    if !(a.noise.is_finite() && a.noise >= 0.0) {
-        return Err(usage("--noise: must be a non-negative number"));
-    }
-    let params = crate::sweep::parse_params(&a.params)?;
+    let faults = a.faults.faults()?;
     let factory =
-        nmpc::factory_with_params(&a.controller, a.config.into(), &params).map_err(usage)?;
+        nmpc::factory_with_params(&a.controller, a.config.into(), &a.params).map_err(usage)?;
+    let out = match &a.out {
+        Some(dir) => Some(prepare_out(dir, a.force)?),
+        None => None,
+    };
     let mut controller = factory.build();
-    let mut plant = PlantKind::from(a.plant).make(current);
+    let params = faults.plant_params(a.seed).map_err(usage)?;
+    let mut plant = PlantKind::from(a.plant).make_with(current, params);
     let start = [pose[0], pose[1], pose[2], 0.0, 0.0, 0.0];
-    let record = run_closed_loop(
+    let settings = tsov_fish::closed_loop::RunSettings {
+        duration_s: a.duration,
+        control_period_s: 1.0,
+        faults,
+        seed: a.seed,
+    };
+    let record = tsov_fish::closed_loop::run_with(
         controller.as_mut(),
         plant.as_mut(),
         target,
         start,
-        a.duration,
-        1.0,
-        a.noise,
-        a.seed,
+        &settings,
     );
-    if let Some(dir) = &a.out {
-        tsov_fish::ensure_dir(dir).map_err(run_err)?;
+    if let Some(out) = out {
+        let dir = out.path();
         let stem = tsov_fish::experiments::run_stem(&a.controller, target);
         tsov_fish::write_json(&dir.join(format!("{stem}.json")), &record.summary)
             .map_err(run_err)?;
@@ -647,7 +698,8 @@ pub fn sim_cmd(a: &SimArgs) -> Result<(), CliError> {
             .write_csv(&dir.join(format!("{stem}.csv")))
             .map_err(run_err)?;
         tsov_fish::report::run_figures(&record, dir, &stem).map_err(run_err)?;
-        eprintln!("wrote {}", dir.display());
+        let dest = commit_out(out, Some(a.seed))?;
+        eprintln!("wrote {}", dest.display());
     }
     if a.json || a.out.is_none() {
         let text = serde_json::to_string_pretty(&record.summary).map_err(run_err)?;
@@ -658,9 +710,7 @@ pub fn sim_cmd(a: &SimArgs) -> Result<(), CliError> {
 
 /// `tsov paper`.
 pub fn paper_cmd(a: &PaperArgs) -> Result<(), CliError> {
-    if !(a.duration.is_finite() && a.duration > 0.0) {
-        return Err(usage("--duration: must be a positive number of seconds"));
-    }
+    let out = prepare_out(&a.out, a.force)?;
     let config: Config = a.config.into();
     let factories = nmpc::paper_factories(config);
     let mut sweep = SweepConfig::paper();
@@ -678,31 +728,32 @@ pub fn paper_cmd(a: &PaperArgs) -> Result<(), CliError> {
     let written = tsov_fish::report::write_paper_with_comparison(
         &results,
         config,
-        &a.out,
+        out.path(),
         comparison.as_ref(),
     )
     .map_err(run_err)?;
-    eprintln!("wrote {} files under {}", written.len(), a.out.display());
+    let dest = commit_out(out, Some(a.compare_seed))?;
+    eprintln!("wrote {} files under {}", written.len() + 1, dest.display());
     print_out(&results.terminal_error_table())
 }
 
 /// `tsov deploy`.
 pub fn deploy_cmd(a: &DeployArgs) -> Result<(), CliError> {
-    if a.sensors == 0 || a.sensors > 12 {
-        return Err(usage("--sensors: must be between 1 and 12"));
-    }
     let factory = nmpc::factory("tsov", a.config.into()).map_err(usage)?;
+    let out = prepare_out(&a.out, a.force)?;
     let cfg = tsov_fish::deploy::DeployConfig::new(a.sensors, a.seed);
     let results = tsov_fish::deploy::deploy_mission(&factory, &cfg);
-    let mut written = results.write(&a.out).map_err(run_err)?;
-    written.extend(tsov_fish::figures::deploy_figures(&results, &a.out).map_err(run_err)?);
-    eprintln!("wrote {} files under {}", written.len(), a.out.display());
+    let mut written = results.write(out.path()).map_err(run_err)?;
+    written.extend(tsov_fish::figures::deploy_figures(&results, out.path()).map_err(run_err)?);
+    let dest = commit_out(out, Some(a.seed))?;
+    eprintln!("wrote {} files under {}", written.len() + 1, dest.display());
     let text = serde_json::to_string_pretty(&json!({
         "order": results.order,
         "tour_length_m": results.tour_length_m,
         "optimal_tour_length_m": results.optimal_tour_length_m,
         "ga_gap": results.ga_gap,
         "total_time_s": results.total_time_s,
+        "all_arrived": results.all_arrived,
     }))
     .map_err(run_err)?;
     print_out(&text)

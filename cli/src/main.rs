@@ -6,8 +6,10 @@
 //! crates, and prints JSON or a table. Bad arguments give a message and exit code 2; a failed
 //! run gives a message and exit code 1; nothing here panics on user input.
 
+mod args;
 mod bench;
 mod commands;
+mod faults;
 mod sweep;
 
 use std::process::ExitCode;
@@ -36,8 +38,11 @@ enum Command {
     Paper(commands::PaperArgs),
     /// The sensor-network deployment mission of Sect. 4.3.
     Deploy(commands::DeployArgs),
-    /// Fly TSOV to seeded random targets (1–8 m, any bearing): success, error, time to arrive.
+    /// Fly TSOV to seeded random targets (1–8 m, any bearing): success, error, time to arrive;
+    /// with plant-side faults and shards.
     Sweep(sweep::SweepArgs),
+    /// Combine the output directories of `sweep --shard K/N` into the unsharded sweep.
+    Merge(sweep::MergeArgs),
     /// Time the generated controller's steps against the reference solver and PANOC.
     Bench(bench::BenchArgs),
 }
@@ -52,6 +57,7 @@ fn main() -> ExitCode {
         Command::Paper(a) => commands::paper_cmd(&a),
         Command::Deploy(a) => commands::deploy_cmd(&a),
         Command::Sweep(a) => sweep::sweep_cmd(&a),
+        Command::Merge(a) => sweep::merge_cmd(&a),
         Command::Bench(a) => bench::bench_cmd(&a),
     };
     match result {

@@ -1,33 +1,27 @@
 //! The closed loop: a [`FeedbackController`] driving a [`Plant`], with per-step records and
-//! the metrics of paper Sect. 4 (issue 4, part 3).
+//! the metrics of paper Sect. 4.
 //!
-//! Every control period the loop measures the plant's state (optionally with Gaussian noise),
-//! asks the controller for an input, clamps it to the paper's input box and holds it over the
-//! period. Outputs and metrics are computed from the *true* state by [`ErrorOutputs`], never
-//! by the controller. Between control instants the plant is sampled every
-//! [`FINE_SAMPLE_S`] for the path length and the arrival time.
+//! Every control period the loop measures the plant's state (through the sensor faults of
+//! [`Faults`]: delay, noise, drops), asks the controller for an input, clamps it to the
+//! paper's input box (and to the actuator's limit) and holds it over the period. Outputs and
+//! metrics are computed from the *true* state by [`ErrorOutputs`], never by the controller.
+//! Between control instants the plant is sampled every [`FINE_SAMPLE_S`] for the path length
+//! and the arrival time. Success and arrival are judged by the one rule of
+//! [`crate::success`]: at the target and at rest over ground.
 
 use std::io::Write;
 use std::path::Path;
 
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
 use crate::SimError;
+use crate::faults::{Faults, Sensor};
 use crate::fish::{ErrorOutputs, clamp_input};
 use crate::plant::Plant;
+use crate::success;
 
 /// Sampling interval of the plant between control instants, for path length and arrival (s).
 pub const FINE_SAMPLE_S: f64 = 0.1;
-/// Arrival: within this distance of the target (m) ...
-pub const ARRIVE_DISTANCE_M: f64 = 0.05;
-/// ... and below this speed (m/s).
-pub const ARRIVE_SPEED_MPS: f64 = 0.01;
-/// Success at the end of a run: within this distance of the target (m) ...
-pub const SUCCESS_DISTANCE_M: f64 = 0.1;
-/// ... and below this speed (m/s).
-pub const SUCCESS_SPEED_MPS: f64 = 0.01;
 
 /// What a controller returns at one control instant.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -101,17 +95,23 @@ pub struct RunSummary {
     pub control_period_s: f64,
     /// Measurement-noise standard deviation (see [`run_closed_loop`]).
     pub noise_sigma: f64,
-    /// Seed of the noise generator.
+    /// The plant-side faults of the run (noise included).
+    pub faults: Faults,
+    /// Measurements lost to [`Faults::drop_rate`].
+    pub dropped_measurements: usize,
+    /// Seed of the run's random draws (noise, drops, mismatch).
     pub seed: u64,
     /// Distance to the target at the end (m).
     pub terminal_error_m: f64,
-    /// Speed `sqrt(u² + v²)` at the end (m/s).
+    /// Speed over ground at the end (m/s): the body velocity rotated to the world frame plus
+    /// the current (without a current, `sqrt(u² + v²)`).
     pub final_speed_mps: f64,
     /// Length of the path swum, from samples every [`FINE_SAMPLE_S`] (m).
     pub path_length_m: f64,
-    /// First sample time within [`ARRIVE_DISTANCE_M`] and below [`ARRIVE_SPEED_MPS`], if any (s).
+    /// The first plant sample (every [`FINE_SAMPLE_S`]) at which the fish is at the target
+    /// and at rest over ground ([`crate::success::arrived`]), if any (s).
     pub time_to_arrive_s: Option<f64>,
-    /// Within [`SUCCESS_DISTANCE_M`] and below [`SUCCESS_SPEED_MPS`] at the end.
+    /// At the target and at rest over ground at the end ([`crate::success::arrived`]).
     pub success: bool,
     /// Fraction of control instants at which the controller converged.
     pub converged_fraction: f64,
@@ -132,12 +132,12 @@ pub struct RunRecord {
     pub rows: Vec<StepRow>,
 }
 
-/// The loop's running state: noise generator, fine-sample accumulators and the rows so far.
+/// The loop's running state: the sensor, fine-sample accumulators and the rows so far.
 /// Shared by [`run_closed_loop`] and the deployment mission.
 pub(crate) struct ClosedLoop {
     pub(crate) control_period: f64,
-    noise_sigma: f64,
-    rng: ChaCha8Rng,
+    sensor: Sensor,
+    faults: Faults,
     pub(crate) path_length_m: f64,
     pub(crate) rows: Vec<StepRow>,
 }
@@ -148,57 +148,50 @@ impl ClosedLoop {
     pub(crate) fn time(&self) -> f64 {
         self.rows.len() as f64 * self.control_period
     }
-}
 
-impl ClosedLoop {
-    pub(crate) fn new(control_period: f64, noise_sigma: f64, seed: u64) -> Self {
+    /// A loop with the sensor faults of `faults` drawn from `seed`, whose plant starts at
+    /// `start`.
+    pub(crate) fn new(control_period: f64, faults: &Faults, seed: u64, start: [f64; 6]) -> Self {
+        let mut sensor = Sensor::new(faults, seed);
+        sensor.record(0.0, start);
         ClosedLoop {
             control_period,
-            noise_sigma,
-            rng: ChaCha8Rng::seed_from_u64(seed),
+            sensor,
+            faults: faults.clone(),
             path_length_m: 0.0,
             rows: Vec::new(),
         }
     }
 
-    /// A standard normal sample (Box–Muller).
-    fn gaussian(&mut self) -> f64 {
-        let u1: f64 = 1.0 - self.rng.random::<f64>(); // (0, 1]
-        let u2: f64 = self.rng.random::<f64>();
-        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+    /// Measurements lost so far.
+    pub(crate) fn dropped(&self) -> usize {
+        self.sensor.dropped
     }
 
-    fn measure(&mut self, x: [f64; 6]) -> [f64; 6] {
-        if self.noise_sigma <= 0.0 {
-            return x;
-        }
-        let s = self.noise_sigma;
-        let scale = [s, s, s, 0.1 * s, 0.1 * s, 0.1 * s];
-        std::array::from_fn(|i| x[i] + scale[i] * self.gaussian())
-    }
-
-    /// One control period toward `target`. `on_sample(t, state)` sees every fine sample after
-    /// the start of the period.
+    /// One control period toward `target`. `on_sample(t, state, ground_velocity)` sees every
+    /// fine sample after the start of the period.
     pub(crate) fn step(
         &mut self,
         controller: &mut dyn FeedbackController,
         plant: &mut dyn Plant,
         target: [f64; 2],
-        mut on_sample: impl FnMut(f64, &[f64; 6]),
+        mut on_sample: impl FnMut(f64, &[f64; 6], [f64; 2]),
     ) -> &StepRow {
         let t = self.time();
         let state = plant.state();
-        let measured = self.measure(state);
+        let measured = self.sensor.measure(t, state);
         let d = controller.control(t, &measured);
-        let u = clamp_input(d.u);
+        let u = self.faults.saturate(clamp_input(d.u));
         let chunks = (self.control_period / FINE_SAMPLE_S).round().max(1.0) as usize;
         let dt = self.control_period / chunks as f64;
         let mut last = state;
         for i in 0..chunks {
             plant.advance(u, dt);
             let s = plant.state();
+            let ts = t + (i + 1) as f64 * dt;
             self.path_length_m += (s[0] - last[0]).hypot(s[1] - last[1]);
-            on_sample(t + (i + 1) as f64 * dt, &s);
+            self.sensor.record(ts, s);
+            on_sample(ts, &s, plant.ground_velocity());
             last = s;
         }
         self.rows.push(StepRow {
@@ -215,6 +208,19 @@ impl ClosedLoop {
         });
         &self.rows[self.rows.len() - 1]
     }
+}
+
+/// How a closed-loop run goes: its length, control period, faults and seed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunSettings {
+    /// Simulated time (s); the run has `round(duration_s / control_period_s)` periods.
+    pub duration_s: f64,
+    /// Control period (s).
+    pub control_period_s: f64,
+    /// Plant-side faults (the sensor's; the plant's own, parameters, are the caller's plant).
+    pub faults: Faults,
+    /// Seed of the run's random draws.
+    pub seed: u64,
 }
 
 /// Runs `controller` on `plant` from `start` toward `target` for `duration_s` seconds.
@@ -235,28 +241,45 @@ pub fn run_closed_loop(
     noise_sigma: f64,
     seed: u64,
 ) -> RunRecord {
+    let settings = RunSettings {
+        duration_s,
+        control_period_s: control_period,
+        faults: Faults::noise(noise_sigma),
+        seed,
+    };
+    run_with(controller, plant, target, start, &settings)
+}
+
+/// Runs `controller` on `plant` from `start` toward `target` with the sensor and actuator
+/// faults of `settings` (the plant's parameters are set on `plant` by the caller, for
+/// instance from [`Faults::plant_params`]).
+pub fn run_with(
+    controller: &mut dyn FeedbackController,
+    plant: &mut dyn Plant,
+    target: [f64; 2],
+    start: [f64; 6],
+    settings: &RunSettings,
+) -> RunRecord {
+    let control_period = settings.control_period_s;
     controller.reset();
     controller.set_target(target[0], target[1]);
     plant.reset(start);
-    let mut lp = ClosedLoop::new(control_period, noise_sigma, seed);
-    let steps = (duration_s / control_period).round().max(0.0) as usize;
+    let mut lp = ClosedLoop::new(control_period, &settings.faults, settings.seed, start);
+    let steps = (settings.duration_s / control_period).round().max(0.0) as usize;
     let mut arrival: Option<f64> = None;
-    let start_out = ErrorOutputs::at(&start, target);
-    if start_out.r < ARRIVE_DISTANCE_M && start_out.speed < ARRIVE_SPEED_MPS {
+    let at_rest = |s: &[f64; 6], v: [f64; 2]| success::arrived([s[0], s[1]], v, target);
+    if at_rest(&start, plant.ground_velocity()) {
         arrival = Some(0.0);
     }
     for _ in 0..steps {
-        lp.step(controller, plant, target, |t, s| {
-            if arrival.is_none() {
-                let o = ErrorOutputs::at(s, target);
-                if o.r < ARRIVE_DISTANCE_M && o.speed < ARRIVE_SPEED_MPS {
-                    arrival = Some(t);
-                }
+        lp.step(controller, plant, target, |t, s, v| {
+            if arrival.is_none() && at_rest(s, v) {
+                arrival = Some(t);
             }
         });
     }
     let final_state = plant.state();
-    let end = ErrorOutputs::at(&final_state, target);
+    let ground = plant.ground_velocity();
     let n = lp.rows.len().max(1) as f64;
     let summary = RunSummary {
         controller: controller.name().to_owned(),
@@ -265,13 +288,15 @@ pub fn run_closed_loop(
         start,
         duration_s: lp.time(),
         control_period_s: control_period,
-        noise_sigma,
-        seed,
-        terminal_error_m: end.r,
-        final_speed_mps: end.speed,
+        noise_sigma: settings.faults.noise_sigma,
+        faults: settings.faults.clone(),
+        dropped_measurements: lp.dropped(),
+        seed: settings.seed,
+        terminal_error_m: success::distance([final_state[0], final_state[1]], target),
+        final_speed_mps: success::speed(ground),
         path_length_m: lp.path_length_m,
         time_to_arrive_s: arrival,
-        success: end.r < SUCCESS_DISTANCE_M && end.speed < SUCCESS_SPEED_MPS,
+        success: at_rest(&final_state, ground),
         converged_fraction: lp.rows.iter().filter(|r| r.converged).count() as f64 / n,
         max_solve_us: lp.rows.iter().map(|r| r.solve_us).fold(0.0, f64::max),
         mean_solve_us: lp.rows.iter().map(|r| r.solve_us).sum::<f64>() / n,

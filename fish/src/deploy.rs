@@ -9,9 +9,9 @@
 //!   enumeration of all `n!` orders for `n <= 9` ([`exact_tour`]) to report the GA's gap.
 //! - Flight: the fish starts at rest at the origin; for each leg the controller is reset and
 //!   given the leg's target; the target switches at the first control instant at which the
-//!   fish is within [`DeployConfig::arrive_distance_m`] (0.1 m) and slower than
-//!   [`DeployConfig::arrive_speed_mps`] (0.01 m/s) — the success criterion of Sect. 4.1 — or
-//!   after [`DeployConfig::max_leg_s`] (200 s), in which case the leg is marked not arrived.
+//!   fish is at the target and at rest over ground by the study's one success rule
+//!   ([`crate::success`]: within 5 cm, below 1 cm/s), or after [`DeployConfig::max_leg_s`]
+//!   (200 s), in which case the leg is marked not arrived.
 
 use std::path::{Path, PathBuf};
 
@@ -22,9 +22,9 @@ use serde::Serialize;
 
 use crate::closed_loop::{CSV_HEADER, ClosedLoop, StepRow, csv_row};
 use crate::experiments::{ControllerFactory, PlantKind};
-use crate::fish::ErrorOutputs;
+use crate::faults::Faults;
 use crate::plant::WaterCurrent;
-use crate::{SimError, ensure_dir, write_json};
+use crate::{SimError, ensure_dir, success, write_json};
 
 /// Settings of the genetic algorithm.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -191,10 +191,6 @@ pub struct DeployConfig {
     pub half_width_m: f64,
     /// Least distance between two sensors and between a sensor and the origin (m).
     pub min_separation_m: f64,
-    /// Arrival: within this distance (m) ...
-    pub arrive_distance_m: f64,
-    /// ... and below this speed (m/s).
-    pub arrive_speed_mps: f64,
     /// Longest leg before giving up on it (s).
     pub max_leg_s: f64,
     /// Control period (s).
@@ -217,8 +213,6 @@ impl DeployConfig {
             seed,
             half_width_m: 5.0,
             min_separation_m: 1.0,
-            arrive_distance_m: 0.1,
-            arrive_speed_mps: 0.01,
             max_leg_s: 200.0,
             control_period_s: 1.0,
             plant: PlantKind::Averaged,
@@ -264,7 +258,7 @@ pub struct Leg {
     pub sensor: Option<usize>,
     /// Distance to the target when the leg ended (m).
     pub arrival_error_m: f64,
-    /// Speed when the leg ended (m/s).
+    /// Speed over ground when the leg ended (m/s).
     pub arrival_speed_mps: f64,
     /// Duration of the leg (s).
     pub time_s: f64,
@@ -333,8 +327,9 @@ pub fn deploy_mission(factory: &ControllerFactory, config: &DeployConfig) -> Dep
     plant.reset([0.0; 6]);
     let mut lp = ClosedLoop::new(
         config.control_period_s,
-        config.noise_sigma,
+        &Faults::noise(config.noise_sigma),
         config.seed.wrapping_add(2),
+        [0.0; 6],
     );
     let mut row_legs = Vec::new();
     let mut legs = Vec::new();
@@ -352,20 +347,20 @@ pub fn deploy_mission(factory: &ControllerFactory, config: &DeployConfig) -> Dep
         let t_start = lp.time();
         let mut arrived = false;
         for _ in 0..max_steps {
-            lp.step(controller.as_mut(), plant.as_mut(), target, |_, _| {});
+            lp.step(controller.as_mut(), plant.as_mut(), target, |_, _, _| {});
             row_legs.push(leg_index);
-            let o = ErrorOutputs::at(&plant.state(), target);
-            if o.r < config.arrive_distance_m && o.speed < config.arrive_speed_mps {
+            let s = plant.state();
+            if success::arrived([s[0], s[1]], plant.ground_velocity(), target) {
                 arrived = true;
                 break;
             }
         }
-        let o = ErrorOutputs::at(&plant.state(), target);
+        let s = plant.state();
         legs.push(Leg {
             target,
             sensor,
-            arrival_error_m: o.r,
-            arrival_speed_mps: o.speed,
+            arrival_error_m: success::distance([s[0], s[1]], target),
+            arrival_speed_mps: success::speed(plant.ground_velocity()),
             time_s: lp.time() - t_start,
             end_time_s: lp.time(),
             arrived,

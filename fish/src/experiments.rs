@@ -5,9 +5,10 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::closed_loop::{FeedbackController, RunRecord, RunSummary, run_closed_loop};
+use crate::params::PlantParams;
 use crate::periodic::{PeriodicPlant, TailScaling};
 use crate::pid::PidController;
 use crate::plant::{AveragedPlant, Plant, WaterCurrent};
@@ -69,7 +70,7 @@ impl std::fmt::Debug for ControllerFactory {
 }
 
 /// Which plant a run uses.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum PlantKind {
     /// [`AveragedPlant`]: (1) + (4), RK4 at 0.01 s.
@@ -84,19 +85,30 @@ pub enum PlantKind {
 }
 
 impl PlantKind {
-    /// A fresh plant of this kind with the given current.
+    /// A fresh plant of this kind with the given current and Table 1.
     pub fn make(self, current: WaterCurrent) -> Box<dyn Plant + Send> {
+        self.make_with(current, PlantParams::TABLE1)
+    }
+
+    /// A fresh plant of this kind with the given current and physical parameters.
+    pub fn make_with(self, current: WaterCurrent, params: PlantParams) -> Box<dyn Plant + Send> {
         match self {
-            PlantKind::Averaged => Box::new(AveragedPlant::new().with_current(current)),
+            PlantKind::Averaged => Box::new(
+                AveragedPlant::new()
+                    .with_current(current)
+                    .with_params(params),
+            ),
             PlantKind::Periodic => Box::new(
                 PeriodicPlant::new()
                     .with_current(current)
-                    .with_scaling(TailScaling::MeanOnly),
+                    .with_scaling(TailScaling::MeanOnly)
+                    .with_params(params),
             ),
             PlantKind::PeriodicWhole => Box::new(
                 PeriodicPlant::new()
                     .with_current(current)
-                    .with_scaling(TailScaling::Whole),
+                    .with_scaling(TailScaling::Whole)
+                    .with_params(params),
             ),
         }
     }

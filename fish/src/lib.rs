@@ -17,23 +17,29 @@
 //! - [`experiments`]: the parallel sweep of Sect. 4.1–4.2 and `paper.json`;
 //! - [`deploy`]: the sensor-deployment mission of Sect. 4.3 with a GA for the tour;
 //! - [`figures`]: Figs. 2–6 as SVG and PNG;
-//! - [`sweep`]: the random-target sweep of issue 5;
+//! - [`sweep`]: the seeded random-target sweep, its faults and shards;
+//! - [`output`]: result directories written whole (temporary directory, rename) with a
+//!   `run.json` manifest;
 //! - [`min_time`]: the best open-loop time to arrive of a sweep case (minimum-time OCP).
 #![forbid(unsafe_code)]
 
 pub mod closed_loop;
 pub mod deploy;
 pub mod experiments;
+pub mod faults;
 pub mod figures;
 pub mod fish;
 pub mod min_time;
 pub mod nmpc;
 pub mod open_loop;
+pub mod output;
+pub mod params;
 pub mod periodic;
 pub mod pid;
 pub mod plant;
 pub mod progress;
 pub mod report;
+pub mod success;
 pub mod sweep;
 
 pub use closed_loop::{
@@ -111,4 +117,17 @@ pub fn write_json<T: serde::Serialize + ?Sized>(path: &Path, value: &T) -> Resul
 /// Creates `dir` (and parents) if needed.
 pub fn ensure_dir(dir: &Path) -> Result<(), SimError> {
     std::fs::create_dir_all(dir).map_err(|e| SimError::io(dir, e))
+}
+
+/// `text` for an error message: at most 64 characters, with `…` when cut (arguments can be
+/// arbitrarily long).
+pub fn short(text: &str) -> String {
+    const MAX: usize = 64;
+    if text.chars().count() <= MAX {
+        text.to_owned()
+    } else {
+        let mut s: String = text.chars().take(MAX).collect();
+        s.push('…');
+        s
+    }
 }

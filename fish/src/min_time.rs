@@ -7,7 +7,7 @@
 //! The averaged fish ([`AveragedPlant::rhs`], eqs. (1) + (4a)–(4c), no current) starts at rest
 //! at the origin facing +x; the target is `d` metres away at relative bearing `b`. Find the
 //! smallest `T` and inputs `0 ≤ u1 ≤ 0.5`, `|u2| ≤ 0.2` such that at `T` the fish is within
-//! [`ARRIVE_DISTANCE_M`] of the target and slower than [`ARRIVE_SPEED_MPS`] — the arrival set
+//! [`crate::success::DISTANCE_M`] of the target and slower than [`crate::success::SPEED_MPS`] — the arrival set
 //! of the sweep's "time to arrive" (the closed loop's first 0.1 s sample inside both).
 //!
 //! # How it is solved
@@ -44,11 +44,12 @@
 //! [`crate::sweep::time_lower_bound`] (energy and top speed, ignoring turning and stopping);
 //! the true minimum lies between the two.
 
-use crate::closed_loop::{ARRIVE_DISTANCE_M, ARRIVE_SPEED_MPS, FINE_SAMPLE_S};
+use crate::closed_loop::FINE_SAMPLE_S;
 use crate::fish::{
     K_FORCE, K_MOMENT, K_T, K_TAU, K_X, K_Y, LAMBDA_Z, M_X, M_Y, R_BT, U1_MAX, U1_MIN, U2_MAX,
 };
 use crate::plant::{AveragedPlant, Plant, WaterCurrent};
+use crate::success::{DISTANCE_M as ARRIVE_DISTANCE_M, SPEED_MPS as ARRIVE_SPEED_MPS};
 
 /// Settings of [`min_time`]: a flat struct of documented fields with a [`Default`].
 #[derive(Clone, Debug, PartialEq)]
@@ -58,14 +59,14 @@ pub struct MinTimeSettings {
     /// Largest RK4 step of the shooting integrator (s). Default 0.25 s: the fastest time
     /// constant of the fish (yaw rate at full steering) is about 1 s.
     pub max_step_s: f64,
-    /// The arrival set's distance (m): default [`ARRIVE_DISTANCE_M`], the sweep's.
+    /// The arrival set's distance (m): default [`crate::success::DISTANCE_M`], the sweep's.
     pub arrive_distance_m: f64,
-    /// The arrival set's speed (m/s): default [`ARRIVE_SPEED_MPS`], the sweep's.
+    /// The arrival set's speed (m/s): default [`crate::success::SPEED_MPS`], the sweep's.
     pub arrive_speed_mps: f64,
     /// Distance the shooting trajectory must end within (m): a little inside
-    /// [`ARRIVE_DISTANCE_M`], so that the plant replay lands inside the true set. Default 0.048.
+    /// [`crate::success::DISTANCE_M`], so that the plant replay lands inside the true set. Default 0.048.
     pub r_in_m: f64,
-    /// Speed the shooting trajectory must end below (m/s), inside [`ARRIVE_SPEED_MPS`].
+    /// Speed the shooting trajectory must end below (m/s), inside [`crate::success::SPEED_MPS`].
     /// Default 0.0095.
     pub s_in_mps: f64,
     /// Levenberg–Marquardt stops when a step is below this in every input (input units).
@@ -597,7 +598,7 @@ pub fn min_time(
     // The provable bound is for the sweep's distance; for another arrival distance, the same
     // bound of the distance to cover.
     let lower = crate::sweep::time_lower_bound(
-        distance_m - st.arrive_distance_m + crate::sweep::SUCCESS_DISTANCE_M,
+        distance_m - st.arrive_distance_m + crate::success::DISTANCE_M,
         0.0,
     );
     let (mut solves, mut iterations) = (0, 0);

@@ -244,6 +244,15 @@ impl Config {
     }
 }
 
+/// Every fish spec compiled into this build, `(path, sha256 of its text)`, for manifests.
+pub fn spec_hashes() -> [(&'static str, &'static str); 3] {
+    [
+        (fish::SPEC_PATH, fish::SPEC_SHA256),
+        (fish_default::SPEC_PATH, fish_default::SPEC_SHA256),
+        (fish_beat::SPEC_PATH, fish_beat::SPEC_SHA256),
+    ]
+}
+
 /// The workspace root (where `model-spec/` lives), for loading specs at run time.
 pub fn workspace_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))

@@ -72,7 +72,8 @@
 
 use std::f64::consts::PI;
 
-use crate::fish::{K_FORCE, K_MOMENT, K_T, LAMBDA_Z, M_X, M_Y, R_BT, TAIL_LENGTH, clamp_input};
+use crate::fish::clamp_input;
+use crate::params::PlantParams;
 use crate::plant::{Plant, WaterCurrent, body_dynamics, kinematics, rk4_step, step_count};
 
 /// One tail beat `α(t) = α0 + αA sin(ωα t + φ0)`, eq. (2) with the phase `φ0` of
@@ -205,6 +206,7 @@ pub struct PeriodicPlant {
     beat: TailBeat,
     current: WaterCurrent,
     scaling: TailScaling,
+    params: PlantParams,
 }
 
 impl PeriodicPlant {
@@ -224,7 +226,14 @@ impl PeriodicPlant {
             },
             current: WaterCurrent::default(),
             scaling: TailScaling::MeanOnly,
+            params: PlantParams::TABLE1,
         }
+    }
+
+    /// The same plant with other physical parameters (Table 1 by default).
+    pub fn with_params(mut self, params: PlantParams) -> Self {
+        self.params = params;
+        self
     }
 
     /// The same plant with another [`TailScaling`].
@@ -271,7 +280,8 @@ impl PeriodicPlant {
         Self::rhs_scaled(t, x, beat, current, TailScaling::MeanOnly)
     }
 
-    /// The right-hand side of (1) + (3) with the tail forces scaled by `scaling`.
+    /// The right-hand side of (1) + (3) with Table 1 and the tail forces scaled by
+    /// `scaling`.
     pub fn rhs_scaled(
         t: f64,
         x: &[f64; 6],
@@ -279,23 +289,38 @@ impl PeriodicPlant {
         current: WaterCurrent,
         scaling: TailScaling,
     ) -> [f64; 6] {
+        Self::rhs_with(&PlantParams::TABLE1, t, x, beat, current, scaling)
+    }
+
+    /// The right-hand side of (1) + (3) with the parameters `p` and the tail forces scaled
+    /// by `scaling`.
+    pub fn rhs_with(
+        p: &PlantParams,
+        t: f64,
+        x: &[f64; 6],
+        beat: &TailBeat,
+        current: WaterCurrent,
+        scaling: TailScaling,
+    ) -> [f64; 6] {
         let [xd, yd, psid] = kinematics(x, current);
-        let [ud, vd, wd] = body_dynamics(x);
+        let [ud, vd, wd] = body_dynamics(x, p);
         let (alpha, alpha_dd) = beat.angle_and_acceleration(t);
         let (sa, ca) = alpha.sin_cos();
-        let moment_scale = -K_MOMENT;
+        let (m_x, m_y, lambda_z) = (p.m_x(), p.m_y(), p.lambda_z());
+        let moment_scale = -p.k_moment;
         // The unscaled tail terms of (3).
-        let fu = -K_T / M_X * alpha_dd * sa;
-        let fv = K_T / M_Y * alpha_dd * ca;
-        let fw = -K_T / LAMBDA_Z * (-R_BT * alpha_dd * ca + 2.0 / 3.0 * TAIL_LENGTH * alpha_dd);
+        let fu = -p.k_t / m_x * alpha_dd * sa;
+        let fv = p.k_t / m_y * alpha_dd * ca;
+        let fw =
+            -p.k_t / lambda_z * (-p.r_bt * alpha_dd * ca + 2.0 / 3.0 * p.tail_length * alpha_dd);
         let [tu, tv, tw] = match scaling {
-            TailScaling::Whole => [K_FORCE * fu, K_FORCE * fv, moment_scale * fw],
+            TailScaling::Whole => [p.k_force * fu, p.k_force * fv, moment_scale * fw],
             TailScaling::MeanOnly => {
                 let [u1, u2] = beat.averaged_inputs();
                 [
-                    fu + (K_FORCE - 1.0) * K_T * u1 / (2.0 * M_X),
-                    fv + (K_FORCE - 1.0) * K_T * u2 / (2.0 * M_Y),
-                    fw + (moment_scale - 1.0) * K_T * R_BT * u2 / (2.0 * LAMBDA_Z),
+                    fu + (p.k_force - 1.0) * p.k_t * u1 / (2.0 * m_x),
+                    fv + (p.k_force - 1.0) * p.k_t * u2 / (2.0 * m_y),
+                    fw + (moment_scale - 1.0) * p.k_t * p.r_bt * u2 / (2.0 * lambda_z),
                 ]
             }
         };
@@ -341,10 +366,10 @@ impl Plant for PeriodicPlant {
             return;
         }
         let h = duration / n as f64;
-        let (beat, current, scaling) = (self.beat, self.current, self.scaling);
+        let (beat, current, scaling, params) = (self.beat, self.current, self.scaling, self.params);
         for _ in 0..n {
             self.x = rk4_step(
-                |t, x| Self::rhs_scaled(t, x, &beat, current, scaling),
+                |t, x| Self::rhs_with(&params, t, x, &beat, current, scaling),
                 self.t,
                 &self.x,
                 h,
@@ -352,11 +377,17 @@ impl Plant for PeriodicPlant {
             self.t += h;
         }
     }
+
+    fn ground_velocity(&self) -> [f64; 2] {
+        let [xd, yd, _] = kinematics(&self.x, self.current);
+        [xd, yd]
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::fish::{K_FORCE, K_T, M_X};
 
     #[test]
     fn map_inverts_the_paper_formulas_where_reachable() {

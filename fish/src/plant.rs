@@ -10,7 +10,7 @@
 //!
 //! The input is held constant over each call to [`Plant::advance`] (zero-order hold).
 
-use crate::fish::{K_FORCE, K_MOMENT, K_T, K_TAU, K_X, K_Y, LAMBDA_Z, M_X, M_Y, R_BT};
+use crate::params::PlantParams;
 
 /// A simulated fish with state `[X, Y, ψ, u, v, ω]` (world position, heading; body surge,
 /// sway and yaw rate).
@@ -25,10 +25,13 @@ pub trait Plant {
     fn reset(&mut self, state: [f64; 6]);
     /// Advances by `duration` seconds with the input `u = [u1, u2]` held constant.
     fn advance(&mut self, u: [f64; 2], duration: f64);
+    /// The velocity over ground `[Ẋ, Ẏ]` now: the body velocity rotated to the world frame
+    /// plus the water current (m/s).
+    fn ground_velocity(&self) -> [f64; 2];
 }
 
 /// A constant water current, added to the kinematics (1) as a world-frame drift (m/s).
-#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct WaterCurrent {
     /// Drift in world X (m/s).
     pub vx: f64,
@@ -75,12 +78,13 @@ pub(crate) fn kinematics(x: &[f64; 6], current: WaterCurrent) -> [f64; 3] {
 }
 
 /// The rigid-body and damping part of (3)/(4) (everything but the tail): `[u̇, v̇, ω̇]`.
-pub(crate) fn body_dynamics(x: &[f64; 6]) -> [f64; 3] {
+pub(crate) fn body_dynamics(x: &[f64; 6], p: &PlantParams) -> [f64; 3] {
     let [_, _, _, u, v, omega] = *x;
+    let (m_x, m_y, lambda_z) = (p.m_x(), p.m_y(), p.lambda_z());
     [
-        v * omega - K_X / M_X * u.abs() * u,
-        -u * omega - K_Y / M_Y * v.abs() * v,
-        -(M_X - M_Y) / LAMBDA_Z * u * v - K_TAU / LAMBDA_Z * omega.abs() * omega,
+        v * omega - p.k_x / m_x * u.abs() * u,
+        -u * omega - p.k_y / m_y * v.abs() * v,
+        -(m_x - m_y) / lambda_z * u * v - p.k_tau / lambda_z * omega.abs() * omega,
     ]
 }
 
@@ -92,6 +96,7 @@ pub struct AveragedPlant {
     t: f64,
     step: f64,
     current: WaterCurrent,
+    params: PlantParams,
 }
 
 impl AveragedPlant {
@@ -106,7 +111,14 @@ impl AveragedPlant {
             t: 0.0,
             step: Self::DEFAULT_STEP,
             current: WaterCurrent::default(),
+            params: PlantParams::TABLE1,
         }
+    }
+
+    /// The same plant with other physical parameters (Table 1 by default).
+    pub fn with_params(mut self, params: PlantParams) -> Self {
+        self.params = params;
+        self
     }
 
     /// The same plant with a constant water current.
@@ -121,17 +133,22 @@ impl AveragedPlant {
         self
     }
 
-    /// The right-hand side of (1) + (4a)–(4c) at `x` for the input `u`.
+    /// The right-hand side of (1) + (4a)–(4c) with Table 1 at `x` for the input `u`.
     pub fn rhs(x: &[f64; 6], u: [f64; 2], current: WaterCurrent) -> [f64; 6] {
+        Self::rhs_with(&PlantParams::TABLE1, x, u, current)
+    }
+
+    /// The right-hand side of (1) + (4a)–(4c) with the parameters `p`.
+    pub fn rhs_with(p: &PlantParams, x: &[f64; 6], u: [f64; 2], current: WaterCurrent) -> [f64; 6] {
         let [xd, yd, psid] = kinematics(x, current);
-        let [ud, vd, wd] = body_dynamics(x);
+        let [ud, vd, wd] = body_dynamics(x, p);
         [
             xd,
             yd,
             psid,
-            ud + K_FORCE * K_T / (2.0 * M_X) * u[0],
-            vd + K_FORCE * K_T / (2.0 * M_Y) * u[1],
-            wd - K_MOMENT * K_T * R_BT / (2.0 * LAMBDA_Z) * u[1],
+            ud + p.k_force * p.k_t / (2.0 * p.m_x()) * u[0],
+            vd + p.k_force * p.k_t / (2.0 * p.m_y()) * u[1],
+            wd - p.k_moment * p.k_t * p.r_bt / (2.0 * p.lambda_z()) * u[1],
         ]
     }
 }
@@ -166,11 +183,21 @@ impl Plant for AveragedPlant {
             return;
         }
         let h = duration / n as f64;
-        let current = self.current;
+        let (current, params) = (self.current, self.params);
         for _ in 0..n {
-            self.x = rk4_step(|_, x| Self::rhs(x, u, current), self.t, &self.x, h);
+            self.x = rk4_step(
+                |_, x| Self::rhs_with(&params, x, u, current),
+                self.t,
+                &self.x,
+                h,
+            );
             self.t += h;
         }
+    }
+
+    fn ground_velocity(&self) -> [f64; 2] {
+        let [xd, yd, _] = kinematics(&self.x, self.current);
+        [xd, yd]
     }
 }
 
@@ -178,6 +205,7 @@ impl Plant for AveragedPlant {
 mod tests {
     use super::*;
     use crate::fish::free_deceleration;
+    use crate::fish::{K_FORCE, K_T, K_X};
 
     #[test]
     fn free_deceleration_matches_eq6() {

@@ -176,8 +176,8 @@ impl Comparison {
             ),
             (
                 "largest solve time (ms)".into(),
-                format!("{:.0}", p.max_solve_us / 1e3),
-                format!("{:.0}", d.max_solve_us / 1e3),
+                format!("{:.0}", self.paper_sweep.timing.max_solve_us / 1e3),
+                format!("{:.0}", self.default_sweep.timing.max_solve_us / 1e3),
             ),
         ]
     }

@@ -10,10 +10,19 @@
 //! then leaves no room to stop, and 30 s per metre beyond 5 m keeps the margin of the 4 m
 //! cases (which the lower bound puts at about 30 s).
 //!
-//! **Success** (issue 5): within [`SUCCESS_DISTANCE_M`] of the target and below
-//! [`SUCCESS_SPEED_MPS`] at the end of the run. **Arrival**: the first fine sample (0.1 s)
-//! within the same distance and speed ([`crate::closed_loop::ARRIVE_DISTANCE_M`] and
-//! [`crate::closed_loop::ARRIVE_SPEED_MPS`] are the same numbers).
+//! **Success** and **arrival**: the study's one rule ([`crate::success`]): at the target
+//! (within 5 cm) and at rest over ground (below 1 cm/s) at the end of the run, and the first
+//! fine sample (0.1 s) at which that holds.
+//!
+//! **Faults** ([`crate::faults`]): every case can run with plant-side faults — parameter
+//! mismatch, measurement noise, delay and drops, actuator saturation — drawn from the case's
+//! own seed ([`Case::seed`], from the sweep's seed and the case's index only).
+//!
+//! **Shards** ([`Shard`]): `--shard K/N` runs the cases whose index is `K` modulo `N`; each
+//! case is the same whatever `N`, and [`merge`] combines the shards' results into exactly the
+//! `sweep.json` of the unsharded run. Timing (wall time, solve times) is not part of
+//! `sweep.json`, so that the file is a pure function of the sweep's settings; it goes to
+//! `timing.json`.
 //!
 //! **Lower bound on the time to arrive** ([`time_lower_bound`]): with `M_x = M_y = M` the
 //! Coriolis terms of (4a)–(4b) do no work, so the kinetic energy `E = ½M(u² + v²)` obeys
@@ -33,28 +42,29 @@
 //! best open-loop time is the controller's inefficiency against a solution that exists; it
 //! is not proven to be the optimum (see the module docs of [`crate::min_time`]).
 
+mod figure;
+mod merge;
+
 use std::path::{Path, PathBuf};
 
-use plotters::coord::Shift;
-use plotters::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
+
+pub use figure::SweepFigure;
+pub use merge::{MergeError, merge};
 
 use crate::SimError;
-use crate::closed_loop::run_closed_loop;
+use crate::closed_loop::{RunSettings, run_with};
 use crate::experiments::{ControllerFactory, PlantKind};
-use crate::figures::{DrawResult, Figure, save_figure};
+use crate::faults::{Faults, case_seed};
+use crate::figures::save_figure;
 use crate::fish::{K_FORCE, K_T, K_X, K_Y, M_X};
 use crate::min_time::{InputSeed, MinTimeSettings, min_time};
 use crate::plant::WaterCurrent;
 use crate::progress::Progress;
-
-/// Success: within this distance of the target at the end of the run (m).
-pub const SUCCESS_DISTANCE_M: f64 = 0.05;
-/// Success: below this speed at the end of the run (m/s).
-pub const SUCCESS_SPEED_MPS: f64 = 0.01;
+use crate::success::{self, DISTANCE_M as SUCCESS_DISTANCE_M};
 /// Smallest target distance (m).
 pub const MIN_DISTANCE_M: f64 = 1.0;
 /// Largest target distance (m).
@@ -65,8 +75,47 @@ pub fn duration_for(distance_m: f64) -> f64 {
     100.0 + 30.0 * (distance_m - 5.0).max(0.0)
 }
 
+/// One shard of a sweep: the cases whose index is `index` modulo `count`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Shard {
+    /// `K` of `K/N`, in `0..count`.
+    pub index: usize,
+    /// `N` of `K/N`, at least 1.
+    pub count: usize,
+}
+
+impl Shard {
+    /// Parses `K/N` with `0 <= K < N`.
+    pub fn parse(text: &str) -> Result<Self, String> {
+        let bad = || {
+            format!(
+                "`{}`: expected K/N with integers 0 <= K < N <= 1000000",
+                crate::short(text)
+            )
+        };
+        let (k, n) = text.split_once('/').ok_or_else(bad)?;
+        let index: usize = k.trim().parse().map_err(|_| bad())?;
+        let count: usize = n.trim().parse().map_err(|_| bad())?;
+        if count == 0 || index >= count || count > 1_000_000 {
+            return Err(bad());
+        }
+        Ok(Shard { index, count })
+    }
+
+    /// Whether case `index` belongs to this shard.
+    pub fn contains(&self, index: usize) -> bool {
+        index % self.count == self.index
+    }
+}
+
+impl std::fmt::Display for Shard {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
+}
+
 /// What a sweep runs.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SweepSpec {
     /// Number of cases.
     pub cases: usize,
@@ -85,6 +134,10 @@ pub struct SweepSpec {
     /// (it costs a few seconds per case, more than the closed loop; 0 skips it). Only
     /// without a current: the bound is for the averaged model in still water.
     pub min_time_cases: usize,
+    /// Plant-side faults of every case ([`crate::faults`]).
+    pub faults: Faults,
+    /// Run only this shard of the cases (`None`: all).
+    pub shard: Option<Shard>,
     /// Show a progress bar on stderr.
     #[serde(skip)]
     pub progress: bool,
@@ -101,16 +154,21 @@ impl SweepSpec {
             control_period_s: 1.0,
             duration_scale: 1.0,
             min_time_cases: cases,
+            faults: Faults::default(),
+            shard: None,
             progress: false,
         }
     }
 }
 
 /// One case: where the fish starts and where it must go.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Case {
     /// Index in the sweep.
     pub index: usize,
+    /// The case's own seed ([`case_seed`] of the sweep's seed and the index): its noise,
+    /// drops and parameter mismatch.
+    pub seed: u64,
     /// Target `[x, y]` (m).
     pub target: [f64; 2],
     /// Start state (at the origin, at rest, random heading).
@@ -125,9 +183,19 @@ pub struct Case {
     pub duration_s: f64,
 }
 
-/// The cases of `spec`: distance uniform in area over the 1–8 m annulus, bearing and start
-/// heading uniform, current direction uniform; deterministic in the seed.
+/// The cases of `spec` (of its shard only, if it has one): distance uniform in area over the
+/// 1–8 m annulus, bearing and start heading uniform, current direction uniform; deterministic
+/// in the seed, and case `i` is the same whatever the number of cases and the shard.
 pub fn cases(spec: &SweepSpec) -> Vec<Case> {
+    let mut all = all_cases(spec);
+    if let Some(shard) = spec.shard {
+        all.retain(|c| shard.contains(c.index));
+    }
+    all
+}
+
+/// Every case of `spec`, ignoring its shard.
+fn all_cases(spec: &SweepSpec) -> Vec<Case> {
     let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
     let two_pi = 2.0 * std::f64::consts::PI;
     (0..spec.cases)
@@ -144,6 +212,7 @@ pub fn cases(spec: &SweepSpec) -> Vec<Case> {
             let rel = bearing - heading;
             Case {
                 index,
+                seed: case_seed(spec.seed, index as u64),
                 target,
                 start: [0.0, 0.0, heading, 0.0, 0.0, 0.0],
                 distance_m: d,
@@ -204,19 +273,22 @@ pub fn time_lower_bound(d: f64, current_speed: f64) -> f64 {
 }
 
 /// The outcome of one case.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CaseResult {
     /// The case.
     pub case: Case,
-    /// Within [`SUCCESS_DISTANCE_M`] and below [`SUCCESS_SPEED_MPS`] at the end.
+    /// At the target and at rest over ground at the end ([`crate::success`]).
     pub success: bool,
     /// Distance to the target at the end (m).
+    #[serde(with = "finite_or_null")]
     pub terminal_error_m: f64,
     /// Ground speed at the end, `|R(ψ)(u, v) + current|` (m/s): with a current, holding
     /// station needs a water-relative speed equal to the current's, so success is judged on
     /// the speed over ground (without a current the two are the same).
+    #[serde(with = "finite_or_null")]
     pub final_speed_mps: f64,
-    /// First time within the success distance and speed (s), if any.
+    /// The first plant sample at which the fish is at the target and at rest over ground
+    /// (s), if any.
     pub time_to_arrive_s: Option<f64>,
     /// [`time_lower_bound`] of this case (s).
     pub time_lower_bound_s: f64,
@@ -237,17 +309,48 @@ pub struct CaseResult {
     pub converged_fraction: f64,
     /// Control steps.
     pub steps: usize,
-    /// Largest solve time (µs).
-    pub max_solve_us: f64,
+    /// Measurements lost to the drop fault.
+    pub dropped_measurements: usize,
     /// Final heading (rad).
+    #[serde(with = "finite_or_null")]
     pub final_heading: f64,
     /// Why the case failed (`None` on success): `far` (> 0.5 m at the end), `near` (within
     /// 0.5 m but outside the success distance), `moving` (within the distance but too fast).
     pub failure: Option<String>,
 }
 
+/// Serde for an `f64` that may be NaN or infinite: JSON has no such numbers, and
+/// `serde_json` writes them as `null`; this reads `null` back as NaN.
+mod finite_or_null {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+        if v.is_finite() {
+            s.serialize_f64(*v)
+        } else {
+            s.serialize_none()
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+    }
+}
+
+/// The timing of a sweep, kept out of `sweep.json` (it differs from run to run):
+/// `timing.json`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SweepTiming {
+    /// Wall-clock time of the sweep (s); for merged shards, the sum of theirs.
+    pub wall_time_s: f64,
+    /// Largest solve time over all steps of all cases (µs).
+    pub max_solve_us: f64,
+    /// Per case, in case order: `[index, largest solve time (µs)]`.
+    pub cases: Vec<(usize, f64)>,
+}
+
 /// Summary numbers of a sweep.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SweepSummary {
     /// Cases run.
     pub cases: usize,
@@ -261,10 +364,13 @@ pub struct SweepSummary {
     /// Over all control steps of all cases: the fraction ending `Solved`.
     pub solved_fraction: f64,
     /// Median terminal error (m).
+    #[serde(with = "finite_or_null")]
     pub median_terminal_error_m: f64,
     /// 95th percentile of the terminal error (m).
+    #[serde(with = "finite_or_null")]
     pub p95_terminal_error_m: f64,
     /// Largest terminal error (m).
+    #[serde(with = "finite_or_null")]
     pub max_terminal_error_m: f64,
     /// Median time to arrive over arrived cases (s).
     pub median_time_to_arrive_s: Option<f64>,
@@ -278,16 +384,15 @@ pub struct SweepSummary {
     pub median_min_time_ratio: Option<f64>,
     /// 90th percentile of that ratio.
     pub p90_min_time_ratio: Option<f64>,
-    /// Largest solve time over all steps (µs).
-    pub max_solve_us: f64,
+    /// Measurements lost to the drop fault, over all cases.
+    pub dropped_measurements: usize,
     /// Indices of the failed cases.
     pub failures: Vec<usize>,
-    /// Wall-clock time of the sweep (s).
-    pub wall_time_s: f64,
 }
 
-/// A whole sweep: what ran, per-case results and the summary (`sweep.json`).
-#[derive(Clone, Debug, Serialize)]
+/// A whole sweep: what ran, per-case results and the summary (`sweep.json`, a pure function
+/// of the settings), and the timing (`timing.json`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SweepResults {
     /// Controller name.
     pub controller: String,
@@ -301,6 +406,9 @@ pub struct SweepResults {
     pub summary: SweepSummary,
     /// One result per case.
     pub results: Vec<CaseResult>,
+    /// Wall and solve times (`timing.json`, not in `sweep.json`).
+    #[serde(skip)]
+    pub timing: SweepTiming,
 }
 
 fn quantile(mut v: Vec<f64>, q: f64) -> Option<f64> {
@@ -312,45 +420,33 @@ fn quantile(mut v: Vec<f64>, q: f64) -> Option<f64> {
     v.get(i).copied()
 }
 
-/// Runs one case with a fresh controller from `factory`.
-pub fn run_case(factory: &ControllerFactory, spec: &SweepSpec, case: &Case) -> CaseResult {
+/// Runs one case with a fresh controller from `factory`; returns the result and the case's
+/// largest solve time (µs).
+pub fn run_case(factory: &ControllerFactory, spec: &SweepSpec, case: &Case) -> (CaseResult, f64) {
     let mut controller = factory.build();
-    let mut plant = spec.plant.make(case.current);
-    let rec = run_closed_loop(
+    // The faults were validated with the spec; a bad parameter here leaves Table 1.
+    let params = spec.faults.plant_params(case.seed).unwrap_or_default();
+    let mut plant = spec.plant.make_with(case.current, params);
+    let settings = RunSettings {
+        duration_s: case.duration_s,
+        control_period_s: spec.control_period_s,
+        faults: spec.faults.clone(),
+        seed: case.seed,
+    };
+    let rec = run_with(
         controller.as_mut(),
         plant.as_mut(),
         case.target,
         case.start,
-        case.duration_s,
-        spec.control_period_s,
-        0.0,
-        spec.seed.wrapping_add(case.index as u64),
+        &settings,
     );
     let s = &rec.summary;
-    let [_, _, psi, u, v, _] = s.final_state;
-    let (sn, cs) = psi.sin_cos();
-    let ground = (cs * u - sn * v + case.current.vx).hypot(sn * u + cs * v + case.current.vy);
-    let success = s.terminal_error_m < SUCCESS_DISTANCE_M && ground < SUCCESS_SPEED_MPS;
-    // The run's own arrival uses the same thresholds (closed_loop::ARRIVE_*), on the
-    // water-relative speed; with a current the arrival is judged like success instead: the
-    // first control instant from which the fish stays within the distance to the end.
-    let arrive = if case.current == WaterCurrent::default() {
-        s.time_to_arrive_s
-    } else {
-        let mut first = None;
-        for r in rec.rows.iter().rev() {
-            let d = (r.state[0] - case.target[0]).hypot(r.state[1] - case.target[1]);
-            if d < SUCCESS_DISTANCE_M {
-                first = Some(r.t);
-            } else {
-                break;
-            }
-        }
-        first.filter(|_| success)
-    };
+    let arrive = s.time_to_arrive_s;
     let cspeed = case.current.vx.hypot(case.current.vy);
     let lb = time_lower_bound(case.distance_m, cspeed);
-    let min_time = (case.index < spec.min_time_cases && cspeed == 0.0)
+    // The best open-loop time is for the nominal plant in still water.
+    let nominal = cspeed == 0.0 && spec.faults.is_none();
+    let min_time = (case.index < spec.min_time_cases && nominal)
         .then(|| {
             // The run's own inputs up to its arrival are one of the starts: any feasible start
             // only tightens the estimate (the optimiser then improves it locally).
@@ -377,20 +473,11 @@ pub fn run_case(factory: &ControllerFactory, spec: &SweepSpec, case: &Case) -> C
             )
         })
         .flatten();
-    let failure = if success {
-        None
-    } else if s.terminal_error_m > 0.5 {
-        Some("far".to_owned())
-    } else if s.terminal_error_m >= SUCCESS_DISTANCE_M {
-        Some("near".to_owned())
-    } else {
-        Some("moving".to_owned())
-    };
-    CaseResult {
+    let result = CaseResult {
         case: *case,
-        success,
+        success: s.success,
         terminal_error_m: s.terminal_error_m,
-        final_speed_mps: ground,
+        final_speed_mps: s.final_speed_mps,
         time_to_arrive_s: arrive,
         time_lower_bound_s: lb,
         time_ratio: arrive.map(|t| t / lb),
@@ -399,10 +486,11 @@ pub fn run_case(factory: &ControllerFactory, spec: &SweepSpec, case: &Case) -> C
         min_time_start: min_time.as_ref().map(|m| m.start),
         converged_fraction: s.converged_fraction,
         steps: rec.rows.len(),
-        max_solve_us: s.max_solve_us,
+        dropped_measurements: s.dropped_measurements,
         final_heading: s.final_state[2],
-        failure,
-    }
+        failure: success::failure(s.terminal_error_m, s.success).map(str::to_owned),
+    };
+    (result, s.max_solve_us)
 }
 
 /// Runs every case of `spec` in parallel (rayon) with controllers from `factory`.
@@ -410,7 +498,7 @@ pub fn run_sweep(factory: &ControllerFactory, config: &str, spec: &SweepSpec) ->
     let started = std::time::Instant::now();
     let all = cases(spec);
     let bar = Progress::new(spec.progress, "sweep", "cases", all.len());
-    let results: Vec<CaseResult> = all
+    let runs: Vec<(CaseResult, f64)> = all
         .par_iter()
         .map(|c| {
             let r = run_case(factory, spec, c);
@@ -419,7 +507,13 @@ pub fn run_sweep(factory: &ControllerFactory, config: &str, spec: &SweepSpec) ->
         })
         .collect();
     bar.finish();
-    let summary = summarise(&results, started.elapsed().as_secs_f64());
+    let timing = SweepTiming {
+        wall_time_s: started.elapsed().as_secs_f64(),
+        max_solve_us: runs.iter().map(|r| r.1).fold(0.0, f64::max),
+        cases: runs.iter().map(|(r, t)| (r.case.index, *t)).collect(),
+    };
+    let results: Vec<CaseResult> = runs.into_iter().map(|r| r.0).collect();
+    let summary = summarise(&results);
     SweepResults {
         controller: factory.name.clone(),
         config: config.to_owned(),
@@ -430,11 +524,12 @@ pub fn run_sweep(factory: &ControllerFactory, config: &str, spec: &SweepSpec) ->
         ),
         summary,
         results,
+        timing,
     }
 }
 
 /// The summary of per-case results.
-pub fn summarise(results: &[CaseResult], wall_time_s: f64) -> SweepSummary {
+pub fn summarise(results: &[CaseResult]) -> SweepSummary {
     let n = results.len();
     let successes = results.iter().filter(|r| r.success).count();
     let steps: usize = results.iter().map(|r| r.steps).sum();
@@ -461,24 +556,25 @@ pub fn summarise(results: &[CaseResult], wall_time_s: f64) -> SweepSummary {
         min_time_cases: results.iter().filter(|r| r.min_time_s.is_some()).count(),
         median_min_time_ratio: quantile(mt_ratios.clone(), 0.5),
         p90_min_time_ratio: quantile(mt_ratios, 0.9),
-        max_solve_us: results.iter().map(|r| r.max_solve_us).fold(0.0, f64::max),
+        dropped_measurements: results.iter().map(|r| r.dropped_measurements).sum(),
         failures: results
             .iter()
             .filter(|r| !r.success)
             .map(|r| r.case.index)
             .collect(),
-        wall_time_s,
     }
 }
 
 impl SweepResults {
-    /// Writes `sweep.json` and the figure `sweep_targets.{svg,png}` into `dir`; returns the
-    /// paths written.
+    /// Writes `sweep.json`, `timing.json` and the figure `sweep_targets.{svg,png}` into
+    /// `dir`; returns the paths written.
     pub fn write(&self, dir: &Path) -> Result<Vec<PathBuf>, SimError> {
         crate::ensure_dir(dir)?;
         let json = dir.join("sweep.json");
         crate::write_json(&json, self)?;
-        let mut out = vec![json];
+        let timing = dir.join("timing.json");
+        crate::write_json(&timing, &self.timing)?;
+        let mut out = vec![json, timing];
         out.extend(save_figure(
             &SweepFigure {
                 results: self,
@@ -503,91 +599,6 @@ pub fn plant_name(p: PlantKind) -> &'static str {
         PlantKind::Averaged => "averaged",
         PlantKind::Periodic => "periodic",
         PlantKind::PeriodicWhole => "periodic-whole",
-    }
-}
-
-/// The sweep over the target plane: every case's target in the start's body frame (the fish
-/// starts at the origin facing +x), coloured by terminal error (log scale, green ≤ 1 cm to red
-/// ≥ 1 m); failures drawn as black crosses.
-pub struct SweepFigure<'a> {
-    /// The sweep.
-    pub results: &'a SweepResults,
-    /// The caption.
-    pub title: String,
-}
-
-/// Colour of a terminal error on the log scale 1 cm (green) – 1 m (red).
-fn error_color(e: f64) -> RGBColor {
-    let t = ((e.max(1e-3).log10() + 2.0) / 2.0).clamp(0.0, 1.0);
-    let lerp = |a: f64, b: f64| (a + (b - a) * t).round() as u8;
-    RGBColor(lerp(30.0, 220.0), lerp(160.0, 40.0), lerp(60.0, 40.0))
-}
-
-impl Figure for SweepFigure<'_> {
-    fn size(&self) -> (u32, u32) {
-        (720, 760)
-    }
-
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
-    where
-        DB::ErrorType: 'static,
-    {
-        let h = MAX_DISTANCE_M + 0.5;
-        let mut chart = ChartBuilder::on(root)
-            .caption(&self.title, ("sans-serif", 18))
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(48)
-            .build_cartesian_2d(-h..h, -h..h)?;
-        chart
-            .configure_mesh()
-            .x_desc("target x in the start frame (m), fish facing +x")
-            .y_desc("target y in the start frame (m)")
-            .draw()?;
-        for r in &self.results.results {
-            let (s, c) = r.case.relative_bearing.sin_cos();
-            let p = (r.case.distance_m * c, r.case.distance_m * s);
-            if r.success {
-                chart.draw_series(std::iter::once(Circle::new(
-                    p,
-                    4,
-                    error_color(r.terminal_error_m).filled(),
-                )))?;
-            } else {
-                chart.draw_series(std::iter::once(Cross::new(p, 6, BLACK.stroke_width(2))))?;
-            }
-        }
-        // The fish at the origin.
-        chart.draw_series(std::iter::once(TriangleMarker::new((0.0, 0.0), 8, BLUE)))?;
-        let legend = [
-            ("terminal error 1 cm", error_color(0.01)),
-            ("terminal error 10 cm", error_color(0.1)),
-            ("terminal error 1 m", error_color(1.0)),
-        ];
-        for (i, (label, color)) in legend.iter().enumerate() {
-            let y = h - 0.6 - 0.6 * i as f64;
-            chart.draw_series(std::iter::once(Circle::new(
-                (-h + 0.5, y),
-                4,
-                color.filled(),
-            )))?;
-            chart.draw_series(std::iter::once(Text::new(
-                (*label).to_owned(),
-                (-h + 0.8, y + 0.2),
-                ("sans-serif", 13),
-            )))?;
-        }
-        chart.draw_series(std::iter::once(Cross::new(
-            (-h + 0.5, h - 2.4),
-            6,
-            BLACK.stroke_width(2),
-        )))?;
-        chart.draw_series(std::iter::once(Text::new(
-            "failure".to_owned(),
-            (-h + 0.8, h - 2.2),
-            ("sans-serif", 13),
-        )))?;
-        Ok(())
     }
 }
 
