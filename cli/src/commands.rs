@@ -1,7 +1,8 @@
-//! The commands other than `bench`: argument types, parsing helpers and their handlers.
+//! The commands other than `gen`, `bench` and `sweep`: argument types, parsing functions and
+//! their handlers.
 
 use std::fmt;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::Args;
@@ -43,11 +44,11 @@ impl fmt::Display for CliError {
     }
 }
 
-fn run_err(e: impl fmt::Display) -> CliError {
+pub(crate) fn run_err(e: impl fmt::Display) -> CliError {
     CliError::Run(e.to_string())
 }
 
-fn usage(e: impl fmt::Display) -> CliError {
+pub(crate) fn usage(e: impl fmt::Display) -> CliError {
     CliError::Usage(e.to_string())
 }
 
@@ -150,20 +151,6 @@ impl From<PlantArg> for PlantKind {
             PlantArg::PeriodicWhole => PlantKind::PeriodicWhole,
         }
     }
-}
-
-/// Arguments of `tsov gen`.
-#[derive(Args, Debug)]
-pub struct GenArgs {
-    /// The spec file.
-    #[arg(long, default_value = "fish/specs/robotic_fish.nmpc")]
-    pub spec: PathBuf,
-    /// Write the generated module here instead of printing it.
-    #[arg(long)]
-    pub out: Option<PathBuf>,
-    /// Print operation counts before/after simplification and CSE instead of the code.
-    #[arg(long)]
-    pub stats: bool,
 }
 
 /// Arguments shared by `solve` and `eval`.
@@ -309,37 +296,6 @@ pub struct DeployArgs {
     pub config: ConfigArg,
 }
 
-/// `tsov gen`.
-pub fn gen_cmd(a: &GenArgs) -> Result<(), CliError> {
-    let source = std::fs::read_to_string(&a.spec)
-        .map_err(|e| usage(format!("{}: {e}", a.spec.display())))?;
-    let spec = tsov_model_spec::parse_str(&source, &a.spec.display().to_string()).map_err(usage)?;
-    let rel = relative_to_root(&a.spec);
-    let generated = tsov_codegen::generate(&spec, &rel, &source).map_err(run_err)?;
-    if a.stats {
-        return print_out(generated.stats.to_string().trim_end());
-    }
-    match &a.out {
-        Some(path) => {
-            tsov_codegen::write_if_changed(path, &generated.code).map_err(run_err)?;
-            eprintln!("wrote {} ({} bytes)", path.display(), generated.code.len());
-        }
-        None => return print_out(generated.code.trim_end()),
-    }
-    Ok(())
-}
-
-/// The spec path as the generated header names it: relative to the workspace root when it is
-/// inside it.
-fn relative_to_root(path: &Path) -> String {
-    let root = workspace_root();
-    let abs = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
-    let root = std::fs::canonicalize(&root).unwrap_or(root);
-    abs.strip_prefix(&root)
-        .map(|p| p.display().to_string())
-        .unwrap_or_else(|_| path.display().to_string())
-}
-
 /// The state, target and controller of a `solve`/`eval` call, checked.
 struct Problem {
     x0: [f64; 6],
@@ -416,12 +372,13 @@ where
     }
     let output_names = M::OUTPUT_NAMES.to_vec();
     let trajectory = |c: &Controller<M, 6, 2, NP, NY, NH, N, TC, NW, NZ, NG, NR>| {
-        let mut traj = vec![c.initial_state().to_vec()];
-        traj.extend(c.predicted_states().iter().map(|x| x.to_vec()));
+        let mut traj = vec![c.inspect().initial_state().to_vec()];
+        traj.extend(c.inspect().predicted_states().iter().map(|x| x.to_vec()));
         let mut y0 = [0.0; NY];
-        c.model().outputs(c.initial_state(), c.params(), &mut y0);
+        c.model()
+            .outputs(c.inspect().initial_state(), c.params(), &mut y0);
         let mut outs = vec![y0.to_vec()];
-        outs.extend(c.predicted_outputs().iter().map(|y| y.to_vec()));
+        outs.extend(c.inspect().predicted_outputs().iter().map(|y| y.to_vec()));
         (traj, outs)
     };
     if let Some(controls) = controls {
@@ -433,7 +390,7 @@ where
         }
         let mut w = [0.0; NW];
         w.copy_from_slice(controls);
-        let cost = c.evaluate(&p.x0, &w);
+        let cost = c.inspect_mut().evaluate(&p.x0, &w);
         let (traj, outs) = trajectory(&c);
         return Ok(json!({
             "solver": "generated",
@@ -456,17 +413,17 @@ where
         }
         let mut w = [0.0; NW];
         w.copy_from_slice(init);
-        c.set_controls(&w);
+        c.inspect_mut().set_controls(&w);
     }
     let start = Instant::now();
-    let info = c.solve_ocp(&p.x0);
+    let info = c.inspect_mut().solve_ocp(&p.x0);
     let solve_us = start.elapsed().as_secs_f64() * 1e6;
     let (traj, outs) = trajectory(&c);
     Ok(json!({
         "solver": "generated",
         "config": p.config.name(),
         "mode": c.mode_name(),
-        "controls": c.controls().to_vec(),
+        "controls": c.inspect().controls().to_vec(),
         "cost": info.cost.total,
         "cost_parts": cost_parts_json(info.cost.outputs, info.cost.inputs, info.cost.soft, info.cost.terminal),
         "status": info.status.as_str(),

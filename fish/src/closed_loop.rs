@@ -77,8 +77,8 @@ pub struct StepRow {
     pub iterations: u32,
 }
 
-/// The metrics and configuration of one run: the record of `paper.json` (field names as in
-/// issue 4, part 3) and of `tsov sim --json`.
+/// The metrics and configuration of one run: the record of `paper.json` and of
+/// `tsov sim --json` (the field names are the files' format).
 #[derive(Clone, Debug, Serialize)]
 pub struct RunSummary {
     /// Controller name.
