@@ -194,6 +194,10 @@ pub enum SettingsError {
     BadTimeBudget,
     /// A finite `max_time` was given without a `clock`.
     TimeBudgetWithoutClock,
+    /// A convergence tolerance is so loose that `Solved` would not mean converged (above
+    /// [`Settings::MAX_TOLERANCE`], or, for the step tolerances, above
+    /// [`Settings::MAX_STEP_FRACTION`] of the narrowest input range).
+    LooseTolerance(&'static str),
 }
 
 impl fmt::Display for SettingsError {
@@ -205,6 +209,13 @@ impl fmt::Display for SettingsError {
             Self::BadRegularisation => write!(f, "need 0 < reg_min <= reg_max < inf"),
             Self::BadTimeBudget => write!(f, "max_time must be positive (inf for none)"),
             Self::TimeBudgetWithoutClock => write!(f, "a finite max_time needs a clock"),
+            Self::LooseTolerance(name) => write!(
+                f,
+                "setting `{name}` is too loose for `Solved` to mean converged (at most {} \
+                 absolute, and for the step tolerances at most {} of the narrowest input range)",
+                Settings::MAX_TOLERANCE,
+                Settings::MAX_STEP_FRACTION
+            ),
         }
     }
 }
@@ -217,7 +228,40 @@ fn positive(v: f64) -> bool {
 }
 
 impl Settings {
-    /// Checks every field; a controller only ever holds validated settings.
+    /// Largest `tol_step`, `tol_stat`, `tol_floor_step` and `tol_ineq`: a looser test accepts
+    /// points that are not stationary for any problem of unit scale.
+    pub const MAX_TOLERANCE: f64 = 1e-2;
+    /// Largest `tol_step` and `tol_floor_step` as a fraction of the narrowest finite input
+    /// range (checked by [`Settings::validate_for_inputs`]): a step test at the scale of the
+    /// inputs' range accepts any iterate.
+    pub const MAX_STEP_FRACTION: f64 = 1e-2;
+    /// Largest `tol_qp` (relative QP feasibility).
+    pub const MAX_QP_TOLERANCE: f64 = 1e-6;
+
+    /// Checks every field against the model's input bounds `lo..=hi` too: the step
+    /// tolerances must be at most [`Settings::MAX_STEP_FRACTION`] of the narrowest finite
+    /// input range. A controller only ever holds settings that passed this.
+    pub fn validate_for_inputs(&self, lo: &[f64], hi: &[f64]) -> Result<(), SettingsError> {
+        self.validate()?;
+        let narrowest = lo
+            .iter()
+            .zip(hi)
+            .map(|(l, h)| h - l)
+            .filter(|w| w.is_finite() && *w > 0.0)
+            .fold(f64::INFINITY, f64::min);
+        let limit = Self::MAX_STEP_FRACTION * narrowest;
+        for (v, name) in [
+            (self.tol_step, "tol_step"),
+            (self.tol_floor_step, "tol_floor_step"),
+        ] {
+            if v > limit {
+                return Err(SettingsError::LooseTolerance(name));
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks every field; see also [`Settings::validate_for_inputs`].
     pub fn validate(&self) -> Result<(), SettingsError> {
         for (v, name) in [
             (self.max_iter, "max_iter"),
@@ -241,6 +285,24 @@ impl Settings {
             if !positive(v) {
                 return Err(SettingsError::BadTolerance(name));
             }
+        }
+        for (v, name) in [
+            (self.tol_step, "tol_step"),
+            (self.tol_stat, "tol_stat"),
+            (self.tol_ineq, "tol_ineq"),
+            (self.tol_floor_step, "tol_floor_step"),
+        ] {
+            if v > Self::MAX_TOLERANCE {
+                return Err(SettingsError::LooseTolerance(name));
+            }
+        }
+        if self.tol_qp > Self::MAX_QP_TOLERANCE {
+            return Err(SettingsError::LooseTolerance("tol_qp"));
+        }
+        // The line search's step lengths are at most 1: a smaller-step limit of 1 or more
+        // would end every solve with `MinStep`.
+        if self.tol_min_step >= 1.0 {
+            return Err(SettingsError::BadLineSearch("tol_min_step"));
         }
         if !(self.tol_newton_local.is_finite() && self.tol_newton_local >= 0.0) {
             return Err(SettingsError::BadTolerance("tol_newton_local"));
@@ -283,8 +345,14 @@ pub enum SqpStatus {
     QpFailure,
     /// The time budget `max_time` ran out.
     TimeBudget,
-    /// The model, parameters or state produced non-finite values.
+    /// The clock of a finite time budget returned a non-finite time or ran backwards: the
+    /// budget is treated as exhausted (the iterate is the last accepted one).
+    ClockFault,
+    /// The state, parameters or weights given to the solve are not finite.
     NonFiniteInput,
+    /// The inputs were finite but the model produced a non-finite value (an overflow in the
+    /// dynamics, outputs or their derivatives at this state and these parameters).
+    ModelNonFinite,
 }
 
 impl SqpStatus {
@@ -296,13 +364,19 @@ impl SqpStatus {
     /// `true` when the solve stopped early on a limit (iterations, step length, time) with a
     /// merit-decreasing iterate.
     pub fn is_inexact(self) -> bool {
-        matches!(self, Self::MaxIterations | Self::MinStep | Self::TimeBudget)
+        matches!(
+            self,
+            Self::MaxIterations | Self::MinStep | Self::TimeBudget | Self::ClockFault
+        )
     }
 
     /// `true` when the solve failed (QP failure, non-finite values); the iterate is the warm
     /// start or the last accepted one.
     pub fn is_failed(self) -> bool {
-        matches!(self, Self::QpFailure | Self::NonFiniteInput)
+        matches!(
+            self,
+            Self::QpFailure | Self::NonFiniteInput | Self::ModelNonFinite
+        )
     }
 
     /// Short lowercase name (`solved`, `max_iterations`, ...) for reports and JSON.
@@ -314,7 +388,9 @@ impl SqpStatus {
             Self::MinStep => "min_step",
             Self::QpFailure => "qp_failure",
             Self::TimeBudget => "time_budget",
+            Self::ClockFault => "clock_fault",
             Self::NonFiniteInput => "non_finite_input",
+            Self::ModelNonFinite => "model_non_finite",
         }
     }
 }

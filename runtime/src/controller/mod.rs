@@ -291,7 +291,7 @@ where
 
     /// Replaces the settings after validating them (unchanged on error).
     pub fn set_settings(&mut self, settings: Settings) -> Result<(), SettingsError> {
-        settings.validate()?;
+        settings.validate_for_inputs(&M::U_LO, &M::U_HI)?;
         self.settings = settings;
         Ok(())
     }

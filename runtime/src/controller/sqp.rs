@@ -119,14 +119,14 @@ where
     /// supervisor, no shift). The controls stay within the input bounds whatever happens.
     pub(super) fn solve_ocp(&mut self, x0: &[f64; NX]) -> SolveInfo {
         let t0 = self.now();
-        let (mut info, mut st, finite) = self.begin_solve(x0);
+        let (mut info, mut st, failure) = self.begin_solve(x0);
         let qp_settings = QpSettings {
             max_iter: self.settings.max_iter_qp,
             tol_feas: self.settings.tol_qp,
         };
         info.status = SqpStatus::MaxIterations;
-        if !finite {
-            info.status = SqpStatus::NonFiniteInput;
+        if let Some(status) = failure {
+            info.status = status;
         } else {
             for iter in 0..self.settings.max_iter {
                 let next = self.sqp_iteration(iter, &mut st, &mut info, &qp_settings, t0);
@@ -139,9 +139,9 @@ where
     }
 
     /// The solve's start: the initial state and weights, the solver state reset, the
-    /// initial linearisation. `false` when the parameters, weights or the linearisation are
-    /// not finite.
-    fn begin_solve(&mut self, x0: &[f64; NX]) -> (SolveInfo, SqpState<NG>, bool) {
+    /// initial linearisation. `Some(NonFiniteInput)` when the state, parameters or weights
+    /// are not finite, `Some(ModelNonFinite)` when they are but the linearisation is not.
+    fn begin_solve(&mut self, x0: &[f64; NX]) -> (SolveInfo, SqpState<NG>, Option<SqpStatus>) {
         self.x0 = *x0;
         self.load_weights();
         clamp_moves(&mut self.w, &M::U_LO, &M::U_HI);
@@ -191,11 +191,15 @@ where
             cost.total + self.hard_penalty * hard,
             norm_inf(&self.grad)
         );
-        let finite = params_ok
-            && weights_ok
-            && cost.total.is_finite()
-            && hard.is_finite()
-            && self.grad.iter().all(|v| v.is_finite());
+        let model_ok =
+            cost.total.is_finite() && hard.is_finite() && self.grad.iter().all(|v| v.is_finite());
+        let failure = if !(params_ok && weights_ok && x0.iter().all(|v| v.is_finite())) {
+            Some(SqpStatus::NonFiniteInput)
+        } else if !model_ok {
+            Some(SqpStatus::ModelNonFinite)
+        } else {
+            None
+        };
         let st = SqpState {
             cost,
             hard,
@@ -204,7 +208,7 @@ where
             prev_step: f64::INFINITY,
             lam: [0.0; NG],
         };
-        (info, st, finite)
+        (info, st, failure)
     }
 
     /// One SQP iteration; `Break` ends the solve with `info.status` set (or, in RTI, left
@@ -231,7 +235,8 @@ where
         let dw = self.qp_step(st, info);
         let step_norm = info.step_norm;
         if !(step_norm.is_finite() && info.res_stat.is_finite()) {
-            info.status = SqpStatus::NonFiniteInput;
+            // The inputs were checked finite when the solve began.
+            info.status = SqpStatus::ModelNonFinite;
             return ControlFlow::Break(());
         }
         if self.kkt_converged(iter, st, info, &qp) {
@@ -601,16 +606,31 @@ where
             return ControlFlow::Break(());
         }
         if !st.cost.total.is_finite() {
-            info.status = SqpStatus::NonFiniteInput;
+            info.status = SqpStatus::ModelNonFinite;
             return ControlFlow::Break(());
         }
-        if let (Some(start), Some(now)) = (t0, self.now())
-            && now - start > self.settings.max_time
-        {
-            info.status = SqpStatus::TimeBudget;
+        if let Some(status) = self.budget_spent(t0) {
+            info.status = status;
             return ControlFlow::Break(());
         }
         ControlFlow::Continue(())
+    }
+
+    /// Whether a finite time budget is spent: `TimeBudget` when the clock says so,
+    /// `ClockFault` when the clock cannot say (a non-finite time, or one before the solve's
+    /// start), which counts as spent. `None` without a finite budget or a clock.
+    fn budget_spent(&self, t0: Option<f64>) -> Option<SqpStatus> {
+        if !self.settings.max_time.is_finite() {
+            return None;
+        }
+        let (start, now) = (t0?, self.now()?);
+        if !(start.is_finite() && now.is_finite() && now >= start) {
+            Some(SqpStatus::ClockFault)
+        } else if now - start > self.settings.max_time {
+            Some(SqpStatus::TimeBudget)
+        } else {
+            None
+        }
     }
 
     /// The solve's end: every stored move made feasible, the solve's information recorded.
@@ -641,7 +661,9 @@ where
         self.cost = st.cost;
         self.has_solution = true;
         if let (Some(start), Some(now)) = (t0, self.now()) {
-            info.solve_time = Some(now - start);
+            let elapsed = now - start;
+            // A clock that failed gives no solve time rather than a wrong one.
+            info.solve_time = (elapsed.is_finite() && elapsed >= 0.0).then_some(elapsed);
         }
         self.info = info;
         info
