@@ -72,7 +72,10 @@ fn a_failing_clock_exhausts_a_finite_budget_and_says_so() {
         let step = ctl.step(&[0.0; 6]).unwrap();
         assert_eq!(step.status, SqpStatus::ClockFault, "{name} clock");
         assert!(step.status.is_inexact(), "{name} clock");
-        assert_eq!(step.iterations, 1, "{name} clock: stops after the first step");
+        assert_eq!(
+            step.iterations, 1,
+            "{name} clock: stops after the first step"
+        );
         assert_eq!(step.solve_time, None, "{name} clock: no solve time");
         assert_in_bounds(&step.u);
     }
@@ -131,7 +134,10 @@ fn tolerances_that_make_solved_meaningless_are_rejected() {
             Err(SettingsError::LooseTolerance(name)),
             "{name}"
         );
-        assert!(FishController::new().with_settings(settings).is_err(), "{name}");
+        assert!(
+            FishController::new().with_settings(settings).is_err(),
+            "{name}"
+        );
     }
     let e = Settings {
         tol_min_step: 1.0,
