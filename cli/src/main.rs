@@ -48,8 +48,37 @@ enum Command {
     Bench(bench::BenchArgs),
 }
 
+/// Longest line of an error message: arguments can be arbitrarily long, their echo is cut.
+const MAX_LINE: usize = 300;
+
+/// `text` with every line longer than [`MAX_LINE`] characters cut, marked with `…`.
+fn clip_lines(text: &str) -> String {
+    text.split_inclusive('\n')
+        .map(|line| {
+            if line.chars().count() <= MAX_LINE {
+                line.to_owned()
+            } else {
+                let mut l: String = line.chars().take(MAX_LINE).collect();
+                l.push_str("…\n");
+                l
+            }
+        })
+        .collect()
+}
+
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            let text = e.render().to_string();
+            if e.use_stderr() {
+                eprint!("{}", clip_lines(&text));
+            } else {
+                print!("{text}");
+            }
+            return ExitCode::from(u8::try_from(e.exit_code()).unwrap_or(2));
+        }
+    };
     let result = match cli.command {
         Command::Gen(a) => generate::gen_cmd(&a),
         Command::Solve(a) => commands::solve_cmd(&a),
@@ -64,7 +93,7 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
+            eprintln!("{}", clip_lines(&format!("error: {e}")).trim_end());
             ExitCode::from(e.exit_code())
         }
     }

@@ -19,6 +19,7 @@ fn scratch(name: &str) -> PathBuf {
 }
 
 /// Runs `tsov args`; `(exit code, stderr)`, or `Err` with what went wrong (signal, hang).
+/// Stderr is read while the command runs, so that a long message cannot block it.
 fn run(args: &[String]) -> Result<(i32, String), String> {
     let mut child = Command::new(env!("CARGO_BIN_EXE_tsov"))
         .args(args)
@@ -26,28 +27,34 @@ fn run(args: &[String]) -> Result<(i32, String), String> {
         .stderr(Stdio::piped())
         .spawn()
         .map_err(|e| format!("spawn: {e}"))?;
+    let reader = child.stderr.take().map(|mut e| {
+        std::thread::spawn(move || {
+            use std::io::Read;
+            let mut text = String::new();
+            let _ = e.read_to_string(&mut text);
+            text
+        })
+    });
     let started = Instant::now();
-    loop {
+    let status = loop {
         match child.try_wait() {
-            Ok(Some(status)) => {
-                let mut stderr = String::new();
-                if let Some(mut e) = child.stderr.take() {
-                    use std::io::Read;
-                    let _ = e.read_to_string(&mut stderr);
-                }
-                return match status.code() {
-                    Some(c) => Ok((c, stderr)),
-                    None => Err(format!("killed by a signal ({status}): {stderr}")),
-                };
-            }
+            Ok(Some(status)) => break status,
             Ok(None) if started.elapsed() > HANG => {
                 let _ = child.kill();
                 let _ = child.wait();
                 return Err(format!("no exit after {HANG:?}"));
             }
-            Ok(None) => std::thread::sleep(Duration::from_millis(20)),
+            Ok(None) => std::thread::sleep(Duration::from_millis(10)),
             Err(e) => return Err(format!("wait: {e}")),
         }
+    };
+    let stderr = reader.and_then(|r| r.join().ok()).unwrap_or_default();
+    match status.code() {
+        Some(c) => Ok((c, stderr)),
+        None => Err(format!(
+            "killed by a signal ({status}): {}",
+            stderr.chars().take(300).collect::<String>()
+        )),
     }
 }
 

@@ -26,6 +26,7 @@
 //! - [`output`]: result directories written whole (temporary directory, rename) with a
 //!   `run.json` manifest;
 //! - [`report`]: `tsov paper`'s outputs and `report.html`;
+//! - [`robustness`]: the fault campaign's table and figure;
 //! - [`progress`]: progress of the long parallel runs on stderr.
 #![forbid(unsafe_code)]
 
@@ -46,6 +47,7 @@ pub mod pid;
 pub mod plant;
 pub mod progress;
 pub mod report;
+pub mod robustness;
 pub mod success;
 pub mod sweep;
 
