@@ -10,7 +10,6 @@ use serde_json::{Value, json};
 use tsov_fish::WaterCurrent;
 use tsov_fish::experiments::{PlantKind, SweepConfig};
 use tsov_fish::nmpc::{self, ALL_CONTROLLERS, Config, workspace_root};
-use tsov_reference::ReferenceSettings;
 use tsov_reference::spec_ocp::SpecOcp;
 use tsov_runtime::{Controller, Model};
 
@@ -62,30 +61,18 @@ pub fn parse_list(option: &str, text: &str, n: usize) -> Result<Vec<f64>, CliErr
             shown(text)
         )));
     }
-    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
-    parts
-        .iter()
+    text.split(',')
+        .map(str::trim)
         .enumerate()
         .map(|(i, p)| {
-            let v: f64 = p.parse().map_err(|_| {
-                CliError::Usage(format!(
-                    "{option}: item {} `{}` is not a number",
-                    i + 1,
-                    shown(p)
-                ))
-            })?;
+            let item = |what: &str| {
+                CliError::Usage(format!("{option}: item {} `{}` {what}", i + 1, shown(p)))
+            };
+            let v: f64 = p.parse().map_err(|_| item("is not a number"))?;
             if !v.is_finite() {
-                Err(CliError::Usage(format!(
-                    "{option}: item {} `{}` is not finite",
-                    i + 1,
-                    shown(p)
-                )))
+                Err(item("is not finite"))
             } else if v.abs() > MAX_COORDINATE {
-                Err(CliError::Usage(format!(
-                    "{option}: item {} `{}` is beyond ±{MAX_COORDINATE:e}",
-                    i + 1,
-                    shown(p)
-                )))
+                Err(item(&format!("is beyond ±{MAX_COORDINATE:e}")))
             } else {
                 Ok(v)
             }
@@ -156,28 +143,39 @@ impl From<PlantArg> for PlantKind {
 /// Arguments shared by `solve` and `eval`.
 #[derive(Args, Debug)]
 pub struct ProblemArgs {
-    /// Measured state `X,Y,psi,u,v,omega`.
+    /// Measured state, one number per state of the spec in declaration order (the fish:
+    /// `X,Y,psi,u,v,omega`).
     #[arg(long, allow_hyphen_values = true)]
     pub state: String,
-    /// Target `XT,YT`.
+    /// Target: one number per target parameter the spec declares (`tsov check SPEC` lists
+    /// them; the fish: `XT,YT`). Required for the fish; with `--spec`, default: the
+    /// parameters' defaults.
     #[arg(long, allow_hyphen_values = true)]
-    pub target: String,
-    /// Spec (generated module) name.
-    #[arg(long, default_value = "robotic_fish")]
-    pub spec: String,
-    /// Problem configuration.
-    #[arg(long, value_enum, default_value = "default")]
-    pub config: ConfigArg,
-    /// Controller of the spec whose supervisor picks the mode when `--mode` is absent.
-    #[arg(long, default_value = "tsov")]
-    pub controller: String,
+    pub target: Option<String>,
+    /// Path of a spec file (`.nmpc`) to solve instead of the fish: any model, through the
+    /// reference solver (the spec interpreter with dual-number derivatives) unless
+    /// `--solver generated` names a spec compiled into this binary (the fish specs, matched
+    /// by model name and text).
+    #[arg(long, value_name = "FILE")]
+    pub spec: Option<PathBuf>,
+    /// Fish problem configuration (default `default`; not with `--spec`, whose file is the
+    /// configuration).
+    #[arg(long, value_enum)]
+    pub config: Option<ConfigArg>,
+    /// Controller of the spec whose supervisor picks the mode when `--mode` is absent
+    /// (default: `tsov` for the fish, the spec's first controller with `--spec`).
+    #[arg(long)]
+    pub controller: Option<String>,
     /// Force a mode (`stage1`, `stage2`, `hov`, ...); default: the supervisor's choice at the
     /// state, starting from the controller's initial mode.
     #[arg(long)]
     pub mode: Option<String>,
-    /// Solver.
-    #[arg(long, value_enum, default_value = "generated")]
-    pub solver: SolverKind,
+    /// Solver (default: `generated` for the fish, `reference` with `--spec`).
+    #[arg(long, value_enum)]
+    pub solver: Option<SolverKind>,
+    /// Override a spec parameter, `NAME=VALUE` (repeatable; applied after `--target`).
+    #[arg(long = "param", value_name = "NAME=VALUE")]
+    pub params: Vec<String>,
     /// Print JSON (the default output is JSON too; the flag is accepted for scripts).
     #[arg(long)]
     pub json: bool,
@@ -207,36 +205,52 @@ pub struct EvalArgs {
 /// Arguments of `tsov sim`.
 #[derive(Args, Debug)]
 pub struct SimArgs {
-    /// `tsov`, `hov`, `vov`, `pe`, `pcpe` or `hov-pid`.
-    #[arg(long, default_value = "tsov")]
-    pub controller: String,
-    /// Target `X,Y`.
+    /// The fish: `tsov`, `hov`, `vov`, `pe`, `pcpe` or `hov-pid`; with `--spec`: a controller
+    /// of the spec (default: `tsov` for the fish, the spec's first controller with `--spec`).
+    #[arg(long)]
+    pub controller: Option<String>,
+    /// Target: the fish's `X,Y` (required for the fish); with `--spec`, one number per target
+    /// parameter of the spec (default: their defaults).
     #[arg(long, allow_hyphen_values = true)]
-    pub target: String,
-    /// Start pose `X,Y,psi` (at rest).
-    #[arg(long, allow_hyphen_values = true, default_value = "0,0,0")]
-    pub start: String,
-    /// Problem configuration of the NMPC controllers.
-    #[arg(long, value_enum, default_value = "default")]
-    pub config: ConfigArg,
-    /// Plant.
-    #[arg(long, value_enum, default_value = "averaged")]
-    pub plant: PlantArg,
-    /// Simulated time, in (0, 86400] s.
-    #[arg(long, default_value_t = 100.0,
+    pub target: Option<String>,
+    /// Path of a spec file (`.nmpc`): run a closed loop of that model instead of the fish. The
+    /// plant is the spec's own ODE integrated by classical RK4 with 10 times the spec's
+    /// substeps per control period (the input held over each period of `dt`); the controller
+    /// is the reference solver (the spec interpreter with dual-number derivatives), or with
+    /// `--solver generated` the generated controller of a spec compiled into this binary.
+    #[arg(long, value_name = "FILE")]
+    pub spec: Option<PathBuf>,
+    /// With `--spec`: the initial state, one number per state (default: all zero).
+    #[arg(long, allow_hyphen_values = true, requires = "spec")]
+    pub state: Option<String>,
+    /// With `--spec`: the solver in the loop (default `reference`).
+    #[arg(long, value_enum, requires = "spec")]
+    pub solver: Option<SolverKind>,
+    /// The fish: start pose `X,Y,psi` (at rest; default `0,0,0`).
+    #[arg(long, allow_hyphen_values = true)]
+    pub start: Option<String>,
+    /// The fish: problem configuration of the NMPC controllers (default `default`).
+    #[arg(long, value_enum)]
+    pub config: Option<ConfigArg>,
+    /// The fish: plant (default `averaged`).
+    #[arg(long, value_enum)]
+    pub plant: Option<PlantArg>,
+    /// Simulated time, in (0, 86400] s; default 100 for the fish, five prediction horizons
+    /// (`5 N dt`) with `--spec`.
+    #[arg(long, allow_hyphen_values = true,
           value_parser = args::real(0.0, Low::Open, MAX_DURATION_S, "s"))]
-    pub duration: f64,
-    /// Plant-side faults.
+    pub duration: Option<f64>,
+    /// The fish: plant-side faults.
     #[command(flatten)]
     pub faults: FaultArgs,
-    /// Constant water current `VX,VY`, each in [−10, 10] m/s.
+    /// The fish: constant water current `VX,VY`, each in [−10, 10] m/s.
     #[arg(long, allow_hyphen_values = true)]
     pub current: Option<String>,
-    /// Seed of the run's random draws (noise, drops, mismatch).
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// Write the record, the trajectory CSV, the figures and `run.json` into this directory
-    /// (absent, empty, or with --force an earlier tsov run's).
+    /// The fish: seed of the run's random draws (noise, drops, mismatch; default 0).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Write the record, the trajectory CSV (and for the fish the figures) and `run.json`
+    /// into this directory (absent, empty, or with --force an earlier tsov run's).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Replace an earlier tsov run's output directory.
@@ -245,15 +259,18 @@ pub struct SimArgs {
     /// Print the run's record as JSON on stdout.
     #[arg(long)]
     pub json: bool,
-    /// Override a spec parameter of the controller, `NAME=VALUE` (repeatable; for tuning
-    /// experiments; the plant is unchanged).
-    #[arg(long = "param", value_name = "NAME=VALUE", value_parser = args::name_value)]
-    pub params: Vec<(String, f64)>,
+    /// Override a spec parameter, `NAME=VALUE` (repeatable; for tuning experiments).
+    #[arg(long = "param", value_name = "NAME=VALUE")]
+    pub params: Vec<String>,
 }
 
 /// Arguments of `tsov paper`.
 #[derive(Args, Debug)]
 pub struct PaperArgs {
+    /// Refused: this command is specific to the robotic fish study (a clear message instead
+    /// of clap's "unexpected argument").
+    #[arg(long, hide = true, value_name = "FILE")]
+    pub spec: Option<PathBuf>,
     /// Output directory (absent, empty, or with --force an earlier tsov run's).
     #[arg(long, default_value = "out/paper")]
     pub out: PathBuf,
@@ -279,6 +296,10 @@ pub struct PaperArgs {
 /// Arguments of `tsov deploy`.
 #[derive(Args, Debug)]
 pub struct DeployArgs {
+    /// Refused: this command is specific to the robotic fish study (a clear message instead
+    /// of clap's "unexpected argument").
+    #[arg(long, hide = true, value_name = "FILE")]
+    pub spec: Option<PathBuf>,
     /// Number of sensors, 1 to 12.
     #[arg(long, default_value_t = 6, value_parser = args::count(1, 12))]
     pub sensors: usize,
@@ -296,39 +317,49 @@ pub struct DeployArgs {
     pub config: ConfigArg,
 }
 
-/// The state, target and controller of a `solve`/`eval` call, checked.
-struct Problem {
-    x0: [f64; 6],
-    target: [f64; 2],
-    config: Config,
+/// The state, target and controller of a fish `solve`/`eval` call, checked.
+pub(crate) struct Problem {
+    /// The measured state.
+    pub x0: [f64; 6],
+    /// The target `(XT, YT)`.
+    pub target: [f64; 2],
+    /// The configuration whose spec defines the controller.
+    pub config: Config,
+    /// The controller whose supervisor picks the mode.
+    pub controller: String,
+    /// The forced mode, if any.
+    pub mode: Option<String>,
+    /// `NAME=VALUE` parameter overrides, applied after the target.
+    pub params: Vec<(String, f64)>,
 }
 
 fn problem(a: &ProblemArgs) -> Result<Problem, CliError> {
-    if a.spec != "robotic_fish" {
-        return Err(CliError::Usage(format!(
-            "--spec: unknown spec `{}` (generated specs: robotic_fish; the configuration \
-             picks robotic_fish_default with --config default)",
-            shown(&a.spec)
-        )));
-    }
-    if a.config == ConfigArg::Beat {
+    let target = a
+        .target
+        .as_deref()
+        .ok_or_else(|| usage("--target: required for the fish (`XT,YT`)"))?;
+    if a.config == Some(ConfigArg::Beat) {
         return Err(CliError::Usage(
             "--config beat: solve and eval take the fish's state of 6, but the beat \
              configuration's state has the tail-beat phase as a 7th entry; use --config \
-             default or paper (sim and sweep fly the beat configuration)"
+             default or paper, or --spec fish/specs/robotic_fish_beat.nmpc (sim and sweep fly \
+             the beat configuration)"
                 .into(),
         ));
     }
     Ok(Problem {
         x0: array::<6>("--state", &a.state)?,
-        target: array::<2>("--target", &a.target)?,
-        config: a.config.into(),
+        target: array::<2>("--target", target)?,
+        config: a.config.unwrap_or(ConfigArg::Default).into(),
+        controller: a.controller.clone().unwrap_or_else(|| "tsov".to_owned()),
+        mode: a.mode.clone(),
+        params: crate::sweep::parse_params(&a.params)?,
     })
 }
 
-/// Whether `a`'s controller comes from the default spec (`robotic_fish_default`).
-fn uses_default_spec(a: &ProblemArgs, p: &Problem) -> bool {
-    p.config.spec_path_for(&a.controller) == tsov_generated::robotic_fish_default::SPEC_PATH
+/// Whether `p`'s controller comes from the default spec (`robotic_fish_default`).
+fn uses_default_spec(p: &Problem) -> bool {
+    p.config.spec_path_for(&p.controller) == tsov_generated::robotic_fish_default::SPEC_PATH
 }
 
 /// `solve` (with `controls == None`) or `eval` on a generated controller of any spec with
@@ -346,7 +377,6 @@ fn generated_json<
     const NR: usize,
 >(
     mut c: Controller<M, 6, 2, NP, NY, NH, N, TC, NW, NZ, NG, NR>,
-    a: &ProblemArgs,
     p: &Problem,
     controls: Option<&[f64]>,
     init: Option<&[f64]>,
@@ -355,7 +385,11 @@ where
     M: Model<6, 2, NP, NY, NH>,
 {
     c.set_target(p.target[0], p.target[1]).map_err(usage)?;
-    match &a.mode {
+    for (name, v) in &p.params {
+        c.set_param_named(name, *v)
+            .map_err(|e| usage(format!("--param {name}: {e}")))?;
+    }
+    match &p.mode {
         Some(m) => c.set_mode_named(m).map_err(|_| {
             usage(format!(
                 "--mode: unknown mode `{}` (modes: {})",
@@ -437,53 +471,35 @@ where
     }))
 }
 
-/// [`generated_json`] on the controller `a` names in its configuration.
-fn generated_any(
-    a: &ProblemArgs,
+/// [`generated_json`] on the controller `p` names in its configuration.
+pub(crate) fn generated_any(
     p: &Problem,
     controls: Option<&[f64]>,
     init: Option<&[f64]>,
 ) -> Result<Value, CliError> {
-    if uses_default_spec(a, p) {
-        let c = nmpc::build_default(&a.controller).map_err(usage)?;
-        generated_json(c, a, p, controls, init)
+    if p.config == Config::Beat && nmpc::DEFAULT_SPEC_CONTROLLERS.contains(&p.controller.as_str()) {
+        return Err(usage(
+            "--solver generated: `solve` and `eval` of the beat configuration (a state of 7) \
+             are available with --solver reference",
+        ));
+    }
+    if uses_default_spec(p) {
+        let c = nmpc::build_default(&p.controller).map_err(usage)?;
+        generated_json(c, p, controls, init)
     } else {
-        let c = nmpc::build_generated(&a.controller, p.config).map_err(usage)?;
-        generated_json(c, a, p, controls, init)
+        let c = nmpc::build_generated(&p.controller, p.config).map_err(usage)?;
+        generated_json(c, p, controls, init)
     }
 }
 
-/// The reference problem for `a`: the interpreter on the configuration's spec.
-struct ReferenceProblem {
-    ocp: SpecOcp,
-    params: Vec<f64>,
-    mode: usize,
-}
-
-fn reference_for(a: &ProblemArgs, p: &Problem) -> Result<ReferenceProblem, CliError> {
-    let path = workspace_root().join(p.config.spec_path_for(&a.controller));
+/// The reference problem for `p`: the interpreter on the configuration's spec.
+fn reference_for(p: &Problem) -> Result<crate::any_spec::RefProblem, CliError> {
+    let path = workspace_root().join(p.config.spec_path_for(&p.controller));
     let ocp = SpecOcp::load(&path).map_err(run_err)?;
-    let params = ocp.params_with_target(p.target[0], p.target[1]);
     let spec = ocp.spec();
-    let ctrl = spec
-        .controllers
-        .iter()
-        .position(|c| c.name == a.controller)
-        .ok_or_else(|| {
-            usage(format!(
-                "--controller: unknown controller `{}`",
-                shown(&a.controller)
-            ))
-        })?;
-    let mode = match &a.mode {
-        Some(m) => ocp
-            .mode_index(m)
-            .ok_or_else(|| usage(format!("--mode: unknown mode `{}`", shown(m))))?,
-        None => ocp
-            .evaluator()
-            .next_mode(ctrl, spec.controllers[ctrl].initial, &p.x0, &params),
-    };
-    Ok(ReferenceProblem { ocp, params, mode })
+    let ctrl = crate::any_spec::controller_index(spec, Some(&p.controller))?;
+    let params = crate::any_spec::spec_params(spec, Some(&p.target), &p.params)?;
+    crate::any_spec::ref_problem(ocp, &p.x0, params, ctrl, p.mode.as_deref())
 }
 
 fn cost_parts_json(outputs: f64, inputs: f64, soft: f64, terminal: f64) -> Value {
@@ -496,57 +512,27 @@ pub fn solve_cmd(a: &SolveArgs) -> Result<(), CliError> {
         Some(text) => Some(parse_list("--init", text, text.split(',').count())?),
         None => None,
     };
+    if let Some(path) = &a.problem.spec {
+        return crate::any_spec::solve_spec(a, path, init.as_deref());
+    }
     let a = &a.problem;
     let p = problem(a)?;
-    let out = match a.solver {
-        SolverKind::Generated => generated_any(a, &p, None, init.as_deref())?,
+    let mut out = match a.solver.unwrap_or(SolverKind::Generated) {
+        SolverKind::Generated => generated_any(&p, None, init.as_deref())?,
         SolverKind::Reference => {
-            let r = reference_for(a, &p)?;
-            let nw = r.ocp.spec().inputs.len() * r.ocp.spec().horizon.tc;
-            let w0: Vec<f64> = match &init {
-                Some(w) if w.len() == nw => w.clone(),
-                Some(w) => {
-                    return Err(CliError::Usage(format!(
-                        "--init: expected {nw} comma-separated numbers, got {}",
-                        w.len()
-                    )));
-                }
-                None => (0..nw)
-                    .map(|i| {
-                        let inp = &r.ocp.spec().inputs[i % r.ocp.spec().inputs.len()];
-                        0.0f64.clamp(inp.lo, inp.hi)
-                    })
-                    .collect(),
-            };
-            let start = Instant::now();
-            let sol = tsov_reference::solve(
-                &r.ocp,
-                &p.x0,
-                &r.params,
-                r.mode,
-                &w0,
-                &ReferenceSettings::default(),
-            );
-            let solve_us = start.elapsed().as_secs_f64() * 1e6;
-            let cp = &sol.cost_parts;
-            json!({
-                "solver": "reference",
-                "config": p.config.name(),
-                "mode": r.ocp.spec().modes[r.mode].name,
-                "controls": sol.w,
-                "cost": sol.cost,
-                "cost_parts": cost_parts_json(cp.outputs.iter().sum(), cp.inputs.iter().sum(), cp.soft.iter().sum(), cp.terminal.iter().sum()),
-                "status": format!("{:?}", sol.status).to_lowercase(),
-                "iterations": sol.iterations,
-                "qp_iterations": sol.qp_iterations,
-                "solve_us": solve_us,
-                "trajectory": sol.trajectory,
-                "outputs": sol.outputs,
-                "output_names": r.ocp.spec().outputs.iter().map(|o| o.name.clone()).collect::<Vec<_>>(),
-            })
+            let r = reference_for(&p)?;
+            crate::any_spec::reference_solve_json(&r, &p.x0, init.as_deref())?
         }
     };
+    set_config(&mut out, p.config);
     print_json(&out)
+}
+
+/// Names the fish configuration in a reference solve's JSON.
+fn set_config(out: &mut Value, config: Config) {
+    if let Value::Object(map) = out {
+        map.insert("config".into(), json!(config.name()));
+    }
 }
 
 /// `tsov eval`.
@@ -554,37 +540,22 @@ pub fn eval_cmd(a: &EvalArgs) -> Result<(), CliError> {
     let a_p = &a.problem;
     let n = a.controls.split(',').count();
     let controls = parse_list("--controls", &a.controls, n)?;
+    if let Some(path) = &a_p.spec {
+        return crate::any_spec::eval_spec(a, path, &controls);
+    }
     let p = problem(a_p)?;
-    let out = match a_p.solver {
-        SolverKind::Generated => generated_any(a_p, &p, Some(&controls), None)?,
+    let mut out = match a_p.solver.unwrap_or(SolverKind::Generated) {
+        SolverKind::Generated => generated_any(&p, Some(&controls), None)?,
         SolverKind::Reference => {
-            let r = reference_for(a_p, &p)?;
-            let nw = r.ocp.spec().inputs.len() * r.ocp.spec().horizon.tc;
-            if controls.len() != nw {
-                return Err(CliError::Usage(format!(
-                    "--controls: expected {nw} comma-separated numbers, got {}",
-                    controls.len()
-                )));
-            }
-            let ev = tsov_reference::evaluate(&r.ocp, &p.x0, &r.params, r.mode, &controls);
-            let cp = &ev.parts;
-            json!({
-                "solver": "reference",
-                "config": p.config.name(),
-                "mode": r.ocp.spec().modes[r.mode].name,
-                "controls": controls,
-                "cost": ev.cost,
-                "cost_parts": cost_parts_json(cp.outputs.iter().sum(), cp.inputs.iter().sum(), cp.soft.iter().sum(), cp.terminal.iter().sum()),
-                "trajectory": ev.trajectory,
-                "outputs": ev.outputs,
-                "output_names": r.ocp.spec().outputs.iter().map(|o| o.name.clone()).collect::<Vec<_>>(),
-            })
+            let r = reference_for(&p)?;
+            crate::any_spec::reference_eval_json(&r, &p.x0, &controls)?
         }
     };
+    set_config(&mut out, p.config);
     print_json(&out)
 }
 
-fn print_json(v: &Value) -> Result<(), CliError> {
+pub(crate) fn print_json(v: &Value) -> Result<(), CliError> {
     let text = serde_json::to_string_pretty(v).map_err(run_err)?;
     print_out(&text)
 }
@@ -601,17 +572,24 @@ pub fn print_out(text: &str) -> Result<(), CliError> {
 
 /// `tsov sim`.
 pub fn sim_cmd(a: &SimArgs) -> Result<(), CliError> {
-    let name = a.controller.as_str();
+    if let Some(path) = &a.spec {
+        return crate::spec_sim::sim_spec(a, path);
+    }
+    let controller_name = a.controller.clone().unwrap_or_else(|| "tsov".to_owned());
+    let name = controller_name.as_str();
     if !ALL_CONTROLLERS.contains(&name) && !nmpc::DEFAULT_SPEC_CONTROLLERS.contains(&name) {
         return Err(CliError::Usage(format!(
-            "--controller: unknown controller `{}` (expected one of {}, or with --config \
+            "--controller: unknown controller `{name}` (expected one of {}, or with --config \
              default also tsov_pose)",
-            shown(&a.controller),
             ALL_CONTROLLERS.join(", ")
         )));
     }
-    let target = array::<2>("--target", &a.target)?;
-    let pose = array::<3>("--start", &a.start)?;
+    let target = a
+        .target
+        .as_deref()
+        .ok_or_else(|| usage("--target: required for the fish (`X,Y`)"))?;
+    let target = array::<2>("--target", target)?;
+    let pose = array::<3>("--start", a.start.as_deref().unwrap_or("0,0,0"))?;
     let current = match &a.current {
         Some(text) => {
             let c = array::<2>("--current", text)?;
@@ -622,22 +600,26 @@ pub fn sim_cmd(a: &SimArgs) -> Result<(), CliError> {
         }
         None => WaterCurrent::default(),
     };
+    let duration = a.duration.unwrap_or(100.0);
     let faults = a.faults.faults()?;
-    let factory =
-        nmpc::factory_with_params(&a.controller, a.config.into(), &a.params).map_err(usage)?;
+    let seed = a.seed.unwrap_or(0);
+    let params = crate::sweep::parse_params(&a.params)?;
+    let config: Config = a.config.unwrap_or(ConfigArg::Default).into();
+    let factory = nmpc::factory_with_params(name, config, &params).map_err(usage)?;
     let out = match &a.out {
         Some(dir) => Some(prepare_out(dir, a.force)?),
         None => None,
     };
     let mut controller = factory.build();
-    let params = faults.plant_params(a.seed).map_err(usage)?;
-    let mut plant = PlantKind::from(a.plant).make_with(current, params);
+    let plant_params = faults.plant_params(seed).map_err(usage)?;
+    let mut plant =
+        PlantKind::from(a.plant.unwrap_or(PlantArg::Averaged)).make_with(current, plant_params);
     let start = [pose[0], pose[1], pose[2], 0.0, 0.0, 0.0];
     let settings = tsov_fish::closed_loop::RunSettings {
-        duration_s: a.duration,
+        duration_s: duration,
         control_period_s: 1.0,
         faults,
-        seed: a.seed,
+        seed,
     };
     let record = tsov_fish::closed_loop::run_with(
         controller.as_mut(),
@@ -648,14 +630,14 @@ pub fn sim_cmd(a: &SimArgs) -> Result<(), CliError> {
     );
     if let Some(out) = out {
         let dir = out.path();
-        let stem = tsov_fish::experiments::run_stem(&a.controller, target);
+        let stem = tsov_fish::experiments::run_stem(name, target);
         tsov_fish::write_json(&dir.join(format!("{stem}.json")), &record.summary)
             .map_err(run_err)?;
         record
             .write_csv(&dir.join(format!("{stem}.csv")))
             .map_err(run_err)?;
         tsov_fish::report::run_figures(&record, dir, &stem).map_err(run_err)?;
-        let dest = commit_out(out, Some(a.seed))?;
+        let dest = commit_out(out, Some(seed))?;
         eprintln!("wrote {}", dest.display());
     }
     if a.json || a.out.is_none() {
@@ -665,8 +647,21 @@ pub fn sim_cmd(a: &SimArgs) -> Result<(), CliError> {
     Ok(())
 }
 
+/// Refuses `--spec` on a command of the fish study.
+pub(crate) fn fish_only(command: &str, spec_given: bool) -> Result<(), CliError> {
+    if spec_given {
+        return Err(usage(format!(
+            "--spec: `tsov {command}` belongs to the robotic fish study and runs only the fish \
+             specs; for a spec of your own use `tsov check SPEC` and `tsov solve|eval|sim \
+             --spec FILE`"
+        )));
+    }
+    Ok(())
+}
+
 /// `tsov paper`.
 pub fn paper_cmd(a: &PaperArgs) -> Result<(), CliError> {
+    fish_only("paper", a.spec.is_some())?;
     let out = prepare_out(&a.out, a.force)?;
     let config: Config = a.config.into();
     let factories = nmpc::paper_factories(config);
@@ -696,6 +691,7 @@ pub fn paper_cmd(a: &PaperArgs) -> Result<(), CliError> {
 
 /// `tsov deploy`.
 pub fn deploy_cmd(a: &DeployArgs) -> Result<(), CliError> {
+    fish_only("deploy", a.spec.is_some())?;
     let factory = nmpc::factory("tsov", a.config.into()).map_err(usage)?;
     let out = prepare_out(&a.out, a.force)?;
     let cfg = tsov_fish::deploy::DeployConfig::new(a.sensors, a.seed);

@@ -10,7 +10,7 @@ use tsov_fish::output::{Manifest, OutputDir};
 use crate::args::{self, Low};
 use crate::commands::CliError;
 
-/// Plant-side faults, independent of the controller's spec.
+/// Plant-side faults of the fish, independent of the controller's spec (none by default).
 #[derive(Args, Debug, Clone)]
 pub struct FaultArgs {
     /// Set a plant parameter of Table 1, `NAME=VALUE` (repeatable; `m_b`, `m_ax`, `m_ay`,
@@ -20,44 +20,54 @@ pub struct FaultArgs {
     pub plant_params: Vec<(String, f64)>,
     /// Relative mismatch of every plant parameter, in [0, 0.9]: each is scaled by its own
     /// factor 1 + δ, δ uniform in [−REL, REL], drawn from the run's seed (0.2: ±20 %).
-    #[arg(long, value_name = "REL", default_value_t = 0.0,
-          value_parser = args::real(0.0, Low::Closed, MAX_MISMATCH, ""))]
-    pub plant_mismatch: f64,
+    #[arg(long, value_name = "REL", value_parser = args::real(0.0, Low::Closed, MAX_MISMATCH, ""))]
+    pub plant_mismatch: Option<f64>,
     /// Measurement-noise standard deviation, in [0, 10] (m on the position, rad on the
-    /// heading; the velocities get a tenth).
-    #[arg(long, value_name = "SIGMA", default_value_t = 0.0,
-          value_parser = args::real(0.0, Low::Closed, MAX_NOISE, "m"))]
-    pub noise: f64,
+    /// heading; the velocities get a tenth; default 0).
+    #[arg(long, value_name = "SIGMA", value_parser = args::real(0.0, Low::Closed, MAX_NOISE, "m"))]
+    pub noise: Option<f64>,
     /// Measurement delay, in [0, 60] s: the controller sees the state of DELAY seconds ago
     /// (on the plant's 0.1 s sample grid).
-    #[arg(long, value_name = "SECONDS", default_value_t = 0.0,
+    #[arg(long, value_name = "SECONDS",
           value_parser = args::real(0.0, Low::Closed, MAX_DELAY_S, "s"))]
-    pub delay: f64,
+    pub delay: Option<f64>,
     /// The actuator delivers at most this fraction of the spec's input bounds, in (0, 1]
-    /// (u1 ≤ F·0.5, |u2| ≤ F·0.2).
-    #[arg(long, value_name = "F", default_value_t = 1.0,
-          value_parser = args::real(0.0, Low::Open, 1.0, ""))]
-    pub actuator_limit: f64,
+    /// (u1 ≤ F·0.5, |u2| ≤ F·0.2; default 1).
+    #[arg(long, value_name = "F", value_parser = args::real(0.0, Low::Open, 1.0, ""))]
+    pub actuator_limit: Option<f64>,
     /// Probability that a measurement is lost, in [0, 1): the controller is then given the
     /// last measurement again.
-    #[arg(long, value_name = "P", default_value_t = 0.0, value_parser = args::rate)]
-    pub drop_rate: f64,
+    #[arg(long, value_name = "P", value_parser = args::rate)]
+    pub drop_rate: Option<f64>,
 }
 
 impl FaultArgs {
     /// The faults, checked (unknown plant parameters, values of the wrong sign).
     pub fn faults(&self) -> Result<Faults, CliError> {
+        let none = Faults::default();
         let f = Faults {
             plant_params: self.plant_params.clone(),
-            mismatch: self.plant_mismatch,
-            noise_sigma: self.noise,
-            delay_s: self.delay,
-            actuator_limit: self.actuator_limit,
-            drop_rate: self.drop_rate,
+            mismatch: self.plant_mismatch.unwrap_or(none.mismatch),
+            noise_sigma: self.noise.unwrap_or(none.noise_sigma),
+            delay_s: self.delay.unwrap_or(none.delay_s),
+            actuator_limit: self.actuator_limit.unwrap_or(none.actuator_limit),
+            drop_rate: self.drop_rate.unwrap_or(none.drop_rate),
         };
         f.validate()
             .map_err(|e| CliError::Usage(format!("--plant-param: {e}")))?;
         Ok(f)
+    }
+
+    /// The options given, as `(name, given)` pairs (for commands that refuse them).
+    pub fn given(&self) -> [(&'static str, bool); 6] {
+        [
+            ("--plant-param", !self.plant_params.is_empty()),
+            ("--plant-mismatch", self.plant_mismatch.is_some()),
+            ("--noise", self.noise.is_some()),
+            ("--delay", self.delay.is_some()),
+            ("--actuator-limit", self.actuator_limit.is_some()),
+            ("--drop-rate", self.drop_rate.is_some()),
+        ]
     }
 }
 

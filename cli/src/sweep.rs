@@ -16,6 +16,10 @@ use crate::faults::{FaultArgs, commit_out, prepare_out};
 /// Arguments of `tsov sweep`.
 #[derive(Args, Debug)]
 pub struct SweepArgs {
+    /// Refused: this command is specific to the robotic fish study (a clear message instead
+    /// of clap's "unexpected argument").
+    #[arg(long, hide = true, value_name = "FILE")]
+    pub spec: Option<std::path::PathBuf>,
     /// Number of random cases, from 1 to 100000.
     #[arg(long, default_value_t = 500, value_parser = args::count(1, MAX_CASES))]
     pub cases: usize,
@@ -42,8 +46,8 @@ pub struct SweepArgs {
     pub controller: String,
     /// Override a spec parameter of the controller, `NAME=VALUE` (repeatable; for tuning
     /// experiments; the plant is unchanged).
-    #[arg(long = "param", value_name = "NAME=VALUE", value_parser = args::name_value)]
-    pub params: Vec<(String, f64)>,
+    #[arg(long = "param", value_name = "NAME=VALUE")]
+    pub params: Vec<String>,
     /// Plant-side faults.
     #[command(flatten)]
     pub faults: FaultArgs,
@@ -78,11 +82,22 @@ pub struct MergeArgs {
     pub force: bool,
 }
 
+/// Parses `NAME=VALUE` overrides: finite values of magnitude at most
+/// [`args::MAX_PARAM`].
+pub fn parse_params(items: &[String]) -> Result<Vec<(String, f64)>, CliError> {
+    items
+        .iter()
+        .map(|s| args::name_value(s).map_err(|e| CliError::Usage(format!("--param: {e}"))))
+        .collect()
+}
+
 /// `tsov sweep`.
 pub fn sweep_cmd(a: &SweepArgs) -> Result<(), CliError> {
+    crate::commands::fish_only("sweep", a.spec.is_some())?;
     let config: Config = a.config.into();
     let faults = a.faults.faults()?;
-    let factory = nmpc::factory_with_params(&a.controller, config, &a.params)
+    let params = parse_params(&a.params)?;
+    let factory = nmpc::factory_with_params(&a.controller, config, &params)
         .map_err(|e| CliError::Usage(e.0))?;
     let out = prepare_out(&a.out, a.force)?;
     let mut spec = SweepSpec::new(a.cases, a.seed);
@@ -96,7 +111,7 @@ pub fn sweep_cmd(a: &SweepArgs) -> Result<(), CliError> {
     }
     spec.progress = true;
     let results = run_sweep(&factory, config.name(), &spec);
-    finish(&results, out, a.seed, &a.params)
+    finish(&results, out, a.seed, &params)
 }
 
 /// Writes `results` into `out`, moves it into place and prints the summary.

@@ -102,7 +102,7 @@ fn strings(v: &[&str]) -> Vec<String> {
 
 fn subcommands(out: &std::path::Path) -> Vec<Sub> {
     let o = out.display().to_string();
-    let zeros12 = vec!["0"; 12].join(",");
+    let zeros12 = ["0"; 12].join(",");
     let fault_options = [
         ("--plant-param", Shape::Named("K_x")),
         ("--plant-mismatch", Shape::Plain),
@@ -279,6 +279,11 @@ fn subcommands(out: &std::path::Path) -> Vec<Sub> {
             name: "gen",
             base: strings(&["gen", "--stats"]),
             options: vec![("--spec", Shape::Plain)],
+        },
+        Sub {
+            name: "check",
+            base: strings(&["check"]),
+            options: vec![("--json", Shape::Plain)],
         },
         Sub {
             name: "merge",

@@ -179,7 +179,8 @@ impl OutputDir {
                 .map_err(|e| SimError::io(&dest, e))?
                 .next()
                 .is_none();
-            if !empty && !(self.force && is_tsov_dir(&dest)) {
+            let replaceable = empty || (self.force && is_tsov_dir(&dest));
+            if !replaceable {
                 return Err(error(
                     &dest,
                     "was written by another run meanwhile; this run's results are not kept",

@@ -57,6 +57,7 @@ pub mod kkt;
 mod qp;
 mod solver;
 pub mod spec_ocp;
+pub mod spec_ocp_loop;
 #[cfg(test)]
 mod tests;
 
