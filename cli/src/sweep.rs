@@ -21,7 +21,7 @@ pub struct SweepArgs {
     #[arg(long, hide = true, value_name = "FILE")]
     pub spec: Option<std::path::PathBuf>,
     /// Number of random cases, from 1 to 100000.
-    #[arg(long, default_value_t = 500, value_parser = args::count(1, MAX_CASES))]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 500, value_parser = args::count(1, MAX_CASES))]
     pub cases: usize,
     /// Seed of the cases (targets, start headings, current directions) and of each case's
     /// faults.
@@ -31,11 +31,11 @@ pub struct SweepArgs {
     #[arg(long, value_enum, default_value = "averaged")]
     pub plant: PlantArg,
     /// Speed of a constant water current, in [0, 10] m/s, in a random direction per case.
-    #[arg(long, default_value_t = 0.0,
+    #[arg(long, allow_negative_numbers = true, default_value_t = 0.0,
           value_parser = args::real(0.0, Low::Closed, MAX_CURRENT_MPS, "m/s"))]
     pub current: f64,
     /// Factor on the duration rule (1: 100 s up to 5 m, +30 s per metre beyond), in (0, 100].
-    #[arg(long, default_value_t = 1.0,
+    #[arg(long, allow_negative_numbers = true, default_value_t = 1.0,
           value_parser = args::real(0.0, Low::Open, MAX_DURATION_SCALE, ""))]
     pub duration_scale: f64,
     /// Problem configuration.
@@ -54,7 +54,7 @@ pub struct SweepArgs {
     /// Compute the best open-loop time to arrive (a minimum-time OCP per case, a few
     /// seconds each) for only the first `K` cases (0 to 100000); 0 skips it. Default: every
     /// case. Only for the nominal plant in still water.
-    #[arg(long, value_name = "K", value_parser = args::count(0, MAX_CASES))]
+    #[arg(long, allow_negative_numbers = true, value_name = "K", value_parser = args::count(0, MAX_CASES))]
     pub min_time_cases: Option<usize>,
     /// Run only the cases whose index is K modulo N (`K/N`, 0 <= K < N); `tsov merge`
     /// combines the shards' directories into the unsharded result.

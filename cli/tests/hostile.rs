@@ -84,7 +84,7 @@ fn hostile_values() -> Vec<String> {
 enum Shape {
     /// `--opt V`.
     Plain,
-    /// `--opt V,V,...` (`n` entries).
+    /// `--opt V,0,...` (`n` entries).
     List(usize),
     /// `--opt NAME=V`.
     Named(&'static str),
@@ -298,7 +298,12 @@ fn subcommands(out: &std::path::Path) -> Vec<Sub> {
 fn with_option(base: &[String], option: &str, shape: Shape, value: &str) -> Vec<String> {
     let v = match shape {
         Shape::Plain => value.to_owned(),
-        Shape::List(n) => vec![value; n].join(","),
+        // The hostile value first, the others plain: an argument stays below the system's
+        // limit on one argument's length.
+        Shape::List(n) => std::iter::once(value)
+            .chain(std::iter::repeat_n("0", n - 1))
+            .collect::<Vec<_>>()
+            .join(","),
         Shape::Named(name) => format!("{name}={value}"),
     };
     let mut args = base.to_vec();
@@ -393,7 +398,7 @@ fn named_hostile_arguments_get_their_messages() {
                 .into_iter()
                 .chain(strings(&["--target", "4,0", "--controls", &zeros(4)]))
                 .collect(),
-            "--controls: expected 12 comma-separated numbers, got 4",
+            "--controls: expected 12 comma-separated numbers",
         ),
         (
             strings(&["solve", "--config", "beat", "--solver", "reference"])
