@@ -462,6 +462,14 @@ fn named_hostile_arguments_get_their_messages() {
             strings(&["sweep", "--shard", "3/3", "--out", &o("s")]),
             "expected K/N with integers 0 <= K < N",
         ),
+        (
+            strings(&["sim", "--target", "4,0", "--param", "tau=-8"]),
+            "parameter `tau` = -8: must be positive",
+        ),
+        (
+            strings(&["sweep", "--param", "q1_vel=-1", "--out", &o("s")]),
+            "a cost weight must be non-negative",
+        ),
     ];
     for (args, message) in cases {
         let (code, stderr) = run(&args).unwrap_or_else(|e| panic!("tsov {args:?}: {e}"));

@@ -308,6 +308,29 @@ pub fn build_dyn(name: &str, config: Config) -> Result<Box<dyn DynController>, N
     }
 }
 
+/// The fish specs' parameters that only have a meaning when positive: a time constant, a
+/// speed, radii, the stage-switch threshold.
+const POSITIVE_PARAMS: [&str; 5] = ["tau", "V_cap", "r_h", "r_p", "eta"];
+
+/// Checks an override of a fish spec's parameter against what the parameter means: the
+/// [`POSITIVE_PARAMS`] must be positive, and the cost weights (`q*`, `r_u*`, `r_s`, `r_b`)
+/// non-negative — a negative weight rewards the error it weighs, and `tau = -8` turns the
+/// approach speed around while every solve still ends `Solved`.
+pub fn check_param(name: &str, value: f64) -> Result<(), NmpcError> {
+    let weight = name.starts_with('q') || name.starts_with("r_u") || name == "r_s" || name == "r_b";
+    if POSITIVE_PARAMS.contains(&name) && (value.is_nan() || value <= 0.0) {
+        return Err(NmpcError(format!(
+            "parameter `{name}` = {value}: must be positive"
+        )));
+    }
+    if weight && (value.is_nan() || value < 0.0) {
+        return Err(NmpcError(format!(
+            "parameter `{name}` = {value}: a cost weight must be non-negative"
+        )));
+    }
+    Ok(())
+}
+
 /// A generated NMPC controller in the closed loop.
 pub struct GeneratedNmpc {
     name: String,
@@ -343,9 +366,10 @@ impl GeneratedNmpc {
     ) -> Result<Self, NmpcError> {
         let mut c = Self::new(name, config)?;
         for (p, v) in params {
+            check_param(p, *v)?;
             c.inner
                 .set_param_named(p, *v)
-                .map_err(|e| NmpcError(format!("parameter `{p}`: {e}")))?;
+                .map_err(|e| NmpcError(format!("parameter `{}`: {e}", crate::short(p))))?;
         }
         Ok(c)
     }

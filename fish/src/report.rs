@@ -410,7 +410,7 @@ pub fn agreement(results: &PaperResults) -> Vec<Claim> {
             claim: "TSOV-NMPC reaches all 8 targets, terminal error ≈ 2 cm, success rate 100 %"
                 .into(),
             ours: format!(
-                "{}/{} successes (within 0.1 m and below 0.01 m/s at {duration:.0} s); median \
+                "{}/{} successes (within 5 cm and below 1 cm/s over ground at {duration:.0} s); median \
                  terminal error {:.3} m; {within_2cm}/{} within 3 cm; mean converged fraction \
                  {:.1} %",
                 t.success_count,
