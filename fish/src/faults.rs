@@ -17,7 +17,7 @@
 //!   lost with this probability, and the embedder passes the last one again.
 //!
 //! The order along the sensor path is: true state → delay → noise → drop. Every random draw
-//! comes from the run's seed, one independent ChaCha8 stream per fault ([`Sensor`]), so a
+//! comes from the run's seed, one independent ChaCha8 stream per fault, so a
 //! run is reproducible from its seed alone.
 
 use std::collections::VecDeque;

@@ -313,7 +313,8 @@ pub fn build_dyn(name: &str, config: Config) -> Result<Box<dyn DynController>, N
 const POSITIVE_PARAMS: [&str; 5] = ["tau", "V_cap", "r_h", "r_p", "eta"];
 
 /// Checks an override of a fish spec's parameter against what the parameter means: the
-/// [`POSITIVE_PARAMS`] must be positive, and the cost weights (`q*`, `r_u*`, `r_s`, `r_b`)
+/// time constant `tau`, the speed `V_cap`, the radii `r_h`, `r_p` and the threshold `eta`
+/// must be positive, and the cost weights (`q*`, `r_u*`, `r_s`, `r_b`)
 /// non-negative — a negative weight rewards the error it weighs, and `tau = -8` turns the
 /// approach speed around while every solve still ends `Solved`.
 pub fn check_param(name: &str, value: f64) -> Result<(), NmpcError> {
