@@ -358,6 +358,13 @@ impl GeneratedNmpc {
         self.estimator.map(|e| e.estimate())
     }
 
+    /// The same controller without the water-current estimator: its model's current stays
+    /// zero (for measuring what the estimator does under measurement noise).
+    pub fn without_current_estimator(mut self) -> Self {
+        self.estimator = None;
+        self
+    }
+
     /// Controller `name` of `config` with parameters overridden (`(name, value)` pairs, e.g.
     /// a tuned `tau`); an unknown parameter name is an error.
     pub fn with_params(
