@@ -87,19 +87,22 @@ pub struct BenchArgs {
     pub steps: usize,
     /// Replay the states through the reference solver on only the first `K` targets, 0 to 8
     /// (the reference takes ~0.1–1 s per step); 0 skips it.
-    #[arg(long, allow_negative_numbers = true, default_value_t = 8, value_parser = crate::args::count(0, 8))]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 8,
+          value_parser = crate::args::count(0, 8))]
     pub reference_targets: usize,
     /// Replay the states through OpEn's PANOC on only the first `K` targets, 0 to 8; 0 skips
     /// it.
-    #[arg(long, allow_negative_numbers = true, default_value_t = 8, value_parser = crate::args::count(0, 8))]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 8,
+          value_parser = crate::args::count(0, 8))]
     pub panoc_targets: usize,
     /// PANOC tolerance on `‖u − T_γ(u)‖` (its fixed-point residual, in input units: the
     /// same quantity and value as the SQP's `tol_step`), in [1e-14, 1].
     #[arg(long, allow_negative_numbers = true, default_value_t = 1e-10,
           value_parser = crate::args::real(1e-14, crate::args::Low::Closed, 1.0, ""))]
     pub panoc_tol: f64,
-    /// PANOC iteration limit per step, 1 to 10000000.
-    #[arg(long, allow_negative_numbers = true, default_value_t = 20_000, value_parser = crate::args::count(1, 10_000_000))]
+    /// PANOC iteration limit per step, 1 to 1000000.
+    #[arg(long, allow_negative_numbers = true, default_value_t = 20_000,
+          value_parser = crate::args::count(1, 1_000_000))]
     pub panoc_max_iter: usize,
     /// Count the instructions inside `Controller::step` with callgrind (when `valgrind` is on
     /// `PATH`) over the 8 targets × this many steps (0 to 100000), converged SQP and RTI; 0

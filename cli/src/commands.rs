@@ -286,7 +286,8 @@ pub struct PaperArgs {
     pub duration: f64,
     /// Cases of the random sweep in the paper-vs-default comparison section, 0 to 10000
     /// (0: no section).
-    #[arg(long, allow_negative_numbers = true, default_value_t = 40, value_parser = args::count(0, 10_000))]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 40,
+          value_parser = args::count(0, 10_000))]
     pub compare_cases: usize,
     /// Seed of that sweep.
     #[arg(long, default_value_t = 1)]
@@ -301,7 +302,8 @@ pub struct DeployArgs {
     #[arg(long, hide = true, value_name = "FILE")]
     pub spec: Option<PathBuf>,
     /// Number of sensors, 1 to 12.
-    #[arg(long, allow_negative_numbers = true, default_value_t = 6, value_parser = args::count(1, 12))]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 6,
+          value_parser = args::count(1, 12))]
     pub sensors: usize,
     /// Seed of the sensor positions and the GA.
     #[arg(long, default_value_t = 1)]

@@ -20,11 +20,13 @@ pub struct FaultArgs {
     pub plant_params: Vec<(String, f64)>,
     /// Relative mismatch of every plant parameter, in [0, 0.9]: each is scaled by its own
     /// factor 1 + δ, δ uniform in [−REL, REL], drawn from the run's seed (0.2: ±20 %).
-    #[arg(long, allow_negative_numbers = true, value_name = "REL", value_parser = args::real(0.0, Low::Closed, MAX_MISMATCH, ""))]
+    #[arg(long, allow_negative_numbers = true, value_name = "REL",
+          value_parser = args::real(0.0, Low::Closed, MAX_MISMATCH, ""))]
     pub plant_mismatch: Option<f64>,
     /// Measurement-noise standard deviation, in [0, 10] (m on the position, rad on the
     /// heading; the velocities get a tenth; default 0).
-    #[arg(long, allow_negative_numbers = true, value_name = "SIGMA", value_parser = args::real(0.0, Low::Closed, MAX_NOISE, "m"))]
+    #[arg(long, allow_negative_numbers = true, value_name = "SIGMA",
+          value_parser = args::real(0.0, Low::Closed, MAX_NOISE, "m"))]
     pub noise: Option<f64>,
     /// Measurement delay, in [0, 60] s: the controller sees the state of DELAY seconds ago
     /// (on the plant's 0.1 s sample grid).
@@ -33,7 +35,8 @@ pub struct FaultArgs {
     pub delay: Option<f64>,
     /// The actuator delivers at most this fraction of the spec's input bounds, in (0, 1]
     /// (u1 ≤ F·0.5, |u2| ≤ F·0.2; default 1).
-    #[arg(long, allow_negative_numbers = true, value_name = "F", value_parser = args::real(0.0, Low::Open, 1.0, ""))]
+    #[arg(long, allow_negative_numbers = true, value_name = "F",
+          value_parser = args::real(0.0, Low::Open, 1.0, ""))]
     pub actuator_limit: Option<f64>,
     /// Probability that a measurement is lost, in [0, 1): the controller is then given the
     /// last measurement again.

@@ -21,7 +21,8 @@ pub struct SweepArgs {
     #[arg(long, hide = true, value_name = "FILE")]
     pub spec: Option<std::path::PathBuf>,
     /// Number of random cases, from 1 to 100000.
-    #[arg(long, allow_negative_numbers = true, default_value_t = 500, value_parser = args::count(1, MAX_CASES))]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 500,
+          value_parser = args::count(1, MAX_CASES))]
     pub cases: usize,
     /// Seed of the cases (targets, start headings, current directions) and of each case's
     /// faults.
@@ -54,7 +55,8 @@ pub struct SweepArgs {
     /// Compute the best open-loop time to arrive (a minimum-time OCP per case, a few
     /// seconds each) for only the first `K` cases (0 to 100000); 0 skips it. Default: every
     /// case. Only for the nominal plant in still water.
-    #[arg(long, allow_negative_numbers = true, value_name = "K", value_parser = args::count(0, MAX_CASES))]
+    #[arg(long, allow_negative_numbers = true, value_name = "K",
+          value_parser = args::count(0, MAX_CASES))]
     pub min_time_cases: Option<usize>,
     /// Run only the cases whose index is K modulo N (`K/N`, 0 <= K < N); `tsov merge`
     /// combines the shards' directories into the unsharded result.

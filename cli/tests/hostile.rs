@@ -436,7 +436,7 @@ fn named_hostile_arguments_get_their_messages() {
         ),
         (
             strings(&["bench", "--panoc-max-iter", "0"]),
-            "must be a whole number from 1 to 10000000",
+            "must be a whole number from 1 to 1000000",
         ),
         (
             strings(&["sim", "--target", "4,0", "--duration", "1e308"]),
