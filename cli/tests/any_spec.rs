@@ -231,6 +231,8 @@ fn sim_spec_parks_the_unicycle_on_its_own_dynamics() {
     assert!(v["time_per_step_us"]["median"].as_f64().expect("median") > 0.0);
     // The plain summary and the files.
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("sim_spec_out");
+    // A fresh directory: `--out` refuses to overwrite an earlier run without `--force`.
+    let _ = std::fs::remove_dir_all(&dir);
     let d = dir.to_str().expect("utf-8 path");
     let (code, stdout, stderr) =
         tsov(&["sim", "--spec", UNICYCLE, "--duration", "0.3", "--out", d]);
@@ -368,7 +370,7 @@ fn bad_arguments_get_clear_errors() {
         ),
         (
             &["sim", "--spec", UNICYCLE, "--duration", "-1"],
-            "--duration: must be a positive number of seconds",
+            "`-1`: must be a number in (0, 86400] s",
         ),
         (
             &["paper", "--spec", UNICYCLE],
