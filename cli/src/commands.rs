@@ -7,11 +7,14 @@ use std::time::Instant;
 
 use clap::Args;
 use serde_json::{Value, json};
+use tsov_fish::WaterCurrent;
 use tsov_fish::experiments::{PlantKind, SweepConfig};
 use tsov_fish::nmpc::{self, ALL_CONTROLLERS, Config, workspace_root};
-use tsov_fish::{WaterCurrent, run_closed_loop};
 use tsov_reference::spec_ocp::SpecOcp;
 use tsov_runtime::{Controller, Model};
+
+use crate::args::{self, Low, MAX_COORDINATE, MAX_CURRENT_MPS, MAX_DURATION_S, shown};
+use crate::faults::{FaultArgs, commit_out, prepare_out};
 
 /// A command's failure: bad arguments (exit code 2) or a run that failed (exit code 1).
 #[derive(Debug)]
@@ -48,29 +51,30 @@ pub(crate) fn usage(e: impl fmt::Display) -> CliError {
     CliError::Usage(e.to_string())
 }
 
-/// Parses `a,b,c` into exactly `n` finite numbers, naming the option in every message.
+/// Parses `a,b,c` into exactly `n` finite numbers of magnitude at most [`MAX_COORDINATE`],
+/// naming the option in every message.
 pub fn parse_list(option: &str, text: &str, n: usize) -> Result<Vec<f64>, CliError> {
-    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
-    if parts.len() != n {
+    let count = text.split(',').count();
+    if count != n {
         return Err(CliError::Usage(format!(
-            "{option}: expected {n} comma-separated numbers, got {} in `{text}`",
-            parts.len()
+            "{option}: expected {n} comma-separated numbers, got {count} in `{}`",
+            shown(text)
         )));
     }
-    parts
-        .iter()
+    text.split(',')
+        .map(str::trim)
         .enumerate()
         .map(|(i, p)| {
-            let v: f64 = p.parse().map_err(|_| {
-                CliError::Usage(format!("{option}: item {} `{p}` is not a number", i + 1))
-            })?;
-            if v.is_finite() {
-                Ok(v)
+            let item = |what: &str| {
+                CliError::Usage(format!("{option}: item {} `{}` {what}", i + 1, shown(p)))
+            };
+            let v: f64 = p.parse().map_err(|_| item("is not a number"))?;
+            if !v.is_finite() {
+                Err(item("is not finite"))
+            } else if v.abs() > MAX_COORDINATE {
+                Err(item(&format!("is beyond ±{MAX_COORDINATE:e}")))
             } else {
-                Err(CliError::Usage(format!(
-                    "{option}: item {} `{p}` is not finite",
-                    i + 1
-                )))
+                Ok(v)
             }
         })
         .collect()
@@ -231,23 +235,27 @@ pub struct SimArgs {
     /// The fish: plant (default `averaged`).
     #[arg(long, value_enum)]
     pub plant: Option<PlantArg>,
-    /// Simulated time (s); default 100 for the fish, five prediction horizons (`5 N dt`)
-    /// with `--spec`.
-    #[arg(long, allow_hyphen_values = true)]
+    /// Simulated time, in (0, 86400] s; default 100 for the fish, five prediction horizons
+    /// (`5 N dt`) with `--spec`.
+    #[arg(long, allow_hyphen_values = true,
+          value_parser = args::real(0.0, Low::Open, MAX_DURATION_S, "s"))]
     pub duration: Option<f64>,
-    /// The fish: measurement-noise standard deviation (m and rad; velocities get a tenth;
-    /// default 0).
-    #[arg(long)]
-    pub noise: Option<f64>,
-    /// The fish: constant water current `VX,VY` (m/s).
+    /// The fish: plant-side faults.
+    #[command(flatten)]
+    pub faults: FaultArgs,
+    /// The fish: constant water current `VX,VY`, each in [−10, 10] m/s.
     #[arg(long, allow_hyphen_values = true)]
     pub current: Option<String>,
-    /// The fish: seed of the measurement noise (default 0).
+    /// The fish: seed of the run's random draws (noise, drops, mismatch; default 0).
     #[arg(long)]
     pub seed: Option<u64>,
-    /// Write the record, the trajectory CSV (and for the fish the figures) here.
+    /// Write the record, the trajectory CSV (and for the fish the figures) and `run.json`
+    /// into this directory (absent, empty, or with --force an earlier tsov run's).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Replace an earlier tsov run's output directory.
+    #[arg(long)]
+    pub force: bool,
     /// Print the run's record as JSON on stdout.
     #[arg(long)]
     pub json: bool,
@@ -263,17 +271,23 @@ pub struct PaperArgs {
     /// of clap's "unexpected argument").
     #[arg(long, hide = true, value_name = "FILE")]
     pub spec: Option<PathBuf>,
-    /// Output directory.
+    /// Output directory (absent, empty, or with --force an earlier tsov run's).
     #[arg(long, default_value = "out/paper")]
     pub out: PathBuf,
+    /// Replace an earlier tsov run's output directory.
+    #[arg(long)]
+    pub force: bool,
     /// Problem configuration of the NMPC controllers.
     #[arg(long, value_enum, default_value = "paper")]
     pub config: ConfigArg,
-    /// Simulated time per run (s).
-    #[arg(long, default_value_t = 100.0)]
+    /// Simulated time per run, in (0, 86400] s.
+    #[arg(long, allow_negative_numbers = true, default_value_t = 100.0,
+          value_parser = args::real(0.0, Low::Open, MAX_DURATION_S, "s"))]
     pub duration: f64,
-    /// Cases of the random sweep in the paper-vs-default comparison section (0: no section).
-    #[arg(long, default_value_t = 40)]
+    /// Cases of the random sweep in the paper-vs-default comparison section, 0 to 10000
+    /// (0: no section).
+    #[arg(long, allow_negative_numbers = true, default_value_t = 40,
+          value_parser = args::count(0, 10_000))]
     pub compare_cases: usize,
     /// Seed of that sweep.
     #[arg(long, default_value_t = 1)]
@@ -287,15 +301,19 @@ pub struct DeployArgs {
     /// of clap's "unexpected argument").
     #[arg(long, hide = true, value_name = "FILE")]
     pub spec: Option<PathBuf>,
-    /// Number of sensors.
-    #[arg(long, default_value_t = 6)]
+    /// Number of sensors, 1 to 12.
+    #[arg(long, allow_negative_numbers = true, default_value_t = 6,
+          value_parser = args::count(1, 12))]
     pub sensors: usize,
     /// Seed of the sensor positions and the GA.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Output directory.
+    /// Output directory (absent, empty, or with --force an earlier tsov run's).
     #[arg(long, default_value = "out/deploy")]
     pub out: PathBuf,
+    /// Replace an earlier tsov run's output directory.
+    #[arg(long)]
+    pub force: bool,
     /// Problem configuration of the TSOV controller.
     #[arg(long, value_enum, default_value = "default")]
     pub config: ConfigArg,
@@ -322,6 +340,15 @@ fn problem(a: &ProblemArgs) -> Result<Problem, CliError> {
         .target
         .as_deref()
         .ok_or_else(|| usage("--target: required for the fish (`XT,YT`)"))?;
+    if a.config == Some(ConfigArg::Beat) {
+        return Err(CliError::Usage(
+            "--config beat: solve and eval take the fish's state of 6, but the beat \
+             configuration's state has the tail-beat phase as a 7th entry; use --config \
+             default or paper, or --spec fish/specs/robotic_fish_beat.nmpc (sim and sweep fly \
+             the beat configuration)"
+                .into(),
+        ));
+    }
     Ok(Problem {
         x0: array::<6>("--state", &a.state)?,
         target: array::<2>("--target", target)?,
@@ -367,7 +394,8 @@ where
     match &p.mode {
         Some(m) => c.set_mode_named(m).map_err(|_| {
             usage(format!(
-                "--mode: unknown mode `{m}` (modes: {})",
+                "--mode: unknown mode `{}` (modes: {})",
+                shown(m),
                 M::MODE_NAMES.join(", ")
             ))
         })?,
@@ -567,36 +595,43 @@ pub fn sim_cmd(a: &SimArgs) -> Result<(), CliError> {
     let current = match &a.current {
         Some(text) => {
             let c = array::<2>("--current", text)?;
+            if c.iter().any(|v| v.abs() > MAX_CURRENT_MPS) {
+                return Err(usage("--current: each component must be in [-10, 10] m/s"));
+            }
             WaterCurrent { vx: c[0], vy: c[1] }
         }
         None => WaterCurrent::default(),
     };
     let duration = a.duration.unwrap_or(100.0);
-    let noise = a.noise.unwrap_or(0.0);
-    if !(duration.is_finite() && duration > 0.0) {
-        return Err(usage("--duration: must be a positive number of seconds"));
-    }
-    if !(noise.is_finite() && noise >= 0.0) {
-        return Err(usage("--noise: must be a non-negative number"));
-    }
+    let faults = a.faults.faults()?;
+    let seed = a.seed.unwrap_or(0);
     let params = crate::sweep::parse_params(&a.params)?;
     let config: Config = a.config.unwrap_or(ConfigArg::Default).into();
     let factory = nmpc::factory_with_params(name, config, &params).map_err(usage)?;
+    let out = match &a.out {
+        Some(dir) => Some(prepare_out(dir, a.force)?),
+        None => None,
+    };
     let mut controller = factory.build();
-    let mut plant = PlantKind::from(a.plant.unwrap_or(PlantArg::Averaged)).make(current);
+    let plant_params = faults.plant_params(seed).map_err(usage)?;
+    let mut plant =
+        PlantKind::from(a.plant.unwrap_or(PlantArg::Averaged)).make_with(current, plant_params);
     let start = [pose[0], pose[1], pose[2], 0.0, 0.0, 0.0];
-    let record = run_closed_loop(
+    let settings = tsov_fish::closed_loop::RunSettings {
+        duration_s: duration,
+        control_period_s: 1.0,
+        faults,
+        seed,
+    };
+    let record = tsov_fish::closed_loop::run_with(
         controller.as_mut(),
         plant.as_mut(),
         target,
         start,
-        duration,
-        1.0,
-        noise,
-        a.seed.unwrap_or(0),
+        &settings,
     );
-    if let Some(dir) = &a.out {
-        tsov_fish::ensure_dir(dir).map_err(run_err)?;
+    if let Some(out) = out {
+        let dir = out.path();
         let stem = tsov_fish::experiments::run_stem(name, target);
         tsov_fish::write_json(&dir.join(format!("{stem}.json")), &record.summary)
             .map_err(run_err)?;
@@ -604,7 +639,8 @@ pub fn sim_cmd(a: &SimArgs) -> Result<(), CliError> {
             .write_csv(&dir.join(format!("{stem}.csv")))
             .map_err(run_err)?;
         tsov_fish::report::run_figures(&record, dir, &stem).map_err(run_err)?;
-        eprintln!("wrote {}", dir.display());
+        let dest = commit_out(out, Some(seed))?;
+        eprintln!("wrote {}", dest.display());
     }
     if a.json || a.out.is_none() {
         let text = serde_json::to_string_pretty(&record.summary).map_err(run_err)?;
@@ -628,9 +664,7 @@ pub(crate) fn fish_only(command: &str, spec_given: bool) -> Result<(), CliError>
 /// `tsov paper`.
 pub fn paper_cmd(a: &PaperArgs) -> Result<(), CliError> {
     fish_only("paper", a.spec.is_some())?;
-    if !(a.duration.is_finite() && a.duration > 0.0) {
-        return Err(usage("--duration: must be a positive number of seconds"));
-    }
+    let out = prepare_out(&a.out, a.force)?;
     let config: Config = a.config.into();
     let factories = nmpc::paper_factories(config);
     let mut sweep = SweepConfig::paper();
@@ -648,32 +682,33 @@ pub fn paper_cmd(a: &PaperArgs) -> Result<(), CliError> {
     let written = tsov_fish::report::write_paper_with_comparison(
         &results,
         config,
-        &a.out,
+        out.path(),
         comparison.as_ref(),
     )
     .map_err(run_err)?;
-    eprintln!("wrote {} files under {}", written.len(), a.out.display());
+    let dest = commit_out(out, Some(a.compare_seed))?;
+    eprintln!("wrote {} files under {}", written.len() + 1, dest.display());
     print_out(&results.terminal_error_table())
 }
 
 /// `tsov deploy`.
 pub fn deploy_cmd(a: &DeployArgs) -> Result<(), CliError> {
     fish_only("deploy", a.spec.is_some())?;
-    if a.sensors == 0 || a.sensors > 12 {
-        return Err(usage("--sensors: must be between 1 and 12"));
-    }
     let factory = nmpc::factory("tsov", a.config.into()).map_err(usage)?;
+    let out = prepare_out(&a.out, a.force)?;
     let cfg = tsov_fish::deploy::DeployConfig::new(a.sensors, a.seed);
     let results = tsov_fish::deploy::deploy_mission(&factory, &cfg);
-    let mut written = results.write(&a.out).map_err(run_err)?;
-    written.extend(tsov_fish::figures::deploy_figures(&results, &a.out).map_err(run_err)?);
-    eprintln!("wrote {} files under {}", written.len(), a.out.display());
+    let mut written = results.write(out.path()).map_err(run_err)?;
+    written.extend(tsov_fish::figures::deploy_figures(&results, out.path()).map_err(run_err)?);
+    let dest = commit_out(out, Some(a.seed))?;
+    eprintln!("wrote {} files under {}", written.len() + 1, dest.display());
     let text = serde_json::to_string_pretty(&json!({
         "order": results.order,
         "tour_length_m": results.tour_length_m,
         "optimal_tour_length_m": results.optimal_tour_length_m,
         "ga_gap": results.ga_gap,
         "total_time_s": results.total_time_s,
+        "all_arrived": results.all_arrived,
     }))
     .map_err(run_err)?;
     print_out(&text)

@@ -96,10 +96,10 @@ pub fn sim_spec(a: &SimArgs, path: &Path) -> Result<(), CliError> {
         ("--start", a.start.is_some()),
         ("--config", a.config.is_some()),
         ("--plant", a.plant.is_some()),
-        ("--noise", a.noise.is_some()),
         ("--current", a.current.is_some()),
         ("--seed", a.seed.is_some()),
     ])?;
+    refuse_fish_options(&a.faults.given())?;
     let spec = load_spec("--spec", path)?;
     let x0 = match &a.state {
         Some(text) => parse_state(&spec, "--state", text)?,
@@ -126,6 +126,10 @@ pub fn sim_spec(a: &SimArgs, path: &Path) -> Result<(), CliError> {
         )));
     }
     let steps = (steps_f as usize).max(1);
+    let out = match &a.out {
+        Some(dir) => Some(crate::faults::prepare_out(dir, a.force)?),
+        None => None,
+    };
     let ocp = SpecOcp::new(spec.clone());
     let solver = a.solver.unwrap_or(SolverKind::Reference);
     let mut ctl = match solver {
@@ -182,8 +186,8 @@ pub fn sim_spec(a: &SimArgs, path: &Path) -> Result<(), CliError> {
         &x,
         closed_loop_cost,
     );
-    if let Some(dir) = &a.out {
-        std::fs::create_dir_all(dir).map_err(run_err)?;
+    if let Some(out) = out {
+        let dir = out.path();
         let text = serde_json::to_string_pretty(&summary).map_err(run_err)?;
         std::fs::write(dir.join(format!("{}.json", spec.name)), text).map_err(run_err)?;
         std::fs::write(
@@ -191,7 +195,8 @@ pub fn sim_spec(a: &SimArgs, path: &Path) -> Result<(), CliError> {
             csv(&spec, &periods, &x, dt * steps as f64),
         )
         .map_err(run_err)?;
-        eprintln!("wrote {}", dir.display());
+        let dest = crate::faults::commit_out(out, None)?;
+        eprintln!("wrote {}", dest.display());
     }
     if a.json {
         let text = serde_json::to_string_pretty(&summary).map_err(run_err)?;
