@@ -18,7 +18,13 @@ fn axpy(x: &[f64], a: f64, k: &[f64]) -> Vec<f64> {
 }
 
 /// One classical RK4 step of length `h` with `u` held.
-fn rk4_step(ocp: &dyn ReferenceOcp, x: &[f64], u: &[f64], p: &[f64], h: f64) -> Vec<f64> {
+pub(crate) fn rk4_step(
+    ocp: &dyn ReferenceOcp,
+    x: &[f64],
+    u: &[f64],
+    p: &[f64],
+    h: f64,
+) -> Vec<f64> {
     let k1 = ocp.dynamics(x, u, p);
     let k2 = ocp.dynamics(&axpy(x, 0.5 * h, &k1), u, p);
     let k3 = ocp.dynamics(&axpy(x, 0.5 * h, &k2), u, p);

@@ -44,19 +44,9 @@ impl<'a> SpecPlant<'a> {
     /// spec's parameters).
     pub fn step(&self, x: &[f64], u: &[f64], p: &[f64], period: f64) -> Vec<f64> {
         let h = period / self.substeps as f64;
-        let f = |x: &[f64]| self.ocp.dynamics(x, u, p);
-        let axpy = |x: &[f64], a: f64, k: &[f64]| -> Vec<f64> {
-            x.iter().zip(k).map(|(xi, ki)| xi + a * ki).collect()
-        };
         let mut x = x.to_vec();
         for _ in 0..self.substeps {
-            let k1 = f(&x);
-            let k2 = f(&axpy(&x, 0.5 * h, &k1));
-            let k3 = f(&axpy(&x, 0.5 * h, &k2));
-            let k4 = f(&axpy(&x, h, &k3));
-            for (i, xi) in x.iter_mut().enumerate() {
-                *xi += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-            }
+            x = crate::condense::rk4_step(self.ocp, &x, u, p, h);
         }
         x
     }
