@@ -68,7 +68,14 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
+            let msg = e.to_string();
+            // Spec and codegen errors carry their own `error:` label (`file:line:col: error:`).
+            let first = msg.lines().next().unwrap_or("");
+            if first.starts_with("error:") || first.contains(": error: ") {
+                eprintln!("{msg}");
+            } else {
+                eprintln!("error: {msg}");
+            }
             ExitCode::from(e.exit_code())
         }
     }

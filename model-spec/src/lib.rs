@@ -116,6 +116,7 @@
 pub mod error;
 pub mod eval;
 pub mod include;
+pub mod limits;
 pub mod parse;
 pub mod spec;
 mod syntax;

@@ -8,6 +8,8 @@ use crate::spec::Pos;
 
 /// Parses the text `src` of file number `index` (named `file` in messages) into its AST.
 pub(crate) fn parse_ast(src: &str, file: &str, index: usize) -> Result<AstFile, SpecError> {
+    crate::limits::check_text(src, file)?;
+    crate::limits::check_tokens(src, file)?;
     parse::parse_file_text(src, index).map_err(|e| {
         let msg = e.to_string();
         if msg == "cannot parse string into token stream" {

@@ -617,7 +617,9 @@ fn parse_constraint(input: ParseStream) -> syn::Result<Item> {
         }
         let ts: TokenStream = tokens.into_iter().collect();
         let e: syn::Expr = syn::parse2(ts)?;
-        parts.push(convert_expr(&e)?);
+        let r = convert_expr(&e);
+        expr::drop_spine(e);
+        parts.push(r?);
     }
     let ops: Vec<(CmpOp, Pos)> = ops.into_iter().map(|(o, s)| (o, pos_of(s))).collect();
     let soft = parse_soft(input)?;

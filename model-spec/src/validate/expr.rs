@@ -48,14 +48,20 @@ impl Validator<'_> {
         }
     }
 
+    /// Resolves the names of `e` in `scope`, after checking its constant subexpressions.
     pub(super) fn resolve(&self, e: &AExpr, scope: Scope) -> Res<Expr> {
+        self.check_constants(e)?;
+        self.resolve_tree(e, scope)
+    }
+
+    fn resolve_tree(&self, e: &AExpr, scope: Scope) -> Res<Expr> {
         Ok(match e {
             AExpr::Num(v, _, _) => Expr::Num(*v),
-            AExpr::Neg(a, _) => Expr::Unary(UnOp::Neg, Box::new(self.resolve(a, scope)?)),
+            AExpr::Neg(a, _) => Expr::Unary(UnOp::Neg, Box::new(self.resolve_tree(a, scope)?)),
             AExpr::Bin(op, a, b, _) => Expr::Binary(
                 *op,
-                Box::new(self.resolve(a, scope)?),
-                Box::new(self.resolve(b, scope)?),
+                Box::new(self.resolve_tree(a, scope)?),
+                Box::new(self.resolve_tree(b, scope)?),
             ),
             AExpr::Call(f, args) => self.call(f, args, scope)?,
             AExpr::Name(n) => self.name(n, scope)?,
@@ -109,11 +115,11 @@ impl Validator<'_> {
                     ));
                 }
             };
-            return Ok(Expr::Powi(Box::new(self.resolve(&args[0], scope)?), n));
+            return Ok(Expr::Powi(Box::new(self.resolve_tree(&args[0], scope)?), n));
         }
         let args = args
             .iter()
-            .map(|a| self.resolve(a, scope))
+            .map(|a| self.resolve_tree(a, scope))
             .collect::<Res<Vec<_>>>()?;
         Ok(Expr::Call(func, args))
     }

@@ -2,12 +2,14 @@
 
 use super::{Res, Validator};
 use crate::error::suggestion;
+use crate::limits::{MAX_N, MAX_SUBSTEPS, MAX_TC};
 use crate::parse::{AExpr, AstFile, Item, Name};
 use crate::spec::{Horizon, IntegratorKind, Pos};
 
 impl Validator<'_> {
     /// The one horizon, every key given once (`model_pos` places the error when it is missing).
-    pub(super) fn horizon(&self, ast: &AstFile, model_pos: Pos) -> Res<Horizon> {
+    /// Returns the horizon and the position of its `horizon` keyword.
+    pub(super) fn horizon(&self, ast: &AstFile, model_pos: Pos) -> Res<(Horizon, Pos)> {
         const KEYS: [&str; 5] = ["N", "dt", "Tc", "integrator", "substeps"];
         let mut found: Option<(&Vec<(Name, AExpr)>, Pos)> = None;
         for it in &ast.items {
@@ -47,10 +49,10 @@ impl Validator<'_> {
             return Err(self.err(hpos, format!("horizon is missing `{}`", KEYS[i])));
         }
         let get = |i: usize| vals[i].ok_or_else(|| self.err(hpos, "horizon is incomplete"));
-        let int = |i: usize| -> Res<usize> {
+        let int = |i: usize, max: usize| -> Res<usize> {
             let e = get(i)?;
             let v = self.const_value(e, &format!("horizon `{}`", KEYS[i]))?;
-            if v.fract() != 0.0 || !(0.0..=1e6).contains(&v) {
+            if v.fract() != 0.0 || v < 0.0 {
                 return Err(self.err(
                     e.pos(),
                     format!(
@@ -59,9 +61,15 @@ impl Validator<'_> {
                     ),
                 ));
             }
+            if v > max as f64 {
+                return Err(self.err(
+                    e.pos(),
+                    format!("horizon `{}` is {v}, above the limit of {max}", KEYS[i]),
+                ));
+            }
             Ok(v as usize)
         };
-        let n = int(0)?;
+        let n = int(0, MAX_N)?;
         if n == 0 {
             return Err(self.err(get(0)?.pos(), "horizon `N` must be at least 1"));
         }
@@ -73,7 +81,7 @@ impl Validator<'_> {
                 format!("horizon `dt` must be positive, found {dt}"),
             ));
         }
-        let tc = int(2)?;
+        let tc = int(2, MAX_TC)?;
         if tc == 0 || tc > n {
             return Err(self.err(
                 get(2)?.pos(),
@@ -100,16 +108,19 @@ impl Validator<'_> {
                 return Err(self.err(other.pos(), "horizon `integrator` must be a name: `rk4`"));
             }
         };
-        let substeps = int(4)?;
+        let substeps = int(4, MAX_SUBSTEPS)?;
         if substeps == 0 {
             return Err(self.err(get(4)?.pos(), "horizon `substeps` must be at least 1"));
         }
-        Ok(Horizon {
-            n,
-            dt,
-            tc,
-            integrator,
-            substeps,
-        })
+        Ok((
+            Horizon {
+                n,
+                dt,
+                tc,
+                integrator,
+                substeps,
+            },
+            hpos,
+        ))
     }
 }

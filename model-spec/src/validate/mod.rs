@@ -12,9 +12,11 @@
 mod constraints;
 mod control;
 mod expr;
+mod fold;
 mod horizon;
 mod items;
 mod names;
+mod size;
 #[cfg(test)]
 mod tests;
 
@@ -153,6 +155,7 @@ impl<'s> Validator<'s> {
     fn run(&mut self, ast: &AstFile) -> Res<ModelSpec> {
         self.no_include(ast)?;
         let (model_name, doc) = self.model_line(ast)?;
+        self.item_counts(ast)?;
         let ns = self.declare_names(ast, model_name)?;
         self.resolve_consts(ast)?;
         let params = self.params(ast)?;
@@ -162,7 +165,18 @@ impl<'s> Validator<'s> {
         let states = self.states(ast, ns)?;
         let outputs = self.outputs(ast)?;
         let (constraints, input_constraints) = self.constraints(ast, &lets, &inputs)?;
-        let horizon = self.horizon(ast, model_name.pos)?;
+        let (horizon, hpos) = self.horizon(ast, model_name.pos)?;
+        let dims = crate::limits::Dims {
+            nx: states.len(),
+            nu: inputs.len(),
+            np: params.len(),
+            ny: outputs.len(),
+            nh: constraints.len(),
+            nc: input_constraints.len(),
+            n: horizon.n,
+            tc: horizon.tc,
+        };
+        self.controller_size(dims, &horizon, hpos)?;
         let modes = self.modes(ast, &params, model_name)?;
         let controllers = self.controllers(ast, &modes, model_name)?;
         Ok(ModelSpec {
