@@ -49,6 +49,9 @@ impl SpecError {
     }
 }
 
+/// Characters of a source line shown in an excerpt; a longer line is cut around the column.
+const EXCERPT_WIDTH: usize = 100;
+
 impl fmt::Display for SpecError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
@@ -61,18 +64,33 @@ impl fmt::Display for SpecError {
         }
         let num = self.line.to_string();
         let pad = " ".repeat(num.len());
+        // A long line is shown as a window around the column, `…` marking the cuts.
+        let chars: Vec<char> = self.source_line.trim_end().chars().collect();
+        let col = self.column.saturating_sub(1);
+        let (from, to) = if chars.len() > EXCERPT_WIDTH {
+            let from = col.saturating_sub(EXCERPT_WIDTH / 2).min(chars.len());
+            (from, (from + EXCERPT_WIDTH).min(chars.len()))
+        } else {
+            (0, chars.len())
+        };
+        let mut shown: String = chars[from..to].iter().collect();
+        let mut lead = String::new();
+        if from > 0 {
+            shown.insert(0, '…');
+            lead.push(' ');
+        }
+        if to < chars.len() {
+            shown.push('…');
+        }
         // Keep tabs so the caret lines up under the offending character.
-        let lead: String = self
-            .source_line
-            .chars()
-            .take(self.column.saturating_sub(1))
-            .map(|c| if c == '\t' { '\t' } else { ' ' })
-            .collect();
-        write!(
-            f,
-            "\n{pad} |\n{num} | {}\n{pad} | {lead}^",
-            self.source_line.trim_end()
-        )
+        lead.extend(
+            chars
+                .iter()
+                .skip(from)
+                .take(col.saturating_sub(from))
+                .map(|&c| if c == '\t' { '\t' } else { ' ' }),
+        );
+        write!(f, "\n{pad} |\n{num} | {shown}\n{pad} | {lead}^")
     }
 }
 
@@ -148,6 +166,27 @@ mod tests {
         assert_eq!(did_you_mean("zzzz", ["X", "psi"]), None);
         assert_eq!(did_you_mean("y", ["F", "x"]), None);
         assert_eq!(did_you_mean("x", ["F", "X"]), Some("X"));
+    }
+
+    #[test]
+    fn long_lines_are_cut_around_the_column() {
+        let src = format!("{}bad{}", "a + ".repeat(100), " + a".repeat(100));
+        let pos = Pos {
+            file: 0,
+            line: 1,
+            column: 401,
+        };
+        let e = SpecError::at("f.nmpc", &src, pos, "here").to_string();
+        let lines: Vec<&str> = e.lines().collect();
+        assert_eq!(lines.len(), 4, "{e}");
+        assert!(
+            lines[2].starts_with("1 | …") && lines[2].ends_with('…'),
+            "{e}"
+        );
+        assert!(lines[2].chars().count() < 110, "{e}");
+        // The caret is under the `b` of `bad`.
+        let caret = lines[3].chars().count() - 1;
+        assert_eq!(lines[2].chars().nth(caret), Some('b'), "{e}");
     }
 
     #[test]

@@ -28,7 +28,7 @@ pub const MAX_NESTING: usize = 32;
 /// `k` terms has `k - 1` of them; a longer expression is split into `let`s.
 pub const MAX_OPERATORS: usize = 20_000;
 /// Most states of one model.
-pub const MAX_STATES: usize = 256;
+pub const MAX_STATES: usize = 128;
 /// Most inputs of one model.
 pub const MAX_INPUTS: usize = 64;
 /// Most runtime parameters of one model.
