@@ -13,6 +13,10 @@ use std::time::{Duration, Instant};
 use tsov_fuzz::rng::Rng;
 use tsov_fuzz::{front, grammar, mutate, step};
 
+/// An input slower than this (seconds) that is the slowest so far is written to the crashes
+/// directory as `slowest-SEED` for inspection.
+const SLOW_SECONDS: f64 = 2.0;
+
 struct Args {
     target: String,
     seconds: f64,
@@ -144,7 +148,15 @@ fn main() -> ExitCode {
         };
         let t = Instant::now();
         let r = run(&input);
-        slowest = slowest.max(t.elapsed());
+        let took = t.elapsed();
+        if took > slowest {
+            slowest = took;
+            if took.as_secs_f64() > SLOW_SECONDS {
+                // Kept for inspection (not a crash): the slowest input so far.
+                let _ = std::fs::create_dir_all(&a.crashes);
+                let _ = std::fs::write(a.crashes.join(format!("slowest-{}", a.seed)), &input);
+            }
+        }
         execs += 1;
         match r {
             Ok(class) => {

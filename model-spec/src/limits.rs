@@ -7,9 +7,10 @@
 //! a spawned thread 2 MiB) would crash the compiler instead of failing with a message. So the
 //! token stream (which `proc-macro2` builds without recursion) is walked here with an
 //! explicit stack first, and any nesting beyond [`MAX_NESTING`] or any expression with more
-//! than [`MAX_OPERATORS`] binary operators is a `file:line:col` error. The limits are far
-//! below what a 256 KiB thread can parse (a test runs the whole front end and code generator
-//! at the limit on such a thread).
+//! than [`MAX_OPERATORS`] binary operators is a `file:line:col` error. At the nesting limit the
+//! front end runs in 256 KiB of stack when optimised and in 1 MiB unoptimised (a test runs it
+//! at the limit on such a thread); long sums are balanced by the parser, so their depth is
+//! logarithmic.
 //!
 //! The size limits ([`MAX_STATES`], [`MAX_N`], [`MAX_SUBSTEPS`], [`MAX_CONTROLLER_BYTES`] and
 //! the rest) are checked by validation before any code is generated, with an error that names
