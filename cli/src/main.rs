@@ -103,7 +103,15 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("{}", clip_lines(&format!("error: {e}")).trim_end());
+            let msg = e.to_string();
+            // Spec and codegen errors carry their own `error:` label (`file:line:col: error:`).
+            let first = msg.lines().next().unwrap_or("");
+            let labelled = if first.starts_with("error:") || first.contains(": error: ") {
+                msg
+            } else {
+                format!("error: {msg}")
+            };
+            eprintln!("{}", clip_lines(&labelled).trim_end());
             ExitCode::from(e.exit_code())
         }
     }
