@@ -50,10 +50,12 @@ pub mod qp;
 pub mod settings;
 
 pub use controller::{
-    ConfigError, Controller, DynController, Inspect, InspectMut, LengthError, ParamError, Step,
-    StepError, StepInfo,
+    ConfigError, Controller, DynController, FeedbackPrediction, Inspect, InspectMut, LengthError,
+    ParamError, Step, StepError, StepInfo,
 };
 pub use model::{
     ConstraintInfo, ControllerInfo, InputConstraintInfo, Integrator, Model, SoftPenalty,
 };
-pub use settings::{CostParts, Settings, SettingsError, SolveInfo, SqpStatus};
+pub use settings::{
+    CostParts, PhaseTimes, Policy, Preset, Settings, SettingsError, SolveInfo, SqpStatus,
+};

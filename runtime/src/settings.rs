@@ -87,6 +87,12 @@ pub struct Settings {
     /// line search. The status is `Solved` only when that step already met the tolerances,
     /// `MaxIterations` otherwise; the reported cost is the one at the linearisation point.
     pub rti: bool,
+    /// What one control period runs: a converged solve, or the real-time policy (a bounded
+    /// preparation and a one-QP feedback). See [`Policy`].
+    pub policy: Policy,
+    /// Time each phase of the solve (linearisation, Hessian, QP, line search) with `clock`
+    /// into [`SolveInfo::phases`]; off, the phases cost no clock reads.
+    pub phase_times: bool,
 }
 
 impl Default for Settings {
@@ -156,7 +162,90 @@ impl Default for Settings {
             warm_start: true,
             // Off: the converged mode iterates to `tol_step`.
             rti: false,
+            // A converged solve per period: the closed loop of the paper reproduction.
+            policy: Policy::Converged,
+            // Off: no clock reads beyond the solve's own two.
+            phase_times: false,
         }
+    }
+}
+
+/// What a control period runs ([`Settings::policy`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Policy {
+    /// `step` solves the OCP to the tolerances (`max_iter` iterations at most);
+    /// `prepare` does the same at the predicted state.
+    #[default]
+    Converged,
+    /// The real-time policy: `prepare` runs at most `iterations` line-searched SQP iterations
+    /// (stopped early by `max_time`) at the predicted state, warm-started from the shifted
+    /// plan, and linearises with the sensitivities to the initial state; `feedback` corrects
+    /// that QP for the measured state and solves it once (a full step, no line search).
+    /// `step` is `prepare` at the measured state followed by `feedback`. With `iterations
+    /// = 0` it is the real-time iteration (RTI). Worst case per period, in linearisations
+    /// `L`, merit evaluations `E`, QP solves `Q`: preparation `≤ (iterations + 1)·L +
+    /// iterations·(max_iter_ls·E + 12·Q + newton)` (`newton`: a fresh second-order
+    /// correction), feedback `≤ 12·Q` plus the correction's `NW·NX` products; a finite
+    /// `max_time` ends the preparation after the iteration that crosses it.
+    RealTime {
+        /// Line-searched SQP iterations per preparation.
+        iterations: usize,
+    },
+}
+
+impl Policy {
+    /// `converged`, `rti` (real time, 0 iterations) or `realtime:<n>` (`realtime` alone: 2).
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "converged" => Some(Self::Converged),
+            "rti" => Some(Self::RealTime { iterations: 0 }),
+            "realtime" => Some(Self::RealTime { iterations: 2 }),
+            _ => name
+                .strip_prefix("realtime:")
+                .and_then(|n| n.parse().ok())
+                .map(|iterations| Self::RealTime { iterations }),
+        }
+    }
+}
+
+/// Named tolerance sets ([`Settings::with_preset`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Preset {
+    /// `tol_step = 1e-10`, `tol_stat = 1e-9`, `tol_ineq = 1e-8`: the defaults, where the
+    /// controls agree with the reference solver to 1e-5.
+    Exact,
+    /// `tol_step = tol_stat = tol_ineq = 1e-6`: the KKT tolerance acados uses by default.
+    Control,
+}
+
+impl Preset {
+    /// `exact` or `control`.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "exact" => Some(Self::Exact),
+            "control" => Some(Self::Control),
+            _ => None,
+        }
+    }
+}
+
+impl Settings {
+    /// These settings with the tolerances of `preset`.
+    pub fn with_preset(mut self, preset: Preset) -> Self {
+        let (step, stat, ineq) = match preset {
+            Preset::Exact => (1e-10, 1e-9, 1e-8),
+            Preset::Control => (1e-6, 1e-6, 1e-6),
+        };
+        self.tol_step = step;
+        self.tol_stat = stat;
+        self.tol_ineq = ineq;
+        self
+    }
+
+    /// These settings with `policy`.
+    pub fn with_policy(mut self, policy: Policy) -> Self {
+        self.policy = policy;
+        self
     }
 }
 
@@ -366,4 +455,29 @@ pub struct SolveInfo {
     pub mode: usize,
     /// Wall-clock seconds, when a clock is configured.
     pub solve_time: Option<f64>,
+    /// Seconds per phase (with `Settings::phase_times` and a clock; zero otherwise).
+    pub phases: PhaseTimes,
+}
+
+/// Seconds spent in each phase of one solve: the counterparts of acados' `time_lin`,
+/// `time_reg` (here: the Hessian, Gauss–Newton with the Newton correction), `time_qp`
+/// (building and solving the QPs) and `time_glob`. The line search's time excludes the
+/// linearisation of its full-step trial, which counts under `linearize`.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PhaseTimes {
+    /// Forward simulations with sensitivities and the condensed Gauss–Newton data.
+    pub linearize: f64,
+    /// The Newton phase's second-order correction (fresh or reused).
+    pub hessian: f64,
+    /// Building and solving the QPs, with their regularised retries.
+    pub qp: f64,
+    /// The line search's merit evaluations.
+    pub line_search: f64,
+}
+
+impl PhaseTimes {
+    /// The sum of the phases.
+    pub fn total(&self) -> f64 {
+        self.linearize + self.hessian + self.qp + self.line_search
+    }
 }

@@ -16,7 +16,7 @@ use crate::model::Model;
 use crate::settings::CostParts;
 
 /// Violation of `lo ≤ h ≤ hi` (0 when satisfied).
-fn violation(h: f64, lo: f64, hi: f64) -> f64 {
+pub(super) fn violation(h: f64, lo: f64, hi: f64) -> f64 {
     if h < lo {
         lo - h
     } else if h > hi {
@@ -180,6 +180,14 @@ where
             self.stage_outputs(k, ncols, &x, s, &mut res, &mut cost);
             self.gauss_newton_update(ncols, &res);
             self.stage_constraints(k, &x, s, &mut cost, &mut hard);
+            if self.prepared.track {
+                // Preparation only: the sensitivities to the initial state (`realtime`).
+                let (live, scaled) = (
+                    res.live.get(..res.nlive).unwrap_or(&[]),
+                    res.scaled.get(..res.nr).unwrap_or(&[]),
+                );
+                self.track_initial_state(k, ncols, &x, live, scaled);
+            }
         }
         // Symmetrise (the lower triangle holds the accumulated values).
         for a in 0..NW {
@@ -347,7 +355,10 @@ where
     /// [`Controller::linearize`], counted for `SolveInfo::linearizations`.
     pub(super) fn relinearize(&mut self) -> (CostParts, f64) {
         self.lin_count += 1;
-        self.linearize()
+        let t = self.phase_clock();
+        let r = self.linearize();
+        self.phases.linearize += super::phases::elapsed(t, self.phase_clock());
+        r
     }
 
     /// Fills the QP in `z = [dw, s]` at the stored linearisation: the dense block is `dw`

@@ -7,7 +7,7 @@
 use super::error::{ConfigError, LengthError, ParamError, StepError};
 use super::{Controller, Step};
 use crate::model::Model;
-use crate::settings::{Settings, SettingsError, SolveInfo, SqpStatus};
+use crate::settings::{PhaseTimes, Settings, SettingsError, SolveInfo, SqpStatus};
 
 /// What one control period did, without the input (which [`DynController::step`] writes into
 /// the caller's slice): the fields of [`Step`] other than `u`.
@@ -27,6 +27,14 @@ pub struct StepInfo {
     pub mode_switched: bool,
     /// Wall-clock seconds of the solve, when a clock is configured.
     pub solve_time: Option<f64>,
+    /// Seconds of the preparation a feedback used ([`Step::prepare_time`]).
+    pub prepare_time: Option<f64>,
+    /// Seconds of the feedback phase ([`Step::feedback_time`]).
+    pub feedback_time: Option<f64>,
+    /// The feedback prepared itself ([`Step::prepared_in_feedback`]).
+    pub prepared_in_feedback: bool,
+    /// Seconds per phase ([`Step::phases`]).
+    pub phases: PhaseTimes,
 }
 
 impl<const NU: usize> Step<NU> {
@@ -40,6 +48,10 @@ impl<const NU: usize> Step<NU> {
             mode: self.mode,
             mode_switched: self.mode_switched,
             solve_time: self.solve_time,
+            prepare_time: self.prepare_time,
+            feedback_time: self.feedback_time,
+            prepared_in_feedback: self.prepared_in_feedback,
+            phases: self.phases,
         }
     }
 }
@@ -88,6 +100,12 @@ pub trait DynController: Send {
     /// One control period from the measured state `x` (`nx()` entries): the input to apply
     /// is written into `u` (`nu()` entries).
     fn step(&mut self, x: &[f64], u: &mut [f64]) -> Result<StepInfo, StepError>;
+    /// [`Controller::prepare`].
+    fn prepare(&mut self);
+    /// [`Controller::prepare_at`].
+    fn prepare_at(&mut self, x: &[f64]) -> Result<(), StepError>;
+    /// [`Controller::feedback`], the input written into `u`.
+    fn feedback(&mut self, x: &[f64], u: &mut [f64]) -> Result<StepInfo, StepError>;
     /// Information about the last solve.
     fn info(&self) -> &SolveInfo;
 
@@ -201,6 +219,20 @@ where
         let x = LengthError::array::<NX>("x", x)?;
         let u = LengthError::array_mut::<NU>("u", u)?;
         let step = Controller::step(self, x)?;
+        *u = step.u;
+        Ok(step.info())
+    }
+    fn prepare(&mut self) {
+        Controller::prepare(self);
+    }
+    fn prepare_at(&mut self, x: &[f64]) -> Result<(), StepError> {
+        let x = LengthError::array::<NX>("x", x)?;
+        Controller::prepare_at(self, x)
+    }
+    fn feedback(&mut self, x: &[f64], u: &mut [f64]) -> Result<StepInfo, StepError> {
+        let x = LengthError::array::<NX>("x", x)?;
+        let u = LengthError::array_mut::<NU>("u", u)?;
+        let step = Controller::feedback(self, x)?;
         *u = step.u;
         Ok(step.info())
     }

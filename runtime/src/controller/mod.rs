@@ -27,7 +27,9 @@
 use crate::integrator::{Rk4, Sensitivities};
 use crate::model::Model;
 use crate::qp::DenseQp;
-use crate::settings::{CostParts, Settings, SettingsError, SolveInfo, SqpStatus};
+use crate::settings::{
+    CostParts, PhaseTimes, Policy, Settings, SettingsError, SolveInfo, SqpStatus,
+};
 
 /// Per-iteration analysis output (feature `trace`); compiles to nothing otherwise, so the
 /// release hot path is unchanged.
@@ -47,11 +49,14 @@ mod feasible;
 mod inspect;
 mod kernels;
 mod newton;
+mod phases;
+mod realtime;
 mod sqp;
 
 pub use dynamic::{DynController, StepInfo};
 pub use error::{ConfigError, LengthError, ParamError, StepError};
 pub use inspect::{Inspect, InspectMut};
+pub use realtime::FeedbackPrediction;
 
 use feasible::{clamp_moves, make_feasible};
 
@@ -73,8 +78,20 @@ pub struct Step<const NU: usize> {
     pub mode: usize,
     /// `true` when the supervisor switched mode at this step.
     pub mode_switched: bool,
-    /// Wall-clock seconds of the solve, when a clock is configured.
+    /// Wall-clock seconds of the solve, when a clock is configured (with
+    /// [`Controller::feedback`]: its preparation's plus its own).
     pub solve_time: Option<f64>,
+    /// Seconds of the preparation this step's feedback used (`None` for a converged `step`
+    /// or without a clock).
+    pub prepare_time: Option<f64>,
+    /// Seconds from the measured state to the input: the feedback phase (`None` for a
+    /// converged `step` or without a clock).
+    pub feedback_time: Option<f64>,
+    /// The feedback prepared itself: no preparation was waiting, or the measured state
+    /// switched the mode.
+    pub prepared_in_feedback: bool,
+    /// Seconds per phase of the solve (with `Settings::phase_times`).
+    pub phases: PhaseTimes,
 }
 
 /// An NMPC controller for model `M`: Gauss–Newton SQP on the condensed, move-blocked OCP plus
@@ -145,6 +162,10 @@ pub struct Controller<
     soc_mode: usize,
     /// Parameters `soc` was computed with.
     soc_params: [f64; NP],
+    /// What a preparation leaves for its feedback (`realtime`).
+    prepared: realtime::Prepared<NX, NU, NW, NG>,
+    /// The current solve's time per phase.
+    phases: PhaseTimes,
 }
 
 impl<
@@ -258,6 +279,8 @@ where
             soc_valid: false,
             soc_mode: 0,
             soc_params: [0.0; NP],
+            prepared: realtime::Prepared::default(),
+            phases: PhaseTimes::default(),
         };
         ctl.reset();
         ctl
@@ -388,6 +411,7 @@ where
         self.qp.cold_start();
         self.info = SolveInfo::default();
         self.reg = self.settings.reg_min;
+        self.prepared = realtime::Prepared::default();
     }
 
     /// Information about the last solve.
@@ -425,6 +449,9 @@ where
         if !x.iter().all(|v| v.is_finite()) {
             return Err(StepError::NonFiniteState);
         }
+        if let Policy::RealTime { .. } = self.settings.policy {
+            return self.realtime_step(x);
+        }
         let previous = self.mode;
         self.mode = self
             .model
@@ -443,6 +470,7 @@ where
         let mut u = [0.0; NU];
         u.copy_from_slice(&self.w[..NU]);
         make_feasible(&mut u, &M::U_LO, &M::U_HI, M::INPUT_CONSTRAINTS);
+        self.remember_applied(x, &u);
         Ok(Step {
             u,
             status: info.status,
@@ -452,6 +480,10 @@ where
             mode: self.mode,
             mode_switched: self.mode != previous,
             solve_time: info.solve_time,
+            prepare_time: None,
+            feedback_time: None,
+            prepared_in_feedback: false,
+            phases: info.phases,
         })
     }
 

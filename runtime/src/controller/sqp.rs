@@ -17,23 +17,37 @@ use super::feasible::{clamp_moves, make_feasible};
 use crate::linalg::norm_inf;
 use crate::model::Model;
 use crate::qp::{QpSettings, QpStatus};
-use crate::settings::{CostParts, SolveInfo, SqpStatus};
+use crate::settings::{CostParts, PhaseTimes, SolveInfo, SqpStatus};
 
 /// What one SQP iteration hands to the next.
-struct SqpState<const NG: usize> {
+#[derive(Clone, Copy, Debug)]
+pub(super) struct SqpState<const NG: usize> {
     /// Cost parts at the current iterate (whose linearisation is the stored one).
-    cost: CostParts,
+    pub(super) cost: CostParts,
     /// Hard-constraint violation at the current iterate.
-    hard: f64,
+    pub(super) hard: f64,
     /// Second-order iterations (Gauss–Newton plus the correction `soc`).
-    newton: bool,
+    pub(super) newton: bool,
     /// The last iteration was in the confirmed local regime, so the next one may reuse `soc`
     /// instead of recomputing it.
-    reuse_ok: bool,
+    pub(super) reuse_ok: bool,
     /// `‖dw‖∞` of the previous step.
-    prev_step: f64,
+    pub(super) prev_step: f64,
     /// The last QP's row multipliers.
-    lam: [f64; NG],
+    pub(super) lam: [f64; NG],
+}
+
+impl<const NG: usize> Default for SqpState<NG> {
+    fn default() -> Self {
+        Self {
+            cost: CostParts::default(),
+            hard: 0.0,
+            newton: false,
+            reuse_ok: false,
+            prev_step: f64::INFINITY,
+            lam: [0.0; NG],
+        }
+    }
 }
 
 /// The Hessian an iteration's QP was solved with.
@@ -141,7 +155,7 @@ where
     /// The solve's start: the initial state and weights, the solver state reset, the
     /// initial linearisation. `false` when the parameters, weights or the linearisation are
     /// not finite.
-    fn begin_solve(&mut self, x0: &[f64; NX]) -> (SolveInfo, SqpState<NG>, bool) {
+    pub(super) fn begin_solve(&mut self, x0: &[f64; NX]) -> (SolveInfo, SqpState<NG>, bool) {
         self.x0 = *x0;
         self.load_weights();
         clamp_moves(&mut self.w, &M::U_LO, &M::U_HI);
@@ -154,6 +168,7 @@ where
         self.reg = self.settings.reg_min;
         self.hard_penalty = 1.0;
         self.lin_count = 0;
+        self.phases = PhaseTimes::default();
         // A stored second-order correction is reused only for the problem it was computed
         // for: same mode and parameters, and controls that came from a solve (shifted with
         // them by `shift_warm_start`).
@@ -209,7 +224,7 @@ where
 
     /// One SQP iteration; `Break` ends the solve with `info.status` set (or, in RTI, left
     /// at `MaxIterations`).
-    fn sqp_iteration(
+    pub(super) fn sqp_iteration(
         &mut self,
         iter: usize,
         st: &mut SqpState<NG>,
@@ -219,8 +234,12 @@ where
     ) -> ControlFlow<()> {
         // The Gauss–Newton Hessian of this linearisation, to fall back on.
         let gn_hess = self.qp.data.h;
+        let t_hess = self.phase_clock();
         let reused = self.iteration_hessian(st);
+        let t_qp = self.phase_clock();
+        self.phases.hessian += super::phases::elapsed(t_hess, t_qp);
         let qp = self.solve_qp(st.newton, reused, &gn_hess, info, qp_settings);
+        self.phases.qp += super::phases::elapsed(t_qp, self.phase_clock());
         info.qp_status = qp.status;
         if !qp.status.is_solved() {
             info.status = SqpStatus::QpFailure;
@@ -243,7 +262,7 @@ where
             info.status = SqpStatus::Solved;
             return ControlFlow::Break(());
         }
-        if self.settings.rti {
+        if self.full_step_only() {
             // Real-time iteration: the full step, no line search; the stored prediction
             // stays the one at the linearisation point.
             let w_old = self.w;
@@ -253,7 +272,10 @@ where
             clamp_moves(&mut self.w, &M::U_LO, &M::U_HI);
             return ControlFlow::Break(());
         }
+        let (t_ls, lin_before) = (self.phase_clock(), self.phases.linearize);
         let trial = self.line_search(&dw, &model);
+        self.phases.line_search +=
+            super::phases::elapsed(t_ls, self.phase_clock()) - (self.phases.linearize - lin_before);
         if !trial.accepted {
             // The stored linearisation is the rejected trial's: restore `w`'s.
             (st.cost, st.hard) = self.relinearize();
@@ -461,7 +483,7 @@ where
         qp: &QpOutcome,
         model: &MeritModel,
     ) -> bool {
-        let floor = !self.settings.rti
+        let floor = !self.full_step_only()
             && info.step_norm <= self.settings.tol_floor_step
             && -model.predicted <= model.noise
             && st.hard <= self.settings.tol_ineq;
@@ -614,7 +636,7 @@ where
     }
 
     /// The solve's end: every stored move made feasible, the solve's information recorded.
-    fn finish_solve(
+    pub(super) fn finish_solve(
         &mut self,
         t0: Option<f64>,
         mut info: SolveInfo,
@@ -638,6 +660,7 @@ where
         info.cost = st.cost;
         info.res_ineq = st.hard;
         info.linearizations = self.lin_count;
+        info.phases = self.phases;
         self.cost = st.cost;
         self.has_solution = true;
         if let (Some(start), Some(now)) = (t0, self.now()) {
