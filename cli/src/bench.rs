@@ -238,7 +238,7 @@ fn build_features() -> serde_json::Value {
 }
 
 /// Median, p99 and max of `v` (µs), nearest-rank percentiles.
-fn percentiles(v: &mut [f64]) -> (f64, f64, f64) {
+pub(crate) fn percentiles(v: &mut [f64]) -> (f64, f64, f64) {
     if v.is_empty() {
         return (f64::NAN, f64::NAN, f64::NAN);
     }
@@ -252,7 +252,7 @@ fn percentiles(v: &mut [f64]) -> (f64, f64, f64) {
 
 /// A generated TSOV controller of `config` (boxed behind [`DynController`]; the fish's six
 /// states and two inputs).
-fn make_controller(config: Config) -> Result<Box<dyn DynController>, CliError> {
+pub(crate) fn make_controller(config: Config) -> Result<Box<dyn DynController>, CliError> {
     let name = "tsov";
     let unknown = |_| CliError::Usage(format!("unknown controller `{name}`"));
     Ok(match config {
@@ -279,7 +279,7 @@ fn make_controller(config: Config) -> Result<Box<dyn DynController>, CliError> {
 }
 
 /// A runtime error of the generated controller as the bench reports it.
-fn run_error(e: impl std::fmt::Display) -> CliError {
+pub(crate) fn run_error(e: impl std::fmt::Display) -> CliError {
     CliError::Run(e.to_string())
 }
 
@@ -539,7 +539,9 @@ pub fn bench_cmd(a: &BenchArgs) -> Result<(), CliError> {
             "rti": entry(&counts[1]),
         })
     };
+    let policies = crate::bench_policies::policies_report(config, a.steps)?;
     let out = json!({
+        "policies": policies,
         "config": config.name(),
         "targets": PAPER_TARGETS.len(),
         "steps_per_target": a.steps,
@@ -611,6 +613,21 @@ pub fn bench_cmd(a: &BenchArgs) -> Result<(), CliError> {
             ppp / pgp,
             allocations as f64 / steps_counted.max(1) as f64
         );
+        if let Some(map) = out["policies"].as_object() {
+            for (name, p) in map {
+                println!(
+                    "{name:18} feedback median {:.1} p99 {:.1} max {:.1} µs; prepare median {:.1} µs; step median {:.1} p99 {:.1} µs; {:.2} iterations; {}/8 targets",
+                    p["feedback_us"]["median"].as_f64().unwrap_or(f64::NAN),
+                    p["feedback_us"]["p99"].as_f64().unwrap_or(f64::NAN),
+                    p["feedback_us"]["max"].as_f64().unwrap_or(f64::NAN),
+                    p["prepare_us"]["median"].as_f64().unwrap_or(f64::NAN),
+                    p["step_us"]["median"].as_f64().unwrap_or(f64::NAN),
+                    p["step_us"]["p99"].as_f64().unwrap_or(f64::NAN),
+                    p["iterations_mean"].as_f64().unwrap_or(f64::NAN),
+                    p["targets_within_2cm_below_1cms"]
+                );
+            }
+        }
         for mode in ["sqp", "rti"] {
             let c = &out["instructions"][mode];
             match c["per_step"].as_f64() {

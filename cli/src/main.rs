@@ -7,6 +7,7 @@
 //! run gives a message and exit code 1; nothing here panics on user input.
 
 mod bench;
+mod bench_policies;
 mod commands;
 mod generate;
 mod sweep;

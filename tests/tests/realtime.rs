@@ -188,3 +188,33 @@ fn state_correction_is_first_order_accurate() {
     }
     assert!(checked >= 200);
 }
+
+/// The real-time policy's closed loop (`Policy::RealTime { iterations: 2 }`, `prepare()` at
+/// the model's prediction between the periods, `feedback(x)` at the measured state) on the
+/// averaged plant, default configuration: all 8 paper targets within 2 cm and below 1 cm/s at
+/// 100 s, as converged SQP, and every step within the policy's 3 iterations.
+#[test]
+fn realtime_policy_reaches_the_eight_paper_targets() {
+    use tsov_fish::WaterCurrent;
+    use tsov_fish::experiments::PlantKind;
+    for &[tx, ty] in &PAPER_TARGETS {
+        let mut c = build_default("tsov").unwrap();
+        let s = c.settings().with_policy(Policy::RealTime { iterations: 2 });
+        c.set_settings(s).unwrap();
+        c.set_target(tx, ty).unwrap();
+        let mut plant = PlantKind::Averaged.make(WaterCurrent::default());
+        plant.reset([0.0; 6]);
+        for k in 0..100 {
+            if k > 0 {
+                c.prepare();
+                assert!(c.is_prepared());
+            }
+            let step = c.feedback(&plant.state()).unwrap();
+            assert!(step.iterations <= 3, "({tx}, {ty}) step {k}");
+            plant.advance(step.u, 1.0);
+        }
+        let x = plant.state();
+        let (d, v) = ((x[0] - tx).hypot(x[1] - ty), x[3].hypot(x[4]));
+        assert!(d < 0.02 && v < 0.01, "({tx}, {ty}): {d} m, {v} m/s");
+    }
+}
