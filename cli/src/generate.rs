@@ -61,10 +61,11 @@ pub fn gen_cmd(a: &GenArgs) -> Result<(), CliError> {
     if let Some(dir) = &a.crate_dir {
         return gen_crate(a, dir, &rel, options);
     }
-    let source = std::fs::read_to_string(&a.spec)
-        .map_err(|e| usage(format!("{}: {e}", a.spec.display())))?;
-    let spec = tsov_model_spec::parse_str(&source, &a.spec.display().to_string()).map_err(usage)?;
-    let generated = tsov_codegen::generate_with(&spec, &rel, &source, options).map_err(run_err)?;
+    // Resolves `include`s; the hash in the header covers every file read.
+    let loaded = tsov_model_spec::load_file(&a.spec).map_err(usage)?;
+    let source = loaded.combined_source();
+    let generated =
+        tsov_codegen::generate_with(&loaded.spec, &rel, &source, options).map_err(run_err)?;
     if a.stats {
         return print_out(generated.stats.to_string().trim_end());
     }
