@@ -114,7 +114,10 @@ mod tests {
             relative(Path::new("/w/a/b"), Path::new("/w/runtime")),
             Some(PathBuf::from("../../runtime"))
         );
-        assert_eq!(relative(Path::new("/elsewhere/x"), Path::new("/w/runtime")), None);
+        assert_eq!(
+            relative(Path::new("/elsewhere/x"), Path::new("/w/runtime")),
+            None
+        );
         assert_eq!(
             relative(Path::new("/w/a"), Path::new("/w/a")),
             Some(PathBuf::from("."))
