@@ -7,6 +7,7 @@ use clap::Args;
 use serde_json::json;
 use tsov_fish::nmpc::{self, Config};
 use tsov_fish::sweep::{SweepSpec, run_sweep};
+use tsov_runtime::Policy;
 
 use crate::commands::{CliError, ConfigArg, PlantArg, print_out};
 
@@ -45,6 +46,11 @@ pub struct SweepArgs {
     /// seconds each) for only the first `K` cases; 0 skips it. Default: every case.
     #[arg(long, value_name = "K")]
     pub min_time_cases: Option<usize>,
+    /// Solver policy of a generated controller: `converged` (a converged SQP solve per
+    /// period), `rti` or `realtime:N` (the real-time policy with N preparation iterations,
+    /// through `step`).
+    #[arg(long, default_value = "converged")]
+    pub policy: String,
     /// Output directory.
     #[arg(long, default_value = "out/sweep")]
     pub out: PathBuf,
@@ -86,7 +92,13 @@ pub fn sweep_cmd(a: &SweepArgs) -> Result<(), CliError> {
     }
     let config: Config = a.config.into();
     let params = parse_params(&a.params)?;
-    let factory = nmpc::factory_with_params(&a.controller, config, &params)
+    let policy = Policy::from_name(&a.policy).ok_or_else(|| {
+        CliError::Usage(format!(
+            "--policy: `{}` is not `converged`, `rti` or `realtime:N`",
+            a.policy
+        ))
+    })?;
+    let factory = nmpc::factory_with_policy(&a.controller, config, &params, policy)
         .map_err(|e| CliError::Usage(e.0))?;
     let mut spec = SweepSpec::new(a.cases, a.seed);
     spec.plant = a.plant.into();
@@ -103,6 +115,7 @@ pub fn sweep_cmd(a: &SweepArgs) -> Result<(), CliError> {
     eprintln!("wrote {} files under {}", written.len(), a.out.display());
     let text = serde_json::to_string_pretty(&json!({
         "config": config.name(),
+        "policy": a.policy,
         "params": params.iter().map(|(n, v)| format!("{n}={v}")).collect::<Vec<_>>(),
         "summary": results.summary,
     }))

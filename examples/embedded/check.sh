@@ -6,7 +6,9 @@
 #     goal is a benchmark, like the timing goals);
 #  2. when qemu-system-arm is installed: the paper's 8 targets flown on an emulated Cortex-M7
 #     (QEMU mps2-an500), whose transcript must equal byte for byte the one the same code prints
-#     on the host, with the instruction counts per `Controller::step`;
+#     on the host, with the instruction counts per `Controller::step` (converged), then the
+#     same targets under the real-time policy with the counts per `Controller::prepare` and
+#     per `Controller::feedback`;
 #  3. with TSOV_EMBEDDED_M4=1 also on an emulated Cortex-M4 (mps2-an386; about 5 CPU-minutes);
 #     with TSOV_EMBEDDED_SPEED=1 the sizes also at opt-level 3 (profile `speed`); with
 #     TSOV_EMBEDDED_FULL=1 also the sizes with the full kernels (`--no-default-features`: the
@@ -80,7 +82,7 @@ run() { # cpu machine binary-dir
 
 m7 build --locked --release --target "$T" --bin fish-m4
 run cortex-m7 mps2-an500 "$BASE/m7/$T/release"
-grep '^end' "$OUT/host.txt"
+grep -E '^(end|realtime)' "$OUT/host.txt"
 if [ -n "${TSOV_EMBEDDED_M4:-}" ]; then
     m4 build --locked --release --target "$T" --bin fish-m4
     run cortex-m4 mps2-an386 "$BASE/m4/$T/release"

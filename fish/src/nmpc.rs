@@ -431,6 +431,43 @@ pub fn factory_with_params(
     }))
 }
 
+/// As [`factory_with_params`], with the controllers' [`tsov_runtime::Policy`] set (a
+/// generated controller only): `Policy::RealTime` flies the real-time policy through `step`
+/// (its preparation at the measured state, then the feedback).
+pub fn factory_with_policy(
+    name: &str,
+    config: Config,
+    params: &[(String, f64)],
+    policy: tsov_runtime::Policy,
+) -> Result<ControllerFactory, NmpcError> {
+    if policy == tsov_runtime::Policy::Converged {
+        return factory_with_params(name, config, params);
+    }
+    if name == "hov-pid" {
+        return Err(NmpcError("the HOV-PID has no solver policy".into()));
+    }
+    let make = move |c: &mut GeneratedNmpc| {
+        let s = c.inner.settings().with_policy(policy);
+        c.inner
+            .set_settings(s)
+            .map_err(|e| NmpcError(format!("policy: {e}")))
+    };
+    // Validate once, so the factory closure cannot fail later.
+    make(&mut GeneratedNmpc::with_params(name, config, params)?)?;
+    let owned = name.to_owned();
+    let params = params.to_vec();
+    Ok(ControllerFactory::new(name, move || {
+        match GeneratedNmpc::with_params(&owned, config, &params) {
+            Ok(mut c) => {
+                let _ = make(&mut c);
+                Box::new(c) as Box<dyn FeedbackController + Send>
+            }
+            // Unreachable: validated above; fall back to the baseline rather than panic.
+            Err(_) => Box::new(crate::PidController::new()),
+        }
+    }))
+}
+
 /// The six controllers of the paper's comparison, in [`ALL_CONTROLLERS`] order.
 pub fn paper_factories(config: Config) -> Vec<ControllerFactory> {
     ALL_CONTROLLERS

@@ -15,7 +15,7 @@ use core::fmt::{self, Write};
 use tsov_generated::robotic_fish_default::{Controller, Model};
 use tsov_runtime::integrator::Rk4;
 use tsov_runtime::model::Model as _;
-use tsov_runtime::{ConfigError, Settings};
+use tsov_runtime::{ConfigError, Policy, Settings};
 
 /// Control period of the closed loop (s): the spec's `DT`.
 pub const DT: f64 = Model::DT;
@@ -35,6 +35,19 @@ pub fn controller() -> Result<Controller, ConfigError> {
     })
 }
 
+/// Preparation iterations of the real-time flight ([`fly_realtime`]).
+pub const REALTIME_ITERATIONS: usize = 2;
+
+/// The controller of [`controller`] under the real-time policy with
+/// [`REALTIME_ITERATIONS`] preparation iterations.
+pub fn realtime_controller() -> Result<Controller, ConfigError> {
+    let c = controller()?;
+    let s = c.settings().with_policy(Policy::RealTime {
+        iterations: REALTIME_ITERATIONS,
+    });
+    c.with_settings(s)
+}
+
 /// What one control step reports.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StepRecord {
@@ -48,8 +61,12 @@ pub struct StepRecord {
     pub converged: bool,
     /// SQP iterations.
     pub iterations: usize,
-    /// `clock()` ticks spent in `Controller::step`.
+    /// `clock()` ticks spent in `Controller::step` (in the real-time flight: in
+    /// `Controller::feedback`).
     pub ticks: u64,
+    /// `clock()` ticks spent in the `Controller::prepare` before this step (`0` in the
+    /// converged flight and at the first real-time step, whose feedback prepares itself).
+    pub prepare_ticks: u64,
 }
 
 /// Flies `steps` control periods toward `target` from rest at the origin; `clock` is read
@@ -75,9 +92,54 @@ pub fn fly(
             converged: s.status.is_converged(),
             iterations: s.iterations,
             ticks,
+            prepare_ticks: 0,
         });
         // The plant: the spec's averaged dynamics with its default parameters, by the
         // runtime's RK4.
+        Rk4::integrate(
+            &Model,
+            &mut x,
+            &s.u,
+            &Model::DEFAULT_PARAMS,
+            DT,
+            PLANT_STEPS,
+        );
+    }
+    Some(x)
+}
+
+/// As [`fly`] under the real-time policy ([`realtime_controller`]): before every step but
+/// the first, `Controller::prepare` (at the model's prediction from the last state and input)
+/// runs before the plant's new state is read, then `Controller::feedback` at that state; both
+/// are timed by `clock`.
+pub fn fly_realtime(
+    target: [f64; 2],
+    steps: usize,
+    mut clock: impl FnMut() -> u64,
+    mut on_step: impl FnMut(&StepRecord),
+) -> Option<[f64; 6]> {
+    let mut ctl = realtime_controller().ok()?;
+    ctl.set_target(target[0], target[1]).ok()?;
+    let mut x = [0.0; 6];
+    for k in 0..steps {
+        let mut prepare_ticks = 0;
+        if k > 0 {
+            let t0 = clock();
+            ctl.prepare();
+            prepare_ticks = clock().wrapping_sub(t0);
+        }
+        let t0 = clock();
+        let s = ctl.feedback(&x).ok()?;
+        let ticks = clock().wrapping_sub(t0);
+        on_step(&StepRecord {
+            k,
+            x,
+            u: s.u,
+            converged: s.status.is_converged(),
+            iterations: s.iterations,
+            ticks,
+            prepare_ticks,
+        });
         Rk4::integrate(
             &Model,
             &mut x,

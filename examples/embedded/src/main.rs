@@ -7,6 +7,11 @@
 //! board's 25 MHz, so one tick is 40 instructions; the first `#` line checks that factor on a
 //! loop of known length). `embedded/check.sh` drops the `#` lines and compares the rest.
 //!
+//! After the converged flights (`Controller::step`) the same targets are flown under the
+//! real-time policy (`tsov_embedded::fly_realtime`, 2 preparation iterations): a `realtime`
+//! line, then its steps, with `#` lines for the instructions per `Controller::prepare` and per
+//! `Controller::feedback`.
+//!
 //! Built for the target's default CPU (Cortex-M4F, single-precision FPU) every `f64` operation
 //! is a software routine; built with `-C target-cpu=cortex-m7` (double-precision FPU, QEMU
 //! `mps2-an500`) it is one instruction. The transcript is the same in both cases.
@@ -27,7 +32,9 @@ mod firmware {
     use cortex_m::peripheral::syst::SystClkSource;
     use cortex_m_rt::{entry, exception};
     use cortex_m_semihosting::{debug, hio};
-    use tsov_embedded::{PAPER_TARGETS, fly, write_end, write_step};
+    use tsov_embedded::{
+        PAPER_TARGETS, REALTIME_ITERATIONS, fly, fly_realtime, write_end, write_step,
+    };
 
     /// SysTick reload: the full 24-bit range.
     const RELOAD: u32 = 0x00FF_FFFF;
@@ -84,7 +91,8 @@ mod firmware {
             "# target thumbv7em-none-eabihf, size_of::<Controller>() = {size} B"
         );
         let mut ok = true;
-        let mut all: [u64; super::STEPS * super::TARGETS] = [0; super::STEPS * super::TARGETS];
+        const SLOTS: usize = super::STEPS * super::TARGETS;
+        let mut all: [u64; SLOTS] = [0; SLOTS];
         let mut n = 0;
         for target in PAPER_TARGETS.iter().take(super::TARGETS) {
             let end = fly(*target, super::STEPS, ticks, |r| {
@@ -101,26 +109,56 @@ mod firmware {
                 None => ok = false,
             }
         }
-        let steps = all.get_mut(..n).unwrap_or(&mut []);
-        steps.sort_unstable();
-        let pick = |q: usize| {
-            steps
-                .get((steps.len().saturating_sub(1)) * q / 100)
-                .copied()
-        };
-        let _ = writeln!(
-            out,
-            "# instructions per Controller::step over {n} steps: median {:?} p90 {:?} p99 {:?} max {:?}",
-            pick(50),
-            pick(90),
-            pick(99),
-            steps.last()
-        );
+        report(&mut out, "Controller::step", &mut all[..n]);
+
+        let _ = writeln!(out, "realtime {REALTIME_ITERATIONS}");
+        let mut prep: [u64; SLOTS] = [0; SLOTS];
+        let mut feed: [u64; SLOTS] = [0; SLOTS];
+        let (mut np, mut nf) = (0, 0);
+        for target in PAPER_TARGETS.iter().take(super::TARGETS) {
+            let end = fly_realtime(*target, super::STEPS, ticks, |r| {
+                let _ = write_step(&mut out, r);
+                // The first feedback prepares itself: only the later ones are feedbacks alone.
+                if r.k > 0 {
+                    if let Some(slot) = prep.get_mut(np) {
+                        *slot = r.prepare_ticks * INSTRUCTIONS_PER_TICK;
+                        np += 1;
+                    }
+                    if let Some(slot) = feed.get_mut(nf) {
+                        *slot = r.ticks * INSTRUCTIONS_PER_TICK;
+                        nf += 1;
+                    }
+                }
+            });
+            match end {
+                Some(x) => {
+                    let _ = write_end(&mut out, *target, &x);
+                }
+                None => ok = false,
+            }
+        }
+        report(&mut out, "Controller::prepare (realtime)", &mut prep[..np]);
+        report(&mut out, "Controller::feedback (realtime)", &mut feed[..nf]);
         halt(if ok {
             debug::EXIT_SUCCESS
         } else {
             debug::EXIT_FAILURE
         })
+    }
+
+    /// The `#` line of the instruction counts `v` of `what`: median, p90, p99, max.
+    fn report(out: &mut impl Write, what: &str, v: &mut [u64]) {
+        v.sort_unstable();
+        let pick = |q: usize| v.get((v.len().saturating_sub(1)) * q / 100).copied();
+        let _ = writeln!(
+            out,
+            "# instructions per {what} over {} steps: median {:?} p90 {:?} p99 {:?} max {:?}",
+            v.len(),
+            pick(50),
+            pick(90),
+            pick(99),
+            v.last()
+        );
     }
 
     /// Ends the emulation with `status`; on a board without a debugger attached, where the
@@ -138,22 +176,31 @@ mod firmware {
 
 #[cfg(not(target_os = "none"))]
 fn main() -> std::process::ExitCode {
-    use tsov_embedded::{PAPER_TARGETS, fly, write_end, write_step};
+    use std::fmt::Write as _;
+    use tsov_embedded::{
+        PAPER_TARGETS, REALTIME_ITERATIONS, fly, fly_realtime, write_end, write_step,
+    };
     let mut out = String::new();
     let mut ok = true;
-    for target in PAPER_TARGETS.iter().take(TARGETS) {
-        match fly(
-            *target,
-            STEPS,
-            || 0,
-            |r| {
+    for realtime in [false, true] {
+        if realtime {
+            let _ = writeln!(out, "realtime {REALTIME_ITERATIONS}");
+        }
+        for target in PAPER_TARGETS.iter().take(TARGETS) {
+            let on_step = |r: &tsov_embedded::StepRecord| {
                 let _ = write_step(&mut out, r);
-            },
-        ) {
-            Some(x) => {
-                let _ = write_end(&mut out, *target, &x);
+            };
+            let end = if realtime {
+                fly_realtime(*target, STEPS, || 0, on_step)
+            } else {
+                fly(*target, STEPS, || 0, on_step)
+            };
+            match end {
+                Some(x) => {
+                    let _ = write_end(&mut out, *target, &x);
+                }
+                None => ok = false,
             }
-            None => ok = false,
         }
     }
     print!("{out}");
