@@ -9,6 +9,7 @@
 mod any_spec;
 mod args;
 mod bench;
+mod bench_policies;
 mod check;
 mod commands;
 mod faults;

@@ -8,6 +8,7 @@ use clap::Args;
 use serde_json::json;
 use tsov_fish::nmpc::{self, Config};
 use tsov_fish::sweep::{Shard, SweepResults, SweepSpec, SweepTiming, merge, run_sweep};
+use tsov_runtime::Policy;
 
 use crate::args::{self, Low, MAX_CASES, MAX_CURRENT_MPS, MAX_DURATION_SCALE};
 use crate::commands::{CliError, ConfigArg, PlantArg, print_out};
@@ -62,6 +63,11 @@ pub struct SweepArgs {
     /// combines the shards' directories into the unsharded result.
     #[arg(long, value_name = "K/N", value_parser = Shard::parse)]
     pub shard: Option<Shard>,
+    /// Solver policy of a generated controller: `converged` (a converged SQP solve per
+    /// period), `rti` or `realtime:N` (the real-time policy with N preparation iterations,
+    /// through `step`).
+    #[arg(long, default_value = "converged")]
+    pub policy: String,
     /// Output directory (absent, empty, or with --force an earlier tsov run's).
     #[arg(long, default_value = "out/sweep")]
     pub out: PathBuf,
@@ -99,7 +105,13 @@ pub fn sweep_cmd(a: &SweepArgs) -> Result<(), CliError> {
     let config: Config = a.config.into();
     let faults = a.faults.faults()?;
     let params = parse_params(&a.params)?;
-    let factory = nmpc::factory_with_params(&a.controller, config, &params)
+    let policy = Policy::from_name(&a.policy).ok_or_else(|| {
+        CliError::Usage(format!(
+            "--policy: `{}` is not `converged`, `rti` or `realtime:N`",
+            a.policy
+        ))
+    })?;
+    let factory = nmpc::factory_with_policy(&a.controller, config, &params, policy)
         .map_err(|e| CliError::Usage(e.0))?;
     let out = prepare_out(&a.out, a.force)?;
     let mut spec = SweepSpec::new(a.cases, a.seed);
@@ -113,7 +125,7 @@ pub fn sweep_cmd(a: &SweepArgs) -> Result<(), CliError> {
     }
     spec.progress = true;
     let results = run_sweep(&factory, config.name(), &spec);
-    finish(&results, out, a.seed, &params)
+    finish(&results, out, a.seed, &params, Some(&a.policy))
 }
 
 /// Writes `results` into `out`, moves it into place and prints the summary.
@@ -122,6 +134,7 @@ fn finish(
     out: tsov_fish::output::OutputDir,
     seed: u64,
     params: &[(String, f64)],
+    policy: Option<&str>,
 ) -> Result<(), CliError> {
     let written = results
         .write(out.path())
@@ -130,6 +143,7 @@ fn finish(
     eprintln!("wrote {} files under {}", written.len() + 1, dir.display());
     let text = serde_json::to_string_pretty(&json!({
         "config": results.config,
+        "policy": policy,
         "params": params.iter().map(|(n, v)| format!("{n}={v}")).collect::<Vec<_>>(),
         "shard": results.spec.shard.map(|s| s.to_string()),
         "summary": results.summary,
@@ -185,5 +199,5 @@ pub fn merge_cmd(a: &MergeArgs) -> Result<(), CliError> {
     }
     let merged = merge(parts).map_err(|e| CliError::Usage(e.to_string()))?;
     let seed = merged.spec.seed;
-    finish(&merged, out, seed, &[])
+    finish(&merged, out, seed, &[], None)
 }
