@@ -81,26 +81,34 @@ pub struct BenchArgs {
     /// Problem configuration.
     #[arg(long, value_enum, default_value = "paper")]
     pub config: ConfigArg,
-    /// Control steps per closed loop.
-    #[arg(long, default_value_t = 100)]
+    /// Control steps per closed loop, 1 to 100000.
+    #[arg(long, allow_negative_numbers = true, default_value_t = 100,
+          value_parser = crate::args::count(1, crate::args::MAX_BENCH_STEPS))]
     pub steps: usize,
-    /// Replay the states through the reference solver on only the first `K` targets
+    /// Replay the states through the reference solver on only the first `K` targets, 0 to 8
     /// (the reference takes ~0.1–1 s per step); 0 skips it.
-    #[arg(long, default_value_t = 8)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 8,
+          value_parser = crate::args::count(0, 8))]
     pub reference_targets: usize,
-    /// Replay the states through OpEn's PANOC on only the first `K` targets; 0 skips it.
-    #[arg(long, default_value_t = 8)]
+    /// Replay the states through OpEn's PANOC on only the first `K` targets, 0 to 8; 0 skips
+    /// it.
+    #[arg(long, allow_negative_numbers = true, default_value_t = 8,
+          value_parser = crate::args::count(0, 8))]
     pub panoc_targets: usize,
     /// PANOC tolerance on `‖u − T_γ(u)‖` (its fixed-point residual, in input units: the
-    /// same quantity and value as the SQP's `tol_step`).
-    #[arg(long, default_value_t = 1e-10)]
+    /// same quantity and value as the SQP's `tol_step`), in [1e-14, 1].
+    #[arg(long, allow_negative_numbers = true, default_value_t = 1e-10,
+          value_parser = crate::args::real(1e-14, crate::args::Low::Closed, 1.0, ""))]
     pub panoc_tol: f64,
-    /// PANOC iteration limit per step.
-    #[arg(long, default_value_t = 20_000)]
+    /// PANOC iteration limit per step, 1 to 1000000.
+    #[arg(long, allow_negative_numbers = true, default_value_t = 20_000,
+          value_parser = crate::args::count(1, 1_000_000))]
     pub panoc_max_iter: usize,
     /// Count the instructions inside `Controller::step` with callgrind (when `valgrind` is on
-    /// `PATH`) over the 8 targets × this many steps, converged SQP and RTI; 0 skips it.
-    #[arg(long, default_value_t = 40)]
+    /// `PATH`) over the 8 targets × this many steps (0 to 100000), converged SQP and RTI; 0
+    /// skips it.
+    #[arg(long, allow_negative_numbers = true, default_value_t = 40,
+          value_parser = crate::args::count(0, crate::args::MAX_BENCH_STEPS))]
     pub instruction_steps: usize,
     /// Internal: run only the generated closed loops of this mode for the 8 targets ×
     /// `--steps` steps and print the step count: the workload the bench runs under callgrind.
@@ -242,7 +250,7 @@ fn build_features() -> serde_json::Value {
 }
 
 /// Median, p99 and max of `v` (µs), nearest-rank percentiles.
-fn percentiles(v: &mut [f64]) -> (f64, f64, f64) {
+pub(crate) fn percentiles(v: &mut [f64]) -> (f64, f64, f64) {
     if v.is_empty() {
         return (f64::NAN, f64::NAN, f64::NAN);
     }
@@ -256,7 +264,7 @@ fn percentiles(v: &mut [f64]) -> (f64, f64, f64) {
 
 /// A generated TSOV controller of `config` (boxed behind [`DynController`]; the fish's six
 /// states and two inputs).
-fn make_controller(config: Config) -> Result<Box<dyn DynController>, CliError> {
+pub(crate) fn make_controller(config: Config) -> Result<Box<dyn DynController>, CliError> {
     let name = "tsov";
     let unknown = |_| CliError::Usage(format!("unknown controller `{name}`"));
     Ok(match config {
@@ -283,7 +291,7 @@ fn make_controller(config: Config) -> Result<Box<dyn DynController>, CliError> {
 }
 
 /// A runtime error of the generated controller as the bench reports it.
-fn run_error(e: impl std::fmt::Display) -> CliError {
+pub(crate) fn run_error(e: impl std::fmt::Display) -> CliError {
     CliError::Run(e.to_string())
 }
 
@@ -546,7 +554,9 @@ pub fn bench_cmd(a: &BenchArgs) -> Result<(), CliError> {
             "rti": entry(&counts[1]),
         })
     };
+    let policies = crate::bench_policies::policies_report(config, a.steps)?;
     let out = json!({
+        "policies": policies,
         "config": config.name(),
         "targets": PAPER_TARGETS.len(),
         "steps_per_target": a.steps,
@@ -618,6 +628,21 @@ pub fn bench_cmd(a: &BenchArgs) -> Result<(), CliError> {
             ppp / pgp,
             allocations as f64 / steps_counted.max(1) as f64
         );
+        if let Some(map) = out["policies"].as_object() {
+            for (name, p) in map {
+                println!(
+                    "{name:18} feedback median {:.1} p99 {:.1} max {:.1} µs; prepare median {:.1} µs; step median {:.1} p99 {:.1} µs; {:.2} iterations; {}/8 targets",
+                    p["feedback_us"]["median"].as_f64().unwrap_or(f64::NAN),
+                    p["feedback_us"]["p99"].as_f64().unwrap_or(f64::NAN),
+                    p["feedback_us"]["max"].as_f64().unwrap_or(f64::NAN),
+                    p["prepare_us"]["median"].as_f64().unwrap_or(f64::NAN),
+                    p["step_us"]["median"].as_f64().unwrap_or(f64::NAN),
+                    p["step_us"]["p99"].as_f64().unwrap_or(f64::NAN),
+                    p["iterations_mean"].as_f64().unwrap_or(f64::NAN),
+                    p["targets_within_2cm_below_1cms"]
+                );
+            }
+        }
         for mode in ["sqp", "rti"] {
             let c = &out["instructions"][mode];
             match c["per_step"].as_f64() {

@@ -7,9 +7,12 @@
 //! run gives a message and exit code 1; nothing here panics on user input.
 
 mod any_spec;
+mod args;
 mod bench;
+mod bench_policies;
 mod check;
 mod commands;
+mod faults;
 mod generate;
 mod spec_sim;
 mod sweep;
@@ -46,14 +49,46 @@ enum Command {
     Paper(commands::PaperArgs),
     /// The sensor-network deployment mission of Sect. 4.3.
     Deploy(commands::DeployArgs),
-    /// Fly TSOV to seeded random targets (1–8 m, any bearing): success, error, time to arrive.
+    /// Fly TSOV to seeded random targets (1–8 m, any bearing): success, error, time to arrive;
+    /// with plant-side faults and shards.
     Sweep(sweep::SweepArgs),
+    /// Combine the output directories of `sweep --shard K/N` into the unsharded sweep.
+    Merge(sweep::MergeArgs),
     /// Time the generated controller's steps against the reference solver and PANOC.
     Bench(bench::BenchArgs),
 }
 
+/// Longest line of an error message: arguments can be arbitrarily long, their echo is cut.
+const MAX_LINE: usize = 300;
+
+/// `text` with every line longer than [`MAX_LINE`] characters cut, marked with `…`.
+fn clip_lines(text: &str) -> String {
+    text.split_inclusive('\n')
+        .map(|line| {
+            if line.chars().count() <= MAX_LINE {
+                line.to_owned()
+            } else {
+                let mut l: String = line.chars().take(MAX_LINE).collect();
+                l.push_str("…\n");
+                l
+            }
+        })
+        .collect()
+}
+
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            let text = e.render().to_string();
+            if e.use_stderr() {
+                eprint!("{}", clip_lines(&text));
+            } else {
+                print!("{text}");
+            }
+            return ExitCode::from(u8::try_from(e.exit_code()).unwrap_or(2));
+        }
+    };
     let result = match cli.command {
         Command::Gen(a) => generate::gen_cmd(&a),
         Command::Check(a) => check::check_cmd(&a),
@@ -63,12 +98,21 @@ fn main() -> ExitCode {
         Command::Paper(a) => commands::paper_cmd(&a),
         Command::Deploy(a) => commands::deploy_cmd(&a),
         Command::Sweep(a) => sweep::sweep_cmd(&a),
+        Command::Merge(a) => sweep::merge_cmd(&a),
         Command::Bench(a) => bench::bench_cmd(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
+            let msg = e.to_string();
+            // Spec and codegen errors carry their own `error:` label (`file:line:col: error:`).
+            let first = msg.lines().next().unwrap_or("");
+            let labelled = if first.starts_with("error:") || first.contains(": error: ") {
+                msg
+            } else {
+                format!("error: {msg}")
+            };
+            eprintln!("{}", clip_lines(&labelled).trim_end());
             ExitCode::from(e.exit_code())
         }
     }

@@ -93,6 +93,12 @@ pub struct Settings {
     /// line search. The status is `Solved` only when that step already met the tolerances,
     /// `MaxIterations` otherwise; the reported cost is the one at the linearisation point.
     pub rti: bool,
+    /// What one control period runs: a converged solve, or the real-time policy (a bounded
+    /// preparation and a one-QP feedback). See [`Policy`].
+    pub policy: Policy,
+    /// Time each phase of the solve (linearisation, Hessian, QP, line search) with `clock`
+    /// into [`SolveInfo::phases`]; off, the phases cost no clock reads.
+    pub phase_times: bool,
 }
 
 impl Default for Settings {
@@ -166,7 +172,90 @@ impl Default for Settings {
             warm_start: true,
             // Off: the converged mode iterates to `tol_step`.
             rti: false,
+            // A converged solve per period: the closed loop of the paper reproduction.
+            policy: Policy::Converged,
+            // Off: no clock reads beyond the solve's own two.
+            phase_times: false,
         }
+    }
+}
+
+/// What a control period runs ([`Settings::policy`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Policy {
+    /// `step` solves the OCP to the tolerances (`max_iter` iterations at most);
+    /// `prepare` does the same at the predicted state.
+    #[default]
+    Converged,
+    /// The real-time policy: `prepare` runs at most `iterations` line-searched SQP iterations
+    /// (stopped early by `max_time`) at the predicted state, warm-started from the shifted
+    /// plan, and linearises with the sensitivities to the initial state; `feedback` corrects
+    /// that QP for the measured state and solves it once (a full step, no line search).
+    /// `step` is `prepare` at the measured state followed by `feedback`. With `iterations
+    /// = 0` it is the real-time iteration (RTI). Worst case per period, in linearisations
+    /// `L`, merit evaluations `E`, QP solves `Q`: preparation `≤ (iterations + 1)·L +
+    /// iterations·(max_iter_ls·E + 12·Q + newton)` (`newton`: a fresh second-order
+    /// correction), feedback `≤ 12·Q` plus the correction's `NW·NX` products; a finite
+    /// `max_time` ends the preparation after the iteration that crosses it.
+    RealTime {
+        /// Line-searched SQP iterations per preparation.
+        iterations: usize,
+    },
+}
+
+impl Policy {
+    /// `converged`, `rti` (real time, 0 iterations) or `realtime:<n>` (`realtime` alone: 2).
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "converged" => Some(Self::Converged),
+            "rti" => Some(Self::RealTime { iterations: 0 }),
+            "realtime" => Some(Self::RealTime { iterations: 2 }),
+            _ => name
+                .strip_prefix("realtime:")
+                .and_then(|n| n.parse().ok())
+                .map(|iterations| Self::RealTime { iterations }),
+        }
+    }
+}
+
+/// Named tolerance sets ([`Settings::with_preset`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Preset {
+    /// `tol_step = 1e-10`, `tol_stat = 1e-9`, `tol_ineq = 1e-8`: the defaults, where the
+    /// controls agree with the reference solver to 1e-5.
+    Exact,
+    /// `tol_step = tol_stat = tol_ineq = 1e-6`: the KKT tolerance acados uses by default.
+    Control,
+}
+
+impl Preset {
+    /// `exact` or `control`.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "exact" => Some(Self::Exact),
+            "control" => Some(Self::Control),
+            _ => None,
+        }
+    }
+}
+
+impl Settings {
+    /// These settings with the tolerances of `preset`.
+    pub fn with_preset(mut self, preset: Preset) -> Self {
+        let (step, stat, ineq) = match preset {
+            Preset::Exact => (1e-10, 1e-9, 1e-8),
+            Preset::Control => (1e-6, 1e-6, 1e-6),
+        };
+        self.tol_step = step;
+        self.tol_stat = stat;
+        self.tol_ineq = ineq;
+        self
+    }
+
+    /// These settings with `policy`.
+    pub fn with_policy(mut self, policy: Policy) -> Self {
+        self.policy = policy;
+        self
     }
 }
 
@@ -204,6 +293,10 @@ pub enum SettingsError {
     BadTimeBudget,
     /// A finite `max_time` was given without a `clock`.
     TimeBudgetWithoutClock,
+    /// A convergence tolerance is so loose that `Solved` would not mean converged (above
+    /// [`Settings::MAX_TOLERANCE`], or, for the step tolerances, above
+    /// [`Settings::MAX_STEP_FRACTION`] of the narrowest input range).
+    LooseTolerance(&'static str),
 }
 
 impl fmt::Display for SettingsError {
@@ -215,6 +308,13 @@ impl fmt::Display for SettingsError {
             Self::BadRegularisation => write!(f, "need 0 < reg_min <= reg_max < inf"),
             Self::BadTimeBudget => write!(f, "max_time must be positive (inf for none)"),
             Self::TimeBudgetWithoutClock => write!(f, "a finite max_time needs a clock"),
+            Self::LooseTolerance(name) => write!(
+                f,
+                "setting `{name}` is too loose for `Solved` to mean converged (at most {} \
+                 absolute, and for the step tolerances at most {} of the narrowest input range)",
+                Settings::MAX_TOLERANCE,
+                Settings::MAX_STEP_FRACTION
+            ),
         }
     }
 }
@@ -227,7 +327,40 @@ fn positive(v: f64) -> bool {
 }
 
 impl Settings {
-    /// Checks every field; a controller only ever holds validated settings.
+    /// Largest `tol_step`, `tol_stat`, `tol_floor_step` and `tol_ineq`: a looser test accepts
+    /// points that are not stationary for any problem of unit scale.
+    pub const MAX_TOLERANCE: f64 = 1e-2;
+    /// Largest `tol_step` and `tol_floor_step` as a fraction of the narrowest finite input
+    /// range (checked by [`Settings::validate_for_inputs`]): a step test at the scale of the
+    /// inputs' range accepts any iterate.
+    pub const MAX_STEP_FRACTION: f64 = 1e-2;
+    /// Largest `tol_qp` (relative QP feasibility).
+    pub const MAX_QP_TOLERANCE: f64 = 1e-6;
+
+    /// Checks every field against the model's input bounds `lo..=hi` too: the step
+    /// tolerances must be at most [`Settings::MAX_STEP_FRACTION`] of the narrowest finite
+    /// input range. A controller only ever holds settings that passed this.
+    pub fn validate_for_inputs(&self, lo: &[f64], hi: &[f64]) -> Result<(), SettingsError> {
+        self.validate()?;
+        let narrowest = lo
+            .iter()
+            .zip(hi)
+            .map(|(l, h)| h - l)
+            .filter(|w| w.is_finite() && *w > 0.0)
+            .fold(f64::INFINITY, f64::min);
+        let limit = Self::MAX_STEP_FRACTION * narrowest;
+        for (v, name) in [
+            (self.tol_step, "tol_step"),
+            (self.tol_floor_step, "tol_floor_step"),
+        ] {
+            if v > limit {
+                return Err(SettingsError::LooseTolerance(name));
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks every field; see also [`Settings::validate_for_inputs`].
     pub fn validate(&self) -> Result<(), SettingsError> {
         for (v, name) in [
             (self.max_iter, "max_iter"),
@@ -252,6 +385,24 @@ impl Settings {
             if !positive(v) {
                 return Err(SettingsError::BadTolerance(name));
             }
+        }
+        for (v, name) in [
+            (self.tol_step, "tol_step"),
+            (self.tol_stat, "tol_stat"),
+            (self.tol_ineq, "tol_ineq"),
+            (self.tol_floor_step, "tol_floor_step"),
+        ] {
+            if v > Self::MAX_TOLERANCE {
+                return Err(SettingsError::LooseTolerance(name));
+            }
+        }
+        if self.tol_qp > Self::MAX_QP_TOLERANCE {
+            return Err(SettingsError::LooseTolerance("tol_qp"));
+        }
+        // The line search's step lengths are at most 1: a smaller-step limit of 1 or more
+        // would end every solve with `MinStep`.
+        if self.tol_min_step >= 1.0 {
+            return Err(SettingsError::BadLineSearch("tol_min_step"));
         }
         if !(self.tol_newton_local.is_finite() && self.tol_newton_local >= 0.0) {
             return Err(SettingsError::BadTolerance("tol_newton_local"));
@@ -294,8 +445,14 @@ pub enum SqpStatus {
     QpFailure,
     /// The time budget `max_time` ran out.
     TimeBudget,
-    /// The model, parameters or state produced non-finite values.
+    /// The clock of a finite time budget returned a non-finite time or ran backwards: the
+    /// budget is treated as exhausted (the iterate is the last accepted one).
+    ClockFault,
+    /// The state, parameters or weights given to the solve are not finite.
     NonFiniteInput,
+    /// The inputs were finite but the model produced a non-finite value (an overflow in the
+    /// dynamics, outputs or their derivatives at this state and these parameters).
+    ModelNonFinite,
 }
 
 impl SqpStatus {
@@ -307,13 +464,19 @@ impl SqpStatus {
     /// `true` when the solve stopped early on a limit (iterations, step length, time) with a
     /// merit-decreasing iterate.
     pub fn is_inexact(self) -> bool {
-        matches!(self, Self::MaxIterations | Self::MinStep | Self::TimeBudget)
+        matches!(
+            self,
+            Self::MaxIterations | Self::MinStep | Self::TimeBudget | Self::ClockFault
+        )
     }
 
     /// `true` when the solve failed (QP failure, non-finite values); the iterate is the warm
     /// start or the last accepted one.
     pub fn is_failed(self) -> bool {
-        matches!(self, Self::QpFailure | Self::NonFiniteInput)
+        matches!(
+            self,
+            Self::QpFailure | Self::NonFiniteInput | Self::ModelNonFinite
+        )
     }
 
     /// Short lowercase name (`solved`, `max_iterations`, ...) for reports and JSON.
@@ -325,7 +488,9 @@ impl SqpStatus {
             Self::MinStep => "min_step",
             Self::QpFailure => "qp_failure",
             Self::TimeBudget => "time_budget",
+            Self::ClockFault => "clock_fault",
             Self::NonFiniteInput => "non_finite_input",
+            Self::ModelNonFinite => "model_non_finite",
         }
     }
 }
@@ -377,4 +542,29 @@ pub struct SolveInfo {
     pub mode: usize,
     /// Wall-clock seconds, when a clock is configured.
     pub solve_time: Option<f64>,
+    /// Seconds per phase (with `Settings::phase_times` and a clock; zero otherwise).
+    pub phases: PhaseTimes,
+}
+
+/// Seconds spent in each phase of one solve: the counterparts of acados' `time_lin`,
+/// `time_reg` (here: the Hessian, Gauss–Newton with the Newton correction), `time_qp`
+/// (building and solving the QPs) and `time_glob`. The line search's time excludes the
+/// linearisation of its full-step trial, which counts under `linearize`.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PhaseTimes {
+    /// Forward simulations with sensitivities and the condensed Gauss–Newton data.
+    pub linearize: f64,
+    /// The Newton phase's second-order correction (fresh or reused).
+    pub hessian: f64,
+    /// Building and solving the QPs, with their regularised retries.
+    pub qp: f64,
+    /// The line search's merit evaluations.
+    pub line_search: f64,
+}
+
+impl PhaseTimes {
+    /// The sum of the phases.
+    pub fn total(&self) -> f64 {
+        self.linearize + self.hessian + self.qp + self.line_search
+    }
 }
