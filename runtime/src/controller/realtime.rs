@@ -311,7 +311,7 @@ where
         // A solve that ended on a converged QP, a failed one or a budget keeps its stored
         // linearisation at `w`; one whose last trial was a bare simulation re-linearised in
         // `accept_step`, so the stored data always belongs to `w`.
-        let finite = finite && !info.status.is_failed();
+        let finite = failure.is_none() && !info.status.is_failed();
         self.prepared.state = st;
         self.prepared.info = info;
         self.prepared.finite = finite;
