@@ -312,7 +312,7 @@ pub fn render(
     let upper = format!("TSOV_{}", model.to_ascii_uppercase());
     let prefix = format!("tsov_{model}");
     let header_name = format!("{prefix}.h");
-    let nt = if spec.target.is_some() { 2 } else { 0 };
+    let nt = spec.target.len();
     let u_lo: Vec<f64> = spec.inputs.iter().map(|i| i.lo).collect();
     let u_hi: Vec<f64> = spec.inputs.iter().map(|i| i.hi).collect();
     let defaults: Vec<f64> = spec.params.iter().map(|p| p.default).collect();
@@ -321,20 +321,18 @@ pub fn render(
     let (default_params, m3) = c_list(&defaults, "parameter default")?;
     let (dt, m4) = c_double(spec.horizon.dt, "dt")?;
     let groups = groups(spec)?;
-    let target_params = match spec.target {
-        Some((ix, iy)) => [ix, iy]
-            .iter()
-            .map(|&i| {
-                groups[2]
-                    .items
-                    .get(i)
-                    .map(|it| format!("{upper}_PARAM_{}", it.constant))
-                    .ok_or_else(|| CApiError::Value(format!("target parameter {i} does not exist")))
-            })
-            .collect::<Result<Vec<_>, _>>()?
-            .join(", "),
-        None => String::new(),
-    };
+    let target_params = spec
+        .target
+        .iter()
+        .map(|&i| {
+            groups[2]
+                .items
+                .get(i)
+                .map(|it| format!("{upper}_PARAM_{}", it.constant))
+                .ok_or_else(|| CApiError::Value(format!("target parameter {i} does not exist")))
+        })
+        .collect::<Result<Vec<_>, _>>()?
+        .join(", ");
     let doc: Vec<String> = spec
         .doc
         .lines()

@@ -191,6 +191,18 @@ pub const SOLVE_STATUSES: &[SolveStatus] = &[
         value: 6,
         message: "the model, parameters or state produced non-finite values",
     },
+    SolveStatus {
+        name: "CLOCK_FAULT",
+        variant: "ClockFault",
+        value: 7,
+        message: "the clock of a finite time budget failed: the budget counts as exhausted",
+    },
+    SolveStatus {
+        name: "MODEL_NON_FINITE",
+        variant: "ModelNonFinite",
+        value: 8,
+        message: "the inputs were finite but the model produced a non-finite value",
+    },
 ];
 
 /// The C and Rust type of one settings field.

@@ -313,6 +313,7 @@ pub mod {{ model }}_capi {
             ParamError::UnknownIndex(_) | ParamError::UnknownName => status::ERR_UNKNOWN_PARAM,
             ParamError::NonFinite => status::ERR_NON_FINITE_VALUE,
             ParamError::NoTarget => status::ERR_NO_TARGET,
+            ParamError::TargetLength { .. } => status::ERR_LENGTH,
         }
     }
 
@@ -339,7 +340,9 @@ pub mod {{ model }}_capi {
             SettingsError::ZeroIterationLimit(name) => {
                 (status::ERR_SETTING_ITERATION_LIMIT, field_name(name))
             }
-            SettingsError::BadTolerance(name) => (status::ERR_SETTING_TOLERANCE, field_name(name)),
+            SettingsError::BadTolerance(name) | SettingsError::LooseTolerance(name) => {
+                (status::ERR_SETTING_TOLERANCE, field_name(name))
+            }
             SettingsError::BadLineSearch(name) => {
                 (status::ERR_SETTING_LINE_SEARCH, field_name(name))
             }
@@ -364,6 +367,9 @@ pub mod {{ model }}_capi {
             {{ f.name }}: {{ f.from_c }},
 {%- endfor %}
             clock: clock_or(Settings::default().clock),
+            // The fields without a C counterpart (the real-time policy, per-phase timing, the
+            // Gauss–Newton iteration limit) keep their defaults.
+            ..Settings::default()
         };
         s.validate().map_err(settings_error)?;
         Ok(s)
@@ -525,11 +531,11 @@ pub mod {{ model }}_capi {
             return status::ERR_LENGTH;
         }
         // SAFETY: `len` == NT readable doubles (caller, checked count).
-        let [tx, ty] = match unsafe { read::<NT>(target) } {
+        let values = match unsafe { read::<NT>(target) } {
             Ok(t) => t,
             Err(code) => return code,
         };
-        match c.set_target(tx, ty) {
+        match c.set_target_slice(&values) {
             Ok(()) => status::OK,
             Err(e) => param_code(e),
         }

@@ -59,7 +59,7 @@ fn fly(config: Config, settings: Settings, steps: usize) -> Result<PolicyRun, Cl
     for &target in PAPER_TARGETS.iter() {
         let mut ctl = make_controller(config)?;
         ctl.set_settings(settings).map_err(run_error)?;
-        ctl.set_target(target[0], target[1]).map_err(run_error)?;
+        ctl.set_target(&[target[0], target[1]]).map_err(run_error)?;
         let mut plant = PlantKind::Averaged.make(WaterCurrent::default());
         plant.reset([0.0; 6]);
         let mut u = [0.0; 2];

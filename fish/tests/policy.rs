@@ -18,7 +18,7 @@ fn realtime_policy_flies_the_first_sweep_cases() {
     let mut spec = SweepSpec::new(3, seed);
     spec.min_time_cases = 0;
     for case in cases(&spec) {
-        let r = run_case(&factory, &spec, &case);
+        let (r, _) = run_case(&factory, &spec, &case);
         assert!(
             r.success,
             "seed {seed}, case {}: {} m, {} m/s",

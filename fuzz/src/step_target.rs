@@ -68,7 +68,7 @@ fn run(bytes: &[u8]) -> Result<Outcome, String> {
         let i = usize::from(r.byte()) % (NP + 2);
         params_ok += usize::from(c.set_param(i, r.f64()).is_ok());
     }
-    let target_ok = c.set_target(r.f64(), r.f64()).is_ok();
+    let target_ok = c.set_target(&[r.f64(), r.f64()]).is_ok();
     let mut statuses = Vec::new();
     for _ in 0..1 + usize::from(r.byte() % 3) {
         let mut x = [0.0; NX];

@@ -17,8 +17,8 @@ pub trait Dyn: Send + Sync {
     fn step(&mut self, x: &[f64]) -> Result<(Vec<f64>, StepData), String>;
     /// Sets parameter `i`.
     fn set_param(&mut self, i: usize, v: f64) -> Result<(), String>;
-    /// Sets the target.
-    fn set_target(&mut self, x: f64, y: f64) -> Result<(), String>;
+    /// Sets the target parameters (as many values as the spec declares).
+    fn set_target(&mut self, values: &[f64]) -> Result<(), String>;
     /// The parameter vector.
     fn params(&self) -> Vec<f64>;
     /// Forces mode `m`.
@@ -54,7 +54,7 @@ pub struct Meta {
     pub dt: f64,
     pub n: usize,
     pub tc: usize,
-    pub target: Option<(usize, usize)>,
+    pub target: Vec<usize>,
 }
 
 /// What one step reports besides the input.
@@ -106,7 +106,7 @@ where
             dt: M::DT,
             n: N,
             tc: TC,
-            target: M::TARGET,
+            target: M::TARGET.to_vec(),
         }
     }
     fn step(&mut self, x: &[f64]) -> Result<(Vec<f64>, StepData), String> {
@@ -129,8 +129,8 @@ where
     fn set_param(&mut self, i: usize, v: f64) -> Result<(), String> {
         Rt::set_param(self, i, v).map_err(|e| e.to_string())
     }
-    fn set_target(&mut self, x: f64, y: f64) -> Result<(), String> {
-        Rt::set_target(self, x, y).map_err(|e| e.to_string())
+    fn set_target(&mut self, values: &[f64]) -> Result<(), String> {
+        Rt::set_target_slice(self, values).map_err(|e| e.to_string())
     }
     fn params(&self) -> Vec<f64> {
         Rt::params(self).to_vec()
@@ -291,7 +291,8 @@ impl Controller {
         Ok((array1(py, &u)?, info))
     }
 
-    /// Sets the target parameters: `set_target(x, y)` or `set_target([x, y])`.
+    /// Sets the target parameters: `set_target(a, b, ...)` or `set_target([a, b, ...])`, as
+    /// many values as the spec declares.
     #[pyo3(signature = (*values))]
     fn set_target(&mut self, values: Vec<Bound<'_, PyAny>>) -> PyResult<()> {
         let flat: Vec<f64> = match values.as_slice() {
@@ -301,19 +302,20 @@ impl Controller {
                 .map(|v| v.extract())
                 .collect::<PyResult<_>>()?,
         };
-        let Some(_) = self.meta.target else {
+        if self.meta.target.is_empty() {
             return Err(value_error(format!(
                 "model `{}` declares no target parameters",
                 self.meta.model
             )));
-        };
-        if flat.len() != 2 {
+        }
+        if flat.len() != self.meta.target.len() {
             return Err(value_error(format!(
-                "set_target: expected 2 values, got {}",
+                "set_target: expected {} values, got {}",
+                self.meta.target.len(),
                 flat.len()
             )));
         }
-        self.inner.set_target(flat[0], flat[1]).map_err(value_error)
+        self.inner.set_target(&flat).map_err(value_error)
     }
 
     /// Sets one parameter, by name or index, to a finite value.

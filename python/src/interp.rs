@@ -99,8 +99,9 @@ fn describe<'py>(py: Python<'py>, spec: &ModelSpec) -> PyResult<Bound<'py, PyDic
     )?;
     let target: Vec<&str> = spec
         .target
-        .map(|(x, y)| vec![spec.params[x].name.as_str(), spec.params[y].name.as_str()])
-        .unwrap_or_default();
+        .iter()
+        .filter_map(|&i| spec.params.get(i).map(|q| q.name.as_str()))
+        .collect();
     d.set_item("target", target)?;
     Ok(d)
 }
@@ -136,15 +137,18 @@ fn problem(
     let spec = ocp.spec();
     let mut p = ocp.default_params();
     if let Some(t) = target {
-        let Some((ix, iy)) = spec.target else {
+        if spec.target.is_empty() {
             return Err(value_error(format!(
                 "spec `{}` declares no target parameters",
                 spec.name
             )));
-        };
-        finite_vector(&t, 2, "target")?;
-        p[ix] = t[0];
-        p[iy] = t[1];
+        }
+        finite_vector(&t, spec.target.len(), "target")?;
+        for (&i, &v) in spec.target.iter().zip(&t) {
+            if let Some(slot) = p.get_mut(i) {
+                *slot = v;
+            }
+        }
     }
     if let Some(d) = params {
         for (k, v) in d.iter() {

@@ -23,7 +23,7 @@ fn a_model_overflow_at_finite_inputs_is_model_non_finite() {
     // The paper's velocity bound exp(K_x r / M_x) overflows beyond ~1065 m (its square in
     // the cost from ~532 m): every input is finite, the model is not.
     let mut ctl = FishController::new();
-    ctl.set_target(2000.0, 0.0).unwrap();
+    ctl.set_target(&[2000.0, 0.0]).unwrap();
     let step = ctl.step(&[0.0; 6]).unwrap();
     assert_eq!(step.status, SqpStatus::ModelNonFinite);
     assert!(step.status.is_failed());
@@ -68,7 +68,7 @@ fn a_failing_clock_exhausts_a_finite_budget_and_says_so() {
             ..Settings::default()
         };
         let mut ctl = FishController::new().with_settings(settings).unwrap();
-        ctl.set_target(4.0, 0.0).unwrap();
+        ctl.set_target(&[4.0, 0.0]).unwrap();
         let step = ctl.step(&[0.0; 6]).unwrap();
         assert_eq!(step.status, SqpStatus::ClockFault, "{name} clock");
         assert!(step.status.is_inexact(), "{name} clock");

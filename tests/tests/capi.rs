@@ -81,7 +81,7 @@ fn a_closed_loop_through_the_c_abi_is_the_rust_one_bit_for_bit() {
         st::OK
     );
     let mut rust = fish::Controller::new();
-    rust.set_target(target[0], target[1]).unwrap();
+    rust.set_target(&[target[0], target[1]]).unwrap();
     let (mut xc, mut xr) = ([0.0; fish::NX], [0.0; fish::NX]);
     for k in 0..40 {
         let mut u = [f64::NAN; fish::NU];

@@ -89,7 +89,7 @@ fn prepare_then_feedback_without_state_change_is_the_rti_step() {
             .with_policy(Policy::RealTime { iterations: 0 });
         policy.set_settings(s).unwrap();
         for c in [&mut rti, &mut split, &mut policy] {
-            c.set_target(target.0, target.1).unwrap();
+            c.set_target(&[target.0, target.1]).unwrap();
         }
         let mut x = [0.0; NX];
         for k in 0..60 {
@@ -130,7 +130,7 @@ fn state_correction_is_first_order_accurate() {
     let mut checked = 0;
     for &[tx, ty] in &PAPER_TARGETS {
         let mut c = controller(false);
-        c.set_target(tx, ty).unwrap();
+        c.set_target(&[tx, ty]).unwrap();
         let mut x = [0.0; NX];
         for k in 0..25 {
             c.prepare_at(&x).unwrap();
@@ -201,7 +201,7 @@ fn realtime_policy_reaches_the_eight_paper_targets() {
         let mut c = build_default("tsov").unwrap();
         let s = c.settings().with_policy(Policy::RealTime { iterations: 2 });
         c.set_settings(s).unwrap();
-        c.set_target(tx, ty).unwrap();
+        c.set_target(&[tx, ty]).unwrap();
         let mut plant = PlantKind::Averaged.make(WaterCurrent::default());
         plant.reset([0.0; 6]);
         for k in 0..100 {

@@ -368,6 +368,8 @@ pub mod pendulum_capi {
             SqpStatus::QpFailure => 4,
             SqpStatus::TimeBudget => 5,
             SqpStatus::NonFiniteInput => 6,
+            SqpStatus::ClockFault => 7,
+            SqpStatus::ModelNonFinite => 8,
         }
     }
 
@@ -392,6 +394,7 @@ pub mod pendulum_capi {
             ParamError::UnknownIndex(_) | ParamError::UnknownName => status::ERR_UNKNOWN_PARAM,
             ParamError::NonFinite => status::ERR_NON_FINITE_VALUE,
             ParamError::NoTarget => status::ERR_NO_TARGET,
+            ParamError::TargetLength { .. } => status::ERR_LENGTH,
         }
     }
 
@@ -440,7 +443,9 @@ pub mod pendulum_capi {
             SettingsError::ZeroIterationLimit(name) => {
                 (status::ERR_SETTING_ITERATION_LIMIT, field_name(name))
             }
-            SettingsError::BadTolerance(name) => (status::ERR_SETTING_TOLERANCE, field_name(name)),
+            SettingsError::BadTolerance(name) | SettingsError::LooseTolerance(name) => {
+                (status::ERR_SETTING_TOLERANCE, field_name(name))
+            }
             SettingsError::BadLineSearch(name) => {
                 (status::ERR_SETTING_LINE_SEARCH, field_name(name))
             }
@@ -519,6 +524,9 @@ pub mod pendulum_capi {
             rti: flag(c.rti)
                 .ok_or((status::ERR_SETTING_FLAG, c"rti"))?,
             clock: clock_or(Settings::default().clock),
+            // The fields without a C counterpart (the real-time policy, per-phase timing, the
+            // Gauss–Newton iteration limit) keep their defaults.
+            ..Settings::default()
         };
         s.validate().map_err(settings_error)?;
         Ok(s)

@@ -175,7 +175,7 @@ impl Crate {
             header: c.header_name.clone(),
             prefix: format!("tsov_{}", spec.name),
             upper: format!("TSOV_{}", spec.name.to_ascii_uppercase()),
-            nt: if spec.target.is_some() { 2 } else { 0 },
+            nt: spec.target.len(),
         });
         let mut files: Vec<(PathBuf, String)> = vec![
             ("Cargo.toml".into(), render(&info.manifest())?),
