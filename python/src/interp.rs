@@ -24,6 +24,7 @@ fn load(py: Python<'_>, path: &PathBuf) -> PyResult<SpecOcp> {
     }
     SpecOcp::load(path).map_err(|e| match e {
         SpecOcpError::Spec(e) => spec_error(py, &e),
+        e @ SpecOcpError::TargetLength { .. } => value_error(e.to_string()),
     })
 }
 
