@@ -38,6 +38,14 @@ pub enum Target {
     Yxx(usize, usize, usize),
     /// `∂²h_i/∂x_a∂x_b` (`a <= b`), a root of [`Lowered::constraints_hessian`].
     Hxx(usize, usize, usize),
+    /// `z[i]`, measurement `i`.
+    Z(usize),
+    /// `jz[i][j] = ∂z_i/∂x_j`.
+    Jz(usize, usize),
+    /// `sz[i]`, the noise standard deviation of measurement `i`.
+    Sz(usize),
+    /// `sq[i]`, the process-noise intensity of state `i`.
+    Sq(usize),
 }
 
 /// A kernel: named roots that one generated function computes, sharing subexpressions.
@@ -102,6 +110,14 @@ pub struct Lowered {
     pub outputs_hessian: Kernel,
     /// The second derivatives of `h` in `x` (upper triangle).
     pub constraints_hessian: Kernel,
+    /// The measurements `z` (empty without an estimation model).
+    pub measurements: Kernel,
+    /// `z`, `∂z/∂x`.
+    pub measurements_jacobian: Kernel,
+    /// The measurement-noise standard deviations.
+    pub measurement_noise: Kernel,
+    /// The process-noise intensities (every state, zeros included).
+    pub process_noise: Kernel,
 }
 
 struct Lowerer<'a> {
@@ -279,6 +295,16 @@ pub fn lower(spec: &ModelSpec, simplify: bool) -> Lowered {
     let y: Vec<Id> = (0..spec.outputs.len()).map(|i| l.output_id(i)).collect();
     let h: Vec<Id> = spec.constraints.iter().map(|c| l.expr(&c.expr)).collect();
     let guards = l.guard_kernels();
+    let est = spec.estimation.as_ref();
+    let z: Vec<Id> = est.map_or_else(Vec::new, |e| {
+        e.measurements.iter().map(|m| l.expr(&m.expr)).collect()
+    });
+    let sz: Vec<Id> = est.map_or_else(Vec::new, |e| {
+        e.measurements.iter().map(|m| l.expr(&m.noise)).collect()
+    });
+    let sq: Vec<Id> = est.map_or_else(Vec::new, |e| {
+        e.process_noise.iter().map(|q| l.expr(q)).collect()
+    });
     let xs: Vec<Var> = (0..spec.states.len()).map(Var::State).collect();
     let us: Vec<Var> = (0..spec.inputs.len()).map(Var::Input).collect();
     let mut d = if simplify {
@@ -292,6 +318,7 @@ pub fn lower(spec: &ModelSpec, simplify: bool) -> Lowered {
     let ju = jacobian(&mut g, &mut d, &f, &us, keep);
     let jy = jacobian(&mut g, &mut d, &y, &xs, keep);
     let jh = jacobian(&mut g, &mut d, &h, &xs, keep);
+    let jz = jacobian(&mut g, &mut d, &z, &xs, keep);
     // Hessians in `z = (x, u)` (states then inputs): the Jacobian entries in that order.
     // Only for the emitted model: the naive baseline counts first-derivative kernels only.
     let (fzz, yxx, hxx) = if simplify {
@@ -342,6 +369,11 @@ pub fn lower(spec: &ModelSpec, simplify: bool) -> Lowered {
     };
     let mut cj = constraints.roots.clone();
     cj.extend(entries(Target::Jh, &jh));
+    let measurements = Kernel {
+        roots: values(Target::Z, &z),
+    };
+    let mut zj = measurements.roots.clone();
+    zj.extend(entries(Target::Jz, &jz));
     Lowered {
         graph: g,
         names: l.names,
@@ -373,6 +405,14 @@ pub fn lower(spec: &ModelSpec, simplify: bool) -> Lowered {
                 .iter()
                 .map(|&(i, a, b, id)| (Target::Hxx(i, a, b), id))
                 .collect(),
+        },
+        measurements,
+        measurements_jacobian: Kernel { roots: zj },
+        measurement_noise: Kernel {
+            roots: values(Target::Sz, &sz),
+        },
+        process_noise: Kernel {
+            roots: values(Target::Sq, &sq),
         },
     }
 }

@@ -268,6 +268,35 @@ impl<'a> Evaluator<'a> {
             .collect()
     }
 
+    /// The measurements `z(x, p)` of the spec's estimation model, one per `measure` item
+    /// (empty without one).
+    pub fn measurements<T: Real>(&self, x: &[T], p: &[T]) -> Vec<T> {
+        let mut cx = Ctx::new(self.spec, x, None, p);
+        self.spec.estimation.as_ref().map_or_else(Vec::new, |e| {
+            e.measurements.iter().map(|m| cx.eval(&m.expr)).collect()
+        })
+    }
+
+    /// The measurement-noise standard deviations at the params `p`, one per `measure` item.
+    pub fn measurement_noise(&self, p: &[f64]) -> Vec<f64> {
+        let x = vec![0.0; self.spec.states.len()];
+        let mut cx = Ctx::new(self.spec, &x, None, p);
+        self.spec.estimation.as_ref().map_or_else(Vec::new, |e| {
+            e.measurements.iter().map(|m| cx.eval(&m.noise)).collect()
+        })
+    }
+
+    /// The process-noise intensities at the params `p`, one per state (zeros without an
+    /// estimation model).
+    pub fn process_noise(&self, p: &[f64]) -> Vec<f64> {
+        let x = vec![0.0; self.spec.states.len()];
+        let mut cx = Ctx::new(self.spec, &x, None, p);
+        match self.spec.estimation.as_ref() {
+            Some(e) => e.process_noise.iter().map(|q| cx.eval(q)).collect(),
+            None => x.clone(),
+        }
+    }
+
     /// Whether `guard` holds at `(x, p)`. A comparison involving NaN is false.
     pub fn guard(&self, guard: &Guard, x: &[f64], p: &[f64]) -> bool {
         let mut cx = Ctx::new(self.spec, x, None, p);

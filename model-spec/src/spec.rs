@@ -61,6 +61,38 @@ pub struct ModelSpec {
     pub controllers: Vec<ControllerSpec>,
     /// Target parameters `(x, y)` when the spec declares `target X_T, Y_T;`.
     pub target: Option<(usize, usize)>,
+    /// The estimation model (`measure` and `process_noise` items), when the spec has a
+    /// `measure` item.
+    pub estimation: Option<Estimation>,
+}
+
+/// The estimation model: what the sensors measure and how noisy the process and the
+/// measurements are. Noise levels are expressions of consts and params (never of states).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Estimation {
+    /// The measurements, in declaration order.
+    pub measurements: Vec<Measurement>,
+    /// The process-noise intensity of each state (a standard deviation per square root of
+    /// a second: a state's random walk over `dt` has variance `sigma^2 dt`); `Num(0)` for a
+    /// state `process_noise` does not list.
+    pub process_noise: Vec<Expr>,
+}
+
+/// `measure NAME [= expr], noise = sigma [, angle];`
+#[derive(Clone, Debug, PartialEq)]
+pub struct Measurement {
+    /// Name.
+    pub name: String,
+    /// The measured expression `z(x, p)` (no inputs).
+    pub expr: Expr,
+    /// The standard deviation of its noise (consts and params only).
+    pub noise: Expr,
+    /// An angle: its innovation is wrapped to `(-pi, pi]`.
+    pub angle: bool,
+    /// Doc comment.
+    pub doc: String,
+    /// Position of the name.
+    pub pos: Pos,
 }
 
 /// `const NAME = expr;`

@@ -365,6 +365,7 @@ mod tests {
                 pos,
             }],
             target: None,
+            estimation: None,
         }
     }
 

@@ -41,6 +41,7 @@
 extern crate std;
 
 mod controller;
+pub mod estimator;
 mod hessian;
 pub mod integrator;
 pub mod linalg;
@@ -53,6 +54,7 @@ pub use controller::{
     ConfigError, Controller, DynController, Inspect, InspectMut, LengthError, ParamError, Step,
     StepError, StepInfo,
 };
+pub use estimator::{Estimator, EstimatorError, Measurement};
 pub use model::{
     ConstraintInfo, ControllerInfo, InputConstraintInfo, Integrator, Model, SoftPenalty,
 };

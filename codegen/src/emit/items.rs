@@ -185,6 +185,7 @@ impl Emitter<'_> {
         let output_rates = self.output_rates_fn();
         let guards = self.guard_fns();
         let cost_kernels = self.cost_kernel_fns();
+        let estimator = self.estimator_items();
         // After every kernel is rendered: only then is it known whether one calls it.
         let div_or_zero = if self.uses_div_or_zero.get() {
             quote! {
@@ -245,6 +246,7 @@ impl Emitter<'_> {
                 #div_or_zero
                 /// The NMPC controller for this model (SQP over the condensed problem).
                 pub type Controller = tsov_runtime::Controller<Model, NX, NU, NP, NY, NH, N, TC, NW, NZ, NG, NR>;
+                #estimator
             }
         }
     }

@@ -15,6 +15,7 @@
 //! (inert states, columns that stay zero) comes from [`crate::sparsity`].
 
 mod congruence;
+mod estimator;
 mod expr;
 mod hessian;
 mod items;
@@ -39,7 +40,7 @@ use crate::sparsity::inert_states;
 use crate::{CodegenError, Options};
 
 /// Item names the generated module defines itself; no spec name may take them.
-const RESERVED: [&str; 17] = [
+const RESERVED: [&str; 19] = [
     "NC",
     "NX",
     "NU",
@@ -56,6 +57,8 @@ const RESERVED: [&str; 17] = [
     "SPEC_SHA256",
     "Model",
     "Controller",
+    "NM",
+    "Estimator",
     "div_or_zero",
 ];
 
@@ -170,6 +173,12 @@ impl<'a> Emitter<'a> {
                 "controller",
                 spec.controllers.iter().map(|s| s.name.as_str()).collect(),
             ),
+            (
+                "measurement",
+                spec.estimation.as_ref().map_or_else(Vec::new, |e| {
+                    e.measurements.iter().map(|m| m.name.as_str()).collect()
+                }),
+            ),
         ] {
             let idents = mangle::mangle_upper(&names, &BTreeSet::new());
             for (n, u) in names.iter().zip(idents) {
@@ -216,6 +225,10 @@ impl<'a> Emitter<'a> {
             "axu",
             "auu",
             "xbar",
+            "z",
+            "jz",
+            "sz",
+            "sq",
         ] {
             arg.insert(a, pick(&[a, &format!("{a}_out")]));
         }
@@ -282,6 +295,14 @@ impl<'a> Emitter<'a> {
         let inp = |i: usize| self.index("input", &s.inputs[i].name);
         let out = |i: usize| self.index("output", &s.outputs[i].name);
         let con = |i: usize| self.index("constraint", &s.constraints[i].name);
+        let meas = |i: usize| {
+            let name = s
+                .estimation
+                .as_ref()
+                .and_then(|e| e.measurements.get(i))
+                .map_or("", |m| m.name.as_str());
+            self.index("measurement", name)
+        };
         match t {
             Target::Xdot(i) => {
                 let (a, i) = (self.a("xdot"), st(i));
@@ -318,6 +339,22 @@ impl<'a> Emitter<'a> {
             Target::GuardOperand(_) => unreachable!("guard operands are not assigned"),
             Target::Fzz(..) | Target::Yxx(..) | Target::Hxx(..) => {
                 unreachable!("second derivatives are contracted, not assigned")
+            }
+            Target::Z(i) => {
+                let (a, i) = (self.a("z"), meas(i));
+                quote!(#a[#i])
+            }
+            Target::Jz(i, j) => {
+                let (a, i, j) = (self.a("jz"), meas(i), st(j));
+                quote!(#a[#i][#j])
+            }
+            Target::Sz(i) => {
+                let (a, i) = (self.a("sz"), meas(i));
+                quote!(#a[#i])
+            }
+            Target::Sq(i) => {
+                let (a, i) = (self.a("sq"), st(i));
+                quote!(#a[#i])
             }
         }
     }

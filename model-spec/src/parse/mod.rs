@@ -34,6 +34,7 @@ use syn::{Attribute, Ident, Token, braced, parenthesized};
 
 use crate::spec::{BinOp, CmpOp, Pos};
 
+mod estimation;
 mod expr;
 
 use expr::{convert_expr, convert_guard, parse_expr};
@@ -58,10 +59,15 @@ mod kw {
     syn::custom_keyword!(latch);
     syn::custom_keyword!(include);
     syn::custom_keyword!(diag);
+    syn::custom_keyword!(measure);
+    syn::custom_keyword!(noise);
+    syn::custom_keyword!(angle);
+    syn::custom_keyword!(process_noise);
+    syn::custom_keyword!(disturbance);
 }
 
 /// The item keywords, for "unknown item" suggestions.
-pub const ITEM_KEYWORDS: [&str; 14] = [
+pub const ITEM_KEYWORDS: [&str; 17] = [
     "model",
     "const",
     "param",
@@ -76,6 +82,9 @@ pub const ITEM_KEYWORDS: [&str; 14] = [
     "mode",
     "controller",
     "include",
+    "measure",
+    "process_noise",
+    "disturbance",
 ];
 
 thread_local! {
@@ -240,6 +249,21 @@ pub enum Item {
         /// Switches in order.
         switches: Vec<ASwitch>,
     },
+    /// `measure NAME [= expr], noise = sigma [, angle];` (no expression: the state `NAME`).
+    Measure {
+        /// Name of the measurement (a state's name when `expr` is `None`).
+        name: Name,
+        /// The measured expression of states and params.
+        expr: Option<AExpr>,
+        /// The noise standard deviation (an expression of consts and params).
+        noise: AExpr,
+        /// Position of `noise`.
+        noise_pos: Pos,
+        /// `angle` given: innovations are wrapped to (-pi, pi].
+        angle: bool,
+    },
+    /// `process_noise { state: sigma, ... }` (position of the keyword).
+    ProcessNoise(Vec<WeightEntry>, Pos),
 }
 
 /// An item and its doc comment.
@@ -304,6 +328,15 @@ impl Parse for AstFile {
             let doc = doc_of(&attrs)?;
             if input.is_empty() {
                 return Err(input.error("a doc comment must be followed by an item"));
+            }
+            if input.peek(kw::disturbance) {
+                for item in estimation::parse_disturbance(input)? {
+                    items.push(DocItem {
+                        doc: doc.clone(),
+                        item,
+                    });
+                }
+                continue;
             }
             let item = parse_item(input)?;
             items.push(DocItem { doc, item });
@@ -402,6 +435,10 @@ fn parse_item(input: ParseStream) -> syn::Result<Item> {
         parse_mode(input)
     } else if la.peek(kw::controller) {
         parse_controller(input)
+    } else if la.peek(kw::measure) {
+        estimation::parse_measure(input)
+    } else if la.peek(kw::process_noise) {
+        estimation::parse_process_noise(input)
     } else if input.peek(Ident) {
         let id: Ident = input.fork().parse()?;
         let s = id.to_string();

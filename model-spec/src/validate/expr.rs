@@ -187,6 +187,17 @@ impl Validator<'_> {
                     ));
                 }
             }
+            Scope::Measure(what) => {
+                if kind == Kind::Input
+                    || kind == Kind::Let && matches!(self.let_input.get(i), Some(Some(_)))
+                {
+                    return bad(format!(
+                        "{what} uses {} `{}`, which is or uses an input; a measurement is a function of states and params only",
+                        kind.word(),
+                        n.s
+                    ));
+                }
+            }
             Scope::NoInput(what) => {
                 if kind == Kind::Input {
                     return bad(format!(

@@ -11,6 +11,7 @@
 
 mod constraints;
 mod control;
+mod estimation;
 mod expr;
 mod horizon;
 mod items;
@@ -74,6 +75,9 @@ enum Scope<'a> {
     Der(&'a str),
     /// An output, constraint or guard: everything but inputs (also through lets).
     NoInput(&'a str),
+    /// A measurement or a noise level: everything but inputs (also through lets); the noise
+    /// levels are checked further by `estimation`.
+    Measure(&'a str),
 }
 
 /// The state of one validation: the sources (for messages) and the name table.
@@ -165,6 +169,7 @@ impl<'s> Validator<'s> {
         let horizon = self.horizon(ast, model_name.pos)?;
         let modes = self.modes(ast, &params, model_name)?;
         let controllers = self.controllers(ast, &modes, model_name)?;
+        let estimation = self.estimation(ast, &states)?;
         Ok(ModelSpec {
             name: model_name.s.clone(),
             doc,
@@ -180,6 +185,7 @@ impl<'s> Validator<'s> {
             modes,
             controllers,
             target,
+            estimation,
         })
     }
 
