@@ -52,6 +52,7 @@
 
 mod condense;
 pub mod dual;
+pub mod ekf;
 pub mod fd;
 pub mod kkt;
 mod qp;

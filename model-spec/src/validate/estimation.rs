@@ -123,9 +123,7 @@ impl Validator<'_> {
         if let Some(bad) = first_state_like(&r) {
             return Err(self.err(
                 e.pos(),
-                format!(
-                    "{what} uses {bad}; a noise level is a function of consts and params only"
-                ),
+                format!("{what} uses {bad}; a noise level is a function of consts and params only"),
             ));
         }
         if !uses_param(&r) {
