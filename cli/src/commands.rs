@@ -114,6 +114,26 @@ impl From<ConfigArg> for Config {
     }
 }
 
+/// `--estimator ekf|none`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum EstimatorArg {
+    /// The controller sees the measured state.
+    #[default]
+    None,
+    /// The generated EKF of `fish/specs/robotic_fish_ekf.nmpc` estimates the state and the
+    /// water current from the measured position and heading only.
+    Ekf,
+}
+
+impl From<EstimatorArg> for tsov_fish::ekf::EstimatorKind {
+    fn from(e: EstimatorArg) -> Self {
+        match e {
+            EstimatorArg::None => tsov_fish::ekf::EstimatorKind::None,
+            EstimatorArg::Ekf => tsov_fish::ekf::EstimatorKind::Ekf,
+        }
+    }
+}
+
 /// `--plant averaged|periodic|periodic-whole`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum PlantArg {
@@ -245,6 +265,10 @@ pub struct SimArgs {
     /// The fish: seed of the measurement noise (default 0).
     #[arg(long)]
     pub seed: Option<u64>,
+    /// The fish: the state estimator between the measurement and the controller (default
+    /// `none`). `ekf` measures position and heading only.
+    #[arg(long, value_enum)]
+    pub estimator: Option<EstimatorArg>,
     /// Write the record, the trajectory CSV (and for the fish the figures) here.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -547,6 +571,11 @@ pub fn print_out(text: &str) -> Result<(), CliError> {
 /// `tsov sim`.
 pub fn sim_cmd(a: &SimArgs) -> Result<(), CliError> {
     if let Some(path) = &a.spec {
+        if a.estimator.is_some() {
+            return Err(usage(
+                "--estimator: the fish only (a spec's closed loop measures its whole state)",
+            ));
+        }
         return crate::spec_sim::sim_spec(a, path);
     }
     let controller_name = a.controller.clone().unwrap_or_else(|| "tsov".to_owned());
@@ -581,7 +610,14 @@ pub fn sim_cmd(a: &SimArgs) -> Result<(), CliError> {
     }
     let params = crate::sweep::parse_params(&a.params)?;
     let config: Config = a.config.unwrap_or(ConfigArg::Default).into();
-    let factory = nmpc::factory_with_params(name, config, &params).map_err(usage)?;
+    let factory = tsov_fish::ekf::factory_with_estimator(
+        name,
+        config,
+        &params,
+        a.estimator.unwrap_or_default().into(),
+        noise,
+    )
+    .map_err(usage)?;
     let mut controller = factory.build();
     let mut plant = PlantKind::from(a.plant.unwrap_or(PlantArg::Averaged)).make(current);
     let start = [pose[0], pose[1], pose[2], 0.0, 0.0, 0.0];

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 use serde_json::json;
-use tsov_fish::nmpc::{self, Config};
+use tsov_fish::nmpc::Config;
 use tsov_fish::sweep::{SweepSpec, run_sweep};
 
 use crate::commands::{CliError, ConfigArg, PlantArg, print_out};
@@ -45,6 +45,14 @@ pub struct SweepArgs {
     /// seconds each) for only the first `K` cases; 0 skips it. Default: every case.
     #[arg(long, value_name = "K")]
     pub min_time_cases: Option<usize>,
+    /// Measurement-noise standard deviation (m on X, Y; rad on psi; without an estimator
+    /// the velocities get a tenth of it).
+    #[arg(long, default_value_t = 0.0)]
+    pub noise: f64,
+    /// The state estimator between the measurement and the controller. `ekf` measures
+    /// position and heading only.
+    #[arg(long, value_enum, default_value = "none")]
+    pub estimator: crate::commands::EstimatorArg,
     /// Output directory.
     #[arg(long, default_value = "out/sweep")]
     pub out: PathBuf,
@@ -84,14 +92,26 @@ pub fn sweep_cmd(a: &SweepArgs) -> Result<(), CliError> {
     if !(a.duration_scale.is_finite() && a.duration_scale > 0.0) {
         return Err(CliError::Usage("--duration-scale: must be positive".into()));
     }
+    if !(a.noise.is_finite() && a.noise >= 0.0) {
+        return Err(CliError::Usage(
+            "--noise: must be a non-negative standard deviation".into(),
+        ));
+    }
     let config: Config = a.config.into();
     let params = parse_params(&a.params)?;
-    let factory = nmpc::factory_with_params(&a.controller, config, &params)
-        .map_err(|e| CliError::Usage(e.0))?;
+    let factory = tsov_fish::ekf::factory_with_estimator(
+        &a.controller,
+        config,
+        &params,
+        a.estimator.into(),
+        a.noise,
+    )
+    .map_err(|e| CliError::Usage(e.0))?;
     let mut spec = SweepSpec::new(a.cases, a.seed);
     spec.plant = a.plant.into();
     spec.current_speed_mps = a.current;
     spec.duration_scale = a.duration_scale;
+    spec.noise_sigma = a.noise;
     if let Some(k) = a.min_time_cases {
         spec.min_time_cases = k;
     }
@@ -103,6 +123,8 @@ pub fn sweep_cmd(a: &SweepArgs) -> Result<(), CliError> {
     eprintln!("wrote {} files under {}", written.len(), a.out.display());
     let text = serde_json::to_string_pretty(&json!({
         "config": config.name(),
+        "noise": a.noise,
+        "estimator": tsov_fish::ekf::EstimatorKind::from(a.estimator),
         "params": params.iter().map(|(n, v)| format!("{n}={v}")).collect::<Vec<_>>(),
         "summary": results.summary,
     }))

@@ -28,6 +28,7 @@
 
 pub mod closed_loop;
 pub mod deploy;
+pub mod ekf;
 pub mod estimator;
 pub mod experiments;
 pub mod figures;

@@ -345,6 +345,20 @@ impl GeneratedNmpc {
     pub fn inner(&self) -> &dyn DynController {
         self.inner.as_ref()
     }
+
+    /// Leaves the water current to the caller ([`GeneratedNmpc::set_current`]): the
+    /// prediction-error estimator of the default configuration is switched off.
+    pub fn without_current_estimator(mut self) -> Self {
+        self.estimator = None;
+        self
+    }
+
+    /// Sets the spec's current parameters `c_X`, `c_Y` (m/s); `false` when the spec has
+    /// none.
+    pub fn set_current(&mut self, c: [f64; 2]) -> bool {
+        self.inner.set_param_named("c_X", c[0]).is_ok()
+            && self.inner.set_param_named("c_Y", c[1]).is_ok()
+    }
 }
 
 impl FeedbackController for GeneratedNmpc {

@@ -85,6 +85,9 @@ pub struct SweepSpec {
     /// (it costs a few seconds per case, more than the closed loop; 0 skips it). Only
     /// without a current: the bound is for the averaged model in still water.
     pub min_time_cases: usize,
+    /// Measurement-noise standard deviation (m on X, Y; rad on psi), as in
+    /// [`run_closed_loop`]; 0 for none. Each case draws its noise from its own seed.
+    pub noise_sigma: f64,
     /// Show a progress bar on stderr.
     #[serde(skip)]
     pub progress: bool,
@@ -101,6 +104,7 @@ impl SweepSpec {
             control_period_s: 1.0,
             duration_scale: 1.0,
             min_time_cases: cases,
+            noise_sigma: 0.0,
             progress: false,
         }
     }
@@ -323,7 +327,7 @@ pub fn run_case(factory: &ControllerFactory, spec: &SweepSpec, case: &Case) -> C
         case.start,
         case.duration_s,
         spec.control_period_s,
-        0.0,
+        spec.noise_sigma,
         spec.seed.wrapping_add(case.index as u64),
     );
     let s = &rec.summary;
