@@ -2,6 +2,9 @@
 //! (`fish/specs/robotic_fish_ekf.nmpc`) against the reference EKF (interpreter, dual-number
 //! Jacobians, nalgebra), its statistical consistency (NEES), and hostile measurements.
 
+// Covariances are indexed as matrices (p[i][j] against p[j][i]): index loops say that best.
+#![allow(clippy::needless_range_loop)]
+
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use tsov_fish::nmpc::workspace_root;
