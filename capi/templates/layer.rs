@@ -346,6 +346,7 @@ pub mod {{ model }}_capi {
             SettingsError::BadRegularisation => (status::ERR_SETTING_REGULARISATION, c"reg_min"),
             SettingsError::BadTimeBudget => (status::ERR_SETTING_TIME_BUDGET, c"max_time"),
             SettingsError::TimeBudgetWithoutClock => (status::ERR_SETTING_NO_CLOCK, c"max_time"),
+            SettingsError::LooseTolerance(name) => (status::ERR_SETTING_TOLERANCE, field_name(name)),
         }
     }
 
@@ -363,6 +364,10 @@ pub mod {{ model }}_capi {
 {%- for f in settings %}
             {{ f.name }}: {{ f.from_c }},
 {%- endfor %}
+            // The C layer runs the converged policy without phase timing: `_step` is its
+            // one solve entry point.
+            policy: Settings::default().policy,
+            phase_times: false,
             clock: clock_or(Settings::default().clock),
         };
         s.validate().map_err(settings_error)?;

@@ -118,6 +118,26 @@ impl From<ConfigArg> for Config {
     }
 }
 
+/// `--estimator ekf|none`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum EstimatorArg {
+    /// The controller sees the measured state.
+    #[default]
+    None,
+    /// The generated EKF of `fish/specs/robotic_fish_ekf.nmpc` estimates the state and the
+    /// water current from the measured position and heading only.
+    Ekf,
+}
+
+impl From<EstimatorArg> for tsov_fish::ekf::EstimatorKind {
+    fn from(e: EstimatorArg) -> Self {
+        match e {
+            EstimatorArg::None => tsov_fish::ekf::EstimatorKind::None,
+            EstimatorArg::Ekf => tsov_fish::ekf::EstimatorKind::Ekf,
+        }
+    }
+}
+
 /// `--plant averaged|periodic|periodic-whole`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum PlantArg {
@@ -249,6 +269,10 @@ pub struct SimArgs {
     /// The fish: seed of the run's random draws (noise, drops, mismatch; default 0).
     #[arg(long)]
     pub seed: Option<u64>,
+    /// The fish: the state estimator between the measurement and the controller (default
+    /// `none`). `ekf` measures position and heading only.
+    #[arg(long, value_enum)]
+    pub estimator: Option<EstimatorArg>,
     /// Write the record, the trajectory CSV (and for the fish the figures) and `run.json`
     /// into this directory (absent, empty, or with --force an earlier tsov run's).
     #[arg(long)]
@@ -575,6 +599,11 @@ pub fn print_out(text: &str) -> Result<(), CliError> {
 /// `tsov sim`.
 pub fn sim_cmd(a: &SimArgs) -> Result<(), CliError> {
     if let Some(path) = &a.spec {
+        if a.estimator.is_some() {
+            return Err(usage(
+                "--estimator: the fish only (a spec's closed loop measures its whole state)",
+            ));
+        }
         return crate::spec_sim::sim_spec(a, path);
     }
     let controller_name = a.controller.clone().unwrap_or_else(|| "tsov".to_owned());
@@ -607,7 +636,14 @@ pub fn sim_cmd(a: &SimArgs) -> Result<(), CliError> {
     let seed = a.seed.unwrap_or(0);
     let params = crate::sweep::parse_params(&a.params)?;
     let config: Config = a.config.unwrap_or(ConfigArg::Default).into();
-    let factory = nmpc::factory_with_params(name, config, &params).map_err(usage)?;
+    let factory = factory_for(
+        name,
+        config,
+        &params,
+        tsov_runtime::Policy::Converged,
+        a.estimator.unwrap_or_default(),
+        faults.noise_sigma,
+    )?;
     let out = match &a.out {
         Some(dir) => Some(prepare_out(dir, a.force)?),
         None => None,
@@ -712,6 +748,32 @@ pub fn deploy_cmd(a: &DeployArgs) -> Result<(), CliError> {
     }))
     .map_err(run_err)?;
     print_out(&text)
+}
+
+/// The fish controller `name` of `config` with `params`, under `policy`, behind the
+/// `estimator` (whose measurement noise is `noise_sigma`). The EKF feeds a converged
+/// controller only: a real-time policy with it is refused.
+pub fn factory_for(
+    name: &str,
+    config: Config,
+    params: &[(String, f64)],
+    policy: tsov_runtime::Policy,
+    estimator: EstimatorArg,
+    noise_sigma: f64,
+) -> Result<tsov_fish::experiments::ControllerFactory, CliError> {
+    let kind: tsov_fish::ekf::EstimatorKind = estimator.into();
+    if kind == tsov_fish::ekf::EstimatorKind::None {
+        return nmpc::factory_with_policy(name, config, params, policy)
+            .map_err(|e| CliError::Usage(e.0));
+    }
+    if policy != tsov_runtime::Policy::Converged {
+        return Err(CliError::Usage(
+            "--estimator ekf: the filter feeds the converged controller; use --policy converged"
+                .into(),
+        ));
+    }
+    tsov_fish::ekf::factory_with_estimator(name, config, params, kind, noise_sigma)
+        .map_err(|e| CliError::Usage(e.0))
 }
 
 #[cfg(test)]

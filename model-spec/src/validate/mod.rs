@@ -11,6 +11,7 @@
 
 mod constraints;
 mod control;
+mod estimation;
 mod expr;
 mod fold;
 mod horizon;
@@ -76,6 +77,9 @@ enum Scope<'a> {
     Der(&'a str),
     /// An output, constraint or guard: everything but inputs (also through lets).
     NoInput(&'a str),
+    /// A measurement or a noise level: everything but inputs (also through lets); the noise
+    /// levels are checked further by `estimation`.
+    Measure(&'a str),
 }
 
 /// The state of one validation: the sources (for messages) and the name table.
@@ -179,6 +183,7 @@ impl<'s> Validator<'s> {
         self.controller_size(dims, &horizon, hpos)?;
         let modes = self.modes(ast, &params, model_name)?;
         let controllers = self.controllers(ast, &modes, model_name)?;
+        let estimation = self.estimation(ast, &states)?;
         Ok(ModelSpec {
             name: model_name.s.clone(),
             doc,
@@ -194,6 +199,7 @@ impl<'s> Validator<'s> {
             modes,
             controllers,
             target,
+            estimation,
         })
     }
 
