@@ -368,6 +368,8 @@ pub mod pendulum_capi {
             SqpStatus::QpFailure => 4,
             SqpStatus::TimeBudget => 5,
             SqpStatus::NonFiniteInput => 6,
+            SqpStatus::ClockFault => 7,
+            SqpStatus::ModelNonFinite => 8,
         }
     }
 
@@ -447,6 +449,7 @@ pub mod pendulum_capi {
             SettingsError::BadRegularisation => (status::ERR_SETTING_REGULARISATION, c"reg_min"),
             SettingsError::BadTimeBudget => (status::ERR_SETTING_TIME_BUDGET, c"max_time"),
             SettingsError::TimeBudgetWithoutClock => (status::ERR_SETTING_NO_CLOCK, c"max_time"),
+            SettingsError::LooseTolerance(name) => (status::ERR_SETTING_TOLERANCE, field_name(name)),
         }
     }
 
@@ -518,6 +521,10 @@ pub mod pendulum_capi {
                 .ok_or((status::ERR_SETTING_FLAG, c"warm_start"))?,
             rti: flag(c.rti)
                 .ok_or((status::ERR_SETTING_FLAG, c"rti"))?,
+            // The C layer runs the converged policy without phase timing: `_step` is its
+            // one solve entry point.
+            policy: Settings::default().policy,
+            phase_times: false,
             clock: clock_or(Settings::default().clock),
         };
         s.validate().map_err(settings_error)?;

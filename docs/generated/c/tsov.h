@@ -98,8 +98,12 @@ enum {
     TSOV_SOLVE_QP_FAILURE = 4,
     /* the time budget max_time ran out */
     TSOV_SOLVE_TIME_BUDGET = 5,
-    /* the model, parameters or state produced non-finite values */
-    TSOV_SOLVE_NON_FINITE_INPUT = 6
+    /* the state, parameters or weights given to the solve are not finite */
+    TSOV_SOLVE_NON_FINITE_INPUT = 6,
+    /* the clock of a finite time budget failed (non-finite or backwards): budget spent */
+    TSOV_SOLVE_CLOCK_FAULT = 7,
+    /* finite inputs, but the model produced a non-finite value */
+    TSOV_SOLVE_MODEL_NON_FINITE = 8
 };
 
 /* What one control step did (written by _step when its info pointer is not NULL). */
@@ -249,6 +253,8 @@ static inline const char *tsov_solve_status_name(tsov_solve_status status) {
     case TSOV_SOLVE_QP_FAILURE: return "TSOV_SOLVE_QP_FAILURE";
     case TSOV_SOLVE_TIME_BUDGET: return "TSOV_SOLVE_TIME_BUDGET";
     case TSOV_SOLVE_NON_FINITE_INPUT: return "TSOV_SOLVE_NON_FINITE_INPUT";
+    case TSOV_SOLVE_CLOCK_FAULT: return "TSOV_SOLVE_CLOCK_FAULT";
+    case TSOV_SOLVE_MODEL_NON_FINITE: return "TSOV_SOLVE_MODEL_NON_FINITE";
     default: return "TSOV_SOLVE_UNKNOWN";
     }
 }
