@@ -189,19 +189,19 @@ pub const SOLVE_STATUSES: &[SolveStatus] = &[
         name: "NON_FINITE_INPUT",
         variant: "NonFiniteInput",
         value: 6,
-        message: "the model, parameters or state produced non-finite values",
+        message: "the state, parameters or weights given to the solve are not finite",
     },
     SolveStatus {
         name: "CLOCK_FAULT",
         variant: "ClockFault",
         value: 7,
-        message: "the clock of a finite time budget failed: the budget counts as exhausted",
+        message: "the clock of a finite time budget failed (non-finite or backwards): budget spent",
     },
     SolveStatus {
         name: "MODEL_NON_FINITE",
         variant: "ModelNonFinite",
         value: 8,
-        message: "the inputs were finite but the model produced a non-finite value",
+        message: "finite inputs, but the model produced a non-finite value",
     },
 ];
 

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 use serde_json::json;
-use tsov_fish::nmpc::{self, Config};
+use tsov_fish::nmpc::Config;
 use tsov_fish::sweep::{Shard, SweepResults, SweepSpec, SweepTiming, merge, run_sweep};
 use tsov_runtime::Policy;
 
@@ -68,6 +68,10 @@ pub struct SweepArgs {
     /// through `step`).
     #[arg(long, default_value = "converged")]
     pub policy: String,
+    /// The state estimator between the measurement and the controller. `ekf` measures
+    /// position and heading only (with the `--noise` level as its measurement noise).
+    #[arg(long, value_enum, default_value = "none")]
+    pub estimator: crate::commands::EstimatorArg,
     /// Output directory (absent, empty, or with --force an earlier tsov run's).
     #[arg(long, default_value = "out/sweep")]
     pub out: PathBuf,
@@ -111,8 +115,14 @@ pub fn sweep_cmd(a: &SweepArgs) -> Result<(), CliError> {
             a.policy
         ))
     })?;
-    let factory = nmpc::factory_with_policy(&a.controller, config, &params, policy)
-        .map_err(|e| CliError::Usage(e.0))?;
+    let factory = crate::commands::factory_for(
+        &a.controller,
+        config,
+        &params,
+        policy,
+        a.estimator,
+        faults.noise_sigma,
+    )?;
     let out = prepare_out(&a.out, a.force)?;
     let mut spec = SweepSpec::new(a.cases, a.seed);
     spec.plant = a.plant.into();

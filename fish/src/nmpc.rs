@@ -358,8 +358,8 @@ impl GeneratedNmpc {
         self.estimator.map(|e| e.estimate())
     }
 
-    /// The same controller without the water-current estimator: its model's current stays
-    /// zero (for measuring what the estimator does under measurement noise).
+    /// The same controller without the prediction-error water-current estimator: its
+    /// model's current stays zero, or is left to the caller ([`GeneratedNmpc::set_current`]).
     pub fn without_current_estimator(mut self) -> Self {
         self.estimator = None;
         self
@@ -385,6 +385,13 @@ impl GeneratedNmpc {
     /// The wrapped controller.
     pub fn inner(&self) -> &dyn DynController {
         self.inner.as_ref()
+    }
+
+    /// Sets the spec's current parameters `c_X`, `c_Y` (m/s); `false` when the spec has
+    /// none.
+    pub fn set_current(&mut self, c: [f64; 2]) -> bool {
+        self.inner.set_param_named("c_X", c[0]).is_ok()
+            && self.inner.set_param_named("c_Y", c[1]).is_ok()
     }
 }
 

@@ -385,6 +385,7 @@ mod tests {
                 pos,
             }],
             target: Vec::new(),
+            estimation: None,
         }
     }
 

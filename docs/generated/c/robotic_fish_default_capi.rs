@@ -448,15 +448,14 @@ pub mod robotic_fish_default_capi {
             SettingsError::ZeroIterationLimit(name) => {
                 (status::ERR_SETTING_ITERATION_LIMIT, field_name(name))
             }
-            SettingsError::BadTolerance(name) | SettingsError::LooseTolerance(name) => {
-                (status::ERR_SETTING_TOLERANCE, field_name(name))
-            }
+            SettingsError::BadTolerance(name) => (status::ERR_SETTING_TOLERANCE, field_name(name)),
             SettingsError::BadLineSearch(name) => {
                 (status::ERR_SETTING_LINE_SEARCH, field_name(name))
             }
             SettingsError::BadRegularisation => (status::ERR_SETTING_REGULARISATION, c"reg_min"),
             SettingsError::BadTimeBudget => (status::ERR_SETTING_TIME_BUDGET, c"max_time"),
             SettingsError::TimeBudgetWithoutClock => (status::ERR_SETTING_NO_CLOCK, c"max_time"),
+            SettingsError::LooseTolerance(name) => (status::ERR_SETTING_TOLERANCE, field_name(name)),
         }
     }
 
@@ -528,10 +527,13 @@ pub mod robotic_fish_default_capi {
                 .ok_or((status::ERR_SETTING_FLAG, c"warm_start"))?,
             rti: flag(c.rti)
                 .ok_or((status::ERR_SETTING_FLAG, c"rti"))?,
+            // The C layer runs the converged policy without phase timing: `_step` is its
+            // one solve entry point.
+            policy: Settings::default().policy,
+            phase_times: false,
             clock: clock_or(Settings::default().clock),
-            // The fields without a C counterpart (the real-time policy, per-phase timing, the
-            // Gauss–Newton iteration limit) keep their defaults.
-            ..Settings::default()
+            // The Gauss–Newton iteration limit has no C field: the runtime's default.
+            max_iter_gauss_newton: Settings::default().max_iter_gauss_newton,
         };
         s.validate().map_err(settings_error)?;
         Ok(s)

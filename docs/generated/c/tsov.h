@@ -98,11 +98,11 @@ enum {
     TSOV_SOLVE_QP_FAILURE = 4,
     /* the time budget max_time ran out */
     TSOV_SOLVE_TIME_BUDGET = 5,
-    /* the model, parameters or state produced non-finite values */
+    /* the state, parameters or weights given to the solve are not finite */
     TSOV_SOLVE_NON_FINITE_INPUT = 6,
-    /* the clock of a finite time budget failed: the budget counts as exhausted */
+    /* the clock of a finite time budget failed (non-finite or backwards): budget spent */
     TSOV_SOLVE_CLOCK_FAULT = 7,
-    /* the inputs were finite but the model produced a non-finite value */
+    /* finite inputs, but the model produced a non-finite value */
     TSOV_SOLVE_MODEL_NON_FINITE = 8
 };
 
