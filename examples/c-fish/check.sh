@@ -5,8 +5,9 @@
 #  2. runs `errors`, the test of the error codes (NULL and misaligned pointers, short
 #     buffers, overlapping outputs, uninitialised handles, NaN states, bad settings);
 #  3. flies the paper's 8 targets from C and requires the transcript to equal, byte for
-#     byte, the one the Rust firmware's host build prints (examples/embedded, `fish-m4`;
-#     the same host transcript its QEMU runs are compared with);
+#     byte, the converged flights the Rust firmware's host build prints (examples/embedded,
+#     `fish-m4`, the same host transcript its QEMU runs are compared with, up to its
+#     `realtime` section: the C layer's `_step` runs the converged policy);
 #  4. when the thumbv7em-none-eabihf target is installed: builds the library for a
 #     Cortex-M4F and reports the flash a firmware that calls init, the settings, set_target
 #     and step pays (linked with --gc-sections by the toolchain's rust-lld), and, when
@@ -29,7 +30,7 @@ grep -v '^ok' "$BUILD/errors.txt"
 echo "== the paper's 8 targets from C"
 "$BUILD/fish" > "$BUILD/fish.txt"
 (cd ../embedded && CARGO_TARGET_DIR="$EMBEDDED_BASE" cargo build --locked --release --bin fish-m4)
-"$EMBEDDED_BASE/release/fish-m4" > "$BUILD/rust-host.txt"
+"$EMBEDDED_BASE/release/fish-m4" | sed '/^realtime /,$d' > "$BUILD/rust-host.txt"
 if ! diff "$BUILD/fish.txt" "$BUILD/rust-host.txt" > "$BUILD/fish.diff"; then
     echo "FAIL: the C transcript differs from the Rust host's (first lines of $BUILD/fish.diff):"
     head -20 "$BUILD/fish.diff"
