@@ -27,6 +27,13 @@ fn load(py: Python<'_>, path: &PathBuf) -> PyResult<SpecOcp> {
     })
 }
 
+/// The names of a spec's items (states, inputs, params, ...), in order.
+macro_rules! names {
+    ($items:expr) => {
+        $items.iter().map(|s| s.name.as_str()).collect::<Vec<_>>()
+    };
+}
+
 /// The spec's items as a dict of names, dimensions and the horizon.
 fn describe<'py>(py: Python<'py>, spec: &ModelSpec) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
@@ -40,63 +47,21 @@ fn describe<'py>(py: Python<'py>, spec: &ModelSpec) -> PyResult<Bound<'py, PyDic
     d.set_item("dt", spec.horizon.dt)?;
     d.set_item("tc", spec.horizon.tc)?;
     d.set_item("substeps", spec.horizon.substeps)?;
-    d.set_item(
-        "states",
-        spec.states
-            .iter()
-            .map(|s| s.name.as_str())
-            .collect::<Vec<_>>(),
-    )?;
-    d.set_item(
-        "inputs",
-        spec.inputs
-            .iter()
-            .map(|s| s.name.as_str())
-            .collect::<Vec<_>>(),
-    )?;
+    d.set_item("states", names!(spec.states))?;
+    d.set_item("inputs", names!(spec.inputs))?;
     d.set_item(
         "input_bounds",
         spec.inputs.iter().map(|s| (s.lo, s.hi)).collect::<Vec<_>>(),
     )?;
-    d.set_item(
-        "params",
-        spec.params
-            .iter()
-            .map(|s| s.name.as_str())
-            .collect::<Vec<_>>(),
-    )?;
+    d.set_item("params", names!(spec.params))?;
     d.set_item(
         "param_defaults",
         spec.params.iter().map(|s| s.default).collect::<Vec<_>>(),
     )?;
-    d.set_item(
-        "outputs",
-        spec.outputs
-            .iter()
-            .map(|s| s.name.as_str())
-            .collect::<Vec<_>>(),
-    )?;
-    d.set_item(
-        "constraints",
-        spec.constraints
-            .iter()
-            .map(|s| s.name.as_str())
-            .collect::<Vec<_>>(),
-    )?;
-    d.set_item(
-        "modes",
-        spec.modes
-            .iter()
-            .map(|s| s.name.as_str())
-            .collect::<Vec<_>>(),
-    )?;
-    d.set_item(
-        "controllers",
-        spec.controllers
-            .iter()
-            .map(|s| s.name.as_str())
-            .collect::<Vec<_>>(),
-    )?;
+    d.set_item("outputs", names!(spec.outputs))?;
+    d.set_item("constraints", names!(spec.constraints))?;
+    d.set_item("modes", names!(spec.modes))?;
+    d.set_item("controllers", names!(spec.controllers))?;
     let target: Vec<&str> = spec
         .target
         .map(|(x, y)| vec![spec.params[x].name.as_str(), spec.params[y].name.as_str()])
@@ -367,19 +332,7 @@ pub fn simulate<'py>(
     d.set_item("iterations", array_int(py, &iters)?)?;
     d.set_item("status", statuses)?;
     d.set_item("mode", modes)?;
-    d.set_item(
-        "state_names",
-        spec.states
-            .iter()
-            .map(|s| s.name.as_str())
-            .collect::<Vec<_>>(),
-    )?;
-    d.set_item(
-        "input_names",
-        spec.inputs
-            .iter()
-            .map(|s| s.name.as_str())
-            .collect::<Vec<_>>(),
-    )?;
+    d.set_item("state_names", names!(spec.states))?;
+    d.set_item("input_names", names!(spec.inputs))?;
     Ok(d)
 }
