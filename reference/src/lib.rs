@@ -44,6 +44,7 @@
 )]
 
 mod qp;
+mod second_order;
 mod solver;
 pub mod spec_ocp;
 #[cfg(test)]
@@ -181,6 +182,16 @@ pub struct ReferenceSettings {
     pub qp_tol: f64,
     /// Clarabel's iteration limit.
     pub qp_max_iterations: u32,
+    /// Second-order termination: `Solved` only where the Lagrangian Hessian is positive
+    /// definite on the free coordinates, with the negative-curvature escape of the generated
+    /// solver otherwise (see `Settings::second_order` of the runtime). Default on.
+    pub second_order: bool,
+    /// Curvature tolerance, relative to `max(1, max |∇²L_F|)`. Default `1e-8`.
+    pub tol_curvature: f64,
+    /// Escapes per solve. Default 4.
+    pub max_escapes: usize,
+    /// First escape length as a fraction of the widest finite input range. Default `0.25`.
+    pub escape_radius: f64,
 }
 
 impl Default for ReferenceSettings {
@@ -197,6 +208,10 @@ impl Default for ReferenceSettings {
             min_step_length: 1e-12,
             qp_tol: 1e-12,
             qp_max_iterations: 400,
+            second_order: true,
+            tol_curvature: 1e-8,
+            max_escapes: 4,
+            escape_radius: 0.25,
         }
     }
 }
@@ -204,8 +219,15 @@ impl Default for ReferenceSettings {
 /// How [`solve`] ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ReferenceStatus {
-    /// The step met the convergence test of [`ReferenceSettings::step_tol`].
+    /// The step met the convergence test of [`ReferenceSettings::step_tol`] and (with
+    /// [`ReferenceSettings::second_order`]) the reduced Hessian is positive definite.
     Solved,
+    /// A KKT point with negative curvature on the free coordinates, no active rows, and no
+    /// descent along it (or the escapes spent).
+    Saddle,
+    /// A KKT point whose second-order status is undecided (singular reduced Hessian, or
+    /// negative curvature under active rows without descent).
+    FirstOrderOnly,
     /// `max_iterations` reached.
     MaxIterations,
     /// Clarabel failed on a QP subproblem even after raising the Levenberg term.

@@ -5,7 +5,18 @@ use super::{
     ConstraintBound, CostParts, Evaluation, Horizon, InputConstraintRow, ReferenceOcp,
     ReferenceSettings, ReferenceSolution, ReferenceStatus, Weights,
 };
+use super::second_order::{Curvature, Problem, second_order_test};
 use nalgebra::{DMatrix, DVector};
+
+/// `true` when some hard input row holds with equality (to `1e-9`) at a move of `w`.
+fn input_rows_active(rows: &[InputConstraintRow], w: &[f64], nu: usize) -> bool {
+    w.chunks(nu.max(1)).any(|u| {
+        rows.iter().any(|r| {
+            let v: f64 = r.coeffs.iter().zip(u).map(|(a, b)| a * b).sum();
+            (v - r.lo).abs() <= 1e-9 * (1.0 + r.lo.abs()) || (v - r.hi).abs() <= 1e-9 * (1.0 + r.hi.abs())
+        })
+    })
+}
 
 /// `x + h/6 (k1 + 2 k2 + 2 k3 + k4)`, the RK4 update shared by the value and the
 /// sensitivity integrators so that both produce bit-identical states.
@@ -508,7 +519,7 @@ fn total_hard_violation(e: &Evaluation, bounds: &[ConstraintBound]) -> f64 {
 
 /// The merit function of the line search: `J(w) + ν Σ hard violations` (just `J` when the
 /// problem has no hard constraints, as the paper's does).
-fn merit(e: &Evaluation, bounds: &[ConstraintBound], nu_merit: f64) -> f64 {
+pub(super) fn merit(e: &Evaluation, bounds: &[ConstraintBound], nu_merit: f64) -> f64 {
     e.cost + nu_merit * total_hard_violation(e, bounds)
 }
 
@@ -610,6 +621,7 @@ pub fn solve(
     let mut newton_iterations = 0;
     let mut multipliers = vec![0.0; hz.n * bounds.len()];
     let mut last_step = f64::NAN;
+    let mut escapes = 0;
     for iteration in 1..=settings.max_iterations {
         let lin = linearize(ocp, x0, p, &wt, mode, &w);
         if !finite(&lin.eval)
@@ -703,6 +715,43 @@ pub fn solve(
         if norm <= settings.step_tol
             || (norm <= 1e4 * settings.step_tol && step.predicted.abs() <= rounding)
         {
+            let status = if settings.second_order {
+                let pb = Problem {
+                    ocp,
+                    x0,
+                    p,
+                    wt: &wt,
+                    mode,
+                    w_lo: &w_lo,
+                    w_hi: &w_hi,
+                    bounds: &bounds,
+                };
+                let rows_active = step.multipliers.iter().any(|&m| m != 0.0)
+                    || input_rows_active(&inputs, &w, nu);
+                let escape = escapes < settings.max_escapes;
+                match second_order_test(
+                    &pb,
+                    &w,
+                    &step.multipliers,
+                    phi0,
+                    nu_merit,
+                    rows_active,
+                    escape,
+                    settings,
+                ) {
+                    Curvature::Minimum => ReferenceStatus::Solved,
+                    Curvature::Saddle => ReferenceStatus::Saddle,
+                    Curvature::Undecided => ReferenceStatus::FirstOrderOnly,
+                    Curvature::Escaped(wn) => {
+                        w = wn;
+                        escapes += 1;
+                        newton = false;
+                        continue;
+                    }
+                }
+            } else {
+                ReferenceStatus::Solved
+            };
             let wn = trial(1.0);
             let en = evaluate(ocp, x0, p, mode, &wn);
             let keep =
@@ -712,7 +761,7 @@ pub fn solve(
                 w: w_final,
                 cost: e.cost,
                 cost_parts: e.parts,
-                status: ReferenceStatus::Solved,
+                status,
                 iterations: iteration,
                 qp_iterations,
                 newton_iterations,

@@ -87,6 +87,28 @@ pub struct Settings {
     /// line search. The status is `Solved` only when that step already met the tolerances,
     /// `MaxIterations` otherwise; the reported cost is the one at the linearisation point.
     pub rti: bool,
+    /// Second-order termination: at a KKT point, test the exact Lagrangian Hessian on the
+    /// free coordinates for positive definiteness before reporting `Solved`; otherwise
+    /// `Saddle` or `FirstOrderOnly` (and, with `max_escapes > 0`, leave a saddle along its
+    /// direction of negative curvature). Off: every KKT point is `Solved`.
+    pub second_order: bool,
+    /// The reduced Hessian counts as positive definite when `∇²L_F − τ I` has a Cholesky
+    /// factor, `τ = tol_curvature · max(1, max |∇²L_F|)`; an eigenvalue below `−τ` is negative
+    /// curvature, one in `[−τ, τ]` leaves the test undecided.
+    pub tol_curvature: f64,
+    /// Negative-curvature escapes per OCP solve (`0`: report saddles without leaving them).
+    pub max_escapes: usize,
+    /// First trial length of an escape, as a fraction of the widest finite input range
+    /// (`1` input unit when no range is finite), along the direction's largest entry.
+    pub escape_radius: f64,
+    /// Cold-start multistart: when the controller has no previous plan (first step, after
+    /// `reset`), solve from up to this many initial plans and keep the best (`1`: the
+    /// neutral plan, or the embedder's plan when one is set, only).
+    pub max_cold_starts: usize,
+    /// Include the input-bound corners among the cold-start plans: for each input, every
+    /// move at its upper bound, then every move at its lower bound (the other inputs
+    /// neutral), after the embedder's plan, the spec's guess and the neutral plan.
+    pub cold_start_corners: bool,
 }
 
 impl Default for Settings {
@@ -156,6 +178,20 @@ impl Default for Settings {
             warm_start: true,
             // Off: the converged mode iterates to `tol_step`.
             rti: false,
+            // A KKT point of a symmetric OCP is often a saddle; the test costs one exact
+            // Hessian per solve.
+            second_order: true,
+            // Far below the curvature of any weighted input, above the Hessian's rounding.
+            tol_curvature: 1e-8,
+            // A saddle is left in one or two escapes; more only cost time on a flat merit.
+            max_escapes: 4,
+            // A quarter of the input range: far enough to leave a symmetric saddle's basin,
+            // shortened by the backtracking when the merit rises.
+            escape_radius: 0.25,
+            // The neutral plan, the embedder's and the spec's, and both corners of up to six
+            // inputs; a cold start happens once per reset.
+            max_cold_starts: 16,
+            cold_start_corners: true,
         }
     }
 }
@@ -223,6 +259,7 @@ impl Settings {
             (self.max_iter, "max_iter"),
             (self.max_iter_qp, "max_iter_qp"),
             (self.max_iter_ls, "max_iter_ls"),
+            (self.max_cold_starts, "max_cold_starts"),
         ] {
             if v == 0 {
                 return Err(SettingsError::ZeroIterationLimit(name));
@@ -237,6 +274,8 @@ impl Settings {
             (self.tol_min_step, "tol_min_step"),
             (self.tol_newton_switch, "tol_newton_switch"),
             (self.tol_newton_reuse, "tol_newton_reuse"),
+            (self.tol_curvature, "tol_curvature"),
+            (self.escape_radius, "escape_radius"),
         ] {
             if !positive(v) {
                 return Err(SettingsError::BadTolerance(name));
@@ -273,8 +312,18 @@ pub enum SqpStatus {
     /// No solve has run yet.
     #[default]
     Unsolved,
-    /// Converged: step and constraint-violation tolerances met.
+    /// Converged to a strict local minimum: step and constraint-violation tolerances met, and
+    /// (with `Settings::second_order`) the exact Lagrangian Hessian positive definite on the
+    /// free coordinates.
     Solved,
+    /// A KKT point with negative curvature on the free coordinates (no active rows) that the
+    /// escape could not leave (no descent along the direction, or `max_escapes` spent): a
+    /// saddle, not a minimum. The iterate is the saddle point, in bounds.
+    Saddle,
+    /// A KKT point whose second-order status is undecided: the reduced Hessian is singular to
+    /// `tol_curvature`, the exact Hessian is unavailable, or negative curvature under active
+    /// rows gave no descent. First-order conditions hold; a minimum is not certified.
+    FirstOrderOnly,
     /// `max_iter` SQP iterations without convergence; the iterate decreased the merit.
     MaxIterations,
     /// The line search found no acceptable step above `tol_min_step`.
@@ -291,6 +340,12 @@ impl SqpStatus {
     /// `true` when the solve converged to the tolerances.
     pub fn is_converged(self) -> bool {
         self == Self::Solved
+    }
+
+    /// `true` when the first-order (KKT) conditions hold: `Solved`, `Saddle` or
+    /// `FirstOrderOnly`.
+    pub fn is_stationary(self) -> bool {
+        matches!(self, Self::Solved | Self::Saddle | Self::FirstOrderOnly)
     }
 
     /// `true` when the solve stopped early on a limit (iterations, step length, time) with a
@@ -310,6 +365,8 @@ impl SqpStatus {
         match self {
             Self::Unsolved => "unsolved",
             Self::Solved => "solved",
+            Self::Saddle => "saddle",
+            Self::FirstOrderOnly => "first_order_only",
             Self::MaxIterations => "max_iterations",
             Self::MinStep => "min_step",
             Self::QpFailure => "qp_failure",
@@ -364,6 +421,10 @@ pub struct SolveInfo {
     pub qp_status: crate::qp::QpStatus,
     /// Mode whose weights were used.
     pub mode: usize,
+    /// Negative-curvature escapes taken (see `Settings::max_escapes`).
+    pub escapes: usize,
+    /// Initial plans solved from (more than one only at a cold start with multistart).
+    pub starts: usize,
     /// Wall-clock seconds, when a clock is configured.
     pub solve_time: Option<f64>,
 }

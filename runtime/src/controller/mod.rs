@@ -47,6 +47,7 @@ mod feasible;
 mod inspect;
 mod kernels;
 mod newton;
+mod second_order;
 mod sqp;
 
 pub use dynamic::{DynController, StepInfo};

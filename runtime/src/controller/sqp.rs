@@ -13,6 +13,7 @@
 use core::ops::ControlFlow;
 
 use super::Controller;
+use super::second_order::Curvature;
 use super::feasible::{clamp_moves, make_feasible};
 use crate::linalg::norm_inf;
 use crate::model::Model;
@@ -34,6 +35,8 @@ struct SqpState<const NG: usize> {
     prev_step: f64,
     /// The last QP's row multipliers.
     lam: [f64; NG],
+    /// Negative-curvature escapes taken in this solve.
+    escapes: usize,
 }
 
 /// The Hessian an iteration's QP was solved with.
@@ -203,6 +206,7 @@ where
             reuse_ok,
             prev_step: f64::INFINITY,
             lam: [0.0; NG],
+            escapes: 0,
         };
         (info, st, finite)
     }
@@ -235,13 +239,11 @@ where
             return ControlFlow::Break(());
         }
         if self.kkt_converged(iter, st, info, &qp) {
-            info.status = SqpStatus::Solved;
-            return ControlFlow::Break(());
+            return self.at_kkt_point(st, info, &gn_hess);
         }
         let model = self.merit_model(st, &dw);
         if self.at_rounding_floor(iter, st, info, &qp, &model) {
-            info.status = SqpStatus::Solved;
-            return ControlFlow::Break(());
+            return self.at_kkt_point(st, info, &gn_hess);
         }
         if self.settings.rti {
             // Real-time iteration: the full step, no line search; the stored prediction
@@ -290,6 +292,42 @@ where
         self.update_newton_regime(iter, st, &qp, step_norm);
         st.prev_step = step_norm;
         self.accept_step(st, info, trial, step_norm, t0)
+    }
+
+    /// A KKT point: `Solved` when the second-order test certifies a minimum (or is off),
+    /// `Saddle` or `FirstOrderOnly` when it does not; after an escape, the SQP iterations
+    /// go on from the new point in Gauss–Newton mode.
+    fn at_kkt_point(
+        &mut self,
+        st: &mut SqpState<NG>,
+        info: &mut SolveInfo,
+        gn: &[[f64; NW]; NW],
+    ) -> ControlFlow<()> {
+        if !self.settings.second_order || self.settings.rti {
+            info.status = SqpStatus::Solved;
+            return ControlFlow::Break(());
+        }
+        let merit = st.cost.total + self.hard_penalty * st.hard;
+        let escape = st.escapes < self.settings.max_escapes;
+        let found = self.second_order_test(gn, &st.lam, merit, escape);
+        trace!("TRACE second_order {:?} escapes={}", found, st.escapes);
+        info.status = match found {
+            Curvature::Minimum => SqpStatus::Solved,
+            Curvature::Saddle => SqpStatus::Saddle,
+            Curvature::Undecided => SqpStatus::FirstOrderOnly,
+            Curvature::Escaped => {
+                st.escapes += 1;
+                info.escapes = st.escapes;
+                (st.cost, st.hard) = self.relinearize();
+                st.newton = false;
+                st.reuse_ok = false;
+                st.prev_step = f64::INFINITY;
+                self.reg = self.settings.reg_min;
+                self.soc_valid = false;
+                return ControlFlow::Continue(());
+            }
+        };
+        ControlFlow::Break(())
     }
 
     /// In Newton mode, puts the iteration's Hessian `H_GN + S` into the QP data: the stored
