@@ -2,8 +2,8 @@
 //! same test and the same curvilinear search as the generated solver's (see the runtime's
 //! `controller::second_order`), on the central-difference Lagrangian Hessian.
 //!
-//! At a KKT candidate the Lagrangian Hessian on the free coordinates (those not held at a
-//! bound by a gradient pointing outward) is tested: positive definite above
+//! At a KKT candidate the Lagrangian Hessian on the free coordinates (strictly inside the
+//! input box) is tested: positive definite above
 //! `τ = tol_curvature · max(1, max |∇²L_F|)` is a strict local minimum; an eigenvalue below
 //! `−τ` starts the search along its unit eigenvector `d` (oriented against the gradient, or,
 //! where the gradient does not decide, with its largest entry positive; the opposite sign
@@ -89,10 +89,10 @@ pub(super) fn lagrangian_hessian(
     Some((wm, lagrangian_gradient(pb, w, multipliers)))
 }
 
-/// The free coordinates: not at a bound with the gradient pushing outward.
-pub(super) fn free_set(w: &[f64], g0: &DVector<f64>, w_lo: &[f64], w_hi: &[f64]) -> Vec<usize> {
+/// The free coordinates: strictly inside the input box (the generated solver's rule).
+pub(super) fn free_set(w: &[f64], w_lo: &[f64], w_hi: &[f64]) -> Vec<usize> {
     (0..w.len())
-        .filter(|&i| !((w[i] <= w_lo[i] && g0[i] > 0.0) || (w[i] >= w_hi[i] && g0[i] < 0.0)))
+        .filter(|&i| w[i] > w_lo[i] && w[i] < w_hi[i])
         .collect()
 }
 
@@ -112,7 +112,7 @@ pub(super) fn second_order_test(
     let Some((hess, g0)) = lagrangian_hessian(pb, w, multipliers, settings.hessian_fd_step) else {
         return Curvature::Undecided;
     };
-    let free = free_set(w, &g0, pb.w_lo, pb.w_hi);
+    let free = free_set(w, pb.w_lo, pb.w_hi);
     if free.is_empty() {
         return Curvature::Minimum;
     }

@@ -423,7 +423,8 @@ pub struct SolveInfo {
     pub mode: usize,
     /// Negative-curvature escapes taken (see `Settings::max_escapes`).
     pub escapes: usize,
-    /// Initial plans solved from (more than one only at a cold start with multistart).
+    /// Initial plans solved from at a cold start (the multistart of
+    /// `Settings::max_cold_starts`); `0` for a warm solve.
     pub starts: usize,
     /// Wall-clock seconds, when a clock is configured.
     pub solve_time: Option<f64>,

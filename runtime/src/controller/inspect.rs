@@ -174,6 +174,7 @@ where
         ctl.w = *w;
         clamp_moves(&mut ctl.w, &M::U_LO, &M::U_HI);
         ctl.has_solution = false;
+        ctl.cold = false;
         ctl.qp.cold_start();
     }
 

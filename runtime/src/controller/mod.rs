@@ -40,6 +40,7 @@ macro_rules! trace {
     ($($t:tt)*) => {};
 }
 
+mod cold_start;
 mod condense;
 mod dynamic;
 mod error;
@@ -146,6 +147,12 @@ pub struct Controller<
     soc_mode: usize,
     /// Parameters `soc` was computed with.
     soc_params: [f64; NP],
+    /// The next step is a cold start (no previous plan): the multistart of `cold_start`.
+    cold: bool,
+    /// The embedder's initial plan (`set_initial_plan`), tried first at the next cold start.
+    plan: [f64; NW],
+    /// `plan` is set and not yet used.
+    plan_set: bool,
 }
 
 impl<
@@ -259,6 +266,9 @@ where
             soc_valid: false,
             soc_mode: 0,
             soc_params: [0.0; NP],
+            cold: true,
+            plan: [0.0; NW],
+            plan_set: false,
         };
         ctl.reset();
         ctl
@@ -386,9 +396,33 @@ where
         self.w = [0.0; NW];
         clamp_moves(&mut self.w, &M::U_LO, &M::U_HI);
         self.has_solution = false;
+        self.cold = true;
         self.qp.cold_start();
         self.info = SolveInfo::default();
         self.reg = self.settings.reg_min;
+    }
+
+    /// Makes the next [`Controller::step`] a cold start whose multistart tries `plan` first
+    /// (clamped into the input bounds), then the plans of `Settings::max_cold_starts`. A
+    /// non-finite entry is an error and changes nothing.
+    pub fn set_initial_plan(&mut self, plan: &[f64; NW]) -> Result<(), ParamError> {
+        if !plan.iter().all(|v| v.is_finite()) {
+            return Err(ParamError::NonFinite);
+        }
+        self.plan = *plan;
+        clamp_moves(&mut self.plan, &M::U_LO, &M::U_HI);
+        self.plan_set = true;
+        self.cold = true;
+        self.has_solution = false;
+        Ok(())
+    }
+
+    /// Makes the next [`Controller::step`] a cold start (the multistart of
+    /// `Settings::max_cold_starts`) while keeping the mode: for a target change or mode
+    /// switch after which the previous plan is no guide.
+    pub fn request_cold_start(&mut self) {
+        self.cold = true;
+        self.has_solution = false;
     }
 
     /// Information about the last solve.
@@ -440,7 +474,12 @@ where
             self.w = [0.0; NW];
             clamp_moves(&mut self.w, &M::U_LO, &M::U_HI);
         }
-        let info = self.solve_ocp(x);
+        let info = if self.cold {
+            self.cold = false;
+            self.solve_cold(x)
+        } else {
+            self.solve_ocp(x)
+        };
         let mut u = [0.0; NU];
         u.copy_from_slice(&self.w[..NU]);
         make_feasible(&mut u, &M::U_LO, &M::U_HI, M::INPUT_CONSTRAINTS);

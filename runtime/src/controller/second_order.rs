@@ -4,7 +4,8 @@
 //! (a unicycle parking sideways, a pendulum hanging straight down, a mirror-symmetric fish
 //! OCP) is stationary and can be a saddle. At every candidate the exact Lagrangian Hessian
 //! `∇²_w L = H_GN + S` (the second-order adjoint of [`crate::hessian`]) is formed on the free
-//! coordinates (those the last QP did not hold at a bound, `λ_box = 0`):
+//! coordinates (strictly inside the input box, so that the escape stays feasible; a move at a
+//! bound with a zero multiplier counts as held):
 //!
 //! - a Cholesky factor of `∇²L_F − τ I` (`τ = tol_curvature · max(1, max |∇²L_F|)`) exists:
 //!   a strict local minimum (second-order sufficient conditions), status `Solved`;
@@ -214,7 +215,9 @@ where
         let mut idx = [0usize; NW];
         let mut n = 0;
         for a in 0..NW {
-            if self.qp.lam_box[a] == 0.0 {
+            let j = a % NU;
+            let inside = self.w[a] > M::U_LO[j] && self.w[a] < M::U_HI[j];
+            if self.qp.lam_box[a] == 0.0 && inside {
                 idx[n] = a;
                 n += 1;
             }

@@ -1,0 +1,142 @@
+//! Cold-start multistart: when the controller has no previous plan (the first step, after
+//! [`Controller::reset`], after [`Controller::set_initial_plan`]), the OCP is solved from
+//! several initial plans and the best solution kept.
+//!
+//! The plans, in order, up to `Settings::max_cold_starts`:
+//! 1. the embedder's plan ([`Controller::set_initial_plan`]), when one is set;
+//! 2. the neutral plan (every move at the input nearest zero);
+//! 3. with `Settings::cold_start_corners`, for each input `j` in turn, every move with input
+//!    `j` at its upper bound, then at its lower bound, the other inputs neutral (infinite
+//!    bounds skipped).
+//!
+//! The best solution is the one with the lowest cost among those meeting the hard
+//! constraints (then the lowest violation), the earlier plan on ties; failed solves
+//! (QP failure, non-finite values) rank last. A configured time budget (`max_time`) also
+//! bounds the multistart: no plan is started after it ran out. The chosen solution is then
+//! re-polished from its own end point, so the controller's stored prediction, QP working
+//! set and statistics are that solution's; that solve normally stops after its first QP.
+// Loop counters over const-length arrays.
+#![allow(clippy::indexing_slicing)]
+
+use super::Controller;
+use super::feasible::clamp_moves;
+use crate::model::Model;
+use crate::settings::SolveInfo;
+
+impl<
+    M,
+    const NX: usize,
+    const NU: usize,
+    const NP: usize,
+    const NY: usize,
+    const NH: usize,
+    const N: usize,
+    const TC: usize,
+    const NW: usize,
+    const NZ: usize,
+    const NG: usize,
+    const NR: usize,
+> Controller<M, NX, NU, NP, NY, NH, N, TC, NW, NZ, NG, NR>
+where
+    M: Model<NX, NU, NP, NY, NH>,
+{
+    /// Initial plan number `k` of the multistart (see the module note), or `None` past the
+    /// last one.
+    fn cold_plan(&self, mut k: usize) -> Option<[f64; NW]> {
+        if self.plan_set {
+            if k == 0 {
+                return Some(self.plan);
+            }
+            k -= 1;
+        }
+        let mut w = [0.0; NW];
+        clamp_moves(&mut w, &M::U_LO, &M::U_HI);
+        if k == 0 {
+            return Some(w);
+        }
+        if !self.settings.cold_start_corners {
+            return None;
+        }
+        let mut c = 1;
+        for j in 0..NU {
+            for bound in [M::U_HI[j], M::U_LO[j]] {
+                if !bound.is_finite() {
+                    continue;
+                }
+                if c == k {
+                    for m in 0..TC {
+                        w[m * NU + j] = bound;
+                    }
+                    return Some(w);
+                }
+                c += 1;
+            }
+        }
+        None
+    }
+
+    /// The cold solve from `x0`: every plan solved from scratch, the best one kept.
+    pub(super) fn solve_cold(&mut self, x0: &[f64; NX]) -> SolveInfo {
+        let t0 = self.now();
+        let mut best: Option<(usize, (u8, f64, f64), [f64; NW])> = None;
+        let mut last = 0;
+        let mut iterations = 0;
+        let mut qp_iterations = 0;
+        let mut linearizations = 0;
+        let mut starts = 0;
+        for k in 0..self.settings.max_cold_starts {
+            let Some(plan) = self.cold_plan(k) else { break };
+            if k > 0
+                && let (Some(start), Some(now)) = (t0, self.now())
+                && now - start > self.settings.max_time
+            {
+                break;
+            }
+            self.w = plan;
+            self.has_solution = false;
+            self.qp.cold_start();
+            let info = self.solve_ocp(x0);
+            iterations += info.iterations;
+            qp_iterations += info.qp_iterations;
+            linearizations += info.linearizations;
+            starts += 1;
+            last = k;
+            let feasible = info.res_ineq <= self.settings.tol_ineq;
+            let key = (
+                u8::from(info.status.is_failed()) * 2 + u8::from(!feasible),
+                if feasible { 0.0 } else { info.res_ineq },
+                info.cost.total,
+            );
+            let better = match &best {
+                None => true,
+                Some((_, b, _)) => key.0 < b.0 || (key.0 == b.0 && (key.1, key.2) < (b.1, b.2)),
+            };
+            if better && key.2.is_finite() {
+                best = Some((k, key, self.w));
+            }
+        }
+        self.plan_set = false;
+        let mut info = self.info;
+        if let Some((k, _, w)) = best
+            && k != last
+        {
+            // Polish the best from its own end point (its stored state was overwritten).
+            self.w = w;
+            self.has_solution = false;
+            self.qp.cold_start();
+            info = self.solve_ocp(x0);
+            iterations += info.iterations;
+            qp_iterations += info.qp_iterations;
+            linearizations += info.linearizations;
+        }
+        info.iterations = iterations;
+        info.qp_iterations = qp_iterations;
+        info.linearizations = linearizations;
+        info.starts = starts;
+        if let (Some(start), Some(now)) = (t0, self.now()) {
+            info.solve_time = Some(now - start);
+        }
+        self.info = info;
+        info
+    }
+}
