@@ -10,7 +10,7 @@
 //! next), backtracking from `α₀ ‖d‖∞ = escape_radius ·` the widest finite input range until
 //! `merit(w + α d) ≤ merit(w) + ½ armijo α² λ_min`.
 
-use super::solver::{evaluate, linearize};
+use super::condense::{evaluate, linearize};
 use super::{ConstraintBound, ReferenceOcp, ReferenceSettings, Weights};
 use nalgebra::{DMatrix, DVector};
 
@@ -98,13 +98,11 @@ pub(super) fn free_set(w: &[f64], w_lo: &[f64], w_hi: &[f64]) -> Vec<usize> {
 
 /// The test at the KKT candidate `w` with merit `phi0` (penalty `nu_merit`), escaping when
 /// `escape`; `rows_active` when a path or input row holds with a non-zero multiplier.
-#[allow(clippy::too_many_arguments)]
 pub(super) fn second_order_test(
     pb: &Problem<'_>,
     w: &[f64],
     multipliers: &[f64],
-    phi0: f64,
-    nu_merit: f64,
+    (phi0, nu_merit): (f64, f64),
     rows_active: bool,
     escape: bool,
     settings: &ReferenceSettings,
@@ -210,10 +208,10 @@ fn escape_search(
             .collect();
         let e = evaluate(pb.ocp, pb.x0, pb.p, pb.mode, &wn);
         let m = super::solver::merit(&e, pb.bounds, nu_merit);
-        if m.is_finite() && m <= phi0 + 0.5 * settings.armijo * alpha * alpha * lmin && m < phi0 - noise {
+        if m.is_finite() && m <= phi0 + 0.5 * settings.ls_armijo * alpha * alpha * lmin && m < phi0 - noise {
             return Some(wn);
         }
-        alpha *= settings.backtrack;
+        alpha *= settings.ls_backtrack;
     }
     None
 }

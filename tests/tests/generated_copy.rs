@@ -16,9 +16,9 @@ fn root() -> PathBuf {
 /// from `fish/specs/<name>.nmpc`; `sha` is the hash the generated crate compiled.
 fn check(name: &str, sha: &str) {
     let rel = format!("fish/specs/{name}.nmpc");
-    let source = std::fs::read_to_string(root().join(&rel)).unwrap();
-    let spec = tsov_model_spec::parse_str(&source, &rel).unwrap();
-    let generated = tsov_codegen::generate(&spec, &rel, &source).unwrap();
+    let loaded = tsov_model_spec::load_file(&root().join(&rel)).unwrap();
+    let source = loaded.combined_source();
+    let generated = tsov_codegen::generate(&loaded.spec, &rel, &source).unwrap();
     let copy = root().join(format!("docs/generated/{name}.rs"));
     if std::env::var_os("UPDATE_GOLDEN").is_some() {
         std::fs::create_dir_all(copy.parent().unwrap()).unwrap();

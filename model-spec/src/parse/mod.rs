@@ -5,7 +5,8 @@
 //! `syn::Expr` and converted to [`AExpr`], rejecting everything that is not arithmetic, a
 //! name or a function call. Constraints `lo <= e <= hi` are split on their top-level
 //! comparison operators first, because Rust (and so `syn`) forbids chained comparisons.
-//! Names are not resolved here; that is `validate`'s job.
+//! Names are not resolved here; that is `validate`'s job, and `include` items are left in
+//! place for `crate::include` to replace by the items of the files they name.
 //!
 //! # Input constraints
 //! There is no separate syntax for constraints on the inputs: a `constraint` item whose
@@ -23,6 +24,8 @@
 //! (`spec::InputConstraint`). Anything else is a `file:line:col` error at the offending token.
 //! The solvers impose it on every free move as a constant QP row.
 
+use std::cell::Cell;
+
 use proc_macro2::{Span, TokenStream, TokenTree};
 use syn::parse::{Parse, ParseStream};
 use syn::punctuated::Punctuated;
@@ -30,6 +33,10 @@ use syn::spanned::Spanned;
 use syn::{Attribute, Ident, Token, braced, parenthesized};
 
 use crate::spec::{BinOp, CmpOp, Pos};
+
+mod expr;
+
+use expr::{convert_expr, convert_guard, parse_expr};
 
 mod kw {
     syn::custom_keyword!(model);
@@ -49,10 +56,12 @@ mod kw {
     syn::custom_keyword!(switch);
     syn::custom_keyword!(when);
     syn::custom_keyword!(latch);
+    syn::custom_keyword!(include);
+    syn::custom_keyword!(diag);
 }
 
 /// The item keywords, for "unknown item" suggestions.
-pub const ITEM_KEYWORDS: [&str; 13] = [
+pub const ITEM_KEYWORDS: [&str; 14] = [
     "model",
     "const",
     "param",
@@ -66,12 +75,29 @@ pub const ITEM_KEYWORDS: [&str; 13] = [
     "horizon",
     "mode",
     "controller",
+    "include",
 ];
 
-/// The 1-based position of a span's start.
+thread_local! {
+    /// The index of the file being parsed, stamped on every position: `syn`'s `Parse` takes
+    /// no context, and the spans of `proc-macro2` count lines within one parsed string.
+    static FILE: Cell<usize> = const { Cell::new(0) };
+}
+
+/// Parses the text of file number `file` (its positions carry that index; see
+/// [`Pos::file`]).
+pub fn parse_file_text(src: &str, file: usize) -> syn::Result<AstFile> {
+    let outer = FILE.replace(file);
+    let ast = syn::parse_str::<AstFile>(src);
+    FILE.set(outer);
+    ast
+}
+
+/// The 1-based position of a span's start, in the file being parsed.
 pub fn pos_of(span: Span) -> Pos {
     let lc = span.start();
     Pos {
+        file: FILE.get(),
         line: lc.line,
         column: lc.column + 1,
     }
@@ -152,19 +178,32 @@ pub struct ASwitch {
 /// One `key: weight` inside a mode section.
 pub type WeightEntry = (Name, AExpr);
 
+/// The bounds of a `state NAME in lo..=hi [, soft(l1, l2)];`.
+#[derive(Clone, Debug)]
+pub struct StateBounds {
+    /// Lower bound (a constant expression).
+    pub lo: AExpr,
+    /// Upper bound (a constant expression).
+    pub hi: AExpr,
+    /// `soft(l1, l2)`: the penalties of a soft bound.
+    pub soft: Option<(AExpr, AExpr)>,
+}
+
 /// A top-level item with its doc comment.
 #[derive(Clone, Debug)]
 pub enum Item {
     /// `model NAME;`
     Model(Name),
+    /// `include "PATH";` (the position of the path).
+    Include(String, Pos),
     /// `const NAME = expr;`
     Const(Name, AExpr),
     /// `param NAME = expr;`
     Param(Name, AExpr),
     /// `target X, Y;` (position of `target`).
     Target(Name, Name, Pos),
-    /// `state NAME;`
-    State(Name),
+    /// `state NAME;` or `state NAME in lo..=hi [, soft(l1, l2)];`
+    State(Name, Option<StateBounds>),
     /// `input NAME in lo..=hi;`
     Input(Name, AExpr, AExpr),
     /// `let NAME = expr;`
@@ -280,6 +319,11 @@ fn parse_item(input: ParseStream) -> syn::Result<Item> {
         let name = input.parse()?;
         input.parse::<Token![;]>()?;
         Ok(Item::Model(name))
+    } else if la.peek(kw::include) {
+        input.parse::<kw::include>()?;
+        let path: syn::LitStr = input.parse()?;
+        input.parse::<Token![;]>()?;
+        Ok(Item::Include(path.value(), pos_of(path.span())))
     } else if la.peek(Token![const]) || la.peek(kw::param) || la.peek(Token![let]) {
         let which = if input.peek(Token![const]) {
             input.parse::<Token![const]>()?;
@@ -310,32 +354,21 @@ fn parse_item(input: ParseStream) -> syn::Result<Item> {
     } else if la.peek(kw::state) {
         input.parse::<kw::state>()?;
         let name = input.parse()?;
+        let bounds = if input.peek(Token![in]) {
+            input.parse::<Token![in]>()?;
+            let (lo, hi) = closed_range(input, "state")?;
+            let soft = parse_soft(input)?;
+            Some(StateBounds { lo, hi, soft })
+        } else {
+            None
+        };
         input.parse::<Token![;]>()?;
-        Ok(Item::State(name))
+        Ok(Item::State(name, bounds))
     } else if la.peek(kw::input) {
         input.parse::<kw::input>()?;
         let name = input.parse()?;
         input.parse::<Token![in]>()?;
-        let range: syn::Expr = input.parse()?;
-        let (lo, hi) = match &range {
-            syn::Expr::Range(r) => match (&r.start, &r.limits, &r.end) {
-                (Some(lo), syn::RangeLimits::Closed(_), Some(hi)) => {
-                    (convert_expr(lo)?, convert_expr(hi)?)
-                }
-                _ => {
-                    return Err(syn::Error::new(
-                        range.span(),
-                        "input bounds must be a closed range `lo..=hi`",
-                    ));
-                }
-            },
-            _ => {
-                return Err(syn::Error::new(
-                    range.span(),
-                    "input bounds must be a closed range `lo..=hi`",
-                ));
-            }
-        };
+        let (lo, hi) = closed_range(input, "input")?;
         input.parse::<Token![;]>()?;
         Ok(Item::Input(name, lo, hi))
     } else if la.peek(kw::der) || la.peek(kw::output) {
@@ -419,12 +452,42 @@ fn parse_mode(input: ParseStream) -> syn::Result<Item> {
     let mut sections = Vec::new();
     while !content.is_empty() {
         let sec: Name = content.parse()?;
+        if content.peek(syn::token::Paren) {
+            sections.push((sec, parse_diag(&content)?));
+            continue;
+        }
         let body;
         braced!(body in content);
         let entries = Punctuated::<WeightItem, Token![,]>::parse_terminated(&body)?;
         sections.push((sec, entries.into_iter().map(|w| (w.0, w.1)).collect()));
     }
     Ok(Item::Mode(name, sections))
+}
+
+/// `(a, b, c) = diag(wa, wb, wc)`: the weights of a mode section written as a diagonal, the
+/// same entries as `{ a: wa, b: wb, c: wc }`.
+fn parse_diag(input: ParseStream) -> syn::Result<Vec<WeightEntry>> {
+    let names;
+    parenthesized!(names in input);
+    let names = Punctuated::<Name, Token![,]>::parse_terminated(&names)?;
+    input.parse::<Token![=]>()?;
+    let kw = input.parse::<kw::diag>()?;
+    let weights;
+    parenthesized!(weights in input);
+    let weights = Punctuated::<AExpr, Token![,]>::parse_terminated_with(&weights, parse_expr)?;
+    if names.len() != weights.len() {
+        return Err(syn::Error::new(
+            kw.span,
+            format!(
+                "`diag` lists {} weight{} for {} name{}",
+                weights.len(),
+                if weights.len() == 1 { "" } else { "s" },
+                names.len(),
+                if names.len() == 1 { "" } else { "s" },
+            ),
+        ));
+    }
+    Ok(names.into_iter().zip(weights).collect())
 }
 
 fn parse_controller(input: ParseStream) -> syn::Result<Item> {
@@ -557,21 +620,7 @@ fn parse_constraint(input: ParseStream) -> syn::Result<Item> {
         parts.push(convert_expr(&e)?);
     }
     let ops: Vec<(CmpOp, Pos)> = ops.into_iter().map(|(o, s)| (o, pos_of(s))).collect();
-    let soft = if input.peek(Token![,]) {
-        input.parse::<Token![,]>()?;
-        input.parse::<kw::soft>()?;
-        let content;
-        parenthesized!(content in input);
-        let l1 = parse_expr(&content)?;
-        content.parse::<Token![,]>()?;
-        let l2 = parse_expr(&content)?;
-        if !content.is_empty() {
-            return Err(content.error("`soft` takes two penalties: `soft(l1, l2)`"));
-        }
-        Some((l1, l2))
-    } else {
-        None
-    };
+    let soft = parse_soft(input)?;
     input.parse::<Token![;]>()?;
     Ok(Item::Constraint {
         name,
@@ -581,200 +630,34 @@ fn parse_constraint(input: ParseStream) -> syn::Result<Item> {
     })
 }
 
-/// Parses one arithmetic expression.
-fn parse_expr(input: ParseStream) -> syn::Result<AExpr> {
-    let e: syn::Expr = input.parse()?;
-    convert_expr(&e)
+/// `lo..=hi` after `in`: the bounds of an input or a state.
+fn closed_range(input: ParseStream, what: &str) -> syn::Result<(AExpr, AExpr)> {
+    let range: syn::Expr = input.parse()?;
+    if let syn::Expr::Range(r) = &range
+        && let (Some(lo), syn::RangeLimits::Closed(_), Some(hi)) = (&r.start, &r.limits, &r.end)
+    {
+        return Ok((convert_expr(lo)?, convert_expr(hi)?));
+    }
+    Err(syn::Error::new(
+        range.span(),
+        format!("{what} bounds must be a closed range `lo..=hi`"),
+    ))
 }
 
-fn bin_op_name(op: &syn::BinOp) -> &'static str {
-    use syn::BinOp as B;
-    match op {
-        B::Rem(_) => "%",
-        B::And(_) => "&&",
-        B::Or(_) => "||",
-        B::BitXor(_) => "^",
-        B::BitAnd(_) => "&",
-        B::BitOr(_) => "|",
-        B::Shl(_) => "<<",
-        B::Shr(_) => ">>",
-        B::Eq(_) => "==",
-        B::Ne(_) => "!=",
-        B::Lt(_) => "<",
-        B::Le(_) => "<=",
-        B::Gt(_) => ">",
-        B::Ge(_) => ">=",
-        _ => "an assignment",
+/// An optional `, soft(l1, l2)` (of a constraint or a state bound).
+fn parse_soft(input: ParseStream) -> syn::Result<Option<(AExpr, AExpr)>> {
+    if !input.peek(Token![,]) {
+        return Ok(None);
     }
-}
-
-fn convert_expr(e: &syn::Expr) -> syn::Result<AExpr> {
-    use syn::Expr as E;
-    match e {
-        E::Lit(l) => convert_lit(&l.lit),
-        E::Path(p) if p.qself.is_none() => match p.path.get_ident() {
-            Some(id) => Ok(AExpr::Name(Name {
-                s: id.to_string(),
-                pos: pos_of(id.span()),
-            })),
-            None => Err(syn::Error::new(
-                p.span(),
-                "paths are not supported; write a plain name",
-            )),
-        },
-        E::Paren(p) => convert_expr(&p.expr),
-        E::Group(g) => convert_expr(&g.expr),
-        E::Unary(u) => match u.op {
-            syn::UnOp::Neg(t) => Ok(AExpr::Neg(Box::new(convert_expr(&u.expr)?), pos_of(t.span))),
-            syn::UnOp::Not(t) => Err(syn::Error::new(
-                t.span,
-                "`!` is only allowed in a switch guard",
-            )),
-            _ => Err(syn::Error::new(u.span(), "unsupported unary operator")),
-        },
-        E::Binary(b) => {
-            let op = match b.op {
-                syn::BinOp::Add(_) => BinOp::Add,
-                syn::BinOp::Sub(_) => BinOp::Sub,
-                syn::BinOp::Mul(_) => BinOp::Mul,
-                syn::BinOp::Div(_) => BinOp::Div,
-                syn::BinOp::BitXor(_) => {
-                    return Err(syn::Error::new(
-                        b.op.span(),
-                        "`^` is not a power operator; write `powi(a, n)`",
-                    ));
-                }
-                syn::BinOp::Lt(_) | syn::BinOp::Le(_) | syn::BinOp::Gt(_) | syn::BinOp::Ge(_) => {
-                    return Err(syn::Error::new(
-                        b.op.span(),
-                        "a comparison is only allowed in a `constraint` or a switch guard",
-                    ));
-                }
-                ref other => {
-                    return Err(syn::Error::new(
-                        other.span(),
-                        format!(
-                            "operator `{}` is not supported; expected `+`, `-`, `*` or `/`",
-                            bin_op_name(other)
-                        ),
-                    ));
-                }
-            };
-            Ok(AExpr::Bin(
-                op,
-                Box::new(convert_expr(&b.left)?),
-                Box::new(convert_expr(&b.right)?),
-                pos_of(b.op.span()),
-            ))
-        }
-        E::Call(c) => {
-            let name = match &*c.func {
-                E::Path(p) if p.qself.is_none() && p.path.get_ident().is_some() => {
-                    let id = p
-                        .path
-                        .get_ident()
-                        .map(|i| i.to_string())
-                        .unwrap_or_default();
-                    Name {
-                        s: id,
-                        pos: pos_of(p.span()),
-                    }
-                }
-                other => {
-                    return Err(syn::Error::new(
-                        other.span(),
-                        "only built-in functions can be called, by name",
-                    ));
-                }
-            };
-            let args = c
-                .args
-                .iter()
-                .map(convert_expr)
-                .collect::<syn::Result<_>>()?;
-            Ok(AExpr::Call(name, args))
-        }
-        E::MethodCall(m) => Err(syn::Error::new(
-            m.method.span(),
-            format!(
-                "method calls are not supported; write `{}(x)` instead of `x.{}()`",
-                m.method, m.method
-            ),
-        )),
-        other => Err(syn::Error::new(
-            other.span(),
-            "unsupported expression; expected numbers, names, `+ - * /`, parentheses and function calls",
-        )),
+    input.parse::<Token![,]>()?;
+    input.parse::<kw::soft>()?;
+    let content;
+    parenthesized!(content in input);
+    let l1 = parse_expr(&content)?;
+    content.parse::<Token![,]>()?;
+    let l2 = parse_expr(&content)?;
+    if !content.is_empty() {
+        return Err(content.error("`soft` takes two penalties: `soft(l1, l2)`"));
     }
-}
-
-fn convert_lit(l: &syn::Lit) -> syn::Result<AExpr> {
-    let pos = pos_of(l.span());
-    match l {
-        syn::Lit::Float(f) => {
-            if !f.suffix().is_empty() {
-                return Err(syn::Error::new(f.span(), "number suffixes are not allowed"));
-            }
-            Ok(AExpr::Num(f.base10_parse::<f64>()?, false, pos))
-        }
-        syn::Lit::Int(i) => {
-            if !i.suffix().is_empty() {
-                return Err(syn::Error::new(i.span(), "number suffixes are not allowed"));
-            }
-            let v: f64 = i
-                .base10_digits()
-                .parse()
-                .map_err(|_| syn::Error::new(i.span(), "invalid number"))?;
-            Ok(AExpr::Num(v, true, pos))
-        }
-        other => Err(syn::Error::new(other.span(), "expected a number")),
-    }
-}
-
-fn convert_guard(e: &syn::Expr) -> syn::Result<AGuard> {
-    use syn::Expr as E;
-    match e {
-        E::Paren(p) => convert_guard(&p.expr),
-        E::Group(g) => convert_guard(&g.expr),
-        E::Unary(u) if matches!(u.op, syn::UnOp::Not(_)) => {
-            Ok(AGuard::Not(Box::new(convert_guard(&u.expr)?)))
-        }
-        E::Binary(b) => {
-            let cmp = match b.op {
-                syn::BinOp::Lt(_) => Some(CmpOp::Lt),
-                syn::BinOp::Le(_) => Some(CmpOp::Le),
-                syn::BinOp::Gt(_) => Some(CmpOp::Gt),
-                syn::BinOp::Ge(_) => Some(CmpOp::Ge),
-                _ => None,
-            };
-            if let Some(op) = cmp {
-                return Ok(AGuard::Cmp(
-                    op,
-                    convert_expr(&b.left)?,
-                    convert_expr(&b.right)?,
-                ));
-            }
-            match b.op {
-                syn::BinOp::And(_) => Ok(AGuard::And(
-                    Box::new(convert_guard(&b.left)?),
-                    Box::new(convert_guard(&b.right)?),
-                )),
-                syn::BinOp::Or(_) => Ok(AGuard::Or(
-                    Box::new(convert_guard(&b.left)?),
-                    Box::new(convert_guard(&b.right)?),
-                )),
-                ref other => Err(syn::Error::new(
-                    other.span(),
-                    format!(
-                        "operator `{}` is not allowed in a guard; expected `<`, `<=`, `>`, `>=`, `&&`, `||` or `!`",
-                        bin_op_name(other)
-                    ),
-                )),
-            }
-        }
-        other => Err(syn::Error::new(
-            other.span(),
-            "a guard must be a comparison (`<`, `<=`, `>`, `>=`), possibly combined with `&&`, `||`, `!`",
-        )),
-    }
+    Ok(Some((l1, l2)))
 }
