@@ -89,10 +89,20 @@ pub(super) fn lagrangian_hessian(
     Some((wm, lagrangian_gradient(pb, w, multipliers)))
 }
 
-/// The free coordinates: strictly inside the input box (the generated solver's rule).
+/// Distance to a bound, relative to the input's range, under which a coordinate counts as
+/// held: the interior-point QP approaches an active bound without reaching it, so its
+/// iterates stop a small distance inside (the generated solver's active-set QP lands on it).
+const HELD_AT_BOUND: f64 = 1e-7;
+
+/// The free coordinates: inside the input box by more than [`HELD_AT_BOUND`] of the range
+/// (the generated solver's rule, strictly inside, for an interior-point iterate).
 pub(super) fn free_set(w: &[f64], w_lo: &[f64], w_hi: &[f64]) -> Vec<usize> {
     (0..w.len())
-        .filter(|&i| w[i] > w_lo[i] && w[i] < w_hi[i])
+        .filter(|&i| {
+            let range = w_hi[i] - w_lo[i];
+            let tol = if range.is_finite() { HELD_AT_BOUND * range } else { 0.0 };
+            w[i] > w_lo[i] + tol && w[i] < w_hi[i] - tol
+        })
         .collect()
 }
 

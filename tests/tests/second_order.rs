@@ -105,6 +105,45 @@ fn cartpole_balances_from_0_3_without_a_flip() {
     assert!(x[1].abs() < 0.05 && x[3].abs() < 0.1, "not balanced: {x:?}");
 }
 
+/// The plan a PD law on the pole angle gives from `x0` over the control horizon, rolled out
+/// on the nominal model: `F = 20 θ + 4 θ̇`, saturated at the force bound.
+fn cartpole_pd_plan(x0: [f64; 4]) -> [f64; cartpole::NW] {
+    let model = cartpole::Model;
+    let p = *cartpole::Controller::new().params();
+    let mut x = x0;
+    let mut plan = [0.0; cartpole::NW];
+    for u in plan.iter_mut() {
+        *u = (20.0 * x[1] + 4.0 * x[3]).clamp(-10.0, 10.0);
+        Rk4::integrate(&model, &mut x, &[*u], &p, cartpole::Model::DT, cartpole::Model::SUBSTEPS);
+    }
+    plan
+}
+
+/// From θ = 0.3 rad with the embedder's PD-seeded plan in the cold-start multistart, the
+/// pole balances without ever passing |θ| = π: the multistart keeps the PD plan's minimum,
+/// far below the flipping one the neutral and corner plans reach.
+#[test]
+fn cartpole_balances_from_0_3_with_an_embedder_plan() {
+    let x0 = [0.0, 0.3, 0.0, 0.0];
+    let mut ctl = cartpole::Controller::new();
+    ctl.set_initial_plan(&cartpole_pd_plan(x0)).unwrap();
+    let model = cartpole::Model;
+    let p = *ctl.params();
+    let mut x = x0;
+    let mut worst: f64 = x0[1].abs();
+    for k in 0..200 {
+        let s = ctl.step(&x).unwrap();
+        if k == 0 {
+            println!("cold start with the PD plan: {:?}, cost {}, starts {}", s.status, s.cost, ctl.info().starts);
+        }
+        Rk4::integrate(&model, &mut x, &s.u, &p, cartpole::Model::DT, cartpole::Model::SUBSTEPS);
+        worst = worst.max(x[1].abs());
+    }
+    println!("cart-pole from 0.3 rad (PD plan) after 10 s: {x:?}, max |θ| {worst:.3}");
+    assert!(worst < core::f64::consts::PI, "the pole flipped: max |θ| = {worst}");
+    assert!(x[1].abs() < 0.05 && x[3].abs() < 0.1, "not balanced: {x:?}");
+}
+
 /// An embedder's plan joins the cold-start multistart, and a non-finite one is refused.
 #[test]
 fn embedder_plan_joins_the_multistart() {
