@@ -100,7 +100,11 @@ pub(super) fn free_set(w: &[f64], w_lo: &[f64], w_hi: &[f64]) -> Vec<usize> {
     (0..w.len())
         .filter(|&i| {
             let range = w_hi[i] - w_lo[i];
-            let tol = if range.is_finite() { HELD_AT_BOUND * range } else { 0.0 };
+            let tol = if range.is_finite() {
+                HELD_AT_BOUND * range
+            } else {
+                0.0
+            };
             w[i] > w_lo[i] + tol && w[i] < w_hi[i] - tol
         })
         .collect()
@@ -137,7 +141,10 @@ pub(super) fn second_order_test(
         .eigenvalues
         .iter()
         .enumerate()
-        .fold((0, f64::INFINITY), |b, (i, &l)| if l < b.1 { (i, l) } else { b });
+        .fold(
+            (0, f64::INFINITY),
+            |b, (i, &l)| if l < b.1 { (i, l) } else { b },
+        );
     if lmin >= -tau {
         return Curvature::Undecided;
     }
@@ -218,7 +225,10 @@ fn escape_search(
             .collect();
         let e = evaluate(pb.ocp, pb.x0, pb.p, pb.mode, &wn);
         let m = super::solver::merit(&e, pb.bounds, nu_merit);
-        if m.is_finite() && m <= phi0 + 0.5 * settings.ls_armijo * alpha * alpha * lmin && m < phi0 - noise {
+        if m.is_finite()
+            && m <= phi0 + 0.5 * settings.ls_armijo * alpha * alpha * lmin
+            && m < phi0 - noise
+        {
             return Some(wn);
         }
         alpha *= settings.ls_backtrack;

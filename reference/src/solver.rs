@@ -431,13 +431,7 @@ pub fn solve(
             let keep =
                 finite(&en) && merit(&en, &bounds, nu_merit) <= phi0 + 1e-14 * (1.0 + phi0.abs());
             let (w_final, e) = if keep { (wn, en) } else { (w, lin.eval) };
-            return ended(
-                w_final,
-                status,
-                iteration,
-                &counts,
-                Some(e),
-            );
+            return ended(w_final, status, iteration, &counts, Some(e));
         }
         let accepted = line_search(
             &trial,

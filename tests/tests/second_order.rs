@@ -26,8 +26,15 @@ fn unicycle_parks_sideways() {
         })
         .unwrap();
     let s = plain.step(&x0).unwrap();
-    println!("first-order only: {:?} after {} iterations, u = {:?}", s.status, s.iterations, s.u);
-    assert_eq!(s.u, [0.0, 0.0], "the zero plan is expected to be stationary");
+    println!(
+        "first-order only: {:?} after {} iterations, u = {:?}",
+        s.status, s.iterations, s.u
+    );
+    assert_eq!(
+        s.u,
+        [0.0, 0.0],
+        "the zero plan is expected to be stationary"
+    );
     // The second-order test alone (no escape, no multistart) recognises the saddle.
     let mut test_only = unicycle::Controller::new()
         .with_settings(Settings {
@@ -46,7 +53,13 @@ fn unicycle_parks_sideways() {
         })
         .unwrap();
     let s = escape_only.step(&x0).unwrap();
-    println!("escape only: {:?}, cost {}, u = {:?}, escapes {}", s.status, s.cost, s.u, escape_only.info().escapes);
+    println!(
+        "escape only: {:?}, cost {}, u = {:?}, escapes {}",
+        s.status,
+        s.cost,
+        s.u,
+        escape_only.info().escapes
+    );
     assert!(escape_only.info().escapes >= 1, "{:?}", escape_only.info());
     assert!(s.u != [0.0, 0.0]);
     // Default settings, closed loop on the nominal model.
@@ -60,7 +73,14 @@ fn unicycle_parks_sideways() {
             !matches!(s.status, SqpStatus::Saddle),
             "step {k} ended at a saddle: {s:?}"
         );
-        Rk4::integrate(&model, &mut x, &s.u, &p, unicycle::Model::DT, unicycle::Model::SUBSTEPS);
+        Rk4::integrate(
+            &model,
+            &mut x,
+            &s.u,
+            &p,
+            unicycle::Model::DT,
+            unicycle::Model::SUBSTEPS,
+        );
     }
     let err = x[0].hypot(x[1] - 0.5);
     println!("unicycle after 30 s: x = {x:?}, position error {err:.2e} m");
@@ -77,7 +97,14 @@ fn cartpole_loop(x0: [f64; 4], steps: usize) -> ([f64; 4], f64) {
     let mut worst: f64 = x0[1].abs();
     for _ in 0..steps {
         let s = ctl.step(&x).unwrap();
-        Rk4::integrate(&model, &mut x, &s.u, &p, cartpole::Model::DT, cartpole::Model::SUBSTEPS);
+        Rk4::integrate(
+            &model,
+            &mut x,
+            &s.u,
+            &p,
+            cartpole::Model::DT,
+            cartpole::Model::SUBSTEPS,
+        );
         worst = worst.max(x[1].abs());
     }
     (x, worst)
@@ -88,9 +115,13 @@ fn cartpole_loop(x0: [f64; 4], steps: usize) -> ([f64; 4], f64) {
 #[test]
 fn cartpole_swings_up_from_hanging() {
     let (x, worst) = cartpole_loop([0.0, core::f64::consts::PI, 0.0, 0.0], 200);
-    let upright = x[1] - (2.0 * core::f64::consts::PI) * (x[1] / (2.0 * core::f64::consts::PI)).round();
+    let upright =
+        x[1] - (2.0 * core::f64::consts::PI) * (x[1] / (2.0 * core::f64::consts::PI)).round();
     println!("cart-pole from hanging after 10 s: {x:?}, max |θ| {worst:.3}");
-    assert!(upright.abs() < 0.05 && x[3].abs() < 0.1, "not balanced: {x:?}");
+    assert!(
+        upright.abs() < 0.05 && x[3].abs() < 0.1,
+        "not balanced: {x:?}"
+    );
 }
 
 /// From θ = 0.3 rad the pole balances without ever passing |θ| = π. Measured: the closed
@@ -101,7 +132,10 @@ fn cartpole_swings_up_from_hanging() {
 fn cartpole_balances_from_0_3_without_a_flip() {
     let (x, worst) = cartpole_loop([0.0, 0.3, 0.0, 0.0], 200);
     println!("cart-pole from 0.3 rad after 10 s: {x:?}, max |θ| {worst:.3}");
-    assert!(worst < core::f64::consts::PI, "the pole flipped: max |θ| = {worst}");
+    assert!(
+        worst < core::f64::consts::PI,
+        "the pole flipped: max |θ| = {worst}"
+    );
     assert!(x[1].abs() < 0.05 && x[3].abs() < 0.1, "not balanced: {x:?}");
 }
 
@@ -114,7 +148,14 @@ fn cartpole_pd_plan(x0: [f64; 4]) -> [f64; cartpole::NW] {
     let mut plan = [0.0; cartpole::NW];
     for u in plan.iter_mut() {
         *u = (20.0 * x[1] + 4.0 * x[3]).clamp(-10.0, 10.0);
-        Rk4::integrate(&model, &mut x, &[*u], &p, cartpole::Model::DT, cartpole::Model::SUBSTEPS);
+        Rk4::integrate(
+            &model,
+            &mut x,
+            &[*u],
+            &p,
+            cartpole::Model::DT,
+            cartpole::Model::SUBSTEPS,
+        );
     }
     plan
 }
@@ -134,13 +175,28 @@ fn cartpole_balances_from_0_3_with_an_embedder_plan() {
     for k in 0..200 {
         let s = ctl.step(&x).unwrap();
         if k == 0 {
-            println!("cold start with the PD plan: {:?}, cost {}, starts {}", s.status, s.cost, ctl.info().starts);
+            println!(
+                "cold start with the PD plan: {:?}, cost {}, starts {}",
+                s.status,
+                s.cost,
+                ctl.info().starts
+            );
         }
-        Rk4::integrate(&model, &mut x, &s.u, &p, cartpole::Model::DT, cartpole::Model::SUBSTEPS);
+        Rk4::integrate(
+            &model,
+            &mut x,
+            &s.u,
+            &p,
+            cartpole::Model::DT,
+            cartpole::Model::SUBSTEPS,
+        );
         worst = worst.max(x[1].abs());
     }
     println!("cart-pole from 0.3 rad (PD plan) after 10 s: {x:?}, max |θ| {worst:.3}");
-    assert!(worst < core::f64::consts::PI, "the pole flipped: max |θ| = {worst}");
+    assert!(
+        worst < core::f64::consts::PI,
+        "the pole flipped: max |θ| = {worst}"
+    );
     assert!(x[1].abs() < 0.05 && x[3].abs() < 0.1, "not balanced: {x:?}");
 }
 
@@ -159,7 +215,11 @@ fn embedder_plan_joins_the_multistart() {
     let s = ctl.step(&[0.0, 0.0, 0.0]).unwrap();
     let starts = ctl.info().starts;
     println!("{s:?}, starts {starts}");
-    assert_eq!(starts, 1 + 1 + 2 * unicycle::NU, "embedder, neutral and the corners");
+    assert_eq!(
+        starts,
+        1 + 1 + 2 * unicycle::NU,
+        "embedder, neutral and the corners"
+    );
     assert!(s.u.iter().all(|v| v.is_finite()));
     // A warm step does not multistart.
     ctl.step(&[0.0, 0.0, 0.0]).unwrap();

@@ -23,6 +23,10 @@ use super::feasible::clamp_moves;
 use crate::model::Model;
 use crate::settings::SolveInfo;
 
+/// The best plan so far: its index, its ranking key (failure/infeasibility class, violation,
+/// cost) and its solution.
+type Best<const NW: usize> = (usize, (u8, f64, f64), [f64; NW]);
+
 impl<
     M,
     const NX: usize,
@@ -78,7 +82,7 @@ where
     /// The cold solve from `x0`: every plan solved from scratch, the best one kept.
     pub(super) fn solve_cold(&mut self, x0: &[f64; NX]) -> SolveInfo {
         let t0 = self.now();
-        let mut best: Option<(usize, (u8, f64, f64), [f64; NW])> = None;
+        let mut best: Option<Best<NW>> = None;
         let mut last = 0;
         let mut iterations = 0;
         let mut qp_iterations = 0;

@@ -117,7 +117,13 @@ pub(super) fn smallest_eigenpair<const NW: usize>(
     for k in 0..n {
         d[k] = v[k][best];
     }
-    (a.get(best).and_then(|r| r.get(best)).copied().unwrap_or(0.0), d)
+    (
+        a.get(best)
+            .and_then(|r| r.get(best))
+            .copied()
+            .unwrap_or(0.0),
+        d,
+    )
 }
 
 /// `true` when the leading `n × n` block of `a` minus `shift · I` has a Cholesky factor.

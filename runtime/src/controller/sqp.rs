@@ -13,8 +13,8 @@
 use core::ops::ControlFlow;
 
 use super::Controller;
-use super::second_order::Curvature;
 use super::feasible::{clamp_moves, make_feasible};
+use super::second_order::Curvature;
 use crate::linalg::norm_inf;
 use crate::model::Model;
 use crate::qp::{QpSettings, QpStatus};
