@@ -109,6 +109,10 @@ pub struct Settings {
     /// move at its upper bound, then every move at its lower bound (the other inputs
     /// neutral), after the embedder's plan, the spec's guess and the neutral plan.
     pub cold_start_corners: bool,
+    /// Solve from every cold-start plan even when the first one ends `Solved` (off: a
+    /// certified minimum from the first plan ends the multistart; the other plans run only
+    /// after a saddle, an undecided second-order test, a limit or a failure).
+    pub cold_start_all: bool,
 }
 
 impl Default for Settings {
@@ -192,6 +196,9 @@ impl Default for Settings {
             // inputs; a cold start happens once per reset.
             max_cold_starts: 16,
             cold_start_corners: true,
+            // Off: the extra plans cost a full solve each, and pay only where the first plan
+            // did not reach a certified minimum.
+            cold_start_all: false,
         }
     }
 }

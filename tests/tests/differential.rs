@@ -254,22 +254,18 @@ fn random_states_and_targets_same_optimum_or_distinct_kkt_points() {
 
 /// The 100 s TSOV closed loop toward (4, 0), both solvers in lock-step on their own plants.
 ///
-/// Finding (reported, not hidden): the trajectories agree to rounding (≤ 1e-12 m) through the
-/// thrust and coasting phases, until the fish, exactly on the x-axis with the target straight
-/// ahead, reaches states where the mirror-symmetric OCP's symmetric stationary point
-/// (u2 ≡ 0) stops being a minimum and becomes a saddle: the twist-braking optimum (steer to
-/// either side) appears. The generated solver's data are exactly mirror-symmetric, so its
-/// Gauss–Newton iterates keep u2 = 0 exactly and it stops at the symmetric KKT point; the
-/// reference's clarabel QPs return u2 ≈ 1e-25 instead of 0, that asymmetry grows through the
-/// closed loop, and it leaves the saddle. From that step on the two loops fly different (both
-/// legitimate) trajectories. This test pins: agreement to 1e-6 m up to the divergence; that the
-/// divergence happens only after the thrust phase; and, at the divergence state, that both
-/// solutions are KKT points by the third code path and the reference's cost (evaluated by the
-/// reference for both) is the lower one, i.e. the generated solver stopped at the saddle.
+/// At t ≈ 13 s the fish, exactly on the x-axis with the target straight ahead, reaches states
+/// where the mirror-symmetric OCP's symmetric stationary point (u2 ≡ 0) is a saddle. Both
+/// solvers' second-order tests find its negative curvature and both escapes leave it to the
+/// same side (the deterministic orientation rule), so the loops stay together through the
+/// turn instead of parting there. Afterwards the states still drift apart slowly: the solves
+/// agree to about 1e-8 in the first move (several steps end `FirstOrderOnly`, whose
+/// near-singular reduced Hessian leaves the minimiser weakly determined), and the plant
+/// integrates that difference. This test pins agreement to 1e-6 m over the first
+/// [`LOCKSTEP_STEPS`] steps (saddle, escape, turn and approach) and to 1e-5 m over all 100.
 #[test]
 fn closed_loop_toward_4_0_same_trajectory_until_the_symmetric_saddle() {
     let target = [4.0, 0.0];
-    let ocp = fish_ocp();
     let mut generated = fish::Controller::new();
     let mut reference = match ReferenceNmpc::from_ocp("tsov", fish_ocp()) {
         Ok(c) => c,
@@ -281,82 +277,37 @@ fn closed_loop_toward_4_0_same_trajectory_until_the_symmetric_saddle() {
     let mut pr = PlantKind::Averaged.make(Default::default());
     pg.reset([0.0; 6]);
     pr.reset([0.0; 6]);
-    let mut divergence = None;
+    let mut first_apart = None;
     let mut worst: f64 = 0.0;
+    let mut worst_lockstep: f64 = 0.0;
     for k in 0..100 {
         let (xg, xr) = (pg.state(), pr.state());
         let d = (xg[0] - xr[0]).hypot(xg[1] - xr[1]);
-        if d > 1e-6 {
-            divergence = Some(k);
-            break;
-        }
         worst = worst.max(d);
-        // Keep the state at which the two decisions are made for the analysis below.
+        if k < LOCKSTEP_STEPS {
+            worst_lockstep = worst_lockstep.max(d);
+        }
+        if d > 1e-6 && first_apart.is_none() {
+            first_apart = Some(k);
+        }
         let ug = generated.step(&xg).unwrap();
         let ur = reference.control(k as f64, &xr);
         assert_eq!(generated.mode_name(), ur.mode, "mode differs at step {k}");
         pg.advance(ug.u, 1.0);
         pr.advance(ur.u, 1.0);
     }
-    println!("closed loop: agreement to {worst:.3e} m until step {divergence:?}");
-    let Some(kdiv) = divergence else {
-        return; // agreement over the whole 100 s: nothing more to check
-    };
-    assert!(
-        kdiv >= 15,
-        "the loops diverged at step {kdiv}, before the end of the thrust phase"
-    );
-    // The step whose decisions first differed is kdiv - 1: re-solve that OCP from the
-    // generated loop's state (equal to the reference's to ≤ 1e-6 m) with both solvers.
-    let mut g2 = fish::Controller::new();
-    let mut p2 = PlantKind::Averaged.make(Default::default());
-    g2.set_target(target[0], target[1]).unwrap();
-    p2.reset([0.0; 6]);
-    let mut x = p2.state();
-    for k in 0..kdiv {
-        x = p2.state();
-        let d = g2.step(&x).unwrap();
-        if k + 1 < kdiv {
-            p2.advance(d.u, 1.0);
-        }
-    }
-    let case = Case {
-        x0: x,
-        target,
-        mode: g2.mode(),
-    };
-    // The generated solver's own answer at that state, from its own warm start.
-    let w_gen = *g2.inspect().controls();
-    let p = g2.params().to_vec();
-    let j_gen = tsov_reference::evaluate(&ocp, &x, &p, case.mode, &w_gen).cost;
-    // Saddle test: a local minimum attracts the reference back from a small mirror-breaking
-    // perturbation of the steering moves; a saddle lets it descend to a lower cost.
-    let mut best = f64::INFINITY;
-    let mut best_u2 = 0.0;
-    for sign in [1.0, -1.0] {
-        let mut w = w_gen;
-        for m in 0..fish::TC {
-            w[2 * m + 1] = (w[2 * m + 1] + sign * 1e-4).clamp(-0.2, 0.2);
-        }
-        let sol = tsov_reference::solve(&ocp, &x, &p, case.mode, &w, &ReferenceSettings::default());
-        if sol.cost < best {
-            best = sol.cost;
-            best_u2 = sol.w[1];
-        }
-    }
-    let j_ref = best;
-    let spec = ocp.spec();
-    let kkt_gen = kkt_ok(spec, &case, &p, &w_gen);
     println!(
-        "step {}: generated J = {j_gen:.9} (KKT {kkt_gen:?}) at u2_0 = {:.2e}; reference from \
-         the mirror-perturbed generated solution: J = {j_ref:.9} at u2_0 = {best_u2:.4}",
-        kdiv - 1,
-        w_gen[1],
+        "closed loop: {worst_lockstep:.3e} m over the first {LOCKSTEP_STEPS} steps, \
+         {worst:.3e} m over 100; first step apart by more than 1e-6 m: {first_apart:?}"
     );
-    assert!(kkt_gen.is_ok(), "the generated solution is not a KKT point");
     assert!(
-        j_ref < j_gen - 1e-9 * j_gen.abs(),
-        "the reference found no lower cost from the generated solution: the divergence is not \
-         the symmetric saddle (J_gen {j_gen}, J_ref {j_ref})"
+        worst_lockstep <= 1e-6,
+        "the loops parted by {worst_lockstep:e} m within the first {LOCKSTEP_STEPS} steps \
+         (first at step {first_apart:?})"
     );
+    assert!(worst <= 1e-5, "the loops parted by {worst:e} m");
 }
+
+/// Steps of the (4, 0) closed loop over which the two solvers agree to 1e-6 m: the saddle at
+/// step 13, its escape, the turn and the approach.
+const LOCKSTEP_STEPS: usize = 60;

@@ -203,7 +203,11 @@ fn cartpole_balances_from_0_3_with_an_embedder_plan() {
 /// An embedder's plan joins the cold-start multistart, and a non-finite one is refused.
 #[test]
 fn embedder_plan_joins_the_multistart() {
-    let mut ctl = unicycle::Controller::new();
+    let settings = Settings {
+        cold_start_all: true,
+        ..Settings::default()
+    };
+    let mut ctl = unicycle::Controller::new().with_settings(settings).unwrap();
     let mut plan = [0.0; unicycle::NW];
     plan[0] = f64::NAN;
     assert!(ctl.set_initial_plan(&plan).is_err());

@@ -9,6 +9,10 @@
 //!    `j` at its upper bound, then at its lower bound, the other inputs neutral (infinite
 //!    bounds skipped).
 //!
+//! The first plan's solve ending `Solved` (a certified strict local minimum) ends the
+//! multistart there, unless `Settings::cold_start_all`: the other plans run only after a
+//! `Saddle`, `FirstOrderOnly`, a limit or a failure.
+//!
 //! The best solution is the one with the lowest cost among those meeting the hard
 //! constraints (then the lowest violation), the earlier plan on ties; failed solves
 //! (QP failure, non-finite values) rank last. A configured time budget (`max_time`) also
@@ -117,6 +121,11 @@ where
             };
             if better && key.2.is_finite() {
                 best = Some((k, key, self.w));
+            }
+            if k == 0 && info.status.is_converged() && !self.settings.cold_start_all {
+                // A certified strict local minimum from the first plan: the other plans
+                // only run where it ended at a saddle, undecided or on a limit.
+                break;
             }
         }
         self.plan_set = false;

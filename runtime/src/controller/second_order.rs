@@ -53,12 +53,13 @@ pub(super) enum Curvature {
     Undecided,
 }
 
-/// The smallest eigenpair of the symmetric leading `n × n` block of `a` by the cyclic Jacobi
-/// method (deterministic, no allocation); the eigenvector has unit 2-norm.
-pub(super) fn smallest_eigenpair<const NW: usize>(
+/// The eigen decomposition of the symmetric leading `n × n` block of `a` by the cyclic
+/// Jacobi method (deterministic, no allocation): the eigenvalues on the diagonal of the
+/// returned matrix, the unit eigenvectors in the columns of the second.
+fn jacobi_eigen<const NW: usize>(
     mut a: [[f64; NW]; NW],
     n: usize,
-) -> (f64, [f64; NW]) {
+) -> ([[f64; NW]; NW], [[f64; NW]; NW]) {
     let mut v = [[0.0; NW]; NW];
     for i in 0..n {
         v[i][i] = 1.0;
@@ -107,6 +108,13 @@ pub(super) fn smallest_eigenpair<const NW: usize>(
             }
         }
     }
+    (a, v)
+}
+
+/// The smallest eigenpair of the symmetric leading `n × n` block of `a` by the cyclic Jacobi
+/// method (deterministic, no allocation); the eigenvector has unit 2-norm.
+pub(super) fn smallest_eigenpair<const NW: usize>(a: [[f64; NW]; NW], n: usize) -> (f64, [f64; NW]) {
+    let (a, v) = jacobi_eigen(a, n);
     let mut best = 0;
     for i in 1..n {
         if a[i][i] < a[best][best] {
@@ -124,6 +132,30 @@ pub(super) fn smallest_eigenpair<const NW: usize>(
             .unwrap_or(0.0),
         d,
     )
+}
+
+
+/// Replaces the symmetric `h` by its eigenvalue-modified version `V max(Λ, δ) Vᵀ`,
+/// `δ = 1e-8 · max(1, max |λ|)`: the nearest positive definite matrix with the same
+/// eigenvectors (the modified Newton Hessian of the reference solver). `false` when an
+/// entry is not finite (then `h` is unchanged).
+pub(super) fn clip_definite<const NW: usize>(h: &mut [[f64; NW]; NW]) -> bool {
+    if !h.iter().flatten().all(|v| v.is_finite()) {
+        return false;
+    }
+    let (a, v) = jacobi_eigen(*h, NW);
+    let big = (0..NW).fold(1.0f64, |m, i| m.max(a[i][i].abs()));
+    let floor = 1e-8 * big;
+    let mut lam = [0.0; NW];
+    for i in 0..NW {
+        lam[i] = a[i][i].max(floor);
+    }
+    for r in 0..NW {
+        for c in 0..NW {
+            h[r][c] = (0..NW).map(|k| v[r][k] * lam[k] * v[c][k]).sum();
+        }
+    }
+    true
 }
 
 /// `true` when the leading `n × n` block of `a` minus `shift · I` has a Cholesky factor.

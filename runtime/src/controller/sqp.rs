@@ -14,7 +14,7 @@ use core::ops::ControlFlow;
 
 use super::Controller;
 use super::feasible::{clamp_moves, make_feasible};
-use super::second_order::Curvature;
+use super::second_order::{Curvature, clip_definite};
 use crate::linalg::norm_inf;
 use crate::model::Model;
 use crate::qp::{QpSettings, QpStatus};
@@ -383,8 +383,21 @@ where
             qp_status = self.qp.solve(qp_settings);
             info.qp_iterations += self.qp.iterations;
         }
-        let mut retries = 0;
         let clean = hessian != HessianKind::FellBack && qp_status.is_solved();
+        if hessian == HessianKind::Fresh
+            && self.settings.second_order
+            && !qp_status.is_solved()
+            && qp_status != QpStatus::Infeasible
+            && clip_definite(&mut self.qp.data.h)
+        {
+            // An indefinite fresh Hessian (the iterates near a saddle just left): its
+            // eigenvalue-modified version, as in the reference solver, instead of a
+            // Levenberg shift that grows to the Hessian's scale and crawls.
+            self.build_qp();
+            qp_status = self.qp.solve(qp_settings);
+            info.qp_iterations += self.qp.iterations;
+        }
+        let mut retries = 0;
         while !qp_status.is_solved() && qp_status != QpStatus::Infeasible && retries < 10 {
             // Relative to the Hessian's scale: near the target the output Jacobians reach
             // 1e6 and an absolute μ would be lost in rounding.
