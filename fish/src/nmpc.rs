@@ -207,6 +207,15 @@ impl Config {
     }
 }
 
+/// Every fish spec compiled into this build, `(path, sha256 of its text)`, for manifests.
+pub fn spec_hashes() -> [(&'static str, &'static str); 3] {
+    [
+        (fish::SPEC_PATH, fish::SPEC_SHA256),
+        (fish_default::SPEC_PATH, fish_default::SPEC_SHA256),
+        (fish_beat::SPEC_PATH, fish_beat::SPEC_SHA256),
+    ]
+}
+
 /// The workspace root (where `model-spec/` lives), for loading specs at run time.
 pub fn workspace_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -299,6 +308,30 @@ pub fn build_dyn(name: &str, config: Config) -> Result<Box<dyn DynController>, N
     }
 }
 
+/// The fish specs' parameters that only have a meaning when positive: a time constant, a
+/// speed, radii, the stage-switch threshold.
+const POSITIVE_PARAMS: [&str; 5] = ["tau", "V_cap", "r_h", "r_p", "eta"];
+
+/// Checks an override of a fish spec's parameter against what the parameter means: the
+/// time constant `tau`, the speed `V_cap`, the radii `r_h`, `r_p` and the threshold `eta`
+/// must be positive, and the cost weights (`q*`, `r_u*`, `r_s`, `r_b`)
+/// non-negative — a negative weight rewards the error it weighs, and `tau = -8` turns the
+/// approach speed around while every solve still ends `Solved`.
+pub fn check_param(name: &str, value: f64) -> Result<(), NmpcError> {
+    let weight = name.starts_with('q') || name.starts_with("r_u") || name == "r_s" || name == "r_b";
+    if POSITIVE_PARAMS.contains(&name) && (value.is_nan() || value <= 0.0) {
+        return Err(NmpcError(format!(
+            "parameter `{name}` = {value}: must be positive"
+        )));
+    }
+    if weight && (value.is_nan() || value < 0.0) {
+        return Err(NmpcError(format!(
+            "parameter `{name}` = {value}: a cost weight must be non-negative"
+        )));
+    }
+    Ok(())
+}
+
 /// A generated NMPC controller in the closed loop.
 pub struct GeneratedNmpc {
     name: String,
@@ -325,6 +358,13 @@ impl GeneratedNmpc {
         self.estimator.map(|e| e.estimate())
     }
 
+    /// The same controller without the water-current estimator: its model's current stays
+    /// zero (for measuring what the estimator does under measurement noise).
+    pub fn without_current_estimator(mut self) -> Self {
+        self.estimator = None;
+        self
+    }
+
     /// Controller `name` of `config` with parameters overridden (`(name, value)` pairs, e.g.
     /// a tuned `tau`); an unknown parameter name is an error.
     pub fn with_params(
@@ -334,9 +374,10 @@ impl GeneratedNmpc {
     ) -> Result<Self, NmpcError> {
         let mut c = Self::new(name, config)?;
         for (p, v) in params {
+            check_param(p, *v)?;
             c.inner
                 .set_param_named(p, *v)
-                .map_err(|e| NmpcError(format!("parameter `{p}`: {e}")))?;
+                .map_err(|e| NmpcError(format!("parameter `{}`: {e}", crate::short(p))))?;
         }
         Ok(c)
     }
@@ -425,6 +466,43 @@ pub fn factory_with_params(
     Ok(ControllerFactory::new(name, move || {
         match GeneratedNmpc::with_params(&owned, config, &params) {
             Ok(c) => Box::new(c) as Box<dyn FeedbackController + Send>,
+            // Unreachable: validated above; fall back to the baseline rather than panic.
+            Err(_) => Box::new(crate::PidController::new()),
+        }
+    }))
+}
+
+/// As [`factory_with_params`], with the controllers' [`tsov_runtime::Policy`] set (a
+/// generated controller only): `Policy::RealTime` flies the real-time policy through `step`
+/// (its preparation at the measured state, then the feedback).
+pub fn factory_with_policy(
+    name: &str,
+    config: Config,
+    params: &[(String, f64)],
+    policy: tsov_runtime::Policy,
+) -> Result<ControllerFactory, NmpcError> {
+    if policy == tsov_runtime::Policy::Converged {
+        return factory_with_params(name, config, params);
+    }
+    if name == "hov-pid" {
+        return Err(NmpcError("the HOV-PID has no solver policy".into()));
+    }
+    let make = move |c: &mut GeneratedNmpc| {
+        let s = c.inner.settings().with_policy(policy);
+        c.inner
+            .set_settings(s)
+            .map_err(|e| NmpcError(format!("policy: {e}")))
+    };
+    // Validate once, so the factory closure cannot fail later.
+    make(&mut GeneratedNmpc::with_params(name, config, params)?)?;
+    let owned = name.to_owned();
+    let params = params.to_vec();
+    Ok(ControllerFactory::new(name, move || {
+        match GeneratedNmpc::with_params(&owned, config, &params) {
+            Ok(mut c) => {
+                let _ = make(&mut c);
+                Box::new(c) as Box<dyn FeedbackController + Send>
+            }
             // Unreachable: validated above; fall back to the baseline rather than panic.
             Err(_) => Box::new(crate::PidController::new()),
         }
