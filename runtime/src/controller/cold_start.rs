@@ -25,7 +25,7 @@
 use super::Controller;
 use super::feasible::clamp_moves;
 use crate::model::Model;
-use crate::settings::SolveInfo;
+use crate::settings::{SolveInfo, SqpStatus};
 
 /// The best plan so far: its index, its ranking key (failure/infeasibility class, violation,
 /// cost) and its solution.
@@ -96,7 +96,7 @@ where
             let Some(plan) = self.cold_plan(k) else { break };
             if k > 0
                 && let (Some(start), Some(now)) = (t0, self.now())
-                && now - start > self.settings.max_time
+                && !(now - start <= self.settings.max_time)
             {
                 break;
             }
@@ -122,6 +122,10 @@ where
             if better && key.2.is_finite() {
                 best = Some((k, key, self.w));
             }
+            if matches!(info.status, SqpStatus::TimeBudget | SqpStatus::ClockFault) {
+                // The budget ran out, or the clock cannot tell: no further plan.
+                break;
+            }
             if k == 0 && info.status.is_converged() && !self.settings.cold_start_all {
                 // A certified strict local minimum from the first plan: the other plans
                 // only run where it ended at a saddle, undecided or on a limit.
@@ -146,9 +150,11 @@ where
         info.qp_iterations = qp_iterations;
         info.linearizations = linearizations;
         info.starts = starts;
-        if let (Some(start), Some(now)) = (t0, self.now()) {
-            info.solve_time = Some(now - start);
-        }
+        info.solve_time = match (t0, self.now()) {
+            // A faulting clock (non-finite, backwards) times nothing.
+            (Some(start), Some(now)) if now - start >= 0.0 => Some(now - start),
+            _ => None,
+        };
         self.info = info;
         info
     }

@@ -50,9 +50,9 @@ mod feasible;
 mod inspect;
 mod kernels;
 mod newton;
-mod second_order;
 mod phases;
 mod realtime;
+mod second_order;
 mod sqp;
 
 pub use dynamic::{DynController, StepInfo};

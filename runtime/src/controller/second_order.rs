@@ -113,7 +113,10 @@ fn jacobi_eigen<const NW: usize>(
 
 /// The smallest eigenpair of the symmetric leading `n × n` block of `a` by the cyclic Jacobi
 /// method (deterministic, no allocation); the eigenvector has unit 2-norm.
-pub(super) fn smallest_eigenpair<const NW: usize>(a: [[f64; NW]; NW], n: usize) -> (f64, [f64; NW]) {
+pub(super) fn smallest_eigenpair<const NW: usize>(
+    a: [[f64; NW]; NW],
+    n: usize,
+) -> (f64, [f64; NW]) {
     let (a, v) = jacobi_eigen(a, n);
     let mut best = 0;
     for i in 1..n {
@@ -133,7 +136,6 @@ pub(super) fn smallest_eigenpair<const NW: usize>(a: [[f64; NW]; NW], n: usize) 
         d,
     )
 }
-
 
 /// Replaces the symmetric `h` by its eigenvalue-modified version `V max(Λ, δ) Vᵀ`,
 /// `δ = 1e-8 · max(1, max |λ|)`: the nearest positive definite matrix with the same
