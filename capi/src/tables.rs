@@ -189,31 +189,31 @@ pub const SOLVE_STATUSES: &[SolveStatus] = &[
         name: "NON_FINITE_INPUT",
         variant: "NonFiniteInput",
         value: 6,
-        message: "the model, parameters or state produced non-finite values",
+        message: "the state, parameters or weights given to the solve are not finite",
+    },
+    SolveStatus {
+        name: "CLOCK_FAULT",
+        variant: "ClockFault",
+        value: 7,
+        message: "the clock of a finite time budget failed (non-finite or backwards): budget spent",
+    },
+    SolveStatus {
+        name: "MODEL_NON_FINITE",
+        variant: "ModelNonFinite",
+        value: 8,
+        message: "finite inputs, but the model produced a non-finite value",
     },
     SolveStatus {
         name: "SADDLE",
         variant: "Saddle",
-        value: 7,
+        value: 9,
         message: "a KKT point with negative curvature that the escape could not leave: a saddle",
     },
     SolveStatus {
         name: "FIRST_ORDER_ONLY",
         variant: "FirstOrderOnly",
-        value: 8,
-        message: "a KKT point whose second-order test is undecided: no certified minimum",
-    },
-    SolveStatus {
-        name: "CLOCK_FAULT",
-        variant: "ClockFault",
-        value: 9,
-        message: "the configured clock returned a non-finite or decreasing time",
-    },
-    SolveStatus {
-        name: "MODEL_NON_FINITE",
-        variant: "ModelNonFinite",
         value: 10,
-        message: "the model produced non-finite values at finite inputs",
+        message: "a KKT point whose second-order test is undecided: no certified minimum",
     },
 ];
 

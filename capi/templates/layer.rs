@@ -364,6 +364,10 @@ pub mod {{ model }}_capi {
 {%- for f in settings %}
             {{ f.name }}: {{ f.from_c }},
 {%- endfor %}
+            // The C layer runs the converged policy without phase timing: `_step` is its
+            // one solve entry point.
+            policy: Settings::default().policy,
+            phase_times: false,
             clock: clock_or(Settings::default().clock),
             ..Settings::default()
         };

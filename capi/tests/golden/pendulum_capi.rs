@@ -368,10 +368,10 @@ pub mod pendulum_capi {
             SqpStatus::QpFailure => 4,
             SqpStatus::TimeBudget => 5,
             SqpStatus::NonFiniteInput => 6,
-            SqpStatus::Saddle => 7,
-            SqpStatus::FirstOrderOnly => 8,
-            SqpStatus::ClockFault => 9,
-            SqpStatus::ModelNonFinite => 10,
+            SqpStatus::ClockFault => 7,
+            SqpStatus::ModelNonFinite => 8,
+            SqpStatus::Saddle => 9,
+            SqpStatus::FirstOrderOnly => 10,
         }
     }
 
@@ -523,6 +523,10 @@ pub mod pendulum_capi {
                 .ok_or((status::ERR_SETTING_FLAG, c"warm_start"))?,
             rti: flag(c.rti)
                 .ok_or((status::ERR_SETTING_FLAG, c"rti"))?,
+            // The C layer runs the converged policy without phase timing: `_step` is its
+            // one solve entry point.
+            policy: Settings::default().policy,
+            phase_times: false,
             clock: clock_or(Settings::default().clock),
             ..Settings::default()
         };
