@@ -96,7 +96,7 @@ where
             let Some(plan) = self.cold_plan(k) else { break };
             if k > 0
                 && let (Some(start), Some(now)) = (t0, self.now())
-                && !(now - start <= self.settings.max_time)
+                && (now - start > self.settings.max_time || (now - start).is_nan())
             {
                 break;
             }
