@@ -1,4 +1,6 @@
-//! Generates the C ABI layers the `capi` test calls from Rust, as C would:
+//! Compiles the model fixtures of `fixtures/` (the unicycle and the cart-pole of the
+//! second-order tests) with the build API, as an embedding crate would, and generates the C
+//! ABI layers the `capi` test calls from Rust, as C would:
 //! - `robotic_fish_capi.rs`: the paper-faithful fish's layer over `tsov_generated::robotic_fish`
 //!   (a path constraint, five controllers, a target);
 //! - `pendulum.rs` and `pendulum_capi.rs`: the compiler's pendulum fixture (no target, a
@@ -59,4 +61,9 @@ fn main() {
     )
     .unwrap_or_else(|e| fail(&format!("{rel}: {e}")));
     write(&out.join(&c.layer_name), &c.layer);
+
+    tsov_build::Builder::new()
+        .spec("fixtures/unicycle.nmpc")
+        .spec("fixtures/cartpole.nmpc")
+        .compile();
 }

@@ -203,6 +203,18 @@ pub const SOLVE_STATUSES: &[SolveStatus] = &[
         value: 8,
         message: "finite inputs, but the model produced a non-finite value",
     },
+    SolveStatus {
+        name: "SADDLE",
+        variant: "Saddle",
+        value: 9,
+        message: "a KKT point with negative curvature that the escape could not leave: a saddle",
+    },
+    SolveStatus {
+        name: "FIRST_ORDER_ONLY",
+        variant: "FirstOrderOnly",
+        value: 10,
+        message: "a KKT point whose second-order test is undecided: no certified minimum",
+    },
 ];
 
 /// The C and Rust type of one settings field.

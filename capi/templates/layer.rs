@@ -370,8 +370,7 @@ pub mod {{ model }}_capi {
             policy: Settings::default().policy,
             phase_times: false,
             clock: clock_or(Settings::default().clock),
-            // The Gauss–Newton iteration limit has no C field: the runtime's default.
-            max_iter_gauss_newton: Settings::default().max_iter_gauss_newton,
+            ..Settings::default()
         };
         s.validate().map_err(settings_error)?;
         Ok(s)

@@ -3,6 +3,7 @@
 
 use super::condense::{Linearization, evaluate, linearize, penalty};
 use super::qp::{DenseQp, solve_qp};
+use super::second_order::{Curvature, Problem, second_order_test};
 use super::{
     ConstraintBound, CostParts, Evaluation, InputConstraintRow, ReferenceOcp, ReferenceSettings,
     ReferenceSolution, ReferenceStatus, Weights,
@@ -275,7 +276,7 @@ fn total_hard_violation(e: &Evaluation, bounds: &[ConstraintBound]) -> f64 {
 
 /// The merit function of the line search: `J(w) + ν Σ hard violations` (just `J` when the
 /// problem has no hard constraints, as the paper's does).
-fn merit(e: &Evaluation, bounds: &[ConstraintBound], nu_merit: f64) -> f64 {
+pub(super) fn merit(e: &Evaluation, bounds: &[ConstraintBound], nu_merit: f64) -> f64 {
     e.cost + nu_merit * total_hard_violation(e, bounds)
 }
 
@@ -328,6 +329,7 @@ pub fn solve(
     let mut newton = false;
     let mut multipliers = vec![0.0; hz.n * bounds.len()];
     let mut counts = Counts::new();
+    let mut escapes = 0;
     for iteration in 1..=settings.max_iter {
         let lin = linearize(ocp, x0, p, &wt, mode, &w);
         if !finite(&lin.eval)
@@ -387,18 +389,49 @@ pub fn solve(
             )
         };
         if converged(norm, step.predicted, phi0, settings) {
+            let status = if settings.second_order {
+                let pb = Problem {
+                    ocp,
+                    x0,
+                    p,
+                    wt: &wt,
+                    mode,
+                    w_lo: &w_lo,
+                    w_hi: &w_hi,
+                    bounds: &bounds,
+                };
+                let rows_active = step.multipliers.iter().any(|&m| m != 0.0)
+                    || input_rows_active(&inputs, &w, nu);
+                let escape = escapes < settings.max_escapes;
+                let found = second_order_test(
+                    &pb,
+                    &w,
+                    &step.multipliers,
+                    (phi0, nu_merit),
+                    rows_active,
+                    escape,
+                    settings,
+                );
+                match found {
+                    Curvature::Minimum => ReferenceStatus::Solved,
+                    Curvature::Saddle => ReferenceStatus::Saddle,
+                    Curvature::Undecided => ReferenceStatus::FirstOrderOnly,
+                    Curvature::Escaped(wn) => {
+                        w = wn;
+                        escapes += 1;
+                        newton = false;
+                        continue;
+                    }
+                }
+            } else {
+                ReferenceStatus::Solved
+            };
             let wn = trial(1.0);
             let en = evaluate(ocp, x0, p, mode, &wn);
             let keep =
                 finite(&en) && merit(&en, &bounds, nu_merit) <= phi0 + 1e-14 * (1.0 + phi0.abs());
             let (w_final, e) = if keep { (wn, en) } else { (w, lin.eval) };
-            return ended(
-                w_final,
-                ReferenceStatus::Solved,
-                iteration,
-                &counts,
-                Some(e),
-            );
+            return ended(w_final, status, iteration, &counts, Some(e));
         }
         let accepted = line_search(
             &trial,
@@ -436,6 +469,17 @@ pub fn solve(
         &counts,
         Some(e),
     )
+}
+
+/// `true` when some hard input row holds with equality (to `1e-9`) at a move of `w`.
+fn input_rows_active(rows: &[InputConstraintRow], w: &[f64], nu: usize) -> bool {
+    w.chunks(nu.max(1)).any(|u| {
+        rows.iter().any(|r| {
+            let v: f64 = r.coeffs.iter().zip(u).map(|(a, b)| a * b).sum();
+            (v - r.lo).abs() <= 1e-9 * (1.0 + r.lo.abs())
+                || (v - r.hi).abs() <= 1e-9 * (1.0 + r.hi.abs())
+        })
+    })
 }
 
 /// Whether the problem data are valid for [`solve`]: dimensions, finite numbers, `Tc` in

@@ -370,6 +370,8 @@ pub mod pendulum_capi {
             SqpStatus::NonFiniteInput => 6,
             SqpStatus::ClockFault => 7,
             SqpStatus::ModelNonFinite => 8,
+            SqpStatus::Saddle => 9,
+            SqpStatus::FirstOrderOnly => 10,
         }
     }
 
@@ -527,8 +529,7 @@ pub mod pendulum_capi {
             policy: Settings::default().policy,
             phase_times: false,
             clock: clock_or(Settings::default().clock),
-            // The Gauss–Newton iteration limit has no C field: the runtime's default.
-            max_iter_gauss_newton: Settings::default().max_iter_gauss_newton,
+            ..Settings::default()
         };
         s.validate().map_err(settings_error)?;
         Ok(s)

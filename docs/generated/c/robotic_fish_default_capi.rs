@@ -375,6 +375,8 @@ pub mod robotic_fish_default_capi {
             SqpStatus::NonFiniteInput => 6,
             SqpStatus::ClockFault => 7,
             SqpStatus::ModelNonFinite => 8,
+            SqpStatus::Saddle => 9,
+            SqpStatus::FirstOrderOnly => 10,
         }
     }
 
@@ -532,8 +534,7 @@ pub mod robotic_fish_default_capi {
             policy: Settings::default().policy,
             phase_times: false,
             clock: clock_or(Settings::default().clock),
-            // The Gauss–Newton iteration limit has no C field: the runtime's default.
-            max_iter_gauss_newton: Settings::default().max_iter_gauss_newton,
+            ..Settings::default()
         };
         s.validate().map_err(settings_error)?;
         Ok(s)

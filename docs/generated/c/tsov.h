@@ -103,7 +103,11 @@ enum {
     /* the clock of a finite time budget failed (non-finite or backwards): budget spent */
     TSOV_SOLVE_CLOCK_FAULT = 7,
     /* finite inputs, but the model produced a non-finite value */
-    TSOV_SOLVE_MODEL_NON_FINITE = 8
+    TSOV_SOLVE_MODEL_NON_FINITE = 8,
+    /* a KKT point with negative curvature that the escape could not leave: a saddle */
+    TSOV_SOLVE_SADDLE = 9,
+    /* a KKT point whose second-order test is undecided: no certified minimum */
+    TSOV_SOLVE_FIRST_ORDER_ONLY = 10
 };
 
 /* What one control step did (written by _step when its info pointer is not NULL). */
@@ -255,6 +259,8 @@ static inline const char *tsov_solve_status_name(tsov_solve_status status) {
     case TSOV_SOLVE_NON_FINITE_INPUT: return "TSOV_SOLVE_NON_FINITE_INPUT";
     case TSOV_SOLVE_CLOCK_FAULT: return "TSOV_SOLVE_CLOCK_FAULT";
     case TSOV_SOLVE_MODEL_NON_FINITE: return "TSOV_SOLVE_MODEL_NON_FINITE";
+    case TSOV_SOLVE_SADDLE: return "TSOV_SOLVE_SADDLE";
+    case TSOV_SOLVE_FIRST_ORDER_ONLY: return "TSOV_SOLVE_FIRST_ORDER_ONLY";
     default: return "TSOV_SOLVE_UNKNOWN";
     }
 }

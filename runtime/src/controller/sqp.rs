@@ -14,6 +14,7 @@ use core::ops::ControlFlow;
 
 use super::Controller;
 use super::feasible::{clamp_moves, make_feasible};
+use super::second_order::{Curvature, clip_definite};
 use crate::linalg::norm_inf;
 use crate::model::Model;
 use crate::qp::{QpSettings, QpStatus};
@@ -35,6 +36,8 @@ pub(super) struct SqpState<const NG: usize> {
     pub(super) prev_step: f64,
     /// The last QP's row multipliers.
     pub(super) lam: [f64; NG],
+    /// Negative-curvature escapes taken in this solve.
+    pub(super) escapes: usize,
 }
 
 impl<const NG: usize> Default for SqpState<NG> {
@@ -46,6 +49,7 @@ impl<const NG: usize> Default for SqpState<NG> {
             reuse_ok: false,
             prev_step: f64::INFINITY,
             lam: [0.0; NG],
+            escapes: 0,
         }
     }
 }
@@ -225,6 +229,7 @@ where
             reuse_ok,
             prev_step: f64::INFINITY,
             lam: [0.0; NG],
+            escapes: 0,
         };
         (info, st, failure)
     }
@@ -262,13 +267,11 @@ where
             return ControlFlow::Break(());
         }
         if self.kkt_converged(iter, st, info, &qp) {
-            info.status = SqpStatus::Solved;
-            return ControlFlow::Break(());
+            return self.at_kkt_point(st, info, &gn_hess);
         }
         let model = self.merit_model(st, &dw);
         if self.at_rounding_floor(iter, st, info, &qp, &model) {
-            info.status = SqpStatus::Solved;
-            return ControlFlow::Break(());
+            return self.at_kkt_point(st, info, &gn_hess);
         }
         if self.full_step_only() {
             // Real-time iteration: the full step, no line search; the stored prediction
@@ -320,6 +323,42 @@ where
         self.update_newton_regime(iter, st, &qp, step_norm);
         st.prev_step = step_norm;
         self.accept_step(st, info, trial, step_norm, t0)
+    }
+
+    /// A KKT point: `Solved` when the second-order test certifies a minimum (or is off),
+    /// `Saddle` or `FirstOrderOnly` when it does not; after an escape, the SQP iterations
+    /// go on from the new point in Gauss–Newton mode.
+    fn at_kkt_point(
+        &mut self,
+        st: &mut SqpState<NG>,
+        info: &mut SolveInfo,
+        gn: &[[f64; NW]; NW],
+    ) -> ControlFlow<()> {
+        if !self.settings.second_order || self.full_step_only() {
+            info.status = SqpStatus::Solved;
+            return ControlFlow::Break(());
+        }
+        let merit = st.cost.total + self.hard_penalty * st.hard;
+        let escape = st.escapes < self.settings.max_escapes;
+        let found = self.second_order_test(gn, &st.lam, merit, escape);
+        trace!("TRACE second_order {:?} escapes={}", found, st.escapes);
+        info.status = match found {
+            Curvature::Minimum => SqpStatus::Solved,
+            Curvature::Saddle => SqpStatus::Saddle,
+            Curvature::Undecided => SqpStatus::FirstOrderOnly,
+            Curvature::Escaped => {
+                st.escapes += 1;
+                info.escapes = st.escapes;
+                (st.cost, st.hard) = self.relinearize();
+                st.newton = false;
+                st.reuse_ok = false;
+                st.prev_step = f64::INFINITY;
+                self.reg = self.settings.reg_min;
+                self.soc_valid = false;
+                return ControlFlow::Continue(());
+            }
+        };
+        ControlFlow::Break(())
     }
 
     /// In Newton mode, puts the iteration's Hessian `H_GN + S` into the QP data: the stored
@@ -375,8 +414,21 @@ where
             qp_status = self.qp.solve(qp_settings);
             info.qp_iterations += self.qp.iterations;
         }
-        let mut retries = 0;
         let clean = hessian != HessianKind::FellBack && qp_status.is_solved();
+        if hessian == HessianKind::Fresh
+            && self.settings.second_order
+            && !qp_status.is_solved()
+            && qp_status != QpStatus::Infeasible
+            && clip_definite(&mut self.qp.data.h)
+        {
+            // An indefinite fresh Hessian (the iterates near a saddle just left): its
+            // eigenvalue-modified version, as in the reference solver, instead of a
+            // Levenberg shift that grows to the Hessian's scale and crawls.
+            self.build_qp();
+            qp_status = self.qp.solve(qp_settings);
+            info.qp_iterations += self.qp.iterations;
+        }
+        let mut retries = 0;
         while !qp_status.is_solved() && qp_status != QpStatus::Infeasible && retries < 10 {
             // Relative to the Hessian's scale: near the target the output Jacobians reach
             // 1e6 and an absolute μ would be lost in rounding.
