@@ -69,6 +69,11 @@ pub mod robotic_fish {
     pub const NR: usize = NZ * (NZ + 1) / 2;
     /// Length of one prediction interval (s), also the control period.
     pub const DT: f64 = 1.0;
+    /// Number of target parameters (`target X_T, Y_T;`): the length of the array `Controller::set_target` takes.
+    pub const NT: usize = 2;
+    /// The target parameters, in the order `Controller::set_target` takes their values
+    /// (indices into `p`).
+    pub const TARGET_PARAMS: [usize; NT] = [param::X_T, param::Y_T];
     /// `m_b` = 1 (spec line 9): Body mass m_b (kg), Table 1.
     pub const M_B: f64 = 1.0;
     /// `m_ax` = 2 (spec line 11): Added mass along x, m_ax (kg), Table 1.
@@ -306,7 +311,8 @@ pub mod robotic_fish {
                 initial_mode: mode::PCPE,
             },
         ];
-        const TARGET: Option<(usize, usize)> = Some((param::X_T, param::Y_T));
+        type Target = [f64; NT];
+        const TARGET: &'static [usize] = &TARGET_PARAMS;
         const INERT_STATES: [bool; NX] = [true, true, false, false, false, false];
         /// The dynamics `xdot = f(x, u, p)`, one row per state:
         ///

@@ -192,6 +192,39 @@ pub(super) fn linearize(
     mode: usize,
     w: &[f64],
 ) -> Linearization {
+    let (gradient, hessian, constraint_jacobians) = condense(ocp, x0, p, wt, w, true);
+    Linearization {
+        eval: evaluate(ocp, x0, p, mode, w),
+        gradient,
+        hessian,
+        constraint_jacobians,
+    }
+}
+
+/// The gradient `∇J(w)` and the constraint Jacobians `∂h(x_k)/∂w` of [`linearize`], without
+/// the Gauss–Newton Hessian and the cost evaluation: what the finite-difference exact Hessian
+/// differentiates (`2 nw` of these per Newton iteration), the same numbers as `linearize`'s.
+pub(super) fn gradient_and_jacobians(
+    ocp: &dyn ReferenceOcp,
+    x0: &[f64],
+    p: &[f64],
+    wt: &Weights,
+    w: &[f64],
+) -> (DVector<f64>, Vec<DMatrix<f64>>) {
+    let (gradient, _, constraint_jacobians) = condense(ocp, x0, p, wt, w, false);
+    (gradient, constraint_jacobians)
+}
+
+/// The gradient, the Gauss–Newton Hessian (only with `gauss_newton`; zeros otherwise) and the
+/// constraint Jacobians, from one integration with sensitivities.
+fn condense(
+    ocp: &dyn ReferenceOcp,
+    x0: &[f64],
+    p: &[f64],
+    wt: &Weights,
+    w: &[f64],
+    gauss_newton: bool,
+) -> (DVector<f64>, DMatrix<f64>, Vec<DMatrix<f64>>) {
     let hz = ocp.horizon();
     let (nx, nu) = (ocp.nx(), ocp.nu());
     let nw = nu * hz.tc;
@@ -227,14 +260,11 @@ pub(super) fn linearize(
             }
             let row = jy.row(i);
             gradient += row.transpose() * (2.0 * qi * yi);
-            hessian += row.transpose() * row * (2.0 * qi);
+            if gauss_newton {
+                hessian += row.transpose() * row * (2.0 * qi);
+            }
         }
         constraint_jacobians.push(ocp.constraints_jacobian(&x, p) * &phi);
     }
-    Linearization {
-        eval: evaluate(ocp, x0, p, mode, w),
-        gradient,
-        hessian,
-        constraint_jacobians,
-    }
+    (gradient, hessian, constraint_jacobians)
 }

@@ -16,7 +16,9 @@
 //! - [`spec_ocp`]: any spec as a [`ReferenceOcp`], through the interpreter;
 //! - [`dual`]: the forward-mode dual numbers that differentiate the interpreter;
 //! - [`fd`]: finite differences, the derivative check with a step;
-//! - [`kkt`]: a first-order KKT checker that uses neither solver.
+//! - [`kkt`]: a first-order KKT checker that uses neither solver;
+//! - [`differential`]: the comparison of a generated solver with this one at seeded states,
+//!   the harness of every differential test.
 //!
 //! # Tolerances
 //! - stop when `‖Δw‖∞ ≤ 1e-10` ([`ReferenceSettings::tol_step`]); with the quadratic (Newton)
@@ -51,6 +53,7 @@
 )]
 
 mod condense;
+pub mod differential;
 pub mod dual;
 pub mod ekf;
 pub mod fd;

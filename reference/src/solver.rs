@@ -1,7 +1,7 @@
 //! The Gauss–Newton SQP of the reference solver: QP subproblems, the exact-Hessian phase and
 //! the line search, on the condensed model of [`crate::condense`].
 
-use super::condense::{Linearization, evaluate, linearize, penalty};
+use super::condense::{Linearization, evaluate, gradient_and_jacobians, linearize, penalty};
 use super::qp::{DenseQp, solve_qp};
 use super::second_order::{Curvature, Problem, second_order_test};
 use super::{
@@ -204,7 +204,6 @@ fn exact_hessian(
     x0: &[f64],
     p: &[f64],
     wt: &Weights,
-    mode: usize,
     w: &[f64],
     lin: &Linearization,
     multipliers: &[f64],
@@ -213,9 +212,9 @@ fn exact_hessian(
 ) -> Option<DMatrix<f64>> {
     let nw = w.len();
     let nh = ocp.nh();
-    let grad_l = |l: &Linearization| -> DVector<f64> {
-        let mut g = l.gradient.clone();
-        for (k, jac) in l.constraint_jacobians.iter().enumerate() {
+    let grad_l = |gradient: &DVector<f64>, jacobians: &[DMatrix<f64>]| -> DVector<f64> {
+        let mut g = gradient.clone();
+        for (k, jac) in jacobians.iter().enumerate() {
             for c in 0..nh {
                 let m = multipliers[k * nh + c];
                 if m != 0.0 {
@@ -226,15 +225,14 @@ fn exact_hessian(
         g
     };
     let wm = crate::fd::central_jacobian(w, settings.hessian_fd_step, |ws| {
-        grad_l(&linearize(ocp, x0, p, wt, mode, ws))
-            .as_slice()
-            .to_vec()
+        let (gradient, jacobians) = gradient_and_jacobians(ocp, x0, p, wt, ws);
+        grad_l(&gradient, &jacobians).as_slice().to_vec()
     });
     let wm = (&wm + wm.transpose()) * 0.5;
     if wm.iter().any(|v| !v.is_finite()) {
         return None;
     }
-    let g0 = grad_l(lin);
+    let g0 = grad_l(&lin.gradient, &lin.constraint_jacobians);
     let free: Vec<usize> = (0..nw)
         .filter(|&i| !((w[i] <= w_lo[i] && g0[i] > 0.0) || (w[i] >= w_hi[i] && g0[i] < 0.0)))
         .collect();
@@ -349,7 +347,7 @@ pub fn solve(
         let exact = newton
             .then(|| {
                 let (w_box, m) = ((&w_lo[..], &w_hi[..]), &multipliers);
-                exact_hessian(ocp, x0, p, &wt, mode, &w, &lin, m, w_box, settings)
+                exact_hessian(ocp, x0, p, &wt, &w, &lin, m, w_box, settings)
             })
             .flatten();
         let step = robust_qp_step(

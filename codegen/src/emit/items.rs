@@ -149,7 +149,7 @@ impl Emitter<'_> {
             doc("Number of target parameters: none (the spec declares no `target`).")
         } else {
             doc(&format!(
-                "Number of target parameters (`target {};`): the length of the array                  `Controller::set_target` takes.",
+                "Number of target parameters (`target {};`): the length of the array `Controller::set_target` takes.",
                 names.join(", ").replace('`', "")
             ))
         };

@@ -8,11 +8,9 @@
 //! of the reference's controls equals the reference's cost to 1e-9 relative. Rerun a failure
 //! with `TSOV_SEED=<seed>`.
 
-mod common;
-
-use common::{GenSolve, Generated, Rng, cases, run_cases, seed};
 use tsov_example_cartpole::Cost;
 use tsov_example_cartpole::cartpole::{self, NW, NX};
+use tsov_reference::differential::{GenSolve, Generated, Rng, cases, run_cases, seed};
 use tsov_reference::spec_ocp::SpecOcp;
 
 struct Gen(cartpole::Controller);

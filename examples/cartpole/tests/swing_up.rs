@@ -71,17 +71,19 @@ fn periodic_cost_balances_from_a_small_angle_with_a_plan() {
 /// point of the mirror-symmetric OCP (a saddle). This needs the solver to leave it; it fails
 /// while the solver stops at first-order points.
 #[test]
-#[ignore = "needs the negative-curvature escape and cold-start multistart (saddle handling)"]
 fn periodic_cost_swings_up_from_hanging_from_the_controllers_cold_start() {
     swing_up(Cost::Periodic, ColdStart::Controller);
 }
 
 /// The periodic controller from its own cold start at 0.3 rad: the zero plan lets the pole
 /// fall, and a first-order solver from there finds the plan that swings it a full turn
-/// over the top. This needs the cold start to find the basin of the nearby upright; it fails
-/// while the solver starts only from the zero plan.
+/// over the top. This needs the cold start to find the basin of the nearby upright. It fails
+/// with the solver's saddle handling too: the neutral plan's solve ends `Solved` at a strict
+/// local minimum whose plan swings the pole a full turn (|θ| reaches 6.28 rad), so the
+/// multistart keeps it; with `cold_start_all` the corner plans (every move at ±80 N) do not
+/// find a better one either.
 #[test]
-#[ignore = "needs the negative-curvature escape and cold-start multistart (saddle handling)"]
+#[ignore = "fails: the cold start's strict local minimum from 0.3 rad goes over the top"]
 fn periodic_cost_balances_from_a_small_angle_from_the_controllers_cold_start() {
     from_small_angle(Cost::Periodic, ColdStart::Controller);
 }

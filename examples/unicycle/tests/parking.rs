@@ -50,7 +50,6 @@ fn parks_sideways_from_the_feedback_plan() {
 /// to leave the zero plan, which is a first-order stationary point of the OCP by symmetry
 /// (a saddle). It fails while the solver stops at first-order points.
 #[test]
-#[ignore = "needs the negative-curvature escape and cold-start multistart (saddle handling)"]
 fn parks_sideways_from_the_controllers_cold_start() {
     let run = park([0.0; 3], [0.0, 0.5, 0.0], 20.0, ColdStart::Controller);
     assert_parked(&run);
