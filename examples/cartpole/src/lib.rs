@@ -69,7 +69,7 @@ pub fn feedback_law(x: &[f64; NX]) -> f64 {
     let (l, g) = (cartpole::L, cartpole::G);
     let (theta, dtheta) = (wrap(x[1]), x[3]);
     let f = if theta.abs() < 0.5 {
-        -(40.0 * theta + 8.0 * dtheta) - (1.0 * x[0] + 2.0 * x[2]) * -1.0
+        -(40.0 * theta + 8.0 * dtheta) + (1.0 * x[0] + 2.0 * x[2])
     } else {
         // Energy per unit pole mass, 0 at rest upright, -2 g l at rest hanging.
         let e = 0.5 * l * l * dtheta * dtheta + g * l * (theta.cos() - 1.0);
@@ -77,7 +77,7 @@ pub fn feedback_law(x: &[f64; NX]) -> f64 {
         if pump.abs() < 1e-6 {
             F_MAX
         } else {
-            -20.0 * e * pump.signum() * -1.0
+            20.0 * e * pump.signum()
         }
     };
     f.clamp(-F_MAX, F_MAX)
@@ -198,7 +198,7 @@ pub fn controller(cost: Cost) -> cartpole::Controller {
     let settings = tsov_runtime::Settings {
         max_iter_gauss_newton: GAUSS_NEWTON_ITERATIONS,
         max_iter: MAX_ITERATIONS,
-        ..ctl.settings().clone()
+        ..*ctl.settings()
     };
     // Valid settings: the defaults with a positive iteration count.
     let _ = ctl.set_settings(settings);

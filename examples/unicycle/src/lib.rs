@@ -181,7 +181,7 @@ pub fn controller() -> unicycle::Controller {
     let mut ctl = unicycle::Controller::new();
     let settings = tsov_runtime::Settings {
         max_iter_gauss_newton: GAUSS_NEWTON_ITERATIONS,
-        ..ctl.settings().clone()
+        ..*ctl.settings()
     };
     // Valid settings: the defaults with a positive iteration count.
     let _ = ctl.set_settings(settings);
