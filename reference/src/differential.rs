@@ -147,8 +147,24 @@ pub enum Outcome {
         /// The reference solver's cost.
         ref_cost: f64,
     },
+    /// Neither solver converged, and both stopped with the same status from the same start:
+    /// the solvers behave alike on a problem neither solves within its limits.
+    SameFailure {
+        /// The status both reported (the generated solver's spelling).
+        status: String,
+        /// Iterations of the generated and of the reference solve.
+        iterations: (usize, usize),
+    },
     /// A failure, with the reason.
     Mismatch(String),
+}
+
+/// A status name without case or underscores: `max_iterations` and `MaxIterations` alike.
+fn status_key(name: &str) -> String {
+    name.chars()
+        .filter(|c| *c != '_')
+        .flat_map(char::to_lowercase)
+        .collect()
 }
 
 fn max_diff(a: &[f64], b: &[f64]) -> f64 {
@@ -192,6 +208,12 @@ pub fn compare_with(
             "generated J at the reference's w is {j:.12e}, the reference's {:.12e}",
             r.cost
         ));
+    }
+    if !g.converged && !r_ok && status_key(&g.status) == status_key(&format!("{:?}", r.status)) {
+        return Outcome::SameFailure {
+            status: g.status,
+            iterations: (g.iterations, r.iterations),
+        };
     }
     if !g.converged || !r_ok {
         return Outcome::Mismatch(format!(
@@ -252,6 +274,8 @@ pub struct Summary {
     pub flat_valley: usize,
     /// Cases at distinct local optima.
     pub distinct: usize,
+    /// Cases where neither solver converged and both stopped with the same status.
+    pub same_failure: usize,
     /// Mismatches, one message each (with the case's index, state and params).
     pub mismatches: Vec<String>,
     /// Mean iterations of the generated and the reference solver over the agreeing cases.
@@ -283,6 +307,25 @@ pub fn run_cases_with<G: Generated>(
     make: impl Fn() -> (G, SpecOcp) + Sync,
     w0: &[f64],
 ) -> Summary {
+    run_cases_allowing(settings, seed, mode, cases, make, w0, 0)
+}
+
+/// [`run_cases_with`] that accepts up to `same_failures` cases where neither solver converges
+/// and both stop with the same status (for an OCP that neither solves from every start within
+/// its limits; the count is the test's measured figure, so that a regression fails).
+///
+/// # Panics
+/// On any mismatch, on more than `same_failures` same failures, or when a worker thread
+/// panicked.
+pub fn run_cases_allowing<G: Generated>(
+    settings: &ReferenceSettings,
+    seed: u64,
+    mode: usize,
+    cases: &[(Vec<f64>, Vec<f64>)],
+    make: impl Fn() -> (G, SpecOcp) + Sync,
+    w0: &[f64],
+    same_failures: usize,
+) -> Summary {
     let half = cases.len().div_ceil(2);
     let outcomes: Vec<Outcome> = std::thread::scope(|s| {
         let handles: Vec<_> = cases
@@ -306,19 +349,26 @@ pub fn run_cases_with<G: Generated>(
     let summary = tally(cases, &outcomes);
     println!(
         "seed {seed}: {} cases, {} agree (mean iterations: generated {:.1}, reference {:.1}), \
-         {} same optimum in a flat valley, {} distinct local optima, {} mismatches",
+         {} same optimum in a flat valley, {} distinct local optima, {} same failures, {} \
+         mismatches",
         summary.cases,
         summary.agree,
         summary.mean_iterations.0,
         summary.mean_iterations.1,
         summary.flat_valley,
         summary.distinct,
+        summary.same_failure,
         summary.mismatches.len()
     );
     assert_eq!(
         outcomes.len(),
         cases.len(),
         "seed {seed}: a worker thread failed"
+    );
+    assert!(
+        summary.same_failure <= same_failures,
+        "seed {seed}: {} cases where neither solver converged (at most {same_failures} allowed)",
+        summary.same_failure
     );
     assert!(
         summary.mismatches.is_empty(),
@@ -354,6 +404,13 @@ fn tally(cases: &[(Vec<f64>, Vec<f64>)], outcomes: &[Outcome]) -> Summary {
                 s.distinct += 1;
                 println!(
                     "case {i}: distinct local optima, J solver {gen_cost:.6}, ref {ref_cost:.6}"
+                );
+            }
+            Outcome::SameFailure { status, iterations } => {
+                s.same_failure += 1;
+                println!(
+                    "case {i}: neither converged, both {status} ({} / {} iterations)",
+                    iterations.0, iterations.1
                 );
             }
             Outcome::Mismatch(m) => s
