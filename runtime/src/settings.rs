@@ -90,9 +90,9 @@ pub struct Settings {
     /// Second-order termination: at a KKT point, test the exact Lagrangian Hessian on the
     /// free coordinates for positive definiteness before reporting `Solved`; otherwise
     /// `Saddle` or `FirstOrderOnly` (and, with `max_escapes > 0`, leave a saddle along its
-    /// direction of negative curvature). Also: an indefinite fresh Newton Hessian is replaced
-    /// by its eigenvalue-modified version before any Levenberg shift, so the iterations after
-    /// an escape keep Newton's pace. Off: every KKT point is `Solved`.
+    /// direction of negative curvature). Also: after an escape, an indefinite fresh Newton
+    /// Hessian is replaced by its eigenvalue-modified version before any Levenberg shift, so
+    /// the iterations after the escape keep Newton's pace. Off: every KKT point is `Solved`.
     pub second_order: bool,
     /// The reduced Hessian counts as positive definite when `∇²L_F − τ I` has a Cholesky
     /// factor, `τ = tol_curvature · max(1, max |∇²L_F|)`; an eigenvalue below `−τ` is negative
@@ -105,7 +105,9 @@ pub struct Settings {
     pub escape_radius: f64,
     /// Cold-start multistart: when the controller has no previous plan (first step, after
     /// `reset`), solve from up to this many initial plans and keep the best (`1`: the
-    /// neutral plan, or the embedder's plan when one is set, only).
+    /// neutral plan, or the embedder's plan when one is set, only). An RTI step (`rti`) and
+    /// the first preparation after a reset (any policy) rank the same plans by one simulation
+    /// each instead of a solve each, and start from the best.
     pub max_cold_starts: usize,
     /// Include the input-bound corners among the cold-start plans: for each input, every
     /// move at its upper bound, then every move at its lower bound (the other inputs

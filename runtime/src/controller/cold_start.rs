@@ -19,6 +19,12 @@
 //! bounds the multistart: no plan is started after it ran out. The chosen solution is then
 //! re-polished from its own end point, so the controller's stored prediction, QP working
 //! set and statistics are that solution's; that solve normally stops after its first QP.
+//!
+//! A real-time cold start (the first preparation after a reset, or an RTI step,
+//! `Settings::rti`) has no budget for a solve per plan: it ranks the same plans by the merit
+//! of one simulation each (no sensitivities, no QP) and linearises at the best one
+//! (`rank_cold_plans`), so a preparation followed by its feedback and the RTI
+//! step start from the same plan.
 // Loop counters over const-length arrays.
 #![allow(clippy::indexing_slicing)]
 
@@ -81,6 +87,53 @@ where
             }
         }
         None
+    }
+
+    /// The real-time cold start from `x0`: every plan of the multistart simulated once
+    /// (without sensitivities) and ranked as the multistart ranks solutions (meeting the hard
+    /// constraints first, then the lower total violation, then the lower cost; the earlier
+    /// plan on ties; a non-finite simulation ranks last). The best plan becomes the current
+    /// controls (the first plan when none simulates finitely) and the solver state is cold.
+    /// Returns the number of plans ranked.
+    pub(super) fn rank_cold_plans(&mut self, x0: &[f64; NX]) -> usize {
+        self.x0 = *x0;
+        self.load_weights();
+        let mut best: Option<((u8, f64, f64), [f64; NW])> = None;
+        let mut first = None;
+        let mut starts = 0;
+        for k in 0..self.settings.max_cold_starts {
+            let Some(plan) = self.cold_plan(k) else { break };
+            starts += 1;
+            if first.is_none() {
+                first = Some(plan);
+            }
+            let (cost, hard) = self.merit_of(&plan);
+            if !(cost.total.is_finite() && hard.is_finite()) {
+                continue;
+            }
+            let feasible = hard <= self.settings.tol_ineq;
+            let key = (
+                u8::from(!feasible),
+                if feasible { 0.0 } else { hard },
+                cost.total,
+            );
+            let better = match &best {
+                None => true,
+                Some((b, _)) => key.0 < b.0 || (key.0 == b.0 && (key.1, key.2) < (b.1, b.2)),
+            };
+            if better {
+                best = Some((key, plan));
+            }
+        }
+        self.plan_set = false;
+        if let Some((_, w)) = best {
+            self.w = w;
+        } else if let Some(w) = first {
+            self.w = w;
+        }
+        self.has_solution = false;
+        self.qp.cold_start();
+        starts
     }
 
     /// The cold solve from `x0`: every plan solved from scratch, the best one kept.

@@ -503,7 +503,16 @@ where
         }
         let info = if self.cold {
             self.cold = false;
-            self.solve_cold(x)
+            if self.settings.rti {
+                // One full step per period: the real-time cold start, as a preparation does.
+                let starts = self.rank_cold_plans(x);
+                let mut info = self.solve_ocp(x);
+                info.starts = starts;
+                self.info.starts = starts;
+                info
+            } else {
+                self.solve_cold(x)
+            }
         } else {
             self.solve_ocp(x)
         };

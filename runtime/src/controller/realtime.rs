@@ -59,7 +59,7 @@ pub(super) struct Prepared<const NX: usize, const NU: usize, const NW: usize, co
     /// The SQP state at the prepared linearisation.
     state: SqpState<NG>,
     /// The solve's information so far.
-    info: SolveInfo,
+    pub(super) info: SolveInfo,
     /// The prepared linearisation is finite.
     finite: bool,
     /// Seconds the preparation took.
@@ -268,7 +268,15 @@ where
             self.w = [0.0; NW];
             clamp_moves(&mut self.w, &M::U_LO, &M::U_HI);
         }
+        let mut starts = 0;
+        if self.cold {
+            // No previous plan: the real-time cold start (the plans ranked by one
+            // simulation each), as the RTI step does.
+            self.cold = false;
+            starts = self.rank_cold_plans(x);
+        }
         self.prepare_solve(x);
+        self.prepared.info.starts = starts;
         self.prepared.prepare_time = match (t, self.now()) {
             (Some(a), Some(b)) => Some(b - a),
             _ => None,

@@ -250,7 +250,7 @@ where
         let reused = self.iteration_hessian(st);
         let t_qp = self.phase_clock();
         self.phases.hessian += super::phases::elapsed(t_hess, t_qp);
-        let qp = self.solve_qp(st.newton, reused, &gn_hess, info, qp_settings);
+        let qp = self.solve_qp(st, reused, &gn_hess, info, qp_settings);
         self.phases.qp += super::phases::elapsed(t_qp, self.phase_clock());
         info.qp_status = qp.status;
         if !qp.status.is_solved() {
@@ -335,7 +335,16 @@ where
         gn: &[[f64; NW]; NW],
     ) -> ControlFlow<()> {
         if !self.settings.second_order || self.full_step_only() {
-            info.status = SqpStatus::Solved;
+            // A single full step tests nothing; a feedback reports its preparation's
+            // curvature verdict.
+            info.status = match self.prepared.info.status {
+                s @ (SqpStatus::Saddle | SqpStatus::FirstOrderOnly)
+                    if self.settings.second_order && self.prepared.in_feedback =>
+                {
+                    s
+                }
+                _ => SqpStatus::Solved,
+            };
             return ControlFlow::Break(());
         }
         let merit = st.cost.total + self.hard_penalty * st.hard;
@@ -386,13 +395,13 @@ where
     /// indefinite difference Hessian, or rounding in a badly scaled Gauss–Newton one).
     fn solve_qp(
         &mut self,
-        newton: bool,
+        st: &SqpState<NG>,
         reused: bool,
         gn_hess: &[[f64; NW]; NW],
         info: &mut SolveInfo,
         qp_settings: &QpSettings,
     ) -> QpOutcome {
-        let mut hessian = match (newton, reused) {
+        let mut hessian = match (st.newton, reused) {
             (false, _) => HessianKind::GaussNewton,
             (true, false) => HessianKind::Fresh,
             (true, true) => HessianKind::Reused,
@@ -417,13 +426,14 @@ where
         let clean = hessian != HessianKind::FellBack && qp_status.is_solved();
         if hessian == HessianKind::Fresh
             && self.settings.second_order
+            && st.escapes > 0
             && !qp_status.is_solved()
             && qp_status != QpStatus::Infeasible
             && clip_definite(&mut self.qp.data.h)
         {
-            // An indefinite fresh Hessian (the iterates near a saddle just left): its
-            // eigenvalue-modified version, as in the reference solver, instead of a
-            // Levenberg shift that grows to the Hessian's scale and crawls.
+            // An indefinite fresh Hessian after an escape (the iterates near the saddle just
+            // left): its eigenvalue-modified version, as in the reference solver, instead of
+            // a Levenberg shift that grows to the Hessian's scale and crawls.
             self.build_qp();
             qp_status = self.qp.solve(qp_settings);
             info.qp_iterations += self.qp.iterations;
@@ -436,7 +446,7 @@ where
             self.reg = (self.reg * 10.0)
                 .max(1e-10 * scale)
                 .min(self.settings.reg_max.max(1e-2 * scale));
-            if retries == 9 && newton {
+            if retries == 9 && st.newton {
                 // Give up on the difference Hessian for this iteration.
                 self.qp.data.h = *gn_hess;
             }
