@@ -21,7 +21,10 @@ fn tsov_json(args: &[&str]) -> Value {
 fn holding_station_in_a_current_succeeds_and_being_swept_away_does_not() {
     let held = tsov_json(&["sim", "--target", "4,0", "--current=-0.05,0", "--json"]);
     assert_eq!(held["success"], true, "{held}");
-    assert!(held["terminal_error_m"].as_f64().unwrap() < 0.005, "{held}");
+    // At t = 2 s the symmetric straight plan (u2 ≡ 0) against the estimated current is a
+    // saddle; the escape leaves it for a lower cost, and the fish holds station 17 mm off the
+    // target at rest (0.8 mm when that saddle was reported solved).
+    assert!(held["terminal_error_m"].as_f64().unwrap() < 0.02, "{held}");
     assert!(held["time_to_arrive_s"].as_f64().is_some(), "{held}");
 
     let swept = tsov_json(&["sim", "--target", "4,0", "--current", "10,0", "--json"]);
@@ -58,6 +61,12 @@ fn the_paper_configurations_cliff_is_model_non_finite_at_its_distance() {
         ]);
         v["status"].as_str().unwrap_or_default().to_owned()
     };
-    assert_eq!(solve("532.0"), "solved");
+    // At 532 m the first-order conditions hold; the reduced Hessian, scaled by the bound's
+    // huge derivatives, is singular to the curvature tolerance, so no minimum is certified.
+    let near = solve("532.0");
+    assert!(
+        near == "solved" || near == "first_order_only",
+        "532 m: {near}"
+    );
     assert_eq!(solve("532.5"), "model_non_finite");
 }

@@ -95,11 +95,30 @@ fn paper_sweep_writes_schema_figures_and_report() {
         "every Sect. 4 claim is checked"
     );
 
-    // The one result of the faithful problem this reproduction is sure of: TSOV reaches (4, 0).
+    // What the reproduction is sure of on the faithful problem. (1) It is mirror-symmetric:
+    // toward (x, y) and (x, −y) every controller ends equally far from its target.
+    for name in ALL_CONTROLLERS {
+        for [x, y] in PAPER_TARGETS.iter().copied().filter(|t| t[1] > 0.0) {
+            let (a, b) = (
+                results.run(name, [x, y]).unwrap(),
+                results.run(name, [x, -y]).unwrap(),
+            );
+            let (ea, eb) = (a.summary.terminal_error_m, b.summary.terminal_error_m);
+            assert!(
+                (ea - eb).abs() <= 1e-6,
+                "{name} toward ({x}, ±{y}): {ea} m vs {eb} m"
+            );
+        }
+    }
+    // (2) TSOV toward (4, 0) does not stay on the symmetric saddle of the straight approach
+    // (u2 ≡ 0, a KKT point but not a minimum once the twist-braking optimum appears): it
+    // leaves the x-axis and ends off it, as the reference solver does (the differential
+    // test of that closed loop). Staying on the saddle would end on the axis.
     let tsov_4_0 = results.run("tsov", [4.0, 0.0]).unwrap();
+    let y_end = tsov_4_0.summary.final_state[1];
     assert!(
-        tsov_4_0.summary.success,
-        "TSOV toward (4, 0): {:?}",
+        y_end.abs() > 1e-3,
+        "TSOV toward (4, 0) ends on the axis (y = {y_end:e}): it stayed on the saddle: {:?}",
         tsov_4_0.summary
     );
     let _ = std::fs::remove_dir_all(&dir);
