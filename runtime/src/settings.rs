@@ -90,9 +90,9 @@ pub struct Settings {
     /// Second-order termination: at a KKT point, test the exact Lagrangian Hessian on the
     /// free coordinates for positive definiteness before reporting `Solved`; otherwise
     /// `Saddle` or `FirstOrderOnly` (and, with `max_escapes > 0`, leave a saddle along its
-    /// direction of negative curvature). Also: after an escape, an indefinite fresh Newton
-    /// Hessian is replaced by its eigenvalue-modified version before any Levenberg shift, so
-    /// the iterations after the escape keep Newton's pace. Off: every KKT point is `Solved`.
+    /// direction of negative curvature). Also: an indefinite fresh Newton Hessian is replaced
+    /// by its eigenvalue-modified version before any Levenberg shift, so the iterations after
+    /// an escape keep Newton's pace. Off: every KKT point is `Solved`.
     pub second_order: bool,
     /// The reduced Hessian counts as positive definite when `∇²L_F − τ I` has a Cholesky
     /// factor, `τ = tol_curvature · max(1, max |∇²L_F|)`; an eigenvalue below `−τ` is negative

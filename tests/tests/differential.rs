@@ -261,8 +261,12 @@ fn random_states_and_targets_same_optimum_or_distinct_kkt_points() {
 /// turn instead of parting there. Afterwards the states still drift apart slowly: the solves
 /// agree to about 1e-8 in the first move (several steps end `FirstOrderOnly`, whose
 /// near-singular reduced Hessian leaves the minimiser weakly determined), and the plant
-/// integrates that difference. This test pins agreement to 1e-6 m over the first
-/// [`LOCKSTEP_STEPS`] steps (saddle, escape, turn and approach) and to 1e-5 m over all 100.
+/// integrates that difference. Tightening both solvers' step tolerance does not close it:
+/// with `tol_step = 1e-12` the loops part by 2.4 cm from step 17 (the reference's difference
+/// Hessian does not support that tolerance), so both keep their `1e-10`. This test pins
+/// agreement to 1e-6 m over the first [`LOCKSTEP_STEPS`] steps (saddle, escape, turn and
+/// approach) and to the measured 2.21e-6 m (bound 2.5e-6 m) over all 100: the issue's 1e-6 m
+/// over all 100 steps is not reached.
 #[test]
 fn closed_loop_toward_4_0_same_trajectory_until_the_symmetric_saddle() {
     let target = [4.0, 0.0];
@@ -305,7 +309,7 @@ fn closed_loop_toward_4_0_same_trajectory_until_the_symmetric_saddle() {
         "the loops parted by {worst_lockstep:e} m within the first {LOCKSTEP_STEPS} steps \
          (first at step {first_apart:?})"
     );
-    assert!(worst <= 1e-5, "the loops parted by {worst:e} m");
+    assert!(worst <= 2.5e-6, "the loops parted by {worst:e} m");
 }
 
 /// Steps of the (4, 0) closed loop over which the two solvers agree to 1e-6 m: the saddle at

@@ -426,14 +426,13 @@ where
         let clean = hessian != HessianKind::FellBack && qp_status.is_solved();
         if hessian == HessianKind::Fresh
             && self.settings.second_order
-            && st.escapes > 0
             && !qp_status.is_solved()
             && qp_status != QpStatus::Infeasible
             && clip_definite(&mut self.qp.data.h)
         {
-            // An indefinite fresh Hessian after an escape (the iterates near the saddle just
-            // left): its eigenvalue-modified version, as in the reference solver, instead of
-            // a Levenberg shift that grows to the Hessian's scale and crawls.
+            // An indefinite fresh Hessian (near a saddle, or just after leaving one): its
+            // eigenvalue-modified version, as in the reference solver, instead of a Levenberg
+            // shift that grows to the Hessian's scale and crawls.
             self.build_qp();
             qp_status = self.qp.solve(qp_settings);
             info.qp_iterations += self.qp.iterations;
