@@ -111,7 +111,9 @@ pub struct Settings {
     pub escape_radius: f64,
     /// Cold-start multistart: when the controller has no previous plan (first step, after
     /// `reset`), solve from up to this many initial plans and keep the best (`1`: the
-    /// neutral plan, or the embedder's plan when one is set, only).
+    /// neutral plan, or the embedder's plan when one is set, only). An RTI step (`rti`) and
+    /// the first preparation after a reset (any policy) rank the same plans by one simulation
+    /// each instead of a solve each, and start from the best.
     pub max_cold_starts: usize,
     /// Include the input-bound corners among the cold-start plans: for each input, every
     /// move at its upper bound, then every move at its lower bound (the other inputs
