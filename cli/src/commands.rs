@@ -316,6 +316,15 @@ pub struct PaperArgs {
     /// Seed of that sweep.
     #[arg(long, default_value_t = 1)]
     pub compare_seed: u64,
+    /// The state estimator in front of the NMPC controllers (the HOV-PID baseline always
+    /// sees the measurement). `ekf` measures position and heading only.
+    #[arg(long, value_enum, default_value = "none")]
+    pub estimator: EstimatorArg,
+    /// Measurement-noise standard deviation of the paper's runs, in [0, 10] (m on the
+    /// position, rad on the heading; the velocities get a tenth).
+    #[arg(long, allow_negative_numbers = true, default_value_t = 0.0, value_name = "SIGMA",
+          value_parser = args::real(0.0, Low::Closed, tsov_fish::faults::MAX_NOISE, "m"))]
+    pub noise: f64,
 }
 
 /// Arguments of `tsov deploy`.
@@ -341,6 +350,15 @@ pub struct DeployArgs {
     /// Problem configuration of the TSOV controller.
     #[arg(long, value_enum, default_value = "default")]
     pub config: ConfigArg,
+    /// The state estimator in front of the TSOV controller. `ekf` measures position and
+    /// heading only.
+    #[arg(long, value_enum, default_value = "none")]
+    pub estimator: EstimatorArg,
+    /// Measurement-noise standard deviation of the mission, in [0, 10] (m on the position,
+    /// rad on the heading; the velocities get a tenth).
+    #[arg(long, allow_negative_numbers = true, default_value_t = 0.0, value_name = "SIGMA",
+          value_parser = args::real(0.0, Low::Closed, tsov_fish::faults::MAX_NOISE, "m"))]
+    pub noise: f64,
 }
 
 /// The state, target and controller of a fish `solve`/`eval` call, checked.
@@ -702,9 +720,10 @@ pub fn paper_cmd(a: &PaperArgs) -> Result<(), CliError> {
     fish_only("paper", a.spec.is_some())?;
     let out = prepare_out(&a.out, a.force)?;
     let config: Config = a.config.into();
-    let factories = nmpc::paper_factories(config);
+    let factories = paper_factories_with(config, a.estimator, a.noise)?;
     let mut sweep = SweepConfig::paper();
     sweep.duration_s = a.duration;
+    sweep.noise_sigma = a.noise;
     let results =
         tsov_fish::paper_sweep(&factories, &tsov_fish::experiments::PAPER_TARGETS, &sweep);
     let comparison = (a.compare_cases > 0).then(|| {
@@ -727,12 +746,51 @@ pub fn paper_cmd(a: &PaperArgs) -> Result<(), CliError> {
     print_out(&results.terminal_error_table())
 }
 
+/// The controllers of `tsov paper` for `config`: without an estimator the paper's set; with
+/// the EKF every NMPC controller behind it (named as without, so the report's tables line
+/// up) and the HOV-PID baseline on the measurement.
+fn paper_factories_with(
+    config: Config,
+    estimator: EstimatorArg,
+    noise_sigma: f64,
+) -> Result<Vec<tsov_fish::experiments::ControllerFactory>, CliError> {
+    if estimator == EstimatorArg::None {
+        return Ok(nmpc::paper_factories(config));
+    }
+    let mut factories = Vec::new();
+    for name in ALL_CONTROLLERS {
+        let mut f = if name == "hov-pid" {
+            nmpc::factory(name, config).map_err(usage)?
+        } else {
+            factory_for(
+                name,
+                config,
+                &[],
+                tsov_runtime::Policy::Converged,
+                estimator,
+                noise_sigma,
+            )?
+        };
+        f.name = name.to_owned();
+        factories.push(f);
+    }
+    Ok(factories)
+}
+
 /// `tsov deploy`.
 pub fn deploy_cmd(a: &DeployArgs) -> Result<(), CliError> {
     fish_only("deploy", a.spec.is_some())?;
-    let factory = nmpc::factory("tsov", a.config.into()).map_err(usage)?;
+    let factory = factory_for(
+        "tsov",
+        a.config.into(),
+        &[],
+        tsov_runtime::Policy::Converged,
+        a.estimator,
+        a.noise,
+    )?;
     let out = prepare_out(&a.out, a.force)?;
-    let cfg = tsov_fish::deploy::DeployConfig::new(a.sensors, a.seed);
+    let mut cfg = tsov_fish::deploy::DeployConfig::new(a.sensors, a.seed);
+    cfg.noise_sigma = a.noise;
     let results = tsov_fish::deploy::deploy_mission(&factory, &cfg);
     let mut written = results.write(out.path()).map_err(run_err)?;
     written.extend(tsov_fish::figures::deploy_figures(&results, out.path()).map_err(run_err)?);
