@@ -266,3 +266,43 @@ fn bench_json_reports_timings_allocations_and_instruction_counts() {
         assert!(ins["sqp"]["error"].is_string(), "{ins}");
     }
 }
+
+#[test]
+fn deploy_and_paper_run_behind_the_ekf_with_noise() {
+    let dir = std::env::temp_dir().join(format!("tsov-cli-ekf-{}", std::process::id()));
+    let deploy = dir.join("deploy");
+    let v = json(&[
+        "deploy",
+        "--sensors",
+        "1",
+        "--noise",
+        "0.01",
+        "--estimator",
+        "ekf",
+        "--out",
+        deploy.to_str().unwrap(),
+    ]);
+    assert_eq!(v["all_arrived"], true, "{v}");
+    let paper = dir.join("paper");
+    let (code, stdout, stderr) = tsov(&[
+        "paper",
+        "--duration",
+        "2",
+        "--compare-cases",
+        "0",
+        "--noise",
+        "0.01",
+        "--estimator",
+        "ekf",
+        "--out",
+        paper.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(
+        stdout.contains("tsov") && stdout.contains("hov-pid"),
+        "{stdout}"
+    );
+    let (code, _, stderr) = tsov(&["deploy", "--estimator", "kalman"]);
+    assert_eq!(code, 2, "{stderr}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

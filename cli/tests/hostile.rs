@@ -245,12 +245,17 @@ fn subcommands(out: &std::path::Path) -> Vec<Sub> {
                 ("--compare-cases", Shape::Plain),
                 ("--compare-seed", Shape::Plain),
                 ("--config", Shape::Plain),
+                ("--noise", Shape::Plain),
             ],
         },
         Sub {
             name: "deploy",
             base: strings(&["deploy", "--sensors", "1", "--out", &format!("{o}/deploy")]),
-            options: vec![("--sensors", Shape::Plain), ("--seed", Shape::Plain)],
+            options: vec![
+                ("--sensors", Shape::Plain),
+                ("--seed", Shape::Plain),
+                ("--noise", Shape::Plain),
+            ],
         },
         Sub {
             name: "bench",
