@@ -1,6 +1,8 @@
 //! Generates the C ABI layers the `capi` test calls from Rust, as C would:
 //! - `robotic_fish_capi.rs`: the paper-faithful fish's layer over `tsov_generated::robotic_fish`
 //!   (a path constraint, five controllers, a target);
+//! - `robotic_fish_ekf_capi.rs`: the fish estimation spec's layer over
+//!   `tsov_generated::robotic_fish_ekf`, with the extended Kalman filter's functions;
 //! - `pendulum.rs` and `pendulum_capi.rs`: the compiler's pendulum fixture (no target, a
 //!   hard linear input constraint), its module and its layer side by side.
 //!
@@ -43,6 +45,16 @@ fn main() {
         max_size: None,
     };
     let c = tsov_capi::generate(&fish, rel, &tsov_codegen::sha256_hex(&source), &options)
+        .unwrap_or_else(|e| fail(&format!("{rel}: {e}")));
+    write(&out.join(&c.layer_name), &c.layer);
+
+    let rel = "fish/specs/robotic_fish_ekf.nmpc";
+    let (ekf, source) = spec(&root, rel);
+    let options = tsov_capi::Options {
+        model_path: Some("tsov_generated::robotic_fish_ekf".into()),
+        max_size: None,
+    };
+    let c = tsov_capi::generate(&ekf, rel, &tsov_codegen::sha256_hex(&source), &options)
         .unwrap_or_else(|e| fail(&format!("{rel}: {e}")));
     write(&out.join(&c.layer_name), &c.layer);
 

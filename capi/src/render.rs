@@ -119,6 +119,8 @@ struct ModelHeader<'a> {
     default_params: String,
     target_params: String,
     needs_math: bool,
+    /// Measurements of the spec's estimator (0: no estimator functions).
+    nm: usize,
 }
 
 #[derive(Template)]
@@ -145,6 +147,8 @@ struct Layer<'a> {
     statuses: &'a [StatusCode],
     solve_statuses: &'a [SolveStatus],
     settings: Vec<Field>,
+    /// Measurements of the spec's estimator (0: no estimator functions).
+    nm: usize,
 }
 
 /// A C double literal: Rust's shortest round-trip form (valid C for finite values),
@@ -225,7 +229,7 @@ fn groups(spec: &ModelSpec) -> Result<Vec<Group>, CApiError> {
     let constraints = named(&spec.constraints, |s| (&s.name, &s.doc));
     let modes = named(&spec.modes, |s| (&s.name, &s.doc));
     let controllers = named(&spec.controllers, |s| (&s.name, &s.doc));
-    Ok(vec![
+    let mut groups = vec![
         group(
             ("States", "the state x", "state", "STATE", "state"),
             &states,
@@ -272,7 +276,21 @@ fn groups(spec: &ModelSpec) -> Result<Vec<Group>, CApiError> {
             ),
             &controllers,
         )?,
-    ])
+    ];
+    if let Some(est) = &spec.estimation {
+        let measurements = named(&est.measurements, |m| (&m.name, &m.doc));
+        groups.push(group(
+            (
+                "Measurements",
+                "the measurements z (_ekf_update)",
+                "measurement",
+                "MEASUREMENT",
+                "measurement",
+            ),
+            &measurements,
+        )?);
+    }
+    Ok(groups)
 }
 
 /// The common header.
@@ -321,6 +339,7 @@ pub fn render(
     let (default_params, m3) = c_list(&defaults, "parameter default")?;
     let (dt, m4) = c_double(spec.horizon.dt, "dt")?;
     let groups = groups(spec)?;
+    let nm = spec.estimation.as_ref().map_or(0, |e| e.measurements.len());
     let target_params = match spec.target {
         Some((ix, iy)) => [ix, iy]
             .iter()
@@ -375,6 +394,7 @@ pub fn render(
         default_params,
         target_params,
         needs_math: m1 || m2 || m3 || m4,
+        nm,
     }
     .render()
     .map_err(|e| CApiError::Template(e.to_string()))?;
@@ -401,6 +421,7 @@ pub fn render(
         statuses: STATUS_CODES,
         solve_statuses: SOLVE_STATUSES,
         settings: fields(),
+        nm,
     }
     .render()
     .map_err(|e| CApiError::Template(e.to_string()))?;

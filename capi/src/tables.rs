@@ -123,6 +123,29 @@ pub const STATUS_CODES: &[StatusCode] = &[
         message: "the header and the linked library were generated from different specs or \
                   ABI versions",
     },
+    StatusCode {
+        name: "ERR_MEASUREMENT_REJECTED",
+        value: 21,
+        message: "the estimator's chi-square gate rejected the measurement as an outlier; the \
+                  estimate is unchanged",
+    },
+    StatusCode {
+        name: "ERR_ESTIMATOR_SINGULAR",
+        value: 22,
+        message: "the estimator's innovation covariance is not positive definite; the estimate \
+                  is unchanged",
+    },
+    StatusCode {
+        name: "ERR_ESTIMATOR_DIVERGED",
+        value: 23,
+        message: "the estimator's prediction or update left the finite numbers; the estimate \
+                  is unchanged",
+    },
+    StatusCode {
+        name: "ERR_ESTIMATOR_SETTING",
+        value: 24,
+        message: "an estimator noise level or gate is negative or not finite",
+    },
 ];
 
 /// The value of the status called `name` (a generator bug if it does not exist).

@@ -937,4 +937,7 @@ pub mod {{ model }}_capi {
             status::ERR_ABI_MISMATCH
         }
     }
+{%- if nm > 0 %}
+{% include "ekf.rs" %}
+{%- endif %}
 }

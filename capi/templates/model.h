@@ -188,6 +188,9 @@ const char *{{ prefix }}_spec_sha256(void);
 /* TSOV_OK when the library was built for this ABI version and these struct sizes; else
  * TSOV_ERR_ABI_MISMATCH. Call it through _check_header. */
 tsov_status {{ prefix }}_check_abi(uint32_t abi_version, size_t settings_size, size_t step_info_size);
+{%- if nm > 0 %}
+{% include "ekf.h" %}
+{%- endif %}
 
 /* TSOV_OK when the linked library matches this header (same spec, same ABI), else
  * TSOV_ERR_ABI_MISMATCH: call it once at start-up. */

@@ -80,6 +80,15 @@ typedef struct tsov_step_info {
     bool mode_switched;
 } tsov_step_info;
 
+/* What one estimator update saw (written by _ekf_update when its info pointer is not NULL,
+ * on TSOV_OK and on TSOV_ERR_MEASUREMENT_REJECTED). */
+typedef struct tsov_ekf_info {
+    /* The normalised innovation squared nu' S^-1 nu of the measurement. */
+    double nis;
+    /* The chi-square gate it was compared with (rejected when nis > gate). */
+    double gate;
+} tsov_ekf_info;
+
 /* The solver settings (the runtime's Settings; _default_settings() fills the defaults).
  * _set_settings() validates every field and changes nothing on an error. */
 typedef struct tsov_settings {

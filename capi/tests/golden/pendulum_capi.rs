@@ -69,6 +69,14 @@ pub mod pendulum_capi {
         pub const ERR_SETTING_FLAG: i32 = 19;
         /// the header and the linked library were generated from different specs or ABI versions
         pub const ERR_ABI_MISMATCH: i32 = 20;
+        /// the estimator's chi-square gate rejected the measurement as an outlier; the estimate is unchanged
+        pub const ERR_MEASUREMENT_REJECTED: i32 = 21;
+        /// the estimator's innovation covariance is not positive definite; the estimate is unchanged
+        pub const ERR_ESTIMATOR_SINGULAR: i32 = 22;
+        /// the estimator's prediction or update left the finite numbers; the estimate is unchanged
+        pub const ERR_ESTIMATOR_DIVERGED: i32 = 23;
+        /// an estimator noise level or gate is negative or not finite
+        pub const ERR_ESTIMATOR_SETTING: i32 = 24;
     }
 
     const NX: usize = model::NX;

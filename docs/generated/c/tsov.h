@@ -79,7 +79,15 @@ enum {
     /* a bool setting holds a value other than 0 or 1 */
     TSOV_ERR_SETTING_FLAG = 19,
     /* the header and the linked library were generated from different specs or ABI versions */
-    TSOV_ERR_ABI_MISMATCH = 20
+    TSOV_ERR_ABI_MISMATCH = 20,
+    /* the estimator's chi-square gate rejected the measurement as an outlier; the estimate is unchanged */
+    TSOV_ERR_MEASUREMENT_REJECTED = 21,
+    /* the estimator's innovation covariance is not positive definite; the estimate is unchanged */
+    TSOV_ERR_ESTIMATOR_SINGULAR = 22,
+    /* the estimator's prediction or update left the finite numbers; the estimate is unchanged */
+    TSOV_ERR_ESTIMATOR_DIVERGED = 23,
+    /* an estimator noise level or gate is negative or not finite */
+    TSOV_ERR_ESTIMATOR_SETTING = 24
 };
 
 /* How one OCP solve ended (tsov_step_info.solve_status). Every status leaves a usable input
@@ -131,6 +139,15 @@ typedef struct tsov_step_info {
     /* true when the supervisor switched mode at this step. */
     bool mode_switched;
 } tsov_step_info;
+
+/* What one estimator update saw (written by _ekf_update when its info pointer is not NULL,
+ * on TSOV_OK and on TSOV_ERR_MEASUREMENT_REJECTED). */
+typedef struct tsov_ekf_info {
+    /* The normalised innovation squared nu' S^-1 nu of the measurement. */
+    double nis;
+    /* The chi-square gate it was compared with (rejected when nis > gate). */
+    double gate;
+} tsov_ekf_info;
 
 /* The solver settings (the runtime's Settings; _default_settings() fills the defaults).
  * _set_settings() validates every field and changes nothing on an error. */
@@ -211,6 +228,10 @@ static inline const char *tsov_status_name(tsov_status status) {
     case TSOV_ERR_SETTING_NO_CLOCK: return "TSOV_ERR_SETTING_NO_CLOCK";
     case TSOV_ERR_SETTING_FLAG: return "TSOV_ERR_SETTING_FLAG";
     case TSOV_ERR_ABI_MISMATCH: return "TSOV_ERR_ABI_MISMATCH";
+    case TSOV_ERR_MEASUREMENT_REJECTED: return "TSOV_ERR_MEASUREMENT_REJECTED";
+    case TSOV_ERR_ESTIMATOR_SINGULAR: return "TSOV_ERR_ESTIMATOR_SINGULAR";
+    case TSOV_ERR_ESTIMATOR_DIVERGED: return "TSOV_ERR_ESTIMATOR_DIVERGED";
+    case TSOV_ERR_ESTIMATOR_SETTING: return "TSOV_ERR_ESTIMATOR_SETTING";
     default: return "TSOV_UNKNOWN_STATUS";
     }
 }
@@ -239,6 +260,10 @@ static inline const char *tsov_status_message(tsov_status status) {
     case TSOV_ERR_SETTING_NO_CLOCK: return "a finite max_time needs a clock (_set_clock)";
     case TSOV_ERR_SETTING_FLAG: return "a bool setting holds a value other than 0 or 1";
     case TSOV_ERR_ABI_MISMATCH: return "the header and the linked library were generated from different specs or ABI versions";
+    case TSOV_ERR_MEASUREMENT_REJECTED: return "the estimator's chi-square gate rejected the measurement as an outlier; the estimate is unchanged";
+    case TSOV_ERR_ESTIMATOR_SINGULAR: return "the estimator's innovation covariance is not positive definite; the estimate is unchanged";
+    case TSOV_ERR_ESTIMATOR_DIVERGED: return "the estimator's prediction or update left the finite numbers; the estimate is unchanged";
+    case TSOV_ERR_ESTIMATOR_SETTING: return "an estimator noise level or gate is negative or not finite";
     default: return "unknown status code";
     }
 }
