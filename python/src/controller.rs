@@ -226,7 +226,7 @@ pub struct Controller {
 }
 
 /// An index from a name or an integer, for the items `names` lists.
-fn index_of(item: &Bound<'_, PyAny>, names: &[&str], what: &str) -> PyResult<usize> {
+pub(crate) fn index_of(item: &Bound<'_, PyAny>, names: &[&str], what: &str) -> PyResult<usize> {
     if let Ok(i) = item.extract::<usize>() {
         return if i < names.len() {
             Ok(i)

@@ -4,6 +4,8 @@
 //! - `tsov.Controller(name)`: the generated controllers compiled into the package
 //!   (`tsov.models()`), with `step(state) -> (u, info)`, `set_target`, `set_param`,
 //!   `set_mode`, `reset`, `settings` / `set_settings`, the prediction and the dynamics;
+//! - `tsov.Estimator(name)`: the generated extended Kalman filters compiled into the package
+//!   (`tsov.estimators()`), with `predict(u)`, `update(z)`, `state` and `covariance`;
 //! - `tsov.check(path)`, `tsov.solve(path, state, ...)` and `tsov.simulate(path, ...)`: any
 //!   spec through the interpreter and the reference solver.
 //!
@@ -13,6 +15,7 @@
 
 mod controller;
 mod convert;
+mod estimator;
 mod interp;
 mod settings;
 
@@ -22,6 +25,12 @@ use pyo3::prelude::*;
 #[pyfunction]
 fn models() -> Vec<&'static str> {
     controller::MODELS.to_vec()
+}
+
+/// The generated estimators compiled into this package, by model name.
+#[pyfunction]
+fn estimators() -> Vec<&'static str> {
+    estimator::ESTIMATORS.to_vec()
 }
 
 /// The names of the solver settings (`Controller.settings` keys).
@@ -34,7 +43,9 @@ fn setting_names() -> Vec<&'static str> {
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_class::<controller::Controller>()?;
+    m.add_class::<estimator::Estimator>()?;
     m.add_function(wrap_pyfunction!(models, m)?)?;
+    m.add_function(wrap_pyfunction!(estimators, m)?)?;
     m.add_function(wrap_pyfunction!(setting_names, m)?)?;
     m.add_function(wrap_pyfunction!(interp::check, m)?)?;
     m.add_function(wrap_pyfunction!(interp::solve, m)?)?;

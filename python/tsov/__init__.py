@@ -6,6 +6,9 @@ Two fronts:
   static-dimension, allocation-free Rust solver; ``tsov.models()`` lists them):
   ``step(state) -> (u, info)``, ``set_target``, ``set_param``, ``set_mode``, ``reset``,
   ``settings`` / ``set_settings``.
+* ``tsov.Estimator(name)`` runs a generated extended Kalman filter compiled into this
+  package (``tsov.estimators()`` lists them): ``predict(u)``, ``update(z)`` (ValueError on a
+  rejected measurement), ``state``, ``covariance``.
 * ``tsov.check(path)``, ``tsov.solve(path, state, ...)`` and ``tsov.simulate(path, ...)``
   take any spec file through the interpreter and the reference solver (dual-number
   Jacobians, clarabel QPs).
@@ -38,8 +41,10 @@ class SpecError(ValueError):
 
 from ._native import (  # noqa: E402  (SpecError must exist before the module raises it)
     Controller,
+    Estimator,
     __version__,
     check,
+    estimators,
     models,
     setting_names,
     simulate,
@@ -48,9 +53,11 @@ from ._native import (  # noqa: E402  (SpecError must exist before the module ra
 
 __all__ = [
     "Controller",
+    "Estimator",
     "SpecError",
     "__version__",
     "check",
+    "estimators",
     "models",
     "setting_names",
     "simulate",
