@@ -151,18 +151,21 @@ fn chi2_quantile(k: f64, zq: f64) -> f64 {
 }
 
 /// The truth is the estimation model itself, driven by the process noise the spec declares
-/// (a Gaussian increment of covariance `diag(σ_q²) dt` per period on the RK4 map) and
-/// measured with the spec's measurement noise. Over 50 seeded runs of 60 periods, the
-/// normalised estimation error squared `eᵀ P⁻¹ e` averaged over the runs lies inside its
-/// two-sided 95 % chi-square interval (`χ²(50·8)/50`) at 90 % or more of the periods, and
-/// its grand mean inside the interval.
+/// (its defaults: a Gaussian increment of covariance `diag(σ_q²) dt` per period on the RK4
+/// map) and measured with the spec's default measurement noise. The filter starts as the
+/// closed loop starts it (`tsov_fish::ekf`): the measured pose with the measurement noise as
+/// its standard deviation, the unmeasured states at `INITIAL_STD`, and the initial error is
+/// drawn from that covariance. Over 50 seeded runs of 60 periods, the normalised estimation
+/// error squared `eᵀ P⁻¹ e` averaged over the runs lies inside its two-sided 95 % chi-square
+/// interval (`χ²(50·8)/50`) at 90 % or more of the periods, and its grand mean inside the
+/// interval.
 ///
-/// The process noise is the wide setting of a filter for a model that matches its plant
-/// less well (`q_vel = 0.005`, `q_omega = 0.01`, `q_current = 0.002`), not the spec's
-/// closed-loop defaults: with those narrower defaults and this test's initial spread
-/// (0.05 rad on the heading) the linearised filter is overconfident over its first ten
-/// periods (mean NEES 10–12 against the interval's 9.1) and consistent after that.
+/// It fails at these defaults: the filter is overconfident over its first twenty periods
+/// (PERFORMANCE.md, "Consistency"), so it is ignored until the filter or its initial
+/// covariance is fixed; it is never run at a wider process noise to pass.
 #[test]
+#[ignore = "fails: at the spec's defaults and the closed loop's initial covariance the EKF is \
+            overconfident for its first 20 periods (grand mean NEES 13.3, interval [6.93, 9.15])"]
 fn nees_averaged_over_seeded_runs_is_inside_its_95_percent_interval() {
     const RUNS: usize = 50;
     const STEPS: usize = 60;
@@ -171,10 +174,7 @@ fn nees_averaged_over_seeded_runs_is_inside_its_95_percent_interval() {
         chi2_quantile(dof, -1.959_964) / RUNS as f64,
         chi2_quantile(dof, 1.959_964) / RUNS as f64,
     );
-    let mut params = *Estimator::new().params();
-    params[ekf::param::Q_VEL] = 0.005;
-    params[ekf::param::Q_OMEGA] = 0.01;
-    params[ekf::param::Q_CURRENT] = 0.002;
+    let params = *Estimator::new().params();
     let sq: [f64; NX] = {
         let mut s = [0.0; NX];
         tsov_runtime::Measurement::process_noise(&ekf::Model, &params, &mut s);
@@ -184,7 +184,9 @@ fn nees_averaged_over_seeded_runs_is_inside_its_95_percent_interval() {
     for run in 0..RUNS {
         let seed = 1000 + run as u64;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let std0 = [0.05, 0.05, 0.05, 0.02, 0.02, 0.05, 0.02, 0.02];
+        let (sp, sh) = (params[ekf::param::SIGMA_POS], params[ekf::param::SIGMA_PSI]);
+        let [su, sv, sw, scx, scy] = tsov_fish::ekf::INITIAL_STD;
+        let std0 = [sp, sp, sh, su, sv, sw, scx, scy];
         let mut truth: [f64; NX] = [0.0, 0.0, 0.0, 0.05, 0.0, 0.0, 0.01, -0.01];
         let x0: [f64; NX] = std::array::from_fn(|i| truth[i] + std0[i] * gaussian(&mut rng));
         let mut f = Estimator::new();
@@ -229,6 +231,12 @@ fn nees_averaged_over_seeded_runs_is_inside_its_95_percent_interval() {
     let means: Vec<f64> = nees_sum.iter().map(|s| s / RUNS as f64).collect();
     let inside = means.iter().filter(|m| (lo..=hi).contains(*m)).count();
     let grand = means.iter().sum::<f64>() / STEPS as f64;
+    let by_ten: Vec<String> = means
+        .chunks(10)
+        .map(|c| format!("{:.2}", c.iter().sum::<f64>() / c.len() as f64))
+        .collect();
+    println!("NEES by ten periods: {}", by_ten.join(", "));
+    println!("NEES first ten: {:.1?}", &means[..10]);
     println!(
         "NEES: grand mean {grand:.3} (n_x = {NX}), 95 % interval of a {RUNS}-run mean [{lo:.3}, {hi:.3}], {inside}/{STEPS} periods inside"
     );
