@@ -1,7 +1,8 @@
 //! Golden files of the generated C front: the fish default controller's (committed under
 //! `docs/generated/c/` so a reader can open the C API without building) and two small
 //! fixture specs of the compiler's tests (`capi/tests/golden/`), which exercise a spec
-//! without a target, case-distinct names and unbounded inputs.
+//! without a target, case-distinct names and unbounded inputs, and the fish estimation spec
+//! (`capi/tests/golden/`), the one with the extended Kalman filter's functions.
 //!
 //! After an intended change to the generator, rewrite them with
 //! `UPDATE_GOLDEN=1 cargo test -p tsov-capi --test golden` and review their diff.
@@ -75,6 +76,19 @@ fn fixtures_match_golden_files() {
         check(&dir.join(&c.header_name), &c.header);
         check(&dir.join(&c.layer_name), &c.layer);
     }
+}
+
+/// The fish estimation spec's C front, with the extended Kalman filter's functions (the
+/// only golden of a spec with `measure` items).
+#[test]
+fn the_ekf_fish_c_api_matches_its_golden_files() {
+    let c = generate(
+        "fish/specs/robotic_fish_ekf.nmpc",
+        &tsov_capi::Options::default(),
+    );
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/golden");
+    check(&dir.join(&c.header_name), &c.header);
+    check(&dir.join(&c.layer_name), &c.layer);
 }
 
 #[test]
