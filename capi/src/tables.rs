@@ -60,7 +60,7 @@ pub const STATUS_CODES: &[StatusCode] = &[
     StatusCode {
         name: "ERR_NON_FINITE_VALUE",
         value: 8,
-        message: "a parameter or target value is NaN or an infinity",
+        message: "a parameter, target, input or measurement value is NaN or an infinity",
     },
     StatusCode {
         name: "ERR_UNKNOWN_PARAM",

@@ -43,7 +43,7 @@ pub mod pendulum_capi {
         pub const ERR_NOT_INITIALIZED: i32 = 6;
         /// the measured state contains NaN or an infinity; nothing was changed
         pub const ERR_NON_FINITE_STATE: i32 = 7;
-        /// a parameter or target value is NaN or an infinity
+        /// a parameter, target, input or measurement value is NaN or an infinity
         pub const ERR_NON_FINITE_VALUE: i32 = 8;
         /// no parameter with this index
         pub const ERR_UNKNOWN_PARAM: i32 = 9;

@@ -54,7 +54,7 @@ enum {
     TSOV_ERR_NOT_INITIALIZED = 6,
     /* the measured state contains NaN or an infinity; nothing was changed */
     TSOV_ERR_NON_FINITE_STATE = 7,
-    /* a parameter or target value is NaN or an infinity */
+    /* a parameter, target, input or measurement value is NaN or an infinity */
     TSOV_ERR_NON_FINITE_VALUE = 8,
     /* no parameter with this index */
     TSOV_ERR_UNKNOWN_PARAM = 9,
@@ -247,7 +247,7 @@ static inline const char *tsov_status_message(tsov_status status) {
     case TSOV_ERR_OVERLAP: return "an output buffer overlaps the controller's memory";
     case TSOV_ERR_NOT_INITIALIZED: return "the handle is not an initialised controller of this model";
     case TSOV_ERR_NON_FINITE_STATE: return "the measured state contains NaN or an infinity; nothing was changed";
-    case TSOV_ERR_NON_FINITE_VALUE: return "a parameter or target value is NaN or an infinity";
+    case TSOV_ERR_NON_FINITE_VALUE: return "a parameter, target, input or measurement value is NaN or an infinity";
     case TSOV_ERR_UNKNOWN_PARAM: return "no parameter with this index";
     case TSOV_ERR_UNKNOWN_MODE: return "no mode with this index";
     case TSOV_ERR_UNKNOWN_CONTROLLER: return "no controller with this index";
