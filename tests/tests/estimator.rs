@@ -167,6 +167,20 @@ fn chi2_quantile(k: f64, zq: f64) -> f64 {
 #[ignore = "fails: at the spec's defaults and the closed loop's initial covariance the EKF is \
             overconfident for its first 20 periods (grand mean NEES 13.3, interval [6.93, 9.15])"]
 fn nees_averaged_over_seeded_runs_is_inside_its_95_percent_interval() {
+    nees_inside_interval(1.0);
+}
+
+/// As [`nees_averaged_over_seeded_runs_is_inside_its_95_percent_interval`], with the initial
+/// standard deviations of the unmeasured states (u, v, omega, the current) at a tenth of the
+/// closed loop's: the filter linearised close to the truth is consistent.
+#[test]
+fn nees_from_a_tenth_of_the_initial_spread_is_inside_its_95_percent_interval() {
+    nees_inside_interval(0.1);
+}
+
+/// The NEES check of the two tests above, with the unmeasured states' initial standard
+/// deviations `INITIAL_STD` scaled by `scale`.
+fn nees_inside_interval(scale: f64) {
     const RUNS: usize = 50;
     const STEPS: usize = 60;
     let dof = (RUNS * NX) as f64;
@@ -185,7 +199,7 @@ fn nees_averaged_over_seeded_runs_is_inside_its_95_percent_interval() {
         let seed = 1000 + run as u64;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let (sp, sh) = (params[ekf::param::SIGMA_POS], params[ekf::param::SIGMA_PSI]);
-        let [su, sv, sw, scx, scy] = tsov_fish::ekf::INITIAL_STD;
+        let [su, sv, sw, scx, scy] = tsov_fish::ekf::INITIAL_STD.map(|v| v * scale);
         let std0 = [sp, sp, sh, su, sv, sw, scx, scy];
         let mut truth: [f64; NX] = [0.0, 0.0, 0.0, 0.05, 0.0, 0.0, 0.01, -0.01];
         let x0: [f64; NX] = std::array::from_fn(|i| truth[i] + std0[i] * gaussian(&mut rng));
@@ -238,7 +252,7 @@ fn nees_averaged_over_seeded_runs_is_inside_its_95_percent_interval() {
     println!("NEES by ten periods: {}", by_ten.join(", "));
     println!("NEES first ten: {:.1?}", &means[..10]);
     println!(
-        "NEES: grand mean {grand:.3} (n_x = {NX}), 95 % interval of a {RUNS}-run mean [{lo:.3}, {hi:.3}], {inside}/{STEPS} periods inside"
+        "NEES (initial spread x{scale}): grand mean {grand:.3} (n_x = {NX}), 95 % interval of a {RUNS}-run mean [{lo:.3}, {hi:.3}], {inside}/{STEPS} periods inside"
     );
     assert!(
         (lo..=hi).contains(&grand),
