@@ -1,7 +1,7 @@
 //! The C front through the build API and `tsov gen --crate --c-api`: a C library built by
 //! cargo, linked by the system C compiler into a C program that drives the unicycle to its
 //! target through the header, and (when the target is installed) the same library for
-//! `thumbv7em-none-eabihf`.
+//! `thumbv7em-none-eabihf`; and the fish estimation spec's extended Kalman filter from C.
 
 mod common;
 
@@ -230,4 +230,94 @@ fn a_standalone_c_crate_builds_for_the_host_and_for_bare_metal() {
             "skipped the {bare} build: the target is not installed (rustup target add {bare})"
         );
     }
+}
+
+/// A C program over the fish estimation spec's extended Kalman filter: predicts and updates
+/// through the header, then checks from C that a NaN and an outlier measurement return their
+/// codes and leave the estimate byte for byte; prints the final estimate.
+const EKF_C: &str = r#"#include <stdio.h>
+#include <string.h>
+#include "tsov_robotic_fish_ekf.h"
+
+#define M(name) TSOV_ROBOTIC_FISH_EKF_##name
+#define NX M(NX)
+
+static _Alignas(M(ALIGN)) unsigned char memory[1 << 13];
+
+static int expect(const char *what, tsov_status got, tsov_status want) {
+    if (got == want) return 0;
+    printf("error %s: %s, expected %s\n", what, tsov_status_name(got), tsov_status_name(want));
+    return 1;
+}
+
+int main(void) {
+    tsov_robotic_fish_ekf_ekf *ekf;
+    if (tsov_robotic_fish_ekf_ekf_size() > sizeof memory) return 2;
+    if (expect("init", tsov_robotic_fish_ekf_ekf_init(memory, sizeof memory, &ekf), TSOV_OK)) return 1;
+    const double x0[NX] = {0, 0, 0, 0.1, 0, 0, 0, 0};
+    const double std0[NX] = {0.01, 0.01, 0.01, 0.05, 0.05, 0.1, 0.05, 0.05};
+    if (expect("set_state_diag", tsov_robotic_fish_ekf_ekf_set_state_diag(ekf, x0, std0), TSOV_OK)) return 1;
+    double x[NX], p[NX * NX], x_before[NX], p_before[NX * NX];
+    const double u[M(NU)] = {0.3, 0.05};
+    tsov_ekf_info info;
+    for (int k = 0; k < 10; ++k) {
+        if (expect("predict", tsov_robotic_fish_ekf_ekf_predict(ekf, u), TSOV_OK)) return 1;
+        if (expect("state", tsov_robotic_fish_ekf_ekf_state(ekf, x), TSOV_OK)) return 1;
+        double z[M(NM)] = {x[M(STATE_X)] + 0.001, x[M(STATE_Y)] - 0.001, x[M(STATE_PSI)]};
+        if (expect("update", tsov_robotic_fish_ekf_ekf_update(ekf, z, &info), TSOV_OK)) return 1;
+        if (!(info.nis >= 0.0 && info.nis <= info.gate)) return 3;
+    }
+    tsov_robotic_fish_ekf_ekf_state(ekf, x_before);
+    tsov_robotic_fish_ekf_ekf_covariance(ekf, p_before);
+    double z[M(NM)] = {x_before[0], x_before[1], x_before[2]};
+    z[M(MEASUREMENT_Y)] = 0.0 / 0.0;
+    if (expect("NaN update", tsov_robotic_fish_ekf_ekf_update(ekf, z, &info), TSOV_ERR_NON_FINITE_VALUE)) return 1;
+    z[M(MEASUREMENT_Y)] = x_before[1] + 3.0;
+    if (expect("outlier", tsov_robotic_fish_ekf_ekf_update(ekf, z, &info), TSOV_ERR_MEASUREMENT_REJECTED)) return 1;
+    if (!(info.nis > info.gate)) return 4;
+    if (expect("NULL update", tsov_robotic_fish_ekf_ekf_update(ekf, NULL, NULL), TSOV_ERR_NULL_POINTER)) return 1;
+    tsov_robotic_fish_ekf_ekf_state(ekf, x);
+    tsov_robotic_fish_ekf_ekf_covariance(ekf, p);
+    if (memcmp(x, x_before, sizeof x) != 0 || memcmp(p, p_before, sizeof p) != 0) {
+        printf("error: a refused update changed the estimate\n");
+        return 1;
+    }
+    printf("final %.6f %.6f %.6f\n", x[0], x[1], x[2]);
+    return 0;
+}
+"#;
+
+#[test]
+fn the_ekf_of_a_spec_with_measure_items_runs_from_c() {
+    let tmp = TempDir::new("c-ekf");
+    let specs = workspace().join("fish/specs");
+    let dir = tmp.0.join("fish-ekf-clib");
+    tsov_build::standalone::Crate::new(&specs.join("robotic_fish_ekf.nmpc"), &dir)
+        .spec_name("fish/specs/robotic_fish_ekf.nmpc")
+        .runtime_path(workspace().join("runtime"))
+        .c_api(true)
+        .write()
+        .unwrap_or_else(|e| panic!("{e}"));
+    let out = cargo(&dir, &["build", "--quiet"]);
+    assert!(out.status.success(), "host build failed:\n{}", text(&out).1);
+    std::fs::write(tmp.0.join("ekf.c"), EKF_C).unwrap();
+    let cc = std::env::var_os("CC").unwrap_or_else(|| "cc".into());
+    let exe = tmp.0.join("ekf");
+    let out = Command::new(&cc)
+        .args(["-std=c11", "-Wall", "-Wextra", "-Werror", "-I"])
+        .arg(dir.join("include"))
+        .arg(tmp.0.join("ekf.c"))
+        .arg(archive(None, "fish_ekf_clib"))
+        .args(["-lm", "-lpthread", "-ldl", "-o"])
+        .arg(&exe)
+        .output()
+        .unwrap_or_else(|e| panic!("the C compiler {cc:?} does not run: {e}"));
+    assert!(out.status.success(), "cc failed:\n{}", text(&out).1);
+    let out = Command::new(&exe).output().unwrap();
+    let (stdout, _) = text(&out);
+    assert!(
+        out.status.success() && stdout.starts_with("final "),
+        "the C program failed ({:?}): {stdout}",
+        out.status.code()
+    );
 }
