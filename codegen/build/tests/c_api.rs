@@ -292,7 +292,7 @@ fn the_ekf_of_a_spec_with_measure_items_runs_from_c() {
     let tmp = TempDir::new("c-ekf");
     let specs = workspace().join("fish/specs");
     let dir = tmp.0.join("fish-ekf-clib");
-    tsov_build::standalone::Crate::new(&specs.join("robotic_fish_ekf.nmpc"), &dir)
+    tsov_build::standalone::Crate::new(specs.join("robotic_fish_ekf.nmpc"), &dir)
         .spec_name("fish/specs/robotic_fish_ekf.nmpc")
         .runtime_path(workspace().join("runtime"))
         .c_api(true)
