@@ -60,7 +60,7 @@ pub const STATUS_CODES: &[StatusCode] = &[
     StatusCode {
         name: "ERR_NON_FINITE_VALUE",
         value: 8,
-        message: "a parameter or target value is NaN or an infinity",
+        message: "a parameter, target, input or measurement value is NaN or an infinity",
     },
     StatusCode {
         name: "ERR_UNKNOWN_PARAM",
@@ -122,6 +122,29 @@ pub const STATUS_CODES: &[StatusCode] = &[
         value: 20,
         message: "the header and the linked library were generated from different specs or \
                   ABI versions",
+    },
+    StatusCode {
+        name: "ERR_MEASUREMENT_REJECTED",
+        value: 21,
+        message: "the estimator's chi-square gate rejected the measurement as an outlier; the \
+                  estimate is unchanged",
+    },
+    StatusCode {
+        name: "ERR_ESTIMATOR_SINGULAR",
+        value: 22,
+        message: "the estimator's innovation covariance is not positive definite; the estimate \
+                  is unchanged",
+    },
+    StatusCode {
+        name: "ERR_ESTIMATOR_DIVERGED",
+        value: 23,
+        message: "the estimator's prediction or update left the finite numbers; the estimate \
+                  is unchanged",
+    },
+    StatusCode {
+        name: "ERR_ESTIMATOR_SETTING",
+        value: 24,
+        message: "an estimator noise level or gate is negative or not finite",
     },
 ];
 

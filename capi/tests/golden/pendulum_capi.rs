@@ -43,7 +43,7 @@ pub mod pendulum_capi {
         pub const ERR_NOT_INITIALIZED: i32 = 6;
         /// the measured state contains NaN or an infinity; nothing was changed
         pub const ERR_NON_FINITE_STATE: i32 = 7;
-        /// a parameter or target value is NaN or an infinity
+        /// a parameter, target, input or measurement value is NaN or an infinity
         pub const ERR_NON_FINITE_VALUE: i32 = 8;
         /// no parameter with this index
         pub const ERR_UNKNOWN_PARAM: i32 = 9;
@@ -69,6 +69,14 @@ pub mod pendulum_capi {
         pub const ERR_SETTING_FLAG: i32 = 19;
         /// the header and the linked library were generated from different specs or ABI versions
         pub const ERR_ABI_MISMATCH: i32 = 20;
+        /// the estimator's chi-square gate rejected the measurement as an outlier; the estimate is unchanged
+        pub const ERR_MEASUREMENT_REJECTED: i32 = 21;
+        /// the estimator's innovation covariance is not positive definite; the estimate is unchanged
+        pub const ERR_ESTIMATOR_SINGULAR: i32 = 22;
+        /// the estimator's prediction or update left the finite numbers; the estimate is unchanged
+        pub const ERR_ESTIMATOR_DIVERGED: i32 = 23;
+        /// an estimator noise level or gate is negative or not finite
+        pub const ERR_ESTIMATOR_SETTING: i32 = 24;
     }
 
     const NX: usize = model::NX;
