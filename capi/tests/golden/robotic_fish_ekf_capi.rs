@@ -379,6 +379,8 @@ pub mod robotic_fish_ekf_capi {
             SqpStatus::NonFiniteInput => 6,
             SqpStatus::ClockFault => 7,
             SqpStatus::ModelNonFinite => 8,
+            SqpStatus::Saddle => 9,
+            SqpStatus::FirstOrderOnly => 10,
         }
     }
 
@@ -403,6 +405,7 @@ pub mod robotic_fish_ekf_capi {
             ParamError::UnknownIndex(_) | ParamError::UnknownName => status::ERR_UNKNOWN_PARAM,
             ParamError::NonFinite => status::ERR_NON_FINITE_VALUE,
             ParamError::NoTarget => status::ERR_NO_TARGET,
+            ParamError::TargetLength { .. } => status::ERR_LENGTH,
         }
     }
 
@@ -535,6 +538,7 @@ pub mod robotic_fish_ekf_capi {
             policy: Settings::default().policy,
             phase_times: false,
             clock: clock_or(Settings::default().clock),
+            ..Settings::default()
         };
         s.validate().map_err(settings_error)?;
         Ok(s)
@@ -692,11 +696,11 @@ pub mod robotic_fish_ekf_capi {
             return status::ERR_LENGTH;
         }
         // SAFETY: `len` == NT readable doubles (caller, checked count).
-        let [tx, ty] = match unsafe { read::<NT>(target) } {
+        let values = match unsafe { read::<NT>(target) } {
             Ok(t) => t,
             Err(code) => return code,
         };
-        match c.set_target(tx, ty) {
+        match c.set_target_slice(&values) {
             Ok(()) => status::OK,
             Err(e) => param_code(e),
         }
