@@ -119,7 +119,7 @@ pub fn fly_realtime(
     mut on_step: impl FnMut(&StepRecord),
 ) -> Option<[f64; 6]> {
     let mut ctl = realtime_controller().ok()?;
-    ctl.set_target(target[0], target[1]).ok()?;
+    ctl.set_target(&[target[0], target[1]]).ok()?;
     let mut x = [0.0; 6];
     for k in 0..steps {
         let mut prepare_ticks = 0;
