@@ -37,7 +37,9 @@ all: $(BUILD)/fish $(BUILD)/errors
 lib:
 	CARGO_TARGET_DIR=$(CARGO_TARGET_DIR) $(CARGO) build --locked --release $(CARGO_FLAGS)
 
-$(TSOV_LIB): lib
+# The empty recipe makes make look at the archive's time again after cargo ran, so that the
+# programs are relinked against a rebuilt library.
+$(TSOV_LIB): lib ;
 
 $(BUILD)/fish: main.c $(TSOV_LIB) | $(BUILD)
 	$(CC) $(CFLAGS) -I$(TSOV_INCLUDE) $< $(TSOV_LIB) $(TSOV_LDLIBS) -o $@
