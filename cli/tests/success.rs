@@ -23,7 +23,7 @@ fn holding_station_in_a_current_succeeds_and_being_swept_away_does_not() {
     assert_eq!(held["success"], true, "{held}");
     // At t = 2 s the symmetric straight plan (u2 ≡ 0) against the estimated current is a
     // saddle; the escape leaves it for a lower cost, and the fish holds station 17 mm off the
-    // target at rest (0.8 mm when that saddle was reported solved).
+    // target at rest (held on the saddle, it would end 0.8 mm off).
     assert!(held["terminal_error_m"].as_f64().unwrap() < 0.02, "{held}");
     assert!(held["time_to_arrive_s"].as_f64().is_some(), "{held}");
 
@@ -63,10 +63,6 @@ fn the_paper_configurations_cliff_is_model_non_finite_at_its_distance() {
     };
     // At 532 m the first-order conditions hold; the reduced Hessian, scaled by the bound's
     // huge derivatives, is singular to the curvature tolerance, so no minimum is certified.
-    let near = solve("532.0");
-    assert!(
-        near == "solved" || near == "first_order_only",
-        "532 m: {near}"
-    );
+    assert_eq!(solve("532.0"), "first_order_only");
     assert_eq!(solve("532.5"), "model_non_finite");
 }

@@ -33,9 +33,28 @@ use super::feasible::clamp_moves;
 use crate::model::Model;
 use crate::settings::{SolveInfo, SqpStatus};
 
-/// The best plan so far: its index, its ranking key (failure/infeasibility class, violation,
-/// cost) and its solution.
-type Best<const NW: usize> = (usize, (u8, f64, f64), [f64; NW]);
+/// How a plan or a solution ranks: its class (0 meets the hard constraints, 1 does not; a
+/// failed solve adds 2), its violation (0 when it meets them) and its cost. Lower is better.
+type Rank = (u8, f64, f64);
+
+/// The best plan so far: its index, its rank and its solution.
+type Best<const NW: usize> = (usize, Rank, [f64; NW]);
+
+/// The rank of a plan or solution with hard-constraint violation `hard` and cost `cost`.
+fn rank(failed: bool, hard: f64, tol_ineq: f64, cost: f64) -> Rank {
+    let feasible = hard <= tol_ineq;
+    (
+        u8::from(failed) * 2 + u8::from(!feasible),
+        if feasible { 0.0 } else { hard },
+        cost,
+    )
+}
+
+/// `a` ranks strictly before `b`: the lower class, then the lower violation, then the lower
+/// cost (so the earlier plan wins a tie).
+fn ranks_before(a: Rank, b: Rank) -> bool {
+    a.0 < b.0 || (a.0 == b.0 && (a.1, a.2) < (b.1, b.2))
+}
 
 impl<
     M,
@@ -98,7 +117,7 @@ where
     pub(super) fn rank_cold_plans(&mut self, x0: &[f64; NX]) -> usize {
         self.x0 = *x0;
         self.load_weights();
-        let mut best: Option<((u8, f64, f64), [f64; NW])> = None;
+        let mut best: Option<(Rank, [f64; NW])> = None;
         let mut first = None;
         let mut starts = 0;
         for k in 0..self.settings.max_cold_starts {
@@ -111,17 +130,8 @@ where
             if !(cost.total.is_finite() && hard.is_finite()) {
                 continue;
             }
-            let feasible = hard <= self.settings.tol_ineq;
-            let key = (
-                u8::from(!feasible),
-                if feasible { 0.0 } else { hard },
-                cost.total,
-            );
-            let better = match &best {
-                None => true,
-                Some((b, _)) => key.0 < b.0 || (key.0 == b.0 && (key.1, key.2) < (b.1, b.2)),
-            };
-            if better {
+            let key = rank(false, hard, self.settings.tol_ineq, cost.total);
+            if best.is_none_or(|(b, _)| ranks_before(key, b)) {
                 best = Some((key, plan));
             }
         }
@@ -162,17 +172,13 @@ where
             linearizations += info.linearizations;
             starts += 1;
             last = k;
-            let feasible = info.res_ineq <= self.settings.tol_ineq;
-            let key = (
-                u8::from(info.status.is_failed()) * 2 + u8::from(!feasible),
-                if feasible { 0.0 } else { info.res_ineq },
+            let key = rank(
+                info.status.is_failed(),
+                info.res_ineq,
+                self.settings.tol_ineq,
                 info.cost.total,
             );
-            let better = match &best {
-                None => true,
-                Some((_, b, _)) => key.0 < b.0 || (key.0 == b.0 && (key.1, key.2) < (b.1, b.2)),
-            };
-            if better && key.2.is_finite() {
+            if key.2.is_finite() && best.is_none_or(|(_, b, _)| ranks_before(key, b)) {
                 best = Some((k, key, self.w));
             }
             if matches!(info.status, SqpStatus::TimeBudget | SqpStatus::ClockFault) {
